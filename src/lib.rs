@@ -1,0 +1,13 @@
+//! proxybuild: building shells + text recipes → structured, editable 3D buildings.
+//!
+//! The pipeline is a chain of pure stages; see `ARCHITECTURE.md`. Implemented so far:
+//! shell loading ([`shell`]), the face–edge graph with its features ([`graph`]), and the
+//! `inspect` report ([`inspect`]).
+
+pub mod error;
+pub mod geom;
+pub mod graph;
+pub mod inspect;
+pub mod shell;
+
+pub use error::{LoadError, LoadErrorKind, Location};

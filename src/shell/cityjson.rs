@@ -1,0 +1,252 @@
+//! CityJSON 1.0, 1.1, 2.0 and CityJSONSeq (`.jsonl`: a header line, then one CityJSONFeature
+//! per line). Every CityObject with 3D geometry (LoD ≥ 1) becomes a shell, from its highest LoD
+//! unless `--lod` says which. `transform` applied, inner rings kept as holes, semantic surface
+//! types kept as each face's source label. Own serde_json reading: `boundaries` is decoded by the
+//! geometry type's nesting depth (MultiSurface 3, Solid 4, MultiSolid 5).
+
+use std::collections::HashMap;
+use std::path::Path;
+
+use glam::DVec3;
+use serde_json::Value;
+
+use super::{check_finite, limits, FaceSource, LoadOptions, RawFace, RawShell};
+use crate::error::{LoadError, LoadErrorKind, Location};
+
+const FORMAT: &str = "CityJSON";
+
+fn malformed(message: impl Into<String>) -> LoadErrorKind {
+    LoadErrorKind::Malformed { format: FORMAT, message: message.into() }
+}
+
+/// Vertex transform of a CityJSON file (identity when absent, as CityJSON 1.0 allows).
+#[derive(Clone, Copy)]
+struct Transform {
+    scale: DVec3,
+    translate: DVec3,
+}
+
+impl Transform {
+    fn read(doc: &Value) -> Result<Transform, LoadErrorKind> {
+        let Some(t) = doc.get("transform") else {
+            return Ok(Transform { scale: DVec3::ONE, translate: DVec3::ZERO });
+        };
+        let vec3 = |key: &str| -> Result<DVec3, LoadErrorKind> {
+            let a = t.get(key).and_then(Value::as_array).filter(|a| a.len() == 3);
+            let a = a.ok_or_else(|| malformed(format!("transform.{key} must be an array of 3 numbers")))?;
+            let mut out = [0.0; 3];
+            for (o, v) in out.iter_mut().zip(a) {
+                *o = v.as_f64().ok_or_else(|| malformed(format!("transform.{key} must be an array of 3 numbers")))?;
+            }
+            Ok(DVec3::from(out))
+        };
+        Ok(Transform { scale: vec3("scale")?, translate: vec3("translate")? })
+    }
+}
+
+fn read_vertices(doc: &Value, t: Transform, path: &Path, loc: &dyn Fn() -> Option<Location>) -> Result<Vec<DVec3>, LoadError> {
+    let err = |k| LoadError::new(path, loc(), k);
+    let Some(list) = doc.get("vertices") else { return Ok(Vec::new()) };
+    let list = list.as_array().ok_or_else(|| err(malformed("'vertices' must be an array")))?;
+    if list.len() > limits::MAX_VERTICES {
+        return Err(err(LoadErrorKind::TooLarge { what: "vertices", value: list.len(), limit: limits::MAX_VERTICES }));
+    }
+    let mut out = Vec::with_capacity(list.len());
+    for (i, v) in list.iter().enumerate() {
+        let a = v.as_array().filter(|a| a.len() >= 3).ok_or_else(|| err(malformed(format!("vertex {i} is not [x, y, z]"))))?;
+        let mut c = [0.0; 3];
+        for (o, x) in c.iter_mut().zip(a) {
+            *o = x.as_f64().ok_or_else(|| err(malformed(format!("vertex {i} has a coordinate that is not a number"))))?;
+        }
+        out.push(check_finite(DVec3::from(c) * t.scale + t.translate, path, loc())?);
+    }
+    Ok(out)
+}
+
+fn parse_json(path: &Path, bytes: &[u8], line_offset: usize) -> Result<Value, LoadError> {
+    serde_json::from_slice(bytes).map_err(|e| {
+        let kind = if e.is_eof() { malformed(format!("the file ends early ({e})")) } else { malformed(e.to_string()) };
+        LoadError::new(path, Some(Location::Line(e.line() + line_offset)), kind)
+    })
+}
+
+fn check_type(doc: &Value, want: &str, path: &Path, loc: Option<Location>) -> Result<(), LoadError> {
+    match doc.get("type").and_then(Value::as_str) {
+        Some(t) if t == want => Ok(()),
+        Some(t) => Err(LoadError::new(path, loc, malformed(format!("type is '{t}', expected '{want}'")))),
+        None => Err(LoadError::new(path, loc, malformed(format!("no \"type\": \"{want}\" member")))),
+    }
+}
+
+pub fn parse(path: &Path, bytes: &[u8], opts: &LoadOptions) -> Result<Vec<RawShell>, LoadError> {
+    let doc = parse_json(path, bytes, 0)?;
+    check_type(&doc, "CityJSON", path, None)?;
+    let t = Transform::read(&doc).map_err(|k| LoadError::new(path, None, k))?;
+    let vertices = read_vertices(&doc, t, path, &|| None)?;
+    let objects = doc
+        .get("CityObjects")
+        .and_then(Value::as_object)
+        .ok_or_else(|| LoadError::new(path, None, malformed("no 'CityObjects' object")))?;
+    let mut shells = Vec::new();
+    for (id, obj) in objects {
+        if let Some(s) = object_shell(id, obj, &vertices, opts).map_err(|k| LoadError::new(path, Some(Location::Object(id.clone())), k))? {
+            shells.push(s);
+        }
+    }
+    finish(path, shells, opts, objects.keys().map(String::as_str).collect())
+}
+
+pub fn parse_seq(path: &Path, bytes: &[u8], opts: &LoadOptions) -> Result<Vec<RawShell>, LoadError> {
+    let mut lines = bytes.split(|b| *b == b'\n').enumerate().filter(|(_, l)| !l.iter().all(u8::is_ascii_whitespace));
+    let Some((h_ln, header)) = lines.next() else { return Err(LoadError::new(path, None, LoadErrorKind::Empty)) };
+    let head = parse_json(path, header, h_ln)?;
+    check_type(&head, "CityJSON", path, Some(Location::Line(h_ln + 1)))?;
+    let t = Transform::read(&head).map_err(|k| LoadError::new(path, Some(Location::Line(h_ln + 1)), k))?;
+    let mut shells = Vec::new();
+    let mut ids: Vec<String> = Vec::new();
+    for (ln, line) in lines {
+        let line_no = ln + 1;
+        let feature = parse_json(path, line, ln)?;
+        check_type(&feature, "CityJSONFeature", path, Some(Location::Line(line_no)))?;
+        let vertices = read_vertices(&feature, t, path, &|| Some(Location::Line(line_no)))?;
+        let objects = feature
+            .get("CityObjects")
+            .and_then(Value::as_object)
+            .ok_or_else(|| LoadError::new(path, Some(Location::Line(line_no)), malformed("feature has no 'CityObjects' object")))?;
+        for (id, obj) in objects {
+            ids.push(id.clone());
+            let loc = || Some(Location::LineObject(line_no, id.clone()));
+            if let Some(s) = object_shell(id, obj, &vertices, opts).map_err(|k| LoadError::new(path, loc(), k))? {
+                shells.push(s);
+            }
+        }
+    }
+    finish(path, shells, opts, ids.iter().map(String::as_str).collect())
+}
+
+fn finish(path: &Path, shells: Vec<RawShell>, opts: &LoadOptions, ids: Vec<&str>) -> Result<Vec<RawShell>, LoadError> {
+    if let Some(w) = &opts.object {
+        if !ids.contains(&w.as_str()) {
+            return Err(LoadError::new(path, None, LoadErrorKind::UnknownObject { wanted: w.clone(), hint: super::object_hint(w, &ids) }));
+        }
+        if !shells.iter().any(|s| s.object.as_deref() == Some(w)) {
+            return Err(LoadError::new(path, Some(Location::Object(w.clone())), LoadErrorKind::NoFaces(" with 3D geometry at the chosen LoD".into())));
+        }
+    }
+    if shells.is_empty() {
+        let lod = opts.lod.as_deref().map(|l| format!(" at LoD {l}")).unwrap_or_default();
+        return Err(LoadError::new(path, None, LoadErrorKind::NoFaces(format!(": no CityObject has 3D geometry{lod}"))));
+    }
+    Ok(shells)
+}
+
+/// A LoD as text ("2.2"), whether the file wrote it as a string or (CityJSON 1.0) a number.
+fn lod_text(g: &Value) -> Option<String> {
+    match g.get("lod")? {
+        Value::String(s) => Some(s.clone()),
+        Value::Number(n) => Some(n.to_string()),
+        _ => None,
+    }
+}
+
+fn depth_of(kind: &str) -> Option<usize> {
+    match kind {
+        "MultiSurface" | "CompositeSurface" => Some(3),
+        "Solid" => Some(4),
+        "MultiSolid" | "CompositeSolid" => Some(5),
+        _ => None,
+    }
+}
+
+/// The shell of one CityObject at the chosen LoD, or `None` when it has no 3D geometry there.
+fn object_shell(id: &str, obj: &Value, vertices: &[DVec3], opts: &LoadOptions) -> Result<Option<RawShell>, LoadErrorKind> {
+    if let Some(w) = &opts.object {
+        if w != id {
+            return Ok(None);
+        }
+    }
+    let Some(geoms) = obj.get("geometry").and_then(Value::as_array) else { return Ok(None) };
+    let candidates: Vec<(&Value, String)> = geoms
+        .iter()
+        .filter(|g| g.get("type").and_then(Value::as_str).and_then(depth_of).is_some())
+        .filter_map(|g| lod_text(g).map(|l| (g, l)))
+        .filter(|(_, l)| l.parse::<f64>().is_ok_and(|x| x >= 1.0))
+        .collect();
+    let chosen: Vec<&Value> = match &opts.lod {
+        Some(want) => candidates.iter().filter(|(_, l)| l == want).map(|(g, _)| *g).collect(),
+        None => {
+            let best = candidates.iter().map(|(_, l)| l.parse::<f64>().unwrap_or(0.0)).fold(f64::NEG_INFINITY, f64::max);
+            candidates.iter().filter(|(_, l)| l.parse::<f64>().unwrap_or(0.0) == best).take(1).map(|(g, _)| *g).collect()
+        }
+    };
+    if chosen.is_empty() {
+        if geoms.iter().any(|g| g.get("type").and_then(Value::as_str) == Some("GeometryInstance")) {
+            tracing::warn!("object '{id}': GeometryInstance (templates) is not supported, skipped");
+        }
+        return Ok(None);
+    }
+    let mut shell = RawShell { object: Some(id.to_string()), ..Default::default() };
+    let mut remap: HashMap<usize, u32> = HashMap::new();
+    let mut surface = 0usize;
+    for g in chosen {
+        let kind = g.get("type").and_then(Value::as_str).unwrap_or_default();
+        let depth = depth_of(kind).unwrap_or(3);
+        let boundaries = g.get("boundaries").ok_or_else(|| malformed(format!("{kind} geometry has no 'boundaries'")))?;
+        let sem = g.get("semantics");
+        let sem_surfaces = sem.and_then(|s| s.get("surfaces")).and_then(Value::as_array);
+        let sem_values = sem.and_then(|s| s.get("values"));
+        let mut polys: Vec<(&Value, Option<&Value>)> = Vec::new();
+        collect_surfaces(boundaries, sem_values, depth, &mut polys)?;
+        for (poly, value) in polys {
+            let rings = poly.as_array().ok_or_else(|| malformed(format!("surface {surface} is not an array of rings")))?;
+            let mut out_rings = Vec::with_capacity(rings.len());
+            for ring in rings {
+                let ring = ring.as_array().ok_or_else(|| malformed(format!("surface {surface} has a ring that is not an array")))?;
+                let mut r = Vec::with_capacity(ring.len());
+                for i in ring {
+                    let i = i.as_i64().ok_or_else(|| malformed(format!("surface {surface} has an index that is not an integer")))?;
+                    if i < 0 || i as usize >= vertices.len() {
+                        return Err(LoadErrorKind::IndexOutOfRange { index: i, count: vertices.len(), what: "vertices" });
+                    }
+                    let next = shell.positions.len() as u32;
+                    let local = *remap.entry(i as usize).or_insert_with(|| {
+                        shell.positions.push(vertices[i as usize]);
+                        next
+                    });
+                    r.push(local);
+                }
+                out_rings.push(r);
+            }
+            if out_rings.is_empty() {
+                return Err(malformed(format!("surface {surface} has no ring")));
+            }
+            let label = value
+                .and_then(Value::as_u64)
+                .and_then(|k| sem_surfaces.and_then(|s| s.get(k as usize)))
+                .and_then(|s| s.get("type"))
+                .and_then(Value::as_str)
+                .map(str::to_string);
+            shell.faces.push(RawFace { rings: out_rings, source: FaceSource { object: Some(id.to_string()), surface: Some(surface), label, line: None } });
+            surface += 1;
+            if shell.faces.len() > limits::MAX_FACES {
+                return Err(LoadErrorKind::TooLarge { what: "faces in one shell", value: shell.faces.len(), limit: limits::MAX_FACES });
+            }
+        }
+    }
+    Ok(Some(shell))
+}
+
+/// Walk `boundaries` down to surfaces (arrays of rings), pairing each with its semantic value
+/// (semantics.values has one nesting level less than boundaries).
+fn collect_surfaces<'a>(b: &'a Value, sem: Option<&'a Value>, depth: usize, out: &mut Vec<(&'a Value, Option<&'a Value>)>) -> Result<(), LoadErrorKind> {
+    if depth == 2 {
+        out.push((b, sem));
+        return Ok(());
+    }
+    let items = b.as_array().ok_or_else(|| malformed("'boundaries' is not nested as its geometry type requires"))?;
+    let sems = sem.and_then(Value::as_array);
+    for (k, item) in items.iter().enumerate() {
+        collect_surfaces(item, sems.and_then(|a| a.get(k)), depth - 1, out)?;
+    }
+    Ok(())
+}

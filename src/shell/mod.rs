@@ -1,0 +1,340 @@
+//! Shells: planar polygons with holes, sharing welded vertices, with no semantics.
+//!
+//! Loaders (`obj`, `gltf`, `cityjson`) read a file into [`RawShell`]s in world coordinates
+//! (Z up, metres). [`topology::build_shell`] then moves each to its building-local frame, welds
+//! vertices, drops degenerate faces, splits T-junctions and numbers edges — producing a [`Shell`].
+//! Only this module and its loaders read files.
+
+pub mod cityjson;
+pub mod gltf;
+pub mod obj;
+pub mod topology;
+
+use std::path::Path;
+
+use glam::DVec3;
+use serde::Serialize;
+
+use crate::error::{LoadError, LoadErrorKind, Location};
+
+/// Limits on what one file may hold; a file over them is refused with [`LoadErrorKind::TooLarge`].
+/// Documented in `docs/limits.md`.
+pub mod limits {
+    /// Largest input file read, in bytes.
+    pub const MAX_FILE_BYTES: u64 = 1 << 30;
+    /// Most faces (polygons, or triangles for glTF) in one shell.
+    pub const MAX_FACES: usize = 500_000;
+    /// Most vertices in one face ring.
+    pub const MAX_RING_VERTICES: usize = 100_000;
+    /// Most vertex positions in one file.
+    pub const MAX_VERTICES: usize = 5_000_000;
+}
+
+/// Where a face came from in its file. Never used as a feature: only for tracing and evaluation.
+#[derive(Debug, Clone, Default, PartialEq, Serialize)]
+pub struct FaceSource {
+    /// Object id (CityJSON CityObject, OBJ `o`/`g` name, glTF node name).
+    pub object: Option<String>,
+    /// Index of the surface inside its object's geometry (CityJSON), or of the face in its file.
+    pub surface: Option<usize>,
+    /// Semantic surface type from the file (e.g. `WallSurface`); evaluation only.
+    pub label: Option<String>,
+    /// 1-based line in the file, for text formats with one face per line (OBJ).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub line: Option<usize>,
+}
+
+/// One polygon as read: rings of indices into [`RawShell::positions`], the first the outer ring.
+#[derive(Debug, Clone)]
+pub struct RawFace {
+    pub rings: Vec<Vec<u32>>,
+    pub source: FaceSource,
+}
+
+/// A shell as read from a file, before welding: world coordinates, Z up, metres.
+#[derive(Debug, Clone, Default)]
+pub struct RawShell {
+    /// The building or part this shell is (CityJSON object id, or the file stem).
+    pub object: Option<String>,
+    pub positions: Vec<DVec3>,
+    pub faces: Vec<RawFace>,
+    /// Free-standing polylines (OBJ `l`): each consecutive pair is a wire edge.
+    pub wires: Vec<Vec<u32>>,
+}
+
+/// Which axis is up in a file whose format does not say (OBJ).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, clap::ValueEnum, Serialize)]
+pub enum UpAxis {
+    /// Z up, as in GIS data and proxybuild's own shells (the default for OBJ).
+    #[default]
+    Z,
+    /// Y up, as in most DCC exports (Blender's OBJ exporter default); turned to Z up on load.
+    Y,
+}
+
+/// How to read a shell file.
+#[derive(Debug, Clone)]
+pub struct LoadOptions {
+    /// Keep only this object (CityJSON object id, OBJ object/group name, glTF node name).
+    pub object: Option<String>,
+    /// CityJSON level of detail to use (e.g. `2.2`); default the highest 3D one per object.
+    pub lod: Option<String>,
+    /// Welding tolerance relative to the shell's size (bounding-box diagonal).
+    pub weld_relative: f64,
+    /// Up axis of OBJ files.
+    pub up: UpAxis,
+    /// glTF: largest angle between normals of triangles merged into one polygon, degrees.
+    pub merge_angle_deg: f64,
+}
+
+impl Default for LoadOptions {
+    fn default() -> Self {
+        LoadOptions { object: None, lod: None, weld_relative: 1e-4, up: UpAxis::Z, merge_angle_deg: 1.0 }
+    }
+}
+
+/// A face of a welded shell. Its id is its index in [`Shell::faces`].
+#[derive(Debug, Clone)]
+pub struct Face {
+    /// Rings of vertex indices into [`Shell::vertices`]; `rings[0]` is the outer ring, the rest holes.
+    /// T-junction vertices are already inserted, so neighbours share edges.
+    pub rings: Vec<Vec<u32>>,
+    /// Boundary edge ids, in ring order (outer ring first), each once.
+    pub edges: Vec<u32>,
+    /// Position of this face among the faces the file gave for this shell (before dropping).
+    pub input_index: usize,
+    pub source: FaceSource,
+}
+
+/// An undirected edge between two welded vertices. Its id is its index in [`Shell::edges`].
+#[derive(Debug, Clone)]
+pub struct Edge {
+    /// Vertex indices, smaller first.
+    pub v: [u32; 2],
+    /// Faces with this edge on their boundary, ascending.
+    pub faces: Vec<u32>,
+}
+
+impl Edge {
+    /// A free-standing edge (OBJ `l` line) on no face.
+    pub fn is_wire(&self) -> bool {
+        self.faces.is_empty()
+    }
+    /// An edge on exactly one face: an open border of the shell.
+    pub fn is_boundary(&self) -> bool {
+        self.faces.len() == 1
+    }
+    /// An edge on three or more faces (party walls, touching parts).
+    pub fn is_non_manifold(&self) -> bool {
+        self.faces.len() >= 3
+    }
+}
+
+/// A face that was dropped while building the shell, and why.
+#[derive(Debug, Clone, Serialize)]
+pub struct DroppedFace {
+    pub input_index: usize,
+    pub reason: String,
+    pub source: FaceSource,
+}
+
+/// A welded shell with its face–edge topology, in the building-local frame: origin at the
+/// footprint centroid on the ground, Z up, metres. `world = local + origin`.
+#[derive(Debug, Clone)]
+pub struct Shell {
+    pub object: Option<String>,
+    pub origin: DVec3,
+    pub vertices: Vec<DVec3>,
+    /// For each vertex, the 0-based index of the first input position welded into it.
+    pub input_vertex: Vec<u32>,
+    pub faces: Vec<Face>,
+    pub edges: Vec<Edge>,
+    /// (face, edge) pairs: the edge is on the face's boundary. Sorted by face, then ring order.
+    pub incidence: Vec<[u32; 2]>,
+    /// (face a, face b) with a < b sharing at least one edge. Sorted, unique.
+    pub adjacency: Vec<[u32; 2]>,
+    pub dropped: Vec<DroppedFace>,
+    /// Absolute welding tolerance used, metres.
+    pub weld_tolerance: f64,
+    /// Vertices inserted into face rings to split T-junctions.
+    pub tjunction_splits: usize,
+}
+
+impl Shell {
+    /// Number of connected pieces (vertices joined by edges, faces or wires).
+    pub fn components(&self) -> usize {
+        let mut parent: Vec<u32> = (0..self.vertices.len() as u32).collect();
+        fn find(p: &mut [u32], mut x: u32) -> u32 {
+            while p[x as usize] != x {
+                p[x as usize] = p[p[x as usize] as usize];
+                x = p[x as usize];
+            }
+            x
+        }
+        for e in &self.edges {
+            let (a, b) = (find(&mut parent, e.v[0]), find(&mut parent, e.v[1]));
+            if a != b {
+                parent[a.max(b) as usize] = a.min(b);
+            }
+        }
+        (0..self.vertices.len() as u32).filter(|&v| find(&mut parent, v) == v).count()
+    }
+
+    /// Axis-aligned bounds of the vertices in the local frame.
+    pub fn bounds(&self) -> (DVec3, DVec3) {
+        bounds(self.vertices.iter().copied())
+    }
+}
+
+pub(crate) fn bounds(points: impl Iterator<Item = DVec3>) -> (DVec3, DVec3) {
+    let mut lo = DVec3::splat(f64::INFINITY);
+    let mut hi = DVec3::splat(f64::NEG_INFINITY);
+    for p in points {
+        lo = lo.min(p);
+        hi = hi.max(p);
+    }
+    if lo.x > hi.x {
+        (DVec3::ZERO, DVec3::ZERO)
+    } else {
+        (lo, hi)
+    }
+}
+
+/// The shell formats proxybuild reads.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Format {
+    Obj,
+    Gltf,
+    CityJson,
+    CityJsonSeq,
+}
+
+impl Format {
+    /// Guess the format from the file name, then from the first bytes.
+    pub fn detect(path: &Path, bytes: &[u8]) -> Option<Format> {
+        let name = path.file_name().map(|n| n.to_string_lossy().to_lowercase()).unwrap_or_default();
+        if name.ends_with(".obj") {
+            return Some(Format::Obj);
+        }
+        if name.ends_with(".glb") || name.ends_with(".gltf") {
+            return Some(Format::Gltf);
+        }
+        if name.ends_with(".jsonl") || name.ends_with(".cjseq") {
+            return Some(Format::CityJsonSeq);
+        }
+        if name.ends_with(".json") || name.ends_with(".cityjson") {
+            // A .json may still be a glTF: look inside.
+            let head = String::from_utf8_lossy(&bytes[..bytes.len().min(4096)]);
+            if head.contains("\"asset\"") && !head.contains("\"CityJSON\"") {
+                return Some(Format::Gltf);
+            }
+            return Some(Format::CityJson);
+        }
+        if bytes.starts_with(b"glTF") {
+            return Some(Format::Gltf);
+        }
+        let head = String::from_utf8_lossy(&bytes[..bytes.len().min(4096)]);
+        let first_line = head.lines().next().unwrap_or("");
+        if head.contains("\"CityJSON\"") {
+            if first_line.contains("\"CityJSON\"") && head.lines().nth(1).is_some_and(|l| l.contains("CityJSONFeature")) {
+                return Some(Format::CityJsonSeq);
+            }
+            return Some(Format::CityJson);
+        }
+        if head.lines().any(|l| l.trim_start().starts_with("v ")) {
+            return Some(Format::Obj);
+        }
+        None
+    }
+}
+
+/// Read a shell file into raw shells (world coordinates), honouring `opts.object` and `opts.lod`.
+pub fn read_raw(path: &Path, opts: &LoadOptions) -> Result<Vec<RawShell>, LoadError> {
+    let err = |kind| LoadError::new(path, None, kind);
+    let meta = std::fs::metadata(path).map_err(|e| err(LoadErrorKind::Io(e)))?;
+    if meta.len() > limits::MAX_FILE_BYTES {
+        return Err(err(LoadErrorKind::TooLarge {
+            what: "file size in bytes",
+            value: meta.len() as usize,
+            limit: limits::MAX_FILE_BYTES as usize,
+        }));
+    }
+    let bytes = std::fs::read(path).map_err(|e| err(LoadErrorKind::Io(e)))?;
+    if bytes.iter().all(|b| b.is_ascii_whitespace()) {
+        return Err(err(LoadErrorKind::Empty));
+    }
+    let format = Format::detect(path, &bytes).ok_or_else(|| err(LoadErrorKind::UnknownFormat))?;
+    let shells = match format {
+        Format::Obj => obj::parse(path, &bytes, opts)?,
+        Format::Gltf => gltf::parse(path, &bytes, opts)?,
+        Format::CityJson => cityjson::parse(path, &bytes, opts)?,
+        Format::CityJsonSeq => cityjson::parse_seq(path, &bytes, opts)?,
+    };
+    select_object(path, shells, opts)
+}
+
+/// Apply `--object` to loaders that split by object (CityJSON): keep the named shell, or fail
+/// with the nearest names as a hint.
+fn select_object(path: &Path, shells: Vec<RawShell>, opts: &LoadOptions) -> Result<Vec<RawShell>, LoadError> {
+    let Some(wanted) = &opts.object else { return Ok(shells) };
+    if shells.iter().any(|s| s.object.as_deref() == Some(wanted.as_str())) {
+        return Ok(shells.into_iter().filter(|s| s.object.as_deref() == Some(wanted.as_str())).collect());
+    }
+    // Loaders of single-shell formats filter faces by object themselves and keep the shell's name.
+    if shells.len() == 1 && shells[0].faces.iter().all(|f| f.source.object.as_deref() == Some(wanted.as_str())) && !shells[0].faces.is_empty() {
+        return Ok(shells);
+    }
+    let names: Vec<&str> = shells.iter().filter_map(|s| s.object.as_deref()).collect();
+    Err(LoadError::new(
+        path,
+        None,
+        LoadErrorKind::UnknownObject { wanted: wanted.clone(), hint: object_hint(wanted, &names) },
+    ))
+}
+
+/// ", did you mean 'X'?" for the closest name, or a list of a few names.
+pub(crate) fn object_hint(wanted: &str, names: &[&str]) -> String {
+    if names.is_empty() {
+        return String::new();
+    }
+    let best = names.iter().min_by_key(|n| strsim::levenshtein(wanted, n)).copied();
+    match best {
+        Some(b) if strsim::levenshtein(wanted, b) <= wanted.len().max(3) / 3 => format!("; did you mean '{b}'?"),
+        _ => {
+            let shown: Vec<&str> = names.iter().take(5).copied().collect();
+            format!("; it has {} object(s): {}{}", names.len(), shown.join(", "), if names.len() > 5 { ", …" } else { "" })
+        }
+    }
+}
+
+/// Read and build every shell of a file.
+pub fn load(path: &Path, opts: &LoadOptions) -> Result<Vec<Shell>, LoadError> {
+    let raws = read_raw(path, opts)?;
+    let mut shells = Vec::with_capacity(raws.len());
+    for raw in raws {
+        let object = raw.object.clone();
+        let shell = topology::build_shell(raw, opts.weld_relative).map_err(|kind| {
+            LoadError::new(path, object.clone().map(Location::Object), kind)
+        })?;
+        for d in &shell.dropped {
+            tracing::warn!(
+                "{}: dropped face {} ({}){}",
+                path.display(),
+                d.input_index,
+                d.reason,
+                d.source.object.as_deref().map(|o| format!(" of object '{o}'")).unwrap_or_default()
+            );
+        }
+        shells.push(shell);
+    }
+    Ok(shells)
+}
+
+/// Fail when a coordinate is NaN or infinite.
+pub(crate) fn check_finite(p: DVec3, path: &Path, location: Option<Location>) -> Result<DVec3, LoadError> {
+    if p.is_finite() {
+        Ok(p)
+    } else {
+        Err(LoadError::new(path, location, LoadErrorKind::NonFinite(format!("({}, {}, {})", p.x, p.y, p.z))))
+    }
+}

@@ -1,0 +1,488 @@
+//! From a [`RawShell`] to a [`Shell`]: local frame, welding, degenerate faces, T-junctions,
+//! edges, incidence and adjacency. Pure: no I/O.
+//!
+//! Numbering (stable as long as the input does not change):
+//! - vertices: welded representatives in the order of their first input index;
+//! - faces: the kept faces in input order;
+//! - edges: in order of first appearance walking the faces by id, each face's outer ring then its
+//!   holes, each ring from its first vertex; wire edges (OBJ `l`) after all face edges, in file order.
+
+use std::collections::HashMap;
+
+use glam::DVec3;
+
+use super::{limits, DroppedFace, Edge, Face, RawShell, Shell};
+use crate::error::LoadErrorKind;
+use crate::geom;
+
+/// Build the welded, numbered shell. `weld_relative` × the bounding-box diagonal is the distance
+/// under which two vertices become one.
+pub fn build_shell(raw: RawShell, weld_relative: f64) -> Result<Shell, LoadErrorKind> {
+    if raw.faces.len() > limits::MAX_FACES {
+        return Err(LoadErrorKind::TooLarge { what: "faces in one shell", value: raw.faces.len(), limit: limits::MAX_FACES });
+    }
+    let n_pos = raw.positions.len();
+    let mut used = vec![false; n_pos];
+    for ring in raw.faces.iter().flat_map(|f| f.rings.iter()).chain(raw.wires.iter()) {
+        if ring.len() > limits::MAX_RING_VERTICES {
+            return Err(LoadErrorKind::TooLarge { what: "vertices in one face", value: ring.len(), limit: limits::MAX_RING_VERTICES });
+        }
+        for &i in ring {
+            let Some(u) = used.get_mut(i as usize) else {
+                return Err(LoadErrorKind::IndexOutOfRange { index: i as i64, count: n_pos, what: "vertices" });
+            };
+            *u = true;
+        }
+    }
+    if raw.faces.is_empty() && raw.wires.is_empty() {
+        return Err(LoadErrorKind::NoFaces(String::new()));
+    }
+
+    let origin = local_origin(&raw, &used);
+    let local: Vec<DVec3> = raw.positions.iter().map(|p| *p - origin).collect();
+    let (lo, hi) = super::bounds(local.iter().zip(&used).filter(|(_, u)| **u).map(|(p, _)| *p));
+    let size = (hi - lo).length();
+    let tol = (weld_relative * size).max(1e-9);
+
+    // Weld: map every used input vertex to a representative input vertex.
+    let rep = weld(&local, &used, tol);
+
+    // Faces: map rings to representatives, clean, drop degenerate ones.
+    let mut faces: Vec<(Vec<Vec<u32>>, usize, super::FaceSource)> = Vec::new();
+    let mut dropped = Vec::new();
+    for (input_index, f) in raw.faces.into_iter().enumerate() {
+        let mut rings = Vec::with_capacity(f.rings.len());
+        let mut reason = None;
+        for (k, ring) in f.rings.iter().enumerate() {
+            let r = clean_ring(ring.iter().map(|&i| rep[i as usize]));
+            if r.len() < 3 {
+                if k == 0 {
+                    reason = Some("fewer than 3 distinct vertices".to_string());
+                    break;
+                }
+                tracing::warn!("face {input_index}: hole {k} has fewer than 3 distinct vertices, dropped");
+                continue;
+            }
+            rings.push(r);
+        }
+        if reason.is_none() {
+            let pts: Vec<Vec<DVec3>> = rings.iter().map(|r| r.iter().map(|&i| local[i as usize]).collect()).collect();
+            match geom::polygon_props(&pts) {
+                Some((_, area, _)) if area > tol * tol => {}
+                _ => reason = Some("zero area".to_string()),
+            }
+        }
+        match reason {
+            Some(reason) => dropped.push(DroppedFace { input_index, reason, source: f.source }),
+            None => faces.push((rings, input_index, f.source)),
+        }
+    }
+    let mut wires: Vec<Vec<u32>> = raw
+        .wires
+        .iter()
+        .map(|w| {
+            let mut out: Vec<u32> = Vec::with_capacity(w.len());
+            for &i in w {
+                let r = rep[i as usize];
+                if out.last() != Some(&r) {
+                    out.push(r);
+                }
+            }
+            out
+        })
+        .filter(|w| w.len() >= 2)
+        .collect();
+    if faces.is_empty() && wires.is_empty() {
+        return Err(LoadErrorKind::NoFaces(format!(" left after dropping {} degenerate face(s)", dropped.len())));
+    }
+
+    // T-junctions: insert vertices lying on a ring segment into that segment.
+    let mut in_use = vec![false; n_pos];
+    for i in faces.iter().flat_map(|f| f.0.iter().flatten()).chain(wires.iter().flatten()) {
+        in_use[*i as usize] = true;
+    }
+    let index = AxisIndex::new(&local, &in_use);
+    let mut splits = 0;
+    for (rings, _, _) in faces.iter_mut() {
+        for ring in rings.iter_mut() {
+            splits += split_ring(ring, &local, &index, tol, true);
+        }
+    }
+    for w in wires.iter_mut() {
+        splits += split_ring(w, &local, &index, tol, false);
+    }
+
+    // Compact vertex numbering in input order.
+    let mut new_id = vec![u32::MAX; n_pos];
+    let mut vertices = Vec::new();
+    let mut input_vertex = Vec::new();
+    for i in 0..n_pos {
+        if in_use[i] {
+            new_id[i] = vertices.len() as u32;
+            vertices.push(local[i]);
+            input_vertex.push(i as u32);
+        }
+    }
+    let renum = |r: &mut Vec<u32>| r.iter_mut().for_each(|i| *i = new_id[*i as usize]);
+
+    // Edges, in the documented order.
+    let mut edge_of: HashMap<[u32; 2], u32> = HashMap::new();
+    let mut edges: Vec<Edge> = Vec::new();
+    let mut out_faces = Vec::with_capacity(faces.len());
+    let mut incidence = Vec::new();
+    for (fid, (mut rings, input_index, source)) in faces.into_iter().enumerate() {
+        rings.iter_mut().for_each(renum);
+        let mut fedges: Vec<u32> = Vec::new();
+        for ring in &rings {
+            for k in 0..ring.len() {
+                let (a, b) = (ring[k], ring[(k + 1) % ring.len()]);
+                let key = [a.min(b), a.max(b)];
+                let e = *edge_of.entry(key).or_insert_with(|| {
+                    edges.push(Edge { v: key, faces: Vec::new() });
+                    (edges.len() - 1) as u32
+                });
+                let fid = fid as u32;
+                if edges[e as usize].faces.last() != Some(&fid) {
+                    edges[e as usize].faces.push(fid);
+                    fedges.push(e);
+                    incidence.push([fid, e]);
+                }
+            }
+        }
+        out_faces.push(Face { rings, edges: fedges, input_index, source });
+    }
+    for mut w in wires {
+        renum(&mut w);
+        for pair in w.windows(2) {
+            let key = [pair[0].min(pair[1]), pair[0].max(pair[1])];
+            edge_of.entry(key).or_insert_with(|| {
+                edges.push(Edge { v: key, faces: Vec::new() });
+                (edges.len() - 1) as u32
+            });
+        }
+    }
+    let mut adjacency = Vec::new();
+    for e in &edges {
+        for (i, &a) in e.faces.iter().enumerate() {
+            for &b in &e.faces[i + 1..] {
+                adjacency.push([a.min(b), a.max(b)]);
+            }
+        }
+    }
+    adjacency.sort_unstable();
+    adjacency.dedup();
+
+    Ok(Shell {
+        object: raw.object,
+        origin,
+        vertices,
+        input_vertex,
+        faces: out_faces,
+        edges,
+        incidence,
+        adjacency,
+        dropped,
+        weld_tolerance: tol,
+        tjunction_splits: splits,
+    })
+}
+
+/// The building-local origin: the area-weighted centroid of the downward-facing faces (the
+/// footprint) in XY, else of the upward-facing ones, else the XY bounding-box centre; Z at the
+/// lowest vertex. Computed relative to a used vertex so georeferenced coordinates keep precision.
+fn local_origin(raw: &RawShell, used: &[bool]) -> DVec3 {
+    let Some(anchor) = raw.positions.iter().zip(used).find(|(_, u)| **u).map(|(p, _)| *p) else {
+        return DVec3::ZERO;
+    };
+    let (lo, hi) = super::bounds(raw.positions.iter().zip(used).filter(|(_, u)| **u).map(|(p, _)| *p - anchor));
+    let mut down = (0.0, DVec3::ZERO);
+    let mut up = (0.0, DVec3::ZERO);
+    for f in &raw.faces {
+        let rings: Vec<Vec<DVec3>> = f
+            .rings
+            .iter()
+            .map(|r| r.iter().filter_map(|&i| raw.positions.get(i as usize)).map(|p| *p - anchor).collect())
+            .collect();
+        if let Some((n, a, c)) = geom::polygon_props(&rings) {
+            let projected = a * n.z.abs();
+            if n.z < -0.5 {
+                down.0 += projected;
+                down.1 += projected * c;
+            } else if n.z > 0.5 {
+                up.0 += projected;
+                up.1 += projected * c;
+            }
+        }
+    }
+    let c = if down.0 > 0.0 {
+        down.1 / down.0
+    } else if up.0 > 0.0 {
+        up.1 / up.0
+    } else {
+        (lo + hi) * 0.5
+    };
+    anchor + DVec3::new(c.x, c.y, lo.z)
+}
+
+/// Map each used vertex to the first earlier used vertex within `tol` (grid hashing over the 27
+/// neighbouring cells), else to itself. Deterministic: representatives are visited in input order.
+pub(crate) fn weld(points: &[DVec3], used: &[bool], tol: f64) -> Vec<u32> {
+    let mut rep: Vec<u32> = (0..points.len() as u32).collect();
+    let cell = |p: DVec3| -> [i64; 3] {
+        let q = (p / tol).floor();
+        [q.x as i64, q.y as i64, q.z as i64]
+    };
+    let mut grid: HashMap<[i64; 3], Vec<u32>> = HashMap::new();
+    let tol2 = tol * tol;
+    for (i, p) in points.iter().enumerate() {
+        if !used[i] {
+            continue;
+        }
+        let c = cell(*p);
+        let mut found = None;
+        for dx in -1..=1 {
+            for dy in -1..=1 {
+                for dz in -1..=1 {
+                    if let Some(list) = grid.get(&[c[0] + dx, c[1] + dy, c[2] + dz]) {
+                        for &j in list {
+                            if points[j as usize].distance_squared(*p) <= tol2 && found.is_none_or(|f| j < f) {
+                                found = Some(j);
+                            }
+                        }
+                    }
+                }
+            }
+        }
+        match found {
+            Some(j) => rep[i] = j,
+            None => grid.entry(c).or_default().push(i as u32),
+        }
+    }
+    rep
+}
+
+/// Drop consecutive repeats (cyclically) from a ring.
+fn clean_ring(ring: impl Iterator<Item = u32>) -> Vec<u32> {
+    let mut out: Vec<u32> = Vec::new();
+    for i in ring {
+        if out.last() != Some(&i) {
+            out.push(i);
+        }
+    }
+    while out.len() > 1 && out.first() == out.last() {
+        out.pop();
+    }
+    out
+}
+
+/// Vertex ids sorted along each axis, for range queries along a segment's dominant axis.
+struct AxisIndex {
+    sorted: [Vec<(f64, u32)>; 3],
+}
+
+impl AxisIndex {
+    fn new(points: &[DVec3], in_use: &[bool]) -> Self {
+        let mut sorted: [Vec<(f64, u32)>; 3] = [Vec::new(), Vec::new(), Vec::new()];
+        for (k, s) in sorted.iter_mut().enumerate() {
+            *s = points.iter().enumerate().filter(|(i, _)| in_use[*i]).map(|(i, p)| (p[k], i as u32)).collect();
+            s.sort_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)));
+        }
+        AxisIndex { sorted }
+    }
+
+    /// Used vertices strictly inside segment a–b (farther than `tol` from both ends, within `tol`
+    /// of the line), sorted from a to b.
+    fn on_segment(&self, points: &[DVec3], a: u32, b: u32, tol: f64) -> Vec<u32> {
+        let (pa, pb) = (points[a as usize], points[b as usize]);
+        let d = pb - pa;
+        let len2 = d.length_squared();
+        if len2 <= 4.0 * tol * tol {
+            return Vec::new();
+        }
+        let len = len2.sqrt();
+        let abs = d.abs();
+        let k = if abs.x >= abs.y && abs.x >= abs.z { 0 } else if abs.y >= abs.z { 1 } else { 2 };
+        let (lo, hi) = (pa[k].min(pb[k]) - tol, pa[k].max(pb[k]) + tol);
+        let list = &self.sorted[k];
+        let start = list.partition_point(|(x, _)| *x < lo);
+        let mut hits: Vec<(f64, u32)> = Vec::new();
+        for &(x, c) in &list[start..] {
+            if x > hi {
+                break;
+            }
+            if c == a || c == b {
+                continue;
+            }
+            let pc = points[c as usize];
+            let t = (pc - pa).dot(d) / len2;
+            if t * len <= tol || (1.0 - t) * len <= tol {
+                continue;
+            }
+            if (pa + d * t).distance_squared(pc) <= tol * tol {
+                hits.push((t, c));
+            }
+        }
+        hits.sort_by(|x, y| x.0.total_cmp(&y.0).then(x.1.cmp(&y.1)));
+        hits.dedup_by_key(|h| h.1);
+        hits.into_iter().map(|h| h.1).collect()
+    }
+}
+
+/// Insert T-junction vertices into every segment of a ring (closed) or polyline (open).
+/// Returns the number of vertices inserted.
+fn split_ring(ring: &mut Vec<u32>, points: &[DVec3], index: &AxisIndex, tol: f64, closed: bool) -> usize {
+    let n = ring.len();
+    let segs = if closed { n } else { n.saturating_sub(1) };
+    let mut out = Vec::with_capacity(n);
+    let mut added = 0;
+    for k in 0..n {
+        out.push(ring[k]);
+        if k < segs {
+            let inner = index.on_segment(points, ring[k], ring[(k + 1) % n], tol);
+            added += inner.len();
+            out.extend(inner);
+        }
+    }
+    *ring = out;
+    added
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::shell::{FaceSource, RawFace};
+
+    fn raw(positions: Vec<[f64; 3]>, faces: Vec<Vec<u32>>) -> RawShell {
+        RawShell {
+            object: Some("t".into()),
+            positions: positions.into_iter().map(DVec3::from).collect(),
+            faces: faces.into_iter().map(|r| RawFace { rings: vec![r], source: FaceSource::default() }).collect(),
+            wires: vec![],
+        }
+    }
+
+    /// A unit cube as a polygon soup: 24 vertices, none shared; copy `k` of a corner is moved by
+    /// `k × jitter` along (1, −1, 1), so copies are at least `jitter·√3` apart.
+    fn cube_soup(jitter: f64) -> RawShell {
+        let quads = [
+            [[0, 0, 0], [0, 1, 0], [1, 1, 0], [1, 0, 0]],
+            [[0, 0, 1], [1, 0, 1], [1, 1, 1], [0, 1, 1]],
+            [[0, 0, 0], [1, 0, 0], [1, 0, 1], [0, 0, 1]],
+            [[1, 0, 0], [1, 1, 0], [1, 1, 1], [1, 0, 1]],
+            [[1, 1, 0], [0, 1, 0], [0, 1, 1], [1, 1, 1]],
+            [[0, 1, 0], [0, 0, 0], [0, 0, 1], [0, 1, 1]],
+        ];
+        let mut pos = Vec::new();
+        let mut faces = Vec::new();
+        for (qi, q) in quads.iter().enumerate() {
+            let mut ring = Vec::new();
+            for (vi, v) in q.iter().enumerate() {
+                let j = jitter * (qi * 4 + vi) as f64;
+                pos.push([v[0] as f64 + j, v[1] as f64 - j, v[2] as f64 + j]);
+                ring.push(pos.len() as u32 - 1);
+            }
+            faces.push(ring);
+        }
+        raw(pos, faces)
+    }
+
+    #[test]
+    fn welding_a_soup_gives_a_closed_cube() {
+        let s = build_shell(cube_soup(1e-7), 1e-4).unwrap();
+        assert_eq!(s.vertices.len(), 8);
+        assert_eq!(s.faces.len(), 6);
+        assert_eq!(s.edges.len(), 12);
+        assert_eq!(s.incidence.len(), 24);
+        assert_eq!(s.adjacency.len(), 12);
+        assert!(s.edges.iter().all(|e| e.faces.len() == 2));
+        // Euler characteristic of a sphere.
+        assert_eq!(s.vertices.len() as i64 - s.edges.len() as i64 + s.faces.len() as i64, 2);
+    }
+
+    #[test]
+    fn welding_respects_the_tolerance() {
+        // Jitter larger than the tolerance: nothing welds, every edge is a boundary edge.
+        let s = build_shell(cube_soup(1e-3), 1e-4).unwrap();
+        assert_eq!(s.vertices.len(), 24);
+        assert!(s.edges.iter().all(|e| e.is_boundary()));
+        // A looser tolerance (3% of the diagonal, > the 0.04 spread of the copies) welds it again.
+        let s = build_shell(cube_soup(1e-3), 3e-2).unwrap();
+        assert_eq!(s.vertices.len(), 8);
+    }
+
+    #[test]
+    fn local_frame_is_footprint_centroid_on_the_ground() {
+        let mut r = cube_soup(0.0);
+        for p in &mut r.positions {
+            *p += DVec3::new(100_000.0, 400_000.0, 5.0);
+        }
+        let s = build_shell(r, 1e-4).unwrap();
+        assert!((s.origin - DVec3::new(100_000.5, 400_000.5, 5.0)).length() < 1e-9, "{}", s.origin);
+        let (lo, hi) = s.bounds();
+        assert!((lo - DVec3::new(-0.5, -0.5, 0.0)).length() < 1e-9);
+        assert!((hi - DVec3::new(0.5, 0.5, 1.0)).length() < 1e-9);
+    }
+
+    #[test]
+    fn tjunctions_are_split_so_neighbours_share_edges() {
+        // A wall 0..2 whose top edge is one segment, with two roof-ish faces above meeting at x=1.
+        let pos = vec![
+            [0.0, 0.0, 0.0], [2.0, 0.0, 0.0], [2.0, 0.0, 1.0], [0.0, 0.0, 1.0], // wall 0-3
+            [1.0, 0.0, 1.0], [0.0, 0.0, 2.0], [1.0, 0.0, 2.0], [2.0, 0.0, 2.0], // 4 is on the wall's top edge
+        ];
+        let faces = vec![vec![0, 1, 2, 3], vec![3, 4, 6, 5], vec![4, 2, 7, 6]];
+        let s = build_shell(raw(pos, faces), 1e-4).unwrap();
+        assert_eq!(s.tjunction_splits, 1);
+        assert_eq!(s.faces[0].rings[0].len(), 5, "the wall ring gains the T vertex");
+        // Wall shares one edge with each upper face.
+        assert!(s.adjacency.contains(&[0, 1]) && s.adjacency.contains(&[0, 2]) && s.adjacency.contains(&[1, 2]));
+        let shared = s.edges.iter().filter(|e| e.faces.len() == 2).count();
+        assert_eq!(shared, 3);
+    }
+
+    #[test]
+    fn degenerate_faces_are_dropped_and_named() {
+        let pos = vec![[0.0, 0.0, 0.0], [1.0, 0.0, 0.0], [1.0, 1.0, 0.0], [2.0, 0.0, 0.0], [0.5, 0.0, 0.0]];
+        let faces = vec![vec![0, 1, 2], vec![0, 1, 1], vec![0, 4, 1, 3]];
+        let s = build_shell(raw(pos, faces), 1e-4).unwrap();
+        assert_eq!(s.faces.len(), 1);
+        assert_eq!(s.dropped.len(), 2);
+        assert_eq!(s.dropped[0].input_index, 1);
+        assert_eq!(s.dropped[0].reason, "fewer than 3 distinct vertices");
+        assert_eq!(s.dropped[1].input_index, 2);
+        assert_eq!(s.dropped[1].reason, "zero area");
+    }
+
+    #[test]
+    fn edge_ids_follow_face_order() {
+        let s = build_shell(cube_soup(0.0), 1e-4).unwrap();
+        // The first face's outer ring gives edges 0..4, in ring order.
+        assert_eq!(s.faces[0].edges, vec![0, 1, 2, 3]);
+        let r = &s.faces[0].rings[0];
+        for k in 0..4 {
+            let (a, b) = (r[k], r[(k + 1) % 4]);
+            assert_eq!(s.edges[k].v, [a.min(b), a.max(b)]);
+        }
+        // Building twice gives identical numbering.
+        let t = build_shell(cube_soup(0.0), 1e-4).unwrap();
+        assert_eq!(s.edges.iter().map(|e| e.v).collect::<Vec<_>>(), t.edges.iter().map(|e| e.v).collect::<Vec<_>>());
+    }
+
+    #[test]
+    fn wires_and_non_manifold_edges_are_flagged() {
+        // Three faces on one edge (0,1) plus a wire from 0 up.
+        let pos = vec![[0.0, 0.0, 0.0], [1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, -1.0, 0.0], [0.0, 0.0, 1.0], [0.0, 0.0, 3.0]];
+        let mut r = raw(pos, vec![vec![0, 1, 2], vec![1, 0, 3], vec![0, 1, 4]]);
+        r.wires.push(vec![4, 5]);
+        let s = build_shell(r, 1e-4).unwrap();
+        assert_eq!(s.edges.iter().filter(|e| e.is_non_manifold()).count(), 1);
+        assert_eq!(s.edges.iter().filter(|e| e.is_wire()).count(), 1);
+        assert!(s.edges.last().unwrap().is_wire(), "wires are numbered after face edges");
+    }
+
+    #[test]
+    fn an_out_of_range_index_is_an_error() {
+        let r = raw(vec![[0.0; 3], [1.0, 0.0, 0.0]], vec![vec![0, 1, 7]]);
+        assert!(matches!(build_shell(r, 1e-4), Err(LoadErrorKind::IndexOutOfRange { index: 7, .. })));
+    }
+}

@@ -1,0 +1,196 @@
+//! End-to-end: `proxybuild inspect` on the real shells in ../shared/data and on generated files.
+
+mod common;
+
+use common::*;
+use serde_json::Value;
+
+/// Surfaces of each CityObject at its highest 3D LoD (≥ 1), counted straight from the JSON.
+fn surfaces_per_object(doc: &Value, out: &mut Vec<(String, usize)>) {
+    fn count(b: &Value, depth: usize) -> usize {
+        if depth == 2 { 1 } else { b.as_array().map_or(0, |a| a.iter().map(|x| count(x, depth - 1)).sum()) }
+    }
+    for (id, o) in doc["CityObjects"].as_object().unwrap() {
+        let Some(geoms) = o["geometry"].as_array() else { continue };
+        let lod = |g: &Value| match &g["lod"] {
+            Value::String(s) => s.parse::<f64>().unwrap(),
+            v => v.as_f64().unwrap(),
+        };
+        let best = geoms.iter().filter(|g| lod(g) >= 1.0).max_by(|a, b| lod(a).total_cmp(&lod(b)));
+        let Some(g) = best else { continue };
+        let depth = match g["type"].as_str().unwrap() {
+            "MultiSurface" | "CompositeSurface" => 3,
+            "Solid" => 4,
+            _ => 5,
+        };
+        out.push((id.clone(), count(&g["boundaries"], depth)));
+    }
+}
+
+fn expected_surfaces(path: &std::path::Path) -> Vec<(String, usize)> {
+    let text = std::fs::read_to_string(path).unwrap();
+    let mut out = Vec::new();
+    if path.to_string_lossy().ends_with(".jsonl") {
+        for line in text.lines().skip(1).filter(|l| !l.trim().is_empty()) {
+            surfaces_per_object(&serde_json::from_str(line).unwrap(), &mut out);
+        }
+    } else {
+        surfaces_per_object(&serde_json::from_str(&text).unwrap(), &mut out);
+    }
+    out
+}
+
+#[test]
+fn every_cityjson_fixture_loads_with_all_its_surfaces() {
+    let dir = shared_data().join("cityjson");
+    let mut files: Vec<_> = std::fs::read_dir(&dir).unwrap().map(|e| e.unwrap().path()).collect();
+    files.sort();
+    assert!(files.len() >= 6);
+    for f in files {
+        let report = inspect_json(&f, &[]);
+        let expected = expected_surfaces(&f);
+        let shells = report["shells"].as_array().unwrap();
+        assert_eq!(shells.len(), expected.len(), "{}: one shell per object with 3D geometry", f.display());
+        for (sh, (id, n)) in shells.iter().zip(&expected) {
+            assert_eq!(sh["object"].as_str().unwrap(), id, "{}", f.display());
+            let faces = sh["counts"]["faces"].as_u64().unwrap() as usize;
+            let dropped = sh["counts"]["dropped_faces"].as_u64().unwrap() as usize;
+            assert_eq!(faces + dropped, *n, "{} object {id}: faces + dropped = surfaces", f.display());
+            assert_eq!(sh["dropped"].as_array().unwrap().len(), dropped);
+            // Every face remembers its object, its surface index and its semantic label.
+            for face in sh["faces"].as_array().unwrap() {
+                assert_eq!(face["source"]["object"].as_str(), Some(id.as_str()));
+                assert!(face["source"]["surface"].as_u64().unwrap() < *n as u64);
+            }
+        }
+    }
+}
+
+#[test]
+fn cityjson_labels_and_lod_selection() {
+    let f = shared_data().join("cityjson/3dbag_multi_lod_10buildings.city.json");
+    let r = inspect_json(&f, &[]);
+    let labels: std::collections::BTreeSet<String> = r["shells"][0]["faces"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .filter_map(|x| x["source"]["label"].as_str().map(str::to_string))
+        .collect();
+    assert_eq!(labels.into_iter().collect::<Vec<_>>(), vec!["GroundSurface", "RoofSurface", "WallSurface"]);
+    // LoD 1.2 is a block model: fewer faces than LoD 2.2, and no semantics in this file.
+    let r12 = inspect_json(&f, &["--lod", "1.2"]);
+    let n22: u64 = r["shells"].as_array().unwrap().iter().map(|s| s["counts"]["faces"].as_u64().unwrap()).sum();
+    let n12: u64 = r12["shells"].as_array().unwrap().iter().map(|s| s["counts"]["faces"].as_u64().unwrap()).sum();
+    assert!(n12 < n22, "{n12} < {n22}");
+    assert!(r12["shells"][0]["faces"][0]["source"]["label"].is_null());
+}
+
+#[test]
+fn cityjsonseq_equals_its_cityjson_twin() {
+    let a = inspect_json(&shared_data().join("cityjson/3dbag_b2.city.json"), &[]);
+    let b = inspect_json(&shared_data().join("cityjson/3dbag_b2.city.jsonl"), &[]);
+    let by_object = |r: &Value| {
+        let mut v: Vec<(String, Value)> =
+            r["shells"].as_array().unwrap().iter().map(|s| (s["object"].as_str().unwrap().to_string(), s["counts"].clone())).collect();
+        v.sort_by(|x, y| x.0.cmp(&y.0));
+        v
+    };
+    assert_eq!(by_object(&a), by_object(&b));
+}
+
+#[test]
+fn object_selection_and_coordinates() {
+    let f = shared_data().join("cityjson/3dbag_b2.city.json");
+    let r = inspect_json(&f, &["--object", "NL.IMBAG.Pand.0503100000031927-0"]);
+    let shells = r["shells"].as_array().unwrap();
+    assert_eq!(shells.len(), 1);
+    let sh = &shells[0];
+    // Local frame: ground at z = 0, origin inside the footprint; the world placement is kept.
+    assert_eq!(sh["bbox"][0][2].as_f64().unwrap(), 0.0);
+    assert!(sh["bbox"][0][0].as_f64().unwrap() < 0.0 && sh["bbox"][1][0].as_f64().unwrap() > 0.0);
+    let origin = sh["origin"].as_array().unwrap();
+    assert!(origin[0].as_f64().unwrap() > 84_990.0 && origin[1].as_f64().unwrap() > 446_500.0);
+    // A typo gets a suggestion and exit 2.
+    let o = run(&["inspect", f.to_str().unwrap(), "--object", "NL.IMBAG.Pand.0503100000031927-9"]);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(stderr(&o).contains("did you mean 'NL.IMBAG.Pand.0503100000031927-0'"), "{}", stderr(&o));
+}
+
+#[test]
+fn the_obj_soup_welds_into_one_connected_shell() {
+    let f = shared_data().join("obj/city3d_001_result.obj");
+    let r = inspect_json(&f, &[]);
+    let shells = r["shells"].as_array().unwrap();
+    assert_eq!(shells.len(), 1);
+    let c = &shells[0]["counts"];
+    assert_eq!(c["faces"].as_u64().unwrap() + c["dropped_faces"].as_u64().unwrap(), 608);
+    assert_eq!(c["components"].as_u64().unwrap(), 1);
+    // Welding turned a soup (no shared indices) into a mostly closed surface.
+    assert!(c["vertices"].as_u64().unwrap() < 1000);
+    assert!(c["boundary_edges"].as_u64().unwrap() < 10);
+    // Every dropped face is named with a reason.
+    for d in shells[0]["dropped"].as_array().unwrap() {
+        assert!(d["reason"].as_str().unwrap().len() > 3);
+        assert!(d["input_index"].as_u64().unwrap() < 608);
+    }
+    // Human output says the same.
+    let o = run(&["inspect", f.to_str().unwrap()]);
+    assert!(o.status.success());
+    assert!(stdout(&o).contains(&format!("faces {:>6}", c["faces"].as_u64().unwrap())), "{}", stdout(&o));
+}
+
+#[test]
+fn json_report_has_the_documented_shape() {
+    let f = shared_data().join("cityjson/denhaag_random_5.city.jsonl");
+    let r = inspect_json(&f, &[]);
+    let sh = &r["shells"][0];
+    for k in ["object", "origin", "bbox", "weld_tolerance", "counts", "dropped", "faces", "edges"] {
+        assert!(!sh[k].is_null() || k == "object", "missing {k}");
+    }
+    let face = &sh["faces"][0];
+    for k in ["id", "vertex_count", "holes", "area", "normal", "centre", "width_u", "height_v", "planarity", "edges", "source"] {
+        assert!(!face[k].is_null(), "face misses {k}");
+    }
+    let edge = &sh["edges"][0];
+    for k in ["id", "v", "length", "faces", "boundary", "non_manifold", "wire"] {
+        assert!(!edge[k].is_null(), "edge misses {k}");
+    }
+    // Ids are positions; edges' faces list each face that lists the edge.
+    let faces = sh["faces"].as_array().unwrap();
+    let edges = sh["edges"].as_array().unwrap();
+    for (i, f) in faces.iter().enumerate() {
+        assert_eq!(f["id"].as_u64().unwrap() as usize, i);
+        for e in f["edges"].as_array().unwrap() {
+            let e = &edges[e.as_u64().unwrap() as usize];
+            assert!(e["faces"].as_array().unwrap().iter().any(|x| x.as_u64().unwrap() as usize == i));
+        }
+    }
+    // Same input, same bytes.
+    let again = run(&["inspect", f.to_str().unwrap(), "--json"]);
+    let first = run(&["inspect", f.to_str().unwrap(), "--json"]);
+    assert_eq!(again.stdout, first.stdout);
+}
+
+#[test]
+fn glb_triangles_become_polygons_in_z_up() {
+    let dir = tempfile::tempdir().unwrap();
+    let f = dir.path().join("box.glb");
+    // A 4 (x) × 3 (y, up) × 2 (z) box, placed by its node 10 m along glTF's −Z.
+    write_glb(&f, &[("block", [0.0, 0.0, -10.0], box_triangles([4.0, 3.0, 2.0]))]);
+    let r = inspect_json(&f, &[]);
+    let sh = &r["shells"][0];
+    assert_eq!(sh["counts"]["faces"], 6);
+    assert_eq!(sh["counts"]["edges"], 12);
+    assert_eq!(sh["counts"]["boundary_edges"], 0);
+    // Z up: the glTF height (y = 3) is the local z extent; glTF −Z is world +Y.
+    assert_eq!(sh["bbox"][1][2].as_f64().unwrap(), 3.0);
+    let origin = sh["origin"].as_array().unwrap();
+    assert!((origin[1].as_f64().unwrap() - 9.0).abs() < 1e-6, "{origin:?}");
+    let areas: Vec<f64> = sh["faces"].as_array().unwrap().iter().map(|f| f["area"].as_f64().unwrap()).collect();
+    let total: f64 = areas.iter().sum();
+    assert!((total - 2.0 * (12.0 + 8.0 + 6.0)).abs() < 1e-4, "{areas:?}");
+    for face in sh["faces"].as_array().unwrap() {
+        assert_eq!(face["vertex_count"], 4);
+        assert_eq!(face["source"]["object"], "block");
+    }
+}
