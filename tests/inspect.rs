@@ -194,3 +194,51 @@ fn glb_triangles_become_polygons_in_z_up() {
         assert_eq!(face["source"]["object"], "block");
     }
 }
+
+#[test]
+fn gltf_with_an_external_buffer() {
+    let dir = tempfile::tempdir().unwrap();
+    let glb_path = dir.path().join("b.glb");
+    write_glb(&glb_path, &[("a", [0.0; 3], box_triangles([2.0, 2.0, 2.0])), ("b", [5.0, 0.0, 0.0], box_triangles([1.0, 1.0, 1.0]))]);
+    // Split the GLB into .gltf JSON + .bin, as exporters write it.
+    let bytes = std::fs::read(&glb_path).unwrap();
+    let glb = gltf::binary::Glb::from_slice(&bytes).unwrap();
+    let mut doc: Value = serde_json::from_slice(&glb.json).unwrap();
+    doc["buffers"][0]["uri"] = Value::from("b.bin");
+    std::fs::write(dir.path().join("b.bin"), glb.bin.unwrap()).unwrap();
+    let gltf_path = dir.path().join("b.gltf");
+    std::fs::write(&gltf_path, serde_json::to_vec(&doc).unwrap()).unwrap();
+    let r = inspect_json(&gltf_path, &[]);
+    assert_eq!(r["shells"][0]["counts"]["faces"], 12);
+    assert_eq!(r["shells"][0]["counts"]["components"], 2);
+    // --object keeps one node.
+    let r = inspect_json(&gltf_path, &["--object", "b"]);
+    assert_eq!(r["shells"][0]["counts"]["faces"], 6);
+    // A missing .bin is a clear error.
+    std::fs::remove_file(dir.path().join("b.bin")).unwrap();
+    let o = run(&["inspect", gltf_path.to_str().unwrap()]);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(stderr(&o).contains("b.gltf: malformed glTF: buffers"), "{}", stderr(&o));
+}
+
+#[test]
+fn real_tjunctions_are_split() {
+    // Zürich LoD2 parts are pre-partitioned: some walls meet neighbours in T-junctions.
+    let r = inspect_json(&shared_data().join("cityjson/zurich_subset_lod2.city.json"), &[]);
+    let shells = r["shells"].as_array().unwrap();
+    let splits: u64 = shells.iter().map(|s| s["counts"]["tjunction_splits"].as_u64().unwrap()).sum();
+    assert!(splits > 0);
+    // Incidence is consistent in a split shell: every face an edge lists lists the edge back.
+    let sh = shells.iter().find(|s| s["counts"]["tjunction_splits"].as_u64().unwrap() > 0).unwrap();
+    let obj = sh["object"].as_str().unwrap();
+    let one = inspect_json(&shared_data().join("cityjson/zurich_subset_lod2.city.json"), &["--object", obj]);
+    let edges = one["shells"][0]["edges"].as_array().unwrap();
+    let faces = one["shells"][0]["faces"].as_array().unwrap();
+    for (i, e) in edges.iter().enumerate() {
+        for f in e["faces"].as_array().unwrap() {
+            let fe = faces[f.as_u64().unwrap() as usize]["edges"].as_array().unwrap();
+            assert!(fe.iter().any(|x| x.as_u64().unwrap() as usize == i));
+        }
+    }
+    assert!(sh["counts"]["adjacencies"].as_u64().unwrap() > 0);
+}

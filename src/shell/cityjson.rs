@@ -250,3 +250,69 @@ fn collect_surfaces<'a>(b: &'a Value, sem: Option<&'a Value>, depth: usize, out:
     }
     Ok(())
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn read(doc: &str, opts: &LoadOptions) -> Result<Vec<RawShell>, LoadError> {
+        parse(Path::new("t.city.json"), doc.as_bytes(), opts)
+    }
+
+    /// A wall with a window hole, as MultiSurface at LoD 2 (CityJSON 1.0 writes LoD as a number),
+    /// and a LoD 1 block that must not be chosen by default.
+    const DOC: &str = r#"{"type":"CityJSON","version":"1.0",
+      "transform":{"scale":[0.01,0.01,0.01],"translate":[1000,2000,10]},
+      "vertices":[[0,0,0],[400,0,0],[400,0,300],[0,0,300],[100,0,100],[100,0,200],[200,0,200],[200,0,100],[0,100,0]],
+      "CityObjects":{
+        "w":{"type":"Building","geometry":[
+          {"type":"MultiSurface","lod":1,"boundaries":[[[0,1,8]]]},
+          {"type":"MultiSurface","lod":2,"boundaries":[[[0,1,2,3],[4,5,6,7]],[[0,8,1]]],
+           "semantics":{"surfaces":[{"type":"WallSurface"},{"type":"GroundSurface"}],"values":[0,null]}}]},
+        "empty":{"type":"Building"}
+      }}"#;
+
+    #[test]
+    fn holes_transform_semantics_and_lod() {
+        let shells = read(DOC, &LoadOptions::default()).unwrap();
+        assert_eq!(shells.len(), 1, "objects without 3D geometry give no shell");
+        let s = &shells[0];
+        assert_eq!(s.faces.len(), 2);
+        assert_eq!(s.faces[0].rings.len(), 2, "the window is a hole");
+        assert_eq!(s.faces[0].source.label.as_deref(), Some("WallSurface"));
+        assert_eq!(s.faces[1].source.label, None, "a null semantic value is no label");
+        assert_eq!(s.faces[1].source.surface, Some(1));
+        // transform applied: vertex 2 = (400, 0, 300) × 0.01 + (1000, 2000, 10).
+        let p = s.positions[s.faces[0].rings[0][2] as usize];
+        assert!((p - DVec3::new(1004.0, 2000.0, 13.0)).length() < 1e-9);
+        let lod1 = read(DOC, &LoadOptions { lod: Some("1".into()), ..Default::default() }).unwrap();
+        assert_eq!(lod1[0].faces.len(), 1);
+    }
+
+    #[test]
+    fn solids_and_multisolids_are_flattened_in_order() {
+        let doc = r#"{"type":"CityJSON","version":"2.0","vertices":[[0,0,0],[1,0,0],[0,1,0],[0,0,1]],
+          "CityObjects":{"s":{"type":"Building","geometry":[{"type":"MultiSolid","lod":"2.2",
+            "boundaries":[[[[[0,2,1]],[[0,1,3]]]],[[[[1,2,3]],[[2,0,3]]]]],
+            "semantics":{"surfaces":[{"type":"RoofSurface"}],"values":[[[null,0]],[[0,null]]]}}]}}}"#;
+        let s = &read(doc, &LoadOptions::default()).unwrap()[0];
+        assert_eq!(s.faces.len(), 4);
+        let labels: Vec<Option<&str>> = s.faces.iter().map(|f| f.source.label.as_deref()).collect();
+        assert_eq!(labels, vec![None, Some("RoofSurface"), Some("RoofSurface"), None]);
+        assert_eq!(s.faces.iter().map(|f| f.source.surface.unwrap()).collect::<Vec<_>>(), vec![0, 1, 2, 3]);
+    }
+
+    #[test]
+    fn seq_errors_name_the_line_and_object() {
+        let text = concat!(
+            r#"{"type":"CityJSON","version":"2.0","transform":{"scale":[1,1,1],"translate":[0,0,0]},"CityObjects":{},"vertices":[]}"#,
+            "\n",
+            r#"{"type":"CityJSONFeature","id":"a","CityObjects":{"a":{"type":"Building","geometry":[{"type":"MultiSurface","lod":"2","boundaries":[[[0,1,2]]]}]}},"vertices":[[0,0,0],[1,0,0],[0,1,0]]}"#,
+            "\n",
+            r#"{"type":"CityJSONFeature","id":"b","CityObjects":{"b":{"type":"Building","geometry":[{"type":"MultiSurface","lod":"2","boundaries":[[[0,1,5]]]}]}},"vertices":[[0,0,0],[1,0,0],[0,1,0]]}"#,
+            "\n"
+        );
+        let e = parse_seq(Path::new("t.jsonl"), text.as_bytes(), &LoadOptions::default()).unwrap_err();
+        assert_eq!(e.to_string(), "t.jsonl:3: object 'b': index 5 is out of range (3 vertices)");
+    }
+}
