@@ -8,6 +8,7 @@ pub mod error;
 pub mod geom;
 pub mod graph;
 pub mod inspect;
+pub mod roles;
 pub mod shell;
 
 pub use error::{LoadError, LoadErrorKind, Location};
