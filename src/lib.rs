@@ -8,6 +8,8 @@ pub mod error;
 pub mod geom;
 pub mod graph;
 pub mod inspect;
+pub mod io;
+pub mod dataset;
 pub mod roles;
 pub mod shell;
 

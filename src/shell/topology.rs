@@ -101,16 +101,8 @@ pub fn build_shell(raw: RawShell, weld_relative: f64) -> Result<Shell, LoadError
     for i in faces.iter().flat_map(|f| f.0.iter().flatten()).chain(wires.iter().flatten()) {
         in_use[*i as usize] = true;
     }
-    let index = AxisIndex::new(&local, &in_use);
-    let mut splits = 0;
-    for (rings, _, _) in faces.iter_mut() {
-        for ring in rings.iter_mut() {
-            splits += split_ring(ring, &local, &index, tol, true);
-        }
-    }
-    for w in wires.iter_mut() {
-        splits += split_ring(w, &local, &index, tol, false);
-    }
+    let mut rings: Vec<&mut Vec<u32>> = faces.iter_mut().flat_map(|f| f.0.iter_mut()).collect();
+    let splits = split_tjunctions(&local, &in_use, &mut rings, &mut wires, tol);
 
     // Compact vertex numbering in input order.
     let mut new_id = vec![u32::MAX; n_pos];
@@ -326,6 +318,21 @@ impl AxisIndex {
         hits.dedup_by_key(|h| h.1);
         hits.into_iter().map(|h| h.1).collect()
     }
+}
+
+/// Insert every vertex of `in_use` that lies on a segment of a closed ring or an open polyline
+/// (farther than `tol` from its ends, within `tol` of it) into that segment, in order along it.
+/// Returns the number of insertions.
+pub fn split_tjunctions(points: &[DVec3], in_use: &[bool], rings: &mut [&mut Vec<u32>], lines: &mut [Vec<u32>], tol: f64) -> usize {
+    let index = AxisIndex::new(points, in_use);
+    let mut splits = 0;
+    for ring in rings.iter_mut() {
+        splits += split_ring(ring, points, &index, tol, true);
+    }
+    for line in lines.iter_mut() {
+        splits += split_ring(line, points, &index, tol, false);
+    }
+    splits
 }
 
 /// Insert T-junction vertices into every segment of a ring (closed) or polyline (open).

@@ -1,0 +1,180 @@
+//! The facade partitioner: a planar polygon in its own 2D frame (u along the base, v up) is cut
+//! into storey bands and bays at an architectural scale, and inside full cells window or door
+//! rectangles are cut out, surrounded by strips of the fill role. Every piece is a polygon
+//! without holes; neighbours meet at shared vertices once the shell is assembled (the assembler
+//! splits T-junctions). Used by the generator for walls and roof slopes. Pure.
+
+use geo::{Area, BooleanOps, Coord, LineString, Polygon};
+use glam::DVec2;
+
+/// What to cut into a full cell.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Insert {
+    /// Nothing: the cell stays the fill role.
+    Blank,
+    /// A window: width as a fraction of the cell, sill and height in metres.
+    Window { width: f64, sill: f64, height: f64 },
+    /// A door-like opening from the cell's bottom: width in metres, height in metres.
+    Door { width: f64, height: f64 },
+    /// An opening leaving piers of `pier` metres at both sides, `height` from the bottom.
+    Arch { pier: f64, height: f64 },
+}
+
+/// A piece of the partition.
+#[derive(Debug, Clone)]
+pub struct Piece {
+    pub ring: Vec<DVec2>,
+    pub role: &'static str,
+    pub storey: usize,
+    pub bay: usize,
+}
+
+/// The partition of one polygon: its pieces and the grid it used.
+#[derive(Debug, Clone)]
+pub struct Partition {
+    pub pieces: Vec<Piece>,
+    /// Bay lines (u), first 0 and last the width.
+    pub us: Vec<f64>,
+    /// Storey lines (v), first the bottom and last the top.
+    pub vs: Vec<f64>,
+    /// Rectangles of the inserts: (storey, bay, u0, v0, u1, v1, role).
+    pub inserts: Vec<(usize, usize, [f64; 4], &'static str)>,
+}
+
+/// Grid levels strictly inside (lo, hi) at multiples of `step` from `origin`, dropping any within
+/// `keep_off` of the ends or of one of `avoid` (polygon corners), so no sliver bands appear.
+pub fn levels(lo: f64, hi: f64, origin: f64, step: f64, keep_off: f64, avoid: &[f64]) -> Vec<f64> {
+    let mut out = vec![lo];
+    if step > 0.0 {
+        let mut k = ((lo - origin) / step).floor() + 1.0;
+        loop {
+            let x = origin + k * step;
+            if x >= hi - keep_off {
+                break;
+            }
+            if x > lo + keep_off && avoid.iter().all(|a| (a - x).abs() > keep_off) {
+                out.push(x);
+            }
+            k += 1.0;
+        }
+    }
+    out.push(hi);
+    out
+}
+
+fn rect(u0: f64, v0: f64, u1: f64, v1: f64) -> Vec<DVec2> {
+    vec![DVec2::new(u0, v0), DVec2::new(u1, v0), DVec2::new(u1, v1), DVec2::new(u0, v1)]
+}
+
+fn to_geo(ring: &[DVec2]) -> Polygon<f64> {
+    Polygon::new(LineString::from(ring.iter().map(|p| Coord { x: p.x, y: p.y }).collect::<Vec<_>>()), vec![])
+}
+
+/// Cut `poly` (counter-clockwise, in u/v) by bay lines `us` and storey lines `vs`, filling each
+/// full cell by `insert(storey, bay, cell)`.
+pub fn partition(
+    poly: &[DVec2],
+    us: Vec<f64>,
+    vs: Vec<f64>,
+    fill: &'static str,
+    mut insert: impl FnMut(usize, usize, [f64; 4]) -> Insert,
+) -> Partition {
+    let g = to_geo(poly);
+    let total = g.unsigned_area();
+    let mut pieces = Vec::new();
+    let mut inserts = Vec::new();
+    for j in 0..vs.len() - 1 {
+        for i in 0..us.len() - 1 {
+            let (u0, u1, v0, v1) = (us[i], us[i + 1], vs[j], vs[j + 1]);
+            let cell = rect(u0, v0, u1, v1);
+            let area = (u1 - u0) * (v1 - v0);
+            let inter = g.intersection(&to_geo(&cell));
+            let got: f64 = inter.unsigned_area();
+            if got < 1e-9 * total.max(1.0) {
+                continue;
+            }
+            if (got - area).abs() > 1e-7 * area.max(1.0) {
+                // A clipped cell (gable top, sloped edge): its pieces stay the fill role.
+                for p in inter.0 {
+                    let mut ring: Vec<DVec2> = p.exterior().coords().map(|c| DVec2::new(c.x, c.y)).collect();
+                    ring.pop();
+                    if p.unsigned_area() > 1e-6 {
+                        pieces.push(Piece { ring, role: fill, storey: j, bay: i });
+                    }
+                }
+                continue;
+            }
+            let w = u1 - u0;
+            let (a, b, c, d, role) = match insert(j, i, [u0, v0, u1, v1]) {
+                Insert::Blank => {
+                    pieces.push(Piece { ring: cell, role: fill, storey: j, bay: i });
+                    continue;
+                }
+                Insert::Window { width, sill, height } => {
+                    let ww = (w * width).clamp(0.4, w - 0.5);
+                    let a = u0 + (w - ww) / 2.0;
+                    (a, a + ww, v0 + sill, (v0 + sill + height).min(v1 - 0.25), "window")
+                }
+                Insert::Door { width, height } => {
+                    let a = u0 + (w - width.min(w - 0.5)) / 2.0;
+                    (a, u1 - (a - u0), v0, (v0 + height).min(v1 - 0.25), "opening")
+                }
+                Insert::Arch { pier, height } => (u0 + pier, u1 - pier, v0, (v0 + height).min(v1 - 0.25), "opening"),
+            };
+            if b - a < 0.3 || d - c < 0.3 || a - u0 < 0.2 || u1 - b < 0.2 {
+                pieces.push(Piece { ring: cell, role: fill, storey: j, bay: i });
+                continue;
+            }
+            pieces.push(Piece { ring: rect(a, c, b, d), role, storey: j, bay: i });
+            pieces.push(Piece { ring: rect(u0, v0, a, v1), role: fill, storey: j, bay: i });
+            pieces.push(Piece { ring: rect(b, v0, u1, v1), role: fill, storey: j, bay: i });
+            if c > v0 + 1e-9 {
+                pieces.push(Piece { ring: rect(a, v0, b, c), role: fill, storey: j, bay: i });
+            }
+            if d < v1 - 1e-9 {
+                pieces.push(Piece { ring: rect(a, d, b, v1), role: fill, storey: j, bay: i });
+            }
+            inserts.push((j, i, [a, c, b, d], role));
+        }
+    }
+    Partition { pieces, us, vs, inserts }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn area(r: &[DVec2]) -> f64 {
+        let mut a = 0.0;
+        for k in 0..r.len() {
+            a += r[k].perp_dot(r[(k + 1) % r.len()]);
+        }
+        a / 2.0
+    }
+
+    #[test]
+    fn a_gable_wall_keeps_its_area_and_gets_windows() {
+        // 8 m wide, eaves at 6 m, apex at 9 m.
+        let poly = vec![DVec2::new(0.0, 0.0), DVec2::new(8.0, 0.0), DVec2::new(8.0, 6.0), DVec2::new(4.0, 9.0), DVec2::new(0.0, 6.0)];
+        let vs = levels(0.0, 9.0, 0.0, 3.0, 0.4, &[6.0, 9.0]);
+        assert_eq!(vs, vec![0.0, 3.0, 9.0], "the 6 m level sits on the eaves and is dropped");
+        let us = levels(0.0, 8.0, 0.0, 8.0 / 3.0, 0.4, &[4.0]);
+        let p = partition(&poly, us, vs, "empty_wall", |_, _, _| Insert::Window { width: 0.5, sill: 0.9, height: 1.4 });
+        let total: f64 = p.pieces.iter().map(|x| area(&x.ring)).sum();
+        assert!((total - (48.0 + 12.0)).abs() < 1e-6, "{total}");
+        assert!(p.pieces.iter().all(|x| area(&x.ring) > 0.0), "all counter-clockwise, none degenerate");
+        let windows = p.pieces.iter().filter(|x| x.role == "window").count();
+        assert_eq!(windows, 3, "one per bay of the ground storey; the upper band is clipped by the gable");
+    }
+
+    #[test]
+    fn doors_start_at_the_bottom_and_arches_leave_piers() {
+        let poly = rect(0.0, 0.0, 3.0, 3.0);
+        let p = partition(&poly, vec![0.0, 3.0], vec![0.0, 3.0], "empty_wall", |_, _, _| Insert::Door { width: 1.0, height: 2.2 });
+        let door = p.pieces.iter().find(|x| x.role == "opening").unwrap();
+        assert_eq!(door.ring[0], DVec2::new(1.0, 0.0));
+        assert_eq!(p.pieces.len(), 4, "door + left + right + top, no bottom strip");
+        let p = partition(&poly, vec![0.0, 3.0], vec![0.0, 3.0], "empty_wall", |_, _, _| Insert::Arch { pier: 0.3, height: 2.5 });
+        assert_eq!(p.inserts[0].2, [0.3, 0.0, 2.7, 2.5]);
+    }
+}

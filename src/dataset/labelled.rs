@@ -1,0 +1,248 @@
+//! Labelled shells: faces and edges with their true roles, assembled from polygons and labelled
+//! segments, made T-junction free with the loader's own splitting, and written as an OBJ shell
+//! plus `NAME.labels.json`. Pure except [`LabelledShell::write`].
+
+use std::collections::HashMap;
+use std::fmt::Write as _;
+use std::path::Path;
+
+use glam::DVec3;
+use serde::Serialize;
+
+use crate::shell::topology::split_tjunctions;
+
+/// Builds a labelled shell. Vertices closer than 1e-5 m are one.
+#[derive(Default)]
+pub struct Builder {
+    points: Vec<DVec3>,
+    grid: HashMap<[i64; 3], Vec<u32>>,
+    faces: Vec<(Vec<u32>, &'static str)>,
+    /// Segments whose edges take a role: (from, to, role).
+    segments: Vec<(DVec3, DVec3, &'static str)>,
+    wires: Vec<(Vec<u32>, &'static str)>,
+}
+
+const MERGE: f64 = 1e-5;
+
+#[derive(Debug, Clone, Serialize)]
+pub struct EdgeLabel {
+    pub v: [u32; 2],
+    pub role: &'static str,
+}
+
+/// The labels file: a role per face in file order; a role per edge by its vertex pair (0-based
+/// indices into the OBJ's `v` list, smaller first), in the loader's edge order.
+#[derive(Debug, Clone, Serialize)]
+pub struct Labels {
+    pub faces: Vec<&'static str>,
+    pub edges: Vec<EdgeLabel>,
+}
+
+/// A finished labelled shell.
+#[derive(Debug, Clone)]
+pub struct LabelledShell {
+    pub name: String,
+    pub points: Vec<DVec3>,
+    pub faces: Vec<Vec<u32>>,
+    /// Free-standing polylines (OBJ `l`), two vertices each.
+    pub wires: Vec<[u32; 2]>,
+    pub labels: Labels,
+}
+
+impl Builder {
+    pub fn vertex(&mut self, p: DVec3) -> u32 {
+        let key = |p: DVec3| {
+            let q = (p / MERGE).round();
+            [q.x as i64, q.y as i64, q.z as i64]
+        };
+        let k = key(p);
+        for dx in -1..=1 {
+            for dy in -1..=1 {
+                for dz in -1..=1 {
+                    if let Some(list) = self.grid.get(&[k[0] + dx, k[1] + dy, k[2] + dz]) {
+                        for &i in list {
+                            if self.points[i as usize].distance(p) <= MERGE {
+                                return i;
+                            }
+                        }
+                    }
+                }
+            }
+        }
+        let i = self.points.len() as u32;
+        self.points.push(p);
+        self.grid.entry(k).or_default().push(i);
+        i
+    }
+
+    /// A planar polygon (outer ring, no holes) with a face role. Consecutive repeats are dropped;
+    /// a ring of fewer than 3 vertices is ignored.
+    pub fn face(&mut self, ring: &[DVec3], role: &'static str) {
+        let mut r: Vec<u32> = Vec::with_capacity(ring.len());
+        for p in ring {
+            let v = self.vertex(*p);
+            if r.last() != Some(&v) {
+                r.push(v);
+            }
+        }
+        while r.len() > 1 && r.first() == r.last() {
+            r.pop();
+        }
+        if r.len() >= 3 {
+            self.faces.push((r, role));
+        }
+    }
+
+    /// Give every face edge lying along segment a–b this edge role.
+    pub fn label(&mut self, a: DVec3, b: DVec3, role: &'static str) {
+        self.segments.push((a, b, role));
+    }
+
+    /// A free-standing edge (porch post, …) with its role.
+    pub fn wire(&mut self, a: DVec3, b: DVec3, role: &'static str) {
+        let (i, j) = (self.vertex(a), self.vertex(b));
+        if i != j {
+            self.wires.push((vec![i, j], role));
+            self.segments.push((a, b, role));
+        }
+    }
+
+    pub fn face_count(&self) -> usize {
+        self.faces.len()
+    }
+
+    /// Split T-junctions (as the loader would), number edges as the loader does, label them.
+    pub fn finish(self, name: &str, tol: f64) -> LabelledShell {
+        let Builder { points, faces, segments, wires, .. } = self;
+        let in_use = vec![true; points.len()];
+        let mut rings: Vec<Vec<u32>> = faces.iter().map(|f| f.0.clone()).collect();
+        let mut lines: Vec<Vec<u32>> = wires.iter().map(|w| w.0.clone()).collect();
+        {
+            let mut refs: Vec<&mut Vec<u32>> = rings.iter_mut().collect();
+            split_tjunctions(&points, &in_use, &mut refs, &mut lines, tol);
+        }
+        let role_of = |a: u32, b: u32| -> &'static str {
+            let (pa, pb) = (points[a as usize], points[b as usize]);
+            for (s, t, role) in &segments {
+                if on_segment(pa, *s, *t, tol) && on_segment(pb, *s, *t, tol) {
+                    return role;
+                }
+            }
+            "null"
+        };
+        let mut seen: HashMap<[u32; 2], ()> = HashMap::new();
+        let mut edges = Vec::new();
+        let mut push = |a: u32, b: u32, edges: &mut Vec<EdgeLabel>| {
+            let v = [a.min(b), a.max(b)];
+            if seen.insert(v, ()).is_none() {
+                edges.push(EdgeLabel { v, role: role_of(a, b) });
+            }
+        };
+        for r in &rings {
+            for k in 0..r.len() {
+                push(r[k], r[(k + 1) % r.len()], &mut edges);
+            }
+        }
+        let mut wire_pairs = Vec::new();
+        for l in &lines {
+            for w in l.windows(2) {
+                push(w[0], w[1], &mut edges);
+                wire_pairs.push([w[0], w[1]]);
+            }
+        }
+        LabelledShell {
+            name: name.to_string(),
+            points,
+            wires: wire_pairs,
+            labels: Labels { faces: faces.iter().map(|f| f.1).collect(), edges },
+            faces: rings,
+        }
+    }
+}
+
+/// Whether p lies on segment s–t within `tol`.
+fn on_segment(p: DVec3, s: DVec3, t: DVec3, tol: f64) -> bool {
+    let d = t - s;
+    let l2 = d.length_squared();
+    if l2 == 0.0 {
+        return p.distance(s) <= tol;
+    }
+    let u = ((p - s).dot(d) / l2).clamp(0.0, 1.0);
+    (s + d * u).distance(p) <= tol && (p - s).dot(d) >= -tol * d.length() && (p - t).dot(d) <= tol * d.length()
+}
+
+/// A coordinate printed to 1e-6 m, without trailing zeros, so files are byte-stable.
+fn num(x: f64) -> String {
+    let r = (x * 1e6).round() / 1e6;
+    let r = if r == 0.0 { 0.0 } else { r };
+    let s = format!("{r:.6}");
+    let s = s.trim_end_matches('0').trim_end_matches('.');
+    s.to_string()
+}
+
+impl LabelledShell {
+    pub fn obj_text(&self) -> String {
+        let mut s = String::new();
+        let _ = writeln!(s, "# proxybuild generated shell {}: Z up, metres; labels in {}.labels.json", self.name, self.name);
+        let _ = writeln!(s, "o {}", self.name);
+        for p in &self.points {
+            let _ = writeln!(s, "v {} {} {}", num(p.x), num(p.y), num(p.z));
+        }
+        for f in &self.faces {
+            s.push('f');
+            for i in f {
+                let _ = write!(s, " {}", i + 1);
+            }
+            s.push('\n');
+        }
+        for w in &self.wires {
+            let _ = writeln!(s, "l {} {}", w[0] + 1, w[1] + 1);
+        }
+        s
+    }
+
+    /// Write `DIR/NAME.obj` and `DIR/NAME.labels.json`.
+    pub fn write(&self, dir: &Path) -> std::io::Result<()> {
+        crate::io::write_atomic(&dir.join(format!("{}.obj", self.name)), self.obj_text().as_bytes())?;
+        let json = serde_json::to_string(&self.labels).map_err(std::io::Error::other)?;
+        crate::io::write_atomic(&dir.join(format!("{}.labels.json", self.name)), format!("{json}\n").as_bytes())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn tjunctions_split_and_edges_labelled() {
+        let mut b = Builder::default();
+        let v = |x: f64, z: f64| DVec3::new(x, 0.0, z);
+        // A wall 0..2 × 0..1 and two windows above whose shared corner sits on its top edge.
+        b.face(&[v(0.0, 0.0), v(2.0, 0.0), v(2.0, 1.0), v(0.0, 1.0)], "empty_wall");
+        b.face(&[v(0.0, 1.0), v(1.0, 1.0), v(1.0, 2.0), v(0.0, 2.0)], "window");
+        b.face(&[v(1.0, 1.0), v(2.0, 1.0), v(2.0, 2.0), v(1.0, 2.0)], "window");
+        b.label(v(0.0, 1.0), v(2.0, 1.0), "beam");
+        b.wire(v(3.0, 0.0), v(3.0, 2.0), "pillar");
+        let s = b.finish("t", 1e-4);
+        assert_eq!(s.faces[0].len(), 5, "the wall's top edge is split");
+        let role = |a: [f64; 2], c: [f64; 2]| {
+            let ia = s.points.iter().position(|p| *p == v(a[0], a[1])).unwrap() as u32;
+            let ic = s.points.iter().position(|p| *p == v(c[0], c[1])).unwrap() as u32;
+            s.labels.edges.iter().find(|e| e.v == [ia.min(ic), ia.max(ic)]).unwrap().role
+        };
+        assert_eq!(role([0.0, 1.0], [1.0, 1.0]), "beam");
+        assert_eq!(role([1.0, 1.0], [2.0, 1.0]), "beam");
+        assert_eq!(role([0.0, 0.0], [2.0, 0.0]), "null");
+        assert_eq!(role([3.0, 0.0], [3.0, 2.0]), "pillar");
+        assert_eq!(s.wires.len(), 1);
+        assert!(s.obj_text().contains("\nl "));
+    }
+
+    #[test]
+    fn numbers_are_short_and_stable() {
+        assert_eq!(num(1.0), "1");
+        assert_eq!(num(-0.0000001), "0");
+        assert_eq!(num(2.5), "2.5");
+        assert_eq!(num(1.23456789), "1.234568");
+    }
+}
