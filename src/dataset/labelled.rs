@@ -107,8 +107,9 @@ impl Builder {
         }
     }
 
-    pub fn face_count(&self) -> usize {
-        self.faces.len()
+    /// Bounding box of the vertices so far.
+    pub fn bounds(&self) -> (DVec3, DVec3) {
+        crate::shell::bounds(self.points.iter().copied())
     }
 
     /// Split T-junctions (as the loader would), number edges as the loader does, label them.

@@ -186,7 +186,7 @@ impl Shell {
     }
 }
 
-pub(crate) fn bounds(points: impl Iterator<Item = DVec3>) -> (DVec3, DVec3) {
+pub fn bounds(points: impl Iterator<Item = DVec3>) -> (DVec3, DVec3) {
     let mut lo = DVec3::splat(f64::INFINITY);
     let mut hi = DVec3::splat(f64::NEG_INFINITY);
     for p in points {

@@ -1,0 +1,105 @@
+//! End-to-end: `proxybuild dataset` writes shells the loader reads back face for face and edge
+//! for edge, deterministically, with every role present.
+
+mod common;
+
+use std::collections::{BTreeMap, BTreeSet};
+use std::path::Path;
+
+use common::*;
+use proxybuild::shell::{self, LoadOptions};
+use serde_json::Value;
+
+fn generate(dir: &Path, count: usize, seed: u64) -> Value {
+    let o = run(&["dataset", "--count", &count.to_string(), "--seed", &seed.to_string(), "--out", dir.to_str().unwrap()]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    serde_json::from_slice(&std::fs::read(dir.join("card.json")).unwrap()).unwrap()
+}
+
+#[test]
+fn generated_shells_load_back_with_their_labels() {
+    let dir = tempfile::tempdir().unwrap();
+    let card = generate(dir.path(), 120, 11);
+    let mut checked = 0;
+    for split in ["train", "val", "test"] {
+        for entry in std::fs::read_dir(dir.path().join(split)).unwrap() {
+            let path = entry.unwrap().path();
+            if path.extension().and_then(|e| e.to_str()) != Some("obj") {
+                continue;
+            }
+            let labels: Value = serde_json::from_slice(&std::fs::read(path.with_extension("labels.json")).unwrap()).unwrap();
+            let shells = shell::load(&path, &LoadOptions::default()).unwrap_or_else(|e| panic!("{e}"));
+            assert_eq!(shells.len(), 1);
+            let s = &shells[0];
+            assert!(s.dropped.is_empty(), "{}: dropped {:?}", path.display(), s.dropped);
+            assert_eq!(s.faces.len(), labels["faces"].as_array().unwrap().len(), "{}", path.display());
+            assert_eq!(s.tjunction_splits, 0, "{}: the generator leaves no T-junction", path.display());
+            // Edge for edge: the loader's edges, as file vertex pairs, are exactly the labelled ones.
+            let loaded: BTreeSet<[u32; 2]> = s
+                .edges
+                .iter()
+                .map(|e| {
+                    let (a, b) = (s.input_vertex[e.v[0] as usize], s.input_vertex[e.v[1] as usize]);
+                    [a.min(b), a.max(b)]
+                })
+                .collect();
+            let labelled: BTreeSet<[u32; 2]> = labels["edges"]
+                .as_array()
+                .unwrap()
+                .iter()
+                .map(|e| [e["v"][0].as_u64().unwrap() as u32, e["v"][1].as_u64().unwrap() as u32])
+                .collect();
+            assert_eq!(loaded, labelled, "{}", path.display());
+            assert_eq!(s.edges.len(), labelled.len());
+            checked += 1;
+        }
+    }
+    assert_eq!(checked, 120);
+    assert_eq!(card["count"], 120);
+}
+
+#[test]
+fn every_role_in_every_split_and_every_kind_drawn() {
+    let dir = tempfile::tempdir().unwrap();
+    let card = generate(dir.path(), 400, 5);
+    let faces = ["empty_wall", "floor", "flat_roof", "sloped_roof", "opening", "window"];
+    let edges = ["pillar", "beam", "railing", "diagonal_brace", "pipe", "null"];
+    for split in ["train", "val", "test"] {
+        let s = &card["per_split"][split];
+        for r in faces {
+            assert!(s["face_roles"][r].as_u64().unwrap_or(0) > 0, "{split}: no {r} face");
+        }
+        for r in edges {
+            assert!(s["edge_roles"][r].as_u64().unwrap_or(0) > 0, "{split}: no {r} edge");
+        }
+    }
+    let kinds = |k: &str| -> BTreeMap<String, u64> {
+        card[k].as_object().unwrap().iter().map(|(a, b)| (a.clone(), b.as_u64().unwrap())).collect()
+    };
+    for f in proxybuild::dataset::generator::FOOTPRINTS {
+        assert!(kinds("footprints").contains_key(f), "footprint {f} never drawn");
+    }
+    for r in proxybuild::dataset::generator::ROOFS {
+        assert!(kinds("roofs").contains_key(r), "roof {r} never drawn");
+    }
+    for f in proxybuild::dataset::generator::FACADES {
+        assert!(kinds("facades").contains_key(f), "facade {f} never drawn");
+    }
+}
+
+#[test]
+fn same_seed_same_bytes() {
+    let (a, b, c) = (tempfile::tempdir().unwrap(), tempfile::tempdir().unwrap(), tempfile::tempdir().unwrap());
+    generate(a.path(), 30, 9);
+    generate(b.path(), 30, 9);
+    generate(c.path(), 30, 10);
+    let read = |d: &Path, f: &str| std::fs::read(d.join(f)).unwrap();
+    for f in ["card.json", "train/b00000.obj", "train/b00007.labels.json", "test/b00029.obj"] {
+        assert_eq!(read(a.path(), f), read(b.path(), f), "{f}");
+    }
+    assert_ne!(read(a.path(), "train/b00000.obj"), read(c.path(), "train/b00000.obj"));
+    // A building does not depend on how many are generated.
+    let d = tempfile::tempdir().unwrap();
+    generate(d.path(), 10, 9);
+    assert_eq!(read(a.path(), "train/b00003.obj"), read(d.path(), "train/b00003.obj"));
+}
