@@ -115,3 +115,41 @@ mod tests {
         assert!(polygon_props(&[line]).is_none());
     }
 }
+
+/// Triangles of a planar polygon with holes (earcut, through `geo`), as index triples into the
+/// rings' vertices concatenated (outer ring first, then the holes in order).
+pub fn triangulate(rings: &[Vec<DVec3>], normal: DVec3) -> Vec<[usize; 3]> {
+    use geo::TriangulateEarcut;
+    let Some(outer) = rings.first() else { return Vec::new() };
+    if outer.len() == 3 && rings.len() == 1 {
+        return vec![[0, 1, 2]];
+    }
+    let (u, v) = plane_frame(normal, None);
+    let origin = outer[0];
+    let ring2 = |r: &Vec<DVec3>| {
+        geo::LineString::from(r.iter().map(|p| {
+            let q = to_2d(*p, origin, u, v);
+            geo::Coord { x: q.x, y: q.y }
+        }).collect::<Vec<_>>())
+    };
+    let poly = geo::Polygon::new(ring2(outer), rings[1..].iter().map(ring2).collect());
+    let t = poly.earcut_triangulation();
+    t.triangle_indices.chunks_exact(3).map(|c| [c[0], c[1], c[2]]).collect()
+}
+
+#[cfg(test)]
+mod triangulate_tests {
+    use super::*;
+
+    #[test]
+    fn an_l_shape_with_a_hole_is_covered_exactly() {
+        let p = |x: f64, y: f64| DVec3::new(x, y, 2.0);
+        let outer = vec![p(0.0, 0.0), p(4.0, 0.0), p(4.0, 2.0), p(2.0, 2.0), p(2.0, 4.0), p(0.0, 4.0)];
+        let hole = vec![p(0.5, 0.5), p(0.5, 1.0), p(1.0, 1.0), p(1.0, 0.5)];
+        let rings = vec![outer, hole];
+        let all: Vec<DVec3> = rings.iter().flatten().copied().collect();
+        let tris = triangulate(&rings, DVec3::Z);
+        let area: f64 = tris.iter().map(|t| (all[t[1]] - all[t[0]]).cross(all[t[2]] - all[t[0]]).length() / 2.0).sum();
+        assert!((area - (12.0 - 0.25)).abs() < 1e-9, "{area}");
+    }
+}

@@ -21,8 +21,31 @@ struct Cli {
 enum Command {
     /// Read a shell file and report its face–edge graph: counts per shell, and with --json every face and edge.
     Inspect(InspectArgs),
+    /// Draw a shell to PNG from two views, faces and edges coloured by role (with --labels) or by orientation.
+    Render(RenderArgs),
     /// Generate labelled building shells (OBJ + NAME.labels.json per building) and card.json.
     Dataset(DatasetArgs),
+}
+
+#[derive(Args)]
+struct RenderArgs {
+    #[command(flatten)]
+    shell: ShellArgs,
+    /// Role labels (NAME.labels.json, as `dataset` writes them).
+    #[arg(long)]
+    labels: Option<PathBuf>,
+    /// Output PNG.
+    #[arg(short, long)]
+    out: PathBuf,
+    /// Size of each of the two views in pixels, WIDTHxHEIGHT.
+    #[arg(long, default_value = "640x480", value_parser = parse_size)]
+    size: (u32, u32),
+}
+
+fn parse_size(s: &str) -> Result<(u32, u32), String> {
+    let (w, h) = s.split_once('x').ok_or_else(|| format!("'{s}' is not WIDTHxHEIGHT"))?;
+    let (w, h): (u32, u32) = (w.parse().map_err(|_| "bad width")?, h.parse().map_err(|_| "bad height")?);
+    if (16..=8192).contains(&w) && (16..=8192).contains(&h) { Ok((w, h)) } else { Err("sizes must be 16..8192".into()) }
 }
 
 #[derive(Args)]
@@ -123,6 +146,7 @@ fn run(command: Command) -> Result<(), Failure> {
     match command {
         Command::Inspect(a) => inspect(a),
         Command::Dataset(a) => dataset(a),
+        Command::Render(a) => render(a),
     }
 }
 
@@ -138,6 +162,40 @@ fn inspect(a: InspectArgs) -> Result<(), Failure> {
         proxybuild::inspect::human(&report)
     };
     print_out(&text)
+}
+
+fn render(a: RenderArgs) -> Result<(), Failure> {
+    let shells = shell::load(&a.shell.shell, &a.shell.options())?;
+    let bad = |msg: String| Failure { code: 2, error: anyhow::anyhow!(msg) };
+    let labels = match &a.labels {
+        Some(p) => {
+            let text = std::fs::read_to_string(p).map_err(|e| bad(format!("{}: cannot read file: {e}", p.display())))?;
+            let l: proxybuild::dataset::labelled::LabelsIn =
+                serde_json::from_str(&text).map_err(|e| bad(format!("{}:{}: malformed labels: {e}", p.display(), e.line())))?;
+            Some((p, l))
+        }
+        None => None,
+    };
+    let mut scene = proxybuild::render::Scene::default();
+    for s in &shells {
+        let (faces, edges) = match &labels {
+            Some((p, l)) => {
+                let (f, e) = l.for_shell(s).map_err(|m| bad(format!("{}: {m}", p.display())))?;
+                (Some(f), Some(e))
+            }
+            None => (None, None),
+        };
+        let part = proxybuild::render::shell_scene(s, faces.as_deref(), edges.as_deref());
+        // Shells of one file are drawn where they stand relative to each other.
+        let shift = s.origin - shells[0].origin;
+        scene.triangles.extend(part.triangles.into_iter().map(|(t, c)| (t.map(|p| p + shift), c)));
+        scene.lines.extend(part.lines.into_iter().map(|(x, y, c, w)| (x + shift, y + shift, c, w)));
+    }
+    let img = proxybuild::render::render(&scene, a.size.0, a.size.1, &[(-60.0, 28.0), (120.0, 28.0)]);
+    let mut png = Vec::new();
+    img.write_to(&mut std::io::Cursor::new(&mut png), image::ImageFormat::Png).map_err(|e| Failure { code: 1, error: e.into() })?;
+    proxybuild::io::write_atomic(&a.out, &png).map_err(|e| Failure { code: 1, error: anyhow::anyhow!("{}: {e}", a.out.display()) })?;
+    print_out(&format!("{}\n", a.out.display()))
 }
 
 fn dataset(a: DatasetArgs) -> Result<(), Failure> {

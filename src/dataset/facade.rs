@@ -16,6 +16,8 @@ pub enum Insert {
     Window { width: f64, sill: f64, height: f64 },
     /// A door-like opening from the cell's bottom: width in metres, height in metres.
     Door { width: f64, height: f64 },
+    /// A hole (the caller closes it, e.g. with a dormer): placed like a window, no piece inside.
+    Hole { width: f64, sill: f64, height: f64 },
     /// An opening leaving piers of `pier` metres at both sides, `height` from the bottom.
     Arch { pier: f64, height: f64 },
 }
@@ -115,6 +117,11 @@ pub fn partition(
                     let a = u0 + (w - ww) / 2.0;
                     (a, a + ww, v0 + sill, (v0 + sill + height).min(v1 - 0.25), "window")
                 }
+                Insert::Hole { width, sill, height } => {
+                    let ww = (w * width).clamp(0.4, w - 0.5);
+                    let a = u0 + (w - ww) / 2.0;
+                    (a, a + ww, v0 + sill, (v0 + sill + height).min(v1 - 0.25), "hole")
+                }
                 Insert::Door { width, height } => {
                     let a = u0 + (w - width.min(w - 0.5)) / 2.0;
                     (a, u1 - (a - u0), v0, (v0 + height).min(v1 - 0.25), "opening")
@@ -125,7 +132,9 @@ pub fn partition(
                 pieces.push(Piece { ring: cell, role: fill, storey: j, bay: i });
                 continue;
             }
-            pieces.push(Piece { ring: rect(a, c, b, d), role, storey: j, bay: i });
+            if role != "hole" {
+                pieces.push(Piece { ring: rect(a, c, b, d), role, storey: j, bay: i });
+            }
             pieces.push(Piece { ring: rect(u0, v0, a, v1), role: fill, storey: j, bay: i });
             pieces.push(Piece { ring: rect(b, v0, u1, v1), role: fill, storey: j, bay: i });
             if c > v0 + 1e-9 {

@@ -22,7 +22,7 @@ pub struct Traits {
 }
 
 pub const FOOTPRINTS: [&str; 9] = ["rect", "L", "T", "U", "courtyard", "orthogonal", "polygon", "round", "curved"];
-pub const ROOFS: [&str; 6] = ["flat", "flat_parapet", "flat_terrace", "shed", "gable", "hip"];
+pub const ROOFS: [&str; 7] = ["flat", "flat_parapet", "flat_terrace", "shed", "gable", "hip", "mansard"];
 pub const FACADES: [&str; 6] = ["windows", "shop", "arcade", "half_timbered", "coarse", "strips"];
 
 /// Generate building `index` of the dataset with `seed`.
@@ -65,6 +65,10 @@ struct Gen {
     porch: bool,
     pipes: usize,
     roof_windows: bool,
+    /// A stacked upper volume: its plan scale and storeys (flat-roofed, star-shaped plans).
+    setback: Option<(f64, usize)>,
+    dormers: bool,
+    triangulated: bool,
 }
 
 fn rect(w: f64, d: f64) -> Vec<DVec2> {
@@ -152,7 +156,7 @@ impl Gen {
         };
         let pitched_ok = footprint == "rect";
         let roof = if pitched_ok && rng.random_bool(0.7) {
-            ["shed", "gable", "gable", "hip"][rng.random_range(0..4)]
+            ["shed", "gable", "gable", "hip", "mansard"][rng.random_range(0..5)]
         } else {
             ["flat", "flat", "flat_parapet", "flat_terrace"][rng.random_range(0..4)]
         };
@@ -184,17 +188,35 @@ impl Gen {
             porch: rng.random_bool(0.3),
             pipes: rng.random_range(0..3),
             roof_windows: rng.random_bool(0.35),
+            setback: (matches!(footprint, "rect" | "polygon" | "round" | "curved") && !matches!(roof, "shed" | "gable" | "hip" | "mansard") && storeys >= 2 && rng.random_bool(0.35))
+                .then(|| (rng.random_range(0.55..0.8), rng.random_range(1..5))),
+            dormers: rng.random_bool(0.4),
+            triangulated: rng.random_bool(0.08),
         }
     }
 
     fn traits(&self) -> Traits {
         let mut extras = Vec::new();
-        for (on, name) in [(self.balcony, "balconies"), (self.porch, "porch"), (self.pipes > 0, "pipes"), (self.roof_windows && matches!(self.roof, "shed" | "gable" | "hip"), "roof_windows")] {
+        let pitched = matches!(self.roof, "shed" | "gable" | "hip" | "mansard");
+        for (on, name) in [
+            (self.balcony, "balconies"),
+            (self.porch && self.facade != "arcade" && !matches!(self.facade, "coarse" | "strips"), "porch"),
+            (self.pipes > 0, "pipes"),
+            (self.roof_windows && pitched && !self.dormer_roof(), "roof_windows"),
+            (self.dormer_roof(), "dormers"),
+            (self.setback.is_some(), "setback"),
+            (self.triangulated, "triangulated"),
+        ] {
             if on {
                 extras.push(name);
             }
         }
         Traits { footprint: self.footprint, roof: self.roof, storeys: self.storeys, storey_height: self.storey_h, facade: self.facade, extras }
+    }
+
+    /// Box dormers replace roof windows on steep gable roofs.
+    fn dormer_roof(&self) -> bool {
+        self.roof == "gable" && self.dormers && self.roof_windows && self.pitch >= 30f64.to_radians()
     }
 
     fn eave(&self) -> f64 {
@@ -203,11 +225,15 @@ impl Gen {
 
     /// Height of the flat roof plane (with its drainage slope) above a plan point.
     fn flat_top(&self, p: DVec2) -> f64 {
+        if self.setback.is_some() {
+            return self.eave();
+        }
         let lowest = self.ring.iter().map(|q| q.dot(self.drain)).fold(f64::INFINITY, f64::min);
         self.eave() + p.dot(self.drain) - lowest
     }
 
     fn build(&self, b: &mut Builder, rng: &mut ChaCha8Rng) {
+        b.triangulate = self.triangulated;
         let h = self.eave();
         let mut rings = vec![self.ring.clone()];
         rings.extend(self.court.clone());
@@ -217,18 +243,35 @@ impl Gen {
             b.face(&ring, "floor");
         }
         match self.roof {
-            "shed" | "gable" | "hip" => self.pitched(b, rng),
+            "shed" | "gable" | "hip" | "mansard" => self.pitched(b, rng),
             _ => {
                 let top = |p: DVec2| self.flat_top(p);
-                for piece in plan_pieces(&self.ring, self.court.as_deref()) {
-                    let ring: Vec<DVec3> = piece.iter().map(|p| p.extend(top(*p))).collect();
-                    b.face(&ring, "flat_roof");
+                if let Some((scale, upper)) = self.setback {
+                    // The lower roof is a terrace ring around the upper volume, in trapezoids.
+                    let inner: Vec<DVec2> = self.ring.iter().map(|p| *p * scale).collect();
+                    let n = self.ring.len();
+                    for k in 0..n {
+                        let (a, c) = (self.ring[k], self.ring[(k + 1) % n]);
+                        b.face(&[a.extend(h), c.extend(h), inner[(k + 1) % n].extend(h), inner[k].extend(h)], "flat_roof");
+                    }
+                    let h2 = h + upper as f64 * self.storey_h;
+                    for k in 0..n {
+                        let (p, q) = (inner[k], inner[(k + 1) % n]);
+                        let len = (q - p).length();
+                        self.wall(b, rng, p, q, &[DVec2::new(len, h2), DVec2::new(0.0, h2)], false, h);
+                    }
+                    b.face(&inner.iter().map(|p| p.extend(h2)).collect::<Vec<_>>(), "flat_roof");
+                } else {
+                    for piece in plan_pieces(&self.ring, self.court.as_deref()) {
+                        let ring: Vec<DVec3> = piece.iter().map(|p| p.extend(top(*p))).collect();
+                        b.face(&ring, "flat_roof");
+                    }
                 }
                 for ring in &rings {
                     for k in 0..ring.len() {
                         let (p, q) = (ring[k], ring[(k + 1) % ring.len()]);
                         let profile = vec![DVec2::new((q - p).length(), top(q)), DVec2::new(0.0, top(p))];
-                        self.wall(b, rng, p, q, &profile, k == 0);
+                        self.wall(b, rng, p, q, &profile, k == 0, 0.0);
                         let (tp, tq) = (p.extend(top(p)), q.extend(top(q)));
                         match self.roof {
                             "flat_parapet" => {
@@ -246,10 +289,9 @@ impl Gen {
         // Downpipes at some corners of the outer ring.
         for k in 0..self.pipes.min(self.ring.len()) {
             let c = self.ring[(k * self.ring.len()) / self.pipes.max(1) % self.ring.len()];
-            let top = if matches!(self.roof, "shed" | "gable" | "hip") { h } else { self.flat_top(c) };
+            let top = if matches!(self.roof, "shed" | "gable" | "hip" | "mansard") { h } else { self.flat_top(c) };
             b.label(c.extend(0.0), c.extend(top), "pipe");
         }
-        let _ = h;
     }
 
     /// Pitched roofs on a rectangular footprint: walls with their top profiles, then the slopes.
@@ -263,20 +305,38 @@ impl Gen {
             "gable" => {
                 let apex = h + ly / 2.0 * t;
                 let (r0, r1) = ((c[3] + c[0]) / 2.0, (c[1] + c[2]) / 2.0);
-                self.wall(b, rng, c[0], c[1], &[DVec2::new(lx, h), DVec2::new(0.0, h)], true);
-                self.wall(b, rng, c[1], c[2], &[DVec2::new(ly, h), DVec2::new(ly / 2.0, apex), DVec2::new(0.0, h)], false);
-                self.wall(b, rng, c[2], c[3], &[DVec2::new(lx, h), DVec2::new(0.0, h)], false);
-                self.wall(b, rng, c[3], c[0], &[DVec2::new(ly, h), DVec2::new(ly / 2.0, apex), DVec2::new(0.0, h)], false);
+                self.wall(b, rng, c[0], c[1], &[DVec2::new(lx, h), DVec2::new(0.0, h)], true, 0.0);
+                self.wall(b, rng, c[1], c[2], &[DVec2::new(ly, h), DVec2::new(ly / 2.0, apex), DVec2::new(0.0, h)], false, 0.0);
+                self.wall(b, rng, c[2], c[3], &[DVec2::new(lx, h), DVec2::new(0.0, h)], false, 0.0);
+                self.wall(b, rng, c[3], c[0], &[DVec2::new(ly, h), DVec2::new(ly / 2.0, apex), DVec2::new(0.0, h)], false, 0.0);
                 self.slope(b, rng, [up(c[0], h), up(c[1], h), up(r1, apex), up(r0, apex)]);
                 self.slope(b, rng, [up(c[2], h), up(c[3], h), up(r0, apex), up(r1, apex)]);
             }
             "shed" => {
-                let high = h + ly * t.min(1.0);
-                self.wall(b, rng, c[0], c[1], &[DVec2::new(lx, h), DVec2::new(0.0, h)], true);
-                self.wall(b, rng, c[1], c[2], &[DVec2::new(ly, high), DVec2::new(0.0, h)], false);
-                self.wall(b, rng, c[2], c[3], &[DVec2::new(lx, high), DVec2::new(0.0, high)], false);
-                self.wall(b, rng, c[3], c[0], &[DVec2::new(ly, h), DVec2::new(0.0, high)], false);
+                // Sheds stay low: at most 30°.
+                let high = h + ly * t.min(30f64.to_radians().tan());
+                self.wall(b, rng, c[0], c[1], &[DVec2::new(lx, h), DVec2::new(0.0, h)], true, 0.0);
+                self.wall(b, rng, c[1], c[2], &[DVec2::new(ly, high), DVec2::new(0.0, h)], false, 0.0);
+                self.wall(b, rng, c[2], c[3], &[DVec2::new(lx, high), DVec2::new(0.0, high)], false, 0.0);
+                self.wall(b, rng, c[3], c[0], &[DVec2::new(ly, h), DVec2::new(0.0, high)], false, 0.0);
                 self.slope(b, rng, [up(c[0], h), up(c[1], h), up(c[2], high), up(c[3], high)]);
+            }
+            "mansard" => {
+                // Steep lower slopes (60–75°) up to a flat top.
+                let steep = self.pitch.max(60f64.to_radians()).min(75f64.to_radians());
+                let rise = (self.storey_h * 0.9).clamp(2.4, 3.4);
+                let inset = (rise / steep.tan()).min(lx.min(ly) / 2.0 - 1.0).max(0.3);
+                let centre = (c[0] + c[2]) / 2.0;
+                let inner: Vec<DVec2> = c.iter().map(|p| *p + (centre - *p).signum() * inset).collect();
+                let top = h + rise;
+                for k in 0..4 {
+                    let (p, q) = (c[k], c[(k + 1) % 4]);
+                    self.wall(b, rng, p, q, &[DVec2::new((q - p).length(), h), DVec2::new(0.0, h)], k == 0, 0.0);
+                }
+                for k in 0..4 {
+                    self.slope(b, rng, [up(c[k], h), up(c[(k + 1) % 4], h), up(inner[(k + 1) % 4], top), up(inner[k], top)]);
+                }
+                b.face(&inner.iter().map(|p| up(*p, top)).collect::<Vec<_>>(), "flat_roof");
             }
             _ => {
                 // Hip: the ridge runs along the longer side; triangles at the short ends.
@@ -287,7 +347,7 @@ impl Gen {
                 let (r0, r1) = ((c[3] + c[0]) / 2.0 + dir * inset, (c[1] + c[2]) / 2.0 - dir * inset);
                 for k in 0..4 {
                     let (p, q) = (c[k], c[(k + 1) % 4]);
-                    self.wall(b, rng, p, q, &[DVec2::new((q - p).length(), h), DVec2::new(0.0, h)], k == 0);
+                    self.wall(b, rng, p, q, &[DVec2::new((q - p).length(), h), DVec2::new(0.0, h)], k == 0, 0.0);
                 }
                 self.slope(b, rng, [up(c[0], h), up(c[1], h), up(r1, apex), up(r0, apex)]);
                 b.face(&[up(c[1], h), up(c[2], h), up(r1, apex)], "sloped_roof");
@@ -314,23 +374,53 @@ impl Gen {
         let avoid: Vec<f64> = poly.iter().map(|p| p.x).collect();
         let us = levels(0.0, len_u, 0.0, len_u / (len_u / 3.5).round().max(1.0), 0.4, &avoid);
         let every = rng.random_range(1..3);
+        let dormers = self.dormer_roof();
+        // A dormer's front must be ≥ 1.3 m tall: the hole climbs that height up the slope.
+        let rise = vdir.z.max(1e-3);
+        let hole_h = (1.6 / rise).min(len_v * 0.6);
         let part = partition(&poly, us, vec![0.0, len_v], "sloped_roof", |_, i, _| {
-            if i % every == 0 { Insert::Window { width: 0.4, sill: len_v * 0.3, height: (len_v * 0.35).min(1.4) } } else { Insert::Blank }
+            if i % every != 0 {
+                Insert::Blank
+            } else if dormers {
+                Insert::Hole { width: 0.5, sill: len_v * 0.15, height: hole_h }
+            } else {
+                Insert::Window { width: 0.4, sill: len_v * 0.3, height: (len_v * 0.35).min(1.4) }
+            }
         });
-        for p in part.pieces {
-            let ring: Vec<DVec3> = p.ring.iter().map(|c| q[0] + ud * c.x + vdir * c.y).collect();
-            b.face(&ring, p.role);
+        let at = |c: DVec2| q[0] + ud * c.x + vdir * c.y;
+        for p in &part.pieces {
+            b.face(&p.ring.iter().map(|c| at(*c)).collect::<Vec<_>>(), p.role);
+        }
+        // Box dormers: a vertical front with a window, two cheeks and a flat roof close each hole.
+        for (_, _, [a, c, bb, d], role) in &part.inserts {
+            if *role != "hole" {
+                continue;
+            }
+            let (l0, l1, u0, u1) = (at(DVec2::new(*a, *c)), at(DVec2::new(*bb, *c)), at(DVec2::new(*a, *d)), at(DVec2::new(*bb, *d)));
+            let lift = DVec3::Z * (u0.z - l0.z);
+            let (f0, f1) = (l0 + lift, l1 + lift);
+            let (fw, fh) = ((l1 - l0).length(), lift.z);
+            let front = [DVec2::ZERO, DVec2::new(fw, 0.0), DVec2::new(fw, fh), DVec2::new(0.0, fh)];
+            let part = partition(&front, vec![0.0, fw], vec![0.0, fh], "empty_wall", |_, _, _| Insert::Window { width: 0.6, sill: 0.25, height: fh - 0.55 });
+            for p in part.pieces {
+                b.face(&p.ring.iter().map(|c| l0 + ud * c.x + DVec3::Z * c.y).collect::<Vec<_>>(), p.role);
+            }
+            b.face(&[l0, f0, u0], "empty_wall");
+            b.face(&[l1, u1, f1], "empty_wall");
+            b.face(&[f0, f1, u1, u0], "flat_roof");
         }
     }
 
     /// One wall from plan point `p` to `q` (outside on the right), its top given as a profile of
     /// (u, z) points from the far end back to the near end.
-    fn wall(&self, b: &mut Builder, rng: &mut ChaCha8Rng, p: DVec2, q: DVec2, top: &[DVec2], front: bool) {
+    #[allow(clippy::too_many_arguments)]
+    fn wall(&self, b: &mut Builder, rng: &mut ChaCha8Rng, p: DVec2, q: DVec2, top: &[DVec2], front: bool, z0: f64) {
         let len = (q - p).length();
+        let front = front && z0 == 0.0;
         let dir = ((q - p) / len).extend(0.0);
         let normal = DVec3::new(dir.y, -dir.x, 0.0);
         let at = |c: DVec2| p.extend(0.0) + dir * c.x + DVec3::Z * c.y;
-        let mut poly = vec![DVec2::new(0.0, 0.0), DVec2::new(len, 0.0)];
+        let mut poly = vec![DVec2::new(0.0, z0), DVec2::new(len, z0)];
         poly.extend_from_slice(top);
         let zmax = poly.iter().map(|c| c.y).fold(0.0, f64::max);
         let coarse = matches!(self.facade, "coarse" | "strips");
@@ -344,7 +434,7 @@ impl Gen {
             } else {
                 vec![0.0, len]
             };
-            let part = partition(&poly, us, vec![0.0, zmax], "empty_wall", |_, _, _| Insert::Blank);
+            let part = partition(&poly, us, vec![z0, zmax], "empty_wall", |_, _, _| Insert::Blank);
             for piece in part.pieces {
                 b.face(&piece.ring.iter().map(|c| at(*c)).collect::<Vec<_>>(), piece.role);
             }
@@ -354,7 +444,7 @@ impl Gen {
         let avoid_v: Vec<f64> = poly.iter().map(|c| c.y).collect();
         let n_bays = (len / self.bay_w).round().max(1.0);
         let us = levels(0.0, len, 0.0, len / n_bays, 0.4, &avoid_u);
-        let vs = levels(0.0, zmax, 0.0, self.storey_h, 0.4, &avoid_v);
+        let vs = levels(z0, zmax, 0.0, self.storey_h, 0.4, &avoid_v);
         let blank = rng.random_bool(0.12) && !front;
         let door_bay = (us.len() - 1) / 2;
         let (wf, sill, wh) = self.win;
@@ -366,7 +456,7 @@ impl Gen {
             if blank {
                 return Insert::Blank;
             }
-            if j == 0 {
+            if j == 0 && z0 == 0.0 {
                 if front && facade == "arcade" {
                     return Insert::Arch { pier: 0.3, height: 0.8 * h };
                 }
@@ -376,7 +466,7 @@ impl Gen {
                 if front && i == door_bay {
                     return Insert::Door { width: 1.1, height: 2.2 };
                 }
-            } else if balcony_wall && i % 2 == 1 {
+            } else if j > 0 && balcony_wall && i % 2 == 1 {
                 return Insert::Door { width: 0.9, height: 2.2 };
             }
             Insert::Window { width: wf, sill, height: wh }

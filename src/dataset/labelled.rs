@@ -20,6 +20,8 @@ pub struct Builder {
     /// Segments whose edges take a role: (from, to, role).
     segments: Vec<(DVec3, DVec3, &'static str)>,
     wires: Vec<(Vec<u32>, &'static str)>,
+    /// Write every face as triangles (earcut), as triangulated real data comes.
+    pub triangulate: bool,
 }
 
 const MERGE: f64 = 1e-5;
@@ -36,6 +38,43 @@ pub struct EdgeLabel {
 pub struct Labels {
     pub faces: Vec<&'static str>,
     pub edges: Vec<EdgeLabel>,
+}
+
+/// A labels file as read back (owned strings).
+#[derive(Debug, Clone, serde::Deserialize)]
+pub struct LabelsIn {
+    pub faces: Vec<String>,
+    pub edges: Vec<EdgeLabelIn>,
+}
+
+#[derive(Debug, Clone, serde::Deserialize)]
+pub struct EdgeLabelIn {
+    pub v: [u32; 2],
+    pub role: String,
+}
+
+impl LabelsIn {
+    /// The roles of a loaded shell's faces and edges, by its ids: faces through their input
+    /// index, edges through their file vertex pair (`null` where the file has none).
+    pub fn for_shell(&self, shell: &crate::shell::Shell) -> Result<(Vec<String>, Vec<String>), String> {
+        let mut faces = Vec::with_capacity(shell.faces.len());
+        for f in &shell.faces {
+            let role = self.faces.get(f.input_index).ok_or_else(|| {
+                format!("has {} face labels but the shell has a face {} (labels are for another shell?)", self.faces.len(), f.input_index)
+            })?;
+            faces.push(role.clone());
+        }
+        let by_pair: HashMap<[u32; 2], &str> = self.edges.iter().map(|e| ([e.v[0].min(e.v[1]), e.v[0].max(e.v[1])], e.role.as_str())).collect();
+        let edges = shell
+            .edges
+            .iter()
+            .map(|e| {
+                let (a, b) = (shell.input_vertex[e.v[0] as usize], shell.input_vertex[e.v[1] as usize]);
+                by_pair.get(&[a.min(b), a.max(b)]).copied().unwrap_or("null").to_string()
+            })
+            .collect();
+        Ok((faces, edges))
+    }
 }
 
 /// A finished labelled shell.
@@ -114,13 +153,39 @@ impl Builder {
 
     /// Split T-junctions (as the loader would), number edges as the loader does, label them.
     pub fn finish(self, name: &str, tol: f64) -> LabelledShell {
-        let Builder { points, faces, segments, wires, .. } = self;
+        let Builder { points, faces, segments, wires, triangulate, .. } = self;
         let in_use = vec![true; points.len()];
         let mut rings: Vec<Vec<u32>> = faces.iter().map(|f| f.0.clone()).collect();
+        let mut face_roles: Vec<&'static str> = faces.iter().map(|f| f.1).collect();
         let mut lines: Vec<Vec<u32>> = wires.iter().map(|w| w.0.clone()).collect();
         {
             let mut refs: Vec<&mut Vec<u32>> = rings.iter_mut().collect();
             split_tjunctions(&points, &in_use, &mut refs, &mut lines, tol);
+        }
+        if triangulate {
+            let mut tri_rings = Vec::new();
+            let mut tri_roles = Vec::new();
+            for (ring, role) in rings.iter().zip(&face_roles) {
+                let pts: Vec<DVec3> = ring.iter().map(|&i| points[i as usize]).collect();
+                let n = crate::geom::ring_area_vector2(&pts).normalize_or_zero();
+                for t in crate::geom::triangulate(&[pts.clone()], n) {
+                    let tn = (pts[t[1]] - pts[t[0]]).cross(pts[t[2]] - pts[t[0]]);
+                    // Slivers (a corner within 2·tol of the opposite side) would become zero-area
+                    // slits once T-junctions are split: leave them out.
+                    let longest = (0..3).map(|k| pts[t[k]].distance(pts[t[(k + 1) % 3]])).fold(0.0, f64::max);
+                    if tn.length() / longest.max(1e-12) > 2.0 * tol {
+                        // Keep the face's orientation (outward normals).
+                        let t = if tn.dot(n) < 0.0 { [t[0], t[2], t[1]] } else { t };
+                        tri_rings.push(vec![ring[t[0]], ring[t[1]], ring[t[2]]]);
+                        tri_roles.push(*role);
+                    }
+                }
+            }
+            rings = tri_rings;
+            face_roles = tri_roles;
+            // Dropped slivers leave their long edge with a vertex on it: split again.
+            let mut refs: Vec<&mut Vec<u32>> = rings.iter_mut().collect();
+            split_tjunctions(&points, &in_use, &mut refs, &mut [], tol);
         }
         let role_of = |a: u32, b: u32| -> &'static str {
             let (pa, pb) = (points[a as usize], points[b as usize]);
@@ -155,7 +220,7 @@ impl Builder {
             name: name.to_string(),
             points,
             wires: wire_pairs,
-            labels: Labels { faces: faces.iter().map(|f| f.1).collect(), edges },
+            labels: Labels { faces: face_roles, edges },
             faces: rings,
         }
     }

@@ -87,7 +87,8 @@ pub struct Card {
     pub paper: BTreeMap<&'static str, usize>,
 }
 
-/// Generate `count` buildings into `dir/{train,val,test}/` and write `dir/card.json`.
+/// Generate `count` buildings into `dir/{train,val,test}/` and write `dir/card.json` and
+/// `dir/buildings.jsonl` (one line per building: name, split, slot counts, what was drawn).
 /// `progress` is called after each building.
 pub fn write_dataset(dir: &Path, count: usize, seed: u64, splits: Splits, mut progress: impl FnMut(usize)) -> std::io::Result<Card> {
     let mut card = Card {
@@ -106,10 +107,14 @@ pub fn write_dataset(dir: &Path, count: usize, seed: u64, splits: Splits, mut pr
         std::fs::create_dir_all(dir.join(s))?;
         card.per_split.insert(s, SplitCard::default());
     }
+    let mut index = String::new();
     for i in 0..count {
         let (shell, traits) = generator::generate(seed, i);
         let split = splits.of(i, count);
         shell.write(&dir.join(split))?;
+        let line = serde_json::json!({"name": shell.name, "split": split, "faces": shell.labels.faces.len(), "edges": shell.labels.edges.len(), "traits": &traits});
+        index.push_str(&line.to_string());
+        index.push('\n');
         let sc = card.per_split.entry(split).or_default();
         sc.buildings += 1;
         sc.face_slots += shell.labels.faces.len();
@@ -128,6 +133,7 @@ pub fn write_dataset(dir: &Path, count: usize, seed: u64, splits: Splits, mut pr
         }
         progress(i + 1);
     }
+    crate::io::write_atomic(&dir.join("buildings.jsonl"), index.as_bytes())?;
     let json = serde_json::to_string_pretty(&card).map_err(std::io::Error::other)?;
     crate::io::write_atomic(&dir.join("card.json"), format!("{json}\n").as_bytes())?;
     Ok(card)

@@ -1,0 +1,172 @@
+//! A small CPU rasteriser for looking at shells without a 3D viewer: faces coloured by role (or by
+//! orientation without labels), Lambert-shaded, z-buffered, with role edges drawn as lines; two
+//! views side by side. Pure: returns an RGB image; the binary writes the PNG.
+
+use glam::{DVec3, DVec4};
+use image::{Rgb, RgbImage};
+
+/// A triangle with its colour, and a line with its colour and width in pixels.
+#[derive(Default)]
+pub struct Scene {
+    pub triangles: Vec<([DVec3; 3], [u8; 3])>,
+    pub lines: Vec<(DVec3, DVec3, [u8; 3], u32)>,
+}
+
+pub fn face_colour(role: &str) -> [u8; 3] {
+    match role {
+        "empty_wall" => [214, 206, 190],
+        "floor" => [150, 112, 78],
+        "flat_roof" => [110, 112, 122],
+        "sloped_roof" => [178, 74, 52],
+        "opening" => [238, 156, 40],
+        "window" => [96, 160, 232],
+        _ => [200, 200, 200],
+    }
+}
+
+pub fn edge_colour(role: &str) -> Option<([u8; 3], u32)> {
+    match role {
+        "pillar" => Some(([220, 30, 30], 3)),
+        "beam" => Some(([95, 55, 25], 2)),
+        "railing" => Some(([30, 160, 60], 2)),
+        "diagonal_brace" => Some(([140, 50, 170], 2)),
+        "pipe" => Some(([20, 190, 200], 3)),
+        _ => None,
+    }
+}
+
+impl Scene {
+    fn bounds(&self) -> (DVec3, DVec3) {
+        crate::shell::bounds(self.triangles.iter().flat_map(|t| t.0).chain(self.lines.iter().flat_map(|l| [l.0, l.1])))
+    }
+}
+
+/// Render the scene from `views` (azimuth, elevation in degrees), each `w × h`, side by side.
+pub fn render(scene: &Scene, w: u32, h: u32, views: &[(f64, f64)]) -> RgbImage {
+    let mut img = RgbImage::from_pixel(w * views.len() as u32, h, Rgb([250, 250, 252]));
+    let (lo, hi) = scene.bounds();
+    let centre = (lo + hi) * 0.5;
+    let radius = ((hi - lo).length() * 0.5).max(1e-6);
+    for (k, (az, el)) in views.iter().enumerate() {
+        let (az, el) = (az.to_radians(), el.to_radians());
+        let dir = DVec3::new(el.cos() * az.cos(), el.cos() * az.sin(), el.sin());
+        let fov = 35f64.to_radians();
+        let dist = radius / (fov / 2.0).sin() * 1.05;
+        let eye = centre + dir * dist;
+        let view = glam::dcamera::rh::view::look_at_mat4(eye, centre, DVec3::Z);
+        let proj = glam::dcamera::rh::proj::directx::perspective(fov, w as f64 / h as f64, dist * 0.05, dist * 3.0);
+        let m = proj * view;
+        let to_screen = |p: DVec3| -> DVec3 {
+            let c: DVec4 = m * p.extend(1.0);
+            let n = c.truncate() / c.w;
+            DVec3::new((n.x + 1.0) * 0.5 * w as f64, (1.0 - n.y) * 0.5 * h as f64, n.z)
+        };
+        let light = (dir + DVec3::new(0.3, -0.2, 0.6)).normalize();
+        let mut zbuf = vec![f64::INFINITY; (w * h) as usize];
+        let x0 = k as u32 * w;
+        for (tri, colour) in &scene.triangles {
+            let n = (tri[1] - tri[0]).cross(tri[2] - tri[0]);
+            if n.length() == 0.0 {
+                continue;
+            }
+            let shade = 0.45 + 0.55 * n.normalize().dot(light).abs();
+            let c = colour.map(|x| (x as f64 * shade).min(255.0) as u8);
+            let s = tri.map(to_screen);
+            let (minx, maxx) = (s.iter().map(|p| p.x).fold(f64::INFINITY, f64::min), s.iter().map(|p| p.x).fold(f64::NEG_INFINITY, f64::max));
+            let (miny, maxy) = (s.iter().map(|p| p.y).fold(f64::INFINITY, f64::min), s.iter().map(|p| p.y).fold(f64::NEG_INFINITY, f64::max));
+            let area = (s[1].x - s[0].x) * (s[2].y - s[0].y) - (s[2].x - s[0].x) * (s[1].y - s[0].y);
+            if area.abs() < 1e-12 {
+                continue;
+            }
+            for y in (miny.floor().max(0.0) as u32)..=(maxy.ceil().min(h as f64 - 1.0).max(0.0) as u32) {
+                for x in (minx.floor().max(0.0) as u32)..=(maxx.ceil().min(w as f64 - 1.0).max(0.0) as u32) {
+                    let (px, py) = (x as f64 + 0.5, y as f64 + 0.5);
+                    let w0 = ((s[1].x - px) * (s[2].y - py) - (s[2].x - px) * (s[1].y - py)) / area;
+                    let w1 = ((s[2].x - px) * (s[0].y - py) - (s[0].x - px) * (s[2].y - py)) / area;
+                    let w2 = 1.0 - w0 - w1;
+                    if w0 < 0.0 || w1 < 0.0 || w2 < 0.0 {
+                        continue;
+                    }
+                    let z = w0 * s[0].z + w1 * s[1].z + w2 * s[2].z;
+                    let i = (y * w + x) as usize;
+                    if z < zbuf[i] {
+                        zbuf[i] = z;
+                        img.put_pixel(x0 + x, y, Rgb(c));
+                    }
+                }
+            }
+        }
+        for (a, b, colour, width) in &scene.lines {
+            let (sa, sb) = (to_screen(*a), to_screen(*b));
+            let steps = ((sb.x - sa.x).abs().max((sb.y - sa.y).abs()).ceil() as usize).clamp(1, 8 * w as usize);
+            for t in 0..=steps {
+                let f = t as f64 / steps as f64;
+                let p = sa + (sb - sa) * f;
+                let r = *width as i64 / 2;
+                for dy in -r..=r {
+                    for dx in -r..=r {
+                        let (x, y) = (p.x as i64 + dx, p.y as i64 + dy);
+                        if x < 0 || y < 0 || x >= w as i64 || y >= h as i64 {
+                            continue;
+                        }
+                        let i = (y as u32 * w + x as u32) as usize;
+                        // Lines win over the faces they lie on (a small depth bias).
+                        if p.z <= zbuf[i] + 3e-4 {
+                            img.put_pixel(x0 + x as u32, y as u32, Rgb(*colour));
+                        }
+                    }
+                }
+            }
+        }
+    }
+    img
+}
+
+/// A scene of a loaded shell, coloured by the given face and edge roles (by loader ids) or, with
+/// none, by orientation.
+pub fn shell_scene(shell: &crate::shell::Shell, face_roles: Option<&[String]>, edge_roles: Option<&[String]>) -> Scene {
+    let g = crate::graph::build(shell);
+    let mut scene = Scene::default();
+    for (i, f) in shell.faces.iter().enumerate() {
+        let rings: Vec<Vec<DVec3>> = f.rings.iter().map(|r| r.iter().map(|&v| shell.vertices[v as usize]).collect()).collect();
+        let all: Vec<DVec3> = rings.iter().flatten().copied().collect();
+        let n = g.faces[i].normal;
+        let colour = match face_roles.and_then(|r| r.get(i)) {
+            Some(role) => face_colour(role),
+            None if n.z.abs() > 0.9 => [120, 120, 130],
+            None if n.z.abs() > 0.17 => [178, 74, 52],
+            None => [214, 206, 190],
+        };
+        for t in crate::geom::triangulate(&rings, n) {
+            scene.triangles.push(([all[t[0]], all[t[1]], all[t[2]]], colour));
+        }
+    }
+    for (i, e) in shell.edges.iter().enumerate() {
+        let (a, b) = (shell.vertices[e.v[0] as usize], shell.vertices[e.v[1] as usize]);
+        let style = match edge_roles.and_then(|r| r.get(i)) {
+            Some(role) => edge_colour(role),
+            None if e.is_wire() => Some(([220, 30, 30], 3)),
+            None => None,
+        };
+        match style {
+            Some((c, width)) => scene.lines.push((a, b, c, width)),
+            None => scene.lines.push((a, b, [70, 70, 80], 1)),
+        }
+    }
+    scene
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_triangle_is_drawn_in_its_colour_and_nothing_else_changes_outside() {
+        let mut s = Scene::default();
+        s.triangles.push(([DVec3::ZERO, DVec3::X * 10.0, DVec3::Y * 10.0], [255, 0, 0]));
+        let img = render(&s, 100, 80, &[(0.0, 90.0 - 1e-3)]);
+        let reddish = img.pixels().filter(|p| p.0[0] > 100 && p.0[1] < 50).count();
+        assert!(reddish > 500, "{reddish}");
+        assert_eq!(*img.get_pixel(0, 0), Rgb([250, 250, 252]));
+    }
+}
