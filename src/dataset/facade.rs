@@ -85,64 +85,73 @@ pub fn partition(
     let total = g.unsigned_area();
     let mut pieces = Vec::new();
     let mut inserts = Vec::new();
+    // Pieces of `ring ∩ poly` with the fill role (or `role`), skipping empty slivers.
+    let clip = |ring: Vec<DVec2>, role: &'static str, j: usize, i: usize, out: &mut Vec<Piece>| {
+        let area = (ring[2].x - ring[0].x) * (ring[2].y - ring[0].y);
+        if area <= 1e-9 {
+            return;
+        }
+        let inter = g.intersection(&to_geo(&ring));
+        if (inter.unsigned_area() - area).abs() <= 1e-7 * area.max(1.0) {
+            out.push(Piece { ring, role, storey: j, bay: i });
+            return;
+        }
+        for p in inter.0 {
+            if p.unsigned_area() > 1e-6 {
+                let mut r: Vec<DVec2> = p.exterior().coords().map(|c| DVec2::new(c.x, c.y)).collect();
+                r.pop();
+                out.push(Piece { ring: r, role, storey: j, bay: i });
+            }
+        }
+    };
     for j in 0..vs.len() - 1 {
         for i in 0..us.len() - 1 {
             let (u0, u1, v0, v1) = (us[i], us[i + 1], vs[j], vs[j + 1]);
             let cell = rect(u0, v0, u1, v1);
-            let area = (u1 - u0) * (v1 - v0);
-            let inter = g.intersection(&to_geo(&cell));
-            let got: f64 = inter.unsigned_area();
+            let got = g.intersection(&to_geo(&cell)).unsigned_area();
             if got < 1e-9 * total.max(1.0) {
                 continue;
             }
-            if (got - area).abs() > 1e-7 * area.max(1.0) {
-                // A clipped cell (gable top, sloped edge): its pieces stay the fill role.
-                for p in inter.0 {
-                    let mut ring: Vec<DVec2> = p.exterior().coords().map(|c| DVec2::new(c.x, c.y)).collect();
-                    ring.pop();
-                    if p.unsigned_area() > 1e-6 {
-                        pieces.push(Piece { ring, role: fill, storey: j, bay: i });
-                    }
-                }
-                continue;
-            }
             let w = u1 - u0;
-            let (a, b, c, d, role) = match insert(j, i, [u0, v0, u1, v1]) {
-                Insert::Blank => {
-                    pieces.push(Piece { ring: cell, role: fill, storey: j, bay: i });
-                    continue;
-                }
+            let what = if w < 0.9 { Insert::Blank } else { insert(j, i, [u0, v0, u1, v1]) };
+            let planned = match what {
+                Insert::Blank => None,
                 Insert::Window { width, sill, height } => {
                     let ww = (w * width).clamp(0.4, w - 0.5);
                     let a = u0 + (w - ww) / 2.0;
-                    (a, a + ww, v0 + sill, (v0 + sill + height).min(v1 - 0.25), "window")
+                    Some((a, a + ww, v0 + sill, (v0 + sill + height).min(v1 - 0.25), "window"))
                 }
                 Insert::Hole { width, sill, height } => {
                     let ww = (w * width).clamp(0.4, w - 0.5);
                     let a = u0 + (w - ww) / 2.0;
-                    (a, a + ww, v0 + sill, (v0 + sill + height).min(v1 - 0.25), "hole")
+                    Some((a, a + ww, v0 + sill, (v0 + sill + height).min(v1 - 0.25), "hole"))
                 }
                 Insert::Door { width, height } => {
                     let a = u0 + (w - width.min(w - 0.5)) / 2.0;
-                    (a, u1 - (a - u0), v0, (v0 + height).min(v1 - 0.25), "opening")
+                    Some((a, u1 - (a - u0), v0, (v0 + height).min(v1 - 0.25), "opening"))
                 }
-                Insert::Arch { pier, height } => (u0 + pier, u1 - pier, v0, (v0 + height).min(v1 - 0.25), "opening"),
+                Insert::Arch { pier, height } => Some((u0 + pier, u1 - pier, v0, (v0 + height).min(v1 - 0.25), "opening")),
             };
-            if b - a < 0.3 || d - c < 0.3 || a - u0 < 0.2 || u1 - b < 0.2 {
-                pieces.push(Piece { ring: cell, role: fill, storey: j, bay: i });
+            // An insert must fit: sizes, margins, and wholly inside the polygon with 0.2 m to spare
+            // above (a clipped top cell under a sloping roof line can still take a window).
+            let fits = planned.filter(|&(a, b, c, d, _)| {
+                let margin = rect(a, c, b, d + 0.2);
+                b - a >= 0.3 && d - c >= 0.3 && a - u0 >= 0.2 && u1 - b >= 0.2 && {
+                    let m = g.intersection(&to_geo(&margin)).unsigned_area();
+                    (m - (b - a) * (d + 0.2 - c)).abs() <= 1e-7 * m.max(1.0)
+                }
+            });
+            let Some((a, b, c, d, role)) = fits else {
+                clip(cell, fill, j, i, &mut pieces);
                 continue;
-            }
+            };
             if role != "hole" {
                 pieces.push(Piece { ring: rect(a, c, b, d), role, storey: j, bay: i });
             }
-            pieces.push(Piece { ring: rect(u0, v0, a, v1), role: fill, storey: j, bay: i });
-            pieces.push(Piece { ring: rect(b, v0, u1, v1), role: fill, storey: j, bay: i });
-            if c > v0 + 1e-9 {
-                pieces.push(Piece { ring: rect(a, v0, b, c), role: fill, storey: j, bay: i });
-            }
-            if d < v1 - 1e-9 {
-                pieces.push(Piece { ring: rect(a, d, b, v1), role: fill, storey: j, bay: i });
-            }
+            clip(rect(u0, v0, a, v1), fill, j, i, &mut pieces);
+            clip(rect(b, v0, u1, v1), fill, j, i, &mut pieces);
+            clip(rect(a, v0, b, c), fill, j, i, &mut pieces);
+            clip(rect(a, d, b, v1), fill, j, i, &mut pieces);
             inserts.push((j, i, [a, c, b, d], role));
         }
     }
@@ -173,7 +182,12 @@ mod tests {
         assert!((total - (48.0 + 12.0)).abs() < 1e-6, "{total}");
         assert!(p.pieces.iter().all(|x| area(&x.ring) > 0.0), "all counter-clockwise, none degenerate");
         let windows = p.pieces.iter().filter(|x| x.role == "window").count();
-        assert_eq!(windows, 3, "one per bay of the ground storey; the upper band is clipped by the gable");
+        assert_eq!(windows, 6, "one per bay and storey: the upper band is clipped by the gable, but its windows fit under it");
+        // A cell too low for its window under the roof line stays whole.
+        let low = vec![DVec2::new(0.0, 0.0), DVec2::new(3.0, 0.0), DVec2::new(3.0, 1.5), DVec2::new(0.0, 2.5)];
+        let p = partition(&low, vec![0.0, 3.0], vec![0.0, 2.5], "empty_wall", |_, _, _| Insert::Window { width: 0.5, sill: 0.9, height: 1.4 });
+        assert_eq!(p.pieces.len(), 1);
+        assert!(p.inserts.is_empty());
     }
 
     #[test]

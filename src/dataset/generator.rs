@@ -69,6 +69,8 @@ struct Gen {
     setback: Option<(f64, usize)>,
     dormers: bool,
     triangulated: bool,
+    /// The extras actually built (a balcony needs a bay that takes its door, …).
+    built: std::cell::RefCell<std::collections::BTreeSet<&'static str>>,
 }
 
 fn rect(w: f64, d: f64) -> Vec<DVec2> {
@@ -137,8 +139,9 @@ impl Gen {
                 angles.iter().map(|a| DVec2::new(a.cos(), a.sin()) * r * rng.random_range(0.75..1.0)).collect()
             }
             "round" => {
-                let n = rng.random_range(16..41);
+                // 16–40 segments, about 2.5 m each where the radius allows.
                 let r = (w / 2.0).min(15.0);
+                let n = ((std::f64::consts::TAU * r / rng.random_range(2.0..3.0)).round() as usize).clamp(16, 40);
                 (0..n).map(|k| DVec2::from_angle(k as f64 * std::f64::consts::TAU / n as f64) * r).collect()
             }
             _ => {
@@ -192,26 +195,17 @@ impl Gen {
                 .then(|| (rng.random_range(0.55..0.8), rng.random_range(1..5))),
             dormers: rng.random_bool(0.4),
             triangulated: rng.random_bool(0.08),
+            built: Default::default(),
         }
     }
 
     fn traits(&self) -> Traits {
-        let mut extras = Vec::new();
-        let pitched = matches!(self.roof, "shed" | "gable" | "hip" | "mansard");
-        for (on, name) in [
-            (self.balcony, "balconies"),
-            (self.porch && self.facade != "arcade" && !matches!(self.facade, "coarse" | "strips"), "porch"),
-            (self.pipes > 0, "pipes"),
-            (self.roof_windows && pitched && !self.dormer_roof(), "roof_windows"),
-            (self.dormer_roof(), "dormers"),
-            (self.setback.is_some(), "setback"),
-            (self.triangulated, "triangulated"),
-        ] {
-            if on {
-                extras.push(name);
-            }
-        }
+        let extras = self.built.borrow().iter().copied().collect();
         Traits { footprint: self.footprint, roof: self.roof, storeys: self.storeys, storey_height: self.storey_h, facade: self.facade, extras }
+    }
+
+    fn note(&self, extra: &'static str) {
+        self.built.borrow_mut().insert(extra);
     }
 
     /// Box dormers replace roof windows on steep gable roofs.
@@ -234,6 +228,9 @@ impl Gen {
 
     fn build(&self, b: &mut Builder, rng: &mut ChaCha8Rng) {
         b.triangulate = self.triangulated;
+        if self.triangulated {
+            self.note("triangulated");
+        }
         let h = self.eave();
         let mut rings = vec![self.ring.clone()];
         rings.extend(self.court.clone());
@@ -247,6 +244,7 @@ impl Gen {
             _ => {
                 let top = |p: DVec2| self.flat_top(p);
                 if let Some((scale, upper)) = self.setback {
+                    self.note("setback");
                     // The lower roof is a terrace ring around the upper volume, in trapezoids.
                     let inner: Vec<DVec2> = self.ring.iter().map(|p| *p * scale).collect();
                     let n = self.ring.len();
@@ -267,11 +265,11 @@ impl Gen {
                         b.face(&ring, "flat_roof");
                     }
                 }
-                for ring in &rings {
+                for (ri, ring) in rings.iter().enumerate() {
                     for k in 0..ring.len() {
                         let (p, q) = (ring[k], ring[(k + 1) % ring.len()]);
                         let profile = vec![DVec2::new((q - p).length(), top(q)), DVec2::new(0.0, top(p))];
-                        self.wall(b, rng, p, q, &profile, k == 0, 0.0);
+                        self.wall(b, rng, p, q, &profile, ri == 0 && k == 0, 0.0);
                         let (tp, tq) = (p.extend(top(p)), q.extend(top(q)));
                         match self.roof {
                             "flat_parapet" => {
@@ -291,6 +289,7 @@ impl Gen {
             let c = self.ring[(k * self.ring.len()) / self.pipes.max(1) % self.ring.len()];
             let top = if matches!(self.roof, "shed" | "gable" | "hip" | "mansard") { h } else { self.flat_top(c) };
             b.label(c.extend(0.0), c.extend(top), "pipe");
+            self.note("pipes");
         }
     }
 
@@ -390,6 +389,9 @@ impl Gen {
         let at = |c: DVec2| q[0] + ud * c.x + vdir * c.y;
         for p in &part.pieces {
             b.face(&p.ring.iter().map(|c| at(*c)).collect::<Vec<_>>(), p.role);
+            if p.role == "window" {
+                self.note("roof_windows");
+            }
         }
         // Box dormers: a vertical front with a window, two cheeks and a flat roof close each hole.
         for (_, _, [a, c, bb, d], role) in &part.inserts {
@@ -408,6 +410,7 @@ impl Gen {
             b.face(&[l0, f0, u0], "empty_wall");
             b.face(&[l1, u1, f1], "empty_wall");
             b.face(&[f0, f1, u1, u0], "flat_roof");
+            self.note("dormers");
         }
     }
 
@@ -424,7 +427,7 @@ impl Gen {
         poly.extend_from_slice(top);
         let zmax = poly.iter().map(|c| c.y).fold(0.0, f64::max);
         let coarse = matches!(self.facade, "coarse" | "strips");
-        if coarse || len < 1.5 {
+        if coarse {
             let us = if self.facade == "strips" && len > 6.0 {
                 let n = rng.random_range(2..6);
                 let mut cuts: Vec<f64> = (1..n).map(|k| len * k as f64 / n as f64 + rng.random_range(-0.3..0.3)).collect();
@@ -474,9 +477,10 @@ impl Gen {
         let half_timber = facade == "half_timbered";
         for piece in &part.pieces {
             let r = &piece.ring;
-            let is_rect = r.len() == 4 && (r[0].y - r[1].y).abs() < 1e-9 && (r[1].x - r[2].x).abs() < 1e-9;
-            let (w, ht) = if is_rect { (r[1].x - r[0].x, r[2].y - r[1].y) } else { (0.0, 0.0) };
-            if half_timber && piece.storey >= 1 && piece.role == "empty_wall" && is_rect && ht > 1.5 && (0.3..3.0).contains(&w) {
+            // Quads (full-cell strips, or top cells clipped by a sloping roof line) can be braced.
+            let (lo, hi) = r.iter().fold((DVec2::splat(f64::INFINITY), DVec2::splat(f64::NEG_INFINITY)), |(l, h), c| (l.min(*c), h.max(*c)));
+            let (w, ht) = (hi.x - lo.x, hi.y - lo.y);
+            if half_timber && piece.storey >= 1 && piece.role == "empty_wall" && r.len() == 4 && ht > 1.5 && (0.3..3.0).contains(&w) {
                 // A braced panel: two triangles, the diagonal a brace.
                 let (a, c) = if (piece.bay + piece.storey) % 2 == 0 { (0, 2) } else { (1, 3) };
                 b.face(&[at(r[a]), at(r[(a + 1) % 4]), at(r[c])], "empty_wall");
@@ -515,6 +519,7 @@ impl Gen {
                     b.label(a, a + out, "railing");
                     b.label(a + out, c + out, "railing");
                     b.label(c + out, c, "railing");
+                    self.note("balconies");
                 }
             }
         }
@@ -530,6 +535,7 @@ impl Gen {
             b.label(ta + out, tc + out, "beam");
             b.wire(a + out, ta + out, "pillar");
             b.wire(c + out, tc + out, "pillar");
+            self.note("porch");
         }
     }
 }
@@ -546,4 +552,157 @@ fn plan_pieces(ring: &[DVec2], court: Option<&[DVec2]>) -> Vec<Vec<DVec2>> {
         pts(&[(-ox, -iy), (-ix, -iy), (-ix, iy), (-ox, iy)]),
         pts(&[(ix, -iy), (ox, -iy), (ox, iy), (ix, iy)]),
     ]
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use std::collections::BTreeMap;
+
+    struct Stats {
+        faces: BTreeMap<&'static str, usize>,
+        edges: BTreeMap<&'static str, usize>,
+        /// Downward-facing floor faces (the ground) and their corner counts.
+        ground: Vec<usize>,
+        ground_vertices: usize,
+        sloped_normals: Vec<DVec3>,
+        wall_vertex_counts: Vec<usize>,
+        triangles: usize,
+        up_floors: usize,
+    }
+
+    fn stats(s: &LabelledShell) -> Stats {
+        let mut st = Stats { faces: BTreeMap::new(), edges: BTreeMap::new(), ground: vec![], ground_vertices: 0, sloped_normals: vec![], wall_vertex_counts: vec![], triangles: 0, up_floors: 0 };
+        for (ring, role) in s.faces.iter().zip(&s.labels.faces) {
+            *st.faces.entry(role).or_default() += 1;
+            let pts: Vec<DVec3> = ring.iter().map(|&i| s.points[i as usize]).collect();
+            let n = crate::geom::ring_area_vector2(&pts).normalize();
+            st.triangles += usize::from(ring.len() == 3);
+            // Corners: vertices where the ring turns (T-junction vertices lie on straight runs).
+            let corners = (0..pts.len())
+                .filter(|&k| {
+                    let (a, b, c) = (pts[(k + pts.len() - 1) % pts.len()], pts[k], pts[(k + 1) % pts.len()]);
+                    (b - a).normalize().cross((c - b).normalize()).length() > 0.05
+                })
+                .count();
+            match *role {
+                "floor" if n.z < -0.99 => {
+                    st.ground.push(corners);
+                    st.ground_vertices = st.ground_vertices.max(ring.len());
+                }
+                "floor" if n.z > 0.99 => st.up_floors += 1,
+                "sloped_roof" => st.sloped_normals.push(n),
+                "empty_wall" if n.z.abs() < 1e-6 => st.wall_vertex_counts.push(corners),
+                _ => {}
+            }
+        }
+        for e in &s.labels.edges {
+            *st.edges.entry(e.role).or_default() += 1;
+        }
+        st
+    }
+
+    fn has(m: &BTreeMap<&'static str, usize>, k: &str) -> bool {
+        m.get(k).copied().unwrap_or(0) > 0
+    }
+
+    /// Every footprint, roof, facade and extra occurs within a few thousand buildings, and each
+    /// looks like what it says.
+    #[test]
+    fn each_kind_has_its_geometry() {
+        let mut seen: BTreeMap<&'static str, usize> = BTreeMap::new();
+        for i in 0..4000 {
+            let (s, t) = generate(21, i);
+            let st = stats(&s);
+            let mut kinds = vec![t.footprint, t.roof, t.facade];
+            kinds.extend(t.extras.iter().copied());
+            for k in &kinds {
+                *seen.entry(k).or_default() += 1;
+            }
+            assert!(has(&st.faces, "floor"), "b{i}: has ground");
+            if t.extras.contains(&"triangulated") {
+                assert!(st.triangles * 10 >= s.faces.len() * 9, "b{i}: triangulated shells are (almost) all triangles");
+                continue;
+            }
+            let ground_max = st.ground.iter().copied().max().unwrap_or(0);
+            match t.footprint {
+                "rect" => assert_eq!(st.ground, vec![4], "b{i} rect"),
+                "L" => assert_eq!(st.ground, vec![6], "b{i} L"),
+                "T" | "U" => assert_eq!(st.ground, vec![8], "b{i} {}", t.footprint),
+                "courtyard" => assert_eq!(st.ground, vec![4, 4, 4, 4], "b{i}: a courtyard's ground is four strips"),
+                "orthogonal" => assert!((4..=12).contains(&ground_max), "b{i} orthogonal"),
+                "polygon" => assert!((5..=8).contains(&ground_max), "b{i} polygon"),
+                "round" => assert!(ground_max >= 16, "b{i} round"),
+                "curved" => assert!(st.ground_vertices >= 11 && ground_max >= 4, "b{i} curved"),
+                other => panic!("unknown footprint {other}"),
+            }
+            match t.roof {
+                "flat" | "flat_parapet" | "flat_terrace" => {
+                    assert!(st.sloped_normals.is_empty() && has(&st.faces, "flat_roof"), "b{i} {}", t.roof);
+                    if t.roof != "flat" {
+                        assert!(has(&st.edges, "railing"), "b{i}: {} has railings", t.roof);
+                    }
+                }
+                "shed" => {
+                    let n0 = st.sloped_normals[0];
+                    assert!(st.sloped_normals.iter().all(|n| n.dot(n0) > 0.99), "b{i}: a shed is one plane");
+                    assert!(n0.z > 30f64.to_radians().cos() - 1e-3, "b{i}: sheds are low");
+                }
+                "gable" => {
+                    assert!(st.wall_vertex_counts.iter().any(|&c| c >= 5) || t.facade != "coarse", "b{i}: gable ends");
+                    let dirs: Vec<DVec3> = st.sloped_normals.iter().copied().collect();
+                    let h0 = dirs[0].truncate();
+                    assert!(dirs.iter().any(|n| n.truncate().dot(h0) < 0.0), "b{i}: two opposite slopes");
+                }
+                "hip" => assert!(st.sloped_normals.len() >= 4, "b{i}: four hips"),
+                "mansard" => {
+                    assert!(st.sloped_normals.iter().all(|n| n.z < 60f64.to_radians().cos() + 1e-3), "b{i}: steep mansard slopes {:?}", st.sloped_normals);
+                    assert!(has(&st.faces, "flat_roof"), "b{i}: flat mansard top");
+                }
+                other => panic!("unknown roof {other}"),
+            }
+            match t.facade {
+                "arcade" => assert!(has(&st.edges, "pillar") && has(&st.edges, "beam") && has(&st.faces, "opening"), "b{i} arcade {:?} {:?} {:?}", st.edges, st.faces, t),
+                "half_timbered" if t.storeys >= 2 => assert!(has(&st.edges, "diagonal_brace") && has(&st.edges, "beam"), "b{i} timber {:?} {:?}", st.edges, t),
+                "shop" => assert!(has(&st.faces, "opening"), "b{i} shop {:?} {:?}", st.faces, t),
+                "coarse" | "strips" if !t.extras.contains(&"roof_windows") && !t.extras.contains(&"dormers") => {
+                    assert!(!has(&st.faces, "window"), "b{i}: coarse walls have no windows")
+                }
+                _ => {}
+            }
+            if t.extras.contains(&"balconies") {
+                assert!(st.up_floors > 0 && has(&st.edges, "railing"), "b{i}: balconies");
+            }
+            if t.extras.contains(&"porch") {
+                assert_eq!(s.wires.len(), 2, "b{i}: two porch posts {:?} {:?}", s.wires, t);
+                assert!(has(&st.edges, "pillar"));
+            }
+            if t.extras.contains(&"pipes") {
+                assert!(has(&st.edges, "pipe"), "b{i}: downpipes");
+            }
+            if t.extras.contains(&"dormers") {
+                assert!(has(&st.faces, "window") && has(&st.faces, "flat_roof"), "b{i}: dormers have windows and roofs");
+            }
+            if t.extras.contains(&"setback") {
+                let roofs = st.faces["flat_roof"];
+                assert!(roofs > 4, "b{i}: a terrace ring plus the upper roof");
+            }
+            if FOOTPRINTS.iter().chain(&ROOFS).chain(&FACADES).all(|k| seen.contains_key(k)) && seen.len() >= FOOTPRINTS.len() + ROOFS.len() + FACADES.len() + 7 {
+                break;
+            }
+        }
+        for k in FOOTPRINTS.iter().chain(&ROOFS).chain(&FACADES).chain(&["balconies", "porch", "pipes", "roof_windows", "dormers", "setback", "triangulated"]) {
+            assert!(seen.contains_key(k), "{k} never drawn: {seen:?}");
+        }
+    }
+
+    #[test]
+    fn buildings_are_independent_of_each_other_and_deterministic() {
+        let (a, ta) = generate(3, 17);
+        let (b, tb) = generate(3, 17);
+        assert_eq!(a.obj_text(), b.obj_text());
+        assert_eq!(ta, tb);
+        let (c, _) = generate(4, 17);
+        assert_ne!(a.obj_text(), c.obj_text());
+    }
 }
