@@ -64,6 +64,19 @@ pub fn levels(lo: f64, hi: f64, origin: f64, step: f64, keep_off: f64, avoid: &[
     out
 }
 
+/// Add the bounding-box sides of each hole to sorted grid lines `us` / `vs`.
+pub fn hole_lines(us: &mut Vec<f64>, vs: &mut Vec<f64>, holes: &[Vec<DVec2>]) {
+    for h in holes {
+        let (lo, hi) = h.iter().fold((DVec2::splat(f64::INFINITY), DVec2::splat(f64::NEG_INFINITY)), |(l, u), p| (l.min(*p), u.max(*p)));
+        us.extend([lo.x, hi.x]);
+        vs.extend([lo.y, hi.y]);
+    }
+    for l in [us, vs] {
+        l.sort_by(f64::total_cmp);
+        l.dedup_by(|a, b| (*a - *b).abs() < 1e-6);
+    }
+}
+
 fn rect(u0: f64, v0: f64, u1: f64, v1: f64) -> Vec<DVec2> {
     vec![DVec2::new(u0, v0), DVec2::new(u1, v0), DVec2::new(u1, v1), DVec2::new(u0, v1)]
 }
@@ -79,9 +92,25 @@ pub fn partition(
     us: Vec<f64>,
     vs: Vec<f64>,
     fill: &'static str,
+    insert: impl FnMut(usize, usize, [f64; 4]) -> Insert,
+) -> Partition {
+    partition_holed(poly, &[], us, vs, fill, insert)
+}
+
+/// [`partition`] of a polygon with holes. Grid lines should include each hole's bounding box
+/// (see [`hole_lines`]) so that no cell holds a hole inside it: then every piece is hole-free.
+pub fn partition_holed(
+    poly: &[DVec2],
+    holes: &[Vec<DVec2>],
+    us: Vec<f64>,
+    vs: Vec<f64>,
+    fill: &'static str,
     mut insert: impl FnMut(usize, usize, [f64; 4]) -> Insert,
 ) -> Partition {
-    let g = to_geo(poly);
+    let mut g = to_geo(poly);
+    for h in holes {
+        g.interiors_push(LineString::from(h.iter().map(|p| Coord { x: p.x, y: p.y }).collect::<Vec<_>>()));
+    }
     let total = g.unsigned_area();
     let mut pieces = Vec::new();
     let mut inserts = Vec::new();

@@ -158,10 +158,6 @@ impl Builder {
         let mut rings: Vec<Vec<u32>> = faces.iter().map(|f| f.0.clone()).collect();
         let mut face_roles: Vec<&'static str> = faces.iter().map(|f| f.1).collect();
         let mut lines: Vec<Vec<u32>> = wires.iter().map(|w| w.0.clone()).collect();
-        {
-            let mut refs: Vec<&mut Vec<u32>> = rings.iter_mut().collect();
-            split_tjunctions(&points, &in_use, &mut refs, &mut lines, tol);
-        }
         if triangulate {
             let mut tri_rings = Vec::new();
             let mut tri_roles = Vec::new();
@@ -170,22 +166,30 @@ impl Builder {
                 let n = crate::geom::ring_area_vector2(&pts).normalize_or_zero();
                 for t in crate::geom::triangulate(&[pts.clone()], n) {
                     let tn = (pts[t[1]] - pts[t[0]]).cross(pts[t[2]] - pts[t[0]]);
-                    // Slivers (a corner within 2·tol of the opposite side) would become zero-area
-                    // slits once T-junctions are split: leave them out.
-                    let longest = (0..3).map(|k| pts[t[k]].distance(pts[t[(k + 1) % 3]])).fold(0.0, f64::max);
-                    if tn.length() / longest.max(1e-12) > 2.0 * tol {
-                        // Keep the face's orientation (outward normals).
-                        let t = if tn.dot(n) < 0.0 { [t[0], t[2], t[1]] } else { t };
-                        tri_rings.push(vec![ring[t[0]], ring[t[1]], ring[t[2]]]);
-                        tri_roles.push(*role);
-                    }
+                    // Keep the face's orientation (outward normals).
+                    let t = if tn.dot(n) < 0.0 { [t[0], t[2], t[1]] } else { t };
+                    tri_rings.push(vec![ring[t[0]], ring[t[1]], ring[t[2]]]);
+                    tri_roles.push(*role);
                 }
             }
             rings = tri_rings;
             face_roles = tri_roles;
-            // Dropped slivers leave their long edge with a vertex on it: split again.
+        }
+        // Split T-junctions as the loader will. A face left with no area (a collinear triangle
+        // from earcut, a thin triangle whose apex lands on its base) is one the loader would drop:
+        // leave it out and split again, since its removal can uncover another T-junction.
+        for _ in 0..4 {
             let mut refs: Vec<&mut Vec<u32>> = rings.iter_mut().collect();
-            split_tjunctions(&points, &in_use, &mut refs, &mut [], tol);
+            split_tjunctions(&points, &in_use, &mut refs, &mut lines, tol);
+            let keep: Vec<bool> = rings.iter().map(|r| has_area(&points, r, tol)).collect();
+            if keep.iter().all(|k| *k) {
+                break;
+            }
+            tracing::debug!("{name}: {} face(s) without area left out", keep.iter().filter(|k| !**k).count());
+            let mut k = keep.iter();
+            rings.retain(|_| *k.next().unwrap_or(&true));
+            let mut k = keep.iter();
+            face_roles.retain(|_| *k.next().unwrap_or(&true));
         }
         let role_of = |a: u32, b: u32| -> &'static str {
             let (pa, pb) = (points[a as usize], points[b as usize]);
@@ -226,6 +230,12 @@ impl Builder {
     }
 }
 
+/// Whether a face has more area than the loader's zero-area threshold (tol², with a margin).
+fn has_area(points: &[DVec3], ring: &[u32], tol: f64) -> bool {
+    let pts: Vec<DVec3> = ring.iter().map(|&i| points[i as usize]).collect();
+    crate::geom::polygon_props(&[pts]).is_some_and(|(_, area, _)| area > 4.0 * tol * tol)
+}
+
 /// Whether p lies on segment s–t within `tol`.
 fn on_segment(p: DVec3, s: DVec3, t: DVec3, tol: f64) -> bool {
     let d = t - s;
@@ -250,6 +260,12 @@ impl LabelledShell {
     pub fn obj_text(&self) -> String {
         let mut s = String::new();
         let _ = writeln!(s, "# proxybuild generated shell {}: Z up, metres; labels in {}.labels.json", self.name, self.name);
+        self.obj_block(&mut s, 0);
+        s
+    }
+
+    /// Append `o NAME`, its vertices and faces, numbering vertices after `offset` earlier ones.
+    pub fn obj_block(&self, s: &mut String, offset: usize) {
         let _ = writeln!(s, "o {}", self.name);
         for p in &self.points {
             let _ = writeln!(s, "v {} {} {}", num(p.x), num(p.y), num(p.z));
@@ -257,14 +273,13 @@ impl LabelledShell {
         for f in &self.faces {
             s.push('f');
             for i in f {
-                let _ = write!(s, " {}", i + 1);
+                let _ = write!(s, " {}", *i as usize + 1 + offset);
             }
             s.push('\n');
         }
         for w in &self.wires {
-            let _ = writeln!(s, "l {} {}", w[0] + 1, w[1] + 1);
+            let _ = writeln!(s, "l {} {}", w[0] as usize + 1 + offset, w[1] as usize + 1 + offset);
         }
-        s
     }
 
     /// Write `DIR/NAME.obj` and `DIR/NAME.labels.json`.

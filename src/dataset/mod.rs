@@ -5,6 +5,7 @@ pub mod facade;
 pub mod generator;
 
 pub mod labelled;
+pub mod partition;
 
 use std::collections::BTreeMap;
 use std::path::Path;
