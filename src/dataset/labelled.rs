@@ -159,6 +159,9 @@ impl Builder {
         let mut face_roles: Vec<&'static str> = faces.iter().map(|f| f.1).collect();
         let mut lines: Vec<Vec<u32>> = wires.iter().map(|w| w.0.clone()).collect();
         if triangulate {
+            // Split first, so the triangles take the T-junction vertices as corners.
+            let mut refs: Vec<&mut Vec<u32>> = rings.iter_mut().collect();
+            split_tjunctions(&points, &in_use, &mut refs, &mut lines, tol);
             let mut tri_rings = Vec::new();
             let mut tri_roles = Vec::new();
             for (ring, role) in rings.iter().zip(&face_roles) {
