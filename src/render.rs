@@ -41,17 +41,37 @@ impl Scene {
     }
 }
 
-/// Render the scene from `views` (azimuth, elevation in degrees), each `w × h`, side by side.
+/// The direction (radians from +X) of the scene's main horizontal axis, by principal components
+/// of its vertices in plan; views are placed relative to it so a building is seen corner-on.
+pub fn main_axis(scene: &Scene) -> f64 {
+    let pts: Vec<DVec3> = scene.triangles.iter().flat_map(|t| t.0).collect();
+    if pts.is_empty() {
+        return 0.0;
+    }
+    let m = pts.iter().copied().sum::<DVec3>() / pts.len() as f64;
+    let (mut sxx, mut syy, mut sxy) = (0.0, 0.0, 0.0);
+    for p in &pts {
+        let d = *p - m;
+        sxx += d.x * d.x;
+        syy += d.y * d.y;
+        sxy += d.x * d.y;
+    }
+    0.5 * (2.0 * sxy).atan2(sxx - syy)
+}
+
+/// Render the scene from `views` (azimuth relative to the main axis, elevation; degrees), each
+/// `w × h`, side by side.
 pub fn render(scene: &Scene, w: u32, h: u32, views: &[(f64, f64)]) -> RgbImage {
     let mut img = RgbImage::from_pixel(w * views.len() as u32, h, Rgb([250, 250, 252]));
     let (lo, hi) = scene.bounds();
     let centre = (lo + hi) * 0.5;
     let radius = ((hi - lo).length() * 0.5).max(1e-6);
+    let axis = main_axis(scene);
     for (k, (az, el)) in views.iter().enumerate() {
-        let (az, el) = (az.to_radians(), el.to_radians());
+        let (az, el) = (az.to_radians() + axis, el.to_radians());
         let dir = DVec3::new(el.cos() * az.cos(), el.cos() * az.sin(), el.sin());
         let fov = 35f64.to_radians();
-        let dist = radius / (fov / 2.0).sin() * 1.05;
+        let dist = radius / (fov / 2.0).sin() * 0.92;
         let eye = centre + dir * dist;
         let view = glam::dcamera::rh::view::look_at_mat4(eye, centre, DVec3::Z);
         let proj = glam::dcamera::rh::proj::directx::perspective(fov, w as f64 / h as f64, dist * 0.05, dist * 3.0);
