@@ -25,21 +25,53 @@ pub const FOOTPRINTS: [&str; 9] = ["rect", "L", "T", "U", "courtyard", "orthogon
 pub const ROOFS: [&str; 7] = ["flat", "flat_parapet", "flat_terrace", "shed", "gable", "hip", "mansard"];
 pub const FACADES: [&str; 6] = ["windows", "shop", "arcade", "half_timbered", "coarse", "strips"];
 
-/// Generate building `index` of the dataset with `seed`.
+/// Generate building `index` of the dataset with `seed`. A building the loader would change
+/// (split a T-junction, drop a face) is drawn again from the next stream, so every file reads
+/// back exactly as labelled; the last of 8 draws is kept whatever it is.
 pub fn generate(seed: u64, index: usize) -> (LabelledShell, Traits) {
-    let mut rng = ChaCha8Rng::seed_from_u64(seed.wrapping_mul(0x9E37_79B9_7F4A_7C15) ^ (index as u64).wrapping_mul(0xD1B5_4A32_D192_ED03));
+    let mut last = None;
+    for attempt in 0..8u64 {
+        let (shell, traits) = draw(seed, index, attempt);
+        if reads_back_unchanged(&shell) {
+            return (shell, traits);
+        }
+        tracing::debug!("b{index:05}: draw {attempt} would be changed by the loader; drawing again");
+        last = Some((shell, traits));
+    }
+    last.unwrap_or_else(|| draw(seed, index, 8))
+}
+
+/// Whether the loader reads the shell back with the same faces, no T-junction split, nothing dropped.
+fn reads_back_unchanged(s: &LabelledShell) -> bool {
+    let opts = crate::shell::LoadOptions::default();
+    let Ok(raws) = crate::shell::obj::parse(std::path::Path::new("generated.obj"), s.obj_text().as_bytes(), &opts) else { return false };
+    let Some(raw) = raws.into_iter().next() else { return false };
+    match crate::shell::topology::build_shell(raw, opts.weld_relative) {
+        Ok(sh) => sh.tjunction_splits == 0 && sh.dropped.is_empty() && sh.faces.len() == s.faces.len(),
+        Err(_) => false,
+    }
+}
+
+fn draw(seed: u64, index: usize, attempt: u64) -> (LabelledShell, Traits) {
+    let stream = seed.wrapping_mul(0x9E37_79B9_7F4A_7C15) ^ (index as u64).wrapping_mul(0xD1B5_4A32_D192_ED03);
+    let mut rng = ChaCha8Rng::seed_from_u64(stream ^ attempt.wrapping_mul(0xA076_1D64_78BD_642F));
     let name = format!("b{index:05}");
     let g = Gen::draw(&mut rng);
     let mut b = Builder::default();
     g.build(&mut b, &mut rng);
     let traits = g.traits();
+    // The loader's tolerance is 1e-4 × the bounding-box diagonal *after* the rotation below; use
+    // the largest that any rotation about Z can give, so the shell is split at least as finely.
     let (lo, hi) = b.bounds();
-    let tol = 1e-4 * (hi - lo).length();
+    let c = (lo + hi) * 0.5;
+    let r = b.max_plan_distance(c);
+    let tol = 1e-4 * (8.0 * r * r + (hi.z - lo.z).powi(2)).sqrt();
     let mut shell = b.finish(&name, tol);
     // Place it: any rotation about Z, anywhere near the origin, optional sub-millimetre jitter.
     let rot = DQuat::from_rotation_z(rng.random_range(0.0..std::f64::consts::TAU));
     let shift = DVec3::new(rng.random_range(-100.0..100.0), rng.random_range(-100.0..100.0), rng.random_range(-2.0..5.0));
-    let jitter = if rng.random_bool(0.3) { 5e-4 } else { 0.0 };
+    // At most a tenth of the weld tolerance, so jitter never brings two vertices together.
+    let jitter = if rng.random_bool(0.3) { (0.1 * tol).min(5e-4) } else { 0.0 };
     for p in &mut shell.points {
         let j = DVec3::new(rng.random_range(-1.0..1.0), rng.random_range(-1.0..1.0), rng.random_range(-1.0..1.0)) * jitter;
         *p = rot * *p + shift + j;
@@ -63,7 +95,6 @@ struct Gen {
     win: (f64, f64, f64),
     balcony: bool,
     porch: bool,
-    pipes: usize,
     roof_windows: bool,
     /// A stacked upper volume: its plan scale and storeys (flat-roofed, star-shaped plans).
     setback: Option<(f64, usize)>,
@@ -189,7 +220,6 @@ impl Gen {
             win: (rng.random_range(0.35..0.7), sill, win_h),
             balcony: storeys > 1 && rng.random_bool(0.3),
             porch: rng.random_bool(0.3),
-            pipes: rng.random_range(0..3),
             roof_windows: rng.random_bool(0.35),
             setback: (matches!(footprint, "rect" | "polygon" | "round" | "curved") && !matches!(roof, "shed" | "gable" | "hip" | "mansard") && storeys >= 2 && rng.random_bool(0.35))
                 .then(|| (rng.random_range(0.55..0.8), rng.random_range(1..5))),
@@ -272,24 +302,32 @@ impl Gen {
                         self.wall(b, rng, p, q, &profile, ri == 0 && k == 0, 0.0);
                         let (tp, tq) = (p.extend(top(p)), q.extend(top(q)));
                         match self.roof {
-                            "flat_parapet" => {
-                                let up = DVec3::Z * 0.9;
+                            // A parapet (0.9 m) or a terrace's kerb (0.2 m) with a railing on top:
+                            // the band makes a railed roof edge visible in the shell.
+                            "flat_parapet" | "flat_terrace" => {
+                                let up = DVec3::Z * if self.roof == "flat_parapet" { 0.9 } else { 0.2 };
                                 b.face(&[tp, tq, tq + up, tp + up], "empty_wall");
                                 b.label(tp + up, tq + up, "railing");
                             }
-                            "flat_terrace" => b.label(tp, tq, "railing"),
                             _ => {}
                         }
                     }
                 }
             }
         }
-        // Downpipes at some corners of the outer ring.
-        for k in 0..self.pipes.min(self.ring.len()) {
-            let c = self.ring[(k * self.ring.len()) / self.pipes.max(1) % self.ring.len()];
-            let top = if matches!(self.roof, "shed" | "gable" | "hip" | "mansard") { h } else { self.flat_top(c) };
-            b.label(c.extend(0.0), c.extend(top), "pipe");
-            self.note("pipes");
+        // Downpipes run down every real outer corner (convex, turning by 45° or more), from the
+        // eave to the ground: a slot the style switches on or off, decided by geometry alone.
+        let n = self.ring.len();
+        let ccw = signed_area(&self.ring) > 0.0;
+        for k in 0..n {
+            let (p, c, q) = (self.ring[(k + n - 1) % n], self.ring[k], self.ring[(k + 1) % n]);
+            let (d1, d2) = ((c - p).normalize_or_zero(), (q - c).normalize_or_zero());
+            let turn = d1.perp_dot(d2) * if ccw { 1.0 } else { -1.0 };
+            if turn > 0.0 && d1.dot(d2) <= std::f64::consts::FRAC_1_SQRT_2 {
+                let top = if matches!(self.roof, "shed" | "gable" | "hip" | "mansard") { h } else { self.flat_top(c) };
+                b.label(c.extend(0.0), c.extend(top), "pipe");
+                self.note("pipes");
+            }
         }
     }
 
@@ -463,8 +501,9 @@ impl Gen {
                 if front && facade == "arcade" {
                     return Insert::Arch { pier: 0.3, height: 0.8 * h };
                 }
-                if front && facade == "shop" && cw > 2.0 {
-                    return Insert::Door { width: cw - 0.6, height: 0.75 * h };
+                // Shop windows over a 0.5 m stallriser in every front bay but the door's.
+                if front && facade == "shop" && cw > 2.0 && i != door_bay {
+                    return Insert::Window { width: (cw - 0.6) / cw, sill: 0.5, height: 0.75 * h - 0.5 };
                 }
                 if front && i == door_bay {
                     return Insert::Door { width: 1.1, height: 2.2 };
@@ -541,6 +580,11 @@ impl Gen {
 }
 
 /// The plan split into hole-free pieces: the ring itself, or a courtyard ring as four strips.
+/// Twice the signed area of a plan ring (positive when counter-clockwise).
+fn signed_area(ring: &[DVec2]) -> f64 {
+    (0..ring.len()).map(|k| ring[k].perp_dot(ring[(k + 1) % ring.len()])).sum()
+}
+
 fn plan_pieces(ring: &[DVec2], court: Option<&[DVec2]>) -> Vec<Vec<DVec2>> {
     let Some(inner) = court else { return vec![ring.to_vec()] };
     // Both are axis-aligned rectangles centred on the origin (see `draw`).
@@ -664,7 +708,7 @@ mod tests {
             match t.facade {
                 "arcade" => assert!(has(&st.edges, "pillar") && has(&st.edges, "beam") && has(&st.faces, "opening"), "b{i} arcade {:?} {:?} {:?}", st.edges, st.faces, t),
                 "half_timbered" if t.storeys >= 2 => assert!(has(&st.edges, "diagonal_brace") && has(&st.edges, "beam"), "b{i} timber {:?} {:?}", st.edges, t),
-                "shop" => assert!(has(&st.faces, "opening"), "b{i} shop {:?} {:?}", st.faces, t),
+                "shop" => assert!(has(&st.faces, "window"), "b{i} shop {:?} {:?}", st.faces, t),
                 "coarse" | "strips" if !t.extras.contains(&"roof_windows") && !t.extras.contains(&"dormers") => {
                     assert!(!has(&st.faces, "window"), "b{i}: coarse walls have no windows")
                 }

@@ -146,6 +146,11 @@ impl Builder {
         }
     }
 
+    /// Largest distance in plan (XY) of a vertex from `c`.
+    pub fn max_plan_distance(&self, c: DVec3) -> f64 {
+        self.points.iter().map(|p| (p.truncate() - c.truncate()).length()).fold(0.0, f64::max)
+    }
+
     /// Bounding box of the vertices so far.
     pub fn bounds(&self) -> (DVec3, DVec3) {
         crate::shell::bounds(self.points.iter().copied())
@@ -154,10 +159,41 @@ impl Builder {
     /// Split T-junctions (as the loader would), number edges as the loader does, label them.
     pub fn finish(self, name: &str, tol: f64) -> LabelledShell {
         let Builder { points, faces, segments, wires, triangulate, .. } = self;
-        let in_use = vec![true; points.len()];
-        let mut rings: Vec<Vec<u32>> = faces.iter().map(|f| f.0.clone()).collect();
-        let mut face_roles: Vec<&'static str> = faces.iter().map(|f| f.1).collect();
-        let mut lines: Vec<Vec<u32>> = wires.iter().map(|w| w.0.clone()).collect();
+        // Weld as the loader will (with a margin): vertices closer than 1.5·tol become one, and
+        // faces left with fewer than 3 distinct vertices go.
+        let mut used = vec![false; points.len()];
+        for i in faces.iter().flat_map(|f| f.0.iter()).chain(wires.iter().flat_map(|w| w.0.iter())) {
+            used[*i as usize] = true;
+        }
+        let rep = crate::shell::topology::weld(&points, &used, 1.5 * tol);
+        let remap = |r: &[u32]| -> Vec<u32> {
+            let mut out: Vec<u32> = Vec::with_capacity(r.len());
+            for &i in r {
+                let v = rep[i as usize];
+                if out.last() != Some(&v) {
+                    out.push(v);
+                }
+            }
+            while out.len() > 1 && out.first() == out.last() {
+                out.pop();
+            }
+            out
+        };
+        let mut rings: Vec<Vec<u32>> = Vec::with_capacity(faces.len());
+        let mut face_roles: Vec<&'static str> = Vec::with_capacity(faces.len());
+        for (r, role) in &faces {
+            let r = remap(r);
+            if r.len() >= 3 {
+                rings.push(r);
+                face_roles.push(role);
+            }
+        }
+        let mut lines: Vec<Vec<u32>> = wires.iter().map(|w| remap(&w.0)).filter(|w| w.len() >= 2).collect();
+        // Only vertices still on a face or wire take part in splitting.
+        let mut in_use = vec![false; points.len()];
+        for i in rings.iter().flatten().chain(lines.iter().flatten()) {
+            in_use[*i as usize] = true;
+        }
         if triangulate {
             // Split first, so the triangles take the T-junction vertices as corners.
             let mut refs: Vec<&mut Vec<u32>> = rings.iter_mut().collect();
@@ -193,6 +229,24 @@ impl Builder {
             rings.retain(|_| *k.next().unwrap_or(&true));
             let mut k = keep.iter();
             face_roles.retain(|_| *k.next().unwrap_or(&true));
+        }
+        // Keep only the vertices still used, in their order.
+        let mut new_id = vec![u32::MAX; points.len()];
+        let mut kept = Vec::new();
+        for i in rings.iter().flatten().chain(lines.iter().flatten()) {
+            if new_id[*i as usize] == u32::MAX {
+                new_id[*i as usize] = 0;
+            }
+        }
+        for (i, id) in new_id.iter_mut().enumerate() {
+            if *id == 0 {
+                *id = kept.len() as u32;
+                kept.push(points[i]);
+            }
+        }
+        let points = kept;
+        for i in rings.iter_mut().flatten().chain(lines.iter_mut().flatten()) {
+            *i = new_id[*i as usize];
         }
         let role_of = |a: u32, b: u32| -> &'static str {
             let (pa, pb) = (points[a as usize], points[b as usize]);

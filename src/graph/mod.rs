@@ -4,7 +4,8 @@
 //!
 //! Normalisation: lengths are divided by the building scale `s` (the largest extent of the local
 //! bounding box), areas by `s²` under a square root, heights are relative (0 at the lowest
-//! vertex, 1 at the highest). The feature layout is listed in `FACE_FEATURES` / `EDGE_FEATURES`.
+//! vertex, 1 at the highest). A few sizes are also given in metres on a log scale (a door is
+//! 2.2 m tall in any building). The feature layout is listed in `FACE_FEATURES` / `EDGE_FEATURES`.
 
 use glam::{DVec2, DVec3};
 use serde::Serialize;
@@ -13,15 +14,15 @@ use crate::geom;
 use crate::shell::Shell;
 
 /// Names of the face features, in order.
-pub const FACE_FEATURES: [&str; 18] = [
+pub const FACE_FEATURES: [&str; 21] = [
     "centre_x", "centre_y", "centre_z", "normal_x", "normal_y", "normal_z", "sqrt_area", "rel_height",
     "rel_height_min", "rel_height_max", "planarity", "perimeter", "aspect", "boundary_edge_share",
-    "log_edge_count", "width_u", "height_v", "has_holes",
+    "log_edge_count", "width_u", "height_v", "has_holes", "log_width_m", "log_height_m", "log_z_min_m",
 ];
 /// Names of the edge features, in order.
-pub const EDGE_FEATURES: [&str; 15] = [
+pub const EDGE_FEATURES: [&str; 17] = [
     "length", "dir_x", "dir_y", "dir_z", "verticality", "dihedral", "convexity", "boundary", "non_manifold",
-    "wire", "rel_height", "rel_height_min", "face_count", "mid_x", "mid_y",
+    "wire", "rel_height", "rel_height_min", "face_count", "mid_x", "mid_y", "log_length_m", "log_z_min_m",
 ];
 pub const FACE_DIM: usize = FACE_FEATURES.len();
 pub const EDGE_DIM: usize = EDGE_FEATURES.len();
@@ -115,6 +116,9 @@ pub fn build(shell: &Shell) -> Graph {
                 w / scale,
                 h / scale,
                 f64::from(u8::from(f.rings.len() > 1)),
+                log_metres(w),
+                log_metres(h),
+                log_metres(zmin - lo.z),
             ];
             x.map(|v| v as f32)
         })
@@ -145,6 +149,8 @@ pub fn build(shell: &Shell) -> Graph {
                 e.faces.len() as f64 / 4.0,
                 mid.x / scale,
                 mid.y / scale,
+                log_metres(m.length),
+                log_metres(m.a.z.min(m.b.z) - lo.z),
             ];
             x.map(|v| v as f32)
         })
@@ -160,6 +166,12 @@ pub fn build(shell: &Shell) -> Graph {
         incidence: shell.incidence.clone(),
         adjacency: shell.adjacency.clone(),
     }
+}
+
+/// A size in metres on a log scale (0 at 0 m, 1 at 63 m): doors, storeys and bays have
+/// absolute sizes that the scale-normalised features lose.
+fn log_metres(x: f64) -> f64 {
+    (1.0 + x.max(0.0)).ln() / 64f64.ln()
 }
 
 fn face_metric(f: &crate::shell::Face, vp: &dyn Fn(u32) -> DVec3) -> FaceMetric {
