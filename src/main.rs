@@ -25,8 +25,76 @@ enum Command {
     Render(RenderArgs),
     /// Cut the walls of a real shell into storeys and bays with window and door faces (roofs and ground untouched); write OBJ.
     Partition(PartitionArgs),
+    /// Train the face–edge bigraph encoder on a dataset written by `dataset`.
+    Train(TrainArgs),
     /// Generate labelled building shells (OBJ + NAME.labels.json per building) and card.json.
     Dataset(DatasetArgs),
+    /// Predict the proxy of a shell: a role with its probabilities for every face and edge.
+    Predict(PredictArgs),
+    /// Score a model (and the geometric rule baseline) on a dataset split or on real shells with semantic surfaces.
+    Eval(EvalArgs),
+    /// Measure prediction latency and throughput (medians, against the rule baseline in the same run).
+    Bench(BenchArgs),
+}
+
+#[derive(Args)]
+struct ModelArgs {
+    /// Model file (.bpk with its .json beside it); default the shipped assets/model/encoder.bpk.
+    #[arg(long)]
+    model: Option<PathBuf>,
+    /// Compute backend.
+    #[arg(long, value_enum, default_value_t = proxybuild::proxy::Backend::Flex)]
+    backend: proxybuild::proxy::Backend,
+}
+
+impl ModelArgs {
+    fn load(&self, roles: &proxybuild::roles::RoleTable) -> Result<proxybuild::proxy::Model, Failure> {
+        let m = match &self.model {
+            Some(p) => proxybuild::proxy::Model::load(p, roles, self.backend),
+            None => proxybuild::proxy::Model::shipped(roles, self.backend),
+        };
+        m.map_err(|e| Failure { code: 2, error: e.into() })
+    }
+}
+
+#[derive(Args)]
+struct PredictArgs {
+    #[command(flatten)]
+    shell: ShellArgs,
+    #[command(flatten)]
+    model: ModelArgs,
+    /// Every face and edge with its role and probabilities, as JSON (docs/predict.md).
+    #[arg(long)]
+    json: bool,
+}
+
+#[derive(Args)]
+struct EvalArgs {
+    /// A dataset folder (with the split inside), or real shell files / folders of them with
+    /// semantic surfaces (CityJSON), scored by role group.
+    #[arg(long, required = true, num_args = 1..)]
+    data: Vec<PathBuf>,
+    /// Split of a dataset folder.
+    #[arg(long, default_value = "test")]
+    split: String,
+    #[command(flatten)]
+    model: ModelArgs,
+    #[arg(long)]
+    json: bool,
+}
+
+#[derive(Args)]
+struct BenchArgs {
+    #[command(flatten)]
+    model: ModelArgs,
+    /// Timed repetitions per figure.
+    #[arg(long, default_value_t = 50)]
+    reps: usize,
+    /// Faces of the single benchmark building (the generated building closest to this).
+    #[arg(long, default_value_t = 150)]
+    faces: usize,
+    #[arg(long)]
+    json: bool,
 }
 
 #[derive(Args)]
@@ -34,8 +102,13 @@ struct RenderArgs {
     #[command(flatten)]
     shell: ShellArgs,
     /// Role labels (NAME.labels.json, as `dataset` writes them).
-    #[arg(long)]
+    #[arg(long, conflicts_with = "predict")]
     labels: Option<PathBuf>,
+    /// Colour by the roles the model predicts (the shipped one, or --model).
+    #[arg(long)]
+    predict: bool,
+    #[command(flatten)]
+    model: ModelArgs,
     /// Output PNG.
     #[arg(short, long)]
     out: PathBuf,
@@ -64,6 +137,37 @@ struct PartitionArgs {
     #[arg(long, default_value_t = 3.0)]
     bay: f64,
     /// Print what was done as JSON.
+    #[arg(long)]
+    json: bool,
+}
+
+#[derive(Args)]
+struct TrainArgs {
+    /// Dataset folder (with train/ and val/).
+    #[arg(long)]
+    data: PathBuf,
+    /// Where to write the model (.bpk, with a .json description beside it).
+    #[arg(long, default_value = "model/encoder.bpk")]
+    out: PathBuf,
+    #[arg(long, default_value_t = 30)]
+    epochs: usize,
+    /// Ablation: no edge stream (edges get no message passing, faces see no edges).
+    #[arg(long)]
+    no_edge_stream: bool,
+    #[arg(long, default_value_t = 1)]
+    seed: u64,
+    #[arg(long, default_value_t = 96)]
+    hidden: usize,
+    /// Stop after this many steps (quick runs).
+    #[arg(long)]
+    max_steps: Option<usize>,
+    /// Use at most this many training buildings.
+    #[arg(long)]
+    limit: Option<usize>,
+    /// Continue from a checkpoint (OUT.ckpt.bpk is written after every epoch).
+    #[arg(long)]
+    resume: Option<PathBuf>,
+    /// Print the training report as JSON.
     #[arg(long)]
     json: bool,
 }
@@ -168,6 +272,10 @@ fn run(command: Command) -> Result<(), Failure> {
         Command::Dataset(a) => dataset(a),
         Command::Render(a) => render(a),
         Command::Partition(a) => partition(a),
+        Command::Train(a) => train(a),
+        Command::Predict(a) => predict(a),
+        Command::Eval(a) => eval(a),
+        Command::Bench(a) => bench(a),
     }
 }
 
@@ -183,6 +291,162 @@ fn inspect(a: InspectArgs) -> Result<(), Failure> {
         proxybuild::inspect::human(&report)
     };
     print_out(&text)
+}
+
+fn train(a: TrainArgs) -> Result<(), Failure> {
+    use proxybuild::proxy::{data, train};
+    let roles = proxybuild::roles::RoleTable::shipped();
+    let bad = |e: data::DataError| Failure { code: 2, error: e.into() };
+    let t0 = std::time::Instant::now();
+    let mut train_set = data::load_split(&a.data, "train", &roles).map_err(bad)?;
+    if let Some(n) = a.limit {
+        train_set.truncate(n);
+    }
+    let val_set = data::load_split(&a.data, "val", &roles).map_err(bad)?;
+    tracing::info!("read {} training and {} validation shells in {:.1} s", train_set.len(), val_set.len(), t0.elapsed().as_secs_f64());
+    if let Some(dir) = a.out.parent().filter(|d| !d.as_os_str().is_empty()) {
+        std::fs::create_dir_all(dir).map_err(|e| Failure { code: 1, error: anyhow::anyhow!("{}: {e}", dir.display()) })?;
+    }
+    let cfg = train::TrainConfig { epochs: a.epochs, seed: a.seed, hidden: a.hidden, edge_stream: !a.no_edge_stream, max_steps: a.max_steps, ..Default::default() };
+    let bar = indicatif::ProgressBar::new(0);
+    if !std::io::stderr().is_terminal() {
+        bar.set_draw_target(indicatif::ProgressDrawTarget::hidden());
+    }
+    bar.set_style(indicatif::ProgressStyle::with_template("{bar:30} {pos}/{len} steps  {msg}  [{elapsed_precise} < {eta_precise}]").unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()));
+    let (_, report) = train::train(&train_set, &val_set, &roles, cfg, &a.out, a.resume.as_deref(), |step, total, loss, val| {
+        bar.set_length(total as u64);
+        bar.set_position(step as u64);
+        let v = val.map(|v| format!("  val face {:.3} edge {:.3}", v.face_acc, v.edge_acc)).unwrap_or_default();
+        bar.set_message(format!("loss {loss:.4}{v}"));
+        if !bar.is_hidden() {
+            return;
+        }
+        if step % 50 == 0 || step == total {
+            tracing::info!("step {step}/{total} loss {loss:.4}{v}");
+        }
+    })
+    .map_err(|e| Failure { code: 1, error: e.into() })?;
+    bar.finish_and_clear();
+    if a.json {
+        return print_out(&(serde_json::to_string_pretty(&report).unwrap_or_default() + "\n"));
+    }
+    let mut text = format!("{}: {} steps, median step {:.0} ms, best epoch {} (val score {:.4}), {:.0} s\n", a.out.display(), report.steps, report.median_step_ms, report.best_epoch, report.best_score, t0.elapsed().as_secs_f64());
+    for e in &report.history {
+        text += &format!("  epoch {:>3}  loss {:.4}  val face acc {:.4}  edge acc {:.4}  score {:.4}  {:.0} s\n", e.epoch, e.mean_loss, e.val_face_acc, e.val_edge_acc, e.val_score, e.seconds);
+    }
+    print_out(&text)
+}
+
+fn predict(a: PredictArgs) -> Result<(), Failure> {
+    use proxybuild::proxy::report;
+    let roles = proxybuild::roles::RoleTable::shipped();
+    let model = a.model.load(&roles)?;
+    let shells = shell::load(&a.shell.shell, &a.shell.options())?;
+    let graphs: Vec<proxybuild::graph::Graph> = shells.iter().map(proxybuild::graph::build).collect();
+    let mut proxies = Vec::with_capacity(shells.len());
+    // Batches of 16 shells: one forward pass each.
+    for (ss, gs) in shells.chunks(16).zip(graphs.chunks(16)) {
+        let refs: Vec<&proxybuild::graph::Graph> = gs.iter().collect();
+        for (s, p) in ss.iter().zip(model.predict_many(&refs)) {
+            proxies.push(report::shell_proxy(s, &p, &roles));
+        }
+    }
+    if a.json {
+        let text = serde_json::to_string_pretty(&serde_json::json!({"file": a.shell.shell.display().to_string(), "shells": proxies})).map_err(|e| Failure { code: 1, error: e.into() })?;
+        return print_out(&(text + "\n"));
+    }
+    print_out(&report::human_summary(&proxies))
+}
+
+fn eval(a: EvalArgs) -> Result<(), Failure> {
+    use proxybuild::proxy::{baseline, data, eval::Scores, report::Grouped, train::evaluate_model};
+    let roles = proxybuild::roles::RoleTable::shipped();
+    let model = a.model.load(&roles)?;
+    let is_dataset = a.data.len() == 1 && a.data[0].join(&a.split).is_dir();
+    if is_dataset {
+        let samples = data::load_split(&a.data[0], &a.split, &roles).map_err(|e| Failure { code: 2, error: e.into() })?;
+        let scores = evaluate_model(&model, &samples, &roles);
+        let base = baseline::evaluate(&samples, &roles);
+        if a.json {
+            let mut v = serde_json::to_value(&scores).unwrap_or_default();
+            v["baseline"] = serde_json::to_value(&base).unwrap_or_default();
+            v["split"] = a.split.clone().into();
+            v["buildings"] = samples.len().into();
+            return print_out(&(serde_json::to_string_pretty(&v).unwrap_or_default() + "\n"));
+        }
+        let line = |name: &str, s: &Scores| {
+            format!("{name:<9} face acc {:.4}  macro-F1 {:.4}   edge acc {:.4}  macro-F1 {:.4}\n", s.face_acc, s.face_macro_f1, s.edge_acc, s.edge_macro_f1)
+        };
+        let mut text = format!("{} / {}: {} buildings, {} faces, {} edges\n", a.data[0].display(), a.split, samples.len(), scores.faces, scores.edges);
+        text += &line("model", &scores);
+        text += &line("baseline", &base);
+        text += "role              precision  recall     F1   (model)   F1 (baseline)  support\n";
+        for (name, r) in &scores.per_role {
+            let b = base.per_role.get(name).map_or(0.0, |b| b.f1);
+            text += &format!("{name:<17} {:>9.4} {:>7.4} {:>7.4}   {:>14.4} {:>8}\n", r.precision, r.recall, r.f1, b, r.support);
+        }
+        return print_out(&text);
+    }
+    // Real shells with semantic surfaces: grouped accuracy.
+    let mut files = Vec::new();
+    for p in &a.data {
+        if p.is_dir() {
+            let mut inner: Vec<PathBuf> = std::fs::read_dir(p)
+                .map_err(|e| Failure { code: 2, error: anyhow::anyhow!("{}: {e}", p.display()) })?
+                .filter_map(|e| e.ok().map(|e| e.path()))
+                .filter(|f| f.file_name().and_then(|n| n.to_str()).is_some_and(|n| n.ends_with(".json") || n.ends_with(".jsonl")))
+                .collect();
+            inner.sort();
+            files.extend(inner);
+        } else {
+            files.push(p.clone());
+        }
+    }
+    let (mut net, mut rules) = (Grouped::default(), Grouped::default());
+    let mut per_file = Vec::new();
+    for f in &files {
+        let shells = shell::load(f, &LoadOptions::default())?;
+        let (mut fnet, mut frules) = (Grouped::default(), Grouped::default());
+        for s in &shells {
+            let g = proxybuild::graph::build(s);
+            let p = model.predict(&g).face_roles();
+            let (b, _) = baseline::predict(s, &g, &roles);
+            for (acc, pr) in [(&mut net, &p), (&mut fnet, &p)] {
+                acc.add(s, &g, pr, &roles);
+            }
+            for acc in [&mut rules, &mut frules] {
+                acc.add(s, &g, &b, &roles);
+            }
+        }
+        per_file.push(serde_json::json!({"file": f.display().to_string(), "shells": shells.len(), "model": fnet, "baseline": frules}));
+    }
+    if net.faces == 0 {
+        return Err(Failure { code: 2, error: anyhow::anyhow!("no faces with semantic surface types (WallSurface, RoofSurface, GroundSurface) in {}", files.iter().map(|f| f.display().to_string()).collect::<Vec<_>>().join(", ")) });
+    }
+    if a.json {
+        let v = serde_json::json!({"grouped_acc": net.accuracy, "faces": net.faces, "model": net, "baseline": rules, "files": per_file});
+        return print_out(&(serde_json::to_string_pretty(&v).unwrap_or_default() + "\n"));
+    }
+    let mut text = String::new();
+    for pf in &per_file {
+        text += &format!("{}: {} shells, model {:.4}, baseline {:.4} ({} faces)\n", pf["file"].as_str().unwrap_or(""), pf["shells"], pf["model"]["accuracy"].as_f64().unwrap_or(0.0), pf["baseline"]["accuracy"].as_f64().unwrap_or(0.0), pf["model"]["faces"]);
+    }
+    text += &format!("grouped accuracy: model {:.4}, baseline {:.4} over {} faces\n", net.accuracy, rules.accuracy, net.faces);
+    for (t, g) in &net.per_type {
+        let b = rules.per_type.get(t).map_or(0.0, |b| b.accuracy);
+        text += &format!("  {t:<14} {:>6} faces  model {:.4}  baseline {:.4}  predicted {:?}\n", g.faces, g.accuracy, b, g.predicted);
+    }
+    print_out(&text)
+}
+
+fn bench(a: BenchArgs) -> Result<(), Failure> {
+    let roles = proxybuild::roles::RoleTable::shipped();
+    let model = a.model.load(&roles)?;
+    let report = proxybuild::proxy::bench::run(&model, &roles, a.faces, a.reps.max(3));
+    if a.json {
+        return print_out(&(serde_json::to_string_pretty(&report).unwrap_or_default() + "\n"));
+    }
+    print_out(&report.human())
 }
 
 fn partition(a: PartitionArgs) -> Result<(), Failure> {
@@ -228,14 +492,22 @@ fn render(a: RenderArgs) -> Result<(), Failure> {
         }
         None => None,
     };
+    let roles = proxybuild::roles::RoleTable::shipped();
+    let model = if a.predict { Some(a.model.load(&roles)?) } else { None };
     let mut scene = proxybuild::render::Scene::default();
     for s in &shells {
-        let (faces, edges) = match &labels {
-            Some((p, l)) => {
+        let (faces, edges) = match (&labels, &model) {
+            (Some((p, l)), _) => {
                 let (f, e) = l.for_shell(s).map_err(|m| bad(format!("{}: {m}", p.display())))?;
                 (Some(f), Some(e))
             }
-            None => (None, None),
+            (None, Some(m)) => {
+                let p = m.predict(&proxybuild::graph::build(s));
+                let f = p.face_roles().into_iter().map(|r| roles.face[r].name.clone()).collect::<Vec<_>>();
+                let e = p.edge_roles().into_iter().map(|r| roles.edge[r].name.clone()).collect::<Vec<_>>();
+                (Some(f), Some(e))
+            }
+            (None, None) => (None, None),
         };
         let part = proxybuild::render::shell_scene(s, faces.as_deref(), edges.as_deref());
         // Shells of one file are drawn where they stand relative to each other.

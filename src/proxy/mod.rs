@@ -1,0 +1,232 @@
+//! Proxy prediction: the bigraph encoder, its model files, training, evaluation and the
+//! geometric rule baseline. A model file is a burnpack (`NAME.bpk`) with a JSON sidecar
+//! (`NAME.json`) that names the architecture version, its shape and the role table it was
+//! trained for; a file that does not match is refused with a [`ModelError`].
+
+pub mod baseline;
+pub mod bench;
+pub mod batch;
+pub mod data;
+pub mod eval;
+pub mod model;
+pub mod report;
+pub mod train;
+
+use std::path::{Path, PathBuf};
+
+use burn::prelude::*;
+use serde::{Deserialize, Serialize};
+
+use crate::graph::{Graph, EDGE_DIM, FACE_DIM};
+use crate::roles::RoleTable;
+use batch::Batch;
+use model::{Arch, Encoder};
+
+/// The architecture version written into model files; bumped whenever the encoder changes shape.
+pub const ARCH_VERSION: u32 = 2;
+const FORMAT: &str = "proxybuild-bigraph-encoder";
+
+/// The compute backend (pure-Rust CPU).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, clap::ValueEnum)]
+pub enum Backend {
+    /// burn's Flex backend (default).
+    #[default]
+    Flex,
+    /// burn's deprecated NdArray backend (needs the `ndarray` cargo feature).
+    Ndarray,
+}
+
+impl Backend {
+    pub fn device(self) -> Result<Device, ModelError> {
+        match self {
+            Backend::Flex => Ok(Device::flex()),
+            #[cfg(feature = "ndarray")]
+            #[allow(deprecated)]
+            Backend::Ndarray => Ok(Device::ndarray()),
+            #[cfg(not(feature = "ndarray"))]
+            Backend::Ndarray => Err(ModelError::Backend("this proxybuild was built without the `ndarray` feature".into())),
+        }
+    }
+}
+
+/// The sidecar of a model file.
+#[derive(Debug, Clone, Serialize, Deserialize)]
+pub struct ModelMeta {
+    pub format: String,
+    pub arch_version: u32,
+    pub arch: Arch,
+    pub face_features: usize,
+    pub edge_features: usize,
+    /// `RoleTable::fingerprint`, as a decimal string.
+    pub role_fingerprint: String,
+    pub face_roles: Vec<String>,
+    pub edge_roles: Vec<String>,
+    /// How it was trained (data, seed, epochs, validation accuracy).
+    #[serde(default)]
+    pub training: serde_json::Value,
+}
+
+#[derive(Debug, thiserror::Error)]
+pub enum ModelError {
+    #[error("{path}: cannot read model file: {source}")]
+    Io { path: PathBuf, source: std::io::Error },
+    #[error("{path}: not a proxybuild model description: {message}")]
+    Meta { path: PathBuf, message: String },
+    #[error("{path}: model is for architecture version {found}, this proxybuild reads version {ARCH_VERSION}; retrain it (README: retraining)")]
+    Version { path: PathBuf, found: u32 },
+    #[error("{path}: model was trained for another role table ({found}), not rules/roles.toml ({expected}); retrain it")]
+    Roles { path: PathBuf, found: String, expected: String },
+    #[error("{path}: model weights are damaged or do not fit its description: {message}")]
+    Weights { path: PathBuf, message: String },
+    #[error("{0}")]
+    Backend(String),
+}
+
+/// A loaded encoder ready to predict.
+pub struct Model {
+    pub meta: ModelMeta,
+    encoder: Encoder,
+    device: Device,
+}
+
+/// Role probabilities of one shell's faces and edges, in the order of the role table.
+#[derive(Debug, Clone)]
+pub struct Prediction {
+    pub face: Vec<Vec<f32>>,
+    pub edge: Vec<Vec<f32>>,
+}
+
+impl Prediction {
+    pub fn face_roles(&self) -> Vec<usize> {
+        self.face.iter().map(|p| argmax(p)).collect()
+    }
+    pub fn edge_roles(&self) -> Vec<usize> {
+        self.edge.iter().map(|p| argmax(p)).collect()
+    }
+}
+
+pub fn argmax(p: &[f32]) -> usize {
+    p.iter().enumerate().fold((0, f32::NEG_INFINITY), |best, (i, &v)| if v > best.1 { (i, v) } else { best }).0
+}
+
+fn meta_path(path: &Path) -> PathBuf {
+    path.with_extension("json")
+}
+
+impl ModelMeta {
+    pub fn new(arch: Arch, roles: &RoleTable, training: serde_json::Value) -> ModelMeta {
+        ModelMeta {
+            format: FORMAT.into(),
+            arch_version: ARCH_VERSION,
+            arch,
+            face_features: FACE_DIM,
+            edge_features: EDGE_DIM,
+            role_fingerprint: roles.fingerprint().to_string(),
+            face_roles: roles.face.iter().map(|r| r.name.clone()).collect(),
+            edge_roles: roles.edge.iter().map(|r| r.name.clone()).collect(),
+            training,
+        }
+    }
+
+    /// Check a description against this build and the role table.
+    pub fn check(&self, path: &Path, roles: &RoleTable) -> Result<(), ModelError> {
+        let meta_err = |message: String| ModelError::Meta { path: path.to_path_buf(), message };
+        if self.format != FORMAT {
+            return Err(meta_err(format!("format is '{}', expected '{FORMAT}'", self.format)));
+        }
+        if self.arch_version != ARCH_VERSION {
+            return Err(ModelError::Version { path: path.to_path_buf(), found: self.arch_version });
+        }
+        if self.face_features != FACE_DIM || self.edge_features != EDGE_DIM {
+            return Err(ModelError::Version { path: path.to_path_buf(), found: self.arch_version });
+        }
+        let expected = roles.fingerprint().to_string();
+        if self.role_fingerprint != expected || self.arch.face_roles != roles.face.len() || self.arch.edge_roles != roles.edge.len() {
+            return Err(ModelError::Roles {
+                path: path.to_path_buf(),
+                found: format!("{} / {}", self.face_roles.join(","), self.edge_roles.join(",")),
+                expected: format!(
+                    "{} / {}",
+                    roles.face.iter().map(|r| r.name.as_str()).collect::<Vec<_>>().join(","),
+                    roles.edge.iter().map(|r| r.name.as_str()).collect::<Vec<_>>().join(",")
+                ),
+            });
+        }
+        Ok(())
+    }
+}
+
+impl Model {
+    pub fn new(encoder: Encoder, meta: ModelMeta, device: Device) -> Model {
+        Model { meta, encoder, device }
+    }
+
+    /// Load `path` (`.bpk`) and its `.json` description.
+    pub fn load(path: &Path, roles: &RoleTable, backend: Backend) -> Result<Model, ModelError> {
+        let mp = meta_path(path);
+        let meta_text = std::fs::read_to_string(&mp).map_err(|source| ModelError::Io { path: mp.clone(), source })?;
+        let bytes = std::fs::read(path).map_err(|source| ModelError::Io { path: path.to_path_buf(), source })?;
+        Model::from_parts(&meta_text, bytes, path, roles, backend)
+    }
+
+    /// The model shipped with proxybuild (`assets/model/encoder.{bpk,json}`, compiled in).
+    pub fn shipped(roles: &RoleTable, backend: Backend) -> Result<Model, ModelError> {
+        Model::from_parts(SHIPPED_META, SHIPPED_WEIGHTS.to_vec(), Path::new(SHIPPED_NAME), roles, backend)
+    }
+
+    fn from_parts(meta_text: &str, bytes: Vec<u8>, path: &Path, roles: &RoleTable, backend: Backend) -> Result<Model, ModelError> {
+        let meta: ModelMeta =
+            serde_json::from_str(meta_text).map_err(|e| ModelError::Meta { path: meta_path(path), message: e.to_string() })?;
+        meta.check(path, roles)?;
+        let device = backend.device()?;
+        let weights = |message: String| ModelError::Weights { path: path.to_path_buf(), message };
+        let record = burn::store::ModuleRecord::from_bytes(burn::tensor::Bytes::from_bytes_vec(bytes)).map_err(|e| weights(e.to_string()))?;
+        // A truncated or foreign file can make the reader panic deep inside; contain that.
+        let encoder = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| Encoder::new(meta.arch, &device).try_load_record(record)))
+            .map_err(|_| weights("the weights could not be decoded".into()))?
+            .map_err(|e| weights(e.to_string()))?;
+        Ok(Model { meta, encoder, device })
+    }
+
+    /// Write `path` (`.bpk`) and its `.json` description.
+    pub fn save(&self, path: &Path) -> Result<(), ModelError> {
+        let io = |source| ModelError::Io { path: path.to_path_buf(), source };
+        let bytes = self.encoder.clone().into_record().into_bytes().map_err(|e| ModelError::Weights { path: path.to_path_buf(), message: e.to_string() })?;
+        let bytes: Vec<u8> = bytes.to_vec();
+        crate::io::write_atomic(path, &bytes).map_err(io)?;
+        let json = serde_json::to_string_pretty(&self.meta).unwrap_or_default();
+        crate::io::write_atomic(&meta_path(path), format!("{json}\n").as_bytes()).map_err(io)
+    }
+
+    pub fn encoder(&self) -> &Encoder {
+        &self.encoder
+    }
+
+    /// Role probabilities for each graph (one forward pass over their union).
+    pub fn predict_many(&self, graphs: &[&Graph]) -> Vec<Prediction> {
+        let batch = Batch::new(graphs, None);
+        let db = batch.to_device(&self.device);
+        let (lf, le) = self.encoder.forward(&db, self.meta.arch.edge_stream);
+        let pf = burn::tensor::activation::softmax(lf, 1).into_data().try_to_vec::<f32>().unwrap_or_default();
+        let pe = burn::tensor::activation::softmax(le, 1).into_data().try_to_vec::<f32>().unwrap_or_default();
+        let (nf, ne) = (self.meta.arch.face_roles, self.meta.arch.edge_roles);
+        let mut out = Vec::with_capacity(graphs.len());
+        let (mut fo, mut eo) = (0, 0);
+        for g in graphs {
+            let face = (0..g.x_f.len()).map(|i| pf[(fo + i) * nf..(fo + i + 1) * nf].to_vec()).collect();
+            let edge = (0..g.x_e.len()).map(|i| pe[(eo + i) * ne..(eo + i + 1) * ne].to_vec()).collect();
+            fo += g.x_f.len();
+            eo += g.x_e.len();
+            out.push(Prediction { face, edge });
+        }
+        out
+    }
+
+    pub fn predict(&self, graph: &Graph) -> Prediction {
+        self.predict_many(&[graph]).pop().unwrap_or(Prediction { face: vec![], edge: vec![] })
+    }
+}
+
+const SHIPPED_NAME: &str = "assets/model/encoder.bpk";
+const SHIPPED_META: &str = include_str!("../../assets/model/encoder.json");
+const SHIPPED_WEIGHTS: &[u8] = include_bytes!("../../assets/model/encoder.bpk");

@@ -1,0 +1,174 @@
+//! End-to-end: proxy prediction. A tiny model trains (its loss falls), the shipped model
+//! predicts the same bytes run to run and scores the real LoD2 shells at least as well as the
+//! rule baseline, and damaged or foreign model files give clear errors. Model code runs ~45×
+//! slower unoptimised: run these with `cargo test --release` (the README's test command).
+
+mod common;
+
+use std::path::Path;
+
+use common::*;
+use proxybuild::proxy::train::{train, TrainConfig};
+use proxybuild::proxy::{data, Backend, Model, ModelError};
+use proxybuild::roles::RoleTable;
+use serde_json::Value;
+
+fn tiny_dataset(dir: &Path, count: usize) {
+    let o = run(&["dataset", "--count", &count.to_string(), "--seed", "7", "--out", dir.to_str().unwrap()]);
+    assert!(o.status.success(), "{}", stderr(&o));
+}
+
+fn tiny_config() -> TrainConfig {
+    TrainConfig { hidden: 16, rounds: 2, epochs: 12, batch: 4, lr: 3e-3, seed: 3, patience: 100, ..Default::default() }
+}
+
+#[test]
+fn a_tiny_model_learns_and_its_files_round_trip() {
+    let dir = tempfile::tempdir().unwrap();
+    tiny_dataset(dir.path(), 20);
+    let roles = RoleTable::shipped();
+    let mut tr = data::load_split(dir.path(), "train", &roles).unwrap();
+    tr.truncate(4);
+    let val = data::load_split(dir.path(), "val", &roles).unwrap();
+    let out = dir.path().join("m/tiny.bpk");
+    std::fs::create_dir_all(out.parent().unwrap()).unwrap();
+    let (model, report) = train(&tr, &val, &roles, tiny_config(), &out, None, |_, _, _, _| {}).unwrap();
+    // One batch per epoch, the same four buildings: the loss must fall clearly.
+    assert_eq!(report.steps, 12);
+    let first = report.losses[..3].iter().sum::<f32>() / 3.0;
+    let last = report.losses[report.losses.len() - 3..].iter().sum::<f32>() / 3.0;
+    assert!(last.is_finite() && last < 0.8 * first, "loss {first} → {last}: {:?}", report.losses);
+    assert!(out.exists() && out.with_extension("json").exists() && out.with_extension("ckpt.bpk").exists());
+
+    // Loaded back, the model predicts exactly what the trained one does.
+    let again = Model::load(&out, &roles, Backend::Flex).unwrap();
+    let g = &tr[0].graph;
+    let (a, b) = (model.predict(g), again.predict(g));
+    assert_eq!(a.face, b.face);
+    assert_eq!(a.edge, b.edge);
+    for p in a.face.iter().chain(&a.edge) {
+        assert!((p.iter().sum::<f32>() - 1.0).abs() < 1e-4, "probabilities sum to one: {p:?}");
+    }
+
+    // Resuming from the checkpoint continues at the epoch it stopped.
+    let cfg = TrainConfig { epochs: 13, ..tiny_config() };
+    let out2 = dir.path().join("m/resumed.bpk");
+    let (_, r2) = train(&tr, &val, &roles, cfg, &out2, Some(&out.with_extension("ckpt.bpk")), |_, _, _, _| {}).unwrap();
+    assert_eq!(r2.steps, 1, "one epoch left after resuming at 12 of 13");
+    assert!(r2.losses[0] < first, "the resumed model starts trained: {} vs {first}", r2.losses[0]);
+
+    // Damaged and foreign files.
+    let bad = dir.path().join("bad");
+    std::fs::create_dir_all(&bad).unwrap();
+    let meta = std::fs::read_to_string(out.with_extension("json")).unwrap();
+    let bytes = std::fs::read(&out).unwrap();
+    let case = |name: &str, meta: &str, weights: &[u8]| {
+        let p = bad.join(format!("{name}.bpk"));
+        std::fs::write(&p, weights).unwrap();
+        std::fs::write(p.with_extension("json"), meta).unwrap();
+        p
+    };
+    let truncated = case("truncated", &meta, &bytes[..bytes.len() / 2]);
+    assert!(matches!(Model::load(&truncated, &roles, Backend::Flex), Err(ModelError::Weights { .. })), "truncated weights");
+    let old = case("old", &meta.replacen("\"arch_version\": 2", "\"arch_version\": 1", 1), &bytes);
+    assert!(matches!(Model::load(&old, &roles, Backend::Flex), Err(ModelError::Version { found: 1, .. })), "another architecture version");
+    let fp = serde_json::from_str::<Value>(&meta).unwrap()["role_fingerprint"].as_str().unwrap().to_string();
+    let foreign = case("foreign", &meta.replace(&fp, "12345"), &bytes);
+    assert!(matches!(Model::load(&foreign, &roles, Backend::Flex), Err(ModelError::Roles { .. })), "another role table");
+    let garbage = case("garbage", "{not json", &bytes);
+    assert!(matches!(Model::load(&garbage, &roles, Backend::Flex), Err(ModelError::Meta { .. })));
+    let shape = case("shape", &meta.replacen("\"hidden\": 16", "\"hidden\": 32", 1), &bytes);
+    assert!(matches!(Model::load(&shape, &roles, Backend::Flex), Err(ModelError::Weights { .. })), "weights of another shape");
+    assert!(matches!(Model::load(&bad.join("missing.bpk"), &roles, Backend::Flex), Err(ModelError::Io { .. })));
+
+    // The command line names the file and exits 2, no panic.
+    let house = Path::new(env!("CARGO_MANIFEST_DIR")).join("examples/house.obj");
+    for (p, says) in [(&truncated, "damaged"), (&old, "architecture version 1"), (&foreign, "role table"), (&bad.join("missing.bpk"), "cannot read")] {
+        let o = run(&["predict", house.to_str().unwrap(), "--model", p.to_str().unwrap()]);
+        assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
+        let e = stderr(&o);
+        assert!(e.contains(p.file_stem().unwrap().to_str().unwrap()) && e.contains(says) && !e.contains("panicked"), "{e}");
+    }
+
+    // `eval` on a dataset split with the tiny model: the documented keys, scores in [0, 1].
+    let o = run(&["eval", "--data", dir.path().to_str().unwrap(), "--split", "val", "--model", out.to_str().unwrap(), "--json"]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let v: Value = serde_json::from_slice(&o.stdout).unwrap();
+    for k in ["face_acc", "edge_acc", "face_macro_f1", "edge_macro_f1"] {
+        let x = v[k].as_f64().unwrap_or(-1.0);
+        assert!((0.0..=1.0).contains(&x), "{k} = {x}");
+        assert!(v["baseline"][k].as_f64().is_some(), "baseline {k}");
+    }
+    for role in ["empty_wall", "floor", "window", "null", "pillar"] {
+        assert!(v["per_role"][role]["recall"].as_f64().is_some(), "recall of {role}");
+    }
+}
+
+#[test]
+fn shipped_model_predicts_a_house_the_same_every_time() {
+    let house = Path::new(env!("CARGO_MANIFEST_DIR")).join("examples/house.obj");
+    let a = run(&["predict", house.to_str().unwrap(), "--json"]);
+    let b = run(&["predict", house.to_str().unwrap(), "--json"]);
+    assert!(a.status.success(), "{}", stderr(&a));
+    assert_eq!(a.stdout, b.stdout, "byte-identical run to run");
+    let v: Value = serde_json::from_slice(&a.stdout).unwrap();
+    let s = &v["shells"][0];
+    let shell = &proxybuild::shell::load(&house, &Default::default()).unwrap()[0];
+    let faces = s["faces"].as_array().unwrap();
+    assert_eq!(faces.len(), shell.faces.len());
+    assert_eq!(s["edges"].as_array().unwrap().len(), shell.edges.len());
+    // The ground is a floor; faces pointing up or sloping are roofs; walls are wall roles.
+    let g = proxybuild::graph::build(shell);
+    for (f, m) in faces.iter().zip(&g.faces) {
+        let role = f["role"].as_str().unwrap();
+        let sum: f64 = f["probs"].as_object().unwrap().values().map(|p| p.as_f64().unwrap()).sum();
+        assert!((sum - 1.0).abs() < 1e-3, "{f}");
+        if m.normal.z < -0.9 {
+            assert_eq!(role, "floor", "{f}");
+        } else if m.normal.z > 0.3 {
+            assert!(role.ends_with("roof") || role == "window", "{f}");
+        } else if m.normal.z.abs() < 0.1 {
+            assert!(["empty_wall", "window", "opening"].contains(&role), "{f}");
+        }
+    }
+    let human = run(&["predict", house.to_str().unwrap()]);
+    assert!(stdout(&human).contains("floor"), "{}", stdout(&human));
+}
+
+#[test]
+fn shipped_model_scores_real_lod2_buildings_by_role_group() {
+    let dir = shared_data().join("cityjson");
+    let files: Vec<String> = ["3dbag_v21_workshop_sample.city.json", "3dbag_b2.city.json", "zurich_subset_lod2.city.json", "denhaag_random_5.city.jsonl"]
+        .iter()
+        .map(|f| dir.join(f).to_string_lossy().into_owned())
+        .collect();
+    let mut args = vec!["eval", "--json", "--data"];
+    args.extend(files.iter().map(String::as_str));
+    let o = run(&args);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let v: Value = serde_json::from_slice(&o.stdout).unwrap();
+    let (net, base) = (v["model"]["accuracy"].as_f64().unwrap(), v["baseline"]["accuracy"].as_f64().unwrap());
+    assert!(v["faces"].as_u64().unwrap() > 1000, "{v}");
+    assert!(net >= 0.95, "grouped accuracy {net} (baseline {base})");
+    assert!(net >= base - 1e-9, "not below the rule baseline: {net} vs {base}");
+}
+
+/// Flex and NdArray give the same predictions for the same weights (only with `--features ndarray`).
+#[cfg(feature = "ndarray")]
+#[test]
+fn flex_and_ndarray_agree() {
+    let roles = RoleTable::shipped();
+    let flex = Model::shipped(&roles, Backend::Flex).unwrap();
+    let nd = Model::shipped(&roles, Backend::Ndarray).unwrap();
+    let house = Path::new(env!("CARGO_MANIFEST_DIR")).join("examples/house.obj");
+    let shell = &proxybuild::shell::load(&house, &Default::default()).unwrap()[0];
+    let g = proxybuild::graph::build(shell);
+    let (a, b) = (flex.predict(&g), nd.predict(&g));
+    for (x, y) in a.face.iter().chain(&a.edge).zip(b.face.iter().chain(&b.edge)) {
+        for (p, q) in x.iter().zip(y) {
+            assert!((p - q).abs() < 1e-4, "{x:?} vs {y:?}");
+        }
+    }
+    assert_eq!(a.face_roles(), b.face_roles());
+    assert_eq!(a.edge_roles(), b.edge_roles());
+}
