@@ -14,5 +14,6 @@ pub mod proxy;
 pub mod render;
 pub mod roles;
 pub mod shell;
+pub mod spec;
 
 pub use error::{LoadError, LoadErrorKind, Location};
