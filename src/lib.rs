@@ -9,6 +9,7 @@ pub mod geom;
 pub mod graph;
 pub mod inspect;
 pub mod io;
+pub mod params;
 pub mod dataset;
 pub mod proxy;
 pub mod render;

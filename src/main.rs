@@ -35,6 +35,21 @@ enum Command {
     Eval(EvalArgs),
     /// Measure prediction latency and throughput (medians, against the rule baseline in the same run).
     Bench(BenchArgs),
+    /// Check `.proxy` recipes: compiler-style diagnostics with stable codes (docs/diagnostics.md); exit 1 on errors.
+    Check(CheckArgs),
+}
+
+#[derive(Args)]
+struct CheckArgs {
+    /// Recipe files.
+    #[arg(required = true)]
+    recipes: Vec<PathBuf>,
+    /// The folder outputs must stay inside (default: the recipe's folder).
+    #[arg(long)]
+    workspace: Option<PathBuf>,
+    /// Diagnostics as JSON.
+    #[arg(long)]
+    json: bool,
 }
 
 #[derive(Args)]
@@ -276,6 +291,7 @@ fn run(command: Command) -> Result<(), Failure> {
         Command::Predict(a) => predict(a),
         Command::Eval(a) => eval(a),
         Command::Bench(a) => bench(a),
+        Command::Check(a) => check(a),
     }
 }
 
@@ -437,6 +453,47 @@ fn eval(a: EvalArgs) -> Result<(), Failure> {
         text += &format!("  {t:<14} {:>6} faces  model {:.4}  baseline {:.4}  predicted {:?}\n", g.faces, g.accuracy, b, g.predicted);
     }
     print_out(&text)
+}
+
+fn check(a: CheckArgs) -> Result<(), Failure> {
+    use proxybuild::spec::{self, check};
+    let roles = proxybuild::roles::RoleTable::shipped();
+    let params = proxybuild::params::ParamTable::shipped();
+    let (mut text, mut all, mut errors) = (String::new(), Vec::new(), 0);
+    for path in &a.recipes {
+        let src = std::fs::read_to_string(path).map_err(|e| Failure { code: 2, error: anyhow::anyhow!("{}: cannot read recipe: {e}", path.display()) })?;
+        let dir = path.parent().filter(|d| !d.as_os_str().is_empty()).unwrap_or(std::path::Path::new("."));
+        let workspace = a.workspace.clone().unwrap_or_else(|| dir.to_path_buf());
+        let (recipe, parse_errors) = spec::parse(&src);
+        let (header, mut diags) = check::check_recipe(&recipe, &parse_errors, &roles, &params, dir, &workspace);
+        if let Some(shell) = &header.shell {
+            let opts = LoadOptions { object: header.object.as_ref().map(|o| o.node.clone()), ..Default::default() };
+            match shell::load(&dir.join(&shell.node), &opts) {
+                Ok(shells) => {
+                    if shells.len() > 1 && header.object.is_none() {
+                        diags.push(check::Diagnostic { code: "unknown-object", severity: check::Severity::Error, span: shell.span, message: format!("{} holds {} buildings: name one with `object \"ID\"` (the first is {})", shell.node, shells.len(), shells[0].object.as_deref().unwrap_or("unnamed")) });
+                    } else if let Some(s) = shells.first() {
+                        diags.extend(check::check_slots(&recipe, s.faces.len(), s.edges.len()));
+                    }
+                }
+                Err(e) => diags.push(check::shell_error(&e, &header)),
+            }
+        }
+        diags.sort_by_key(|d| (d.span.line, d.span.col));
+        let name = path.display().to_string();
+        for d in &diags {
+            errors += usize::from(d.severity == check::Severity::Error);
+            text += &d.render(&name);
+            text.push('\n');
+        }
+        all.push(serde_json::json!({"file": name, "diagnostics": diags}));
+    }
+    let out = if a.json { serde_json::to_string_pretty(&all).unwrap_or_default() + "\n" } else { text };
+    print_out(&out)?;
+    if errors > 0 {
+        return Err(Failure { code: 1, error: anyhow::anyhow!("{errors} error(s) in {} recipe(s)", a.recipes.len()) });
+    }
+    Ok(())
 }
 
 fn bench(a: BenchArgs) -> Result<(), Failure> {

@@ -3,6 +3,8 @@
 //! result is the tree of every line that parsed plus an error with its span for every line that
 //! did not. Pure: text in, tree and errors out.
 
+pub mod check;
+
 use pest::Parser;
 use pest_derive::Parser;
 
@@ -49,7 +51,7 @@ impl Value {
     }
 }
 
-#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord, serde::Serialize)]
 #[serde(rename_all = "lowercase")]
 pub enum SlotKind {
     Face,

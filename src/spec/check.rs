@@ -1,0 +1,355 @@
+//! The recipe checker: diagnostics with stable codes (`docs/diagnostics.md`), a severity and a
+//! span. Pure: the caller loads the shell and passes what the checks need (its face and edge
+//! counts, or the load error), so the checker never reads a file.
+
+use std::collections::BTreeMap;
+use std::path::{Component, Path, PathBuf};
+
+use serde::Serialize;
+
+use super::{IdItem, ParseError, Recipe, SlotKind, Span, Spanned, Stmt, Which};
+use crate::params::{nearest, ParamTable, ValueError};
+use crate::roles::RoleTable;
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord, Serialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Severity {
+    Error,
+    Warning,
+}
+
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct Diagnostic {
+    pub code: &'static str,
+    pub severity: Severity,
+    pub span: Span,
+    pub message: String,
+}
+
+impl Diagnostic {
+    fn error(code: &'static str, span: Span, message: impl Into<String>) -> Diagnostic {
+        Diagnostic { code, severity: Severity::Error, span, message: message.into() }
+    }
+    fn warning(code: &'static str, span: Span, message: impl Into<String>) -> Diagnostic {
+        Diagnostic { code, severity: Severity::Warning, span, message: message.into() }
+    }
+
+    /// `file:line:col: error[code]: message`, as compilers print.
+    pub fn render(&self, file: &str) -> String {
+        let sev = match self.severity {
+            Severity::Error => "error",
+            Severity::Warning => "warning",
+        };
+        format!("{file}:{}:{}: {sev}[{}]: {}", self.span.line, self.span.col, self.code, self.message)
+    }
+}
+
+/// Every code the checker can give, for docs and tests.
+pub const CODES: &[&str] = &[
+    "parse-error",
+    "missing-shell",
+    "shell-not-found",
+    "shell-unreadable",
+    "unknown-object",
+    "unknown-slot",
+    "role-kind-mismatch",
+    "unknown-role",
+    "unknown-param",
+    "unknown-metric",
+    "bad-value",
+    "param-out-of-range",
+    "duplicate",
+    "output-outside-workspace",
+];
+
+/// Per-slot metrics a `where` selector may test (metres, degrees).
+pub const METRICS: &[&str] = &["z", "z_min", "z_max", "area", "width", "height", "length", "slope"];
+
+/// The header of a recipe: the last of each statement wins.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct Header {
+    pub shell: Option<Spanned<String>>,
+    pub object: Option<Spanned<String>>,
+    pub style: Option<Spanned<String>>,
+    pub output: Option<Spanned<String>>,
+    pub seed: Option<Spanned<u64>>,
+}
+
+/// Checks that need only the recipe, the role table and the parameter table. `dir` is the
+/// recipe's folder and `workspace` the folder outputs must stay in.
+pub fn check_recipe(recipe: &Recipe, parse_errors: &[ParseError], roles: &RoleTable, params: &ParamTable, dir: &Path, workspace: &Path) -> (Header, Vec<Diagnostic>) {
+    let mut out: Vec<Diagnostic> = parse_errors.iter().map(|e| Diagnostic::error("parse-error", e.span, e.message.clone())).collect();
+    let mut h = Header::default();
+    let set = |slot: &mut Option<Spanned<String>>, v: &Spanned<String>, what: &str, out: &mut Vec<Diagnostic>| {
+        if let Some(prev) = slot {
+            out.push(Diagnostic::warning("duplicate", v.span, format!("{what} is already set on line {}; this one wins", prev.span.line)));
+        }
+        *slot = Some(v.clone());
+    };
+    // Role assignments and pins seen, for duplicates: key → line.
+    let mut assigned: BTreeMap<(SlotKind, u32), usize> = BTreeMap::new();
+    let mut pinned: BTreeMap<(Option<(SlotKind, u32)>, String, String), usize> = BTreeMap::new();
+    for st in &recipe.statements {
+        match &st.stmt {
+            Stmt::Shell(s) => set(&mut h.shell, s, "shell", &mut out),
+            Stmt::Object(s) => set(&mut h.object, s, "object", &mut out),
+            Stmt::Style(s) => set(&mut h.style, s, "style", &mut out),
+            Stmt::Output(s) => {
+                set(&mut h.output, s, "output", &mut out);
+                if !inside(workspace, &dir.join(&s.node)) {
+                    out.push(Diagnostic::error("output-outside-workspace", s.span, format!("'{}' is outside the workspace {}; write it inside, e.g. \"out/building.glb\"", s.node, workspace.display())));
+                }
+            }
+            Stmt::Seed(n) => {
+                if let Some(prev) = &h.seed {
+                    out.push(Diagnostic::warning("duplicate", n.span, format!("seed is already set on line {}; this one wins", prev.span.line)));
+                }
+                h.seed = Some(n.clone());
+            }
+            Stmt::Include(s) => out.push(Diagnostic::error("parse-error", s.span, "include is not supported yet")),
+            Stmt::Role { selector, role } => {
+                check_where(&selector.node.which, &mut out);
+                let Some(kind) = role_kind(roles, &role.node) else {
+                    out.push(unknown_role(roles, role, Some(selector.node.kind)));
+                    continue;
+                };
+                if kind != selector.node.kind {
+                    out.push(Diagnostic::error("role-kind-mismatch", role.span, format!("'{}' is an {} role; a {} takes one of {}", role.node, kind.name(), selector.node.kind.name(), role_names(roles, selector.node.kind))));
+                    continue;
+                }
+                for id in ids(&selector.node.which) {
+                    if let Some(line) = assigned.insert((selector.node.kind, id), st.span.line) {
+                        out.push(Diagnostic::warning("duplicate", selector.span, format!("{} {id} already has a role from line {line}; this one wins", selector.node.kind.name())));
+                        break;
+                    }
+                }
+            }
+            Stmt::Asset { selector, .. } => check_where(&selector.node.which, &mut out),
+            Stmt::Pin { selector, role, param, value } => {
+                if let Some(s) = selector {
+                    check_where(&s.node.which, &mut out);
+                }
+                let Some(kind) = role_kind(roles, &role.node) else {
+                    out.push(unknown_role(roles, role, selector.as_ref().map(|s| s.node.kind)));
+                    continue;
+                };
+                if let Some(s) = selector.as_ref().filter(|s| s.node.kind != kind) {
+                    out.push(Diagnostic::error("role-kind-mismatch", role.span, format!("'{}' is an {} role, pinned on a {}", role.node, kind.name(), s.node.kind.name())));
+                    continue;
+                }
+                let Some(p) = params.get(&role.node, &param.node) else {
+                    let names: Vec<&str> = params.roles.get(&role.node).map(|m| m.keys().map(String::as_str).collect()).unwrap_or_default();
+                    let hint = nearest(&param.node, names.iter().copied()).map(|n| format!("; did you mean '{n}'?")).unwrap_or_else(|| {
+                        if names.is_empty() { format!("; {} has no parameters", role.node) } else { format!("; {} has {}", role.node, names.join(", ")) }
+                    });
+                    out.push(Diagnostic::error("unknown-param", param.span, format!("'{}' is not a parameter of {}{hint}", param.node, role.node)));
+                    continue;
+                };
+                match p.check(&value.node) {
+                    Ok(_) => {}
+                    Err(ValueError::Bad(m)) => out.push(Diagnostic::error("bad-value", value.span, format!("{}.{}: {m}", role.node, param.node))),
+                    Err(ValueError::OutOfRange(m)) => out.push(Diagnostic::error("param-out-of-range", value.span, format!("{}.{}: {m}", role.node, param.node))),
+                }
+                let keys: Vec<Option<(SlotKind, u32)>> = match selector {
+                    None => vec![None],
+                    Some(s) => ids(&s.node.which).into_iter().map(|i| Some((s.node.kind, i))).collect(),
+                };
+                for k in keys {
+                    if let Some(line) = pinned.insert((k, role.node.clone(), param.node.clone()), st.span.line) {
+                        out.push(Diagnostic::warning("duplicate", param.span, format!("{}.{} is already pinned here on line {line}; this one wins", role.node, param.node)));
+                        break;
+                    }
+                }
+            }
+        }
+    }
+    if h.shell.is_none() {
+        out.push(Diagnostic::error("missing-shell", Span { line: 1, col: 1, end_col: 1, start: 0, end: 0 }, "the recipe names no shell: add `shell \"path/to/shell.obj\"`"));
+    }
+    (h, out)
+}
+
+/// Checks against the loaded shell: every slot id must exist.
+pub fn check_slots(recipe: &Recipe, faces: usize, edges: usize) -> Vec<Diagnostic> {
+    let mut out = Vec::new();
+    for st in &recipe.statements {
+        let sel = match &st.stmt {
+            Stmt::Role { selector, .. } | Stmt::Asset { selector, .. } => selector,
+            Stmt::Pin { selector: Some(s), .. } => s,
+            _ => continue,
+        };
+        let Which::Ids(items) = &sel.node.which else { continue };
+        let n = if sel.node.kind == SlotKind::Face { faces } else { edges };
+        for it in items {
+            let last = match it.node {
+                IdItem::One(i) | IdItem::Range(_, i) => i,
+            };
+            if last as usize >= n {
+                let kind = sel.node.kind.name();
+                let have = if n == 0 { format!("the shell has no {kind}s") } else { format!("the shell has {n} {kind}s, ids 0..{}", n - 1) };
+                out.push(Diagnostic::error("unknown-slot", it.span, format!("there is no {kind} {last}: {have}")));
+            }
+        }
+    }
+    out
+}
+
+/// The diagnostic for a shell that could not be loaded, on the statement that named it.
+pub fn shell_error(err: &crate::LoadError, header: &Header) -> Diagnostic {
+    use crate::LoadErrorKind as K;
+    let shell_span = header.shell.as_ref().map(|s| s.span).unwrap_or_default();
+    match &err.kind {
+        K::Io(e) if e.kind() == std::io::ErrorKind::NotFound => Diagnostic::error("shell-not-found", shell_span, format!("{}: no such file", err.path.display())),
+        K::UnknownObject { .. } => Diagnostic::error("unknown-object", header.object.as_ref().map_or(shell_span, |o| o.span), err.to_string()),
+        _ => Diagnostic::error("shell-unreadable", shell_span, err.to_string()),
+    }
+}
+
+fn check_where(w: &Which, out: &mut Vec<Diagnostic>) {
+    if let Which::Where(conds) = w {
+        for c in conds {
+            if !METRICS.contains(&c.metric.node.as_str()) {
+                let hint = nearest(&c.metric.node, METRICS.iter().copied()).map(|n| format!("did you mean '{n}'? ")).unwrap_or_default();
+                out.push(Diagnostic::error("unknown-metric", c.metric.span, format!("'{}' is not a slot metric; {hint}metrics: {}", c.metric.node, METRICS.join(", "))));
+            }
+        }
+    }
+}
+
+fn ids(w: &Which) -> Vec<u32> {
+    let mut v = Vec::new();
+    if let Which::Ids(items) = w {
+        for it in items {
+            match it.node {
+                IdItem::One(i) => v.push(i),
+                // Long ranges are checked for duplicates by their ends only.
+                IdItem::Range(a, b) if b - a > 100_000 => v.extend([a, b]),
+                IdItem::Range(a, b) => v.extend(a..=b),
+            }
+        }
+    }
+    v
+}
+
+fn role_kind(roles: &RoleTable, name: &str) -> Option<SlotKind> {
+    if roles.face_index(name).is_some() {
+        Some(SlotKind::Face)
+    } else if roles.edge_index(name).is_some() {
+        Some(SlotKind::Edge)
+    } else {
+        None
+    }
+}
+
+fn role_names(roles: &RoleTable, kind: SlotKind) -> String {
+    let list = if kind == SlotKind::Face { &roles.face } else { &roles.edge };
+    list.iter().map(|r| r.name.as_str()).collect::<Vec<_>>().join(", ")
+}
+
+fn unknown_role(roles: &RoleTable, role: &Spanned<String>, kind: Option<SlotKind>) -> Diagnostic {
+    let names: Vec<&str> = match kind {
+        Some(SlotKind::Face) => roles.face.iter().map(|r| r.name.as_str()).collect(),
+        Some(SlotKind::Edge) => roles.edge.iter().map(|r| r.name.as_str()).collect(),
+        None => roles.face.iter().chain(&roles.edge).map(|r| r.name.as_str()).collect(),
+    };
+    let hint = nearest(&role.node, names.iter().copied()).map(|n| format!("; did you mean '{n}'?")).unwrap_or_else(|| format!("; roles: {}", names.join(", ")));
+    Diagnostic::error("unknown-role", role.span, format!("'{}' is not a role{hint}", role.node))
+}
+
+/// Whether `p` stays inside `root`, by path components (no file access; `..` is resolved
+/// lexically).
+pub fn inside(root: &Path, p: &Path) -> bool {
+    let norm = |p: &Path| -> Option<PathBuf> {
+        let mut out = PathBuf::new();
+        for c in p.components() {
+            match c {
+                Component::ParentDir => {
+                    if !out.pop() {
+                        return None;
+                    }
+                }
+                Component::CurDir => {}
+                other => out.push(other),
+            }
+        }
+        Some(out)
+    };
+    match (norm(root), norm(p)) {
+        (Some(r), Some(q)) => q.starts_with(&r),
+        _ => false,
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::spec::parse;
+
+    fn diags(text: &str) -> Vec<Diagnostic> {
+        let (r, e) = parse(text);
+        let (_, mut d) = check_recipe(&r, &e, &RoleTable::shipped(), &ParamTable::shipped(), Path::new("/ws/recipes"), Path::new("/ws"));
+        d.extend(check_slots(&r, 10, 20));
+        d
+    }
+
+    /// The one diagnostic of `text` (after a valid shell line): its code, line, column and message.
+    fn one(text: &str) -> Diagnostic {
+        let d = diags(&format!("shell \"a.obj\"\n{text}"));
+        assert_eq!(d.len(), 1, "{d:?}");
+        d[0].clone()
+    }
+
+    fn at(d: &Diagnostic) -> (&'static str, usize, usize, usize) {
+        (d.code, d.span.line, d.span.col, d.span.end_col)
+    }
+
+    #[test]
+    fn one_test_per_code() {
+        let d = one("face 3 = windo");
+        assert_eq!(at(&d), ("unknown-role", 2, 10, 15));
+        assert!(d.message.contains("did you mean 'window'"), "{}", d.message);
+        let d = one("edge 3 = window");
+        assert_eq!(at(&d), ("role-kind-mismatch", 2, 10, 16));
+        let d = one("window.recess_dept_m = 0.1");
+        assert_eq!(at(&d), ("unknown-param", 2, 8, 21));
+        assert!(d.message.contains("did you mean 'recess_depth_m'"), "{}", d.message);
+        let d = one("window.head_profile = round");
+        assert_eq!(at(&d), ("bad-value", 2, 23, 28));
+        let d = one("window.recess_depth_m = 0.9");
+        assert_eq!(at(&d), ("param-out-of-range", 2, 25, 28));
+        assert!(d.message.contains("0.05..0.4"), "{}", d.message);
+        let d = one("face 12 = window");
+        assert_eq!(at(&d), ("unknown-slot", 2, 6, 8));
+        assert!(d.message.contains("10 faces, ids 0..9"), "{}", d.message);
+        let d = one("edges 5..25 = beam");
+        assert_eq!(at(&d), ("unknown-slot", 2, 7, 12));
+        let d = one("faces where hieght > 3 = flat_roof");
+        assert_eq!(at(&d), ("unknown-metric", 2, 13, 19));
+        assert!(d.message.contains("did you mean 'height'"), "{}", d.message);
+        let d = one("output \"../../elsewhere/x.glb\"");
+        assert_eq!(at(&d), ("output-outside-workspace", 2, 8, 31));
+        let d = one("fase 3 = window");
+        assert_eq!(at(&d), ("parse-error", 2, 1, 5));
+        let d = diags("seed 1\n");
+        assert_eq!(at(&d[0]), ("missing-shell", 1, 1, 1));
+        let d = one("face 3 = window\nface 3 = opening");
+        assert_eq!((d.code, d.severity, d.span.line), ("duplicate", Severity::Warning, 3));
+        assert!(d.message.contains("line 2"), "{}", d.message);
+        let d = one("window.shutters = true\nwindow.shutters = false");
+        assert_eq!((d.code, d.span.line), ("duplicate", 3));
+    }
+
+    #[test]
+    fn a_good_recipe_is_clean() {
+        let d = diags("shell \"a.obj\"\nstyle \"gothic\"\noutput \"out/a.glb\"\nface 3 = window\nfaces 4..6 window.mullion_grid = [2, 3]\nedge 2 = pillar\npillar.cross_section = circular\nfaces where z_min > 3 = flat_roof\n");
+        assert!(d.is_empty(), "{d:?}");
+    }
+
+    #[test]
+    fn paths_stay_inside_by_components() {
+        assert!(inside(Path::new("/ws"), Path::new("/ws/recipes/../out/a.glb")));
+        assert!(!inside(Path::new("/ws"), Path::new("/ws/recipes/../../x.glb")));
+        assert!(!inside(Path::new("/ws"), Path::new("/wsx/a.glb")));
+        assert!(!inside(Path::new("/ws"), Path::new("/etc/passwd")));
+    }
+}

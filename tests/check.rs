@@ -1,0 +1,104 @@
+//! End-to-end: `proxybuild check` on recipes that name real shells: compiler-style lines with
+//! stable codes and positions, exit 1 on errors, 0 when clean, JSON with spans.
+
+mod common;
+
+use std::path::Path;
+
+use common::*;
+use serde_json::Value;
+
+fn write(dir: &Path, name: &str, text: &str) -> String {
+    let p = dir.join(name);
+    std::fs::write(&p, text).unwrap();
+    p.to_string_lossy().into_owned()
+}
+
+fn house() -> String {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("examples/house.obj").to_string_lossy().into_owned()
+}
+
+#[test]
+fn a_clean_recipe_passes() {
+    let dir = tempfile::tempdir().unwrap();
+    let r = write(dir.path(), "ok.proxy", &format!("# ok\nshell \"{}\"\nstyle \"a medieval house\"\noutput \"out/house.glb\"\nseed 7\nface 7 = window\nfaces 0..2 = empty_wall\nedge 20 = pillar\nwindow.head_profile = arched\nface 7 window.mullion_grid = [2, 3]\n", house()));
+    let o = run(&["check", &r]);
+    assert_eq!(o.status.code(), Some(0), "{}{}", stdout(&o), stderr(&o));
+    assert_eq!(stdout(&o), "");
+}
+
+#[test]
+fn errors_name_file_line_column_and_code() {
+    let dir = tempfile::tempdir().unwrap();
+    let text = format!("shell \"{}\"\nface 8 = window\nedge 3 = window\nwindow.recess_depth_m = 2\nfase 1 = floor\noutput \"../x.glb\"\nface 1 = floor\nface 1 = flat_roof\n", house());
+    let r = write(dir.path(), "bad.proxy", &text);
+    let o = run(&["check", &r]);
+    assert_eq!(o.status.code(), Some(1), "{}", stderr(&o));
+    let out = stdout(&o);
+    let lines: Vec<&str> = out.lines().collect();
+    let expect = [
+        format!("{r}:2:6: error[unknown-slot]: there is no face 8: the shell has 8 faces, ids 0..7"),
+        format!("{r}:3:10: error[role-kind-mismatch]:"),
+        format!("{r}:4:25: error[param-out-of-range]: window.recess_depth_m: 2 is outside 0.05..0.4"),
+        format!("{r}:5:1: error[parse-error]: unknown statement 'fase'"),
+        format!("{r}:6:8: error[output-outside-workspace]:"),
+        format!("{r}:8:1: warning[duplicate]: face 1 already has a role from line 7; this one wins"),
+    ];
+    assert_eq!(lines.len(), expect.len(), "{out}");
+    for (l, e) in lines.iter().zip(&expect) {
+        assert!(l.starts_with(e.as_str()), "{l}\n  expected {e}");
+    }
+    // JSON: the same diagnostics with spans.
+    let o = run(&["check", &r, "--json"]);
+    let v: Value = serde_json::from_slice(&o.stdout).unwrap();
+    let d = &v[0]["diagnostics"];
+    assert_eq!(d.as_array().unwrap().len(), 6);
+    assert_eq!(d[0]["code"], "unknown-slot");
+    assert_eq!((d[0]["span"]["line"].as_u64(), d[0]["span"]["col"].as_u64(), d[0]["span"]["end_col"].as_u64()), (Some(2), Some(6), Some(7)));
+    let start = d[0]["span"]["start"].as_u64().unwrap() as usize;
+    assert_eq!(&text[start..start + 1], "8");
+    assert_eq!(d[5]["severity"], "warning");
+}
+
+#[test]
+fn shell_problems_point_at_the_shell_statement() {
+    let dir = tempfile::tempdir().unwrap();
+    let city = shared_data().join("cityjson/3dbag_b2.city.json").to_string_lossy().into_owned();
+    std::fs::write(dir.path().join("broken.obj"), "v 0 0 0\nf 1 2 9\n").unwrap();
+    let cases = [
+        ("missing.proxy", "seed 1\nshell \"nowhere/house.obj\"\n".to_string(), "2:7: error[shell-not-found]: "),
+        ("broken.proxy", "shell \"broken.obj\"\n".to_string(), "1:7: error[shell-unreadable]: "),
+        ("object.proxy", format!("shell \"{city}\"\nobject \"NL.IMBAG.Pand.0503100000028341-9\"\n"), "2:8: error[unknown-object]: "),
+        ("which.proxy", format!("shell \"{city}\"\n"), "1:7: error[unknown-object]: "),
+        ("none.proxy", "style \"gothic\"\n".to_string(), "1:1: error[missing-shell]: "),
+    ];
+    for (name, text, want) in &cases {
+        let r = write(dir.path(), name, text);
+        let o = run(&["check", &r]);
+        assert_eq!(o.status.code(), Some(1), "{name}: {}", stderr(&o));
+        let out = stdout(&o);
+        assert!(out.starts_with(&format!("{r}:{want}")), "{name}: {out}");
+    }
+    // The unreadable shell's message is the loader's, with the line.
+    let o = run(&["check", &dir.path().join("broken.proxy").to_string_lossy()]);
+    assert!(stdout(&o).contains("broken.obj:2"), "{}", stdout(&o));
+    // Naming the object makes the multi-building file fine, and slots are checked against it.
+    let r = write(dir.path(), "named.proxy", &format!("shell \"{city}\"\nobject \"NL.IMBAG.Pand.0503100000028341-0\"\nface 38 = flat_roof\nface 39 = flat_roof\n"));
+    let o = run(&["check", &r]);
+    assert_eq!(stdout(&o).lines().count(), 1, "{}", stdout(&o));
+    assert!(stdout(&o).contains(":4:6: error[unknown-slot]: there is no face 39: the shell has 39 faces"), "{}", stdout(&o));
+    // Several files in one call; an unreadable recipe is exit 2.
+    let o = run(&["check", &dir.path().join("none.proxy").to_string_lossy(), &dir.path().join("named.proxy").to_string_lossy()]);
+    assert_eq!(stdout(&o).lines().count(), 2);
+    let o = run(&["check", &dir.path().join("absent.proxy").to_string_lossy()]);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(stderr(&o).contains("absent.proxy"), "{}", stderr(&o));
+}
+
+#[test]
+fn every_code_is_documented() {
+    let doc = std::fs::read_to_string(Path::new(env!("CARGO_MANIFEST_DIR")).join("docs/diagnostics.md")).unwrap();
+    for code in proxybuild::spec::check::CODES {
+        assert!(doc.contains(&format!("| `{code}` |")), "{code} is in docs/diagnostics.md");
+    }
+}
