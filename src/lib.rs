@@ -10,6 +10,7 @@ pub mod graph;
 pub mod inspect;
 pub mod io;
 pub mod params;
+pub mod attrs;
 pub mod dataset;
 pub mod proxy;
 pub mod render;

@@ -35,8 +35,23 @@ enum Command {
     Eval(EvalArgs),
     /// Measure prediction latency and throughput (medians, against the rule baseline in the same run).
     Bench(BenchArgs),
+    /// Turn a recipe's style text into θ_r per role and θ_i per active slot (rules by default).
+    Attributes(AttributesArgs),
     /// Check `.proxy` recipes: compiler-style diagnostics with stable codes (docs/diagnostics.md); exit 1 on errors.
     Check(CheckArgs),
+}
+
+#[derive(Args)]
+struct AttributesArgs {
+    /// The recipe.
+    recipe: PathBuf,
+    /// A folder of extra style files (`*.toml`, as in rules/styles/); same names replace shipped ones.
+    #[arg(long)]
+    styles: Option<PathBuf>,
+    #[command(flatten)]
+    model: ModelArgs,
+    #[arg(long)]
+    json: bool,
 }
 
 #[derive(Args)]
@@ -292,6 +307,7 @@ fn run(command: Command) -> Result<(), Failure> {
         Command::Eval(a) => eval(a),
         Command::Bench(a) => bench(a),
         Command::Check(a) => check(a),
+        Command::Attributes(a) => attributes(a),
     }
 }
 
@@ -455,38 +471,90 @@ fn eval(a: EvalArgs) -> Result<(), Failure> {
     print_out(&text)
 }
 
-fn check(a: CheckArgs) -> Result<(), Failure> {
+/// Parse and check one recipe; diagnostics rendered, the header, and the loaded shell when clean.
+struct Checked {
+    recipe: proxybuild::spec::Recipe,
+    header: proxybuild::spec::check::Header,
+    diagnostics: Vec<proxybuild::spec::check::Diagnostic>,
+    shell: Option<proxybuild::shell::Shell>,
+}
+
+fn check_one(path: &std::path::Path, workspace: Option<&std::path::Path>) -> Result<Checked, Failure> {
     use proxybuild::spec::{self, check};
     let roles = proxybuild::roles::RoleTable::shipped();
     let params = proxybuild::params::ParamTable::shipped();
+    let src = std::fs::read_to_string(path).map_err(|e| Failure { code: 2, error: anyhow::anyhow!("{}: cannot read recipe: {e}", path.display()) })?;
+    let dir = path.parent().filter(|d| !d.as_os_str().is_empty()).unwrap_or(std::path::Path::new("."));
+    let workspace = workspace.map(|w| w.to_path_buf()).unwrap_or_else(|| dir.to_path_buf());
+    let (recipe, parse_errors) = spec::parse(&src);
+    let (header, mut diags) = check::check_recipe(&recipe, &parse_errors, &roles, &params, dir, &workspace);
+    let mut loaded = None;
+    if let Some(sh) = &header.shell {
+        let opts = LoadOptions { object: header.object.as_ref().map(|o| o.node.clone()), ..Default::default() };
+        match shell::load(&dir.join(&sh.node), &opts) {
+            Ok(shells) => {
+                if shells.len() > 1 && header.object.is_none() {
+                    diags.push(check::Diagnostic { code: "unknown-object", severity: check::Severity::Error, span: sh.span, message: format!("{} holds {} buildings: name one with `object \"ID\"` (the first is {})", sh.node, shells.len(), shells[0].object.as_deref().unwrap_or("unnamed")) });
+                } else if let Some(s) = shells.into_iter().next() {
+                    diags.extend(check::check_slots(&recipe, s.faces.len(), s.edges.len()));
+                    loaded = Some(s);
+                }
+            }
+            Err(e) => diags.push(check::shell_error(&e, &header)),
+        }
+    }
+    diags.sort_by_key(|d| (d.span.line, d.span.col));
+    Ok(Checked { recipe, header, diagnostics: diags, shell: loaded })
+}
+
+fn attributes(a: AttributesArgs) -> Result<(), Failure> {
+    use proxybuild::attrs::{self, AttributeSource};
+    let c = check_one(&a.recipe, None)?;
+    let errors: Vec<String> = c.diagnostics.iter().filter(|d| d.severity == proxybuild::spec::check::Severity::Error).map(|d| d.render(&a.recipe.display().to_string())).collect();
+    for d in &c.diagnostics {
+        if d.severity != proxybuild::spec::check::Severity::Error {
+            eprintln!("{}", d.render(&a.recipe.display().to_string()));
+        }
+    }
+    let Some(shell) = c.shell.filter(|_| errors.is_empty()) else {
+        return Err(Failure { code: 1, error: anyhow::anyhow!("{}", errors.join("\n")) });
+    };
+    let roles = proxybuild::roles::RoleTable::shipped();
+    let params = proxybuild::params::ParamTable::shipped();
+    let book = match &a.styles {
+        Some(d) => attrs::rules::RuleBook::with_dir(d, &params),
+        None => attrs::rules::RuleBook::shipped(&params),
+    }
+    .map_err(|e| Failure { code: 2, error: e.into() })?;
+    let model = a.model.load(&roles)?;
+    let g = proxybuild::graph::build(&shell);
+    let pred = model.predict(&g);
+    let style = c.header.style.as_ref().map(|s| s.node.clone()).unwrap_or_default();
+    let theta_r = book.role_attributes(&style, &params);
+    let out = attrs::resolve(&c.recipe, &shell, &g, &pred, &roles, &params, theta_r, &style);
+    if a.json {
+        return print_out(&(serde_json::to_string_pretty(&out).unwrap_or_default() + "\n"));
+    }
+    let mut text = format!("style \"{}\"\n", out.style_text);
+    for (role, ra) in &out.theta_r {
+        let n = out.slots.iter().filter(|s| &s.role == role).count();
+        let ps: Vec<String> = ra.procedural_params_theta_r.iter().map(|(k, v)| format!("{k}={}", serde_json::to_string(v).unwrap_or_default())).collect();
+        text += &format!("{role:<15} {:<24} {:>4} slot(s){}  {}  [{}]\n", ra.style, n, if ra.active { "" } else { " (off)" }, ra.semantic_attributes.family, ps.join(", "));
+    }
+    print_out(&text)
+}
+
+fn check(a: CheckArgs) -> Result<(), Failure> {
     let (mut text, mut all, mut errors) = (String::new(), Vec::new(), 0);
     for path in &a.recipes {
-        let src = std::fs::read_to_string(path).map_err(|e| Failure { code: 2, error: anyhow::anyhow!("{}: cannot read recipe: {e}", path.display()) })?;
-        let dir = path.parent().filter(|d| !d.as_os_str().is_empty()).unwrap_or(std::path::Path::new("."));
-        let workspace = a.workspace.clone().unwrap_or_else(|| dir.to_path_buf());
-        let (recipe, parse_errors) = spec::parse(&src);
-        let (header, mut diags) = check::check_recipe(&recipe, &parse_errors, &roles, &params, dir, &workspace);
-        if let Some(shell) = &header.shell {
-            let opts = LoadOptions { object: header.object.as_ref().map(|o| o.node.clone()), ..Default::default() };
-            match shell::load(&dir.join(&shell.node), &opts) {
-                Ok(shells) => {
-                    if shells.len() > 1 && header.object.is_none() {
-                        diags.push(check::Diagnostic { code: "unknown-object", severity: check::Severity::Error, span: shell.span, message: format!("{} holds {} buildings: name one with `object \"ID\"` (the first is {})", shell.node, shells.len(), shells[0].object.as_deref().unwrap_or("unnamed")) });
-                    } else if let Some(s) = shells.first() {
-                        diags.extend(check::check_slots(&recipe, s.faces.len(), s.edges.len()));
-                    }
-                }
-                Err(e) => diags.push(check::shell_error(&e, &header)),
-            }
-        }
-        diags.sort_by_key(|d| (d.span.line, d.span.col));
+        let c = check_one(path, a.workspace.as_deref())?;
         let name = path.display().to_string();
-        for d in &diags {
-            errors += usize::from(d.severity == check::Severity::Error);
+        for d in &c.diagnostics {
+            errors += usize::from(d.severity == proxybuild::spec::check::Severity::Error);
             text += &d.render(&name);
             text.push('\n');
         }
-        all.push(serde_json::json!({"file": name, "diagnostics": diags}));
+        all.push(serde_json::json!({"file": name, "diagnostics": c.diagnostics}));
     }
     let out = if a.json { serde_json::to_string_pretty(&all).unwrap_or_default() + "\n" } else { text };
     print_out(&out)?;

@@ -1,0 +1,264 @@
+//! The offline attribute source: declarative style files (`rules/styles/*.toml`) chosen by the
+//! phrases of the style text, then modifier phrases (`rules/modifiers.toml`, with negation such
+//! as "without balconies") that set parameters whatever the style. Deterministic.
+
+use std::collections::BTreeMap;
+use std::path::Path;
+
+use serde::Deserialize;
+
+use super::{RoleAttributes, SemanticAttributes};
+use crate::params::{ParamTable, ParamValue};
+use crate::spec::Value;
+
+#[derive(Debug, Clone, Deserialize)]
+pub struct StyleFile {
+    pub name: String,
+    #[serde(default)]
+    pub description: String,
+    #[serde(default)]
+    pub phrases: Vec<String>,
+    #[serde(default)]
+    pub roles: BTreeMap<String, StyleRole>,
+}
+
+#[derive(Debug, Clone, Deserialize, Default)]
+pub struct StyleRole {
+    #[serde(default)]
+    pub family: String,
+    #[serde(default)]
+    pub materials: Vec<String>,
+    #[serde(default)]
+    pub style_tags: Vec<String>,
+    #[serde(default)]
+    pub params: BTreeMap<String, toml::Value>,
+    pub active: Option<bool>,
+}
+
+#[derive(Debug, Clone, Deserialize)]
+struct ModifierFile {
+    #[serde(default)]
+    modifier: Vec<Modifier>,
+}
+
+#[derive(Debug, Clone, Deserialize)]
+pub struct Modifier {
+    pub phrases: Vec<String>,
+    #[serde(default)]
+    pub set: BTreeMap<String, toml::Value>,
+    #[serde(default)]
+    pub negated: BTreeMap<String, toml::Value>,
+}
+
+#[derive(Debug, thiserror::Error)]
+pub enum RulesError {
+    #[error("{file}: {message}")]
+    Bad { file: String, message: String },
+    #[error("{0}: cannot read: {1}")]
+    Io(String, std::io::Error),
+}
+
+/// The styles and modifiers, validated against the role and parameter tables.
+#[derive(Debug, Clone)]
+pub struct RuleBook {
+    /// In name order; `default` is used when no phrase matches.
+    pub styles: Vec<StyleFile>,
+    pub modifiers: Vec<Modifier>,
+}
+
+const SHIPPED_STYLES: &[(&str, &str)] = &[
+    ("brutalist.toml", include_str!("../../rules/styles/brutalist.toml")),
+    ("classical.toml", include_str!("../../rules/styles/classical.toml")),
+    ("default.toml", include_str!("../../rules/styles/default.toml")),
+    ("gothic.toml", include_str!("../../rules/styles/gothic.toml")),
+    ("industrial.toml", include_str!("../../rules/styles/industrial.toml")),
+    ("japanese.toml", include_str!("../../rules/styles/japanese.toml")),
+    ("medieval.toml", include_str!("../../rules/styles/medieval.toml")),
+    ("mediterranean.toml", include_str!("../../rules/styles/mediterranean.toml")),
+    ("modern.toml", include_str!("../../rules/styles/modern.toml")),
+];
+
+/// Words that negate a phrase that follows within three words.
+const NEGATIONS: &[&str] = &["no", "without", "not", "never", "non"];
+
+/// Lowercase words, hyphens read as spaces; a clause break (`,` `;` `.` `:` `!` `?` `(` `)`)
+/// becomes the token "|", which no phrase matches and which ends a negation's reach.
+pub fn words(text: &str) -> Vec<String> {
+    let mut out = Vec::new();
+    for clause in text.to_lowercase().split([',', ';', '.', ':', '!', '?', '(', ')']) {
+        if !out.is_empty() {
+            out.push("|".to_string());
+        }
+        out.extend(clause.split(|c: char| !c.is_alphanumeric() && c != '\'').filter(|w| !w.is_empty()).map(str::to_string));
+    }
+    out
+}
+
+/// Words after which a negation no longer reaches ("without balconies, with shutters").
+const BREAKS: &[&str] = &["|", "with", "and", "but", "yet"];
+
+/// Every occurrence of `phrase` in `w` (word positions) with whether it is negated.
+fn occurrences(w: &[String], phrase: &str) -> Vec<(usize, bool)> {
+    let p = words(phrase);
+    if p.is_empty() || p.len() > w.len() {
+        return vec![];
+    }
+    (0..=w.len() - p.len())
+        .filter(|&i| w[i..i + p.len()] == p[..])
+        .map(|i| {
+            let before = &w[i.saturating_sub(3)..i];
+            let reach = before.iter().rposition(|x| BREAKS.contains(&x.as_str())).map_or(before, |k| &before[k + 1..]);
+            (i, reach.iter().any(|x| NEGATIONS.contains(&x.as_str())))
+        })
+        .collect()
+}
+
+fn to_value(v: &toml::Value) -> Option<Value> {
+    Some(match v {
+        toml::Value::String(s) => Value::Ident(s.clone()),
+        toml::Value::Integer(i) => Value::Number(*i as f64),
+        toml::Value::Float(f) => Value::Number(*f),
+        toml::Value::Boolean(b) => Value::Bool(*b),
+        toml::Value::Array(a) => Value::List(a.iter().map(|x| to_value(x).map(|node| crate::spec::Spanned { node, span: Default::default() })).collect::<Option<_>>()?),
+        _ => return None,
+    })
+}
+
+impl RuleBook {
+    pub fn shipped(params: &ParamTable) -> Result<RuleBook, RulesError> {
+        let styles = SHIPPED_STYLES.iter().map(|(f, t)| (f.to_string(), t.to_string())).collect();
+        RuleBook::from_texts(styles, include_str!("../../rules/modifiers.toml"), params)
+    }
+
+    /// The shipped rules plus every `*.toml` style in `dir` (a file with a shipped name replaces it).
+    pub fn with_dir(dir: &Path, params: &ParamTable) -> Result<RuleBook, RulesError> {
+        let mut styles: BTreeMap<String, String> = SHIPPED_STYLES.iter().map(|(f, t)| (f.to_string(), t.to_string())).collect();
+        let rd = std::fs::read_dir(dir).map_err(|e| RulesError::Io(dir.display().to_string(), e))?;
+        for e in rd.flatten() {
+            let p = e.path();
+            if p.extension().is_some_and(|x| x == "toml") {
+                let t = std::fs::read_to_string(&p).map_err(|e| RulesError::Io(p.display().to_string(), e))?;
+                styles.insert(p.display().to_string(), t);
+            }
+        }
+        RuleBook::from_texts(styles.into_iter().collect(), include_str!("../../rules/modifiers.toml"), params)
+    }
+
+    pub fn from_texts(styles: Vec<(String, String)>, modifiers: &str, params: &ParamTable) -> Result<RuleBook, RulesError> {
+        let mut out = Vec::new();
+        for (file, text) in styles {
+            let s: StyleFile = toml::from_str(&text).map_err(|e| RulesError::Bad { file: file.clone(), message: e.to_string() })?;
+            for (role, r) in &s.roles {
+                for (k, v) in &r.params {
+                    check_key(params, role, k, v).map_err(|message| RulesError::Bad { file: file.clone(), message })?;
+                }
+                if !params.roles.contains_key(role) {
+                    return Err(RulesError::Bad { file: file.clone(), message: format!("'{role}' is not a role with parameters") });
+                }
+            }
+            out.push(s);
+        }
+        // A user's file with the same style name replaces the shipped one.
+        let mut by_name: BTreeMap<String, StyleFile> = BTreeMap::new();
+        for s in out {
+            by_name.insert(s.name.clone(), s);
+        }
+        let m: ModifierFile = toml::from_str(modifiers).map_err(|e| RulesError::Bad { file: "rules/modifiers.toml".into(), message: e.to_string() })?;
+        for md in &m.modifier {
+            for (k, v) in md.set.iter().chain(&md.negated) {
+                let (role, param) = k.split_once('.').ok_or_else(|| RulesError::Bad { file: "rules/modifiers.toml".into(), message: format!("'{k}' is not ROLE.PARAM") })?;
+                check_key(params, role, param, v).map_err(|message| RulesError::Bad { file: "rules/modifiers.toml".into(), message })?;
+            }
+        }
+        Ok(RuleBook { styles: by_name.into_values().collect(), modifiers: m.modifier })
+    }
+
+    /// The style the text selects: most phrase matches (not negated), ties by name; `default`
+    /// when none matches. Returns it with the phrases that matched.
+    pub fn choose(&self, text: &str) -> (&StyleFile, Vec<String>) {
+        let w = words(text);
+        let mut best: Option<(&StyleFile, Vec<String>)> = None;
+        for s in &self.styles {
+            let hits: Vec<String> = s.phrases.iter().filter(|p| occurrences(&w, p).iter().any(|(_, neg)| !neg)).cloned().collect();
+            if !hits.is_empty() && best.as_ref().is_none_or(|(_, b)| hits.len() > b.len()) {
+                best = Some((s, hits));
+            }
+        }
+        best.unwrap_or_else(|| (self.styles.iter().find(|s| s.name == "default").unwrap_or(&self.styles[0]), vec![]))
+    }
+
+    /// θ_r of every role with parameters, from the style text.
+    pub fn attributes(&self, text: &str, params: &ParamTable) -> BTreeMap<String, RoleAttributes> {
+        let (style, hits) = self.choose(text);
+        let mut out = BTreeMap::new();
+        for role in params.roles.keys() {
+            let sr = style.roles.get(role).cloned().unwrap_or_default();
+            let mut theta = params.defaults(role);
+            for (k, v) in &sr.params {
+                if let Some(pv) = to_value(v).and_then(|v| params.get(role, k).and_then(|p| p.check(&v).ok())) {
+                    theta.insert(k.clone(), pv);
+                }
+            }
+            let evidence = hits.iter().map(|h| format!("style '{}' from \"{h}\"", style.name)).collect();
+            out.insert(
+                role.clone(),
+                RoleAttributes {
+                    role: role.clone(),
+                    style: style.name.clone(),
+                    semantic_attributes: SemanticAttributes { family: sr.family.clone(), materials: sr.materials.clone(), style_tags: sr.style_tags.clone() },
+                    procedural_params_theta_r: theta,
+                    active: sr.active.unwrap_or(true),
+                    evidence,
+                },
+            );
+        }
+        // Modifiers, in the order their phrases appear in the text (later wins).
+        let w = words(text);
+        let mut applied: Vec<(usize, bool, &Modifier, &str)> = Vec::new();
+        for m in &self.modifiers {
+            for p in &m.phrases {
+                for (at, neg) in occurrences(&w, p) {
+                    applied.push((at, neg, m, p.as_str()));
+                }
+            }
+        }
+        applied.sort_by_key(|(at, ..)| *at);
+        for (_, neg, m, phrase) in applied {
+            let set = if neg { &m.negated } else { &m.set };
+            for (k, v) in set {
+                let Some((role, param)) = k.split_once('.') else { continue };
+                let Some(ra) = out.get_mut(role) else { continue };
+                if param == "active" {
+                    if let toml::Value::Boolean(b) = v {
+                        ra.active = *b;
+                    }
+                } else if let Some(pv) = to_value(v).and_then(|v| params.get(role, param).and_then(|p| p.check(&v).ok())) {
+                    ra.procedural_params_theta_r.insert(param.to_string(), pv);
+                }
+                let verb = if neg { "negated " } else { "" };
+                ra.evidence.push(format!("{k} from {verb}\"{phrase}\""));
+            }
+        }
+        out
+    }
+}
+
+fn check_key(params: &ParamTable, role: &str, param: &str, v: &toml::Value) -> Result<(), String> {
+    if param == "active" {
+        return if matches!(v, toml::Value::Boolean(_)) { Ok(()) } else { Err(format!("{role}.active must be true or false")) };
+    }
+    let p = params.get(role, param).ok_or_else(|| format!("{role}.{param} is not a parameter (rules/params.toml)"))?;
+    let val = to_value(v).ok_or_else(|| format!("{role}.{param}: not a plain value"))?;
+    p.check(&val).map(|_| ()).map_err(|e| match e {
+        crate::params::ValueError::Bad(m) | crate::params::ValueError::OutOfRange(m) => format!("{role}.{param}: {m}"),
+    })
+}
+
+/// A parameter value as a plain number, when it is one.
+pub fn num(v: Option<&ParamValue>) -> Option<f64> {
+    match v? {
+        ParamValue::Number(x) => Some(*x),
+        ParamValue::Int(i) => Some(*i as f64),
+        _ => None,
+    }
+}
