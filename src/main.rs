@@ -188,6 +188,9 @@ struct TrainArgs {
     seed: u64,
     #[arg(long, default_value_t = 96)]
     hidden: usize,
+    /// AdamW learning rate (lower it to fine-tune a resumed model).
+    #[arg(long, default_value_t = 1e-3)]
+    lr: f64,
     /// Stop after this many steps (quick runs).
     #[arg(long)]
     max_steps: Option<usize>,
@@ -339,7 +342,7 @@ fn train(a: TrainArgs) -> Result<(), Failure> {
     if let Some(dir) = a.out.parent().filter(|d| !d.as_os_str().is_empty()) {
         std::fs::create_dir_all(dir).map_err(|e| Failure { code: 1, error: anyhow::anyhow!("{}: {e}", dir.display()) })?;
     }
-    let cfg = train::TrainConfig { epochs: a.epochs, seed: a.seed, hidden: a.hidden, edge_stream: !a.no_edge_stream, max_steps: a.max_steps, ..Default::default() };
+    let cfg = train::TrainConfig { epochs: a.epochs, seed: a.seed, hidden: a.hidden, lr: a.lr, edge_stream: !a.no_edge_stream, max_steps: a.max_steps, ..Default::default() };
     let bar = indicatif::ProgressBar::new(0);
     if !std::io::stderr().is_terminal() {
         bar.set_draw_target(indicatif::ProgressDrawTarget::hidden());

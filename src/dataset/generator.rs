@@ -23,6 +23,8 @@ pub struct Traits {
 
 pub const FOOTPRINTS: [&str; 9] = ["rect", "L", "T", "U", "courtyard", "orthogonal", "polygon", "round", "curved"];
 pub const ROOFS: [&str; 7] = ["flat", "flat_parapet", "flat_terrace", "shed", "gable", "hip", "mansard"];
+/// What `Traits::extras` can list.
+pub const EXTRAS: [&str; 9] = ["balconies", "porch", "pipes", "roof_windows", "dormers", "setback", "triangulated", "gaps", "extra_vertices"];
 pub const FACADES: [&str; 6] = ["windows", "shop", "arcade", "half_timbered", "coarse", "strips"];
 
 /// Generate building `index` of the dataset with `seed`. A building the loader would change
@@ -58,7 +60,19 @@ fn draw(seed: u64, index: usize, attempt: u64) -> (LabelledShell, Traits) {
     let name = format!("b{index:05}");
     let g = Gen::draw(&mut rng);
     let mut b = Builder::default();
+    b.weld_margin = Some(1.5);
     g.build(&mut b, &mut rng);
+    // Real shells are rarely this tidy: some have gaps where a wall piece or a window is
+    // missing, many carry extra vertices along their edges.
+    if rng.random_bool(0.2) {
+        let n = rng.random_range(1..4);
+        b.drop_faces(&mut rng, n, &["empty_wall", "window"]);
+        g.note("gaps");
+    }
+    if rng.random_bool(0.3) {
+        b.split_edges(&mut rng, 0.25);
+        g.note("extra_vertices");
+    }
     let traits = g.traits();
     // The loader's tolerance is 1e-4 × the bounding-box diagonal *after* the rotation below; use
     // the largest that any rotation about Z can give, so the shell is split at least as finely.
@@ -195,11 +209,11 @@ impl Gen {
             ["flat", "flat", "flat_parapet", "flat_terrace"][rng.random_range(0..4)]
         };
         let facade = match rng.random_range(0..100) {
-            0..45 => "windows",
-            45..55 => "shop",
-            55..63 => "arcade",
-            63..78 => "half_timbered",
-            78..92 => "coarse",
+            0..40 => "windows",
+            40..50 => "shop",
+            50..58 => "arcade",
+            58..72 => "half_timbered",
+            72..92 => "coarse",
             _ => "strips",
         };
         let storeys = if facade == "half_timbered" { rng.random_range(1..5) } else { rng.random_range(1..13) };
@@ -731,11 +745,11 @@ mod tests {
                 let roofs = st.faces["flat_roof"];
                 assert!(roofs > 4, "b{i}: a terrace ring plus the upper roof");
             }
-            if FOOTPRINTS.iter().chain(&ROOFS).chain(&FACADES).all(|k| seen.contains_key(k)) && seen.len() >= FOOTPRINTS.len() + ROOFS.len() + FACADES.len() + 7 {
+            if FOOTPRINTS.iter().chain(&ROOFS).chain(&FACADES).chain(&EXTRAS).all(|k| seen.contains_key(k)) {
                 break;
             }
         }
-        for k in FOOTPRINTS.iter().chain(&ROOFS).chain(&FACADES).chain(&["balconies", "porch", "pipes", "roof_windows", "dormers", "setback", "triangulated"]) {
+        for k in FOOTPRINTS.iter().chain(&ROOFS).chain(&FACADES).chain(&EXTRAS) {
             assert!(seen.contains_key(k), "{k} never drawn: {seen:?}");
         }
     }

@@ -22,6 +22,10 @@ pub struct Builder {
     wires: Vec<(Vec<u32>, &'static str)>,
     /// Write every face as triangles (earcut), as triangulated real data comes.
     pub triangulate: bool,
+    /// Weld vertices closer than this many tolerances in `finish`, as the loader will after
+    /// the shell is moved (the generator); `None` keeps every vertex (the partitioner, whose
+    /// vertices come from a shell that is already welded).
+    pub weld_margin: Option<f64>,
 }
 
 const MERGE: f64 = 1e-5;
@@ -146,6 +150,38 @@ impl Builder {
         }
     }
 
+    /// Leave out `n` random faces among those with one of `roles` (an open shell, as real data
+    /// often is: the remaining faces keep their labels, the edges around the gap become borders).
+    pub fn drop_faces(&mut self, rng: &mut impl rand::Rng, n: usize, roles: &[&str]) {
+        for _ in 0..n {
+            let candidates: Vec<usize> = (0..self.faces.len()).filter(|&i| roles.contains(&self.faces[i].1)).collect();
+            if candidates.len() < 2 {
+                return;
+            }
+            let k = candidates[rng.random_range(0..candidates.len())];
+            self.faces.remove(k);
+        }
+    }
+
+    /// Put an extra vertex in the middle of one edge of a `share` of the faces (real shells carry
+    /// vertices of neighbours and of old edits); `finish` splits the neighbour's ring there too.
+    pub fn split_edges(&mut self, rng: &mut impl rand::Rng, share: f64) {
+        for f in 0..self.faces.len() {
+            if !rng.random_bool(share) {
+                continue;
+            }
+            let ring = self.faces[f].0.clone();
+            let k = rng.random_range(0..ring.len());
+            let (a, b) = (self.points[ring[k] as usize], self.points[ring[(k + 1) % ring.len()] as usize]);
+            if a.distance(b) < 0.5 {
+                continue;
+            }
+            let t = rng.random_range(0.3..0.7);
+            let v = self.vertex(a.lerp(b, t));
+            self.faces[f].0.insert(k + 1, v);
+        }
+    }
+
     /// Largest distance in plan (XY) of a vertex from `c`.
     pub fn max_plan_distance(&self, c: DVec3) -> f64 {
         self.points.iter().map(|p| (p.truncate() - c.truncate()).length()).fold(0.0, f64::max)
@@ -158,14 +194,17 @@ impl Builder {
 
     /// Split T-junctions (as the loader would), number edges as the loader does, label them.
     pub fn finish(self, name: &str, tol: f64) -> LabelledShell {
-        let Builder { points, faces, segments, wires, triangulate, .. } = self;
-        // Weld as the loader will (with a margin): vertices closer than 1.5·tol become one, and
+        let Builder { points, faces, segments, wires, triangulate, weld_margin, .. } = self;
+        // Weld as the loader will (with a margin): vertices closer than weld_margin·tol become one, and
         // faces left with fewer than 3 distinct vertices go.
         let mut used = vec![false; points.len()];
         for i in faces.iter().flat_map(|f| f.0.iter()).chain(wires.iter().flat_map(|w| w.0.iter())) {
             used[*i as usize] = true;
         }
-        let rep = crate::shell::topology::weld(&points, &used, 1.5 * tol);
+        let rep = match weld_margin {
+            Some(m) => crate::shell::topology::weld(&points, &used, m * tol),
+            None => (0..points.len() as u32).collect(),
+        };
         let remap = |r: &[u32]| -> Vec<u32> {
             let mut out: Vec<u32> = Vec::with_capacity(r.len());
             for &i in r {
