@@ -132,7 +132,8 @@ impl ParamTable {
     }
 }
 
-fn toml_to_value(v: &toml::Value) -> Option<Value> {
+/// A value of a rules file as a recipe value, so both are checked by [`Param::check`].
+pub fn toml_to_value(v: &toml::Value) -> Option<Value> {
     Some(match v {
         toml::Value::String(s) => Value::Ident(s.clone()),
         toml::Value::Integer(i) => Value::Number(*i as f64),

@@ -8,8 +8,7 @@ use std::path::Path;
 use serde::Deserialize;
 
 use super::{RoleAttributes, SemanticAttributes};
-use crate::params::{ParamTable, ParamValue};
-use crate::spec::Value;
+use crate::params::{toml_to_value, ParamTable, ParamValue};
 
 #[derive(Debug, Clone, Deserialize)]
 pub struct StyleFile {
@@ -113,17 +112,6 @@ fn occurrences(w: &[String], phrase: &str) -> Vec<(usize, bool)> {
         .collect()
 }
 
-fn to_value(v: &toml::Value) -> Option<Value> {
-    Some(match v {
-        toml::Value::String(s) => Value::Ident(s.clone()),
-        toml::Value::Integer(i) => Value::Number(*i as f64),
-        toml::Value::Float(f) => Value::Number(*f),
-        toml::Value::Boolean(b) => Value::Bool(*b),
-        toml::Value::Array(a) => Value::List(a.iter().map(|x| to_value(x).map(|node| crate::spec::Spanned { node, span: Default::default() })).collect::<Option<_>>()?),
-        _ => return None,
-    })
-}
-
 impl RuleBook {
     pub fn shipped(params: &ParamTable) -> Result<RuleBook, RulesError> {
         let styles = SHIPPED_STYLES.iter().map(|(f, t)| (f.to_string(), t.to_string())).collect();
@@ -195,7 +183,7 @@ impl RuleBook {
             let sr = style.roles.get(role).cloned().unwrap_or_default();
             let mut theta = params.defaults(role);
             for (k, v) in &sr.params {
-                if let Some(pv) = to_value(v).and_then(|v| params.get(role, k).and_then(|p| p.check(&v).ok())) {
+                if let Some(pv) = toml_to_value(v).and_then(|v| params.get(role, k).and_then(|p| p.check(&v).ok())) {
                     theta.insert(k.clone(), pv);
                 }
             }
@@ -232,7 +220,7 @@ impl RuleBook {
                     if let toml::Value::Boolean(b) = v {
                         ra.active = *b;
                     }
-                } else if let Some(pv) = to_value(v).and_then(|v| params.get(role, param).and_then(|p| p.check(&v).ok())) {
+                } else if let Some(pv) = toml_to_value(v).and_then(|v| params.get(role, param).and_then(|p| p.check(&v).ok())) {
                     ra.procedural_params_theta_r.insert(param.to_string(), pv);
                 }
                 let verb = if neg { "negated " } else { "" };
@@ -248,7 +236,7 @@ fn check_key(params: &ParamTable, role: &str, param: &str, v: &toml::Value) -> R
         return if matches!(v, toml::Value::Boolean(_)) { Ok(()) } else { Err(format!("{role}.active must be true or false")) };
     }
     let p = params.get(role, param).ok_or_else(|| format!("{role}.{param} is not a parameter (rules/params.toml)"))?;
-    let val = to_value(v).ok_or_else(|| format!("{role}.{param}: not a plain value"))?;
+    let val = toml_to_value(v).ok_or_else(|| format!("{role}.{param}: not a plain value"))?;
     p.check(&val).map(|_| ()).map_err(|e| match e {
         crate::params::ValueError::Bad(m) | crate::params::ValueError::OutOfRange(m) => format!("{role}.{param}: {m}"),
     })
