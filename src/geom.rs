@@ -153,3 +153,9 @@ mod triangulate_tests {
         assert!((area - (12.0 - 0.25)).abs() < 1e-9, "{area}");
     }
 }
+
+/// Six decimals: outputs stay byte-stable across float noise and readable (−0 becomes 0).
+pub fn round6(x: f64) -> f64 {
+    let r = (x * 1e6).round() / 1e6;
+    if r == 0.0 { 0.0 } else { r }
+}

@@ -73,11 +73,7 @@ pub struct EdgeReport {
     pub wire: bool,
 }
 
-fn round(x: f64) -> f64 {
-    // Six decimals keep outputs byte-stable across tiny float noise and readable.
-    let r = (x * 1e6).round() / 1e6;
-    if r == 0.0 { 0.0 } else { r }
-}
+use crate::geom::round6 as round;
 
 fn r3(v: glam::DVec3) -> [f64; 3] {
     [round(v.x), round(v.y), round(v.z)]

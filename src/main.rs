@@ -446,11 +446,8 @@ fn eval(a: EvalArgs) -> Result<(), Failure> {
             let g = proxybuild::graph::build(s);
             let p = model.predict(&g).face_roles();
             let (b, _) = baseline::predict(s, &g, &roles);
-            for (acc, pr) in [(&mut net, &p), (&mut fnet, &p)] {
-                acc.add(s, &g, pr, &roles);
-            }
-            for acc in [&mut rules, &mut frules] {
-                acc.add(s, &g, &b, &roles);
+            for (acc, roles_of) in [(&mut net, &p), (&mut fnet, &p), (&mut rules, &b), (&mut frules, &b)] {
+                acc.add(s, &g, roles_of, &roles);
             }
         }
         per_file.push(serde_json::json!({"file": f.display().to_string(), "shells": shells.len(), "model": fnet, "baseline": frules}));

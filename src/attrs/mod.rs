@@ -13,7 +13,7 @@ use crate::params::{ParamTable, ParamValue};
 use crate::proxy::Prediction;
 use crate::roles::RoleTable;
 use crate::shell::Shell;
-use crate::spec::{Cmp, IdItem, Recipe, Selector, SlotKind, Stmt, Which};
+use crate::spec::{IdItem, Recipe, Selector, SlotKind, Stmt, Which};
 use rules::num;
 
 /// The paper's `semantic_attributes`.
@@ -118,13 +118,9 @@ pub fn select(sel: &Selector, shell: &Shell, g: &Graph) -> Vec<usize> {
             v
         }
         Which::Where(conds) => (0..n)
-            .filter(|&i| conds.iter().all(|c| metric(shell, g, sel.kind, i, &c.metric.node).is_some_and(|m| holds(c.cmp, m, c.value))))
+            .filter(|&i| conds.iter().all(|c| metric(shell, g, sel.kind, i, &c.metric.node).is_some_and(|m| c.cmp.holds(m, c.value))))
             .collect(),
     }
-}
-
-fn holds(c: Cmp, a: f64, b: f64) -> bool {
-    c.holds(a, b)
 }
 
 /// θ_r with the recipe's role pins, then θ_i for every active slot.
@@ -186,15 +182,13 @@ pub fn resolve(recipe: &Recipe, shell: &Shell, g: &Graph, pred: &Prediction, rol
                     }
                 }
             }
-            slots.push(SlotAttributes { kind, id, role: role.clone(), prob: (prob * 1e6).round() / 1e6, overridden, asset: assets.get(&(kind, id)).cloned(), theta_i });
+            slots.push(SlotAttributes { kind, id, role: role.clone(), prob: round6(prob), overridden, asset: assets.get(&(kind, id)).cloned(), theta_i });
         }
     }
     Attributes { style_text: style_text.to_string(), theta_r, slots }
 }
 
-fn round6(x: f64) -> f64 {
-    (x * 1e6).round() / 1e6
-}
+use crate::geom::round6;
 
 /// θ_i from θ_r and the slot's metrics q_i.
 fn derive(role: &str, theta: &BTreeMap<String, ParamValue>, all: &BTreeMap<String, RoleAttributes>, g: &Graph, kind: SlotKind, id: usize) -> BTreeMap<String, ParamValue> {

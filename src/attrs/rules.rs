@@ -151,6 +151,9 @@ impl RuleBook {
         for s in out {
             by_name.insert(s.name.clone(), s);
         }
+        if by_name.is_empty() {
+            return Err(RulesError::Bad { file: "rules/styles".into(), message: "no style files".into() });
+        }
         let m: ModifierFile = toml::from_str(modifiers).map_err(|e| RulesError::Bad { file: "rules/modifiers.toml".into(), message: e.to_string() })?;
         for md in &m.modifier {
             for (k, v) in md.set.iter().chain(&md.negated) {

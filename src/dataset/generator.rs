@@ -45,13 +45,7 @@ pub fn generate(seed: u64, index: usize) -> (LabelledShell, Traits) {
 
 /// Whether the loader reads the shell back with the same faces, no T-junction split, nothing dropped.
 fn reads_back_unchanged(s: &LabelledShell) -> bool {
-    let opts = crate::shell::LoadOptions::default();
-    let Ok(raws) = crate::shell::obj::parse(std::path::Path::new("generated.obj"), s.obj_text().as_bytes(), &opts) else { return false };
-    let Some(raw) = raws.into_iter().next() else { return false };
-    match crate::shell::topology::build_shell(raw, opts.weld_relative) {
-        Ok(sh) => sh.tjunction_splits == 0 && sh.dropped.is_empty() && sh.faces.len() == s.faces.len(),
-        Err(_) => false,
-    }
+    s.read_back().is_some_and(|sh| sh.tjunction_splits == 0 && sh.dropped.is_empty() && sh.faces.len() == s.faces.len())
 }
 
 fn draw(seed: u64, index: usize, attempt: u64) -> (LabelledShell, Traits) {

@@ -92,6 +92,15 @@ pub struct LabelledShell {
     pub labels: Labels,
 }
 
+impl LabelledShell {
+    /// The shell as the loader reads this shell's OBJ text (default options).
+    pub fn read_back(&self) -> Option<crate::shell::Shell> {
+        let opts = crate::shell::LoadOptions::default();
+        let raw = crate::shell::obj::parse(std::path::Path::new(&format!("{}.obj", self.name)), self.obj_text().as_bytes(), &opts).ok()?.into_iter().next()?;
+        crate::shell::topology::build_shell(raw, opts.weld_relative).ok()
+    }
+}
+
 impl Builder {
     pub fn vertex(&mut self, p: DVec3) -> u32 {
         let key = |p: DVec3| {

@@ -2,7 +2,6 @@
 //! Figures are medians over repeated runs, each beside the geometric rule baseline measured in
 //! the same run on the same graph (these machines are noisy; ratios travel better than times).
 
-use std::path::Path;
 use std::time::Instant;
 
 use serde::Serialize;
@@ -11,7 +10,7 @@ use super::Model;
 use crate::dataset::generator::generate;
 use crate::graph::{self, Graph};
 use crate::roles::RoleTable;
-use crate::shell::{self, LoadOptions, Shell};
+use crate::shell::Shell;
 
 #[derive(Debug, Serialize)]
 pub struct BenchReport {
@@ -47,11 +46,7 @@ impl BenchReport {
 
 /// A generated building (seed 1, index `i`) loaded as the loader would load its OBJ.
 pub fn generated_shell(i: usize) -> Option<Shell> {
-    let (ls, _) = generate(1, i);
-    let path = Path::new("generated.obj");
-    let opts = LoadOptions::default();
-    let raw = shell::obj::parse(path, ls.obj_text().as_bytes(), &opts).ok()?.into_iter().next()?;
-    shell::topology::build_shell(raw, opts.weld_relative).ok()
+    generate(1, i).0.read_back()
 }
 
 fn median(mut v: Vec<f64>) -> f64 {

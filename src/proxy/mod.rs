@@ -138,7 +138,10 @@ impl ModelMeta {
             return Err(ModelError::Version { path: path.to_path_buf(), found: self.arch_version });
         }
         if self.face_features != FACE_DIM || self.edge_features != EDGE_DIM {
-            return Err(ModelError::Version { path: path.to_path_buf(), found: self.arch_version });
+            return Err(meta_err(format!(
+                "it reads {} face and {} edge features, this proxybuild computes {FACE_DIM} and {EDGE_DIM}; retrain it",
+                self.face_features, self.edge_features
+            )));
         }
         let expected = roles.fingerprint().to_string();
         if self.role_fingerprint != expected || self.arch.face_roles != roles.face.len() || self.arch.edge_roles != roles.edge.len() {

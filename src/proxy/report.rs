@@ -14,8 +14,7 @@ use crate::shell::Shell;
 
 /// Probabilities are printed to six decimals, so outputs are byte-stable and readable.
 fn r6(x: f32) -> f64 {
-    let r = (f64::from(x) * 1e6).round() / 1e6;
-    if r == 0.0 { 0.0 } else { r }
+    crate::geom::round6(f64::from(x))
 }
 
 #[derive(Debug, Serialize)]
