@@ -11,6 +11,8 @@ pub mod inspect;
 pub mod io;
 pub mod params;
 pub mod attrs;
+pub mod build;
+pub mod library;
 pub mod dataset;
 pub mod proxy;
 pub mod render;

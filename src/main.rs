@@ -37,6 +37,8 @@ enum Command {
     Bench(BenchArgs),
     /// Turn a recipe's style text into θ_r per role and θ_i per active slot (rules by default).
     Attributes(AttributesArgs),
+    /// Build a recipe: predict the proxy, retrieve and place every active slot's asset under hard constraints, write a GLB.
+    Build(BuildArgs),
     /// Check `.proxy` recipes: compiler-style diagnostics with stable codes (docs/diagnostics.md); exit 1 on errors.
     Check(CheckArgs),
 }
@@ -52,6 +54,43 @@ struct AttributesArgs {
     model: ModelArgs,
     #[arg(long)]
     json: bool,
+}
+
+#[derive(Args)]
+struct BuildArgs {
+    /// The recipe.
+    recipe: PathBuf,
+    /// Output GLB (default: the recipe's `output`, else RECIPE.glb beside it).
+    #[arg(short, long)]
+    out: Option<PathBuf>,
+    /// A folder of extra catalog files (`*.toml` with `[[asset]]` entries, glTF files beside them).
+    #[arg(long)]
+    assets: Option<PathBuf>,
+    /// A folder of extra style files (as in rules/styles/).
+    #[arg(long)]
+    styles: Option<PathBuf>,
+    /// Place the best candidate at full size with no containment, support or collision test (the paper's ablation).
+    #[arg(long)]
+    no_constraints: bool,
+    /// Top-K candidates per slot.
+    #[arg(long, default_value_t = 5)]
+    top_k: usize,
+    /// Score weights ω_text,ω_geom,ω_param.
+    #[arg(long, default_value = "1.5,1.2,0.8", value_parser = parse_weights)]
+    weights: [f64; 3],
+    #[command(flatten)]
+    model: ModelArgs,
+    /// The report as JSON: slots, diagnostics, NCR, stage times.
+    #[arg(long)]
+    json: bool,
+}
+
+fn parse_weights(s: &str) -> Result<[f64; 3], String> {
+    let v: Vec<f64> = s.split(',').map(|x| x.trim().parse::<f64>().map_err(|e| format!("'{x}': {e}"))).collect::<Result<_, _>>()?;
+    match v[..] {
+        [a, b, c] if v.iter().all(|x| x.is_finite() && *x >= 0.0) && a + b + c > 0.0 => Ok([a, b, c]),
+        _ => Err("three non-negative numbers, not all zero, e.g. 1.5,1.2,0.8".into()),
+    }
 }
 
 #[derive(Args)]
@@ -123,6 +162,16 @@ struct BenchArgs {
     /// Faces of the single benchmark building (the generated building closest to this).
     #[arg(long, default_value_t = 150)]
     faces: usize,
+    /// Measure instantiation instead: NCR with and without the hard constraints over generated
+    /// buildings, and a build of the building with about `--slots` active slots, end to end.
+    #[arg(long)]
+    build: bool,
+    /// Generated buildings for the NCR figures (with --build).
+    #[arg(long, default_value_t = 100)]
+    buildings: usize,
+    /// Active slots of the timed building (with --build).
+    #[arg(long, default_value_t = 150)]
+    slots: usize,
     #[arg(long)]
     json: bool,
 }
@@ -310,6 +359,7 @@ fn run(command: Command) -> Result<(), Failure> {
         Command::Eval(a) => eval(a),
         Command::Bench(a) => bench(a),
         Command::Check(a) => check(a),
+        Command::Build(a) => build(a),
         Command::Attributes(a) => attributes(a),
     }
 }
@@ -544,6 +594,102 @@ fn attributes(a: AttributesArgs) -> Result<(), Failure> {
     print_out(&text)
 }
 
+fn build(a: BuildArgs) -> Result<(), Failure> {
+    use proxybuild::attrs::{self, AttributeSource};
+    use proxybuild::spec::check::Severity;
+    let start = std::time::Instant::now();
+    let name = a.recipe.display().to_string();
+    let roles = proxybuild::roles::RoleTable::shipped();
+    let params = proxybuild::params::ParamTable::shipped();
+    let user = match &a.assets {
+        Some(d) => proxybuild::library::load_dir(d).map_err(|e| Failure { code: 2, error: e.into() })?,
+        None => Vec::new(),
+    };
+    let lib = proxybuild::library::Library::from_files(&roles, &params, user).map_err(|e| Failure { code: 2, error: e.into() })?;
+    let mut c = check_one(&a.recipe, None)?;
+    c.diagnostics.extend(proxybuild::spec::check::check_assets(&c.recipe, &lib, &roles));
+    c.diagnostics.sort_by_key(|d| (d.span.line, d.span.col));
+    let errors: Vec<String> = c.diagnostics.iter().filter(|d| d.severity == Severity::Error).map(|d| d.render(&name)).collect();
+    for d in c.diagnostics.iter().filter(|d| d.severity != Severity::Error) {
+        eprintln!("{}", d.render(&name));
+    }
+    let Some(shell) = c.shell.take().filter(|_| errors.is_empty()) else {
+        return Err(Failure { code: 1, error: anyhow::anyhow!("{}", errors.join("\n")) });
+    };
+    let t_load = start.elapsed().as_secs_f64() * 1e3;
+    let book = match &a.styles {
+        Some(d) => attrs::rules::RuleBook::with_dir(d, &params),
+        None => attrs::rules::RuleBook::shipped(&params),
+    }
+    .map_err(|e| Failure { code: 2, error: e.into() })?;
+    let model = a.model.load(&roles)?;
+    let t = std::time::Instant::now();
+    let g = proxybuild::graph::build(&shell);
+    let t_graph = t.elapsed().as_secs_f64() * 1e3;
+    let t = std::time::Instant::now();
+    let pred = model.predict(&g);
+    let t_predict = t.elapsed().as_secs_f64() * 1e3;
+    let t = std::time::Instant::now();
+    let style = c.header.style.as_ref().map(|s| s.node.clone()).unwrap_or_default();
+    let theta_r = book.role_attributes(&style, &params);
+    let at = attrs::resolve(&c.recipe, &shell, &g, &pred, &roles, &params, theta_r, &style);
+    let t_attrs = t.elapsed().as_secs_f64() * 1e3;
+    let [w1, w2, w3] = a.weights;
+    let opts = proxybuild::build::Options { constraints: !a.no_constraints, top_k: a.top_k.max(1), weights: proxybuild::build::score::Weights { text: w1, geom: w2, param: w3, ..Default::default() } };
+    let mut b = proxybuild::build::build(&shell, &g, &at, &lib, &roles, &params, opts);
+    let dir = a.recipe.parent().filter(|d| !d.as_os_str().is_empty()).unwrap_or(std::path::Path::new("."));
+    let out = match (&a.out, &c.header.output) {
+        (Some(o), _) => o.clone(),
+        (None, Some(o)) => dir.join(&o.node),
+        (None, None) => a.recipe.with_extension("glb"),
+    };
+    let t = std::time::Instant::now();
+    let stem = a.recipe.file_stem().map(|s| s.to_string_lossy().to_string()).unwrap_or_else(|| "building".into());
+    let bytes = proxybuild::build::glb::write(&b, &lib, &stem);
+    if let Some(parent) = out.parent().filter(|p| !p.as_os_str().is_empty()) {
+        std::fs::create_dir_all(parent).map_err(|e| Failure { code: 1, error: anyhow::anyhow!("{}: {e}", parent.display()) })?;
+    }
+    proxybuild::io::write_atomic(&out, &bytes).map_err(|e| Failure { code: 1, error: anyhow::anyhow!("{}: {e}", out.display()) })?;
+    let t_write = t.elapsed().as_secs_f64() * 1e3;
+    for (k, v) in [("load", t_load), ("graph", t_graph), ("predict", t_predict), ("attributes", t_attrs), ("write", t_write)] {
+        b.timings_ms.insert(k.into(), v);
+    }
+    b.timings_ms.insert("total".into(), start.elapsed().as_secs_f64() * 1e3);
+    let timings: std::collections::BTreeMap<&String, f64> = b.timings_ms.iter().map(|(k, v)| (k, (v * 1000.0).round() / 1000.0)).collect();
+    if a.json {
+        let report = serde_json::json!({
+            "output": out.display().to_string(),
+            "slots": b.slots,
+            "diagnostics": b.diagnostics,
+            "ncr": proxybuild::geom::round6(b.ncr),
+            "colliding": b.colliding,
+            "components": b.components.len(),
+            "triangles": b.triangle_count(),
+            "bytes": bytes.len(),
+            "timings_ms": timings,
+        });
+        return print_out(&(serde_json::to_string_pretty(&report).unwrap_or_default() + "\n"));
+    }
+    let counts = proxybuild::build::summary(&b);
+    let mut text = String::new();
+    for d in &b.diagnostics {
+        text += &format!("{name}: {}[{}]: {}\n", d.severity, d.code, d.message);
+    }
+    text += &format!(
+        "{}: {} slots ({} placed, {} fallback, {} infeasible), {} components, {} triangles, NCR {:.1}%, {:.0} ms\n",
+        out.display(),
+        b.slots.len(),
+        counts.get("placed").unwrap_or(&0),
+        counts.get("fallback").unwrap_or(&0),
+        counts.get("infeasible").unwrap_or(&0),
+        b.components.len(),
+        b.triangle_count(),
+        b.ncr * 100.0,
+        start.elapsed().as_secs_f64() * 1e3
+    );
+    print_out(&text)
+}
+
 fn check(a: CheckArgs) -> Result<(), Failure> {
     let (mut text, mut all, mut errors) = (String::new(), Vec::new(), 0);
     for path in &a.recipes {
@@ -567,6 +713,16 @@ fn check(a: CheckArgs) -> Result<(), Failure> {
 fn bench(a: BenchArgs) -> Result<(), Failure> {
     let roles = proxybuild::roles::RoleTable::shipped();
     let model = a.model.load(&roles)?;
+    if a.build {
+        let params = proxybuild::params::ParamTable::shipped();
+        let lib = proxybuild::library::Library::shipped(&roles, &params).map_err(|e| Failure { code: 2, error: e.into() })?;
+        let book = proxybuild::attrs::rules::RuleBook::shipped(&params).map_err(|e| Failure { code: 2, error: e.into() })?;
+        let r = proxybuild::build::bench::run(&model, &roles, &params, &lib, &book, a.buildings, a.slots, a.reps.max(3));
+        if a.json {
+            return print_out(&(serde_json::to_string_pretty(&r).unwrap_or_default() + "\n"));
+        }
+        return print_out(&r.human());
+    }
     let report = proxybuild::proxy::bench::run(&model, &roles, a.faces, a.reps.max(3));
     if a.json {
         return print_out(&(serde_json::to_string_pretty(&report).unwrap_or_default() + "\n"));
@@ -606,8 +762,17 @@ fn partition(a: PartitionArgs) -> Result<(), Failure> {
 }
 
 fn render(a: RenderArgs) -> Result<(), Failure> {
-    let shells = shell::load(&a.shell.shell, &a.shell.options())?;
     let bad = |msg: String| Failure { code: 2, error: anyhow::anyhow!(msg) };
+    // A built building (a glTF with materials) is drawn in its materials, from three views.
+    let ext = a.shell.shell.extension().map(|e| e.to_string_lossy().to_lowercase()).unwrap_or_default();
+    if a.labels.is_none() && !a.predict && (ext == "glb" || ext == "gltf") {
+        let (doc, buffers, _) = gltf::import(&a.shell.shell).map_err(|e| bad(format!("{}: cannot read glTF: {e}", a.shell.shell.display())))?;
+        if let Some(scene) = proxybuild::render::gltf_scene(&doc, &buffers) {
+            let img = proxybuild::render::render(&scene, a.size.0, a.size.1, &[(-60.0, 25.0), (120.0, 25.0), (20.0, 55.0)]);
+            return write_png(&img, &a.out);
+        }
+    }
+    let shells = shell::load(&a.shell.shell, &a.shell.options())?;
     let labels = match &a.labels {
         Some(p) => {
             let text = std::fs::read_to_string(p).map_err(|e| bad(format!("{}: cannot read file: {e}", p.display())))?;
@@ -641,10 +806,14 @@ fn render(a: RenderArgs) -> Result<(), Failure> {
         scene.lines.extend(part.lines.into_iter().map(|(x, y, c, w)| (x + shift, y + shift, c, w)));
     }
     let img = proxybuild::render::render(&scene, a.size.0, a.size.1, &[(-60.0, 28.0), (120.0, 28.0)]);
+    write_png(&img, &a.out)
+}
+
+fn write_png(img: &image::RgbImage, out: &std::path::Path) -> Result<(), Failure> {
     let mut png = Vec::new();
     img.write_to(&mut std::io::Cursor::new(&mut png), image::ImageFormat::Png).map_err(|e| Failure { code: 1, error: e.into() })?;
-    proxybuild::io::write_atomic(&a.out, &png).map_err(|e| Failure { code: 1, error: anyhow::anyhow!("{}: {e}", a.out.display()) })?;
-    print_out(&format!("{}\n", a.out.display()))
+    proxybuild::io::write_atomic(out, &png).map_err(|e| Failure { code: 1, error: anyhow::anyhow!("{}: {e}", out.display()) })?;
+    print_out(&format!("{}\n", out.display()))
 }
 
 fn dataset(a: DatasetArgs) -> Result<(), Failure> {

@@ -190,3 +190,47 @@ mod tests {
         assert_eq!(*img.get_pixel(0, 0), Rgb([250, 250, 252]));
     }
 }
+
+/// A scene of a glTF file as proxybuild writes it (or any glTF with PBR materials): every mesh
+/// primitive by its base colour (transparent ones lightened), node transforms applied, turned
+/// back to Z-up. `None` when the file holds no material (a bare shell: draw it as a shell).
+pub fn gltf_scene(doc: &gltf::Document, buffers: &[gltf::buffer::Data]) -> Option<Scene> {
+    use glam::DMat4;
+    let scene = doc.default_scene().or_else(|| doc.scenes().next())?;
+    if doc.materials().len() == 0 {
+        return None;
+    }
+    // Y-up → Z-up: (x, y, z) ↦ (x, −z, y).
+    let to_z = DMat4::from_cols_array(&[1.0, 0.0, 0.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, -1.0, 0.0, 0.0, 0.0, 0.0, 0.0, 1.0]);
+    let mut out = Scene::default();
+    let mut stack: Vec<(gltf::Node, DMat4)> = scene.nodes().map(|n| (n, to_z)).collect();
+    let mut origin: Option<DVec3> = None;
+    while let Some((node, parent)) = stack.pop() {
+        let m = parent * DMat4::from_cols_array_2d(&node.transform().matrix().map(|c| c.map(f64::from)));
+        if let Some(mesh) = node.mesh() {
+            for p in mesh.primitives() {
+                let c = p.material().pbr_metallic_roughness().base_color_factor();
+                let mix = |x: f32| -> u8 {
+                    let a = c[3];
+                    // Linear factors shown as sRGB-ish, transparent ones blended with white.
+                    ((x.powf(1.0 / 2.2) * a + (1.0 - a) * 0.92) * 255.0).clamp(0.0, 255.0) as u8
+                };
+                let colour = [mix(c[0]), mix(c[1]), mix(c[2])];
+                let reader = p.reader(|b| buffers.get(b.index()).map(|d| &d.0[..]));
+                let Some(pos) = reader.read_positions() else { continue };
+                let pos: Vec<DVec3> = pos.map(|q| m.transform_point3(DVec3::new(q[0] as f64, q[1] as f64, q[2] as f64))).collect();
+                let o = *origin.get_or_insert(pos.first().copied().unwrap_or(DVec3::ZERO));
+                let idx: Vec<u32> = match reader.read_indices() {
+                    Some(i) => i.into_u32().collect(),
+                    None => (0..pos.len() as u32).collect(),
+                };
+                for t in idx.chunks_exact(3) {
+                    let (Some(a), Some(b), Some(cc)) = (pos.get(t[0] as usize), pos.get(t[1] as usize), pos.get(t[2] as usize)) else { continue };
+                    out.triangles.push(([*a - o, *b - o, *cc - o], colour));
+                }
+            }
+        }
+        stack.extend(node.children().map(|c| (c, m)));
+    }
+    Some(out)
+}

@@ -60,6 +60,8 @@ pub const CODES: &[&str] = &[
     "param-out-of-range",
     "duplicate",
     "output-outside-workspace",
+    "unknown-asset",
+    "asset-role-mismatch",
 ];
 
 /// Per-slot metrics a `where` selector may test (metres, degrees).
@@ -352,4 +354,29 @@ mod tests {
         assert!(!inside(Path::new("/ws"), Path::new("/wsx/a.glb")));
         assert!(!inside(Path::new("/ws"), Path::new("/etc/passwd")));
     }
+}
+
+/// `asset` statements against the asset library: the id exists (with a suggestion when it is a
+/// typo) and serves a role of the selected kind (faces or edges).
+pub fn check_assets(recipe: &Recipe, lib: &crate::library::Library, roles: &RoleTable) -> Vec<Diagnostic> {
+    let mut out = Vec::new();
+    for st in &recipe.statements {
+        let Stmt::Asset { selector, asset } = &st.stmt else { continue };
+        match lib.get(&asset.node) {
+            None => {
+                let hint = crate::params::nearest(&asset.node, lib.assets.iter().map(|a| a.id.as_str())).map(|n| format!("; did you mean '{n}'?")).unwrap_or_default();
+                out.push(Diagnostic::error("unknown-asset", asset.span, format!("no asset '{}' in the library{hint}", asset.node)));
+            }
+            Some(a) => {
+                let kind_ok = a.roles.iter().any(|r| match selector.node.kind {
+                    crate::spec::SlotKind::Face => roles.face_index(r).is_some(),
+                    crate::spec::SlotKind::Edge => roles.edge_index(r).is_some(),
+                });
+                if !kind_ok {
+                    out.push(Diagnostic::error("asset-role-mismatch", asset.span, format!("asset '{}' serves {} but the selector picks {}s", a.id, a.roles.join(", "), selector.node.kind.name())));
+                }
+            }
+        }
+    }
+    out
 }

@@ -1,0 +1,144 @@
+//! `proxybuild bench --build`: instantiation measured. Over generated buildings (seed 1, the first
+//! N, each in one of the eight shipped styles in turn): the Non-Collision Rate with the hard
+//! constraints and without them (the paper's ablation), and how every slot ended; then the
+//! building whose active slot count is closest to the target, built end to end (graph,
+//! prediction, attributes, retrieval, placement, GLB bytes) — medians per stage.
+
+use std::collections::BTreeMap;
+use std::time::Instant;
+
+use serde::Serialize;
+
+use super::{Options, State};
+use crate::attrs::{self, AttributeSource};
+use crate::library::Library;
+use crate::params::ParamTable;
+use crate::proxy::Model;
+use crate::proxy::bench::generated_shell;
+use crate::roles::RoleTable;
+
+pub const STYLES: [&str; 8] = [
+    "a medieval house with half-timbered walls",
+    "a gothic hall in limestone",
+    "a neoclassical bank with columns",
+    "a modern minimalist block with glass balconies",
+    "an industrial loft in a converted warehouse",
+    "a whitewashed mediterranean house",
+    "a japanese machiya",
+    "a brutalist housing block in beton brut",
+];
+
+#[derive(Debug, Serialize, Default)]
+pub struct Ncr {
+    pub components: usize,
+    pub colliding: usize,
+    pub ncr: f64,
+    pub slots: usize,
+    pub placed: usize,
+    pub fallback: usize,
+    pub infeasible: usize,
+}
+
+#[derive(Debug, Serialize)]
+pub struct BuildBench {
+    pub buildings: usize,
+    pub with_constraints: Ncr,
+    pub without_constraints: Ncr,
+    pub single_building: String,
+    pub single_faces: usize,
+    pub single_slots: usize,
+    pub reps: usize,
+    /// Median milliseconds per stage and end to end.
+    pub stages_ms: BTreeMap<String, f64>,
+}
+
+fn median(mut v: Vec<f64>) -> f64 {
+    v.sort_by(f64::total_cmp);
+    v.get(v.len() / 2).copied().unwrap_or(0.0)
+}
+
+impl BuildBench {
+    pub fn human(&self) -> String {
+        let line = |n: &Ncr| format!("NCR {:.2}% ({} of {} components collide); slots {} = {} placed + {} fallback + {} infeasible", n.ncr * 100.0, n.colliding, n.components, n.slots, n.placed, n.fallback, n.infeasible);
+        let mut s = format!("{} generated buildings, eight styles in turn:\n  with hard constraints:    {}\n  without (ablation):       {}\n", self.buildings, line(&self.with_constraints), line(&self.without_constraints));
+        s += &format!("building {} ({} faces, {} active slots), median of {} runs, end to end:\n", self.single_building, self.single_faces, self.single_slots, self.reps);
+        for (k, v) in &self.stages_ms {
+            s += &format!("  {k:<11} {v:>8.3} ms\n");
+        }
+        s
+    }
+}
+
+pub fn run(model: &Model, roles: &RoleTable, params: &ParamTable, lib: &Library, book: &attrs::rules::RuleBook, buildings: usize, target_slots: usize, reps: usize) -> BuildBench {
+    let (recipe, _) = crate::spec::parse("");
+    let mut on = Ncr::default();
+    let mut off = Ncr::default();
+    let mut best: Option<(usize, usize)> = None;
+    for i in 0..buildings {
+        let Some(shell) = generated_shell(i) else { continue };
+        let g = crate::graph::build(&shell);
+        let pred = model.predict(&g);
+        let style = STYLES[i % STYLES.len()];
+        let at = attrs::resolve(&recipe, &shell, &g, &pred, roles, params, book.role_attributes(style, params), style);
+        if best.is_none_or(|(_, n)| at.slots.len().abs_diff(target_slots) < n.abs_diff(target_slots)) {
+            best = Some((i, at.slots.len()));
+        }
+        for (acc, constraints) in [(&mut on, true), (&mut off, false)] {
+            let b = super::build(&shell, &g, &at, lib, roles, params, Options { constraints, ..Default::default() });
+            let placed = b.components.iter().filter(|c| !c.boxes.is_empty()).count();
+            acc.components += placed;
+            acc.colliding += b.colliding.len();
+            acc.slots += at.slots.len();
+            for s in &b.slots {
+                match s.state {
+                    State::Placed => acc.placed += 1,
+                    State::Fallback => acc.fallback += 1,
+                    State::Infeasible => acc.infeasible += 1,
+                }
+            }
+        }
+    }
+    for n in [&mut on, &mut off] {
+        n.ncr = if n.components == 0 { 1.0 } else { 1.0 - n.colliding as f64 / n.components as f64 };
+    }
+    let (bi, _) = best.unwrap_or((0, 0));
+    let shell = generated_shell(bi).unwrap_or_else(|| generated_shell(0).expect("a generated building"));
+    let style = STYLES[bi % STYLES.len()];
+    let mut stages: BTreeMap<String, Vec<f64>> = BTreeMap::new();
+    let mut slots = 0;
+    for rep in 0..=reps {
+        let t0 = Instant::now();
+        let g = crate::graph::build(&shell);
+        let t1 = Instant::now();
+        let pred = model.predict(&g);
+        let t2 = Instant::now();
+        let at = attrs::resolve(&recipe, &shell, &g, &pred, roles, params, book.role_attributes(style, params), style);
+        let t3 = Instant::now();
+        let b = super::build(&shell, &g, &at, lib, roles, params, Options::default());
+        let t4 = Instant::now();
+        let bytes = super::glb::write(&b, lib, "bench");
+        let t5 = Instant::now();
+        std::hint::black_box(bytes);
+        slots = at.slots.len();
+        if rep == 0 {
+            continue; // warm-up
+        }
+        let ms = |a: Instant, b: Instant| (b - a).as_secs_f64() * 1e3;
+        for (k, v) in [("1 graph", ms(t0, t1)), ("2 predict", ms(t1, t2)), ("3 attributes", ms(t2, t3)), ("4 build", ms(t3, t4)), ("5 glb", ms(t4, t5)), ("total", ms(t0, t5))] {
+            stages.entry(k.into()).or_default().push(v);
+        }
+        for (k, v) in &b.timings_ms {
+            stages.entry(format!("4.{k}")).or_default().push(*v);
+        }
+    }
+    BuildBench {
+        buildings,
+        with_constraints: on,
+        without_constraints: off,
+        single_building: format!("b{bi:05}"),
+        single_faces: shell.faces.len(),
+        single_slots: slots,
+        reps,
+        stages_ms: stages.into_iter().map(|(k, v)| (k, crate::geom::round6(median(v)))).collect(),
+    }
+}

@@ -1,0 +1,475 @@
+//! Component meshes and the procedural generators of the shipped library, in the paper's spirit
+//! of Geometry-Nodes components: windows, doors and arches, pillars, swept beams and pipes,
+//! railing units. Each builds a [`Mesh`] in its own frame (metres, f32): triangles per material
+//! plus the oriented boxes of its parts, which placement tests for collisions.
+//!
+//! Frames: face components have x across the slot (u), y up it (v), z out of the face (n), and
+//! occupy `[-w/2, w/2] × [0, h]` with z ≤ a few centimetres; pillars stand on the origin along +y;
+//! swept members run along +x from 0 to their length with their back against the surface at z = 0.
+
+use std::collections::BTreeMap;
+
+use glam::{Quat, Vec2, Vec3};
+
+use crate::library::Asset;
+use crate::params::ParamValue;
+
+/// An oriented box: centre, half extents, rotation.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Obb {
+    pub centre: Vec3,
+    pub half: Vec3,
+    pub rot: Quat,
+}
+
+impl Obb {
+    pub fn transformed(&self, rot: Quat, t: Vec3) -> Obb {
+        Obb { centre: rot * self.centre + t, half: self.half, rot: rot * self.rot }
+    }
+    pub fn corners(&self) -> [Vec3; 8] {
+        let mut out = [Vec3::ZERO; 8];
+        for (i, c) in out.iter_mut().enumerate() {
+            let s = Vec3::new(if i & 1 == 0 { -1.0 } else { 1.0 }, if i & 2 == 0 { -1.0 } else { 1.0 }, if i & 4 == 0 { -1.0 } else { 1.0 });
+            *c = self.centre + self.rot * (self.half * s);
+        }
+        out
+    }
+}
+
+/// Triangles per material, and the boxes of the parts.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct Mesh {
+    pub tris: BTreeMap<String, Vec<[Vec3; 3]>>,
+    pub boxes: Vec<Obb>,
+}
+
+impl Mesh {
+    pub fn triangle_count(&self) -> usize {
+        self.tris.values().map(Vec::len).sum()
+    }
+
+    pub fn tri(&mut self, mat: &str, t: [Vec3; 3]) {
+        if (t[1] - t[0]).cross(t[2] - t[0]).length_squared() > 1e-14 {
+            self.tris.entry(mat.to_string()).or_default().push(t);
+        }
+    }
+
+    pub fn quad(&mut self, mat: &str, a: Vec3, b: Vec3, c: Vec3, d: Vec3) {
+        self.tri(mat, [a, b, c]);
+        self.tri(mat, [a, c, d]);
+    }
+
+    /// An oriented box (also recorded as a part box).
+    pub fn cuboid(&mut self, mat: &str, centre: Vec3, half: Vec3, rot: Quat) {
+        if half.min_element() <= 0.0 {
+            return;
+        }
+        let o = Obb { centre, half, rot };
+        let c = o.corners();
+        // Faces as corner indices, counter-clockwise seen from outside.
+        for f in [[0, 2, 3, 1], [4, 5, 7, 6], [0, 1, 5, 4], [2, 6, 7, 3], [0, 4, 6, 2], [1, 3, 7, 5]] {
+            self.quad(mat, c[f[0]], c[f[1]], c[f[2]], c[f[3]]);
+        }
+        self.boxes.push(o);
+    }
+
+    pub fn aabox(&mut self, mat: &str, lo: Vec3, hi: Vec3) {
+        self.cuboid(mat, (lo + hi) * 0.5, (hi - lo) * 0.5, Quat::IDENTITY);
+    }
+
+    /// A prism: an outline (counter-clockwise in x, y) with holes, extruded from z0 to z1.
+    pub fn prism(&mut self, mat: &str, outline: &[Vec2], holes: &[Vec<Vec2>], z0: f32, z1: f32) {
+        if outline.len() < 3 || z1 <= z0 {
+            return;
+        }
+        let rings: Vec<Vec<glam::DVec3>> = std::iter::once(outline).chain(holes.iter().map(Vec::as_slice)).map(|r| r.iter().map(|p| glam::DVec3::new(p.x as f64, p.y as f64, 0.0)).collect()).collect();
+        let flat: Vec<Vec2> = std::iter::once(outline).chain(holes.iter().map(Vec::as_slice)).flatten().copied().collect();
+        for t in crate::geom::triangulate(&rings, glam::DVec3::Z) {
+            let p = |i: usize, z: f32| flat[i].extend(z);
+            self.tri(mat, [p(t[0], z1), p(t[1], z1), p(t[2], z1)]);
+            self.tri(mat, [p(t[0], z0), p(t[2], z0), p(t[1], z0)]);
+        }
+        for ring in std::iter::once(outline).chain(holes.iter().map(Vec::as_slice)) {
+            for i in 0..ring.len() {
+                let (a, b) = (ring[i], ring[(i + 1) % ring.len()]);
+                self.quad(mat, a.extend(z0), b.extend(z0), b.extend(z1), a.extend(z1));
+            }
+        }
+        let (lo, hi) = bounds2(outline);
+        self.boxes.push(Obb { centre: ((lo + hi) * 0.5).extend((z0 + z1) * 0.5), half: ((hi - lo) * 0.5).extend((z1 - z0) * 0.5), rot: Quat::IDENTITY });
+    }
+
+    /// A cylinder of radius `r` from `a` to `b`, `n` sides.
+    pub fn cylinder(&mut self, mat: &str, a: Vec3, b: Vec3, r: f32, n: usize) {
+        let axis = b - a;
+        let len = axis.length();
+        if len <= 1e-6 || r <= 0.0 {
+            return;
+        }
+        let rot = Quat::from_rotation_arc(Vec3::Y, axis / len);
+        let ring = |k: usize, y: f32| {
+            let t = std::f32::consts::TAU * k as f32 / n as f32;
+            a + rot * Vec3::new(r * t.cos(), y, -r * t.sin())
+        };
+        for k in 0..n {
+            let (p0, p1, q0, q1) = (ring(k, 0.0), ring(k + 1, 0.0), ring(k, len), ring(k + 1, len));
+            self.quad(&mat.to_string(), p0, p1, q1, q0);
+            self.tri(mat, [a, p1, p0]);
+            self.tri(mat, [b, q0, q1]);
+        }
+        self.boxes.push(Obb { centre: (a + b) * 0.5, half: Vec3::new(r, len * 0.5, r), rot });
+    }
+
+    /// Every triangle and box moved by `rot` then `t`.
+    pub fn transformed(&self, rot: Quat, t: Vec3) -> Mesh {
+        Mesh {
+            tris: self.tris.iter().map(|(m, ts)| (m.clone(), ts.iter().map(|tr| tr.map(|p| rot * p + t)).collect())).collect(),
+            boxes: self.boxes.iter().map(|b| b.transformed(rot, t)).collect(),
+        }
+    }
+
+    pub fn append(&mut self, other: Mesh) {
+        for (m, ts) in other.tris {
+            self.tris.entry(m).or_default().extend(ts);
+        }
+        self.boxes.extend(other.boxes);
+    }
+}
+
+pub fn bounds2(pts: &[Vec2]) -> (Vec2, Vec2) {
+    pts.iter().fold((Vec2::splat(f32::MAX), Vec2::splat(f32::MIN)), |(lo, hi), p| (lo.min(*p), hi.max(*p)))
+}
+
+/// The outline of a window or door `w × h` standing on y = y0, centred on x = 0, counter-clockwise:
+/// flat, arched (a semicircle, or a segment when the opening is low) or pointed (two arcs of
+/// radius w meeting at the apex, flattened when low).
+pub fn outline(w: f32, h: f32, y0: f32, head: &str) -> Vec<Vec2> {
+    let hw = w / 2.0;
+    let n = 12;
+    let mut pts = vec![Vec2::new(-hw, y0), Vec2::new(hw, y0)];
+    match head {
+        "arched" => {
+            // Rise of the arch: a semicircle if there is room, else a segmental arch.
+            let rise = hw.min(h * 0.5);
+            let spring = y0 + h - rise;
+            // Circle through (±hw, spring) and (0, spring + rise).
+            let r = (hw * hw + rise * rise) / (2.0 * rise);
+            let cy = spring + rise - r;
+            let a0 = (spring - cy).atan2(hw);
+            pts.push(Vec2::new(hw, spring));
+            for k in 1..n {
+                let t = a0 + (std::f32::consts::PI - 2.0 * a0) * k as f32 / n as f32;
+                pts.push(Vec2::new(r * t.cos(), cy + r * t.sin()));
+            }
+            pts.push(Vec2::new(-hw, spring));
+        }
+        "pointed" => {
+            // Equilateral arch: centres at the opposite jamb, radius w; apex height √3/2 · w.
+            let rise = (w * 0.866).min(h * 0.6);
+            let spring = y0 + h - rise;
+            // Scale the equilateral curve vertically to the available rise.
+            let sy = rise / (w * 0.866);
+            pts.push(Vec2::new(hw, spring));
+            for k in 1..=n / 2 {
+                // Right half: centre (−hw, spring), from angle 0 to 60°.
+                let t = std::f32::consts::FRAC_PI_3 * k as f32 / (n / 2) as f32;
+                pts.push(Vec2::new(-hw + w * t.cos(), spring + sy * w * t.sin()));
+            }
+            for k in (0..n / 2).rev() {
+                let t = std::f32::consts::FRAC_PI_3 * k as f32 / (n / 2) as f32;
+                pts.push(Vec2::new(hw - w * t.cos(), spring + sy * w * t.sin()));
+            }
+            pts.pop();
+            pts.push(Vec2::new(-hw, spring));
+        }
+        _ => {
+            pts.push(Vec2::new(hw, y0 + h));
+            pts.push(Vec2::new(-hw, y0 + h));
+        }
+    }
+    pts.dedup_by(|a, b| (*a - *b).length() < 1e-5);
+    pts
+}
+
+/// The height of the outline's top at x (for mullions under an arched head).
+fn top_at(outline: &[Vec2], x: f32) -> f32 {
+    let mut best = f32::MIN;
+    for i in 0..outline.len() {
+        let (a, b) = (outline[i], outline[(i + 1) % outline.len()]);
+        if (a.x - x) * (b.x - x) <= 0.0 && (a.x - b.x).abs() > 1e-6 {
+            let t = (x - a.x) / (b.x - a.x);
+            best = best.max(a.y + t * (b.y - a.y));
+        }
+    }
+    best
+}
+
+fn text<'a>(theta: &'a BTreeMap<String, ParamValue>, k: &str, or: &'a str) -> &'a str {
+    match theta.get(k) {
+        Some(ParamValue::Text(s)) => s,
+        _ => or,
+    }
+}
+
+pub fn number(theta: &BTreeMap<String, ParamValue>, k: &str, or: f64) -> f64 {
+    match theta.get(k) {
+        Some(ParamValue::Number(x)) => *x,
+        Some(ParamValue::Int(i)) => *i as f64,
+        _ => or,
+    }
+}
+
+/// The recess reveal: the outline's sides from the face (z = 0) back to z = −depth, facing in.
+fn reveal(m: &mut Mesh, mat: &str, out: &[Vec2], depth: f32) {
+    for i in 0..out.len() {
+        let (a, b) = (out[i], out[(i + 1) % out.len()]);
+        m.quad(mat, a.extend(0.0), a.extend(-depth), b.extend(-depth), b.extend(0.0));
+    }
+}
+
+/// A window or door `w × h` (its footprint on the face), recessed by θ's `recess_depth_m`.
+/// `wall` is the host wall's material for the reveal.
+pub fn opening(asset: &Asset, theta: &BTreeMap<String, ParamValue>, w: f32, h: f32, wall: &str, is_door: bool) -> Mesh {
+    let mut m = Mesh::default();
+    let head = text(theta, "head_profile", "flat");
+    let recess = number(theta, "recess_depth_m", 0.1) as f32;
+    let f = (number(theta, "frame_thickness_m", 0.06) as f32).clamp(0.01, 0.25 * w.min(h));
+    let frame_d = 0.07f32.min(asset.size[2] as f32).max(0.03);
+    let out = outline(w, h, 0.0, head);
+    reveal(&mut m, wall, &out, recess);
+    let inner = outline(w - 2.0 * f, h - (if is_door { 1.0 } else { 2.0 }) * f, if is_door { 0.0 } else { f }, head);
+    let (z1, z0) = (-recess, -recess - frame_d);
+    m.prism(&asset.material("frame"), &out, std::slice::from_ref(&rev(&inner)), z0, z1);
+    let (lo, hi) = bounds2(&inner);
+    if is_door {
+        let leaf = text(theta, "leaf", "single");
+        let lm = asset.material("leaf");
+        match leaf {
+            "none" => {}
+            "double" => {
+                let gap = 0.01;
+                let half_w = (hi.x - lo.x - gap) / 2.0;
+                for (x0, x1) in [(lo.x, lo.x + half_w), (hi.x - half_w, hi.x)] {
+                    let piece: Vec<Vec2> = clip_x(&inner, x0, x1);
+                    m.prism(&lm, &piece, &[], z0 + 0.01, z0 + 0.05);
+                }
+            }
+            _ => m.prism(&lm, &inner, &[], z0 + 0.01, z0 + 0.05),
+        }
+        // Threshold.
+        m.aabox(&asset.material("sill"), Vec3::new(-w / 2.0, 0.0, -recess), Vec3::new(w / 2.0, 0.03, 0.02));
+        return m;
+    }
+    // Glazing, mullions and transoms, sill.
+    m.prism(&asset.material("glass"), &inner, &[], z0 + frame_d * 0.45, z0 + frame_d * 0.55);
+    let (cols, rows) = match theta.get("mullion_grid") {
+        Some(ParamValue::IntList(g)) if g.len() == 2 => (g[0].clamp(1, 8) as usize, g[1].clamp(1, 8) as usize),
+        _ => (1, 1),
+    };
+    let bar: f32 = match asset.kind() {
+        "mullioned" => 0.07,
+        "lattice" => 0.025,
+        "ribbon" | "picture" | "shopfront" => 0.04,
+        _ => 0.035,
+    };
+    let bar = bar.min(f * 0.9);
+    let fm = asset.material("frame");
+    let (iw, ih) = (hi.x - lo.x, hi.y - lo.y);
+    let flat_top = if head == "flat" { hi.y } else { inner.iter().filter(|p| (p.x - lo.x).abs() < 1e-4 || (p.x - hi.x).abs() < 1e-4).map(|p| p.y).fold(lo.y, f32::max) };
+    for k in 1..cols {
+        let x = lo.x + iw * k as f32 / cols as f32;
+        let top = top_at(&inner, x).min(hi.y) - 0.002;
+        m.aabox(&fm, Vec3::new(x - bar / 2.0, lo.y, z0 + 0.005), Vec3::new(x + bar / 2.0, top, z1 - 0.005));
+    }
+    for k in 1..rows {
+        let y = lo.y + ih * k as f32 / rows as f32;
+        if y + bar / 2.0 < flat_top {
+            m.aabox(&fm, Vec3::new(lo.x, y - bar / 2.0, z0 + 0.005), Vec3::new(hi.x, y + bar / 2.0, z1 - 0.005));
+        }
+    }
+    if asset.kind() == "sash" && rows < 2 {
+        let y = lo.y + ih * 0.5;
+        m.aabox(&fm, Vec3::new(lo.x, y - bar, z0 + 0.005), Vec3::new(hi.x, y + bar, z1 - 0.005));
+    }
+    m.aabox(&asset.material("sill"), Vec3::new(-w / 2.0, 0.0, -recess), Vec3::new(w / 2.0, (0.5 * f).max(0.03), 0.05));
+    m
+}
+
+fn rev(r: &[Vec2]) -> Vec<Vec2> {
+    r.iter().rev().copied().collect()
+}
+
+/// The part of a convex-ish outline between x0 and x1 (for the leaves of a double door).
+fn clip_x(poly: &[Vec2], x0: f32, x1: f32) -> Vec<Vec2> {
+    let clip = |pts: Vec<Vec2>, keep: &dyn Fn(Vec2) -> f32| -> Vec<Vec2> {
+        let mut out = Vec::new();
+        for i in 0..pts.len() {
+            let (a, b) = (pts[i], pts[(i + 1) % pts.len()]);
+            let (da, db) = (keep(a), keep(b));
+            if da >= 0.0 {
+                out.push(a);
+            }
+            if (da >= 0.0) != (db >= 0.0) {
+                out.push(a + (b - a) * (da / (da - db)));
+            }
+        }
+        out
+    };
+    let p = clip(poly.to_vec(), &|p| p.x - x0);
+    clip(p, &|p| x1 - p.x)
+}
+
+/// A pillar of height `h` standing on the origin: shaft, optional base and capital.
+pub fn pillar(asset: &Asset, theta: &BTreeMap<String, ParamValue>, base: &str, h: f32) -> Mesh {
+    let mut m = Mesh::default();
+    let section = text(theta, "cross_section", "square");
+    let size = number(theta, "radius_or_width_m", 0.15) as f32;
+    // Radius of a circular column, side of a square one.
+    let half = if section == "circular" { size } else { size / 2.0 };
+    let capital = text(theta, "capital", "none");
+    let (base_h, cap_h) = ((if base.is_empty() { 0.0 } else { 0.15f32 }).min(h * 0.1), (if capital == "none" { 0.0 } else { 0.15f32 }).min(h * 0.1));
+    let shaft = asset.material("shaft");
+    match section {
+        "circular" => m.cylinder(&shaft, Vec3::new(0.0, base_h, 0.0), Vec3::new(0.0, h - cap_h, 0.0), half, 16),
+        _ => m.aabox(&shaft, Vec3::new(-half, base_h, -half), Vec3::new(half, h - cap_h, half)),
+    }
+    if base_h > 0.0 {
+        let b = half * 1.3;
+        match base {
+            "torus" => m.cylinder(&asset.material("base"), Vec3::ZERO, Vec3::new(0.0, base_h, 0.0), b, 16),
+            _ => m.aabox(&asset.material("base"), Vec3::new(-b, 0.0, -b), Vec3::new(b, base_h, b)),
+        }
+    }
+    if cap_h > 0.0 {
+        let cm = asset.material("capital");
+        let c = half * 1.35;
+        if capital == "ornate" {
+            m.cylinder(&cm, Vec3::new(0.0, h - cap_h, 0.0), Vec3::new(0.0, h - cap_h * 0.45, 0.0), half * 1.15, 16);
+            m.aabox(&cm, Vec3::new(-c * 1.1, h - cap_h * 0.45, -c * 1.1), Vec3::new(c * 1.1, h, c * 1.1));
+        } else {
+            m.aabox(&cm, Vec3::new(-c, h - cap_h, -c), Vec3::new(c, h, c));
+        }
+    }
+    m
+}
+
+/// A member swept along +x from 0 to `len`: its section `width` (y) × `depth` (z), the back on
+/// z = `back`. Beams may be rectangular, I-shaped or round; pipes are round with wall brackets.
+pub fn sweep(asset: &Asset, generator: &str, section: &str, len: f32, width: f32, depth: f32, back: f32) -> Mesh {
+    let mut m = Mesh::default();
+    let mat = asset.material("shaft");
+    let (hw, zc) = (width / 2.0, back + depth / 2.0);
+    if generator == "pipe" || section == "circular" {
+        let r = width.min(depth) / 2.0;
+        m.cylinder(&mat, Vec3::new(0.0, 0.0, back + r), Vec3::new(len, 0.0, back + r), r, 10);
+        if generator == "pipe" && back > 0.0 {
+            // Brackets every 2 m, between the wall and the pipe.
+            let n = (len / 2.0).floor() as usize;
+            for k in 0..=n {
+                let x = ((k as f32 + 0.5) * len / (n as f32 + 1.0)).clamp(0.05, len - 0.05);
+                m.aabox(&mat, Vec3::new(x - 0.02, -r * 0.6, 0.0), Vec3::new(x + 0.02, r * 0.6, back - 0.001));
+            }
+        }
+        return m;
+    }
+    if asset.kind() == "i" {
+        let t = (depth * 0.12).max(0.01);
+        m.aabox(&mat, Vec3::new(0.0, -hw, back), Vec3::new(len, hw, back + t));
+        m.aabox(&mat, Vec3::new(0.0, -hw, back + depth - t), Vec3::new(len, hw, back + depth));
+        m.aabox(&mat, Vec3::new(0.0, -t / 2.0, back + t), Vec3::new(len, t / 2.0, back + depth - t));
+        return m;
+    }
+    m.cuboid(&mat, Vec3::new(len / 2.0, 0.0, zc), Vec3::new(len / 2.0, hw, depth / 2.0), Quat::IDENTITY);
+    m
+}
+
+/// One railing unit of length `len` along +x, standing on y = 0, with its start post (the run's
+/// last post is added by the operator). `infill`: bars, balusters, glass, mesh or solid.
+pub fn railing_unit(asset: &Asset, infill: &str, len: f32, height: f32, with_post: bool) -> Mesh {
+    let mut m = Mesh::default();
+    let (pm, rm, im) = (asset.material("post"), asset.material("rail"), asset.material("infill"));
+    let p = 0.03f32;
+    // Posts are centred on the unit boundaries: this unit's start post spans x ∈ [−p, p].
+    if with_post {
+        m.aabox(&pm, Vec3::new(-p, 0.0, -p), Vec3::new(p, height - 0.05, p));
+    }
+    let x0 = if with_post { p } else { 0.0 };
+    m.aabox(&rm, Vec3::new(0.0, height - 0.05, -p * 1.2), Vec3::new(len, height, p * 1.2));
+    let (lo, hi) = (0.08f32, height - 0.05);
+    if len - x0 <= 0.02 {
+        return m;
+    }
+    match infill {
+        "glass" | "mesh" | "solid" => {
+            let t = if infill == "solid" { p * 1.6 } else { 0.008 };
+            m.aabox(&im, Vec3::new(x0 + 0.01, lo, -t), Vec3::new(len - 0.01, hi, t));
+        }
+        _ => {
+            m.aabox(&rm, Vec3::new(x0, lo - 0.04, -p * 0.8), Vec3::new(len, lo, p * 0.8));
+            let (gap, s) = if infill == "balusters" { (0.16f32, 0.025f32) } else { (0.12, 0.009) };
+            let n = ((len - x0) / gap).floor().max(1.0) as usize;
+            for k in 0..n {
+                let x = x0 + (k as f32 + 0.5) * (len - x0) / n as f32;
+                m.aabox(&im, Vec3::new(x - s, lo, -s), Vec3::new(x + s, hi, s));
+            }
+        }
+    }
+    m
+}
+
+/// A user's mesh scaled from its own box into `size` (x, y, z), standing on y = 0, centred in x
+/// and with its front at z = 0 (face components) — the frame every generator uses.
+pub fn fitted(mesh: &Mesh, size: Vec3, front: bool) -> Mesh {
+    let pts: Vec<Vec3> = mesh.tris.values().flatten().flatten().copied().collect();
+    let (lo, hi) = pts.iter().fold((Vec3::splat(f32::MAX), Vec3::splat(f32::MIN)), |(a, b), p| (a.min(*p), b.max(*p)));
+    let ext = (hi - lo).max(Vec3::splat(1e-6));
+    let s = size / ext;
+    let anchor = Vec3::new((lo.x + hi.x) / 2.0, lo.y, if front { hi.z } else { (lo.z + hi.z) / 2.0 });
+    let map = |p: Vec3| (p - anchor) * s;
+    let mut out = Mesh::default();
+    for (m, ts) in &mesh.tris {
+        for t in ts {
+            out.tri(m, t.map(map));
+        }
+    }
+    let (a, b) = (map(lo), map(hi));
+    out.boxes.push(Obb { centre: (a + b) * 0.5, half: ((b - a) * 0.5).abs(), rot: Quat::IDENTITY });
+    out
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn area(poly: &[Vec2]) -> f32 {
+        (0..poly.len()).map(|i| poly[i].perp_dot(poly[(i + 1) % poly.len()])).sum::<f32>() / 2.0
+    }
+
+    #[test]
+    fn outlines_stay_in_their_box_and_turn_left() {
+        for head in ["flat", "arched", "pointed"] {
+            for (w, h) in [(1.2f32, 1.5f32), (2.0, 0.8), (0.6, 3.0)] {
+                let o = outline(w, h, 0.0, head);
+                let (lo, hi) = bounds2(&o);
+                assert!(lo.x >= -w / 2.0 - 1e-5 && hi.x <= w / 2.0 + 1e-5 && lo.y >= -1e-5 && hi.y <= h + 1e-4, "{head} {w}x{h}: {lo} {hi}");
+                assert!((hi.y - h).abs() < 1e-3, "{head} {w}x{h} reaches the top: {}", hi.y);
+                let a = area(&o);
+                assert!(a > 0.0 && a <= w * h + 1e-4, "{head}: {a}");
+                if head != "flat" {
+                    assert!(a < w * h * 0.99, "{head} is not a rectangle");
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn a_cuboid_is_closed_and_outward() {
+        let mut m = Mesh::default();
+        m.aabox("x", Vec3::ZERO, Vec3::ONE);
+        let tris = &m.tris["x"];
+        assert_eq!(tris.len(), 12);
+        // Signed volume by the divergence theorem: 1 when every face points out.
+        let vol: f32 = tris.iter().map(|t| t[0].dot(t[1].cross(t[2])) / 6.0).sum();
+        assert!((vol - 1.0).abs() < 1e-5, "{vol}");
+    }
+}

@@ -1,0 +1,198 @@
+//! End-to-end: `proxybuild build` turns a recipe into a GLB that the Khronos validator accepts,
+//! whose nodes say what made them; every active slot is placed, fell back or is reported; the
+//! hard constraints keep components from colliding; a user's glTF asset can be retrieved.
+
+mod common;
+
+use std::path::{Path, PathBuf};
+use std::process::Command;
+
+use common::*;
+use serde_json::Value;
+
+fn root() -> PathBuf {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+}
+
+/// The Khronos validator (npm `gltf-validator`, installed by `.ci/run` under tools/).
+fn validate(files: &[&Path]) -> Vec<Value> {
+    let tool = root().join("tools/gltf-validator");
+    assert!(tool.join("node_modules/gltf-validator").is_dir(), "run `npm ci --prefix tools/gltf-validator` (.ci/run does)");
+    let o = Command::new("node").arg(tool.join("validate.mjs")).args(files).output().expect("node runs");
+    String::from_utf8_lossy(&o.stdout).lines().map(|l| serde_json::from_str(l).expect("validator JSON")).collect()
+}
+
+fn build_json(args: &[&str]) -> Value {
+    let mut a = vec!["build"];
+    a.extend_from_slice(args);
+    a.push("--json");
+    let o = run(&a);
+    assert!(o.status.success(), "build failed: {}", stderr(&o));
+    serde_json::from_slice(&o.stdout).unwrap()
+}
+
+fn recipe(dir: &Path, shell: &Path, body: &str) -> PathBuf {
+    let p = dir.join("r.proxy");
+    std::fs::write(&p, format!("shell \"{}\"\n{body}", shell.display())).unwrap();
+    p
+}
+
+#[test]
+fn examples_build_valid_structured_glb() {
+    let dir = tempfile::tempdir().unwrap();
+    let mut outs = Vec::new();
+    for name in ["timber_house", "modern_block", "bag_house"] {
+        let out = dir.path().join(format!("{name}.glb"));
+        let r = build_json(&[root().join(format!("examples/{name}.proxy")).to_str().unwrap(), "-o", out.to_str().unwrap()]);
+        // No silent failure: every slot has a state; the infeasible ones are reported.
+        let slots = r["slots"].as_array().unwrap();
+        assert!(slots.len() > 100, "{name}: {} slots", slots.len());
+        for s in slots {
+            let state = s["state"].as_str().unwrap();
+            assert!(["placed", "fallback", "infeasible"].contains(&state));
+            assert_eq!(s["asset"].is_null(), state == "infeasible", "{s}");
+        }
+        let infeasible = slots.iter().filter(|s| s["state"] == "infeasible").count();
+        let reported = r["diagnostics"].as_array().unwrap().iter().filter(|d| ["collision", "infeasible-slot", "floating-component"].contains(&d["code"].as_str().unwrap())).count();
+        assert_eq!(infeasible, reported, "{name}: every infeasible slot has a diagnostic");
+        assert!(infeasible * 20 < slots.len(), "{name}: {infeasible} of {} infeasible", slots.len());
+        assert_eq!(r["ncr"].as_f64(), Some(1.0), "{name}: collisions {:?}", r["colliding"]);
+        for stage in ["load", "graph", "predict", "attributes", "retrieve", "place", "verify", "write", "total"] {
+            assert!(r["timings_ms"][stage].as_f64().is_some(), "{stage}");
+        }
+        outs.push(out);
+    }
+    let paths: Vec<&Path> = outs.iter().map(PathBuf::as_path).collect();
+    for v in validate(&paths) {
+        assert_eq!(v["errors"], 0, "{v}");
+        assert_eq!(v["warnings"], 0, "{v}");
+    }
+
+    // The structure: building → role groups → named components with extras.
+    let (doc, _, _) = gltf::import(&outs[0]).unwrap();
+    let scene = doc.default_scene().unwrap();
+    let building = scene.nodes().next().unwrap();
+    let (_, r, _) = building.transform().decomposed();
+    assert!((r[0] + std::f32::consts::FRAC_1_SQRT_2).abs() < 1e-6, "Z-up turned Y-up at the root: {r:?}");
+    let groups: Vec<String> = building.children().map(|g| g.name().unwrap().to_string()).collect();
+    for g in ["empty_wall", "window", "beam", "diagonal_brace", "sloped_roof"] {
+        assert!(groups.contains(&g.to_string()), "{groups:?}");
+    }
+    let windows = building.children().find(|g| g.name() == Some("window")).unwrap();
+    let w = windows.children().next().unwrap();
+    assert!(w.name().unwrap().starts_with("face_") && w.name().unwrap().ends_with("_window"), "{:?}", w.name());
+    let ex: Value = serde_json::from_str(w.extras().as_ref().unwrap().get()).unwrap();
+    for k in ["slot", "role", "role_prob", "asset", "score", "phi_text", "phi_geom", "phi_param", "theta_i", "fallback"] {
+        assert!(!ex[k].is_null(), "extras lack {k}: {ex}");
+    }
+    assert_eq!(ex["role"], "window");
+    let s = ex["score"].as_f64().unwrap();
+    assert!(s > 0.0 && s <= 1.0);
+    // Repeated windows share one mesh.
+    let meshes: std::collections::BTreeSet<usize> = windows.children().filter_map(|n| n.mesh().map(|m| m.index())).collect();
+    assert!(meshes.len() * 2 < windows.children().count(), "{} meshes for {} windows", meshes.len(), windows.children().count());
+    // PBR materials by name.
+    let names: Vec<&str> = doc.materials().filter_map(|m| m.name()).collect();
+    assert!(names.contains(&"glass_leaded") && names.contains(&"timber_dark"), "{names:?}");
+}
+
+#[test]
+fn same_recipe_same_bytes_and_styles_differ() {
+    let dir = tempfile::tempdir().unwrap();
+    let shell = root().join("examples/timber_house.obj");
+    let mut bytes = Vec::new();
+    for (i, style) in ["a medieval half-timbered house", "a medieval half-timbered house", "a brutalist block in beton brut"].iter().enumerate() {
+        let out = dir.path().join(format!("{i}.glb"));
+        let r = recipe(dir.path(), &shell, &format!("style \"{style}\"\n"));
+        let o = run(&["build", r.to_str().unwrap(), "-o", out.to_str().unwrap()]);
+        assert!(o.status.success(), "{}", stderr(&o));
+        assert!(stdout(&o).contains("NCR"), "{}", stdout(&o));
+        bytes.push(std::fs::read(&out).unwrap());
+    }
+    assert_eq!(bytes[0], bytes[1], "same recipe, same bytes");
+    assert_ne!(bytes[0], bytes[2]);
+    let text = |b: &[u8]| String::from_utf8_lossy(b).into_owned();
+    assert!(text(&bytes[0]).contains("beam_oak") && !text(&bytes[2]).contains("beam_oak"));
+    assert!(text(&bytes[2]).contains("concrete"));
+}
+
+#[test]
+fn hard_constraints_prevent_collisions() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("o.glb");
+    let (shell, out) = (root().join("examples/timber_house.proxy"), out.to_str().unwrap().to_string());
+    let on = build_json(&[shell.to_str().unwrap(), "-o", &out]);
+    let off = build_json(&[shell.to_str().unwrap(), "-o", &out, "--no-constraints"]);
+    let (a, b) = (on["ncr"].as_f64().unwrap(), off["ncr"].as_f64().unwrap());
+    assert_eq!(a, 1.0);
+    assert!(b < 0.9, "without the constraints components collide: NCR {b}");
+    assert!(off["diagnostics"].as_array().unwrap().iter().any(|d| d["code"] == "collision"));
+}
+
+#[test]
+fn asset_pins_and_bad_pins() {
+    let dir = tempfile::tempdir().unwrap();
+    let shell = root().join("examples/timber_house.obj");
+    let out = dir.path().join("o.glb");
+    let r = recipe(dir.path(), &shell, "style \"a medieval house\"\nfaces where area > 0 asset = \"win_shopfront\"\n");
+    let j = build_json(&[r.to_str().unwrap(), "-o", out.to_str().unwrap()]);
+    let windows: Vec<&Value> = j["slots"].as_array().unwrap().iter().filter(|s| s["role"] == "window" && s["state"] != "infeasible").collect();
+    assert!(!windows.is_empty());
+    assert!(windows.iter().all(|s| s["asset"] == "win_shopfront" || s["state"] == "fallback"), "{windows:?}");
+    let r = recipe(dir.path(), &shell, "style \"x\"\nface 3 asset = \"win_shopfrnt\"\nedge 3 asset = \"win_plain\"\n");
+    let o = run(&["build", r.to_str().unwrap(), "-o", out.to_str().unwrap()]);
+    assert_eq!(o.status.code(), Some(1));
+    let e = stderr(&o);
+    assert!(e.contains("r.proxy:3:") && e.contains("unknown-asset") && e.contains("did you mean 'win_shopfront'"), "{e}");
+    assert!(e.contains("r.proxy:4:") && e.contains("asset-role-mismatch"), "{e}");
+}
+
+#[test]
+fn a_user_gltf_asset_is_retrieved_and_placed() {
+    let dir = tempfile::tempdir().unwrap();
+    let lib = dir.path().join("lib");
+    std::fs::create_dir(&lib).unwrap();
+    // A box-shaped "window" modelled Y-up, 1 × 1.5 × 0.1.
+    let (x, y, z) = (1.0f32, 1.5f32, 0.1f32);
+    let tris = vec![[[0.0, 0.0, 0.0], [x, 0.0, 0.0], [x, y, 0.0]], [[0.0, 0.0, 0.0], [x, y, 0.0], [0.0, y, 0.0]], [[0.0, 0.0, z], [x, y, z], [x, 0.0, z]]];
+    write_glb(&lib.join("mine.glb"), &[("w", [0.0; 3], tris)]);
+    std::fs::write(
+        lib.join("mine.toml"),
+        "[[asset]]\nid = \"my_window\"\nroles = [\"window\"]\nfamily = \"zorblax window\"\ndescription = \"zorblax\"\nstyle_tags = [\"zorblax\"]\nmaterials = { frame = \"oak\" }\nsize = [1.0, 1.5, 0.1]\ngltf = \"mine.glb\"\n",
+    )
+    .unwrap();
+    let shell = root().join("examples/timber_house.obj");
+    let styles = dir.path().join("styles");
+    std::fs::create_dir(&styles).unwrap();
+    std::fs::write(styles.join("z.toml"), "name = \"zorblax\"\nphrases = [\"zorblax\"]\n[roles.window]\nfamily = \"zorblax window\"\nstyle_tags = [\"zorblax\"]\n").unwrap();
+    let out = dir.path().join("o.glb");
+    let r = recipe(dir.path(), &shell, "style \"a zorblax house\"\n");
+    let j = build_json(&[r.to_str().unwrap(), "-o", out.to_str().unwrap(), "--assets", lib.to_str().unwrap(), "--styles", styles.to_str().unwrap()]);
+    let mine = j["slots"].as_array().unwrap().iter().filter(|s| s["asset"] == "my_window").count();
+    assert!(mine > 10, "{mine} windows from the user's asset");
+    for v in validate(&[&out]) {
+        assert_eq!(v["errors"], 0, "{v}");
+    }
+    // A broken catalog entry is a clear error naming the file and the asset.
+    std::fs::write(lib.join("mine.toml"), "[[asset]]\nid = \"bad\"\nroles = [\"window\"]\nsize = [1, 1, 1]\ngltf = \"missing.glb\"\n").unwrap();
+    let o = run(&["build", r.to_str().unwrap(), "-o", out.to_str().unwrap(), "--assets", lib.to_str().unwrap()]);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(stderr(&o).contains("missing.glb"), "{}", stderr(&o));
+}
+
+#[test]
+fn render_draws_the_built_building_in_its_materials() {
+    let dir = tempfile::tempdir().unwrap();
+    let glb = dir.path().join("h.glb");
+    let o = run(&["build", root().join("examples/timber_house.proxy").to_str().unwrap(), "-o", glb.to_str().unwrap()]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let png = dir.path().join("h.png");
+    let o = run(&["render", glb.to_str().unwrap(), "-o", png.to_str().unwrap(), "--size", "200x160"]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let img = image::open(&png).unwrap().to_rgb8();
+    assert_eq!(img.dimensions(), (600, 160), "three views");
+    // Clay-tile roof and dark oak beams show.
+    let tile = img.pixels().filter(|p| p.0[0] > 150 && p.0[1] < 130 && p.0[2] < 110).count();
+    let oak = img.pixels().filter(|p| p.0[0] < 90 && p.0[1] < 70 && p.0[2] < 60).count();
+    assert!(tile > 500 && oak > 100, "tile {tile} oak {oak}");
+}
