@@ -1,8 +1,8 @@
 //! proxybuild: building shells + text recipes → structured, editable 3D buildings.
 //!
-//! The pipeline is a chain of pure stages; see `ARCHITECTURE.md`. Implemented so far:
-//! shell loading ([`shell`]), the face–edge graph with its features ([`graph`]), and the
-//! `inspect` report ([`inspect`]).
+//! The pipeline is a chain of pure stages; see `ARCHITECTURE.md`: shell loading ([`shell`]),
+//! the face–edge graph ([`graph`]), the proxy encoder ([`proxy`]), recipes ([`spec`]),
+//! attributes ([`attrs`]), the asset library ([`library`]) and instantiation ([`build`]).
 
 pub mod error;
 pub mod geom;

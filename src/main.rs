@@ -637,7 +637,7 @@ fn build(a: BuildArgs) -> Result<(), Failure> {
     let [w1, w2, w3] = a.weights;
     let opts = proxybuild::build::Options { constraints: !a.no_constraints, top_k: a.top_k.max(1), weights: proxybuild::build::score::Weights { text: w1, geom: w2, param: w3, ..Default::default() } };
     let mut b = proxybuild::build::build(&shell, &g, &at, &lib, &roles, &params, opts);
-    let dir = a.recipe.parent().filter(|d| !d.as_os_str().is_empty()).unwrap_or(std::path::Path::new("."));
+    let dir = a.recipe.parent().unwrap_or(std::path::Path::new(""));
     let out = match (&a.out, &c.header.output) {
         (Some(o), _) => o.clone(),
         (None, Some(o)) => dir.join(&o.node),

@@ -17,7 +17,15 @@ fn root() -> PathBuf {
 /// The Khronos validator (npm `gltf-validator`, installed by `.ci/run` under tools/).
 fn validate(files: &[&Path]) -> Vec<Value> {
     let tool = root().join("tools/gltf-validator");
-    assert!(tool.join("node_modules/gltf-validator").is_dir(), "run `npm ci --prefix tools/gltf-validator` (.ci/run does)");
+    {
+        // Installed from the lock file on first use (`.ci/run` installs it beforehand too).
+        static INSTALL: std::sync::Mutex<()> = std::sync::Mutex::new(());
+        let _guard = INSTALL.lock().unwrap_or_else(|e| e.into_inner());
+        if !tool.join("node_modules/gltf-validator").is_dir() {
+            let ok = Command::new("npm").args(["ci", "--no-audit", "--no-fund", "--prefix"]).arg(&tool).status().is_ok_and(|s| s.success());
+            assert!(ok, "`npm ci --prefix tools/gltf-validator` failed: the tests need Node.js and npm");
+        }
+    }
     let o = Command::new("node").arg(tool.join("validate.mjs")).args(files).output().expect("node runs");
     String::from_utf8_lossy(&o.stdout).lines().map(|l| serde_json::from_str(l).expect("validator JSON")).collect()
 }

@@ -170,7 +170,6 @@ pub fn write(b: &Building, lib: &Library, name: &str) -> Vec<u8> {
     w.root.asset.generator = Some(format!("proxybuild {}", env!("CARGO_PKG_VERSION")));
     let mut gl_mesh: BTreeMap<usize, Option<Index<json::Mesh>>> = BTreeMap::new();
     let mut groups: BTreeMap<String, Vec<Index<scene::Node>>> = BTreeMap::new();
-    let states: BTreeMap<(crate::spec::SlotKind, usize), super::State> = b.slots.iter().map(|s| ((s.kind, s.id), s.state)).collect();
     for c in &b.components {
         let mut children = Vec::new();
         let mut own_mesh = None;
@@ -202,10 +201,10 @@ pub fn write(b: &Building, lib: &Library, name: &str) -> Vec<u8> {
             let (r, tr) = trs(inv, tt);
             children.push(w.node(format!("{}_wall", c.name), gm, r, tr, extras(j!({"role": "empty_wall", "cut_for": c.name})), vec![]));
         }
-        let state = match states.get(&(c.kind, c.slot)) {
-            Some(super::State::Fallback) => "fallback",
-            Some(super::State::Infeasible) => "infeasible",
-            _ if c.role == "shell" => "kept",
+        // Components exist only for placed slots (an infeasible one leaves its face to `shell`).
+        let state = match (c.role.as_str(), c.fallback) {
+            ("shell", _) => "kept",
+            (_, true) => "fallback",
             _ => "placed",
         };
         let ex = if c.role == "shell" { extras(j!({"slot": c.slot, "kind": c.kind, "role": "shell", "state": state})) } else { extras(component_extras(c, state)) };

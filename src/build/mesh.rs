@@ -212,11 +212,7 @@ fn text<'a>(theta: &'a BTreeMap<String, ParamValue>, k: &str, or: &'a str) -> &'
 }
 
 pub fn number(theta: &BTreeMap<String, ParamValue>, k: &str, or: f64) -> f64 {
-    match theta.get(k) {
-        Some(ParamValue::Number(x)) => *x,
-        Some(ParamValue::Int(i)) => *i as f64,
-        _ => or,
-    }
+    crate::attrs::rules::num(theta.get(k)).unwrap_or(or)
 }
 
 /// The recess reveal: the outline's sides from the face (z = 0) back to z = −depth, facing in.

@@ -156,8 +156,8 @@ struct Ctx<'a> {
     opts: Options,
     /// Faces at each vertex.
     vertex_faces: Vec<Vec<usize>>,
-    /// Active linear members (pillar, beam, brace) per vertex: (edge, half width).
-    members_at: BTreeMap<u32, Vec<(usize, f32)>>,
+    /// Active linear members (pillar, beam, brace) per vertex.
+    members_at: BTreeMap<u32, Vec<usize>>,
     /// The half width of the active linear member on an edge.
     member_half: BTreeMap<usize, f32>,
     edge_role: BTreeMap<usize, String>,
@@ -181,19 +181,9 @@ impl Ctx<'_> {
         i
     }
 
-    fn face_rings(&self, f: usize) -> Vec<Vec<DVec3>> {
-        self.shell.faces[f].rings.iter().map(|r| r.iter().map(|&v| self.shell.vertices[v as usize]).collect()).collect()
-    }
-
     /// A face's polygon as a mesh in the building frame.
     fn surface_mesh(&self, f: usize, material: &str) -> Mesh {
-        let rings = self.face_rings(f);
-        let mut m = Mesh::default();
-        let flat: Vec<DVec3> = rings.iter().flatten().copied().collect();
-        for t in crate::geom::triangulate(&rings, self.g.faces[f].normal) {
-            m.tri(material, [v3(flat[t[0]]), v3(flat[t[1]]), v3(flat[t[2]])]);
-        }
-        m
+        ring_mesh(&face_rings(self.shell, f), self.g.faces[f].normal, material)
     }
 
     fn edge_hosts(&self, e: usize) -> BTreeSet<usize> {
@@ -206,32 +196,48 @@ impl Ctx<'_> {
     }
 }
 
+fn face_rings(shell: &Shell, f: usize) -> Vec<Vec<DVec3>> {
+    shell.faces[f].rings.iter().map(|r| r.iter().map(|&v| shell.vertices[v as usize]).collect()).collect()
+}
+
+/// The triangles of a planar polygon with holes, in f32.
+fn ring_triangles(rings: &[Vec<DVec3>], normal: DVec3) -> Vec<[Vec3; 3]> {
+    let flat: Vec<DVec3> = rings.iter().flatten().copied().collect();
+    crate::geom::triangulate(rings, normal).into_iter().map(|t| t.map(|i| v3(flat[i]))).collect()
+}
+
+fn ring_mesh(rings: &[Vec<DVec3>], normal: DVec3, material: &str) -> Mesh {
+    let mut m = Mesh::default();
+    for t in ring_triangles(rings, normal) {
+        m.tri(material, t);
+    }
+    m
+}
+
 /// Shell triangles with their face ids, in the building frame.
 fn shell_triangles(shell: &Shell, g: &Graph) -> Vec<([Vec3; 3], usize)> {
-    let mut out = Vec::new();
-    for (fi, f) in shell.faces.iter().enumerate() {
-        let rings: Vec<Vec<DVec3>> = f.rings.iter().map(|r| r.iter().map(|&v| shell.vertices[v as usize]).collect()).collect();
-        let flat: Vec<DVec3> = rings.iter().flatten().copied().collect();
-        for t in crate::geom::triangulate(&rings, g.faces[fi].normal) {
-            out.push(([v3(flat[t[0]]), v3(flat[t[1]]), v3(flat[t[2]])], fi));
-        }
-    }
-    out
+    (0..shell.faces.len()).flat_map(|f| ring_triangles(&face_rings(shell, f), g.faces[f].normal).into_iter().map(move |t| (t, f))).collect()
+}
+
+/// The joint score of asset `i` for a slot of `role` with θ_i and dimensions d_i, and θ_{i,a}.
+fn score_asset(lib: &Library, params: &ParamTable, w: &Weights, role: &str, theta_i: &BTreeMap<String, ParamValue>, d_i: &[f64], query: &[(String, f64)], i: usize) -> (Scored, BTreeMap<String, ParamValue>) {
+    let a = &lib.assets[i];
+    let theta_ia = score::provided(a, role, theta_i, params);
+    let pg = score::phi_geom(d_i, &asset_dims(a, role), w);
+    let pp = score::phi_param(role, theta_i, &theta_ia, params);
+    (score::combine(lib.text.phi(query, i), pg, pp, w), theta_ia)
 }
 
 /// The Top-K candidates of a slot, best first (ties by catalog order), each with θ_{i,a}.
 fn candidates(ctx: &Ctx, slot: &SlotAttributes, query: &[(String, f64)]) -> Vec<(usize, Scored, BTreeMap<String, ParamValue>)> {
-    let w = &ctx.opts.weights;
+    let d_i = slot_dims(ctx, slot);
     let mut out: Vec<(usize, Scored, BTreeMap<String, ParamValue>)> = ctx
         .lib
         .for_role(&slot.role)
         .filter(|(_, a)| slot.asset.as_ref().is_none_or(|pin| &a.id == pin))
-        .map(|(i, a)| {
-            let theta_ia = score::provided(a, &slot.role, &slot.theta_i, ctx.params);
-            let pt = ctx.lib.text.phi(query, i);
-            let pg = score::phi_geom(&slot_dims(ctx, slot), &asset_dims(a, &slot.role), w);
-            let pp = score::phi_param(&slot.role, &slot.theta_i, &theta_ia, ctx.params);
-            (i, score::combine(pt, pg, pp, w), theta_ia)
+        .map(|(i, _)| {
+            let (sc, theta_ia) = score_asset(ctx.lib, ctx.params, &ctx.opts.weights, &slot.role, &slot.theta_i, &d_i, query, i);
+            (i, sc, theta_ia)
         })
         .collect();
     out.sort_by(|a, b| b.1.score.total_cmp(&a.1.score).then(a.0.cmp(&b.0)));
@@ -258,11 +264,11 @@ fn slot_dims(ctx: &Ctx, s: &SlotAttributes) -> Vec<f64> {
     }
 }
 
+/// d_a on the same axes as [`slot_dims`]: a railing's unit replaces its width.
 fn asset_dims(a: &Asset, role: &str) -> Vec<f64> {
     match role {
         "empty_wall" | "floor" | "flat_roof" | "sloped_roof" => vec![],
         "railing" => vec![a.unit_length_m.unwrap_or(a.size[0]), a.size[1]],
-        "beam" | "diagonal_brace" | "pipe" => vec![a.size[0], a.size[1]],
         _ => vec![a.size[0], a.size[1]],
     }
 }
@@ -290,7 +296,7 @@ pub fn build(shell: &Shell, g: &Graph, attrs: &Attributes, lib: &Library, roles:
             }
         }
     }
-    let mut members_at: BTreeMap<u32, Vec<(usize, f32)>> = BTreeMap::new();
+    let mut members_at: BTreeMap<u32, Vec<usize>> = BTreeMap::new();
     let mut edge_role = BTreeMap::new();
     let mut member_half = BTreeMap::new();
     for s in attrs.slots.iter().filter(|s| s.kind == SlotKind::Edge) {
@@ -307,7 +313,7 @@ pub fn build(shell: &Shell, g: &Graph, attrs: &Attributes, lib: &Library, roles:
         };
         member_half.insert(s.id, half as f32);
         for v in shell.edges[s.id].v {
-            members_at.entry(v).or_default().push((s.id, half as f32));
+            members_at.entry(v).or_default().push(s.id);
         }
     }
     // The wall finish for reveals and for walls left around windows: the style's best wall asset.
@@ -315,11 +321,7 @@ pub fn build(shell: &Shell, g: &Graph, attrs: &Attributes, lib: &Library, roles:
     let wall_theta = attrs.theta_r.get("empty_wall").map(|r| r.procedural_params_theta_r.clone()).unwrap_or_default();
     let wall_asset = lib
         .for_role("empty_wall")
-        .map(|(i, a)| {
-            let ta = score::provided(a, "empty_wall", &wall_theta, params);
-            let s = score::combine(lib.text.phi(&wall_query, i), 1.0, score::phi_param("empty_wall", &wall_theta, &ta, params), &opts.weights);
-            (i, s.score)
-        })
+        .map(|(i, _)| (i, score_asset(lib, params, &opts.weights, "empty_wall", &wall_theta, &[], &wall_query, i).0.score))
         .max_by(|a, b| a.1.total_cmp(&b.1).then(b.0.cmp(&a.0)))
         .map(|(i, _)| i);
     let wall_material = wall_asset.map(|i| lib.assets[i].material("surface")).unwrap_or_else(|| "plaster_lime".into());
@@ -336,7 +338,8 @@ pub fn build(shell: &Shell, g: &Graph, attrs: &Attributes, lib: &Library, roles:
 
     // Placement, in the paper's order.
     let t1 = Instant::now();
-    let mut world = World::new(shell_triangles(shell, g));
+    let tris = shell_triangles(shell, g);
+    let mut world = World::new(tris.clone());
     let mut pin_diags = Vec::new();
     for (s, c) in attrs.slots.iter().zip(&cands) {
         if let (Some(pin), true) = (&s.asset, c.is_empty()) {
@@ -370,10 +373,7 @@ pub fn build(shell: &Shell, g: &Graph, attrs: &Attributes, lib: &Library, roles:
         let mut tried: Vec<(usize, Scored, BTreeMap<String, ParamValue>, bool)> = cands[i].iter().map(|(a, sc, t)| (*a, *sc, t.clone(), false)).collect();
         if opts.constraints {
             if let Some(d) = lib.default_for(&s.role) {
-                let a = &lib.assets[d];
-                let ta = score::provided(a, &s.role, &s.theta_i, params);
-                let q = &queries[&s.role];
-                let sc = score::combine(lib.text.phi(q, d), score::phi_geom(&slot_dims(&ctx, s), &asset_dims(a, &s.role), &opts.weights), score::phi_param(&s.role, &s.theta_i, &ta, params), &opts.weights);
+                let (sc, ta) = score_asset(lib, params, &opts.weights, &s.role, &s.theta_i, &slot_dims(&ctx, s), &queries[&s.role], d);
                 tried.push((d, sc, ta, true));
             }
         } else {
@@ -444,7 +444,7 @@ pub fn build(shell: &Shell, g: &Graph, attrs: &Attributes, lib: &Library, roles:
 
     // The collision report: every placed component against the shell and every other one.
     let t2 = Instant::now();
-    let mut check = World::new(shell_triangles(shell, g));
+    let mut check = World::new(tris);
     for (i, c) in b.components.iter().enumerate() {
         check.occupy(&c.boxes, i);
     }
@@ -519,16 +519,34 @@ fn frame(x: DVec3, y: DVec3, z: DVec3) -> Quat {
     Quat::from_mat3(&Mat3::from_cols(v3(x), v3(y), v3(z))).normalize()
 }
 
+/// The last step of every operator: the parts' boxes moved into place and, under the
+/// constraints, tested against the occupancy; then the meshes stored (shared by key) and the
+/// component made.
+fn commit(ctx: &mut Ctx, world: &World, s: &SlotAttributes, theta: &BTreeMap<String, ParamValue>, parts: Vec<(Option<String>, Mesh, Vec3)>, rot: Quat, hosts: BTreeSet<usize>) -> Result<Component, Failure> {
+    let boxes: Vec<Obb> = parts.iter().flat_map(|(_, m, t)| m.boxes.iter().map(move |b| b.transformed(rot, *t))).collect();
+    if ctx.opts.constraints {
+        let hits = world.hits(&boxes, &hosts, None);
+        if !hits.is_empty() {
+            return Err(Failure::Collides(hits));
+        }
+    }
+    let mut c = blank(s.kind, s.id, &s.role, theta);
+    for (k, m, t) in parts {
+        let mesh = ctx.store(k, m);
+        c.instances.push(Instance { mesh, rot, t });
+    }
+    c.boxes = boxes;
+    c.hosts = hosts;
+    Ok(c)
+}
+
 fn place(ctx: &mut Ctx, world: &World, s: &SlotAttributes, asset: &Asset, theta: &BTreeMap<String, ParamValue>, fallback: bool) -> Result<Component, Failure> {
     match (s.kind, s.role.as_str()) {
         (SlotKind::Face, "window" | "opening") => inset_attach(ctx, world, s, asset, theta, fallback),
         (SlotKind::Face, _) => {
-            let mat = asset.material("surface");
-            let m = ctx.surface_mesh(s.id, &mat);
-            let mesh = ctx.store(None, m);
-            let mut c = blank(s.kind, s.id, &s.role, theta);
-            c.instances.push(Instance { mesh, rot: Quat::IDENTITY, t: Vec3::ZERO });
-            Ok(c)
+            // SurfaceReplace: the face itself in the asset's material (the shell: no collision test).
+            let m = ctx.surface_mesh(s.id, &asset.material("surface"));
+            commit(ctx, world, s, theta, vec![(None, m, Vec3::ZERO)], Quat::IDENTITY, BTreeSet::from([s.id]))
         }
         (SlotKind::Edge, "pillar") => support_attach(ctx, world, s, asset, theta),
         (SlotKind::Edge, "railing") => repeat_along(ctx, world, s, asset, theta),
@@ -587,30 +605,17 @@ fn inset_attach(ctx: &mut Ctx, world: &World, s: &SlotAttributes, asset: &Asset,
         };
         let rot = frame(f.u, f.v, f.normal);
         let t = v3(f.origin + f.u * cx + f.v * y0);
-        let boxes: Vec<Obb> = local.boxes.iter().map(|b| b.transformed(rot, t)).collect();
-        let hosts = BTreeSet::from([s.id]);
-        if ctx.opts.constraints {
-            let hits = world.hits(&boxes, &hosts, None);
-            if !hits.is_empty() {
-                last = Failure::Collides(hits);
-                continue;
+        let k = key(asset, theta, &[w as f32, h as f32]) + &wall;
+        match commit(ctx, world, s, theta, vec![(Some(k), local, t)], rot, BTreeSet::from([s.id])) {
+            Ok(mut c) => {
+                // The wall left around the component: the slot polygon with the footprint cut out.
+                let mut rings: Vec<Vec<DVec3>> = f.polygon.iter().map(|r| r.iter().map(|p| f.origin + f.u * p.x + f.v * p.y).collect()).collect();
+                rings.push(out2.iter().rev().map(|p| f.origin + f.u * p.x + f.v * p.y).collect());
+                c.surround = Some(ctx.store(None, ring_mesh(&rings, f.normal, &wall)));
+                return Ok(c);
             }
+            Err(e) => last = e,
         }
-        let mesh = ctx.store(Some(key(asset, theta, &[w as f32, h as f32]) + &wall), local);
-        // The wall left around the component: the slot polygon with the footprint cut out.
-        let mut rings: Vec<Vec<DVec3>> = f.polygon.iter().map(|r| r.iter().map(|p| f.origin + f.u * p.x + f.v * p.y).collect()).collect();
-        rings.push(out2.iter().rev().map(|p| f.origin + f.u * p.x + f.v * p.y).collect());
-        let mut sm = Mesh::default();
-        let flat: Vec<DVec3> = rings.iter().flatten().copied().collect();
-        for tr in crate::geom::triangulate(&rings, f.normal) {
-            sm.tri(&wall, [v3(flat[tr[0]]), v3(flat[tr[1]]), v3(flat[tr[2]])]);
-        }
-        let mut c = blank(s.kind, s.id, &s.role, theta);
-        c.surround = Some(ctx.store(None, sm));
-        c.instances.push(Instance { mesh, rot, t });
-        c.boxes = boxes;
-        c.hosts = hosts;
-        return Ok(c);
     }
     Err(last)
 }
@@ -668,8 +673,8 @@ fn support_attach(ctx: &mut Ctx, world: &World, s: &SlotAttributes, asset: &Asse
         return Err(Failure::DoesNotFit("the edge is too short for a pillar".into()));
     }
     let y = axis / h;
-    let x = if y.cross(DVec3::Z).length() > 1e-6 { y.cross(DVec3::Z).normalize().cross(y).normalize() } else { DVec3::X };
-    let x = if (y - DVec3::Z).length() < 1e-6 { DVec3::X } else { x };
+    // Any x across the shaft: in the vertical plane of a leaning pillar, world X for an upright one.
+    let x = y.cross(DVec3::Z).cross(y).try_normalize().unwrap_or(DVec3::X);
     let z = x.cross(y).normalize();
     let rot = frame(x, y, z);
     let base = match &asset.geometry {
@@ -683,23 +688,9 @@ fn support_attach(ctx: &mut Ctx, world: &World, s: &SlotAttributes, asset: &Asse
         }
         _ => mesh::pillar(asset, theta, &base, h as f32),
     };
-    // The anchor (its base centre) in the building frame, and its distance to the support.
-    let anchor = v3(foot) + rot * Vec3::from(asset.anchor.map(|x| x as f32));
-    debug_assert!((f64::from(anchor.z) - foot.z).abs() <= EPS_SUPPORT + 1e-4 || !ctx.opts.constraints);
-    let t = v3(foot);
-    let boxes: Vec<Obb> = local.boxes.iter().map(|b| b.transformed(rot, t)).collect();
-    if ctx.opts.constraints {
-        let hits = world.hits(&boxes, &hosts, None);
-        if !hits.is_empty() {
-            return Err(Failure::Collides(hits));
-        }
-    }
-    let mesh = ctx.store(Some(key(asset, theta, &[h as f32])), local);
-    let mut c = blank(s.kind, s.id, &s.role, theta);
-    c.instances.push(Instance { mesh, rot, t });
-    c.boxes = boxes;
-    c.hosts = hosts;
-    Ok(c)
+    // Translated so that the asset's support anchor lands on the foot, on the support.
+    let t = v3(foot) - rot * Vec3::from(asset.anchor.map(|x| x as f32));
+    commit(ctx, world, s, theta, vec![(Some(key(asset, theta, &[h as f32])), local, t)], rot, hosts)
 }
 
 /// The outward direction of an edge: the mean normal of its wall-like faces (of all its faces
@@ -722,7 +713,7 @@ fn outward(ctx: &Ctx, e: usize, dir: DVec3) -> DVec3 {
 fn edge_attach(ctx: &mut Ctx, world: &World, s: &SlotAttributes, asset: &Asset, theta: &BTreeMap<String, ParamValue>, fallback: bool) -> Result<Component, Failure> {
     let e = &ctx.shell.edges[s.id];
     let (a, b) = (ctx.shell.vertices[e.v[0] as usize], ctx.shell.vertices[e.v[1] as usize]);
-    let len = (b - a).length();
+    let len = a.distance(b);
     if len < 0.05 {
         return Err(Failure::DoesNotFit("the edge is too short".into()));
     }
@@ -779,21 +770,11 @@ fn edge_attach(ctx: &mut Ctx, world: &World, s: &SlotAttributes, asset: &Asset, 
             }
             _ => mesh::sweep(asset, &generator, &section, l as f32, width as f32, depth as f32, back as f32),
         };
-        let boxes: Vec<Obb> = local.boxes.iter().map(|bx| bx.transformed(rot, t)).collect();
-        let hosts = ctx.edge_hosts(s.id);
-        if ctx.opts.constraints {
-            let hits = world.hits(&boxes, &hosts, None);
-            if !hits.is_empty() {
-                last = Failure::Collides(hits);
-                continue;
-            }
+        let k = key(asset, theta, &[l as f32, width as f32, depth as f32]);
+        match commit(ctx, world, s, theta, vec![(Some(k), local, t)], rot, ctx.edge_hosts(s.id)) {
+            Ok(c) => return Ok(c),
+            Err(e) => last = e,
         }
-        let mesh = ctx.store(Some(key(asset, theta, &[l as f32, width as f32, depth as f32])), local);
-        let mut c = blank(s.kind, s.id, &s.role, theta);
-        c.instances.push(Instance { mesh, rot, t });
-        c.boxes = boxes;
-        c.hosts = hosts;
-        return Ok(c);
     }
     Err(last)
 }
@@ -803,10 +784,11 @@ fn edge_attach(ctx: &mut Ctx, world: &World, s: &SlotAttributes, asset: &Asset, 
 fn joint_trim(ctx: &Ctx, me: usize, v: u32, out_dir: DVec3, half: f64, before: &dyn Fn(usize) -> bool) -> f64 {
     let here = ctx.shell.vertices[v as usize];
     let mut trim = 0.0f64;
-    for &(other, oh) in ctx.members_at.get(&v).into_iter().flatten() {
+    for &other in ctx.members_at.get(&v).into_iter().flatten() {
         if other == me || !before(other) {
             continue;
         }
+        let oh = ctx.member_half[&other];
         let oe = &ctx.shell.edges[other];
         let far = if oe.v[0] == v { oe.v[1] } else { oe.v[0] };
         let od = (ctx.shell.vertices[far as usize] - here).normalize_or_zero();
@@ -831,7 +813,7 @@ fn member_trim(ctx: &Ctx, me: usize, v: u32, out_dir: DVec3, half: f64) -> f64 {
 fn repeat_along(ctx: &mut Ctx, world: &World, s: &SlotAttributes, asset: &Asset, theta: &BTreeMap<String, ParamValue>) -> Result<Component, Failure> {
     let e = &ctx.shell.edges[s.id];
     let (a, b) = (ctx.shell.vertices[e.v[0] as usize], ctx.shell.vertices[e.v[1] as usize]);
-    let len = (b - a).length();
+    let len = a.distance(b);
     if len < 0.2 {
         return Err(Failure::DoesNotFit("the edge is too short for a railing".into()));
     }
@@ -911,42 +893,23 @@ fn repeat_along(ctx: &mut Ctx, world: &World, s: &SlotAttributes, asset: &Asset,
     } else if let Some(last) = pieces.last_mut() {
         last.1 += rest;
     }
-    let mut c = blank(s.kind, s.id, &s.role, theta);
-    let mut boxes = Vec::new();
     let mut locals = Vec::new();
     for (x0, l, post) in pieces {
         let m = match &asset.geometry {
             Geometry::Mesh(gm) => mesh::fitted(gm, Vec3::new(l as f32, height, 0.06), false).transformed(glam::Quat::IDENTITY, Vec3::new(l as f32 / 2.0, 0.0, 0.0)),
             _ => mesh::railing_unit(asset, &infill, l as f32, height, post),
         };
-        let t = v3(start + dir * x0);
-        boxes.extend(m.boxes.iter().map(|bx| bx.transformed(rot, t)));
-        locals.push((key(asset, theta, &[l as f32, height, f32::from(u8::from(post))]), m, t));
+        locals.push((Some(key(asset, theta, &[l as f32, height, f32::from(u8::from(post))])), m, v3(start + dir * x0)));
     }
     if own[1] {
         let mut m = Mesh::default();
         m.aabox(&asset.material("post"), Vec3::new(-0.03, 0.0, -0.03), Vec3::new(0.03, height - 0.05, 0.03));
-        let t = v3(start + dir * run);
-        boxes.extend(m.boxes.iter().map(|bx| bx.transformed(rot, t)));
-        locals.push((format!("{}|endpost|{height:.4}", asset.id), m, t));
+        locals.push((Some(format!("{}|endpost|{height:.4}", asset.id)), m, v3(start + dir * run)));
     }
-    let hosts = ctx.edge_hosts(s.id);
-    if ctx.opts.constraints {
-        let hits = world.hits(&boxes, &hosts, None);
-        if !hits.is_empty() {
-            return Err(Failure::Collides(hits));
-        }
-    }
-    for (k, m, t) in locals {
-        let mesh = ctx.store(Some(k), m);
-        c.instances.push(Instance { mesh, rot, t });
-    }
-    c.boxes = boxes;
-    c.hosts = hosts;
-    Ok(c)
+    commit(ctx, world, s, theta, locals, rot, ctx.edge_hosts(s.id))
 }
 
-/// A `SlotReport`-free summary line per state, for the human output.
+/// How many slots ended in each state, for the human output.
 pub fn summary(b: &Building) -> BTreeMap<&'static str, usize> {
     let mut m = BTreeMap::new();
     for s in &b.slots {

@@ -14,7 +14,7 @@ use std::collections::BTreeMap;
 
 use serde::Serialize;
 
-use crate::library::{Asset, Support};
+use crate::library::Asset;
 use crate::params::{ParamKind, ParamTable, ParamValue};
 
 #[derive(Debug, Clone, Copy)]
@@ -89,21 +89,12 @@ pub fn phi_param(role: &str, theta_i: &BTreeMap<String, ParamValue>, theta_ia: &
 }
 
 fn num(v: &ParamValue) -> f64 {
-    match v {
-        ParamValue::Number(x) => *x,
-        ParamValue::Int(i) => *i as f64,
-        _ => 0.0,
-    }
+    crate::attrs::rules::num(Some(v)).unwrap_or(0.0)
 }
 
 pub fn combine(phi_text: f64, phi_geom: f64, phi_param: f64, w: &Weights) -> Scored {
     let score = (w.text * phi_text + w.geom * phi_geom + w.param * phi_param) / (w.text + w.geom + w.param);
     Scored { score, phi_text, phi_geom, phi_param }
-}
-
-/// Whether `s` supports `v` exactly (used by tests and the report).
-pub fn supports(s: &Support, v: &ParamValue) -> bool {
-    &s.closest(v) == v
 }
 
 #[cfg(test)]

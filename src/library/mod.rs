@@ -54,11 +54,7 @@ impl Support {
 }
 
 fn num(v: &ParamValue) -> Option<f64> {
-    match v {
-        ParamValue::Number(x) => Some(*x),
-        ParamValue::Int(i) => Some(*i as f64),
-        _ => None,
-    }
+    crate::attrs::rules::num(Some(v))
 }
 
 /// How an asset's geometry is made.
@@ -217,13 +213,13 @@ impl Library {
     pub fn from_files(roles: &RoleTable, params: &ParamTable, user: Vec<UserFile>) -> Result<Library, LibraryError> {
         let materials = parse_materials(MATERIALS)?;
         let mut assets: Vec<Asset> = Vec::new();
-        let shipped = SHIPPED.iter().map(|(n, t)| UserFile { name: n.to_string(), text: t.to_string(), meshes: BTreeMap::new() });
-        for f in shipped.chain(user) {
+        let shipped = SHIPPED.iter().map(|(n, t)| (true, UserFile { name: n.to_string(), text: t.to_string(), meshes: BTreeMap::new() }));
+        for (is_shipped, f) in shipped.chain(user.into_iter().map(|f| (false, f))) {
             let parsed: CatalogFile = toml::from_str(&f.text).map_err(|e| LibraryError::File { file: f.name.clone(), message: e.to_string() })?;
             for raw in parsed.asset {
                 let a = check_asset(raw, &f, roles, params, &materials)?;
                 if let Some(old) = assets.iter_mut().find(|o| o.id == a.id) {
-                    if SHIPPED.iter().any(|(n, _)| *n == f.name) {
+                    if is_shipped {
                         return Err(LibraryError::Asset { file: f.name.clone(), id: a.id, message: "duplicate id".into() });
                     }
                     *old = a;
@@ -301,7 +297,7 @@ fn check_asset(raw: RawAsset, f: &UserFile, roles: &RoleTable, params: &ParamTab
     let mut support = BTreeMap::new();
     for (name, v) in &raw.params {
         let param = raw.roles.iter().find_map(|r| params.get(r, name)).ok_or_else(|| err(format!("no role of it has a parameter '{name}'")))?;
-        let s = parse_support(&param.kind, v).ok_or_else(|| err(format!("parameter '{name}': {v} is not a value, list or range of {}", param.describe())))?;
+        let s = parse_support(param, v).ok_or_else(|| err(format!("parameter '{name}': {v} is not a value, list or range of {}", param.describe())))?;
         support.insert(name.clone(), s);
     }
     if raw.roles.iter().any(|r| r == "railing") && raw.unit_length_m.is_none_or(|u| !(u > 0.05)) {
@@ -327,9 +323,9 @@ fn check_asset(raw: RawAsset, f: &UserFile, roles: &RoleTable, params: &ParamTab
 }
 
 /// A catalog value as what the asset supports, checked against the parameter's domain.
-fn parse_support(kind: &ParamKind, v: &toml::Value) -> Option<Support> {
-    let check = |x: &toml::Value| crate::params::toml_to_value(x).and_then(|val| Param1(kind).check(&val));
-    match (kind, v) {
+fn parse_support(param: &crate::params::Param, v: &toml::Value) -> Option<Support> {
+    let check = |x: &toml::Value| crate::params::toml_to_value(x).and_then(|val| param.check(&val).ok());
+    match (&param.kind, v) {
         (ParamKind::Number { min, max }, toml::Value::Array(a)) if a.len() == 2 => {
             let lo = a[0].as_float().or(a[0].as_integer().map(|i| i as f64))?;
             let hi = a[1].as_float().or(a[1].as_integer().map(|i| i as f64))?;
@@ -344,14 +340,6 @@ fn parse_support(kind: &ParamKind, v: &toml::Value) -> Option<Support> {
         (ParamKind::IntList { .. }, toml::Value::Array(_)) => Some(Support::Values(vec![check(v)?])),
         (_, toml::Value::Array(a)) => Some(Support::Values(a.iter().map(check).collect::<Option<Vec<_>>>()?)),
         _ => Some(Support::Values(vec![check(v)?])),
-    }
-}
-
-/// Checks one value against a kind (a thin wrapper so a kind without its `Param` can be checked).
-struct Param1<'a>(&'a ParamKind);
-impl Param1<'_> {
-    fn check(&self, v: &crate::spec::Value) -> Option<ParamValue> {
-        crate::params::Param { kind: self.0.clone(), default: ParamValue::Bool(false), description: String::new() }.check(v).ok()
     }
 }
 
