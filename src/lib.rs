@@ -14,6 +14,7 @@ pub mod attrs;
 pub mod build;
 pub mod library;
 pub mod dataset;
+pub mod engine;
 pub mod proxy;
 pub mod render;
 pub mod roles;

@@ -571,11 +571,7 @@ fn attributes(a: AttributesArgs) -> Result<(), Failure> {
     };
     let roles = proxybuild::roles::RoleTable::shipped();
     let params = proxybuild::params::ParamTable::shipped();
-    let book = match &a.styles {
-        Some(d) => attrs::rules::RuleBook::with_dir(d, &params),
-        None => attrs::rules::RuleBook::shipped(&params),
-    }
-    .map_err(|e| Failure { code: 2, error: e.into() })?;
+    let book = load_book(&params, a.styles.as_deref())?;
     let model = a.model.load(&roles)?;
     let g = proxybuild::graph::build(&shell);
     let pred = model.predict(&g);
@@ -594,68 +590,67 @@ fn attributes(a: AttributesArgs) -> Result<(), Failure> {
     print_out(&text)
 }
 
-fn build(a: BuildArgs) -> Result<(), Failure> {
-    use proxybuild::attrs::{self, AttributeSource};
-    use proxybuild::spec::check::Severity;
-    let start = std::time::Instant::now();
-    let name = a.recipe.display().to_string();
+/// The engine for `build` and `watch`: the shipped tables, the library with a user's assets, the
+/// style rules with a user's styles, the model.
+fn engine(assets: Option<&std::path::Path>, styles: Option<&std::path::Path>, model: &ModelArgs, settings: proxybuild::engine::Settings) -> Result<proxybuild::engine::Engine, Failure> {
     let roles = proxybuild::roles::RoleTable::shipped();
     let params = proxybuild::params::ParamTable::shipped();
-    let user = match &a.assets {
+    let lib = load_library(&roles, &params, assets)?;
+    let book = load_book(&params, styles)?;
+    let model = model.load(&roles)?;
+    Ok(proxybuild::engine::Engine::new(roles, params, lib, book, model, settings))
+}
+
+fn load_library(roles: &proxybuild::roles::RoleTable, params: &proxybuild::params::ParamTable, assets: Option<&std::path::Path>) -> Result<proxybuild::library::Library, Failure> {
+    let user = match assets {
         Some(d) => proxybuild::library::load_dir(d).map_err(|e| Failure { code: 2, error: e.into() })?,
         None => Vec::new(),
     };
-    let lib = proxybuild::library::Library::from_files(&roles, &params, user).map_err(|e| Failure { code: 2, error: e.into() })?;
-    let mut c = check_one(&a.recipe, None)?;
-    c.diagnostics.extend(proxybuild::spec::check::check_assets(&c.recipe, &lib, &roles));
-    c.diagnostics.sort_by_key(|d| (d.span.line, d.span.col));
-    let errors: Vec<String> = c.diagnostics.iter().filter(|d| d.severity == Severity::Error).map(|d| d.render(&name)).collect();
-    for d in c.diagnostics.iter().filter(|d| d.severity != Severity::Error) {
+    proxybuild::library::Library::from_files(roles, params, user).map_err(|e| Failure { code: 2, error: e.into() })
+}
+
+fn load_book(params: &proxybuild::params::ParamTable, styles: Option<&std::path::Path>) -> Result<proxybuild::attrs::rules::RuleBook, Failure> {
+    match styles {
+        Some(d) => proxybuild::attrs::rules::RuleBook::with_dir(d, params),
+        None => proxybuild::attrs::rules::RuleBook::shipped(params),
+    }
+    .map_err(|e| Failure { code: 2, error: e.into() })
+}
+
+fn build_options(no_constraints: bool, top_k: usize, [w1, w2, w3]: [f64; 3]) -> proxybuild::build::Options {
+    proxybuild::build::Options { constraints: !no_constraints, top_k: top_k.max(1), weights: proxybuild::build::score::Weights { text: w1, geom: w2, param: w3, ..Default::default() } }
+}
+
+fn build(a: BuildArgs) -> Result<(), Failure> {
+    let start = std::time::Instant::now();
+    let name = a.recipe.display().to_string();
+    // The user named this recipe on the command line: its shell may live anywhere; outputs stay
+    // inside the recipe's folder.
+    let settings = proxybuild::engine::Settings { allow_outside_shells: true, build: build_options(a.no_constraints, a.top_k, a.weights), ..Default::default() };
+    let mut engine = engine(a.assets.as_deref(), a.styles.as_deref(), &a.model, settings)?;
+    let text = std::fs::read_to_string(&a.recipe).map_err(|e| Failure { code: 2, error: anyhow::anyhow!("{name}: cannot read recipe: {e}") })?;
+    let mut o = engine.compute(&a.recipe, &text);
+    if let Some(out) = &a.out {
+        o.output = Some(out.clone());
+    }
+    let recipe_diags: Vec<&proxybuild::engine::Diag> = o.diagnostics.iter().filter(|d| d.slots.is_empty()).collect();
+    for d in recipe_diags.iter().filter(|d| d.severity != proxybuild::spec::check::Severity::Error) {
         eprintln!("{}", d.render(&name));
     }
-    let Some(shell) = c.shell.take().filter(|_| errors.is_empty()) else {
+    let Some(b) = o.building.clone() else {
+        let errors: Vec<String> = recipe_diags.iter().filter(|d| d.severity == proxybuild::spec::check::Severity::Error).map(|d| d.render(&name)).collect();
         return Err(Failure { code: 1, error: anyhow::anyhow!("{}", errors.join("\n")) });
     };
-    let t_load = start.elapsed().as_secs_f64() * 1e3;
-    let book = match &a.styles {
-        Some(d) => attrs::rules::RuleBook::with_dir(d, &params),
-        None => attrs::rules::RuleBook::shipped(&params),
+    let t = std::time::Instant::now();
+    let out = proxybuild::engine::write_output(&o).map_err(|e| Failure { code: 1, error: anyhow::anyhow!("{}: {e}", o.output.as_ref().map(|p| p.display().to_string()).unwrap_or_default()) })?.unwrap_or_default();
+    let mut timings = b.timings_ms.clone();
+    for (k, v) in o.timings_ms.iter().filter(|(k, _)| !["build", "total", "shell"].contains(&k.as_str())) {
+        timings.insert(k.clone(), *v);
     }
-    .map_err(|e| Failure { code: 2, error: e.into() })?;
-    let model = a.model.load(&roles)?;
-    let t = std::time::Instant::now();
-    let g = proxybuild::graph::build(&shell);
-    let t_graph = t.elapsed().as_secs_f64() * 1e3;
-    let t = std::time::Instant::now();
-    let pred = model.predict(&g);
-    let t_predict = t.elapsed().as_secs_f64() * 1e3;
-    let t = std::time::Instant::now();
-    let style = c.header.style.as_ref().map(|s| s.node.clone()).unwrap_or_default();
-    let theta_r = book.role_attributes(&style, &params);
-    let at = attrs::resolve(&c.recipe, &shell, &g, &pred, &roles, &params, theta_r, &style);
-    let t_attrs = t.elapsed().as_secs_f64() * 1e3;
-    let [w1, w2, w3] = a.weights;
-    let opts = proxybuild::build::Options { constraints: !a.no_constraints, top_k: a.top_k.max(1), weights: proxybuild::build::score::Weights { text: w1, geom: w2, param: w3, ..Default::default() } };
-    let mut b = proxybuild::build::build(&shell, &g, &at, &lib, &roles, &params, opts);
-    let dir = a.recipe.parent().unwrap_or(std::path::Path::new(""));
-    let out = match (&a.out, &c.header.output) {
-        (Some(o), _) => o.clone(),
-        (None, Some(o)) => dir.join(&o.node),
-        (None, None) => a.recipe.with_extension("glb"),
-    };
-    let t = std::time::Instant::now();
-    let stem = a.recipe.file_stem().map(|s| s.to_string_lossy().to_string()).unwrap_or_else(|| "building".into());
-    let bytes = proxybuild::build::glb::write(&b, &lib, &stem);
-    if let Some(parent) = out.parent().filter(|p| !p.as_os_str().is_empty()) {
-        std::fs::create_dir_all(parent).map_err(|e| Failure { code: 1, error: anyhow::anyhow!("{}: {e}", parent.display()) })?;
-    }
-    proxybuild::io::write_atomic(&out, &bytes).map_err(|e| Failure { code: 1, error: anyhow::anyhow!("{}: {e}", out.display()) })?;
-    let t_write = t.elapsed().as_secs_f64() * 1e3;
-    for (k, v) in [("load", t_load), ("graph", t_graph), ("predict", t_predict), ("attributes", t_attrs), ("write", t_write)] {
-        b.timings_ms.insert(k.into(), v);
-    }
-    b.timings_ms.insert("total".into(), start.elapsed().as_secs_f64() * 1e3);
-    let timings: std::collections::BTreeMap<&String, f64> = b.timings_ms.iter().map(|(k, v)| (k, (v * 1000.0).round() / 1000.0)).collect();
+    timings.insert("write".into(), t.elapsed().as_secs_f64() * 1e3);
+    timings.insert("total".into(), start.elapsed().as_secs_f64() * 1e3);
+    let timings: std::collections::BTreeMap<&String, f64> = timings.iter().map(|(k, v)| (k, (v * 1000.0).round() / 1000.0)).collect();
+    let bytes = o.glb.as_ref().map_or(0, Vec::len);
     if a.json {
         let report = serde_json::json!({
             "output": out.display().to_string(),
@@ -665,15 +660,16 @@ fn build(a: BuildArgs) -> Result<(), Failure> {
             "colliding": b.colliding,
             "components": b.components.len(),
             "triangles": b.triangle_count(),
-            "bytes": bytes.len(),
+            "bytes": bytes,
             "timings_ms": timings,
         });
         return print_out(&(serde_json::to_string_pretty(&report).unwrap_or_default() + "\n"));
     }
     let counts = proxybuild::build::summary(&b);
     let mut text = String::new();
-    for d in &b.diagnostics {
-        text += &format!("{name}: {}[{}]: {}\n", d.severity, d.code, d.message);
+    for d in o.diagnostics.iter().filter(|d| !d.slots.is_empty()) {
+        text += &d.render(&name);
+        text.push('\n');
     }
     text += &format!(
         "{}: {} slots ({} placed, {} fallback, {} infeasible), {} components, {} triangles, NCR {:.1}%, {:.0} ms\n",

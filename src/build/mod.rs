@@ -122,6 +122,29 @@ pub struct Building {
     pub colliding: Vec<String>,
     pub timings_ms: BTreeMap<String, f64>,
     pub origin: DVec3,
+    /// Each mesh's sharing key (a mesh with a key is fully determined by it).
+    pub mesh_keys: Vec<Option<String>>,
+    /// Per slot, what its placement depended on and how it ended: the next build of the same
+    /// shell reuses it when nothing it depends on changed (see [`build_with`]).
+    pub records: BTreeMap<(SlotKind, usize), SlotRecord>,
+    /// Slots placed afresh in this build and slots whose record was reused.
+    pub recomputed: usize,
+    pub reused: usize,
+}
+
+/// What one slot's placement read, and its outcome.
+#[derive(Debug, Clone)]
+pub struct SlotRecord {
+    /// Everything the slot's retrieval and operators read besides the occupancy: its role, θ_i,
+    /// pin, the role's text, the options, the wall finish and the active members at its vertices.
+    key: String,
+    /// The union of the boxes of every candidate tested against the occupancy.
+    probe: Option<(Vec3, Vec3)>,
+    /// The components placed before it whose boxes reach into `probe`: their names and boxes.
+    seen: Vec<(String, String)>,
+    report: SlotReport,
+    /// Its component's index in the building, or the diagnostic that says why there is none.
+    outcome: Result<usize, Diagnostic>,
 }
 
 impl Building {
@@ -163,7 +186,12 @@ struct Ctx<'a> {
     edge_role: BTreeMap<usize, String>,
     wall_material: String,
     meshes: Vec<Mesh>,
+    keys: Vec<Option<String>>,
     mesh_keys: BTreeMap<String, usize>,
+    /// Union of the boxes tested for the slot being placed.
+    probe: Option<(Vec3, Vec3)>,
+    /// Active edges at each vertex with their roles (for slot keys).
+    edges_at: BTreeMap<u32, Vec<usize>>,
 }
 
 impl Ctx<'_> {
@@ -175,10 +203,51 @@ impl Ctx<'_> {
         }
         self.meshes.push(m);
         let i = self.meshes.len() - 1;
-        if let Some(k) = key {
-            self.mesh_keys.insert(k, i);
+        if let Some(k) = &key {
+            self.mesh_keys.insert(k.clone(), i);
         }
+        self.keys.push(key);
         i
+    }
+
+    /// A mesh of an earlier build, stored as a fresh build would store it.
+    fn store_from(&mut self, prev: &Building, m: usize) -> usize {
+        let key = prev.mesh_keys.get(m).cloned().flatten();
+        if let Some(&i) = key.as_ref().and_then(|k| self.mesh_keys.get(k)) {
+            return i;
+        }
+        self.store(key, prev.meshes[m].clone())
+    }
+
+    /// Everything slot `s`'s placement reads besides the occupancy, as text.
+    fn slot_key(&self, s: &SlotAttributes, query: &[(String, f64)]) -> String {
+        use std::fmt::Write;
+        let mut k = format!("{:?}|{}|{}|{:x}|{:?}|{}|{:?}|", s.kind, s.id, s.role, s.prob.to_bits(), s.asset, serde_json::to_string(&s.theta_i).unwrap_or_default(), self.opts);
+        for (w, x) in query {
+            let _ = write!(k, "{w}:{:x},", x.to_bits());
+        }
+        let member = |k: &mut String, e: usize| {
+            let _ = write!(k, "[{e} {:?} {:?}]", self.edge_role.get(&e), self.member_half.get(&e).map(|h| h.to_bits()));
+        };
+        match s.kind {
+            SlotKind::Face => {
+                if matches!(s.role.as_str(), "window" | "opening") {
+                    k += &self.wall_material;
+                }
+                for &e in &self.shell.faces[s.id].edges {
+                    member(&mut k, e as usize);
+                }
+            }
+            SlotKind::Edge => {
+                for v in self.shell.edges[s.id].v {
+                    k += "|";
+                    for &e in self.edges_at.get(&v).into_iter().flatten() {
+                        member(&mut k, e);
+                    }
+                }
+            }
+        }
+        k
     }
 
     /// A face's polygon as a mesh in the building frame.
@@ -284,6 +353,18 @@ fn role_query(lib: &Library, attrs: &Attributes, role: &str) -> Vec<(String, f64
 
 /// Builds the building. `attrs` holds every active slot with θ_i (from [`crate::attrs::resolve`]).
 pub fn build(shell: &Shell, g: &Graph, attrs: &Attributes, lib: &Library, roles: &RoleTable, params: &ParamTable, opts: Options) -> Building {
+    build_with(shell, g, attrs, lib, roles, params, opts, None)
+}
+
+/// [`build`], reusing the slots of `prev` — an earlier build of the same shell, graph and
+/// library — whose placement cannot have changed: a slot is placed afresh only when its key
+/// (role, θ_i, pin, the role's text, the options, the wall finish, the active members at its
+/// vertices) differs, or when the components placed before it that reach into the region its
+/// candidates were tested in differ. Otherwise its component (or its diagnostic) is taken as it
+/// was. The result equals a fresh build exactly: placement is a function of the slot's key and
+/// of the occupancy inside that region.
+#[allow(clippy::too_many_arguments)]
+pub fn build_with(shell: &Shell, g: &Graph, attrs: &Attributes, lib: &Library, roles: &RoleTable, params: &ParamTable, opts: Options, prev: Option<&Building>) -> Building {
     let t0 = Instant::now();
     let mut timings = BTreeMap::new();
     let mut vertex_faces = vec![Vec::new(); shell.vertices.len()];
@@ -297,10 +378,14 @@ pub fn build(shell: &Shell, g: &Graph, attrs: &Attributes, lib: &Library, roles:
         }
     }
     let mut members_at: BTreeMap<u32, Vec<usize>> = BTreeMap::new();
+    let mut edges_at: BTreeMap<u32, Vec<usize>> = BTreeMap::new();
     let mut edge_role = BTreeMap::new();
     let mut member_half = BTreeMap::new();
     for s in attrs.slots.iter().filter(|s| s.kind == SlotKind::Edge) {
         edge_role.insert(s.id, s.role.clone());
+        for v in shell.edges[s.id].v {
+            edges_at.entry(v).or_default().push(s.id);
+        }
         let half = match s.role.as_str() {
             "pillar" => {
                 let r = number(&s.theta_i, "radius_or_width_m", 0.15);
@@ -325,29 +410,26 @@ pub fn build(shell: &Shell, g: &Graph, attrs: &Attributes, lib: &Library, roles:
         .max_by(|a, b| a.1.total_cmp(&b.1).then(b.0.cmp(&a.0)))
         .map(|(i, _)| i);
     let wall_material = wall_asset.map(|i| lib.assets[i].material("surface")).unwrap_or_else(|| "plaster_lime".into());
-    let mut ctx = Ctx { shell, g, lib, params, opts, vertex_faces, members_at, member_half, edge_role, wall_material, meshes: Vec::new(), mesh_keys: BTreeMap::new() };
-
-    // Retrieval.
+    let mut ctx = Ctx { shell, g, lib, params, opts, vertex_faces, members_at, member_half, edge_role, wall_material, meshes: Vec::new(), keys: Vec::new(), mesh_keys: BTreeMap::new(), probe: None, edges_at };
     let mut queries: BTreeMap<String, Vec<(String, f64)>> = BTreeMap::new();
-    let mut cands = Vec::with_capacity(attrs.slots.len());
     for s in &attrs.slots {
-        let q = queries.entry(s.role.clone()).or_insert_with(|| role_query(lib, attrs, &s.role)).clone();
-        cands.push(candidates(&ctx, s, &q));
+        queries.entry(s.role.clone()).or_insert_with(|| role_query(lib, attrs, &s.role));
     }
-    timings.insert("retrieve".to_string(), t0.elapsed().as_secs_f64() * 1e3);
+    timings.insert("prepare".to_string(), t0.elapsed().as_secs_f64() * 1e3);
 
-    // Placement, in the paper's order.
+    // Retrieval and placement, in the paper's order.
     let t1 = Instant::now();
+    let mut t_retrieve = 0.0;
     let tris = shell_triangles(shell, g);
     let mut world = World::new(tris.clone());
     let mut pin_diags = Vec::new();
-    for (s, c) in attrs.slots.iter().zip(&cands) {
-        if let (Some(pin), true) = (&s.asset, c.is_empty()) {
+    for s in &attrs.slots {
+        if let (Some(pin), false) = (&s.asset, lib.for_role(&s.role).any(|(_, a)| s.asset.as_ref() == Some(&a.id))) {
             let serves = lib.get(pin).map(|a| a.roles.join(", ")).unwrap_or_else(|| "no role".into());
             pin_diags.push(Diagnostic { code: "asset-role-mismatch", severity: "warning", slot: Some(slot_label(s.kind, s.id)), message: format!("{} is a {} slot but the pinned asset '{pin}' serves {serves}: the role's default is used", slot_label(s.kind, s.id), s.role) });
         }
     }
-    let mut b = Building { meshes: Vec::new(), components: Vec::new(), slots: Vec::new(), diagnostics: pin_diags, ncr: 1.0, colliding: Vec::new(), timings_ms: BTreeMap::new(), origin: shell.origin };
+    let mut b = Building { meshes: Vec::new(), components: Vec::new(), slots: Vec::new(), diagnostics: pin_diags, ncr: 1.0, colliding: Vec::new(), timings_ms: BTreeMap::new(), origin: shell.origin, mesh_keys: Vec::new(), records: BTreeMap::new(), recomputed: 0, reused: 0 };
     let rank = |s: &SlotAttributes| -> u8 {
         let op = match s.kind {
             SlotKind::Face => roles.face_index(&s.role).map(|i| roles.face[i].operator),
@@ -370,7 +452,44 @@ pub fn build(shell: &Shell, g: &Graph, attrs: &Attributes, lib: &Library, roles:
         if rank(s) == 5 {
             continue;
         }
-        let mut tried: Vec<(usize, Scored, BTreeMap<String, ParamValue>, bool)> = cands[i].iter().map(|(a, sc, t)| (*a, *sc, t.clone(), false)).collect();
+        let slot_key = ctx.slot_key(s, &queries[&s.role]);
+        // Reuse: same key, and the same components around the region its candidates were tested in.
+        if let Some(rec) = prev.and_then(|p| p.records.get(&(s.kind, s.id))) {
+            if rec.key == slot_key && seen(&world, &b.components, rec.probe) == rec.seen {
+                let p = prev.expect("a record comes from prev");
+                match &rec.outcome {
+                    Ok(ci) => {
+                        let mut c = p.components[*ci].clone();
+                        for inst in &mut c.instances {
+                            inst.mesh = ctx.store_from(p, inst.mesh);
+                        }
+                        c.surround = c.surround.map(|m| ctx.store_from(p, m));
+                        let idx = b.components.len();
+                        if opts.constraints {
+                            world.occupy(&c.boxes, idx);
+                        }
+                        if s.kind == SlotKind::Face {
+                            built_faces.insert(s.id);
+                        }
+                        b.components.push(c);
+                        b.records.insert((s.kind, s.id), SlotRecord { outcome: Ok(idx), ..rec.clone() });
+                    }
+                    Err(d) => {
+                        b.diagnostics.push(d.clone());
+                        b.records.insert((s.kind, s.id), rec.clone());
+                    }
+                }
+                b.slots.push(rec.report.clone());
+                b.reused += 1;
+                continue;
+            }
+        }
+        b.recomputed += 1;
+        ctx.probe = None;
+        let tr = Instant::now();
+        let cands = candidates(&ctx, s, &queries[&s.role]);
+        t_retrieve += tr.elapsed().as_secs_f64() * 1e3;
+        let mut tried: Vec<(usize, Scored, BTreeMap<String, ParamValue>, bool)> = cands.into_iter().map(|(a, sc, t)| (a, sc, t, false)).collect();
         if opts.constraints {
             if let Some(d) = lib.default_for(&s.role) {
                 let (sc, ta) = score_asset(lib, params, &opts.weights, &s.role, &s.theta_i, &slot_dims(&ctx, s), &queries[&s.role], d);
@@ -386,6 +505,7 @@ pub fn build(shell: &Shell, g: &Graph, attrs: &Attributes, lib: &Library, roles:
             match place(&mut ctx, &world, s, asset, &theta_ia, is_fallback) {
                 Ok(mut c) => {
                     let idx = b.components.len();
+                    let seen_now = seen(&world, &b.components, ctx.probe);
                     if opts.constraints {
                         world.occupy(&c.boxes, idx);
                     }
@@ -394,7 +514,9 @@ pub fn build(shell: &Shell, g: &Graph, attrs: &Attributes, lib: &Library, roles:
                     c.prob = s.prob;
                     c.fallback = is_fallback;
                     let state = if is_fallback { State::Fallback } else { State::Placed };
-                    b.slots.push(SlotReport { id: s.id, kind: s.kind, role: s.role.clone(), asset: Some(asset.id.clone()), score: Some(crate::geom::round6(sc.score)), state });
+                    let report = SlotReport { id: s.id, kind: s.kind, role: s.role.clone(), asset: Some(asset.id.clone()), score: Some(crate::geom::round6(sc.score)), state };
+                    b.records.insert((s.kind, s.id), SlotRecord { key: slot_key.clone(), probe: ctx.probe, seen: seen_now, report: report.clone(), outcome: Ok(idx) });
+                    b.slots.push(report);
                     if s.kind == SlotKind::Face {
                         built_faces.insert(s.id);
                     }
@@ -413,10 +535,14 @@ pub fn build(shell: &Shell, g: &Graph, attrs: &Attributes, lib: &Library, roles:
                 Failure::DoesNotFit(why) => ("infeasible-slot", format!("{label} ({}): {why}", s.role)),
                 Failure::Empty => ("infeasible-slot", format!("{label} ({}): no asset in the library serves this role", s.role)),
             };
-            b.diagnostics.push(Diagnostic { code, severity: "warning", slot: Some(label), message });
-            b.slots.push(SlotReport { id: s.id, kind: s.kind, role: s.role.clone(), asset: None, score: None, state: State::Infeasible });
+            let d = Diagnostic { code, severity: "warning", slot: Some(label), message };
+            let report = SlotReport { id: s.id, kind: s.kind, role: s.role.clone(), asset: None, score: None, state: State::Infeasible };
+            b.records.insert((s.kind, s.id), SlotRecord { key: slot_key, probe: ctx.probe, seen: seen(&world, &b.components, ctx.probe), report: report.clone(), outcome: Err(d.clone()) });
+            b.diagnostics.push(d);
+            b.slots.push(report);
         }
     }
+    timings.insert("retrieve".to_string(), t_retrieve);
     // Faces no slot built (an infeasible window, a role switched off) keep the shell's surface.
     for f in 0..shell.faces.len() {
         if built_faces.contains(&f) {
@@ -467,19 +593,32 @@ pub fn build(shell: &Shell, g: &Graph, attrs: &Attributes, lib: &Library, roles:
     b.colliding = colliding;
     timings.insert("verify".to_string(), t2.elapsed().as_secs_f64() * 1e3);
     b.meshes = ctx.meshes;
+    b.mesh_keys = ctx.keys;
     b.timings_ms = timings;
     b
 }
 
-fn describe_hits(h: &BTreeSet<Hit>, comps: &[Component]) -> String {
-    let names: Vec<String> = h
-        .iter()
-        .take(4)
-        .map(|x| match x {
-            Hit::Face(f) => format!("face {f}"),
-            Hit::Component(c) => comps.get(*c).map_or_else(|| format!("component {c}"), |c| c.name.clone()),
+/// The components (placed before now) whose boxes reach into `probe`: name and boxes, sorted.
+fn seen(world: &World, comps: &[Component], probe: Option<(Vec3, Vec3)>) -> Vec<(String, String)> {
+    let Some((lo, hi)) = probe else { return Vec::new() };
+    let mut out: Vec<(String, String)> = world
+        .owners_in(lo, hi)
+        .into_iter()
+        .map(|o| {
+            let c = &comps[o];
+            let boxes: Vec<String> = c.boxes.iter().map(|b| format!("{:?}{:?}{:?}", b.centre.to_array().map(f32::to_bits), b.half.to_array().map(f32::to_bits), b.rot.to_array().map(f32::to_bits))).collect();
+            (c.name.clone(), boxes.join(";"))
         })
         .collect();
+    out.sort();
+    out
+}
+
+fn describe_hits(h: &BTreeSet<Hit>, comps: &[Component]) -> String {
+    // Faces by id, then components by name (not by index, which depends on what was placed before).
+    let mut comp_names: Vec<String> = h.iter().filter_map(|x| if let Hit::Component(c) = x { Some(comps.get(*c).map_or_else(|| format!("component {c}"), |c| c.name.clone())) } else { None }).collect();
+    comp_names.sort();
+    let names: Vec<String> = h.iter().filter_map(|x| if let Hit::Face(f) = x { Some(format!("face {f}")) } else { None }).chain(comp_names).take(4).collect();
     let more = h.len().saturating_sub(4);
     if more > 0 { format!("{} and {more} more", names.join(", ")) } else { names.join(", ") }
 }
@@ -509,8 +648,9 @@ fn blank(kind: SlotKind, slot: usize, role: &str, theta: &BTreeMap<String, Param
     }
 }
 
+/// A mesh's sharing key: everything its generator reads (sizes by their exact bits).
 fn key(asset: &Asset, theta: &BTreeMap<String, ParamValue>, dims: &[f32]) -> String {
-    let d: Vec<String> = dims.iter().map(|x| format!("{:.4}", x)).collect();
+    let d: Vec<String> = dims.iter().map(|x| format!("{:x}", x.to_bits())).collect();
     format!("{}|{}|{}", asset.id, d.join(","), serde_json::to_string(theta).unwrap_or_default())
 }
 
@@ -525,6 +665,10 @@ fn frame(x: DVec3, y: DVec3, z: DVec3) -> Quat {
 fn commit(ctx: &mut Ctx, world: &World, s: &SlotAttributes, theta: &BTreeMap<String, ParamValue>, parts: Vec<(Option<String>, Mesh, Vec3)>, rot: Quat, hosts: BTreeSet<usize>) -> Result<Component, Failure> {
     let boxes: Vec<Obb> = parts.iter().flat_map(|(_, m, t)| m.boxes.iter().map(move |b| b.transformed(rot, *t))).collect();
     if ctx.opts.constraints {
+        for o in &boxes {
+            let (lo, hi) = world::bounds(o);
+            ctx.probe = Some(ctx.probe.map_or((lo, hi), |(a, b)| (a.min(lo), b.max(hi))));
+        }
         let hits = world.hits(&boxes, &hosts, None);
         if !hits.is_empty() {
             return Err(Failure::Collides(hits));
@@ -605,7 +749,7 @@ fn inset_attach(ctx: &mut Ctx, world: &World, s: &SlotAttributes, asset: &Asset,
         };
         let rot = frame(f.u, f.v, f.normal);
         let t = v3(f.origin + f.u * cx + f.v * y0);
-        let k = key(asset, theta, &[w as f32, h as f32]) + &wall;
+        let k = key(asset, theta, &[w as f32, h as f32]) + &wall + if is_door { "|door" } else { "" };
         match commit(ctx, world, s, theta, vec![(Some(k), local, t)], rot, BTreeSet::from([s.id])) {
             Ok(mut c) => {
                 // The wall left around the component: the slot polygon with the footprint cut out.
@@ -770,7 +914,7 @@ fn edge_attach(ctx: &mut Ctx, world: &World, s: &SlotAttributes, asset: &Asset, 
             }
             _ => mesh::sweep(asset, &generator, &section, l as f32, width as f32, depth as f32, back as f32),
         };
-        let k = key(asset, theta, &[l as f32, width as f32, depth as f32]);
+        let k = key(asset, theta, &[l as f32, width as f32, depth as f32, back as f32]) + &section + &generator;
         match commit(ctx, world, s, theta, vec![(Some(k), local, t)], rot, ctx.edge_hosts(s.id)) {
             Ok(c) => return Ok(c),
             Err(e) => last = e,

@@ -32,9 +32,13 @@ pub struct World {
 }
 
 fn aabb_of(o: &Obb) -> Aabb {
-    let c = o.corners();
-    let (lo, hi) = c.iter().fold((Vec3::splat(f32::MAX), Vec3::splat(f32::MIN)), |(a, b), p| (a.min(*p), b.max(*p)));
+    let (lo, hi) = bounds(o);
     Aabb::new(lo, hi)
+}
+
+/// A box's axis-aligned bounds (min, max).
+pub fn bounds(o: &Obb) -> (Vec3, Vec3) {
+    o.corners().iter().fold((Vec3::splat(f32::MAX), Vec3::splat(f32::MIN)), |(a, b), p| (a.min(*p), b.max(*p)))
 }
 
 fn shrunk(o: &Obb) -> Option<(Cuboid, Pose)> {
@@ -79,6 +83,13 @@ impl World {
             }
         }
         out
+    }
+
+    /// The components with a box whose bounds meet the region `lo..hi`, sorted, each once.
+    pub fn owners_in(&self, lo: Vec3, hi: Vec3) -> Vec<usize> {
+        let q = Aabb::new(lo, hi);
+        let set: BTreeSet<usize> = self.box_bvh.intersect_aabb(&q).map(|leaf| self.boxes[leaf as usize].1).collect();
+        set.into_iter().collect()
     }
 
     /// Adds a placed component's boxes to the occupancy.

@@ -1,0 +1,383 @@
+//! The engine behind `build`, `watch` and `lsp`: one recipe text in, everything the tools show
+//! out — the checker's and the model's diagnostics on recipe lines, the building, its GLB bytes —
+//! with each stage's result kept and keyed by what it depends on:
+//!
+//! - shell file (path, object, size and modification time) → shell, graph and proxy: the
+//!   encoder runs only when the shell changes;
+//! - recipe text → syntax tree, checks, roles with overrides and attributes: recomputed (cheap);
+//! - per slot, retrieval and placement: reused from the recipe's previous build unless its inputs
+//!   or the components around it changed ([`build::build_with`]);
+//! - the building and its GLB: reassembled from the slots.
+//!
+//! The engine reads shell files (through the loaders) and nothing else; writing the GLB is
+//! [`write_output`]. It never panics on a recipe or a shell: every problem is a diagnostic.
+
+use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
+use std::sync::Arc;
+use std::time::{Instant, SystemTime};
+
+use crate::attrs::rules::RuleBook;
+use crate::attrs::{self, AttributeSource, Attributes};
+use crate::build::{self, Building};
+use crate::graph::Graph;
+use crate::library::Library;
+use crate::params::ParamTable;
+use crate::proxy::{Model, Prediction};
+use crate::roles::RoleTable;
+use crate::shell::{self, LoadOptions, Shell};
+use crate::spec::check::{self, Header, Severity};
+use crate::spec::{self, IdItem, Recipe, SlotKind, Span, Stmt, Which};
+
+/// Limits and policies a recipe cannot change (a recipe in a repository is not trusted).
+#[derive(Debug, Clone)]
+pub struct Settings {
+    /// Outputs are written, and shells read, only inside this folder. `None`: the recipe's folder.
+    pub workspace: Option<PathBuf>,
+    /// Read shells from outside the workspace too.
+    pub allow_outside_shells: bool,
+    /// The largest recipe text accepted (bytes).
+    pub max_recipe_bytes: usize,
+    /// The largest shell file accepted (bytes; the loaders have their own, larger, limits).
+    pub max_shell_bytes: u64,
+    pub build: build::Options,
+}
+
+impl Default for Settings {
+    fn default() -> Self {
+        Settings { workspace: None, allow_outside_shells: false, max_recipe_bytes: 1 << 20, max_shell_bytes: 256 << 20, build: build::Options::default() }
+    }
+}
+
+/// Codes the engine adds to the checker's (`docs/diagnostics.md`).
+pub const CODES: &[&str] = &["shell-outside-workspace", "recipe-too-large", "shell-too-large"];
+
+/// A diagnostic on a recipe line: the checker's or the model's.
+#[derive(Debug, Clone, PartialEq, serde::Serialize)]
+pub struct Diag {
+    pub code: &'static str,
+    pub severity: Severity,
+    pub span: Span,
+    pub message: String,
+    /// The slots it is about (`face 12`), for the model's diagnostics.
+    #[serde(skip_serializing_if = "Vec::is_empty")]
+    pub slots: Vec<String>,
+    /// Other places that bear on it: the shell line, other statements on the same slot.
+    #[serde(skip_serializing_if = "Vec::is_empty")]
+    pub related: Vec<(Span, String)>,
+}
+
+impl Diag {
+    fn from_check(d: check::Diagnostic) -> Diag {
+        Diag { code: d.code, severity: d.severity, span: d.span, message: d.message, slots: Vec::new(), related: Vec::new() }
+    }
+
+    /// `file:line:col: warning[code]: message`.
+    pub fn render(&self, file: &str) -> String {
+        let sev = match self.severity {
+            Severity::Error => "error",
+            Severity::Warning => "warning",
+        };
+        format!("{file}:{}:{}: {sev}[{}]: {}", self.span.line, self.span.col, self.code, self.message)
+    }
+}
+
+/// The loaded shell with its graph and proxy.
+pub struct Loaded {
+    pub path: PathBuf,
+    stamp: (u64, Option<SystemTime>),
+    pub shell: Shell,
+    pub graph: Graph,
+    pub pred: Prediction,
+    /// How long loading, the graph and the prediction took (ms).
+    pub timings_ms: [(&'static str, f64); 3],
+}
+
+/// One recipe computed.
+pub struct Outcome {
+    pub path: PathBuf,
+    pub text: String,
+    pub recipe: Recipe,
+    pub header: Header,
+    /// Sorted by line and column.
+    pub diagnostics: Vec<Diag>,
+    pub loaded: Option<Arc<Loaded>>,
+    pub attrs: Option<Attributes>,
+    pub building: Option<Arc<Building>>,
+    /// Where the GLB goes, and its bytes (when the recipe had no error).
+    pub output: Option<PathBuf>,
+    pub glb: Option<Vec<u8>>,
+    /// Whether the encoder ran for this computation (the shell was new or changed).
+    pub encoder_ran: bool,
+    pub timings_ms: BTreeMap<String, f64>,
+}
+
+impl Outcome {
+    pub fn errors(&self) -> usize {
+        self.diagnostics.iter().filter(|d| d.severity == Severity::Error).count()
+    }
+}
+
+/// What the engine keeps between computations.
+pub struct Engine {
+    pub roles: RoleTable,
+    pub params: ParamTable,
+    pub lib: Library,
+    pub book: RuleBook,
+    model: Model,
+    pub settings: Settings,
+    shells: BTreeMap<(PathBuf, Option<String>), Arc<Loaded>>,
+    /// The last building of each recipe, for incremental rebuilds (with the shell it was built on).
+    last: BTreeMap<PathBuf, (Arc<Loaded>, Arc<Building>)>,
+}
+
+fn ms(t: Instant) -> f64 {
+    t.elapsed().as_secs_f64() * 1e3
+}
+
+impl Engine {
+    pub fn new(roles: RoleTable, params: ParamTable, lib: Library, book: RuleBook, model: Model, settings: Settings) -> Engine {
+        Engine { roles, params, lib, book, model, settings, shells: BTreeMap::new(), last: BTreeMap::new() }
+    }
+
+    /// The shipped tables, library, style rules and model.
+    pub fn shipped(settings: Settings) -> Result<Engine, String> {
+        let roles = RoleTable::shipped();
+        let params = ParamTable::shipped();
+        let lib = Library::shipped(&roles, &params).map_err(|e| e.to_string())?;
+        let book = RuleBook::shipped(&params).map_err(|e| e.to_string())?;
+        let model = Model::shipped(&roles, crate::proxy::Backend::Flex).map_err(|e| e.to_string())?;
+        Ok(Engine::new(roles, params, lib, book, model, settings))
+    }
+
+    /// Replaces the library or the style rules (their files changed): every kept build is dropped.
+    pub fn set_library(&mut self, lib: Library) {
+        self.lib = lib;
+        self.last.clear();
+    }
+    pub fn set_book(&mut self, book: RuleBook) {
+        self.book = book;
+        self.last.clear();
+    }
+
+    /// Forgets what was kept for a recipe (its document closed).
+    pub fn forget(&mut self, recipe: &Path) {
+        self.last.remove(recipe);
+    }
+
+    /// The workspace a recipe's outputs and shells must stay in.
+    pub fn workspace_of(&self, recipe: &Path) -> PathBuf {
+        self.settings.workspace.clone().unwrap_or_else(|| dir_of(recipe).to_path_buf())
+    }
+
+    /// Computes a recipe from its text (which may differ from the file on disk: an editor's
+    /// buffer). `path` says where it lives, for relative paths and the workspace.
+    pub fn compute(&mut self, path: &Path, text: &str) -> Outcome {
+        let start = Instant::now();
+        let mut timings = BTreeMap::new();
+        let mut out = Outcome { path: path.to_path_buf(), text: text.to_string(), recipe: Recipe::default(), header: Header::default(), diagnostics: Vec::new(), loaded: None, attrs: None, building: None, output: None, glb: None, encoder_ran: false, timings_ms: BTreeMap::new() };
+        if text.len() > self.settings.max_recipe_bytes {
+            out.diagnostics.push(Diag { code: "recipe-too-large", severity: Severity::Error, span: Span { line: 1, col: 1, end_col: 1, start: 0, end: 0 }, message: format!("the recipe is {} bytes; the limit is {} bytes", text.len(), self.settings.max_recipe_bytes), slots: Vec::new(), related: Vec::new() });
+            return out;
+        }
+        let dir = dir_of(path).to_path_buf();
+        let workspace = self.workspace_of(path);
+        let (recipe, parse_errors) = spec::parse(text);
+        let (header, diags) = check::check_recipe(&recipe, &parse_errors, &self.roles, &self.params, &dir, &workspace);
+        let mut diags: Vec<Diag> = diags.into_iter().map(Diag::from_check).collect();
+        diags.extend(check::check_assets(&recipe, &self.lib, &self.roles).into_iter().map(Diag::from_check));
+        timings.insert("check".into(), ms(start));
+        out.output = Some(match &header.output {
+            Some(o) => dir.join(&o.node),
+            None => path.with_extension("glb"),
+        });
+        // The shell: cached by path, object and file stamp.
+        if let Some(sh) = &header.shell {
+            let t = Instant::now();
+            match self.load_shell(&dir.join(&sh.node), &header, &workspace) {
+                Ok((loaded, ran)) => {
+                    out.encoder_ran = ran;
+                    for (k, v) in &loaded.timings_ms {
+                        timings.insert(k.to_string(), if ran { *v } else { 0.0 });
+                    }
+                    diags.extend(check::check_slots(&recipe, loaded.shell.faces.len(), loaded.shell.edges.len()).into_iter().map(Diag::from_check));
+                    out.loaded = Some(loaded);
+                }
+                Err(d) => diags.push(d),
+            }
+            timings.insert("shell".into(), ms(t));
+        }
+        out.recipe = recipe;
+        out.header = header;
+        let errors = diags.iter().any(|d| d.severity == Severity::Error);
+        if let (Some(loaded), false) = (out.loaded.clone(), errors) {
+            let t = Instant::now();
+            let style = out.header.style.as_ref().map(|s| s.node.clone()).unwrap_or_default();
+            let theta_r = self.book.role_attributes(&style, &self.params);
+            let at = attrs::resolve(&out.recipe, &loaded.shell, &loaded.graph, &loaded.pred, &self.roles, &self.params, theta_r, &style);
+            timings.insert("attributes".into(), ms(t));
+            let t = Instant::now();
+            // The previous build of this recipe counts only if it was built on this very shell.
+            let prev = self.last.get(path).filter(|(l, _)| Arc::ptr_eq(l, &loaded)).map(|(_, b)| b.clone());
+            let b = build::build_with(&loaded.shell, &loaded.graph, &at, &self.lib, &self.roles, &self.params, self.settings.build, prev.as_deref());
+            timings.insert("build".into(), ms(t));
+            for d in &b.diagnostics {
+                diags.push(place_model_diag(d, &out.recipe, &out.header, &loaded, &at));
+            }
+            let t = Instant::now();
+            let stem = path.file_stem().map(|s| s.to_string_lossy().to_string()).unwrap_or_else(|| "building".into());
+            out.glb = Some(build::glb::write(&b, &self.lib, &stem));
+            timings.insert("glb".into(), ms(t));
+            let b = Arc::new(b);
+            self.last.insert(path.to_path_buf(), (loaded, b.clone()));
+            out.building = Some(b);
+            out.attrs = Some(at);
+        }
+        diags.sort_by(|a, b| (a.span.line, a.span.col, a.code).cmp(&(b.span.line, b.span.col, b.code)));
+        out.diagnostics = diags;
+        timings.insert("total".into(), ms(start));
+        out.timings_ms = timings;
+        out
+    }
+
+    fn load_shell(&mut self, file: &Path, header: &Header, workspace: &Path) -> Result<(Arc<Loaded>, bool), Diag> {
+        let span = header.shell.as_ref().map(|s| s.span).unwrap_or_default();
+        let diag = |code: &'static str, message: String| Diag { code, severity: Severity::Error, span, message, slots: Vec::new(), related: Vec::new() };
+        if !self.settings.allow_outside_shells {
+            // By the real paths, so a symbolic link cannot lead outside.
+            let (real, root) = (real_path(file), real_path(workspace));
+            if !check::inside(&root, &real) {
+                return Err(diag("shell-outside-workspace", format!("{} is outside the workspace {}; move it inside, or allow shells from outside in the settings", file.display(), workspace.display())));
+            }
+        }
+        let object = header.object.as_ref().map(|o| o.node.clone());
+        let meta = std::fs::metadata(file);
+        let stamp = match &meta {
+            Ok(m) => (m.len(), m.modified().ok()),
+            Err(_) => (0, None),
+        };
+        if stamp.0 > self.settings.max_shell_bytes {
+            return Err(diag("shell-too-large", format!("{} is {} bytes; the limit is {} bytes", file.display(), stamp.0, self.settings.max_shell_bytes)));
+        }
+        let k = (file.to_path_buf(), object.clone());
+        if let (Some(l), Ok(_)) = (self.shells.get(&k), &meta) {
+            if l.stamp == stamp {
+                return Ok((l.clone(), false));
+            }
+        }
+        self.shells.remove(&k);
+        let opts = LoadOptions { object: object.clone(), ..Default::default() };
+        let t = Instant::now();
+        let shells = shell::load(file, &opts).map_err(|e| {
+            let d = check::shell_error(&e, header);
+            Diag::from_check(d)
+        })?;
+        if shells.len() > 1 && object.is_none() {
+            return Err(diag("unknown-object", format!("{} holds {} buildings: name one with `object \"ID\"` (the first is {})", file.display(), shells.len(), shells[0].object.as_deref().unwrap_or("unnamed"))));
+        }
+        let Some(shell) = shells.into_iter().next() else {
+            return Err(diag("shell-unreadable", format!("{}: no building in the file", file.display())));
+        };
+        let load_ms = ms(t);
+        let t = Instant::now();
+        let graph = crate::graph::build(&shell);
+        let graph_ms = ms(t);
+        let t = Instant::now();
+        let pred = self.model.predict(&graph);
+        let timings_ms = [("load", load_ms), ("graph", graph_ms), ("predict", ms(t))];
+        let l = Arc::new(Loaded { path: file.to_path_buf(), stamp, shell, graph, pred, timings_ms });
+        self.shells.insert(k, l.clone());
+        Ok((l, true))
+    }
+
+    /// Drops cached shells no recipe uses any more.
+    pub fn drop_unused_shells(&mut self) {
+        let used: Vec<*const Loaded> = self.last.values().map(|(l, _)| Arc::as_ptr(l)).collect();
+        self.shells.retain(|_, l| used.contains(&Arc::as_ptr(l)));
+    }
+}
+
+/// The path with symbolic links resolved as far as it exists (a missing file: its folder's real
+/// path joined with its name), absolute.
+fn real_path(p: &Path) -> PathBuf {
+    if let Ok(r) = std::fs::canonicalize(p) {
+        return r;
+    }
+    if let (Some(parent), Some(name)) = (p.parent(), p.file_name()) {
+        let parent = if parent.as_os_str().is_empty() { Path::new(".") } else { parent };
+        if let Ok(r) = std::fs::canonicalize(parent) {
+            return r.join(name);
+        }
+    }
+    std::env::current_dir().map(|c| c.join(p)).unwrap_or_else(|_| p.to_path_buf())
+}
+
+fn dir_of(p: &Path) -> &Path {
+    p.parent().filter(|d| !d.as_os_str().is_empty()).unwrap_or(Path::new("."))
+}
+
+/// Writes the outcome's GLB atomically (creating its folder). Nothing is written when the recipe
+/// had errors, so the last good file stays.
+pub fn write_output(o: &Outcome) -> std::io::Result<Option<PathBuf>> {
+    let (Some(out), Some(bytes)) = (&o.output, &o.glb) else { return Ok(None) };
+    if let Some(parent) = out.parent().filter(|p| !p.as_os_str().is_empty()) {
+        std::fs::create_dir_all(parent)?;
+    }
+    crate::io::write_atomic(out, bytes)?;
+    Ok(Some(out.clone()))
+}
+
+/// The slot a model diagnostic names (`face 12`).
+pub fn parse_slot(label: &str) -> Option<(SlotKind, usize)> {
+    let (k, id) = label.split_once(' ')?;
+    let kind = match k {
+        "face" => SlotKind::Face,
+        "edge" => SlotKind::Edge,
+        _ => return None,
+    };
+    Some((kind, id.parse().ok()?))
+}
+
+/// Whether a statement's selector takes the slot.
+fn selects(sel: &spec::Selector, kind: SlotKind, id: usize, loaded: &Loaded) -> bool {
+    if sel.kind != kind {
+        return false;
+    }
+    match &sel.which {
+        Which::Ids(items) => items.iter().any(|it| match it.node {
+            IdItem::One(i) => i as usize == id,
+            IdItem::Range(a, b) => (a as usize..=b as usize).contains(&id),
+        }),
+        Which::Where(_) => attrs::select(sel, &loaded.shell, &loaded.graph).contains(&id),
+    }
+}
+
+/// The statements of the recipe that bear on a slot: those naming it (overrides, asset and slot
+/// pins), then the pins of its role.
+pub fn statements_for(recipe: &Recipe, kind: SlotKind, id: usize, role: &str, loaded: &Loaded) -> (Vec<Span>, Vec<Span>) {
+    let (mut own, mut role_pins) = (Vec::new(), Vec::new());
+    for st in &recipe.statements {
+        match &st.stmt {
+            Stmt::Role { selector, .. } | Stmt::Asset { selector, .. } | Stmt::Pin { selector: Some(selector), .. } if selects(&selector.node, kind, id, loaded) => own.push(st.span),
+            Stmt::Pin { selector: None, role: r, .. } if r.node == role => role_pins.push(st.span),
+            _ => {}
+        }
+    }
+    (own, role_pins)
+}
+
+/// A model diagnostic on the line of the override or pin that caused it (the last statement
+/// naming its slot, else the last pin of its role), else on the `shell` line.
+fn place_model_diag(d: &build::Diagnostic, recipe: &Recipe, header: &Header, loaded: &Loaded, at: &Attributes) -> Diag {
+    let shell_span = header.shell.as_ref().map(|s| s.span).unwrap_or_default();
+    let slot = d.slot.as_deref().and_then(parse_slot);
+    let role = slot.and_then(|(k, i)| at.slots.iter().find(|s| s.kind == k && s.id == i)).map(|s| s.role.clone()).unwrap_or_default();
+    let (own, pins) = slot.map(|(k, i)| statements_for(recipe, k, i, &role, loaded)).unwrap_or_default();
+    let span = own.last().or(pins.last()).copied().unwrap_or(shell_span);
+    let mut related: Vec<(Span, String)> = own.iter().chain(&pins).filter(|s| **s != span).map(|s| (*s, "also applies to this slot".to_string())).collect();
+    if span != shell_span {
+        related.push((shell_span, "the shell the slot belongs to".into()));
+    }
+    let severity = if d.severity == "error" { Severity::Error } else { Severity::Warning };
+    Diag { code: d.code, severity, span, message: d.message.clone(), slots: d.slot.iter().cloned().collect(), related }
+}

@@ -1,0 +1,183 @@
+//! The engine's incremental rebuilds equal fresh builds exactly — GLB bytes and diagnostics —
+//! over random edit sequences of a shipped example; a one-pin edit recomputes only a few slots;
+//! the encoder runs only when the shell changes.
+
+use std::path::{Path, PathBuf};
+
+use proxybuild::engine::{Engine, Outcome, Settings};
+use rand::{Rng, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+
+fn example(name: &str) -> PathBuf {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("examples").join(name)
+}
+
+fn engine() -> Engine {
+    Engine::shipped(Settings::default()).expect("shipped engine")
+}
+
+fn fresh(e: &mut Engine, path: &Path, text: &str) -> Outcome {
+    e.forget(path);
+    e.compute(path, text)
+}
+
+fn same(inc: &Outcome, full: &Outcome, what: &str) {
+    assert_eq!(inc.diagnostics, full.diagnostics, "diagnostics differ after {what}");
+    assert_eq!(inc.glb.is_some(), full.glb.is_some(), "build state differs after {what}");
+    if let (Some(a), Some(b)) = (&inc.glb, &full.glb) {
+        assert!(a == b, "GLB bytes differ after {what} ({} vs {} bytes)", a.len(), b.len());
+    }
+}
+
+/// A random edit of the recipe's body (the header lines stay).
+fn edit(rng: &mut ChaCha8Rng, lines: &mut Vec<String>, faces: usize, edges: usize, windows: &[String]) -> String {
+    let face = rng.random_range(0..faces);
+    let edge = rng.random_range(0..edges);
+    let line = match rng.random_range(0..11) {
+        0 => format!("window.head_profile = {}", ["flat", "arched", "pointed"][rng.random_range(0..3)]),
+        1 => format!("window.recess_depth_m = {:.2}", rng.random_range(0.05..0.4)),
+        2 => format!("face {face} = {}", ["window", "empty_wall", "opening", "floor"][rng.random_range(0..4)]),
+        3 => format!("edge {edge} = {}", ["pillar", "beam", "null", "diagonal_brace", "pipe"][rng.random_range(0..5)]),
+        4 => format!("face {face} asset = \"{}\"", windows[rng.random_range(0..windows.len())]),
+        5 => format!("face {face} window.recess_depth_m = {:.2}", rng.random_range(0.05..0.4)),
+        6 => format!("beam.width_m = {:.2}", rng.random_range(0.1..0.3)),
+        7 => format!("style \"{}\"", ["a medieval house with classic half-timbered walls", "a modern glass office", "a brick warehouse with steel beams"][rng.random_range(0..3)]),
+        8 => "fase 3 = window".to_string(), // a typo: no build (taken out again by the caller)
+        _ => {
+            // Remove a body line.
+            if lines.len() > 4 {
+                let i = rng.random_range(4..lines.len());
+                let l = lines.remove(i);
+                return format!("removed '{l}'");
+            }
+            return "nothing".into();
+        }
+    };
+    lines.push(line.clone());
+    line
+}
+
+#[test]
+fn incremental_rebuilds_equal_fresh_builds_over_random_edits() {
+    let path = example("timber_house.proxy");
+    let base = std::fs::read_to_string(&path).unwrap();
+    let mut inc = engine();
+    let mut full = engine();
+    let first = inc.compute(&path, &base);
+    assert!(first.encoder_ran, "the first computation runs the encoder");
+    assert_eq!(first.errors(), 0, "{:?}", first.diagnostics);
+    let loaded = first.loaded.clone().unwrap();
+    let (faces, edges) = (loaded.shell.faces.len(), loaded.shell.edges.len());
+    let windows: Vec<String> = inc.lib.for_role("window").map(|(_, a)| a.id.clone()).collect();
+    let mut lines: Vec<String> = base.lines().map(str::to_string).collect();
+    let (mut reused, mut recomputed) = (0usize, 0usize);
+    for seed in 0..3u64 {
+        let mut rng = ChaCha8Rng::seed_from_u64(seed);
+        for step in 0..25 {
+            let what = edit(&mut rng, &mut lines, faces, edges, &windows);
+            let text = lines.join("\n") + "\n";
+            let a = inc.compute(&path, &text);
+            assert!(!a.encoder_ran, "the shell did not change: the encoder must not run ({what})");
+            let b = fresh(&mut full, &path, &text);
+            same(&a, &b, &format!("seed {seed} step {step}: {what}"));
+            if what.starts_with("fase") {
+                assert!(a.glb.is_none(), "a recipe with an error is not built");
+                lines.pop();
+            }
+            if let Some(bd) = &a.building {
+                reused += bd.reused;
+                recomputed += bd.recomputed;
+            }
+        }
+    }
+    assert!(reused > 4 * recomputed, "incremental builds should mostly reuse slots: {reused} reused, {recomputed} recomputed");
+}
+
+#[test]
+fn a_one_pin_edit_recomputes_only_the_slots_it_touches() {
+    let path = example("timber_house.proxy");
+    let base = std::fs::read_to_string(&path).unwrap();
+    let mut e = engine();
+    let first = e.compute(&path, &base);
+    let b0 = first.building.clone().unwrap();
+    let total = b0.slots.len();
+    assert_eq!(b0.recomputed, total, "a first build places every slot");
+    let window = b0.slots.iter().find(|s| s.role == "window" && s.asset.is_some()).unwrap().id;
+    let text = format!("{base}face {window} window.recess_depth_m = 0.3\n");
+    let o = e.compute(&path, &text);
+    let b = o.building.clone().unwrap();
+    assert!(b.recomputed >= 1 && b.recomputed * 20 < total, "one pin recomputed {} of {total} slots", b.recomputed);
+    let theta = &o.attrs.as_ref().unwrap().slots.iter().find(|s| s.id == window && s.role == "window").unwrap().theta_i;
+    assert_eq!(theta.get("recess_depth_m"), Some(&proxybuild::params::ParamValue::Number(0.3)));
+    let recess = |b: &proxybuild::build::Building| b.components.iter().find(|c| c.slot == window && c.role == "window").unwrap().theta.get("recess_depth_m").cloned();
+    assert_ne!(recess(&b), recess(&b0), "the pinned window was rebuilt with the deeper recess its asset allows");
+    // Same text again: nothing to recompute.
+    let again = e.compute(&path, &text);
+    assert_eq!(again.building.unwrap().recomputed, 0);
+    same(&o, &fresh(&mut engine(), &path, &text), "the pin");
+}
+
+#[test]
+fn the_encoder_runs_again_only_when_the_shell_changes() {
+    let dir = tempfile::tempdir().unwrap();
+    let shell = dir.path().join("house.obj");
+    std::fs::copy(example("house.obj"), &shell).unwrap();
+    let recipe = dir.path().join("house.proxy");
+    let text = "shell \"house.obj\"\nstyle \"a modern house\"\n";
+    let mut e = engine();
+    assert!(e.compute(&recipe, text).encoder_ran);
+    assert!(!e.compute(&recipe, &format!("{text}window.head_profile = arched\n")).encoder_ran);
+    // Rewritten by another tool (a different file under the same name).
+    std::fs::copy(example("timber_house.obj"), &shell).unwrap();
+    let o = e.compute(&recipe, text);
+    assert!(o.encoder_ran, "a changed shell is loaded and predicted again");
+    same(&o, &fresh(&mut engine(), &recipe, text), "the shell change");
+    // Gone: a diagnostic on the shell line; back: clean again.
+    std::fs::remove_file(&shell).unwrap();
+    let gone = e.compute(&recipe, text);
+    assert_eq!(gone.diagnostics.iter().map(|d| (d.code, d.span.line)).collect::<Vec<_>>(), vec![("shell-not-found", 1)]);
+    assert!(gone.glb.is_none());
+    std::fs::copy(example("house.obj"), &shell).unwrap();
+    assert_eq!(e.compute(&recipe, text).errors(), 0);
+}
+
+#[test]
+fn shells_outside_the_workspace_and_oversized_recipes_are_refused() {
+    let dir = tempfile::tempdir().unwrap();
+    let ws = dir.path().join("ws");
+    std::fs::create_dir(&ws).unwrap();
+    std::fs::copy(example("house.obj"), dir.path().join("house.obj")).unwrap();
+    let recipe = ws.join("r.proxy");
+    let mut e = engine();
+    let o = e.compute(&recipe, "shell \"../house.obj\"\n");
+    assert_eq!(o.diagnostics.iter().map(|d| d.code).collect::<Vec<_>>(), vec!["shell-outside-workspace"]);
+    // A symbolic link inside pointing outside is outside too.
+    std::os::unix::fs::symlink(dir.path().join("house.obj"), ws.join("link.obj")).unwrap();
+    let o = e.compute(&recipe, "shell \"link.obj\"\n");
+    assert_eq!(o.diagnostics.iter().map(|d| d.code).collect::<Vec<_>>(), vec!["shell-outside-workspace"]);
+    let mut open = Engine::shipped(Settings { allow_outside_shells: true, ..Settings::default() }).unwrap();
+    assert_eq!(open.compute(&recipe, "shell \"../house.obj\"\n").errors(), 0);
+    let big = "# padding\n".repeat(200_000);
+    assert_eq!(e.compute(&recipe, &big).diagnostics[0].code, "recipe-too-large");
+}
+
+#[test]
+fn model_diagnostics_land_on_the_statement_that_caused_them() {
+    let path = example("arcade_hall.proxy");
+    let base = std::fs::read_to_string(&path).unwrap();
+    let mut e = engine();
+    let o = e.compute(&path, &base);
+    let shell_line = o.header.shell.as_ref().unwrap().span.line;
+    let d = o.diagnostics.iter().find(|d| !d.slots.is_empty()).expect("arcade_hall has infeasible slots");
+    let slot = d.slots[0].clone();
+    assert_eq!(d.span.line, shell_line, "no statement names {slot}: on the shell line");
+    // Name the slot in an override: the diagnostic moves to that line.
+    let (kind, id) = proxybuild::engine::parse_slot(&slot).unwrap();
+    let role = o.building.as_ref().unwrap().slots.iter().find(|s| s.kind == kind && s.id == id).unwrap().role.clone();
+    let text = format!("{base}{} {id} = {role}\n", kind.name());
+    let line = text.lines().count();
+    let o2 = e.compute(&path, &text);
+    let moved = o2.diagnostics.iter().find(|x| x.slots == vec![slot.clone()]).expect("still reported");
+    assert_eq!(moved.span.line, line, "{moved:?}");
+    assert!(moved.related.iter().any(|(s, _)| s.line == shell_line));
+}
