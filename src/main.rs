@@ -41,6 +41,44 @@ enum Command {
     Build(BuildArgs),
     /// Check `.proxy` recipes: compiler-style diagnostics with stable codes (docs/diagnostics.md); exit 1 on errors.
     Check(CheckArgs),
+    /// Build recipes, then rebuild each whenever it, its shell, or the asset/style folders change, until interrupted.
+    Watch(WatchArgs),
+    /// The language server on stdin/stdout: diagnostics, hover, completion, quick fixes, formatting; rebuilds on save.
+    Lsp(LspArgs),
+}
+
+#[derive(Args)]
+struct WatchArgs {
+    /// Recipe files.
+    #[arg(required = true)]
+    recipes: Vec<PathBuf>,
+    /// The folder outputs and shells must stay inside (default: each recipe's folder).
+    #[arg(long)]
+    workspace: Option<PathBuf>,
+    /// Read shells from outside the workspace too.
+    #[arg(long)]
+    allow_outside_shells: bool,
+    /// A folder of extra catalog files (watched).
+    #[arg(long)]
+    assets: Option<PathBuf>,
+    /// A folder of extra style files (watched).
+    #[arg(long)]
+    styles: Option<PathBuf>,
+    #[command(flatten)]
+    model: ModelArgs,
+}
+
+#[derive(Args)]
+struct LspArgs {
+    /// A folder of extra catalog files (the client's `proxybuild.assets` setting overrides it).
+    #[arg(long)]
+    assets: Option<PathBuf>,
+    /// A folder of extra style files (the client's `proxybuild.styles` setting overrides it).
+    #[arg(long)]
+    styles: Option<PathBuf>,
+    /// Accepted for editors that pass it; stdio is the only transport.
+    #[arg(long, hide = true)]
+    stdio: bool,
 }
 
 #[derive(Args)]
@@ -172,6 +210,16 @@ struct BenchArgs {
     /// Active slots of the timed building (with --build).
     #[arg(long, default_value_t = 150)]
     slots: usize,
+    /// Measure the language server instead: didOpen/didSave to publishDiagnostics on a real
+    /// `proxybuild lsp` process, full and after one-pin edits.
+    #[arg(long)]
+    lsp: bool,
+    /// Recipes for --lsp (default: examples/timber_house.proxy and examples/round_tower.proxy).
+    #[arg(long)]
+    recipe: Vec<PathBuf>,
+    /// One-pin saves per server (with --lsp).
+    #[arg(long, default_value_t = 10)]
+    pins: usize,
     #[arg(long)]
     json: bool,
 }
@@ -360,6 +408,8 @@ fn run(command: Command) -> Result<(), Failure> {
         Command::Bench(a) => bench(a),
         Command::Check(a) => check(a),
         Command::Build(a) => build(a),
+        Command::Watch(a) => watch(a),
+        Command::Lsp(a) => lsp(a),
         Command::Attributes(a) => attributes(a),
     }
 }
@@ -686,6 +736,19 @@ fn build(a: BuildArgs) -> Result<(), Failure> {
     print_out(&text)
 }
 
+fn watch(a: WatchArgs) -> Result<(), Failure> {
+    let sources = proxybuild::daemon::watch::Sources { assets: a.assets.clone(), styles: a.styles.clone() };
+    let settings = proxybuild::engine::Settings { workspace: a.workspace.clone(), allow_outside_shells: a.allow_outside_shells, ..Default::default() };
+    let mut engine = engine(a.assets.as_deref(), a.styles.as_deref(), &a.model, settings)?;
+    let stop = std::sync::atomic::AtomicBool::new(false);
+    proxybuild::daemon::watch::run(&mut engine, &a.recipes, &sources, &mut std::io::stdout(), &stop).map_err(|e| Failure { code: 1, error: anyhow::anyhow!(e) })
+}
+
+fn lsp(a: LspArgs) -> Result<(), Failure> {
+    let opts = proxybuild::lsp::Options { sources: proxybuild::daemon::watch::Sources { assets: a.assets, styles: a.styles }, build: Default::default() };
+    proxybuild::lsp::serve_stdio(opts).map_err(|e| Failure { code: 1, error: e.into() })
+}
+
 fn check(a: CheckArgs) -> Result<(), Failure> {
     let (mut text, mut all, mut errors) = (String::new(), Vec::new(), 0);
     for path in &a.recipes {
@@ -707,6 +770,15 @@ fn check(a: CheckArgs) -> Result<(), Failure> {
 }
 
 fn bench(a: BenchArgs) -> Result<(), Failure> {
+    if a.lsp {
+        let exe = std::env::current_exe().map_err(|e| Failure { code: 1, error: e.into() })?;
+        let recipes = if a.recipe.is_empty() { vec![PathBuf::from("examples/timber_house.proxy"), PathBuf::from("examples/round_tower.proxy")] } else { a.recipe.clone() };
+        let r = proxybuild::lsp::bench::run(&exe, &recipes, a.reps.clamp(1, 50), a.pins.max(1)).map_err(|e| Failure { code: 1, error: anyhow::anyhow!(e) })?;
+        if a.json {
+            return print_out(&(serde_json::to_string_pretty(&r).unwrap_or_default() + "\n"));
+        }
+        return print_out(&r.human());
+    }
     let roles = proxybuild::roles::RoleTable::shipped();
     let model = a.model.load(&roles)?;
     if a.build {

@@ -111,6 +111,7 @@ fn a_one_pin_edit_recomputes_only_the_slots_it_touches() {
     assert_eq!(theta.get("recess_depth_m"), Some(&proxybuild::params::ParamValue::Number(0.3)));
     let recess = |b: &proxybuild::build::Building| b.components.iter().find(|c| c.slot == window && c.role == "window").unwrap().theta.get("recess_depth_m").cloned();
     assert_ne!(recess(&b), recess(&b0), "the pinned window was rebuilt with the deeper recess its asset allows");
+    eprintln!("TIMINGS {:?} {:?}", o.timings_ms, b.timings_ms);
     // Same text again: nothing to recompute.
     let again = e.compute(&path, &text);
     assert_eq!(again.building.unwrap().recomputed, 0);

@@ -140,8 +140,9 @@ pub struct SlotRecord {
     key: String,
     /// The union of the boxes of every candidate tested against the occupancy.
     probe: Option<(Vec3, Vec3)>,
-    /// The components placed before it whose boxes reach into `probe`: their names and boxes.
-    seen: Vec<(String, String)>,
+    /// The components placed before it whose boxes reach into `probe`: fingerprints of their
+    /// names and boxes.
+    seen: Vec<u64>,
     report: SlotReport,
     /// Its component's index in the building, or the diagnostic that says why there is none.
     outcome: Result<usize, Diagnostic>,
@@ -220,12 +221,9 @@ impl Ctx<'_> {
     }
 
     /// Everything slot `s`'s placement reads besides the occupancy, as text.
-    fn slot_key(&self, s: &SlotAttributes, query: &[(String, f64)]) -> String {
+    fn slot_key(&self, s: &SlotAttributes, query_key: &str) -> String {
         use std::fmt::Write;
-        let mut k = format!("{:?}|{}|{}|{:x}|{:?}|{}|{:?}|", s.kind, s.id, s.role, s.prob.to_bits(), s.asset, serde_json::to_string(&s.theta_i).unwrap_or_default(), self.opts);
-        for (w, x) in query {
-            let _ = write!(k, "{w}:{:x},", x.to_bits());
-        }
+        let mut k = format!("{:?}|{}|{}|{:x}|{:?}|{}|{:?}|{query_key}", s.kind, s.id, s.role, s.prob.to_bits(), s.asset, serde_json::to_string(&s.theta_i).unwrap_or_default(), self.opts);
         let member = |k: &mut String, e: usize| {
             let _ = write!(k, "[{e} {:?} {:?}]", self.edge_role.get(&e), self.member_half.get(&e).map(|h| h.to_bits()));
         };
@@ -415,6 +413,8 @@ pub fn build_with(shell: &Shell, g: &Graph, attrs: &Attributes, lib: &Library, r
     for s in &attrs.slots {
         queries.entry(s.role.clone()).or_insert_with(|| role_query(lib, attrs, &s.role));
     }
+    // The role's text as part of each slot's key (exact bits).
+    let query_keys: BTreeMap<&String, String> = queries.iter().map(|(r, q)| (r, q.iter().map(|(w, x)| format!("{w}:{:x},", x.to_bits())).collect())).collect();
     timings.insert("prepare".to_string(), t0.elapsed().as_secs_f64() * 1e3);
 
     // Retrieval and placement, in the paper's order.
@@ -447,15 +447,17 @@ pub fn build_with(shell: &Shell, g: &Graph, attrs: &Attributes, lib: &Library, r
     let mut order: Vec<usize> = (0..attrs.slots.len()).collect();
     order.sort_by_key(|&i| (rank(&attrs.slots[i]), attrs.slots[i].kind, attrs.slots[i].id));
     let mut built_faces = BTreeSet::new();
+    // Per placed component, a fingerprint of its name and boxes (for `seen`).
+    let mut fps: Vec<u64> = Vec::new();
     for i in order {
         let s = &attrs.slots[i];
         if rank(s) == 5 {
             continue;
         }
-        let slot_key = ctx.slot_key(s, &queries[&s.role]);
+        let slot_key = ctx.slot_key(s, &query_keys[&s.role]);
         // Reuse: same key, and the same components around the region its candidates were tested in.
         if let Some(rec) = prev.and_then(|p| p.records.get(&(s.kind, s.id))) {
-            if rec.key == slot_key && seen(&world, &b.components, rec.probe) == rec.seen {
+            if rec.key == slot_key && seen(&world, &fps, rec.probe) == rec.seen {
                 let p = prev.expect("a record comes from prev");
                 match &rec.outcome {
                     Ok(ci) => {
@@ -471,6 +473,7 @@ pub fn build_with(shell: &Shell, g: &Graph, attrs: &Attributes, lib: &Library, r
                         if s.kind == SlotKind::Face {
                             built_faces.insert(s.id);
                         }
+                        fps.push(fingerprint(&c));
                         b.components.push(c);
                         b.records.insert((s.kind, s.id), SlotRecord { outcome: Ok(idx), ..rec.clone() });
                     }
@@ -505,7 +508,7 @@ pub fn build_with(shell: &Shell, g: &Graph, attrs: &Attributes, lib: &Library, r
             match place(&mut ctx, &world, s, asset, &theta_ia, is_fallback) {
                 Ok(mut c) => {
                     let idx = b.components.len();
-                    let seen_now = seen(&world, &b.components, ctx.probe);
+                    let seen_now = seen(&world, &fps, ctx.probe);
                     if opts.constraints {
                         world.occupy(&c.boxes, idx);
                     }
@@ -520,6 +523,7 @@ pub fn build_with(shell: &Shell, g: &Graph, attrs: &Attributes, lib: &Library, r
                     if s.kind == SlotKind::Face {
                         built_faces.insert(s.id);
                     }
+                    fps.push(fingerprint(&c));
                     b.components.push(c);
                     done = true;
                     break;
@@ -537,7 +541,7 @@ pub fn build_with(shell: &Shell, g: &Graph, attrs: &Attributes, lib: &Library, r
             };
             let d = Diagnostic { code, severity: "warning", slot: Some(label), message };
             let report = SlotReport { id: s.id, kind: s.kind, role: s.role.clone(), asset: None, score: None, state: State::Infeasible };
-            b.records.insert((s.kind, s.id), SlotRecord { key: slot_key, probe: ctx.probe, seen: seen(&world, &b.components, ctx.probe), report: report.clone(), outcome: Err(d.clone()) });
+            b.records.insert((s.kind, s.id), SlotRecord { key: slot_key, probe: ctx.probe, seen: seen(&world, &fps, ctx.probe), report: report.clone(), outcome: Err(d.clone()) });
             b.diagnostics.push(d);
             b.slots.push(report);
         }
@@ -598,19 +602,25 @@ pub fn build_with(shell: &Shell, g: &Graph, attrs: &Attributes, lib: &Library, r
     b
 }
 
-/// The components (placed before now) whose boxes reach into `probe`: name and boxes, sorted.
-fn seen(world: &World, comps: &[Component], probe: Option<(Vec3, Vec3)>) -> Vec<(String, String)> {
+/// A component's name and boxes as one number (SipHash with fixed keys: the same in every run).
+fn fingerprint(c: &Component) -> u64 {
+    use std::hash::{Hash, Hasher};
+    #[allow(deprecated)]
+    let mut h = std::hash::SipHasher::new();
+    c.name.hash(&mut h);
+    for b in &c.boxes {
+        for x in b.centre.to_array().into_iter().chain(b.half.to_array()).chain(b.rot.to_array()) {
+            x.to_bits().hash(&mut h);
+        }
+    }
+    h.finish()
+}
+
+/// The fingerprints of the components placed so far whose boxes reach into `probe`, sorted.
+fn seen(world: &World, fps: &[u64], probe: Option<(Vec3, Vec3)>) -> Vec<u64> {
     let Some((lo, hi)) = probe else { return Vec::new() };
-    let mut out: Vec<(String, String)> = world
-        .owners_in(lo, hi)
-        .into_iter()
-        .map(|o| {
-            let c = &comps[o];
-            let boxes: Vec<String> = c.boxes.iter().map(|b| format!("{:?}{:?}{:?}", b.centre.to_array().map(f32::to_bits), b.half.to_array().map(f32::to_bits), b.rot.to_array().map(f32::to_bits))).collect();
-            (c.name.clone(), boxes.join(";"))
-        })
-        .collect();
-    out.sort();
+    let mut out: Vec<u64> = world.owners_in(lo, hi).into_iter().map(|o| fps[o]).collect();
+    out.sort_unstable();
     out
 }
 

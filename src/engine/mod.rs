@@ -50,7 +50,7 @@ impl Default for Settings {
 }
 
 /// Codes the engine adds to the checker's (`docs/diagnostics.md`).
-pub const CODES: &[&str] = &["shell-outside-workspace", "recipe-too-large", "shell-too-large"];
+pub const CODES: &[&str] = &["shell-outside-workspace", "recipe-too-large", "shell-too-large", "write-failed", "internal-error", "recipe-unreadable"];
 
 /// A diagnostic on a recipe line: the checker's or the model's.
 #[derive(Debug, Clone, PartialEq, serde::Serialize)]
@@ -113,6 +113,11 @@ pub struct Outcome {
 }
 
 impl Outcome {
+    /// Nothing computed yet.
+    pub fn empty(path: &Path, text: &str) -> Outcome {
+        Outcome { path: path.to_path_buf(), text: text.to_string(), recipe: Recipe::default(), header: Header::default(), diagnostics: Vec::new(), loaded: None, attrs: None, building: None, output: None, glb: None, encoder_ran: false, timings_ms: BTreeMap::new() }
+    }
+
     pub fn errors(&self) -> usize {
         self.diagnostics.iter().filter(|d| d.severity == Severity::Error).count()
     }
@@ -166,8 +171,13 @@ impl Engine {
     }
 
     /// The workspace a recipe's outputs and shells must stay in.
+    /// The workspace of a recipe: the configured one when the recipe lies inside it, else the
+    /// recipe's own folder.
     pub fn workspace_of(&self, recipe: &Path) -> PathBuf {
-        self.settings.workspace.clone().unwrap_or_else(|| dir_of(recipe).to_path_buf())
+        match &self.settings.workspace {
+            Some(w) if check::inside(&crate::daemon::normalize(w), &crate::daemon::normalize(recipe)) => w.clone(),
+            _ => dir_of(recipe).to_path_buf(),
+        }
     }
 
     /// Computes a recipe from its text (which may differ from the file on disk: an editor's
@@ -175,7 +185,7 @@ impl Engine {
     pub fn compute(&mut self, path: &Path, text: &str) -> Outcome {
         let start = Instant::now();
         let mut timings = BTreeMap::new();
-        let mut out = Outcome { path: path.to_path_buf(), text: text.to_string(), recipe: Recipe::default(), header: Header::default(), diagnostics: Vec::new(), loaded: None, attrs: None, building: None, output: None, glb: None, encoder_ran: false, timings_ms: BTreeMap::new() };
+        let mut out = Outcome::empty(path, text);
         if text.len() > self.settings.max_recipe_bytes {
             out.diagnostics.push(Diag { code: "recipe-too-large", severity: Severity::Error, span: Span { line: 1, col: 1, end_col: 1, start: 0, end: 0 }, message: format!("the recipe is {} bytes; the limit is {} bytes", text.len(), self.settings.max_recipe_bytes), slots: Vec::new(), related: Vec::new() });
             return out;

@@ -259,7 +259,15 @@ pub fn read_raw(path: &Path, opts: &LoadOptions) -> Result<Vec<RawShell>, LoadEr
             limit: limits::MAX_FILE_BYTES as usize,
         }));
     }
-    let bytes = std::fs::read(path).map_err(|e| err(LoadErrorKind::Io(e)))?;
+    if !meta.is_file() {
+        // A device or a pipe (`/dev/zero`) could be read forever.
+        return Err(err(LoadErrorKind::Io(std::io::Error::new(std::io::ErrorKind::InvalidInput, "not a regular file"))));
+    }
+    let mut bytes = Vec::with_capacity(meta.len() as usize);
+    std::io::Read::read_to_end(&mut std::io::Read::take(std::fs::File::open(path).map_err(|e| err(LoadErrorKind::Io(e)))?, limits::MAX_FILE_BYTES + 1), &mut bytes).map_err(|e| err(LoadErrorKind::Io(e)))?;
+    if bytes.len() as u64 > limits::MAX_FILE_BYTES {
+        return Err(err(LoadErrorKind::TooLarge { what: "file size in bytes", value: bytes.len(), limit: limits::MAX_FILE_BYTES as usize }));
+    }
     if bytes.iter().all(|b| b.is_ascii_whitespace()) {
         return Err(err(LoadErrorKind::Empty));
     }

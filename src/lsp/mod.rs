@@ -1,0 +1,563 @@
+//! `proxybuild lsp`: the language server (tower-lsp-server over stdio). The only module that
+//! knows the protocol's types.
+//!
+//! The protocol's handlers never compute: they record each document change and send a job to one
+//! worker thread, which owns the [`Engine`] and the documents' latest outcomes. The worker takes
+//! every job waiting, keeps only the newest text of each document, computes, and publishes the
+//! diagnostics through one task that sends them in order; a result whose document has changed
+//! since (its generation moved on) is dropped, so only the newest version is ever published.
+//! Queries (hover, completion, …) are answered by the worker from the newest outcome. A watcher
+//! on the documents' shells (and the user's asset and style folders) sends the worker the paths
+//! that changed. Nothing but the protocol is written to stdout.
+
+pub mod bench;
+
+use std::collections::{BTreeMap, HashMap};
+use std::panic::AssertUnwindSafe;
+use std::path::PathBuf;
+use std::sync::{mpsc, Arc, Mutex};
+use std::time::{Duration, Instant};
+
+use tokio::sync::oneshot;
+use tower_lsp_server::jsonrpc::Result as RpcResult;
+use tower_lsp_server::ls_types::*;
+use tower_lsp_server::{Client, ClientSocket, LanguageServer, LspService, Server};
+
+use crate::daemon::ide::{self, ItemKind, SymbolKind as Sk};
+use crate::daemon::watch::Sources;
+use crate::daemon::{dependencies, FileWatcher};
+use crate::engine::{Diag, Engine, Outcome, Settings};
+use crate::spec::check::Severity;
+use crate::spec::Span;
+
+/// What the server is started with (the command line); the client's settings add to it.
+#[derive(Debug, Clone, Default)]
+pub struct Options {
+    pub sources: Sources,
+    pub build: crate::build::Options,
+}
+
+/// The client's settings (`initializationOptions`, or `proxybuild` in
+/// `workspace/didChangeConfiguration`).
+#[derive(Debug, Clone, Default, serde::Deserialize)]
+#[serde(rename_all = "camelCase", default)]
+pub struct ClientSettings {
+    /// Read shells from outside the workspace.
+    pub allow_shells_outside_workspace: bool,
+    /// Also write the GLB after each change (not only on save).
+    pub build_on_change: bool,
+    /// Extra asset and style folders.
+    pub assets: Option<PathBuf>,
+    pub styles: Option<PathBuf>,
+    pub max_shell_bytes: Option<u64>,
+}
+
+type Reply<T> = oneshot::Sender<T>;
+
+enum Query {
+    Hover(Position, Reply<Option<Hover>>),
+    Complete(Position, Reply<Vec<CompletionItem>>),
+    Actions(Range, Reply<Vec<CodeActionOrCommand>>),
+    Symbols(Reply<Vec<DocumentSymbol>>),
+    Format(Reply<Option<Vec<TextEdit>>>),
+    Definition(Position, Reply<Option<Location>>),
+}
+
+enum Job {
+    Init { root: Option<PathBuf>, settings: ClientSettings },
+    Settings(ClientSettings),
+    /// A document's newest text (`generation` counts its changes).
+    Text { uri: Uri, version: Option<i32>, text: String, generation: u64 },
+    Save { uri: Uri, text: Option<String>, generation: u64 },
+    Close { uri: Uri },
+    Files(Vec<PathBuf>),
+    Query(Uri, Query),
+}
+
+type Publish = (Uri, Vec<Diagnostic>, Option<i32>);
+
+pub struct Backend {
+    client: Client,
+    jobs: mpsc::Sender<Job>,
+    gens: Arc<Mutex<BTreeMap<Uri, u64>>>,
+    publish_rx: Mutex<Option<tokio::sync::mpsc::UnboundedReceiver<Publish>>>,
+}
+
+/// The service (for tests: drive it in-process through the returned socket).
+pub fn service(opts: Options) -> (LspService<Backend>, ClientSocket) {
+    LspService::new(move |client| Backend::new(client, opts))
+}
+
+/// Serves on stdin/stdout until the client exits.
+pub fn serve_stdio(opts: Options) -> std::io::Result<()> {
+    let rt = tokio::runtime::Builder::new_multi_thread().worker_threads(2).enable_all().build()?;
+    rt.block_on(async move {
+        let (service, socket) = service(opts);
+        Server::new(tokio::io::stdin(), tokio::io::stdout(), socket).serve(service).await;
+    });
+    // The worker thread ends with its channel; do not wait on it.
+    rt.shutdown_timeout(Duration::from_millis(200));
+    Ok(())
+}
+
+impl Backend {
+    fn new(client: Client, opts: Options) -> Backend {
+        let (tx, rx) = mpsc::channel::<Job>();
+        let (ptx, prx) = tokio::sync::mpsc::unbounded_channel();
+        let gens = Arc::new(Mutex::new(BTreeMap::new()));
+        let (g, files_tx) = (gens.clone(), tx.clone());
+        std::thread::Builder::new()
+            .name("proxybuild-worker".into())
+            .spawn(move || Worker::run(rx, files_tx, ptx, g, opts))
+            .expect("spawning the worker thread");
+        Backend { client, jobs: tx, gens, publish_rx: Mutex::new(Some(prx)) }
+    }
+
+    fn send(&self, job: Job) {
+        if self.jobs.send(job).is_err() {
+            tracing::error!("the worker has stopped");
+        }
+    }
+
+    fn bump(&self, uri: &Uri) -> u64 {
+        let mut g = self.gens.lock().unwrap_or_else(|e| e.into_inner());
+        let n = g.entry(uri.clone()).or_insert(0);
+        *n += 1;
+        *n
+    }
+
+    async fn ask<T: Default>(&self, uri: Uri, make: impl FnOnce(Reply<T>) -> Query) -> T {
+        let (tx, rx) = oneshot::channel();
+        self.send(Job::Query(uri, make(tx)));
+        match tokio::time::timeout(Duration::from_secs(20), rx).await {
+            Ok(Ok(v)) => v,
+            _ => T::default(),
+        }
+    }
+}
+
+fn settings_from(v: Option<serde_json::Value>) -> ClientSettings {
+    let v = v.unwrap_or_default();
+    let v = v.get("proxybuild").cloned().unwrap_or(v);
+    serde_json::from_value(v).unwrap_or_default()
+}
+
+impl LanguageServer for Backend {
+    async fn initialize(&self, p: InitializeParams) -> RpcResult<InitializeResult> {
+        let root = p.workspace_folders.as_ref().and_then(|f| f.first()).and_then(|f| f.uri.to_file_path().map(|p| p.into_owned()));
+        #[allow(deprecated)]
+        let root = root.or_else(|| p.root_uri.as_ref().and_then(|u| u.to_file_path().map(|p| p.into_owned())));
+        self.send(Job::Init { root, settings: settings_from(p.initialization_options) });
+        Ok(InitializeResult {
+            server_info: Some(ServerInfo { name: "proxybuild".into(), version: Some(env!("CARGO_PKG_VERSION").into()) }),
+            capabilities: ServerCapabilities {
+                text_document_sync: Some(TextDocumentSyncCapability::Options(TextDocumentSyncOptions {
+                    open_close: Some(true),
+                    change: Some(TextDocumentSyncKind::FULL),
+                    save: Some(TextDocumentSyncSaveOptions::SaveOptions(SaveOptions { include_text: Some(true) })),
+                    ..Default::default()
+                })),
+                hover_provider: Some(HoverProviderCapability::Simple(true)),
+                completion_provider: Some(CompletionOptions { trigger_characters: Some(vec![".".into(), " ".into(), "\"".into()]), ..Default::default() }),
+                code_action_provider: Some(CodeActionProviderCapability::Options(CodeActionOptions { code_action_kinds: Some(vec![CodeActionKind::QUICKFIX]), ..Default::default() })),
+                document_symbol_provider: Some(OneOf::Left(true)),
+                document_formatting_provider: Some(OneOf::Left(true)),
+                definition_provider: Some(OneOf::Left(true)),
+                ..Default::default()
+            },
+            ..Default::default()
+        })
+    }
+
+    async fn initialized(&self, _: InitializedParams) {
+        // Publishing starts now: notifications sent before `initialized` would be dropped.
+        let rx = self.publish_rx.lock().unwrap_or_else(|e| e.into_inner()).take();
+        if let Some(mut rx) = rx {
+            let client = self.client.clone();
+            tokio::spawn(async move {
+                while let Some((uri, diags, version)) = rx.recv().await {
+                    client.publish_diagnostics(uri, diags, version).await;
+                }
+            });
+        }
+    }
+
+    async fn shutdown(&self) -> RpcResult<()> {
+        Ok(())
+    }
+
+    async fn did_open(&self, p: DidOpenTextDocumentParams) {
+        let generation = self.bump(&p.text_document.uri);
+        self.send(Job::Text { uri: p.text_document.uri, version: Some(p.text_document.version), text: p.text_document.text, generation });
+    }
+
+    async fn did_change(&self, p: DidChangeTextDocumentParams) {
+        // Full sync: the last change holds the whole text.
+        let Some(c) = p.content_changes.into_iter().last() else { return };
+        let generation = self.bump(&p.text_document.uri);
+        self.send(Job::Text { uri: p.text_document.uri, version: Some(p.text_document.version), text: c.text, generation });
+    }
+
+    async fn did_save(&self, p: DidSaveTextDocumentParams) {
+        let generation = if p.text.is_some() { self.bump(&p.text_document.uri) } else { self.gens.lock().map(|g| g.get(&p.text_document.uri).copied().unwrap_or(0)).unwrap_or(0) };
+        self.send(Job::Save { uri: p.text_document.uri, text: p.text, generation });
+    }
+
+    async fn did_close(&self, p: DidCloseTextDocumentParams) {
+        self.bump(&p.text_document.uri);
+        self.send(Job::Close { uri: p.text_document.uri });
+    }
+
+    async fn did_change_configuration(&self, p: DidChangeConfigurationParams) {
+        self.send(Job::Settings(settings_from(Some(p.settings))));
+    }
+
+    async fn hover(&self, p: HoverParams) -> RpcResult<Option<Hover>> {
+        let pos = p.text_document_position_params.position;
+        Ok(self.ask(p.text_document_position_params.text_document.uri, |r| Query::Hover(pos, r)).await)
+    }
+
+    async fn completion(&self, p: CompletionParams) -> RpcResult<Option<CompletionResponse>> {
+        let pos = p.text_document_position.position;
+        let items = self.ask(p.text_document_position.text_document.uri, |r| Query::Complete(pos, r)).await;
+        Ok(Some(CompletionResponse::Array(items)))
+    }
+
+    async fn code_action(&self, p: CodeActionParams) -> RpcResult<Option<CodeActionResponse>> {
+        let range = p.range;
+        Ok(Some(self.ask(p.text_document.uri, |r| Query::Actions(range, r)).await))
+    }
+
+    async fn document_symbol(&self, p: DocumentSymbolParams) -> RpcResult<Option<DocumentSymbolResponse>> {
+        Ok(Some(DocumentSymbolResponse::Nested(self.ask(p.text_document.uri, Query::Symbols).await)))
+    }
+
+    async fn formatting(&self, p: DocumentFormattingParams) -> RpcResult<Option<Vec<TextEdit>>> {
+        Ok(self.ask(p.text_document.uri, Query::Format).await)
+    }
+
+    async fn goto_definition(&self, p: GotoDefinitionParams) -> RpcResult<Option<GotoDefinitionResponse>> {
+        let pos = p.text_document_position_params.position;
+        Ok(self.ask(p.text_document_position_params.text_document.uri, |r| Query::Definition(pos, r)).await.map(GotoDefinitionResponse::Scalar))
+    }
+}
+
+/// A document the worker knows.
+struct Doc {
+    path: PathBuf,
+    version: Option<i32>,
+    text: String,
+    generation: u64,
+    /// Changed since the last save (a rebuild caused by a shell change writes only a saved one).
+    dirty: bool,
+    outcome: Option<Outcome>,
+}
+
+struct Worker {
+    engine: Option<Engine>,
+    opts: Options,
+    client_settings: ClientSettings,
+    root: Option<PathBuf>,
+    docs: BTreeMap<Uri, Doc>,
+    publish: tokio::sync::mpsc::UnboundedSender<Publish>,
+    gens: Arc<Mutex<BTreeMap<Uri, u64>>>,
+    watcher: Option<FileWatcher>,
+}
+
+impl Worker {
+    fn run(rx: mpsc::Receiver<Job>, files_tx: mpsc::Sender<Job>, publish: tokio::sync::mpsc::UnboundedSender<Publish>, gens: Arc<Mutex<BTreeMap<Uri, u64>>>, opts: Options) {
+        let watcher = FileWatcher::new(move |paths| {
+            let _ = files_tx.send(Job::Files(paths));
+        })
+        .map_err(|e| tracing::warn!("file watching is off: {e}"))
+        .ok();
+        let mut w = Worker { engine: None, opts, client_settings: ClientSettings::default(), root: None, docs: BTreeMap::new(), publish, gens, watcher };
+        while let Ok(first) = rx.recv() {
+            let mut batch = vec![first];
+            batch.extend(rx.try_iter());
+            w.batch(batch);
+        }
+    }
+
+    fn settings(&self) -> Settings {
+        Settings {
+            workspace: self.root.clone(),
+            allow_outside_shells: self.client_settings.allow_shells_outside_workspace,
+            max_shell_bytes: self.client_settings.max_shell_bytes.unwrap_or(Settings::default().max_shell_bytes),
+            build: self.opts.build,
+            ..Settings::default()
+        }
+    }
+
+    fn sources(&self) -> Sources {
+        Sources { assets: self.client_settings.assets.clone().or(self.opts.sources.assets.clone()), styles: self.client_settings.styles.clone().or(self.opts.sources.styles.clone()) }
+    }
+
+    /// The engine, made on first use (and again after the settings changed).
+    fn engine(&mut self) -> Option<&mut Engine> {
+        if self.engine.is_none() {
+            match Engine::shipped(self.settings()) {
+                Ok(mut e) => {
+                    let sources = self.sources();
+                    let dirs: Vec<PathBuf> = sources.dirs().into_iter().collect();
+                    for err in sources.reload(&mut e, &dirs) {
+                        tracing::error!("{err}");
+                    }
+                    self.engine = Some(e);
+                }
+                Err(err) => tracing::error!("cannot start the engine: {err}"),
+            }
+        }
+        self.engine.as_mut()
+    }
+
+    fn batch(&mut self, jobs: Vec<Job>) {
+        // Documents to compute, and whether to write their GLB.
+        let mut todo: BTreeMap<Uri, bool> = BTreeMap::new();
+        let mut queries = Vec::new();
+        for job in jobs {
+            match job {
+                Job::Init { root, settings } => {
+                    self.root = root;
+                    self.client_settings = settings;
+                    self.engine = None;
+                }
+                Job::Settings(s) => {
+                    self.client_settings = s;
+                    self.engine = None;
+                    todo.extend(self.docs.keys().map(|u| (u.clone(), false)));
+                }
+                Job::Text { uri, version, text, generation } => {
+                    let path = uri.to_file_path().map(|p| p.into_owned()).unwrap_or_else(|| PathBuf::from(uri.path().as_str()));
+                    let doc = self.docs.entry(uri.clone()).or_insert_with(|| Doc { path, version, text: String::new(), generation, dirty: false, outcome: None });
+                    doc.dirty = doc.outcome.is_some() && doc.text != text;
+                    doc.version = version;
+                    doc.text = text;
+                    doc.generation = generation;
+                    let write = self.client_settings.build_on_change;
+                    let e = todo.entry(uri).or_insert(false);
+                    *e |= write;
+                }
+                Job::Save { uri, text, generation } => {
+                    if let Some(doc) = self.docs.get_mut(&uri) {
+                        if let Some(t) = text {
+                            doc.text = t;
+                            doc.generation = generation;
+                        }
+                        doc.dirty = false;
+                        todo.insert(uri, true);
+                    }
+                }
+                Job::Close { uri } => {
+                    if let Some(doc) = self.docs.remove(&uri) {
+                        if let Some(e) = self.engine.as_mut() {
+                            e.forget(&doc.path);
+                        }
+                        let _ = self.publish.send((uri.clone(), Vec::new(), None));
+                    }
+                    todo.remove(&uri);
+                }
+                Job::Files(paths) => {
+                    let sources = self.sources();
+                    let reload = sources.dirs().iter().any(|d| paths.iter().any(|p| p.starts_with(d)));
+                    if reload {
+                        if let Some(e) = self.engine.as_mut() {
+                            for err in sources.reload(e, &paths) {
+                                tracing::error!("{err}");
+                            }
+                        }
+                    }
+                    for (uri, doc) in &self.docs {
+                        let deps = doc.outcome.as_ref().map(dependencies).unwrap_or_default();
+                        if reload || deps.iter().any(|d| paths.contains(d)) {
+                            let e = todo.entry(uri.clone()).or_insert(false);
+                            *e |= !doc.dirty;
+                        }
+                    }
+                }
+                Job::Query(uri, q) => queries.push((uri, q)),
+            }
+        }
+        for (uri, write) in todo {
+            self.compute(&uri, write);
+        }
+        self.rewatch();
+        for (uri, q) in queries {
+            self.answer(&uri, q);
+        }
+    }
+
+    fn compute(&mut self, uri: &Uri, write: bool) {
+        let Some((path, text)) = self.docs.get(uri).map(|d| (d.path.clone(), d.text.clone())) else { return };
+        let Some(engine) = self.engine() else { return };
+        let t = Instant::now();
+        let result = std::panic::catch_unwind(AssertUnwindSafe(|| engine.compute(&path, &text)));
+        let mut outcome = match result {
+            Ok(o) => o,
+            Err(panic) => {
+                // A defect, not the file's fault: report it on the document and keep serving.
+                engine.forget(&path);
+                let what = panic.downcast_ref::<String>().cloned().or_else(|| panic.downcast_ref::<&str>().map(|s| s.to_string())).unwrap_or_default();
+                tracing::error!("internal error on {}: {what}", path.display());
+                let mut o = Outcome::empty(&path, &text);
+                o.diagnostics = vec![Diag { code: "internal-error", severity: Severity::Error, span: Span { line: 1, col: 1, end_col: 1, ..Span::default() }, message: format!("proxybuild failed on this recipe: {what}; please report it"), slots: Vec::new(), related: Vec::new() }];
+                o
+            }
+        };
+        if write {
+            if let Err(e) = crate::engine::write_output(&outcome) {
+                let out = outcome.output.as_ref().map(|p| p.display().to_string()).unwrap_or_default();
+                outcome.diagnostics.push(Diag { code: "write-failed", severity: Severity::Error, span: Span { line: 1, col: 1, end_col: 1, ..Span::default() }, message: format!("{out}: {e} (the last good file is kept)"), slots: Vec::new(), related: Vec::new() });
+            }
+        }
+        tracing::info!("{}: computed in {:.1} ms", path.display(), t.elapsed().as_secs_f64() * 1e3);
+        let Some(doc) = self.docs.get_mut(uri) else { return };
+        // Publish only if no newer text has arrived meanwhile.
+        let current = self.gens.lock().map(|g| g.get(uri).copied().unwrap_or(0)).unwrap_or(0);
+        if current == doc.generation {
+            let diags = outcome.diagnostics.iter().map(|d| to_lsp(d, &outcome.text, uri)).collect();
+            let _ = self.publish.send((uri.clone(), diags, doc.version));
+        }
+        doc.outcome = Some(outcome);
+    }
+
+    fn rewatch(&mut self) {
+        let files = self.docs.values().filter_map(|d| d.outcome.as_ref()).flat_map(dependencies).collect();
+        let dirs = self.sources().dirs();
+        if let Some(w) = self.watcher.as_mut() {
+            w.set(&files, &dirs);
+        }
+    }
+
+    fn answer(&mut self, uri: &Uri, q: Query) {
+        if self.engine().is_none() {
+            return;
+        }
+        let (Some(e), Some(doc)) = (self.engine.as_ref(), self.docs.get(uri)) else { return };
+        let Some(o) = doc.outcome.as_ref() else { return };
+        let text = &o.text;
+        let _ = std::panic::catch_unwind(AssertUnwindSafe(|| match q {
+            Query::Hover(pos, r) => {
+                let (line, col) = from_position(text, pos);
+                let _ = r.send(ide::hover(e, o, line, col).map(|(span, value)| Hover { contents: HoverContents::Markup(MarkupContent { kind: MarkupKind::Markdown, value }), range: Some(range(text, &span)) }));
+            }
+            Query::Complete(pos, r) => {
+                let (line, col) = from_position(text, pos);
+                let l = text.split('\n').nth(line - 1).unwrap_or("");
+                let before: String = l.chars().take(col - 1).collect();
+                let items = ide::complete(e, o, &before)
+                    .into_iter()
+                    .map(|i| CompletionItem {
+                        kind: Some(match i.kind {
+                            ItemKind::Keyword => CompletionItemKind::KEYWORD,
+                            ItemKind::Role => CompletionItemKind::ENUM,
+                            ItemKind::Param => CompletionItemKind::PROPERTY,
+                            ItemKind::Value => CompletionItemKind::VALUE,
+                            ItemKind::Asset => CompletionItemKind::MODULE,
+                            ItemKind::Slot => CompletionItemKind::REFERENCE,
+                        }),
+                        detail: Some(i.detail),
+                        insert_text: (i.insert != i.label).then_some(i.insert),
+                        label: i.label,
+                        ..Default::default()
+                    })
+                    .collect();
+                let _ = r.send(items);
+            }
+            Query::Actions(want, r) => {
+                let (from, to) = (from_position(text, want.start).0, from_position(text, want.end).0);
+                let mut out = Vec::new();
+                for d in o.diagnostics.iter().filter(|d| d.span.line >= from && d.span.line <= to) {
+                    for f in ide::fixes(e, o, d) {
+                        let edits = f.edits.iter().map(|x| TextEdit { range: Range { start: to_position(text, x.from.0, x.from.1), end: to_position(text, x.to.0, x.to.1) }, new_text: x.text.clone() }).collect();
+                        out.push(CodeActionOrCommand::CodeAction(CodeAction {
+                            title: f.title,
+                            kind: Some(CodeActionKind::QUICKFIX),
+                            diagnostics: Some(vec![to_lsp(d, text, uri)]),
+                            edit: Some(WorkspaceEdit { changes: Some(HashMap::from([(uri.clone(), edits)])), ..Default::default() }),
+                            is_preferred: Some(f.preferred),
+                            ..Default::default()
+                        }));
+                    }
+                }
+                let _ = r.send(out);
+            }
+            Query::Symbols(r) => {
+                #[allow(deprecated)]
+                let syms = ide::symbols(o)
+                    .into_iter()
+                    .map(|s| DocumentSymbol {
+                        name: s.name,
+                        detail: None,
+                        kind: match s.kind {
+                            Sk::File => SymbolKind::FILE,
+                            Sk::Object => SymbolKind::OBJECT,
+                            Sk::Text => SymbolKind::STRING,
+                            Sk::Number => SymbolKind::NUMBER,
+                            Sk::Override => SymbolKind::ENUM_MEMBER,
+                            Sk::Asset => SymbolKind::PACKAGE,
+                            Sk::Pin => SymbolKind::PROPERTY,
+                        },
+                        tags: None,
+                        deprecated: None,
+                        range: range(text, &s.span),
+                        selection_range: range(text, &s.span),
+                        children: None,
+                    })
+                    .collect();
+                let _ = r.send(syms);
+            }
+            Query::Format(r) => {
+                let f = ide::format(text);
+                let lines = text.split('\n').count();
+                let _ = r.send((f != *text).then(|| vec![TextEdit { range: Range { start: Position::new(0, 0), end: Position::new(lines as u32, 0) }, new_text: f }]));
+            }
+            Query::Definition(pos, r) => {
+                let (line, _) = from_position(text, pos);
+                let _ = r.send(ide::definition(o, line).and_then(|p| Uri::from_file_path(p)).map(|uri| Location { uri, range: Range::default() }));
+            }
+        }));
+    }
+}
+
+/// A 1-based line and character column as a protocol position (0-based, UTF-16 units).
+fn to_position(text: &str, line: usize, col: usize) -> Position {
+    let l = text.split('\n').nth(line.saturating_sub(1)).unwrap_or("");
+    let units: usize = l.chars().take(col.saturating_sub(1)).map(char::len_utf16).sum();
+    Position::new(line.saturating_sub(1) as u32, units as u32)
+}
+
+/// A protocol position as a 1-based line and character column.
+fn from_position(text: &str, p: Position) -> (usize, usize) {
+    let l = text.split('\n').nth(p.line as usize).unwrap_or("");
+    let (mut units, mut col) = (0usize, 1usize);
+    for c in l.chars() {
+        if units >= p.character as usize {
+            break;
+        }
+        units += c.len_utf16();
+        col += 1;
+    }
+    (p.line as usize + 1, col)
+}
+
+fn range(text: &str, s: &Span) -> Range {
+    let end_col = if s.end_col > s.col { s.end_col } else { s.col + 1 };
+    Range { start: to_position(text, s.line, s.col), end: to_position(text, s.line, end_col) }
+}
+
+fn to_lsp(d: &Diag, text: &str, uri: &Uri) -> Diagnostic {
+    let related: Vec<DiagnosticRelatedInformation> = d.related.iter().map(|(s, m)| DiagnosticRelatedInformation { location: Location { uri: uri.clone(), range: range(text, s) }, message: m.clone() }).collect();
+    Diagnostic {
+        range: range(text, &d.span),
+        severity: Some(match d.severity {
+            Severity::Error => DiagnosticSeverity::ERROR,
+            Severity::Warning => DiagnosticSeverity::WARNING,
+        }),
+        code: Some(NumberOrString::String(d.code.to_string())),
+        source: Some("proxybuild".into()),
+        message: d.message.clone(),
+        related_information: (!related.is_empty()).then_some(related),
+        ..Default::default()
+    }
+}

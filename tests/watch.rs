@@ -1,0 +1,95 @@
+//! `proxybuild watch`: builds the recipe, then rebuilds it when the recipe or its shell changes
+//! (including an atomic rename and a delete-then-create), with compiler-style diagnostics and a
+//! line per rebuild; a failed build keeps the last good GLB.
+
+use std::io::{BufRead, BufReader};
+use std::path::PathBuf;
+use std::process::{Child, Command, Stdio};
+use std::sync::mpsc;
+use std::time::{Duration, Instant};
+
+fn example(name: &str) -> PathBuf {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("examples").join(name)
+}
+
+struct Watch {
+    child: Child,
+    lines: mpsc::Receiver<String>,
+}
+
+impl Watch {
+    /// Lines up to and including the first that contains `want`.
+    fn until(&self, want: &str) -> Vec<String> {
+        let deadline = Instant::now() + Duration::from_secs(60);
+        let mut got = Vec::new();
+        loop {
+            let left = deadline.saturating_duration_since(Instant::now());
+            match self.lines.recv_timeout(left) {
+                Ok(l) => {
+                    let done = l.contains(want);
+                    got.push(l);
+                    if done {
+                        return got;
+                    }
+                }
+                Err(_) => panic!("no line with {want:?} within 60 s; got {got:?}"),
+            }
+        }
+    }
+}
+
+impl Drop for Watch {
+    fn drop(&mut self) {
+        let _ = self.child.kill();
+        let _ = self.child.wait();
+    }
+}
+
+#[test]
+fn watch_rebuilds_on_recipe_and_shell_changes() {
+    let dir = tempfile::tempdir().unwrap();
+    let shell = dir.path().join("house.obj");
+    std::fs::copy(example("house.obj"), &shell).unwrap();
+    let recipe = dir.path().join("house.proxy");
+    let good = "shell \"house.obj\"\nstyle \"a modern house\"\noutput \"out/house.glb\"\n";
+    std::fs::write(&recipe, good).unwrap();
+    let mut child = Command::new(env!("CARGO_BIN_EXE_proxybuild")).arg("watch").arg(&recipe).stdout(Stdio::piped()).stderr(Stdio::null()).spawn().unwrap();
+    let out = child.stdout.take().unwrap();
+    let (tx, rx) = mpsc::channel();
+    std::thread::spawn(move || {
+        for l in BufReader::new(out).lines().map_while(Result::ok) {
+            if tx.send(l).is_err() {
+                break;
+            }
+        }
+    });
+    let w = Watch { child, lines: rx };
+    let first = w.until("watching 1 recipe");
+    assert!(first.iter().any(|l| l.contains("house.proxy: rebuilt in") && l.contains("shell loaded") && l.ends_with("out/house.glb")), "{first:?}");
+    let glb = dir.path().join("out/house.glb");
+    let good_bytes = std::fs::read(&glb).unwrap();
+
+    // A recipe edit: rebuilt; an error: reported with its line, the last good GLB kept.
+    std::fs::write(&recipe, format!("{good}face 99 = window\n")).unwrap();
+    let l = w.until("not built");
+    assert!(l.iter().any(|x| x.contains("house.proxy:4:6: error[unknown-slot]")), "{l:?}");
+    assert_eq!(std::fs::read(&glb).unwrap(), good_bytes);
+    std::fs::write(&recipe, format!("{good}window.head_profile = arched\n")).unwrap();
+    let l = w.until("rebuilt in");
+    assert!(!l.last().unwrap().contains("shell loaded"), "the shell did not change: {l:?}");
+
+    // The shell saved by another tool: written to a temporary file and renamed over it.
+    let tmp = dir.path().join(".house.obj.tmp");
+    std::fs::copy(example("timber_house.obj"), &tmp).unwrap();
+    std::fs::rename(&tmp, &shell).unwrap();
+    let l = w.until("rebuilt in");
+    assert!(l.last().unwrap().contains("shell loaded"), "{l:?}");
+
+    // Deleted: shell-not-found; created again: clean.
+    std::fs::remove_file(&shell).unwrap();
+    let l = w.until("not built");
+    assert!(l.iter().any(|x| x.contains("house.proxy:1:7: error[shell-not-found]")), "{l:?}");
+    std::fs::copy(example("house.obj"), &shell).unwrap();
+    let l = w.until("rebuilt in");
+    assert!(l.last().unwrap().contains("shell loaded"), "{l:?}");
+}
