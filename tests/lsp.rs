@@ -422,3 +422,25 @@ async fn soak_a_thousand_edits() {
         None => panic!("the final recipe should build: {want:?}"),
     }
 }
+
+/// The Neovim setup shipped in editors/nvim, loaded as its README says.
+#[test]
+fn neovim_attaches_with_the_plugin() {
+    let nvim = which_nvim();
+    let (_d, ws) = workspace();
+    let doc = ws.join("r.proxy");
+    std::fs::write(&doc, BAD).unwrap();
+    let root = PathBuf::from(env!("CARGO_MANIFEST_DIR"));
+    let o = std::process::Command::new(nvim)
+        .args(["--headless", "-u", "NONE", "-i", "NONE", "-n", "-c"])
+        .arg(format!("luafile {}", root.join("tests/nvim/plugin_diag.lua").display()))
+        .arg("--")
+        .arg(&doc)
+        .arg(root.join("editors/nvim"))
+        .arg(env!("CARGO_BIN_EXE_proxybuild"))
+        .output()
+        .unwrap();
+    let out = String::from_utf8_lossy(&o.stdout);
+    assert!(o.status.success(), "nvim failed: {out}{}", String::from_utf8_lossy(&o.stderr));
+    assert!(out.contains("r.proxy:3:6: unknown-slot") && out.contains("r.proxy:5:1: unknown-role"), "{out}");
+}

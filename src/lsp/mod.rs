@@ -289,8 +289,14 @@ impl Worker {
         }
     }
 
+    /// The asset and style folders: the client's settings (relative to the workspace root), else
+    /// the command line's.
     fn sources(&self) -> Sources {
-        Sources { assets: self.client_settings.assets.clone().or(self.opts.sources.assets.clone()), styles: self.client_settings.styles.clone().or(self.opts.sources.styles.clone()) }
+        let rel = |p: &PathBuf| match &self.root {
+            Some(r) if p.is_relative() => r.join(p),
+            _ => p.clone(),
+        };
+        Sources { assets: self.client_settings.assets.as_ref().map(rel).or(self.opts.sources.assets.clone()), styles: self.client_settings.styles.as_ref().map(rel).or(self.opts.sources.styles.clone()) }
     }
 
     /// The engine, made on first use (and again after the settings changed).
