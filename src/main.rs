@@ -58,6 +58,9 @@ struct WatchArgs {
     /// Read shells from outside the workspace too.
     #[arg(long)]
     allow_outside_shells: bool,
+    /// Your own Ollama host for the LLM attribute source (replaces the host of proxybuild.toml).
+    #[arg(long)]
+    llm_host: Option<String>,
     /// A folder of extra catalog files (watched).
     #[arg(long)]
     assets: Option<PathBuf>,
@@ -85,6 +88,9 @@ struct LspArgs {
 struct AttributesArgs {
     /// The recipe.
     recipe: PathBuf,
+    /// Your own Ollama host for the LLM attribute source (replaces the host of proxybuild.toml; may be another machine).
+    #[arg(long)]
+    llm_host: Option<String>,
     /// A folder of extra style files (`*.toml`, as in rules/styles/); same names replace shipped ones.
     #[arg(long)]
     styles: Option<PathBuf>,
@@ -118,6 +124,9 @@ struct BuildArgs {
     weights: [f64; 3],
     #[command(flatten)]
     model: ModelArgs,
+    /// Your own Ollama host for the LLM attribute source (replaces the host of proxybuild.toml; may be another machine).
+    #[arg(long)]
+    llm_host: Option<String>,
     /// The report as JSON: slots, diagnostics, NCR, stage times.
     #[arg(long)]
     json: bool,
@@ -571,12 +580,9 @@ fn eval(a: EvalArgs) -> Result<(), Failure> {
     print_out(&text)
 }
 
-/// Parse and check one recipe; diagnostics rendered, the header, and the loaded shell when clean.
+/// Parse and check one recipe (loading its shell for the slot ids, without the model).
 struct Checked {
-    recipe: proxybuild::spec::Recipe,
-    header: proxybuild::spec::check::Header,
     diagnostics: Vec<proxybuild::spec::check::Diagnostic>,
-    shell: Option<proxybuild::shell::Shell>,
 }
 
 fn check_one(path: &std::path::Path, workspace: Option<&std::path::Path>) -> Result<Checked, Failure> {
@@ -588,46 +594,36 @@ fn check_one(path: &std::path::Path, workspace: Option<&std::path::Path>) -> Res
     let workspace = workspace.map(|w| w.to_path_buf()).unwrap_or_else(|| dir.to_path_buf());
     let (recipe, parse_errors) = spec::parse(&src);
     let (header, mut diags) = check::check_recipe(&recipe, &parse_errors, &roles, &params, dir, &workspace);
-    let mut loaded = None;
     if let Some(sh) = &header.shell {
         let opts = LoadOptions { object: header.object.as_ref().map(|o| o.node.clone()), ..Default::default() };
         match shell::load(&dir.join(&sh.node), &opts) {
             Ok(shells) => {
                 if shells.len() > 1 && header.object.is_none() {
-                    diags.push(check::Diagnostic { code: "unknown-object", severity: check::Severity::Error, span: sh.span, message: format!("{} holds {} buildings: name one with `object \"ID\"` (the first is {})", sh.node, shells.len(), shells[0].object.as_deref().unwrap_or("unnamed")) });
-                } else if let Some(s) = shells.into_iter().next() {
+                    diags.push(check::several_buildings(sh, shells.len(), shells[0].object.as_deref()));
+                } else if let Some(s) = shells.first() {
                     diags.extend(check::check_slots(&recipe, s.faces.len(), s.edges.len()));
-                    loaded = Some(s);
                 }
             }
             Err(e) => diags.push(check::shell_error(&e, &header)),
         }
     }
     diags.sort_by_key(|d| (d.span.line, d.span.col));
-    Ok(Checked { recipe, header, diagnostics: diags, shell: loaded })
+    Ok(Checked { diagnostics: diags })
 }
 
 fn attributes(a: AttributesArgs) -> Result<(), Failure> {
-    use proxybuild::attrs::{self, AttributeSource};
-    let c = check_one(&a.recipe, None)?;
-    let errors: Vec<String> = c.diagnostics.iter().filter(|d| d.severity == proxybuild::spec::check::Severity::Error).map(|d| d.render(&a.recipe.display().to_string())).collect();
-    for d in &c.diagnostics {
-        if d.severity != proxybuild::spec::check::Severity::Error {
-            eprintln!("{}", d.render(&a.recipe.display().to_string()));
-        }
+    let name = a.recipe.display().to_string();
+    let settings = proxybuild::engine::Settings { allow_outside_shells: true, llm_host: a.llm_host.clone(), ..Default::default() };
+    let mut engine = engine(None, a.styles.as_deref(), &a.model, settings)?;
+    let text = std::fs::read_to_string(&a.recipe).map_err(|e| Failure { code: 2, error: anyhow::anyhow!("{name}: cannot read recipe: {e}") })?;
+    let o = engine.compute(&a.recipe, &text);
+    for d in o.diagnostics.iter().filter(|d| d.severity != proxybuild::spec::check::Severity::Error && d.slots.is_empty()) {
+        eprintln!("{}", d.render(&name));
     }
-    let Some(shell) = c.shell.filter(|_| errors.is_empty()) else {
+    let Some(out) = o.attrs.as_ref() else {
+        let errors: Vec<String> = o.diagnostics.iter().filter(|d| d.severity == proxybuild::spec::check::Severity::Error).map(|d| d.render(&name)).collect();
         return Err(Failure { code: 1, error: anyhow::anyhow!("{}", errors.join("\n")) });
     };
-    let roles = proxybuild::roles::RoleTable::shipped();
-    let params = proxybuild::params::ParamTable::shipped();
-    let book = load_book(&params, a.styles.as_deref())?;
-    let model = a.model.load(&roles)?;
-    let g = proxybuild::graph::build(&shell);
-    let pred = model.predict(&g);
-    let style = c.header.style.as_ref().map(|s| s.node.clone()).unwrap_or_default();
-    let theta_r = book.role_attributes(&style, &params);
-    let out = attrs::resolve(&c.recipe, &shell, &g, &pred, &roles, &params, theta_r, &style);
     if a.json {
         return print_out(&(serde_json::to_string_pretty(&out).unwrap_or_default() + "\n"));
     }
@@ -676,7 +672,7 @@ fn build(a: BuildArgs) -> Result<(), Failure> {
     let name = a.recipe.display().to_string();
     // The user named this recipe on the command line: its shell may live anywhere; outputs stay
     // inside the recipe's folder.
-    let settings = proxybuild::engine::Settings { allow_outside_shells: true, build: build_options(a.no_constraints, a.top_k, a.weights), ..Default::default() };
+    let settings = proxybuild::engine::Settings { allow_outside_shells: true, build: build_options(a.no_constraints, a.top_k, a.weights), llm_host: a.llm_host.clone(), ..Default::default() };
     let mut engine = engine(a.assets.as_deref(), a.styles.as_deref(), &a.model, settings)?;
     let text = std::fs::read_to_string(&a.recipe).map_err(|e| Failure { code: 2, error: anyhow::anyhow!("{name}: cannot read recipe: {e}") })?;
     let mut o = engine.compute(&a.recipe, &text);
@@ -738,7 +734,7 @@ fn build(a: BuildArgs) -> Result<(), Failure> {
 
 fn watch(a: WatchArgs) -> Result<(), Failure> {
     let sources = proxybuild::daemon::watch::Sources { assets: a.assets.clone(), styles: a.styles.clone() };
-    let settings = proxybuild::engine::Settings { workspace: a.workspace.clone(), allow_outside_shells: a.allow_outside_shells, ..Default::default() };
+    let settings = proxybuild::engine::Settings { workspace: a.workspace.clone(), allow_outside_shells: a.allow_outside_shells, llm_host: a.llm_host.clone(), ..Default::default() };
     let mut engine = engine(a.assets.as_deref(), a.styles.as_deref(), &a.model, settings)?;
     let stop = std::sync::atomic::AtomicBool::new(false);
     proxybuild::daemon::watch::run(&mut engine, &a.recipes, &sources, &mut std::io::stdout(), &stop).map_err(|e| Failure { code: 1, error: anyhow::anyhow!(e) })

@@ -2,6 +2,7 @@
 //! [`AttributeSource`] (the offline rules by default), then θ_i per active slot from θ_r, the
 //! slot's measured geometry and the recipe's overrides and pins. Pure.
 
+pub mod llm;
 pub mod rules;
 
 use std::collections::BTreeMap;

@@ -14,7 +14,7 @@
 
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
-use std::sync::Arc;
+use std::sync::{Arc, Mutex};
 use std::time::{Instant, SystemTime};
 
 use crate::attrs::rules::RuleBook;
@@ -41,16 +41,19 @@ pub struct Settings {
     /// The largest shell file accepted (bytes; the loaders have their own, larger, limits).
     pub max_shell_bytes: u64,
     pub build: build::Options,
+    /// The user's own Ollama host for the LLM attribute source: it replaces the host of any
+    /// `proxybuild.toml` and may be another machine. A project file alone may name only loopback.
+    pub llm_host: Option<String>,
 }
 
 impl Default for Settings {
     fn default() -> Self {
-        Settings { workspace: None, allow_outside_shells: false, max_recipe_bytes: 1 << 20, max_shell_bytes: 256 << 20, build: build::Options::default() }
+        Settings { workspace: None, allow_outside_shells: false, max_recipe_bytes: 1 << 20, max_shell_bytes: 256 << 20, build: build::Options::default(), llm_host: None }
     }
 }
 
 /// Codes the engine adds to the checker's (`docs/diagnostics.md`).
-pub const CODES: &[&str] = &["shell-outside-workspace", "recipe-too-large", "shell-too-large", "write-failed", "internal-error", "recipe-unreadable"];
+pub const CODES: &[&str] = &["shell-outside-workspace", "recipe-too-large", "shell-too-large", "write-failed", "internal-error", "recipe-unreadable", "llm-fallback", "llm-host-refused"];
 
 /// A diagnostic on a recipe line: the checker's or the model's.
 #[derive(Debug, Clone, PartialEq, serde::Serialize)]
@@ -134,6 +137,9 @@ pub struct Engine {
     shells: BTreeMap<(PathBuf, Option<String>), Arc<Loaded>>,
     /// The last building of each recipe, for incremental rebuilds (with the shell it was built on).
     last: BTreeMap<PathBuf, (Arc<Loaded>, Arc<Building>)>,
+    /// LLM answers and failures of this session, by (host, model, system, prompt); failures are
+    /// retried after a minute (a recipe edited key by key must not wait on a dead host each time).
+    llm_memo: Arc<Mutex<BTreeMap<(String, String, String, String), (Instant, Result<String, String>)>>>,
 }
 
 fn ms(t: Instant) -> f64 {
@@ -142,7 +148,7 @@ fn ms(t: Instant) -> f64 {
 
 impl Engine {
     pub fn new(roles: RoleTable, params: ParamTable, lib: Library, book: RuleBook, model: Model, settings: Settings) -> Engine {
-        Engine { roles, params, lib, book, model, settings, shells: BTreeMap::new(), last: BTreeMap::new() }
+        Engine { roles, params, lib, book, model, settings, shells: BTreeMap::new(), last: BTreeMap::new(), llm_memo: Arc::new(Mutex::new(BTreeMap::new())) }
     }
 
     /// The shipped tables, library, style rules and model.
@@ -223,8 +229,36 @@ impl Engine {
         if let (Some(loaded), false) = (out.loaded.clone(), errors) {
             let t = Instant::now();
             let style = out.header.style.as_ref().map(|s| s.node.clone()).unwrap_or_default();
-            let theta_r = self.book.role_attributes(&style, &self.params);
-            let at = attrs::resolve(&out.recipe, &loaded.shell, &loaded.graph, &loaded.pred, &self.roles, &self.params, theta_r, &style);
+            let mut theta_r = self.book.role_attributes(&style, &self.params);
+            let mut at = attrs::resolve(&out.recipe, &loaded.shell, &loaded.graph, &loaded.pred, &self.roles, &self.params, theta_r.clone(), &style);
+            let style_span = out.header.style.as_ref().or(out.header.shell.as_ref()).map(|s| s.span).unwrap_or_default();
+            let warn = |code: &'static str, message: String| Diag { code, severity: Severity::Warning, span: style_span, message, slots: Vec::new(), related: Vec::new() };
+            match attrs::llm::find_config(&dir, &workspace) {
+                Err(e) => diags.push(warn("llm-fallback", format!("{e}; the rules' attributes are used"))),
+                Ok(None) => {}
+                Ok(Some((file, mut cfg))) => {
+                    if let Some(h) = &self.settings.llm_host {
+                        cfg.host = h.clone();
+                    }
+                    if self.settings.llm_host.is_none() && !attrs::llm::is_loopback(&cfg.host) {
+                        diags.push(warn("llm-host-refused", format!("{} names the Ollama host {}, which is not this machine; a project file may name only loopback — set the host in your own settings (--llm-host, or proxybuild.llmHost in the editor). The rules' attributes are used", file.display(), cfg.host)));
+                    } else {
+                        let t = Instant::now();
+                        let contexts = representatives(&at, &loaded);
+                        let (llm_theta, notes) = match attrs::llm::Ollama::new(&cfg.host, cfg.timeout_s) {
+                            Ok(client) => {
+                                let model_client = Memo { inner: &client, host: &cfg.host, memo: &self.llm_memo };
+                                attrs::llm::attributes(&model_client, &cfg, &style, &contexts, &theta_r, &self.params)
+                            }
+                            Err(e) => (theta_r.clone(), vec![format!("{e}; the rules' attributes are used")]),
+                        };
+                        diags.extend(notes.into_iter().map(|n| warn("llm-fallback", n)));
+                        theta_r = llm_theta;
+                        at = attrs::resolve(&out.recipe, &loaded.shell, &loaded.graph, &loaded.pred, &self.roles, &self.params, theta_r.clone(), &style);
+                        timings.insert("llm".into(), ms(t));
+                    }
+                }
+            }
             timings.insert("attributes".into(), ms(t));
             let t = Instant::now();
             // The previous build of this recipe counts only if it was built on this very shell.
@@ -282,8 +316,8 @@ impl Engine {
             let d = check::shell_error(&e, header);
             Diag::from_check(d)
         })?;
-        if shells.len() > 1 && object.is_none() {
-            return Err(diag("unknown-object", format!("{} holds {} buildings: name one with `object \"ID\"` (the first is {})", file.display(), shells.len(), shells[0].object.as_deref().unwrap_or("unnamed"))));
+        if let (Some(sh), true) = (&header.shell, shells.len() > 1 && object.is_none()) {
+            return Err(Diag::from_check(check::several_buildings(sh, shells.len(), shells[0].object.as_deref())));
         }
         let Some(shell) = shells.into_iter().next() else {
             return Err(diag("shell-unreadable", format!("{}: no building in the file", file.display())));
@@ -335,6 +369,51 @@ pub fn write_output(o: &Outcome) -> std::io::Result<Option<PathBuf>> {
     }
     crate::io::write_atomic(out, bytes)?;
     Ok(Some(out.clone()))
+}
+
+/// Per role among the active slots, the context of its representative slot (the largest face,
+/// the longest edge; the lowest id on ties) for the LLM's prompt.
+fn representatives(at: &Attributes, l: &Loaded) -> Vec<(String, attrs::llm::SlotContext)> {
+    let mut best: BTreeMap<String, (f64, attrs::llm::SlotContext)> = BTreeMap::new();
+    for s in &at.slots {
+        let (size, ctx) = match s.kind {
+            SlotKind::Face => {
+                let f = &l.graph.faces[s.id];
+                (f.area, attrs::llm::SlotContext { slot_id: format!("face_{:03}", s.id), center: f.centre.to_array(), normal: f.normal.to_array(), width_u: f.width_u, height_v: f.height_v })
+            }
+            SlotKind::Edge => {
+                let e = &l.graph.edges[s.id];
+                (e.length, attrs::llm::SlotContext { slot_id: format!("edge_{:03}", s.id), center: ((e.a + e.b) / 2.0).to_array(), normal: e.direction.to_array(), width_u: e.length, height_v: 0.0 })
+            }
+        };
+        if best.get(&s.role).is_none_or(|(b, _)| size > *b) {
+            best.insert(s.role.clone(), (size, ctx));
+        }
+    }
+    best.into_iter().map(|(r, (_, c))| (r, c)).collect()
+}
+
+/// The engine's memory of LLM answers in front of a client.
+struct Memo<'a> {
+    inner: &'a dyn attrs::llm::Generate,
+    host: &'a str,
+    memo: &'a Mutex<BTreeMap<(String, String, String, String), (Instant, Result<String, String>)>>,
+}
+
+impl attrs::llm::Generate for Memo<'_> {
+    fn generate(&self, model: &str, system: &str, prompt: &str, schema: &serde_json::Value) -> Result<String, String> {
+        let k = (self.host.to_string(), model.to_string(), system.to_string(), prompt.to_string());
+        if let Some((at, r)) = self.memo.lock().ok().and_then(|m| m.get(&k).cloned()) {
+            if r.is_ok() || at.elapsed().as_secs() < 60 {
+                return r;
+            }
+        }
+        let r = self.inner.generate(model, system, prompt, schema);
+        if let Ok(mut m) = self.memo.lock() {
+            m.insert(k, (Instant::now(), r.clone()));
+        }
+        r
+    }
 }
 
 /// The slot a model diagnostic names (`face 12`).

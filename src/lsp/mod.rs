@@ -50,6 +50,9 @@ pub struct ClientSettings {
     pub assets: Option<PathBuf>,
     pub styles: Option<PathBuf>,
     pub max_shell_bytes: Option<u64>,
+    /// The Ollama host for the LLM attribute source (a project's proxybuild.toml may name only
+    /// loopback; this may name another machine).
+    pub llm_host: Option<String>,
 }
 
 type Reply<T> = oneshot::Sender<T>;
@@ -285,6 +288,7 @@ impl Worker {
             allow_outside_shells: self.client_settings.allow_shells_outside_workspace,
             max_shell_bytes: self.client_settings.max_shell_bytes.unwrap_or(Settings::default().max_shell_bytes),
             build: self.opts.build,
+            llm_host: self.client_settings.llm_host.clone(),
             ..Settings::default()
         }
     }

@@ -196,6 +196,11 @@ pub fn check_slots(recipe: &Recipe, faces: usize, edges: usize) -> Vec<Diagnosti
     out
 }
 
+/// A shell file with several buildings and no `object` saying which.
+pub fn several_buildings(shell: &Spanned<String>, count: usize, first: Option<&str>) -> Diagnostic {
+    Diagnostic::error("unknown-object", shell.span, format!("{} holds {count} buildings: name one with `object \"ID\"` (the first is {})", shell.node, first.unwrap_or("unnamed")))
+}
+
 /// The diagnostic for a shell that could not be loaded, on the statement that named it.
 pub fn shell_error(err: &crate::LoadError, header: &Header) -> Diagnostic {
     use crate::LoadErrorKind as K;

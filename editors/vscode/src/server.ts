@@ -50,5 +50,6 @@ export function serverSettings(get: (key: string) => unknown): Record<string, un
     assets: str("assets"),
     styles: str("styles"),
     maxShellBytes: typeof get("maxShellBytes") === "number" ? get("maxShellBytes") : undefined,
+    llmHost: str("llmHost"),
   };
 }

@@ -31,6 +31,6 @@ test("nothing found says how to fix it", () => {
 });
 
 test("settings are passed to the server under the names it reads", () => {
-  const vals: Record<string, unknown> = { allowShellsOutsideWorkspace: true, buildOnChange: false, assets: "", styles: "my/styles", maxShellBytes: 1000 };
-  assert.deepStrictEqual(serverSettings((k) => vals[k]), { allowShellsOutsideWorkspace: true, buildOnChange: false, assets: undefined, styles: "my/styles", maxShellBytes: 1000 });
+  const vals: Record<string, unknown> = { allowShellsOutsideWorkspace: true, buildOnChange: false, assets: "", styles: "my/styles", maxShellBytes: 1000, llmHost: "http://gpu:11434" };
+  assert.deepStrictEqual(serverSettings((k) => vals[k]), { allowShellsOutsideWorkspace: true, buildOnChange: false, assets: undefined, styles: "my/styles", maxShellBytes: 1000, llmHost: "http://gpu:11434" });
 });
