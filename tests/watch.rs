@@ -93,3 +93,35 @@ fn watch_rebuilds_on_recipe_and_shell_changes() {
     let l = w.until("rebuilt in");
     assert!(l.last().unwrap().contains("shell loaded"), "{l:?}");
 }
+
+#[test]
+fn watch_reloads_the_asset_folder() {
+    let dir = tempfile::tempdir().unwrap();
+    std::fs::copy(example("house.obj"), dir.path().join("house.obj")).unwrap();
+    let assets = dir.path().join("my_assets");
+    std::fs::create_dir(&assets).unwrap();
+    let recipe = dir.path().join("house.proxy");
+    std::fs::write(&recipe, "shell \"house.obj\"\nface 3 = window\nface 3 asset = \"my_casement\"\n").unwrap();
+    let mut child = Command::new(env!("CARGO_BIN_EXE_proxybuild")).arg("watch").arg(&recipe).arg("--assets").arg(&assets).stdout(Stdio::piped()).stderr(Stdio::null()).spawn().unwrap();
+    let out = child.stdout.take().unwrap();
+    let (tx, rx) = mpsc::channel();
+    std::thread::spawn(move || {
+        for l in BufReader::new(out).lines().map_while(Result::ok) {
+            if tx.send(l).is_err() {
+                break;
+            }
+        }
+    });
+    let w = Watch { child, lines: rx };
+    let l = w.until("watching");
+    assert!(l.iter().any(|x| x.contains("error[unknown-asset]: no asset 'my_casement'")), "{l:?}");
+    // The catalog entry appears: the library is reloaded and the recipe rebuilt with it.
+    let entry = "[[asset]]\nid = \"my_casement\"\nroles = [\"window\"]\nfamily = \"casement\"\ndescription = \"my own casement\"\nstyle_tags = [\"modern\"]\nmaterials = { frame = \"oak\", glass = \"glass\", sill = \"oak\" }\nsize = [0.9, 1.2, 0.12]\ngenerator = \"window\"\nkind = \"casement\"\n";
+    std::fs::write(assets.join("mine.toml"), entry).unwrap();
+    let l = w.until("rebuilt in");
+    assert!(!l.iter().any(|x| x.contains("unknown-asset")), "{l:?}");
+    // A broken catalog: reported, the previous library kept.
+    std::fs::write(assets.join("mine.toml"), "[[asset]]\nid = 3\n").unwrap();
+    let l = w.until("previous library is kept");
+    assert!(l.iter().any(|x| x.contains("mine.toml")), "{l:?}");
+}
