@@ -593,7 +593,12 @@ fn check_one(path: &std::path::Path, workspace: Option<&std::path::Path>) -> Res
     let dir = path.parent().filter(|d| !d.as_os_str().is_empty()).unwrap_or(std::path::Path::new("."));
     let workspace = workspace.map(|w| w.to_path_buf()).unwrap_or_else(|| dir.to_path_buf());
     let (recipe, parse_errors) = spec::parse(&src);
+    let read = |p: &std::path::Path| std::fs::read_to_string(p);
+    let allowed = |p: &std::path::Path| check::inside(&proxybuild::daemon::normalize(&workspace), &proxybuild::daemon::normalize(p));
+    let expanded = spec::include::expand(recipe, path, &spec::include::Files { read: &read, allowed: &allowed });
+    let recipe = expanded.recipe;
     let (header, mut diags) = check::check_recipe(&recipe, &parse_errors, &roles, &params, dir, &workspace);
+    diags.extend(expanded.diagnostics);
     if let Some(sh) = &header.shell {
         let opts = LoadOptions { object: header.object.as_ref().map(|o| o.node.clone()), ..Default::default() };
         match shell::load(&dir.join(&sh.node), &opts) {

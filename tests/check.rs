@@ -102,3 +102,17 @@ fn every_code_is_documented() {
         assert!(doc.contains(&format!("| `{code}` |")), "{code} is in docs/diagnostics.md");
     }
 }
+
+#[test]
+fn includes_bring_statements_and_report_on_their_line() {
+    let dir = tempfile::tempdir().unwrap();
+    std::fs::create_dir(dir.path().join("styles")).unwrap();
+    write(dir.path(), "styles/timber.proxy", "style \"a medieval house\"\nwindo.head_profile = arched\nfase 2 = floor\n");
+    let r = write(dir.path(), "r.proxy", &format!("shell \"{}\"\ninclude \"styles/timber.proxy\"\ninclude \"styles/none.proxy\"\n", house()));
+    let o = run(&["check", &r]);
+    let out = stdout(&o);
+    assert!(!o.status.success());
+    assert!(out.contains("r.proxy:2:1: error[unknown-role]: 'windo' is not a role"), "{out}");
+    assert!(out.contains("r.proxy:2:1: error[parse-error]: in styles/timber.proxy:3:1: unknown statement 'fase'"), "{out}");
+    assert!(out.contains("r.proxy:3:1: error[include-not-found]: styles/none.proxy"), "{out}");
+}

@@ -433,7 +433,9 @@ fn clamp(kind: &ParamKind, v: &Value) -> Option<String> {
 
 /// One symbol per statement.
 pub fn symbols(o: &Outcome) -> Vec<Symbol> {
-    o.recipe
+    // The document's own statements (an `include` is one symbol, not what it brings in).
+    crate::spec::parse(&o.text)
+        .0
         .statements
         .iter()
         .map(|s| {

@@ -33,10 +33,10 @@ pub fn normalize(p: &Path) -> PathBuf {
     out
 }
 
-/// The files a computed recipe depends on besides its own text: its shell.
+/// The files a computed recipe depends on besides its own text: its shell and its includes.
 pub fn dependencies(o: &crate::engine::Outcome) -> Vec<PathBuf> {
     let dir = o.path.parent().unwrap_or(Path::new("."));
-    o.header.shell.iter().map(|s| normalize(&dir.join(&s.node))).collect()
+    o.header.shell.iter().map(|s| normalize(&dir.join(&s.node))).chain(o.included.iter().map(|p| normalize(p))).collect()
 }
 
 /// Watches files (through their folders, so atomic renames and delete-then-create are seen) and

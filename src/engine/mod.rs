@@ -112,13 +112,15 @@ pub struct Outcome {
     pub glb: Option<Vec<u8>>,
     /// Whether the encoder ran for this computation (the shell was new or changed).
     pub encoder_ran: bool,
+    /// The files its `include` statements read.
+    pub included: Vec<PathBuf>,
     pub timings_ms: BTreeMap<String, f64>,
 }
 
 impl Outcome {
     /// Nothing computed yet.
     pub fn empty(path: &Path, text: &str) -> Outcome {
-        Outcome { path: path.to_path_buf(), text: text.to_string(), recipe: Recipe::default(), header: Header::default(), diagnostics: Vec::new(), loaded: None, attrs: None, building: None, output: None, glb: None, encoder_ran: false, timings_ms: BTreeMap::new() }
+        Outcome { path: path.to_path_buf(), text: text.to_string(), recipe: Recipe::default(), header: Header::default(), diagnostics: Vec::new(), loaded: None, attrs: None, building: None, output: None, glb: None, encoder_ran: false, included: Vec::new(), timings_ms: BTreeMap::new() }
     }
 
     pub fn errors(&self) -> usize {
@@ -199,8 +201,21 @@ impl Engine {
         let dir = dir_of(path).to_path_buf();
         let workspace = self.workspace_of(path);
         let (recipe, parse_errors) = spec::parse(text);
+        let (real_root, max) = (real_path(&workspace), self.settings.max_recipe_bytes);
+        let read = |p: &Path| -> std::io::Result<String> {
+            let meta = std::fs::metadata(p)?;
+            if !meta.is_file() || meta.len() > max as u64 {
+                return Err(std::io::Error::new(std::io::ErrorKind::InvalidInput, format!("not a regular file under {max} bytes")));
+            }
+            std::fs::read_to_string(p)
+        };
+        let allow_all = self.settings.allow_outside_shells;
+        let allowed = |p: &Path| allow_all || check::inside(&real_root, &real_path(p));
+        let expanded = spec::include::expand(recipe, path, &spec::include::Files { read: &read, allowed: &allowed });
+        let recipe = expanded.recipe;
+        out.included = expanded.files;
         let (header, diags) = check::check_recipe(&recipe, &parse_errors, &self.roles, &self.params, &dir, &workspace);
-        let mut diags: Vec<Diag> = diags.into_iter().map(Diag::from_check).collect();
+        let mut diags: Vec<Diag> = diags.into_iter().chain(expanded.diagnostics).map(Diag::from_check).collect();
         diags.extend(check::check_assets(&recipe, &self.lib, &self.roles).into_iter().map(Diag::from_check));
         timings.insert("check".into(), ms(start));
         out.output = Some(match &header.output {

@@ -62,6 +62,9 @@ pub const CODES: &[&str] = &[
     "output-outside-workspace",
     "unknown-asset",
     "asset-role-mismatch",
+    "include-not-found",
+    "include-cycle",
+    "include-outside-workspace",
 ];
 
 /// Per-slot metrics a `where` selector may test (metres, degrees).
@@ -108,7 +111,8 @@ pub fn check_recipe(recipe: &Recipe, parse_errors: &[ParseError], roles: &RoleTa
                 }
                 h.seed = Some(n.clone());
             }
-            Stmt::Include(s) => out.push(Diagnostic::error("parse-error", s.span, "include is not supported yet")),
+            // Expanded before checking (`spec::include`); one left here could not be read.
+            Stmt::Include(_) => {}
             Stmt::Role { selector, role } => {
                 check_where(&selector.node.which, &mut out);
                 let Some(kind) = role_kind(roles, &role.node) else {

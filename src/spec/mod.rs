@@ -4,6 +4,7 @@
 //! did not. Pure: text in, tree and errors out.
 
 pub mod check;
+pub mod include;
 
 use pest::Parser;
 use pest_derive::Parser;
