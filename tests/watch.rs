@@ -18,6 +18,21 @@ struct Watch {
 }
 
 impl Watch {
+    /// `proxybuild watch ARGS`, its stdout read line by line.
+    fn start(args: &[&std::ffi::OsStr]) -> Watch {
+        let mut child = Command::new(env!("CARGO_BIN_EXE_proxybuild")).arg("watch").args(args).stdout(Stdio::piped()).stderr(Stdio::null()).spawn().unwrap();
+        let out = child.stdout.take().unwrap();
+        let (tx, rx) = mpsc::channel();
+        std::thread::spawn(move || {
+            for l in BufReader::new(out).lines().map_while(Result::ok) {
+                if tx.send(l).is_err() {
+                    break;
+                }
+            }
+        });
+        Watch { child, lines: rx }
+    }
+
     /// Lines up to and including the first that contains `want`.
     fn until(&self, want: &str) -> Vec<String> {
         let deadline = Instant::now() + Duration::from_secs(60);
@@ -53,17 +68,7 @@ fn watch_rebuilds_on_recipe_and_shell_changes() {
     let recipe = dir.path().join("house.proxy");
     let good = "shell \"house.obj\"\nstyle \"a modern house\"\noutput \"out/house.glb\"\n";
     std::fs::write(&recipe, good).unwrap();
-    let mut child = Command::new(env!("CARGO_BIN_EXE_proxybuild")).arg("watch").arg(&recipe).stdout(Stdio::piped()).stderr(Stdio::null()).spawn().unwrap();
-    let out = child.stdout.take().unwrap();
-    let (tx, rx) = mpsc::channel();
-    std::thread::spawn(move || {
-        for l in BufReader::new(out).lines().map_while(Result::ok) {
-            if tx.send(l).is_err() {
-                break;
-            }
-        }
-    });
-    let w = Watch { child, lines: rx };
+    let w = Watch::start(&[recipe.as_os_str()]);
     let first = w.until("watching 1 recipe");
     assert!(first.iter().any(|l| l.contains("house.proxy: rebuilt in") && l.contains("shell loaded") && l.ends_with("out/house.glb")), "{first:?}");
     let glb = dir.path().join("out/house.glb");
@@ -102,17 +107,7 @@ fn watch_reloads_the_asset_folder() {
     std::fs::create_dir(&assets).unwrap();
     let recipe = dir.path().join("house.proxy");
     std::fs::write(&recipe, "shell \"house.obj\"\nface 3 = window\nface 3 asset = \"my_casement\"\n").unwrap();
-    let mut child = Command::new(env!("CARGO_BIN_EXE_proxybuild")).arg("watch").arg(&recipe).arg("--assets").arg(&assets).stdout(Stdio::piped()).stderr(Stdio::null()).spawn().unwrap();
-    let out = child.stdout.take().unwrap();
-    let (tx, rx) = mpsc::channel();
-    std::thread::spawn(move || {
-        for l in BufReader::new(out).lines().map_while(Result::ok) {
-            if tx.send(l).is_err() {
-                break;
-            }
-        }
-    });
-    let w = Watch { child, lines: rx };
+    let w = Watch::start(&[recipe.as_os_str(), "--assets".as_ref(), assets.as_os_str()]);
     let l = w.until("watching");
     assert!(l.iter().any(|x| x.contains("error[unknown-asset]: no asset 'my_casement'")), "{l:?}");
     // The catalog entry appears: the library is reloaded and the recipe rebuilt with it.
