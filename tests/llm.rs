@@ -23,6 +23,19 @@ struct Fake {
     port: u16,
     requests: Arc<AtomicUsize>,
     bodies: Arc<Mutex<Vec<Value>>>,
+    /// Embedding answers with one vector too few.
+    bad_embed: Arc<std::sync::atomic::AtomicBool>,
+}
+
+/// A deterministic embedding: each word adds to one of 16 dimensions (texts sharing words point
+/// the same way).
+fn embedding(text: &str) -> Vec<f64> {
+    let mut v = vec![0.01; 16];
+    for w in text.split(|c: char| !c.is_alphanumeric()).filter(|w| w.len() > 2) {
+        let h = w.to_lowercase().bytes().fold(7u64, |h, b| h.wrapping_mul(31).wrapping_add(u64::from(b)));
+        v[(h % 16) as usize] += 1.0;
+    }
+    v
 }
 
 /// Serves `/api/generate`: by the prompt's role, a recorded answer, a malformed one, an HTTP
@@ -32,14 +45,16 @@ fn fake_ollama() -> Fake {
     let port = listener.local_addr().unwrap().port();
     let requests = Arc::new(AtomicUsize::new(0));
     let bodies = Arc::new(Mutex::new(Vec::new()));
-    let (r, b) = (requests.clone(), bodies.clone());
+    let bad_embed = Arc::new(std::sync::atomic::AtomicBool::new(false));
+    let (r, b, bad) = (requests.clone(), bodies.clone(), bad_embed.clone());
     std::thread::spawn(move || {
         for stream in listener.incoming() {
             let Ok(mut stream) = stream else { continue };
-            let (r, b) = (r.clone(), b.clone());
+            let (r, b, bad) = (r.clone(), b.clone(), bad.clone());
             std::thread::spawn(move || {
                 let mut reader = BufReader::new(stream.try_clone().unwrap());
                 let mut len = 0usize;
+                let mut first = String::new();
                 loop {
                     let mut line = String::new();
                     if reader.read_line(&mut line).unwrap_or(0) == 0 {
@@ -47,6 +62,9 @@ fn fake_ollama() -> Fake {
                     }
                     if line == "\r\n" {
                         break;
+                    }
+                    if first.is_empty() {
+                        first = line.clone();
                     }
                     if let Some(v) = line.to_ascii_lowercase().strip_prefix("content-length:") {
                         len = v.trim().parse().unwrap_or(0);
@@ -56,6 +74,16 @@ fn fake_ollama() -> Fake {
                 reader.read_exact(&mut body).unwrap();
                 let req: Value = serde_json::from_slice(&body).unwrap();
                 r.fetch_add(1, Ordering::SeqCst);
+                if first.starts_with("POST /api/embed ") {
+                    let inputs: Vec<String> = req["input"].as_array().map(|a| a.iter().map(|x| x.as_str().unwrap_or("").to_string()).collect()).unwrap_or_default();
+                    let mut vecs: Vec<Vec<f64>> = inputs.iter().map(|t| embedding(t)).collect();
+                    if bad.load(Ordering::SeqCst) {
+                        vecs.pop();
+                    }
+                    let body = serde_json::json!({"model": req["model"], "embeddings": vecs}).to_string();
+                    let _ = write!(stream, "HTTP/1.1 200 OK\r\nContent-Type: application/json\r\nContent-Length: {}\r\nConnection: close\r\n\r\n{body}", body.len());
+                    return;
+                }
                 let prompt = req["prompt"].as_str().unwrap_or("").to_string();
                 b.lock().unwrap().push(req);
                 let role = prompt.split("Predicted Role: \"").nth(1).and_then(|x| x.split('"').next()).unwrap_or("");
@@ -74,7 +102,7 @@ fn fake_ollama() -> Fake {
             });
         }
     });
-    Fake { port, requests, bodies }
+    Fake { port, requests, bodies, bad_embed }
 }
 
 fn project(dir: &Path, config: &str) -> PathBuf {
@@ -163,4 +191,40 @@ fn off_without_a_config_and_only_loopback_from_a_project_file() {
     std::fs::write(dir.path().join("proxybuild.toml"), "[llm]\nmodle = 3\n").unwrap();
     let (_, err) = attributes(&r);
     assert!(err.contains("warning[llm-fallback]") && err.contains("proxybuild.toml"), "{err}");
+}
+
+/// Φ_text from dense embeddings (`embed_model`): the scores change against the lexical model,
+/// the vectors are cached (the second build needs no server and gives the same bytes), and a
+/// malformed answer falls back to the lexical model with a diagnostic.
+#[test]
+fn dense_embeddings_score_the_text_when_configured() {
+    let fake = fake_ollama();
+    let dir = tempfile::tempdir().unwrap();
+    let r = project(dir.path(), "");
+    let lexical = run(&["build", r.to_str().unwrap(), "--json", "-o", dir.path().join("lex.glb").to_str().unwrap()]);
+    assert!(lexical.status.success(), "{}", stderr(&lexical));
+    let lex: Value = serde_json::from_slice(&lexical.stdout).unwrap();
+    std::fs::write(dir.path().join("proxybuild.toml"), format!("[llm]\nhost = \"http://127.0.0.1:{}\"\nembed_model = \"fake-embed\"\ncache = \"cache\"\n", fake.port)).unwrap();
+    let build = |out: &str| {
+        let o = run(&["build", r.to_str().unwrap(), "--json", "-o", dir.path().join(out).to_str().unwrap()]);
+        assert!(o.status.success(), "{}", stderr(&o));
+        (serde_json::from_slice::<Value>(&o.stdout).unwrap(), stderr(&o))
+    };
+    let (dense, err) = build("dense.glb");
+    assert!(!err.contains("llm-fallback"), "{err}");
+    assert!(dense["timings_ms"]["embed"].as_f64().is_some());
+    assert_eq!(fake.requests.load(Ordering::SeqCst), 1, "one batched embedding request");
+    let scores = |v: &Value| -> Vec<f64> { v["slots"].as_array().unwrap().iter().filter_map(|s| s["score"].as_f64()).collect() };
+    assert_ne!(scores(&dense), scores(&lex), "Φ_text comes from the dense vectors");
+    assert!(std::fs::read_dir(dir.path().join("cache/embed")).unwrap().count() > 90, "every asset text and query is cached");
+    // Cached: no request, the same bytes.
+    let (_, _) = build("dense2.glb");
+    assert_eq!(fake.requests.load(Ordering::SeqCst), 1);
+    assert!(std::fs::read(dir.path().join("dense.glb")).unwrap() == std::fs::read(dir.path().join("dense2.glb")).unwrap());
+    // A malformed answer (one vector short) for new texts: the lexical model, and a diagnostic.
+    std::fs::remove_dir_all(dir.path().join("cache")).unwrap();
+    fake.bad_embed.store(true, Ordering::SeqCst);
+    let (fallback, err) = build("fallback.glb");
+    assert!(err.contains("warning[llm-fallback]") && err.contains("Φ_text uses the lexical model"), "{err}");
+    assert_eq!(scores(&fallback), scores(&lex));
 }

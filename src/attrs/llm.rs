@@ -30,7 +30,12 @@ pub struct LlmConfig {
     /// `http://127.0.0.1:11434` by default.
     #[serde(default = "default_host")]
     pub host: String,
-    pub model: String,
+    /// The model that answers the attribute prompts (none: the rules give the attributes).
+    #[serde(default)]
+    pub model: Option<String>,
+    /// The embedding model for Φ_text (none: the lexical model).
+    #[serde(default)]
+    pub embed_model: Option<String>,
     #[serde(default = "default_timeout")]
     pub timeout_s: f64,
     /// The answer cache, relative to the config file (default `.proxybuild/llm-cache`).
@@ -215,6 +220,66 @@ impl Generate for Ollama {
     }
 }
 
+/// How text embeddings are obtained: Ollama's `/api/embed`, or (in tests) anything else.
+pub trait Embed {
+    /// One vector per input, in order.
+    fn embed(&self, model: &str, inputs: &[String]) -> Result<Vec<Vec<f64>>, String>;
+}
+
+impl Embed for Ollama {
+    fn embed(&self, model: &str, inputs: &[String]) -> Result<Vec<Vec<f64>>, String> {
+        use ollama_rs::generation::embeddings::request::{EmbeddingsInput, GenerateEmbeddingsRequest};
+        let req = GenerateEmbeddingsRequest::new(model.to_string(), EmbeddingsInput::Multiple(inputs.to_vec()));
+        let rt = tokio::runtime::Builder::new_current_thread().enable_all().build().map_err(|e| e.to_string())?;
+        match rt.block_on(async { tokio::time::timeout(self.timeout, self.client.generate_embeddings(req)).await }) {
+            Err(_) => Err(format!("no answer within {:.0} s", self.timeout.as_secs_f64())),
+            Ok(Err(e)) => Err(e.to_string()),
+            Ok(Ok(r)) => Ok(r.embeddings.into_iter().map(|v| v.into_iter().map(f64::from).collect()).collect()),
+        }
+    }
+}
+
+/// The dense table for Φ_text: every asset text and every query text embedded (from the cache,
+/// the rest in one request), unit length. An error when the model does not answer, or answers
+/// with the wrong count, empty, mixed-length or non-finite vectors.
+pub fn dense_table(client: &dyn Embed, cfg: &LlmConfig, asset_texts: &[String], queries: &[String]) -> Result<crate::library::text::Dense, String> {
+    use crate::library::text::{unit, Dense};
+    let model = cfg.embed_model.as_deref().ok_or("no embed_model")?;
+    let cache = cfg.cache.clone().map(|dir| Cache { dir: dir.join("embed") });
+    let mut all: Vec<String> = asset_texts.iter().chain(queries).cloned().collect();
+    all.sort();
+    all.dedup();
+    let mut vecs: BTreeMap<String, Vec<f64>> = BTreeMap::new();
+    let mut missing = Vec::new();
+    for t in all {
+        match cache.as_ref().and_then(|c| c.get(model, "embed", &t)).and_then(|a| serde_json::from_str::<Vec<f64>>(&a).ok()) {
+            Some(v) => {
+                vecs.insert(t, v);
+            }
+            None => missing.push(t),
+        }
+    }
+    if !missing.is_empty() {
+        let got = client.embed(model, &missing)?;
+        if got.len() != missing.len() {
+            return Err(format!("{} vectors for {} texts", got.len(), missing.len()));
+        }
+        for (t, v) in missing.into_iter().zip(got) {
+            if let Some(c) = &cache {
+                let _ = c.put(model, "embed", &t, &serde_json::to_string(&v).unwrap_or_default());
+            }
+            vecs.insert(t, v);
+        }
+    }
+    let dim = vecs.values().next().map_or(0, Vec::len);
+    if dim == 0 || vecs.values().any(|v| v.len() != dim || v.iter().any(|x| !x.is_finite())) {
+        return Err(format!("the vectors are empty, of different lengths or not finite (dimension {dim})"));
+    }
+    let assets = asset_texts.iter().map(|t| unit(&vecs[t])).collect();
+    let texts = queries.iter().map(|t| (t.clone(), unit(&vecs[t]))).collect();
+    Ok(Dense { model: model.to_string(), assets, texts })
+}
+
 /// The answer cache: one JSON file per (model, system prompt, prompt), named by their hash and
 /// holding them in full (a hash collision is detected, not trusted).
 pub struct Cache {
@@ -349,23 +414,24 @@ pub fn attributes(model_client: &dyn Generate, cfg: &LlmConfig, style: &str, rol
     let mut out = rules.clone();
     let mut notes = Vec::new();
     let cache = cfg.cache.clone().map(|dir| Cache { dir });
+    let Some(model) = cfg.model.as_deref() else { return (out, notes) };
     for (role, ctx) in roles {
         let Some(base) = rules.get(role) else { continue };
         let (system, user) = prompt(style, role, ctx, params);
-        let cached = cache.as_ref().and_then(|c| c.get(&cfg.model, &system, &user));
+        let cached = cache.as_ref().and_then(|c| c.get(model, &system, &user));
         let answer = match cached {
             Some(a) => a,
-            None => match model_client.generate(&cfg.model, &system, &user, &schema(role, params)) {
+            None => match model_client.generate(model, &system, &user, &schema(role, params)) {
                 Ok(a) => {
                     if let Some(c) = &cache {
-                        if let Err(e) = c.put(&cfg.model, &system, &user, &a) {
+                        if let Err(e) = c.put(model, &system, &user, &a) {
                             notes.push(format!("the answer cache {} cannot be written: {e}", c.dir.display()));
                         }
                     }
                     a
                 }
                 Err(e) => {
-                    notes.push(format!("{role}: the model '{}' at {} did not answer ({e}); the rules' attributes are used", cfg.model, cfg.host));
+                    notes.push(format!("{role}: the model '{model}' at {} did not answer ({e}); the rules' attributes are used", cfg.host));
                     continue;
                 }
             },

@@ -22,6 +22,7 @@ use serde::Serialize;
 
 use crate::attrs::{Attributes, SlotAttributes};
 use crate::graph::Graph;
+use crate::library::text::Query;
 use crate::library::{Asset, Geometry, Library};
 use crate::params::{ParamTable, ParamValue};
 use crate::roles::{Operator, RoleTable};
@@ -287,7 +288,7 @@ fn shell_triangles(shell: &Shell, g: &Graph) -> Vec<([Vec3; 3], usize)> {
 }
 
 /// The joint score of asset `i` for a slot of `role` with θ_i and dimensions d_i, and θ_{i,a}.
-fn score_asset(lib: &Library, params: &ParamTable, w: &Weights, role: &str, theta_i: &BTreeMap<String, ParamValue>, d_i: &[f64], query: &[(String, f64)], i: usize) -> (Scored, BTreeMap<String, ParamValue>) {
+fn score_asset(lib: &Library, params: &ParamTable, w: &Weights, role: &str, theta_i: &BTreeMap<String, ParamValue>, d_i: &[f64], query: &Query, i: usize) -> (Scored, BTreeMap<String, ParamValue>) {
     let a = &lib.assets[i];
     let theta_ia = score::provided(a, role, theta_i, params);
     let pg = score::phi_geom(d_i, &asset_dims(a, role), w);
@@ -296,7 +297,7 @@ fn score_asset(lib: &Library, params: &ParamTable, w: &Weights, role: &str, thet
 }
 
 /// The Top-K candidates of a slot, best first (ties by catalog order), each with θ_{i,a}.
-fn candidates(ctx: &Ctx, slot: &SlotAttributes, query: &[(String, f64)]) -> Vec<(usize, Scored, BTreeMap<String, ParamValue>)> {
+fn candidates(ctx: &Ctx, slot: &SlotAttributes, query: &Query) -> Vec<(usize, Scored, BTreeMap<String, ParamValue>)> {
     let d_i = slot_dims(ctx, slot);
     let mut out: Vec<(usize, Scored, BTreeMap<String, ParamValue>)> = ctx
         .lib
@@ -341,12 +342,19 @@ fn asset_dims(a: &Asset, role: &str) -> Vec<f64> {
 }
 
 /// The role's text T_i: family, materials and style tags from θ_r.
-fn role_query(lib: &Library, attrs: &Attributes, role: &str) -> Vec<(String, f64)> {
-    let text = attrs.theta_r.get(role).map(|r| {
-        let s = &r.semantic_attributes;
-        format!("{} {} {}", s.family, s.materials.join(" "), s.style_tags.join(" "))
-    });
-    lib.text.embed(&text.unwrap_or_default())
+pub fn role_text(attrs: &Attributes, role: &str) -> String {
+    attrs
+        .theta_r
+        .get(role)
+        .map(|r| {
+            let s = &r.semantic_attributes;
+            format!("{} {} {}", s.family, s.materials.join(" "), s.style_tags.join(" "))
+        })
+        .unwrap_or_default()
+}
+
+fn role_query(lib: &Library, attrs: &Attributes, role: &str) -> Query {
+    lib.text.embed(&role_text(attrs, role))
 }
 
 /// Builds the building. `attrs` holds every active slot with θ_i (from [`crate::attrs::resolve`]).
@@ -409,12 +417,12 @@ pub fn build_with(shell: &Shell, g: &Graph, attrs: &Attributes, lib: &Library, r
         .map(|(i, _)| i);
     let wall_material = wall_asset.map(|i| lib.assets[i].material("surface")).unwrap_or_else(|| "plaster_lime".into());
     let mut ctx = Ctx { shell, g, lib, params, opts, vertex_faces, members_at, member_half, edge_role, wall_material, meshes: Vec::new(), keys: Vec::new(), mesh_keys: BTreeMap::new(), probe: None, edges_at };
-    let mut queries: BTreeMap<String, Vec<(String, f64)>> = BTreeMap::new();
+    let mut queries: BTreeMap<String, Query> = BTreeMap::new();
     for s in &attrs.slots {
         queries.entry(s.role.clone()).or_insert_with(|| role_query(lib, attrs, &s.role));
     }
     // The role's text as part of each slot's key (exact bits).
-    let query_keys: BTreeMap<&String, String> = queries.iter().map(|(r, q)| (r, q.iter().map(|(w, x)| format!("{w}:{:x},", x.to_bits())).collect())).collect();
+    let query_keys: BTreeMap<&String, String> = queries.iter().map(|(r, q)| (r, q.key())).collect();
     timings.insert("prepare".to_string(), t0.elapsed().as_secs_f64() * 1e3);
 
     // Retrieval and placement, in the paper's order.

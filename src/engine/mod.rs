@@ -255,9 +255,9 @@ impl Engine {
                     if let Some(h) = &self.settings.llm_host {
                         cfg.host = h.clone();
                     }
-                    if self.settings.llm_host.is_none() && !attrs::llm::is_loopback(&cfg.host) {
+                    if self.llm_host_for(&cfg).is_none() {
                         diags.push(warn("llm-host-refused", format!("{} names the Ollama host {}, which is not this machine; a project file may name only loopback — set the host in your own settings (--llm-host, or proxybuild.llmHost in the editor). The rules' attributes are used", file.display(), cfg.host)));
-                    } else {
+                    } else if cfg.model.is_some() {
                         let t = Instant::now();
                         let contexts = representatives(&at, &loaded);
                         let (llm_theta, notes) = match attrs::llm::Ollama::new(&cfg.host, cfg.timeout_s) {
@@ -275,6 +275,21 @@ impl Engine {
                 }
             }
             timings.insert("attributes".into(), ms(t));
+            // Φ_text from a dense embedding model, when the project's file names one.
+            self.lib.text.dense = None;
+            if let Ok(Some((_, cfg))) = attrs::llm::find_config(&dir, &workspace) {
+                if let (Some(model), Some(host)) = (cfg.embed_model.clone(), self.llm_host_for(&cfg)) {
+                    let t = Instant::now();
+                    let queries: Vec<String> = at.theta_r.keys().map(|r| build::role_text(&at, r)).collect();
+                    let asset_texts: Vec<String> = self.lib.assets.iter().map(|a| a.text.clone()).collect();
+                    let table = attrs::llm::Ollama::new(&host, cfg.timeout_s).and_then(|client| attrs::llm::dense_table(&client, &attrs::llm::LlmConfig { host: host.clone(), ..cfg.clone() }, &asset_texts, &queries));
+                    match table {
+                        Ok(d) => self.lib.text.dense = Some(Arc::new(d)),
+                        Err(e) => diags.push(warn("llm-fallback", format!("embeddings from '{model}' at {host} are unavailable ({e}); Φ_text uses the lexical model"))),
+                    }
+                    timings.insert("embed".into(), ms(t));
+                }
+            }
             let t = Instant::now();
             // The previous build of this recipe counts only if it was built on this very shell.
             let prev = self.last.get(path).filter(|(l, _)| Arc::ptr_eq(l, &loaded)).map(|(_, b)| b.clone());
@@ -347,6 +362,15 @@ impl Engine {
         let l = Arc::new(Loaded { path: file.to_path_buf(), stamp, shell, graph, pred, timings_ms });
         self.shells.insert(k, l.clone());
         Ok((l, true))
+    }
+
+    /// The Ollama host a project's config may use: the user's own setting, else the file's
+    /// host when it is loopback; `None` when refused.
+    fn llm_host_for(&self, cfg: &attrs::llm::LlmConfig) -> Option<String> {
+        match &self.settings.llm_host {
+            Some(h) => Some(h.clone()),
+            None => attrs::llm::is_loopback(&cfg.host).then(|| cfg.host.clone()),
+        }
     }
 
     /// Drops cached shells no recipe uses any more.

@@ -18,6 +18,43 @@ pub struct TextModel {
     idf: BTreeMap<String, f64>,
     /// The embedding of every asset's text, by catalog index.
     pub assets: Vec<Vec<(String, f64)>>,
+    /// Dense embeddings from a model (the opt-in alternative, `docs/llm.md`): when set, texts it
+    /// holds are compared by their dense vectors instead.
+    pub dense: Option<std::sync::Arc<Dense>>,
+}
+
+/// Dense text embeddings (unit length) of every asset's text and of the role texts queried.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Dense {
+    /// The embedding model, for the slot keys.
+    pub model: String,
+    pub assets: Vec<Vec<f64>>,
+    pub texts: BTreeMap<String, Vec<f64>>,
+}
+
+/// A role's text T_i as the scoring model sees it.
+#[derive(Debug, Clone, PartialEq)]
+pub enum Query {
+    /// Weighted words (the lexical model).
+    Words(Vec<(String, f64)>),
+    /// A dense embedding (unit length).
+    Dense(Vec<f64>),
+}
+
+impl Query {
+    /// The query as text with exact bits (part of a slot's key for incremental builds).
+    pub fn key(&self) -> String {
+        match self {
+            Query::Words(w) => w.iter().map(|(t, x)| format!("{t}:{:x},", x.to_bits())).collect(),
+            Query::Dense(v) => v.iter().map(|x| format!("{:x},", x.to_bits())).collect(),
+        }
+    }
+}
+
+/// A vector scaled to unit length (unchanged when zero).
+pub fn unit(v: &[f64]) -> Vec<f64> {
+    let n = v.iter().map(|x| x * x).sum::<f64>().sqrt();
+    if n > 0.0 { v.iter().map(|x| x / n).collect() } else { v.to_vec() }
 }
 
 fn stem(w: &str) -> String {
@@ -44,7 +81,7 @@ impl TextModel {
             }
         }
         phrases.sort_by(|a, b| b.0.len().cmp(&a.0.len()).then(a.0.cmp(&b.0)));
-        let mut m = TextModel { phrases, idf: BTreeMap::new(), assets: Vec::new() };
+        let mut m = TextModel { phrases, idf: BTreeMap::new(), assets: Vec::new(), dense: None };
         let docs: Vec<Vec<String>> = assets.iter().map(|a| m.tokens(&a.text)).collect();
         let n = docs.len().max(1) as f64;
         let mut df: BTreeMap<String, usize> = BTreeMap::new();
@@ -97,12 +134,24 @@ impl TextModel {
         v
     }
 
-    pub fn embed(&self, text: &str) -> Vec<(String, f64)> {
-        self.weigh(&self.tokens(text))
+    /// The query of a text: its dense embedding when the dense table holds it, else its words.
+    pub fn embed(&self, text: &str) -> Query {
+        if let Some(v) = self.dense.as_ref().and_then(|d| d.texts.get(text)) {
+            return Query::Dense(v.clone());
+        }
+        Query::Words(self.weigh(&self.tokens(text)))
     }
 
-    /// Φ_text between a query embedding and asset `i`: (1 + cos) / 2.
-    pub fn phi(&self, query: &[(String, f64)], asset: usize) -> f64 {
+    /// Φ_text between a query and asset `i`: (1 + cos) / 2 (eq. 10).
+    pub fn phi(&self, query: &Query, asset: usize) -> f64 {
+        let query = match query {
+            Query::Words(w) => w,
+            Query::Dense(v) => {
+                let Some(a) = self.dense.as_ref().and_then(|d| d.assets.get(asset)) else { return 0.5 };
+                let dot: f64 = v.iter().zip(a).map(|(x, y)| x * y).sum();
+                return (1.0 + dot.clamp(-1.0, 1.0)) / 2.0;
+            }
+        };
         let Some(a) = self.assets.get(asset) else { return 0.5 };
         let (mut i, mut j, mut dot) = (0, 0, 0.0);
         while i < query.len() && j < a.len() {
