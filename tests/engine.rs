@@ -30,10 +30,12 @@ fn same(inc: &Outcome, full: &Outcome, what: &str) {
 }
 
 /// A random edit of the recipe's body (the header lines stay).
-fn edit(rng: &mut ChaCha8Rng, lines: &mut Vec<String>, faces: usize, edges: usize, windows: &[String]) -> String {
+fn edit(rng: &mut ChaCha8Rng, lines: &mut Vec<String>, faces: usize, edges: usize, windows: &[String], near: &[usize]) -> String {
     let face = rng.random_range(0..faces);
     let edge = rng.random_range(0..edges);
-    let line = match rng.random_range(0..11) {
+    let line = match rng.random_range(0..13) {
+        // An edge beside a window: members there decide whether its shutters fit.
+        11 | 12 if !near.is_empty() => format!("edge {} = {}", near[rng.random_range(0..near.len())], ["pipe", "pillar", "null", "beam"][rng.random_range(0..4)]),
         0 => format!("window.head_profile = {}", ["flat", "arched", "pointed"][rng.random_range(0..3)]),
         1 => format!("window.recess_depth_m = {:.2}", rng.random_range(0.05..0.4)),
         2 => format!("face {face} = {}", ["window", "empty_wall", "opening", "floor"][rng.random_range(0..4)]),
@@ -59,7 +61,13 @@ fn edit(rng: &mut ChaCha8Rng, lines: &mut Vec<String>, faces: usize, edges: usiz
 
 #[test]
 fn incremental_rebuilds_equal_fresh_builds_over_random_edits() {
-    let path = example("timber_house.proxy");
+    // The half-timbered house (members everywhere) and the round tower (windows with shutters).
+    random_edits("timber_house.proxy", 0..3);
+    random_edits("round_tower.proxy", 3..5);
+}
+
+fn random_edits(name: &str, seeds: std::ops::Range<u64>) {
+    let path = example(name);
     let base = std::fs::read_to_string(&path).unwrap();
     let mut inc = engine();
     let mut full = engine();
@@ -69,17 +77,28 @@ fn incremental_rebuilds_equal_fresh_builds_over_random_edits() {
     let loaded = first.loaded.clone().unwrap();
     let (faces, edges) = (loaded.shell.faces.len(), loaded.shell.edges.len());
     let windows: Vec<String> = inc.lib.for_role("window").map(|(_, a)| a.id.clone()).collect();
+    // Edges of the faces around the placed windows.
+    let mut near: Vec<usize> = Vec::new();
+    for s in first.building.as_ref().unwrap().slots.iter().filter(|s| s.role == "window" && s.asset.is_some()) {
+        for &e in &loaded.shell.faces[s.id].edges {
+            for &f in &loaded.shell.edges[e as usize].faces {
+                near.extend(loaded.shell.faces[f as usize].edges.iter().map(|&x| x as usize));
+            }
+        }
+    }
+    near.sort_unstable();
+    near.dedup();
     let mut lines: Vec<String> = base.lines().map(str::to_string).collect();
     let (mut reused, mut recomputed) = (0usize, 0usize);
-    for seed in 0..3u64 {
+    for seed in seeds {
         let mut rng = ChaCha8Rng::seed_from_u64(seed);
         for step in 0..25 {
-            let what = edit(&mut rng, &mut lines, faces, edges, &windows);
+            let what = edit(&mut rng, &mut lines, faces, edges, &windows, &near);
             let text = lines.join("\n") + "\n";
             let a = inc.compute(&path, &text);
             assert!(!a.encoder_ran, "the shell did not change: the encoder must not run ({what})");
             let b = fresh(&mut full, &path, &text);
-            same(&a, &b, &format!("seed {seed} step {step}: {what}"));
+            same(&a, &b, &format!("{name} seed {seed} step {step}: {what}"));
             if what.starts_with("fase") {
                 assert!(a.glb.is_none(), "a recipe with an error is not built");
                 lines.pop();
@@ -181,4 +200,62 @@ fn model_diagnostics_land_on_the_statement_that_caused_them() {
     let moved = o2.diagnostics.iter().find(|x| x.slots == vec![slot.clone()]).expect("still reported");
     assert_eq!(moved.span.line, line, "{moved:?}");
     assert!(moved.related.iter().any(|(s, _)| s.line == shell_line));
+}
+
+#[test]
+fn shutters_open_on_the_wall_where_it_has_room() {
+    let path = example("round_tower.proxy");
+    let text = std::fs::read_to_string(&path).unwrap();
+    let mut e = engine();
+    let b = e.compute(&path, &text).building.unwrap();
+    let windows: Vec<&proxybuild::build::Component> = b.components.iter().filter(|c| c.role == "window").collect();
+    let with: Vec<&&proxybuild::build::Component> = windows.iter().filter(|c| c.instances.len() == 2).collect();
+    let dropped = windows.iter().filter(|c| c.theta.get("shutters") == Some(&proxybuild::params::ParamValue::Bool(false))).count();
+    assert!(with.len() >= 10, "{} of {} windows have shutters", with.len(), windows.len());
+    assert_eq!(with.len() + dropped, windows.len(), "each window has its shutters or says they were dropped");
+    assert_eq!(b.ncr, 1.0, "shutters collide with nothing: {:?}", b.colliding);
+    // The leaves stand beside the opening, on the wall: wider than the window's own boxes.
+    let c = with[0];
+    let span = |boxes: &[proxybuild::build::mesh::Obb]| boxes.iter().flat_map(|o| o.corners()).map(|p| p.x).fold(f32::MIN, f32::max) - boxes.iter().flat_map(|o| o.corners()).map(|p| p.x).fold(f32::MAX, f32::min);
+    let window_only: Vec<_> = b.meshes[c.instances[0].mesh].boxes.clone();
+    let leaves: Vec<_> = b.meshes[c.instances[1].mesh].boxes.clone();
+    assert_eq!(leaves.len(), 2);
+    assert!(span(&leaves) > 1.9 * span(&window_only), "two half-width leaves either side");
+    // A style without shutters: none.
+    let plain = e.compute(&path, &text.replace("whitewashed mediterranean", "modern minimalist")).building.unwrap();
+    assert!(plain.components.iter().filter(|c| c.role == "window").all(|c| c.instances.len() == 1));
+}
+
+/// A member added beside a window takes its shutters away, and the incremental rebuild sees it.
+#[test]
+fn a_member_beside_a_window_drops_its_shutters_incrementally_too() {
+    let path = example("round_tower.proxy");
+    let base = std::fs::read_to_string(&path).unwrap();
+    let mut inc = engine();
+    let mut full = engine();
+    let first = inc.compute(&path, &base);
+    let (b, loaded) = (first.building.clone().unwrap(), first.loaded.clone().unwrap());
+    let shuttered: Vec<usize> = b.components.iter().filter(|c| c.role == "window" && c.instances.len() == 2).map(|c| c.slot).collect();
+    let mut dropped = 0;
+    'windows: for &f in shuttered.iter().take(4) {
+        for &e in &loaded.shell.faces[f].edges {
+            for &n in &loaded.shell.edges[e as usize].faces {
+                for &x in &loaded.shell.faces[n as usize].edges {
+                    if loaded.shell.faces[f].edges.contains(&x) {
+                        continue; // the window's own boundary: already in its key
+                    }
+                    let text = format!("{base}edge {x} = pipe\n");
+                    let a = inc.compute(&path, &text);
+                    let fresh = { full.forget(&path); full.compute(&path, &text) };
+                    same(&a, &fresh, &format!("edge {x} = pipe beside face {f}"));
+                    let window = fresh.building.as_ref().unwrap().components.iter().find(|c| c.slot == f && c.role == "window").map(|c| c.instances.len());
+                    if window == Some(1) {
+                        dropped += 1;
+                        continue 'windows;
+                    }
+                }
+            }
+        }
+    }
+    assert!(dropped >= 1, "a pipe beside a shuttered window should take its shutters away");
 }

@@ -291,6 +291,28 @@ pub fn opening(asset: &Asset, theta: &BTreeMap<String, ParamValue>, w: f32, h: f
     m
 }
 
+/// The height of an outline's straight jambs (where an arched or pointed head springs).
+pub fn jamb_height(out: &[Vec2], w: f32) -> f32 {
+    out.iter().filter(|p| (p.x.abs() - w / 2.0).abs() < 1e-4).map(|p| p.y).fold(0.0, f32::max)
+}
+
+/// A pair of shutters standing open on the wall either side of a window `w` wide with jambs
+/// `hj` high: leaves of half the width, 3 cm thick, 5 mm proud of the wall (z = 0).
+pub fn shutters(asset: &Asset, w: f32, hj: f32) -> Mesh {
+    let mut m = Mesh::default();
+    let mat = if asset.materials.contains_key("shutter") { asset.material("shutter") } else { asset.material("frame") };
+    for (x0, x1) in shutter_spans(w) {
+        m.aabox(&mat, Vec3::new(x0, 0.0, 0.005), Vec3::new(x1, hj, 0.035));
+    }
+    m
+}
+
+/// The x ranges of the two shutter leaves of a window `w` wide (centred on x = 0).
+pub fn shutter_spans(w: f32) -> [(f32, f32); 2] {
+    let gap = 0.01;
+    [(-w - gap, -w / 2.0 - gap), (w / 2.0 + gap, w + gap)]
+}
+
 fn rev(r: &[Vec2]) -> Vec<Vec2> {
     r.iter().rev().copied().collect()
 }

@@ -212,6 +212,13 @@ impl Ctx<'_> {
         i
     }
 
+    /// The active edges (not `null`) lying on face `f`'s plane (both ends within 0.3 m of it).
+    fn plane_members(&self, f: usize) -> Vec<usize> {
+        let fm = &self.g.faces[f];
+        let near = |v: u32| (self.shell.vertices[v as usize] - fm.origin).dot(fm.normal).abs() <= 0.3;
+        self.edge_role.iter().filter(|(e, r)| r.as_str() != "null" && self.shell.edges[**e].v.iter().all(|&v| near(v))).map(|(e, _)| *e).collect()
+    }
+
     /// A mesh of an earlier build, stored as a fresh build would store it.
     fn store_from(&mut self, prev: &Building, m: usize) -> usize {
         let key = prev.mesh_keys.get(m).cloned().flatten();
@@ -232,6 +239,11 @@ impl Ctx<'_> {
             SlotKind::Face => {
                 if matches!(s.role.as_str(), "window" | "opening") {
                     k += &self.wall_material;
+                    // Shutters keep clear of the members on the wall's plane.
+                    k += "|plane";
+                    for e in self.plane_members(s.id) {
+                        member(&mut k, e);
+                    }
                 }
                 for &e in &self.shell.faces[s.id].edges {
                     member(&mut k, e as usize);
@@ -768,18 +780,85 @@ fn inset_attach(ctx: &mut Ctx, world: &World, s: &SlotAttributes, asset: &Asset,
         let rot = frame(f.u, f.v, f.normal);
         let t = v3(f.origin + f.u * cx + f.v * y0);
         let k = key(asset, theta, &[w as f32, h as f32]) + &wall + if is_door { "|door" } else { "" };
-        match commit(ctx, world, s, theta, vec![(Some(k), local, t)], rot, BTreeSet::from([s.id])) {
-            Ok(mut c) => {
-                // The wall left around the component: the slot polygon with the footprint cut out.
-                let mut rings: Vec<Vec<DVec3>> = f.polygon.iter().map(|r| r.iter().map(|p| f.origin + f.u * p.x + f.v * p.y).collect()).collect();
-                rings.push(out2.iter().rev().map(|p| f.origin + f.u * p.x + f.v * p.y).collect());
-                c.surround = Some(ctx.store(None, ring_mesh(&rings, f.normal, &wall)));
-                return Ok(c);
+        // Shutters, when θ asks for them and the wall beside the window has room: on this wall's
+        // plane, clear of its linear members; dropped (θ says so) when they would collide.
+        let outline32 = mesh::outline(w as f32, h as f32, 0.0, &head);
+        let hj = mesh::jamb_height(&outline32, w as f32);
+        let want = !is_door && matches!(theta.get("shutters"), Some(ParamValue::Bool(true))) && matches!(asset.geometry, Geometry::Procedural { .. });
+        let tries: &[bool] = match (want, ctx.opts.constraints) {
+            (false, _) => &[false],
+            (true, false) => &[true],
+            (true, true) if shutters_fit(ctx, s.id, cx, y0, w, f64::from(hj)) => &[true, false],
+            (true, true) => &[false],
+        };
+        let mut placed = None;
+        for &with in tries {
+            let mut parts = vec![(Some(k.clone()), local.clone(), t)];
+            if with {
+                parts.push((Some(key(asset, theta, &[w as f32, hj]) + "|shutters"), mesh::shutters(asset, w as f32, hj), t));
             }
-            Err(e) => last = e,
+            match commit(ctx, world, s, theta, parts, rot, BTreeSet::from([s.id])) {
+                Ok(mut c) => {
+                    if want && !with {
+                        c.theta.insert("shutters".into(), ParamValue::Bool(false));
+                    }
+                    placed = Some(c);
+                    break;
+                }
+                Err(e) => last = e,
+            }
+        }
+        if let Some(mut c) = placed {
+            // The wall left around the component: the slot polygon with the footprint cut out.
+            let mut rings: Vec<Vec<DVec3>> = f.polygon.iter().map(|r| r.iter().map(|p| f.origin + f.u * p.x + f.v * p.y).collect()).collect();
+            rings.push(out2.iter().rev().map(|p| f.origin + f.u * p.x + f.v * p.y).collect());
+            c.surround = Some(ctx.store(None, ring_mesh(&rings, f.normal, &wall)));
+            return Ok(c);
         }
     }
     Err(last)
+}
+
+/// Whether open shutters beside a window (`w` wide, jambs `hj` high, bottom centre at `cx`,
+/// `y0` in the slot's frame) lie on the wall: inside the slot polygon joined with the coplanar
+/// faces around it, and clear of every active linear member on that plane.
+fn shutters_fit(ctx: &Ctx, slot: usize, cx: f64, y0: f64, w: f64, hj: f64) -> bool {
+    use geo::{BooleanOps, Intersects};
+    let f = &ctx.g.faces[slot];
+    let to2 = |p: DVec3| crate::geom::to_2d(p, f.origin, f.u, f.v);
+    let on_plane = |p: DVec3| (p - f.origin).dot(f.normal).abs() < 0.01;
+    let mut wall = geo::MultiPolygon::new(vec![Polygon::new(to_geo(&f.polygon[0]), f.polygon[1..].iter().map(|r| to_geo(r)).collect())]);
+    let mut near: BTreeSet<usize> = BTreeSet::new();
+    for &e in &ctx.shell.faces[slot].edges {
+        near.extend(ctx.shell.edges[e as usize].faces.iter().map(|&x| x as usize));
+    }
+    for &n in near.iter().filter(|&&n| n != slot) {
+        let g = &ctx.g.faces[n];
+        if g.normal.dot(f.normal) < 0.999 || !on_plane(g.centre) {
+            continue;
+        }
+        let rings: Vec<LineString<f64>> = ctx.shell.faces[n].rings.iter().map(|r| to_geo(&r.iter().map(|&v| to2(ctx.shell.vertices[v as usize])).collect::<Vec<_>>())).collect();
+        let Some((outer, holes)) = rings.split_first() else { continue };
+        wall = wall.union(&Polygon::new(outer.clone(), holes.to_vec()));
+    }
+    let rect = |x0: f64, x1: f64, grow: f64| Polygon::new(LineString::from(vec![(x0 - grow, y0 - grow), (x1 + grow, y0 - grow), (x1 + grow, y0 + hj + grow), (x0 - grow, y0 + hj + grow)]), vec![]);
+    for (a, b) in mesh::shutter_spans(w as f32) {
+        let (x0, x1) = (cx + f64::from(a), cx + f64::from(b));
+        if !wall.contains(&rect(x0, x1, 0.0)) {
+            return false;
+        }
+        for e in ctx.plane_members(slot) {
+            let edge = &ctx.shell.edges[e];
+            let (p, q) = (ctx.shell.vertices[edge.v[0] as usize], ctx.shell.vertices[edge.v[1] as usize]);
+            let half = ctx.member_half.get(&e).map_or(0.06, |h| f64::from(*h));
+            let (p2, q2) = (to2(p), to2(q));
+            let line = geo::Line::new(Coord { x: p2.x, y: p2.y }, Coord { x: q2.x, y: q2.y });
+            if rect(x0, x1, half + 0.01).intersects(&line) {
+                return false;
+            }
+        }
+    }
+    true
 }
 
 /// SupportAttach: a pillar along its edge, its foot on the supporting surface below (the
