@@ -106,15 +106,18 @@ pub fn run(engine: &mut Engine, recipes: &[PathBuf], sources: &Sources, out: &mu
             print(&format!("{e}\n"));
         }
         let all = dirs.iter().any(|d| changed.iter().any(|p| p.starts_with(d)));
+        let mut report = String::new();
         for (i, r) in recipes.iter().enumerate() {
             if all || changed.contains(&abs[i]) || deps[i].iter().any(|d| changed.contains(d)) {
                 let (text, d) = rebuild(engine, r);
-                print(&text);
+                report += &text;
                 deps[i] = d;
             }
         }
-        // A recipe may now name another shell, or a folder may have appeared.
+        // A recipe may now name another shell, or a folder may have appeared: watched before
+        // the rebuild is reported, so a change right after it is seen.
         watcher.set(&files(&deps), &dirs);
+        print(&report);
     }
     Ok(())
 }

@@ -388,18 +388,25 @@ impl Worker {
                 Job::Query(uri, q) => queries.push((uri, q)),
             }
         }
+        let mut publish = Vec::new();
         for (uri, write) in todo {
-            self.compute(&uri, write);
+            publish.extend(self.compute(&uri, write));
         }
+        // Watch the new dependencies before anyone hears of the results, so a change made right
+        // after a publish is not missed.
         self.rewatch();
+        for p in publish {
+            let _ = self.publish.send(p);
+        }
         for (uri, q) in queries {
             self.answer(&uri, q);
         }
     }
 
-    fn compute(&mut self, uri: &Uri, write: bool) {
-        let Some((path, text)) = self.docs.get(uri).map(|d| (d.path.clone(), d.text.clone())) else { return };
-        let Some(engine) = self.engine() else { return };
+    /// Computes a document; what to publish, unless a newer text has arrived meanwhile.
+    fn compute(&mut self, uri: &Uri, write: bool) -> Option<Publish> {
+        let (path, text) = self.docs.get(uri).map(|d| (d.path.clone(), d.text.clone()))?;
+        let engine = self.engine()?;
         let t = Instant::now();
         let result = std::panic::catch_unwind(AssertUnwindSafe(|| engine.compute(&path, &text)));
         let mut outcome = match result {
@@ -421,14 +428,12 @@ impl Worker {
             }
         }
         tracing::info!("{}: computed in {:.1} ms", path.display(), t.elapsed().as_secs_f64() * 1e3);
-        let Some(doc) = self.docs.get_mut(uri) else { return };
+        let doc = self.docs.get_mut(uri)?;
         // Publish only if no newer text has arrived meanwhile.
         let current = self.gens.lock().map(|g| g.get(uri).copied().unwrap_or(0)).unwrap_or(0);
-        if current == doc.generation {
-            let diags = outcome.diagnostics.iter().map(|d| to_lsp(d, &outcome.text, uri)).collect();
-            let _ = self.publish.send((uri.clone(), diags, doc.version));
-        }
+        let publish = (current == doc.generation).then(|| (uri.clone(), outcome.diagnostics.iter().map(|d| to_lsp(d, &outcome.text, uri)).collect(), doc.version));
         doc.outcome = Some(outcome);
+        publish
     }
 
     fn rewatch(&mut self) {
