@@ -581,11 +581,7 @@ fn eval(a: EvalArgs) -> Result<(), Failure> {
 }
 
 /// Parse and check one recipe (loading its shell for the slot ids, without the model).
-struct Checked {
-    diagnostics: Vec<proxybuild::spec::check::Diagnostic>,
-}
-
-fn check_one(path: &std::path::Path, workspace: Option<&std::path::Path>) -> Result<Checked, Failure> {
+fn check_one(path: &std::path::Path, workspace: Option<&std::path::Path>) -> Result<Vec<proxybuild::spec::check::Diagnostic>, Failure> {
     use proxybuild::spec::{self, check};
     let roles = proxybuild::roles::RoleTable::shipped();
     let params = proxybuild::params::ParamTable::shipped();
@@ -613,7 +609,7 @@ fn check_one(path: &std::path::Path, workspace: Option<&std::path::Path>) -> Res
         }
     }
     diags.sort_by_key(|d| (d.span.line, d.span.col));
-    Ok(Checked { diagnostics: diags })
+    Ok(diags)
 }
 
 fn attributes(a: AttributesArgs) -> Result<(), Failure> {
@@ -753,14 +749,14 @@ fn lsp(a: LspArgs) -> Result<(), Failure> {
 fn check(a: CheckArgs) -> Result<(), Failure> {
     let (mut text, mut all, mut errors) = (String::new(), Vec::new(), 0);
     for path in &a.recipes {
-        let c = check_one(path, a.workspace.as_deref())?;
+        let diagnostics = check_one(path, a.workspace.as_deref())?;
         let name = path.display().to_string();
-        for d in &c.diagnostics {
+        for d in &diagnostics {
             errors += usize::from(d.severity == proxybuild::spec::check::Severity::Error);
             text += &d.render(&name);
             text.push('\n');
         }
-        all.push(serde_json::json!({"file": name, "diagnostics": c.diagnostics}));
+        all.push(serde_json::json!({"file": name, "diagnostics": diagnostics}));
     }
     let out = if a.json { serde_json::to_string_pretty(&all).unwrap_or_default() + "\n" } else { text };
     print_out(&out)?;

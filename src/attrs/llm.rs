@@ -356,7 +356,7 @@ pub fn validate(answer: &str, role: &str, rules: &RoleAttributes, params: &Param
         notes.push(format!("{role}: the answer holds no JSON object ({:?}); the rules' attributes are used", shown));
         return (out, notes);
     };
-    if answer.trim() != v.to_string() && serde_json::from_str::<Json>(answer.trim()).is_err() {
+    if serde_json::from_str::<Json>(answer.trim()).is_err() {
         notes.push(format!("{role}: text around the JSON was ignored"));
     }
     let sem = v.get("semantic_attributes");

@@ -142,6 +142,8 @@ pub struct Engine {
     /// LLM answers and failures of this session, by (host, model, system, prompt); failures are
     /// retried after a minute (a recipe edited key by key must not wait on a dead host each time).
     llm_memo: Arc<Mutex<BTreeMap<(String, String, String, String), (Instant, Result<String, String>)>>>,
+    /// The last dense embedding table (with its host), reused while it holds the texts asked for.
+    dense_memo: Option<(String, Arc<crate::library::text::Dense>)>,
 }
 
 fn ms(t: Instant) -> f64 {
@@ -150,7 +152,7 @@ fn ms(t: Instant) -> f64 {
 
 impl Engine {
     pub fn new(roles: RoleTable, params: ParamTable, lib: Library, book: RuleBook, model: Model, settings: Settings) -> Engine {
-        Engine { roles, params, lib, book, model, settings, shells: BTreeMap::new(), last: BTreeMap::new(), llm_memo: Arc::new(Mutex::new(BTreeMap::new())) }
+        Engine { roles, params, lib, book, model, settings, shells: BTreeMap::new(), last: BTreeMap::new(), llm_memo: Arc::new(Mutex::new(BTreeMap::new())), dense_memo: None }
     }
 
     /// The shipped tables, library, style rules and model.
@@ -166,6 +168,7 @@ impl Engine {
     /// Replaces the library or the style rules (their files changed): every kept build is dropped.
     pub fn set_library(&mut self, lib: Library) {
         self.lib = lib;
+        self.dense_memo = None;
         self.last.clear();
     }
     pub fn set_book(&mut self, book: RuleBook) {
@@ -248,22 +251,28 @@ impl Engine {
             let mut at = attrs::resolve(&out.recipe, &loaded.shell, &loaded.graph, &loaded.pred, &self.roles, &self.params, theta_r.clone(), &style);
             let style_span = out.header.style.as_ref().or(out.header.shell.as_ref()).map(|s| s.span).unwrap_or_default();
             let warn = |code: &'static str, message: String| Diag { code, severity: Severity::Warning, span: style_span, message, slots: Vec::new(), related: Vec::new() };
-            match attrs::llm::find_config(&dir, &workspace) {
-                Err(e) => diags.push(warn("llm-fallback", format!("{e}; the rules' attributes are used"))),
-                Ok(None) => {}
-                Ok(Some((file, mut cfg))) => {
-                    if let Some(h) = &self.settings.llm_host {
-                        cfg.host = h.clone();
-                    }
-                    if self.llm_host_for(&cfg).is_none() {
+            // The project's LLM configuration, with the host the user allows (the user's own, else
+            // the file's when it is loopback).
+            let config = match attrs::llm::find_config(&dir, &workspace) {
+                Err(e) => {
+                    diags.push(warn("llm-fallback", format!("{e}; the rules' attributes are used")));
+                    None
+                }
+                Ok(c) => c,
+            };
+            let allowed = config.as_ref().and_then(|(_, cfg)| self.llm_host_for(cfg).map(|host| attrs::llm::LlmConfig { host, ..cfg.clone() }));
+            match &config {
+                None => {}
+                Some((file, cfg)) => {
+                    if allowed.is_none() {
                         diags.push(warn("llm-host-refused", format!("{} names the Ollama host {}, which is not this machine; a project file may name only loopback — set the host in your own settings (--llm-host, or proxybuild.llmHost in the editor). The rules' attributes are used", file.display(), cfg.host)));
-                    } else if cfg.model.is_some() {
+                    } else if let Some(cfg) = allowed.as_ref().filter(|c| c.model.is_some()) {
                         let t = Instant::now();
                         let contexts = representatives(&at, &loaded);
                         let (llm_theta, notes) = match attrs::llm::Ollama::new(&cfg.host, cfg.timeout_s) {
                             Ok(client) => {
                                 let model_client = Memo { inner: &client, host: &cfg.host, memo: &self.llm_memo };
-                                attrs::llm::attributes(&model_client, &cfg, &style, &contexts, &theta_r, &self.params)
+                                attrs::llm::attributes(&model_client, cfg, &style, &contexts, &theta_r, &self.params)
                             }
                             Err(e) => (theta_r.clone(), vec![format!("{e}; the rules' attributes are used")]),
                         };
@@ -277,18 +286,26 @@ impl Engine {
             timings.insert("attributes".into(), ms(t));
             // Φ_text from a dense embedding model, when the project's file names one.
             self.lib.text.dense = None;
-            if let Ok(Some((_, cfg))) = attrs::llm::find_config(&dir, &workspace) {
-                if let (Some(model), Some(host)) = (cfg.embed_model.clone(), self.llm_host_for(&cfg)) {
-                    let t = Instant::now();
-                    let queries: Vec<String> = at.theta_r.keys().map(|r| build::role_text(&at, r)).collect();
-                    let asset_texts: Vec<String> = self.lib.assets.iter().map(|a| a.text.clone()).collect();
-                    let table = attrs::llm::Ollama::new(&host, cfg.timeout_s).and_then(|client| attrs::llm::dense_table(&client, &attrs::llm::LlmConfig { host: host.clone(), ..cfg.clone() }, &asset_texts, &queries));
-                    match table {
-                        Ok(d) => self.lib.text.dense = Some(Arc::new(d)),
-                        Err(e) => diags.push(warn("llm-fallback", format!("embeddings from '{model}' at {host} are unavailable ({e}); Φ_text uses the lexical model"))),
+            if let Some((cfg, model)) = allowed.as_ref().and_then(|c| c.embed_model.clone().map(|m| (c, m))) {
+                let t = Instant::now();
+                let queries: Vec<String> = at.theta_r.keys().map(|r| build::role_text(&at, r)).collect();
+                // The table of the last computation serves while it holds every text asked for.
+                let kept = self.dense_memo.as_ref().filter(|(host, d)| *host == cfg.host && d.model == model && d.assets.len() == self.lib.assets.len() && queries.iter().all(|q| d.texts.contains_key(q))).map(|(_, d)| d.clone());
+                let table = match kept {
+                    Some(d) => Ok(d),
+                    None => {
+                        let asset_texts: Vec<String> = self.lib.assets.iter().map(|a| a.text.clone()).collect();
+                        attrs::llm::Ollama::new(&cfg.host, cfg.timeout_s).and_then(|client| attrs::llm::dense_table(&client, cfg, &asset_texts, &queries)).map(Arc::new)
                     }
-                    timings.insert("embed".into(), ms(t));
+                };
+                match table {
+                    Ok(d) => {
+                        self.dense_memo = Some((cfg.host.clone(), d.clone()));
+                        self.lib.text.dense = Some(d);
+                    }
+                    Err(e) => diags.push(warn("llm-fallback", format!("embeddings from '{model}' at {} are unavailable ({e}); Φ_text uses the lexical model", cfg.host))),
                 }
+                timings.insert("embed".into(), ms(t));
             }
             let t = Instant::now();
             // The previous build of this recipe counts only if it was built on this very shell.
