@@ -7,7 +7,7 @@ use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use serde::Serialize;
 
-use super::facade::{levels, partition, Insert};
+use super::facade::{Insert, levels, partition};
 use super::labelled::{Builder, LabelledShell};
 
 /// What was drawn for one building (for the card and for tests).
@@ -21,10 +21,10 @@ pub struct Traits {
     pub extras: Vec<&'static str>,
 }
 
-pub const FOOTPRINTS: [&str; 9] = ["rect", "L", "T", "U", "courtyard", "orthogonal", "polygon", "round", "curved"];
-pub const ROOFS: [&str; 7] = ["flat", "flat_parapet", "flat_terrace", "shed", "gable", "hip", "mansard"];
+pub const FOOTPRINTS: [&str; 10] = ["rect", "L", "T", "U", "courtyard", "orthogonal", "polygon", "round", "curved", "part"];
+pub const ROOFS: [&str; 9] = ["flat", "flat_parapet", "flat_terrace", "shed", "gable", "hip", "mansard", "vault", "pyramid"];
 /// What `Traits::extras` can list.
-pub const EXTRAS: [&str; 9] = ["balconies", "porch", "pipes", "roof_windows", "dormers", "setback", "triangulated", "gaps", "extra_vertices"];
+pub const EXTRAS: [&str; 12] = ["balconies", "porch", "pipes", "roof_windows", "dormers", "setback", "triangulated", "gaps", "extra_vertices", "eaves", "no_ground", "projection"];
 pub const FACADES: [&str; 6] = ["windows", "shop", "arcade", "half_timbered", "coarse", "strips"];
 
 /// Generate building `index` of the dataset with `seed`. A building the loader would change
@@ -108,8 +108,26 @@ struct Gen {
     setback: Option<(f64, usize)>,
     dormers: bool,
     triangulated: bool,
+    /// Roof eaves standing out past the walls (rectangular plans with pitched roofs).
+    overhang: Option<Overhang>,
+    /// No ground face (open at the bottom, as many real LoD2 parts are).
+    no_ground: bool,
+    /// The rectangle's front steps out over its middle (an eight-corner plan).
+    projection: bool,
     /// The extras actually built (a balcony needs a bay that takes its door, …).
     built: std::cell::RefCell<std::collections::BTreeSet<&'static str>>,
+}
+
+/// How a pitched roof stands out past its walls. The roof is lifted `lift` above the wall tops
+/// (the walls' top edges are free, under the roof, as in real LoD2 shells), and its eaves reach
+/// `eave` out in plan: in the roof's own planes, or as `kick` strips at their own angle.
+#[derive(Debug, Clone, Copy)]
+struct Overhang {
+    eave: f64,
+    /// How far the roof reaches past the gable walls (gable and shed roofs, plane eaves only).
+    rake: f64,
+    lift: f64,
+    kick: Option<f64>,
 }
 
 fn rect(w: f64, d: f64) -> Vec<DVec2> {
@@ -123,12 +141,25 @@ fn pts(v: &[(f64, f64)]) -> Vec<DVec2> {
 impl Gen {
     fn draw(rng: &mut ChaCha8Rng) -> Gen {
         // Rectangles (the only plans with pitched roofs here) are 30%, the other plans share the rest.
-        let footprint = if rng.random_bool(0.3) { "rect" } else { FOOTPRINTS[rng.random_range(1..FOOTPRINTS.len())] };
-        let w: f64 = rng.random_range(8.0..40.0);
-        let d = rng.random_range(6.0f64..w.min(25.0).max(6.5));
+        // Small building parts (dormers, chimneys, kiosks that real data keeps as objects of
+        // their own) are 6%.
+        let footprint = if rng.random_bool(0.06) {
+            "part"
+        } else if rng.random_bool(0.35) {
+            "rect"
+        } else {
+            FOOTPRINTS[rng.random_range(1..FOOTPRINTS.len() - 1)]
+        };
+        let (w, d) = if footprint == "part" {
+            let w: f64 = rng.random_range(1.2..5.0);
+            (w, rng.random_range(1.0..w.max(1.1)))
+        } else {
+            let w: f64 = rng.random_range(8.0..40.0);
+            (w, rng.random_range(6.0f64..w.min(25.0).max(6.5)))
+        };
         let mut court = None;
         let ring = match footprint {
-            "rect" => rect(w, d),
+            "rect" | "part" => rect(w, d),
             "L" => {
                 let (a, b) = (w * rng.random_range(0.35..0.6), d * rng.random_range(0.35..0.6));
                 pts(&[(0.0, 0.0), (w, 0.0), (w, b), (a, b), (a, d + 6.0), (0.0, d + 6.0)])
@@ -196,13 +227,26 @@ impl Gen {
                 v
             }
         };
-        let pitched_ok = footprint == "rect";
-        let roof = if pitched_ok && rng.random_bool(0.7) {
-            ["shed", "gable", "gable", "hip", "mansard"][rng.random_range(0..5)]
+        let roof = match footprint {
+            "rect" if rng.random_bool(0.75) => ["shed", "gable", "gable", "gable", "hip", "hip", "mansard", "vault", "pyramid"][rng.random_range(0..9)],
+            "part" => ["flat", "shed", "gable", "gable", "hip", "vault"][rng.random_range(0..6)],
+            // Cones and pyramids on star-shaped plans; one tilted plane on the compound plans.
+            "polygon" | "round" if rng.random_bool(0.35) => "pyramid",
+            "L" | "T" | "U" | "courtyard" | "orthogonal" | "curved" if rng.random_bool(0.2) => "shed",
+            _ => ["flat", "flat", "flat_parapet", "flat_terrace"][rng.random_range(0..4)],
+        };
+        let part = footprint == "part";
+        // A shallow projection (0.3–1 m) over the middle of a long flat-roofed front.
+        let projection = footprint == "rect" && roof.starts_with("flat") && w >= 14.0 && rng.random_bool(0.35);
+        let ring = if projection {
+            let (half, depth) = (w * rng.random_range(0.15..0.3), rng.random_range(0.3..1.0));
+            let y = -d / 2.0;
+            pts(&[(-w / 2.0, y), (-half, y), (-half, y - depth), (half, y - depth), (half, y), (w / 2.0, y), (w / 2.0, d / 2.0), (-w / 2.0, d / 2.0)])
         } else {
-            ["flat", "flat", "flat_parapet", "flat_terrace"][rng.random_range(0..4)]
+            ring
         };
         let facade = match rng.random_range(0..100) {
+            _ if part => "coarse",
             0..40 => "windows",
             40..50 => "shop",
             50..58 => "arcade",
@@ -210,10 +254,37 @@ impl Gen {
             72..92 => "coarse",
             _ => "strips",
         };
-        let storeys = if facade == "half_timbered" { rng.random_range(1..5) } else { rng.random_range(1..13) };
-        let storey_h: f64 = rng.random_range(2.6..4.5);
+        let storeys = if part {
+            1
+        } else if facade == "half_timbered" {
+            rng.random_range(1..5)
+        } else {
+            rng.random_range(1..13)
+        };
+        let storey_h: f64 = if part { rng.random_range(1.0..3.0) } else { rng.random_range(2.6..4.5) };
         let sill: f64 = rng.random_range(0.7..1.0);
         let win_h = (storey_h - sill - 0.4).min(rng.random_range(1.1..1.9));
+        // A fifth of the pitches are steep (60–75°), as on old town roofs.
+        let pitch = if rng.random_bool(0.2) { rng.random_range(60f64..75.0) } else { rng.random_range(8f64..60.0) }.to_radians();
+        // Flat roofs fall 0–3° for drainage; a shed on a compound plan is one plane at 8–25°.
+        let fall = if roof == "shed" && !matches!(footprint, "rect" | "part") { rng.random_range(8f64..25.0) } else { rng.random_range(0f64..3.0) };
+        let drain = DVec2::from_angle(rng.random_range(0.0..std::f64::consts::TAU)) * fall.to_radians().tan();
+        let overhang = if footprint == "rect" && matches!(roof, "gable" | "shed" | "hip" | "mansard") && rng.random_bool(0.45) {
+            let kick = roof == "mansard" || (roof != "shed" && rng.random_bool(0.3));
+            let eave = if roof == "mansard" { rng.random_range(0.3..0.8) } else { rng.random_range(0.3..1.2) };
+            Some(Overhang {
+                eave,
+                rake: if kick || rng.random_bool(0.4) { 0.0 } else { rng.random_range(0.2..eave) },
+                lift: rng.random_range(0.1..0.5),
+                kick: kick.then(|| rng.random_range(15f64..45.0).to_radians()),
+            })
+        } else if matches!(footprint, "rect" | "part") && roof == "flat" && !projection && rng.random_bool(0.3) {
+            // A flat roof slab standing out past the walls (without a setback on it).
+            let eave = if part { rng.random_range(0.1..0.5) } else { rng.random_range(0.3..1.5) };
+            Some(Overhang { eave, rake: 0.0, lift: rng.random_range(0.1..0.4), kick: None })
+        } else {
+            None
+        };
         Gen {
             footprint,
             ring,
@@ -223,16 +294,19 @@ impl Gen {
             storeys,
             storey_h,
             bay_w: rng.random_range(2.4..4.5),
-            pitch: rng.random_range(8f64..60.0).to_radians(),
-            drain: DVec2::from_angle(rng.random_range(0.0..std::f64::consts::TAU)) * rng.random_range(0f64..3.0).to_radians().tan(),
+            pitch,
+            drain,
             win: (rng.random_range(0.35..0.7), sill, win_h),
             balcony: storeys > 1 && rng.random_bool(0.3),
-            porch: rng.random_bool(0.3),
-            roof_windows: rng.random_bool(0.35),
-            setback: (matches!(footprint, "rect" | "polygon" | "round" | "curved") && !matches!(roof, "shed" | "gable" | "hip" | "mansard") && storeys >= 2 && rng.random_bool(0.35))
+            porch: !part && rng.random_bool(0.3),
+            roof_windows: !part && matches!(roof, "shed" | "gable" | "hip" | "mansard") && rng.random_bool(0.35),
+            setback: (matches!(footprint, "rect" | "polygon" | "round" | "curved") && roof.starts_with("flat") && storeys >= 2 && rng.random_bool(0.35))
                 .then(|| (rng.random_range(0.55..0.8), rng.random_range(1..5))),
             dormers: rng.random_bool(0.4),
             triangulated: rng.random_bool(0.08),
+            overhang,
+            no_ground: rng.random_bool(0.2),
+            projection,
             built: Default::default(),
         }
     }
@@ -249,6 +323,19 @@ impl Gen {
     /// Box dormers replace roof windows on steep gable roofs.
     fn dormer_roof(&self) -> bool {
         self.roof == "gable" && self.dormers && self.roof_windows && self.pitch >= 30f64.to_radians()
+    }
+
+    /// Whether the roof is one plane over the whole plan, drawn by [`Gen::flat_top`] (flat
+    /// roofs and sheds on compound plans); otherwise it is a pitched roof on a rectangle, a cone
+    /// or a pyramid, over walls whose tops are level at the eave.
+    fn on_plane(&self) -> bool {
+        self.roof.starts_with("flat") || (self.roof == "shed" && !matches!(self.footprint, "rect" | "part"))
+    }
+
+    /// The front wall (doors, shop fronts, arcades, porch): the longest side of the plan.
+    fn front(&self) -> usize {
+        let n = self.ring.len();
+        (0..n).max_by(|&a, &b| (self.ring[(a + 1) % n] - self.ring[a]).length().total_cmp(&(self.ring[(b + 1) % n] - self.ring[b]).length()).then(b.cmp(&a))).unwrap_or(0)
     }
 
     fn eave(&self) -> f64 {
@@ -273,12 +360,18 @@ impl Gen {
         let mut rings = vec![self.ring.clone()];
         rings.extend(self.court.clone());
         // Ground: the footprint facing down (courtyards split into four hole-free strips).
-        for piece in plan_pieces(&self.ring, self.court.as_deref()) {
-            let ring: Vec<DVec3> = piece.iter().rev().map(|p| p.extend(0.0)).collect();
-            b.face(&ring, "floor");
+        if self.no_ground {
+            self.note("no_ground");
+        } else {
+            for piece in plan_pieces(&self.ring, self.court.as_deref()) {
+                let ring: Vec<DVec3> = piece.iter().rev().map(|p| p.extend(0.0)).collect();
+                b.face(&ring, "floor");
+            }
         }
+        let top_role = if self.roof == "shed" { "sloped_roof" } else { "flat_roof" };
         match self.roof {
-            "shed" | "gable" | "hip" | "mansard" => self.pitched(b, rng),
+            "pyramid" => self.pyramid(b, rng),
+            _ if !self.on_plane() => self.pitched(b, rng),
             _ => {
                 let top = |p: DVec2| self.flat_top(p);
                 if let Some((scale, upper)) = self.setback {
@@ -297,17 +390,30 @@ impl Gen {
                         self.wall(b, rng, p, q, &[DVec2::new(len, h2), DVec2::new(0.0, h2)], false, h);
                     }
                     b.face(&inner.iter().map(|p| p.extend(h2)).collect::<Vec<_>>(), "flat_roof");
+                } else if let (Some(ov), "flat") = (self.overhang, self.roof) {
+                    // A flat roof slab standing out past the walls on all sides, lifted off them.
+                    self.note("eaves");
+                    let centre = (self.ring[0] + self.ring[2]) / 2.0;
+                    let lid: Vec<DVec3> = self
+                        .ring
+                        .iter()
+                        .map(|p| {
+                            let q = *p + (*p - centre).signum() * ov.eave;
+                            q.extend(top(q) + ov.lift)
+                        })
+                        .collect();
+                    b.face(&lid, "flat_roof");
                 } else {
                     for piece in plan_pieces(&self.ring, self.court.as_deref()) {
                         let ring: Vec<DVec3> = piece.iter().map(|p| p.extend(top(*p))).collect();
-                        b.face(&ring, "flat_roof");
+                        b.face(&ring, top_role);
                     }
                 }
                 for (ri, ring) in rings.iter().enumerate() {
                     for k in 0..ring.len() {
                         let (p, q) = (ring[k], ring[(k + 1) % ring.len()]);
                         let profile = vec![DVec2::new((q - p).length(), top(q)), DVec2::new(0.0, top(p))];
-                        self.wall(b, rng, p, q, &profile, ri == 0 && k == 0, 0.0);
+                        self.wall(b, rng, p, q, &profile, ri == 0 && k == self.front(), 0.0);
                         let (tp, tq) = (p.extend(top(p)), q.extend(top(q)));
                         match self.roof {
                             // A parapet (0.9 m) or a terrace's kerb (0.2 m) with a railing on top:
@@ -323,16 +429,26 @@ impl Gen {
                 }
             }
         }
-        // Downpipes run down every real outer corner (convex, turning by 45° or more), from the
-        // eave to the ground: a slot the style switches on or off, decided by geometry alone.
+        if self.projection {
+            self.note("projection");
+        }
+        // Downpipes, from the eave to the ground, decided by geometry alone (a slot the style
+        // switches on or off): down every real outer corner (convex, turning by 45° or more)
+        // whose walls are both at least 1.2 m long, and along the walls in every inner corner
+        // (a wing meeting the main wall, a notch, where a front steps out).
         let n = self.ring.len();
         let ccw = signed_area(&self.ring) > 0.0;
         for k in 0..n {
+            if self.footprint == "part" {
+                break;
+            }
             let (p, c, q) = (self.ring[(k + n - 1) % n], self.ring[k], self.ring[(k + 1) % n]);
             let (d1, d2) = ((c - p).normalize_or_zero(), (q - c).normalize_or_zero());
             let turn = d1.perp_dot(d2) * if ccw { 1.0 } else { -1.0 };
-            if turn > 0.0 && d1.dot(d2) <= std::f64::consts::FRAC_1_SQRT_2 {
-                let top = if matches!(self.roof, "shed" | "gable" | "hip" | "mansard") { h } else { self.flat_top(c) };
+            let sharp = d1.dot(d2) <= std::f64::consts::FRAC_1_SQRT_2;
+            let outer = turn > 0.0 && (c - p).length().min((q - c).length()) >= 1.2;
+            if sharp && (outer || turn < 0.0) {
+                let top = if self.on_plane() { self.flat_top(c) } else { h };
                 b.label(c.extend(0.0), c.extend(top), "pipe");
                 self.note("pipes");
             }
@@ -340,65 +456,157 @@ impl Gen {
     }
 
     /// Pitched roofs on a rectangular footprint: walls with their top profiles, then the slopes.
+    /// With an overhang the roof is lifted off the wall tops and its eaves stand out past them.
     fn pitched(&self, b: &mut Builder, rng: &mut ChaCha8Rng) {
         let c = &self.ring;
         let h = self.eave();
         let (lx, ly) = ((c[1] - c[0]).length(), (c[3] - c[0]).length());
+        let (ex, ey) = ((c[1] - c[0]) / lx, (c[3] - c[0]) / ly);
         let up = |p: DVec2, z: f64| p.extend(z);
         let t = self.pitch.tan();
+        let ov = self.overhang.unwrap_or(Overhang { eave: 0.0, rake: 0.0, lift: 0.0, kick: None });
+        if self.overhang.is_some() {
+            self.note("eaves");
+        }
+        // Eaves in the roof's own planes reach out by `e` (across) and `r` (along the ridge).
+        let (e, r) = if ov.kick.is_none() { (ov.eave, ov.rake) } else { (0.0, 0.0) };
+        let lifted = h + ov.lift;
+        let flat_walls = |b: &mut Builder, rng: &mut ChaCha8Rng| {
+            for k in 0..4 {
+                let (p, q) = (c[k], c[(k + 1) % 4]);
+                self.wall(b, rng, p, q, &[DVec2::new((q - p).length(), h), DVec2::new(0.0, h)], k == 0, 0.0);
+            }
+        };
         match self.roof {
             "gable" => {
-                let apex = h + ly / 2.0 * t;
-                let (r0, r1) = ((c[3] + c[0]) / 2.0, (c[1] + c[2]) / 2.0);
+                let (wall_apex, apex) = (h + ly / 2.0 * t, lifted + ly / 2.0 * t);
+                let he = lifted - e * t;
+                let rc = [c[0] - ey * e - ex * r, c[1] - ey * e + ex * r, c[2] + ey * e + ex * r, c[3] + ey * e - ex * r];
+                let (r0, r1) = ((rc[3] + rc[0]) / 2.0, (rc[1] + rc[2]) / 2.0);
                 self.wall(b, rng, c[0], c[1], &[DVec2::new(lx, h), DVec2::new(0.0, h)], true, 0.0);
-                self.wall(b, rng, c[1], c[2], &[DVec2::new(ly, h), DVec2::new(ly / 2.0, apex), DVec2::new(0.0, h)], false, 0.0);
+                self.wall(b, rng, c[1], c[2], &[DVec2::new(ly, h), DVec2::new(ly / 2.0, wall_apex), DVec2::new(0.0, h)], false, 0.0);
                 self.wall(b, rng, c[2], c[3], &[DVec2::new(lx, h), DVec2::new(0.0, h)], false, 0.0);
-                self.wall(b, rng, c[3], c[0], &[DVec2::new(ly, h), DVec2::new(ly / 2.0, apex), DVec2::new(0.0, h)], false, 0.0);
-                self.slope(b, rng, [up(c[0], h), up(c[1], h), up(r1, apex), up(r0, apex)]);
-                self.slope(b, rng, [up(c[2], h), up(c[3], h), up(r0, apex), up(r1, apex)]);
+                self.wall(b, rng, c[3], c[0], &[DVec2::new(ly, h), DVec2::new(ly / 2.0, wall_apex), DVec2::new(0.0, h)], false, 0.0);
+                self.slope(b, rng, [up(rc[0], he), up(rc[1], he), up(r1, apex), up(r0, apex)]);
+                self.slope(b, rng, [up(rc[2], he), up(rc[3], he), up(r0, apex), up(r1, apex)]);
+                let eaves = [up(rc[0], he), up(rc[1], he), up(rc[2], he), up(rc[3], he)];
+                self.kick_strips(b, &eaves, &[0, 2], false);
             }
             "shed" => {
                 // Sheds stay low: at most 30°.
-                let high = h + ly * t.min(30f64.to_radians().tan());
+                let ts = t.min(30f64.to_radians().tan());
+                let high = h + ly * ts;
+                let rc = [c[0] - ey * e - ex * r, c[1] - ey * e + ex * r, c[2] + ey * e + ex * r, c[3] + ey * e - ex * r];
+                let (lo_z, hi_z) = (lifted - e * ts, high + ov.lift + e * ts);
                 self.wall(b, rng, c[0], c[1], &[DVec2::new(lx, h), DVec2::new(0.0, h)], true, 0.0);
                 self.wall(b, rng, c[1], c[2], &[DVec2::new(ly, high), DVec2::new(0.0, h)], false, 0.0);
                 self.wall(b, rng, c[2], c[3], &[DVec2::new(lx, high), DVec2::new(0.0, high)], false, 0.0);
                 self.wall(b, rng, c[3], c[0], &[DVec2::new(ly, h), DVec2::new(0.0, high)], false, 0.0);
-                self.slope(b, rng, [up(c[0], h), up(c[1], h), up(c[2], high), up(c[3], high)]);
+                self.slope(b, rng, [up(rc[0], lo_z), up(rc[1], lo_z), up(rc[2], hi_z), up(rc[3], hi_z)]);
             }
             "mansard" => {
-                // Steep lower slopes (60–75°) up to a flat top.
-                let steep = self.pitch.max(60f64.to_radians()).min(75f64.to_radians());
+                // Steep lower slopes (60–80°) up to a flat top.
+                let steep = self.pitch.max(60f64.to_radians()).min(80f64.to_radians());
                 let rise = (self.storey_h * 0.9).clamp(2.4, 3.4);
                 let inset = (rise / steep.tan()).min(lx.min(ly) / 2.0 - 1.0).max(0.3);
                 let centre = (c[0] + c[2]) / 2.0;
                 let inner: Vec<DVec2> = c.iter().map(|p| *p + (centre - *p).signum() * inset).collect();
-                let top = h + rise;
+                let top = lifted + rise;
+                flat_walls(b, rng);
                 for k in 0..4 {
-                    let (p, q) = (c[k], c[(k + 1) % 4]);
-                    self.wall(b, rng, p, q, &[DVec2::new((q - p).length(), h), DVec2::new(0.0, h)], k == 0, 0.0);
-                }
-                for k in 0..4 {
-                    self.slope(b, rng, [up(c[k], h), up(c[(k + 1) % 4], h), up(inner[(k + 1) % 4], top), up(inner[k], top)]);
+                    self.slope(b, rng, [up(c[k], lifted), up(c[(k + 1) % 4], lifted), up(inner[(k + 1) % 4], top), up(inner[k], top)]);
                 }
                 b.face(&inner.iter().map(|p| up(*p, top)).collect::<Vec<_>>(), "flat_roof");
+                let eaves = [up(c[0], lifted), up(c[1], lifted), up(c[2], lifted), up(c[3], lifted)];
+                self.kick_strips(b, &eaves, &[0, 1, 2, 3], true);
+            }
+            "vault" => {
+                // A barrel vault across the shorter side: 6–14 flat segments of a circular arc
+                // whose ends stand 40–85° steep; the end walls take the arc as their top.
+                let (c, lx, ly) = if lx >= ly { (c.clone(), lx, ly) } else { (vec![c[1], c[2], c[3], c[0]], ly, lx) };
+                let ey = (c[3] - c[0]) / ly;
+                let n = rng.random_range(6..15);
+                let alpha = (40.0 + (self.pitch.to_degrees() - 8.0) / 67.0 * 45.0).clamp(40.0, 85.0).to_radians();
+                let rad = ly / 2.0 / alpha.sin();
+                let arc: Vec<DVec2> = (0..=n)
+                    .map(|k| {
+                        let phi = -alpha + 2.0 * alpha * k as f64 / n as f64;
+                        DVec2::new(ly / 2.0 + rad * phi.sin(), h + rad * (phi.cos() - alpha.cos()))
+                    })
+                    .collect();
+                self.wall(b, rng, c[0], c[1], &[DVec2::new(lx, h), DVec2::new(0.0, h)], true, 0.0);
+                self.wall(b, rng, c[1], c[2], &arc.iter().rev().copied().collect::<Vec<_>>(), false, 0.0);
+                self.wall(b, rng, c[2], c[3], &[DVec2::new(lx, h), DVec2::new(0.0, h)], false, 0.0);
+                self.wall(b, rng, c[3], c[0], &arc.iter().map(|a| DVec2::new(ly - a.x, a.y)).collect::<Vec<_>>(), false, 0.0);
+                for k in 0..n {
+                    let (a0, a1) = (arc[k], arc[k + 1]);
+                    let slope = ((a1.y - a0.y) / (a1.x - a0.x)).atan().abs();
+                    let role = if slope < 5f64.to_radians() { "flat_roof" } else { "sloped_roof" };
+                    let at = |p: DVec2, a: DVec2| (p + ey * a.x).extend(a.y);
+                    b.face(&[at(c[0], a0), at(c[1], a0), at(c[1], a1), at(c[0], a1)], role);
+                }
             }
             _ => {
                 // Hip: the ridge runs along the longer side; triangles at the short ends.
                 let (c, lx, ly) = if lx >= ly { (c.clone(), lx, ly) } else { (vec![c[1], c[2], c[3], c[0]], ly, lx) };
-                let apex = h + ly / 2.0 * t;
+                let centre = (c[0] + c[2]) / 2.0;
+                let rc: Vec<DVec2> = c.iter().map(|p| *p + (*p - centre).signum() * e).collect();
+                let (lx2, ly2) = (lx + 2.0 * e, ly + 2.0 * e);
+                let he = lifted - e * t;
+                let apex = he + ly2 / 2.0 * t;
                 let dir = (c[1] - c[0]) / lx;
-                let inset = (ly / 2.0).min(lx / 2.0 - 0.5);
-                let (r0, r1) = ((c[3] + c[0]) / 2.0 + dir * inset, (c[1] + c[2]) / 2.0 - dir * inset);
+                let inset = (ly2 / 2.0).min(lx2 / 2.0 - 0.5);
+                let (r0, r1) = ((rc[3] + rc[0]) / 2.0 + dir * inset, (rc[1] + rc[2]) / 2.0 - dir * inset);
                 for k in 0..4 {
                     let (p, q) = (c[k], c[(k + 1) % 4]);
                     self.wall(b, rng, p, q, &[DVec2::new((q - p).length(), h), DVec2::new(0.0, h)], k == 0, 0.0);
                 }
-                self.slope(b, rng, [up(c[0], h), up(c[1], h), up(r1, apex), up(r0, apex)]);
-                b.face(&[up(c[1], h), up(c[2], h), up(r1, apex)], "sloped_roof");
-                self.slope(b, rng, [up(c[2], h), up(c[3], h), up(r0, apex), up(r1, apex)]);
-                b.face(&[up(c[3], h), up(c[0], h), up(r0, apex)], "sloped_roof");
+                self.slope(b, rng, [up(rc[0], he), up(rc[1], he), up(r1, apex), up(r0, apex)]);
+                b.face(&[up(rc[1], he), up(rc[2], he), up(r1, apex)], "sloped_roof");
+                self.slope(b, rng, [up(rc[2], he), up(rc[3], he), up(r0, apex), up(r1, apex)]);
+                b.face(&[up(rc[3], he), up(rc[0], he), up(r0, apex)], "sloped_roof");
+                let eaves = [up(rc[0], he), up(rc[1], he), up(rc[2], he), up(rc[3], he)];
+                self.kick_strips(b, &eaves, &[0, 1, 2, 3], true);
             }
+        }
+    }
+
+    /// Kicked eaves: a strip from each listed side of the roof's eave ring (counter-clockwise)
+    /// reaching out and down at the overhang's own angle; at the corners the strips meet on a
+    /// diagonal when all sides have one (`corners`), else they end square.
+    fn kick_strips(&self, b: &mut Builder, eaves: &[DVec3; 4], sides: &[usize], corners: bool) {
+        let Some(Overhang { eave, kick: Some(kick), .. }) = self.overhang else {
+            return;
+        };
+        let out = |k: usize| {
+            let d = (eaves[(k + 1) % 4] - eaves[k]).truncate().normalize();
+            DVec2::new(d.y, -d.x)
+        };
+        let drop = DVec3::Z * (eave * kick.tan());
+        for &k in sides {
+            let (i0, i1) = (eaves[k], eaves[(k + 1) % 4]);
+            let (n0, n1) = if corners { (out(k) + out((k + 3) % 4), out(k) + out((k + 1) % 4)) } else { (out(k), out(k)) };
+            let (o0, o1) = (i0 + (n0 * eave).extend(0.0) - drop, i1 + (n1 * eave).extend(0.0) - drop);
+            b.face(&[o0, o1, i1, i0], "sloped_roof");
+        }
+    }
+
+    /// A pyramid (a cone on round plans) over a star-shaped plan centred on the origin: one
+    /// triangle per wall up to the apex, the steepest at the drawn pitch (at most 60°).
+    fn pyramid(&self, b: &mut Builder, rng: &mut ChaCha8Rng) {
+        let h = self.eave();
+        let n = self.ring.len();
+        let d_min = (0..n)
+            .map(|k| {
+                let (p, q) = (self.ring[k], self.ring[(k + 1) % n]);
+                ((q - p).perp_dot(-p) / (q - p).length()).abs()
+            })
+            .fold(f64::INFINITY, f64::min);
+        let apex = DVec3::new(0.0, 0.0, h + d_min * self.pitch.min(60f64.to_radians()).tan());
+        for k in 0..n {
+            let (p, q) = (self.ring[k], self.ring[(k + 1) % n]);
+            self.wall(b, rng, p, q, &[DVec2::new((q - p).length(), h), DVec2::new(0.0, h)], k == self.front(), 0.0);
+            b.face(&[p.extend(h), q.extend(h), apex], "sloped_roof");
         }
     }
 
@@ -578,7 +786,7 @@ impl Gen {
             let (a, c) = (at(DVec2::new(u0, 0.0)), at(DVec2::new(u1, 0.0)));
             let (ta, tc) = (at(DVec2::new(u0, z)), at(DVec2::new(u1, z)));
             b.face(&[a, a + out, c + out, c], "floor");
-            b.face(&[ta, tc, tc + out, ta + out], "flat_roof");
+            b.face(&[ta, ta + out, tc + out, tc], "flat_roof");
             b.label(ta + out, tc + out, "beam");
             b.wire(a + out, ta + out, "pillar");
             b.wire(c + out, tc + out, "pillar");
@@ -594,7 +802,9 @@ fn signed_area(ring: &[DVec2]) -> f64 {
 }
 
 fn plan_pieces(ring: &[DVec2], court: Option<&[DVec2]>) -> Vec<Vec<DVec2>> {
-    let Some(inner) = court else { return vec![ring.to_vec()] };
+    let Some(inner) = court else {
+        return vec![ring.to_vec()];
+    };
     // Both are axis-aligned rectangles centred on the origin (see `draw`).
     let (ox, oy) = (ring[1].x, ring[2].y);
     let (ix, iy) = (inner.iter().map(|p| p.x).fold(0.0, f64::max), inner.iter().map(|p| p.y).fold(0.0, f64::max));
@@ -621,10 +831,32 @@ mod tests {
         wall_vertex_counts: Vec<usize>,
         triangles: usize,
         up_floors: usize,
+        /// Corner counts of the sloped-roof faces.
+        sloped_corners: Vec<usize>,
+        /// Farthest plan distance from the plan centre of a roof vertex and of a wall vertex.
+        roof_reach: f64,
+        wall_reach: f64,
+        /// Roof faces whose normal does not point up (there must be none).
+        down_roofs: usize,
     }
 
     fn stats(s: &LabelledShell) -> Stats {
-        let mut st = Stats { faces: BTreeMap::new(), edges: BTreeMap::new(), ground: vec![], ground_vertices: 0, sloped_normals: vec![], wall_vertex_counts: vec![], triangles: 0, up_floors: 0 };
+        let mut st = Stats {
+            faces: BTreeMap::new(),
+            edges: BTreeMap::new(),
+            ground: vec![],
+            ground_vertices: 0,
+            sloped_normals: vec![],
+            wall_vertex_counts: vec![],
+            triangles: 0,
+            up_floors: 0,
+            sloped_corners: vec![],
+            roof_reach: 0.0,
+            wall_reach: 0.0,
+            down_roofs: 0,
+        };
+        let (lo, hi) = crate::shell::bounds(s.points.iter().copied());
+        let centre = ((lo + hi) / 2.0).truncate();
         for (ring, role) in s.faces.iter().zip(&s.labels.faces) {
             *st.faces.entry(role).or_default() += 1;
             let pts: Vec<DVec3> = ring.iter().map(|&i| s.points[i as usize]).collect();
@@ -643,9 +875,21 @@ mod tests {
                     st.ground_vertices = st.ground_vertices.max(ring.len());
                 }
                 "floor" if n.z > 0.99 => st.up_floors += 1,
-                "sloped_roof" => st.sloped_normals.push(n),
-                "empty_wall" if n.z.abs() < 1e-6 => st.wall_vertex_counts.push(corners),
+                "sloped_roof" => {
+                    st.sloped_normals.push(n);
+                    st.sloped_corners.push(corners);
+                }
+                "empty_wall" if n.z.abs() < 1e-2 => st.wall_vertex_counts.push(corners),
                 _ => {}
+            }
+            if role.ends_with("roof") {
+                st.down_roofs += usize::from(n.z <= 0.0);
+            }
+            let reach = pts.iter().map(|p| (p.truncate() - centre).length()).fold(0.0, f64::max);
+            if role.ends_with("roof") {
+                st.roof_reach = st.roof_reach.max(reach);
+            } else if matches!(*role, "empty_wall" | "window" | "opening") && n.z.abs() < 1e-2 {
+                st.wall_reach = st.wall_reach.max(reach);
             }
         }
         for e in &s.labels.edges {
@@ -671,14 +915,26 @@ mod tests {
             for k in &kinds {
                 *seen.entry(k).or_default() += 1;
             }
-            assert!(has(&st.faces, "floor"), "b{i}: has ground");
+            assert_eq!(st.down_roofs, 0, "b{i}: every roof faces up");
+            let no_ground = t.extras.contains(&"no_ground");
+            assert_eq!(no_ground, st.ground.is_empty(), "b{i}: a ground unless drawn without");
+            if t.extras.contains(&"eaves") {
+                assert!(st.roof_reach > st.wall_reach + 0.1, "b{i}: eaves stand out {} {}", st.roof_reach, st.wall_reach);
+            }
+            if t.footprint == "part" {
+                assert!(st.wall_reach < 4.0 && t.storeys == 1, "b{i}: a small part");
+            }
             if t.extras.contains(&"triangulated") {
                 assert!(st.triangles * 10 >= s.faces.len() * 9, "b{i}: triangulated shells are (almost) all triangles");
                 continue;
             }
             let ground_max = st.ground.iter().copied().max().unwrap_or(0);
             match t.footprint {
-                "rect" => assert_eq!(st.ground, vec![4], "b{i} rect"),
+                _ if no_ground => {}
+                "rect" if t.extras.contains(&"projection") => {
+                    assert_eq!(st.ground, vec![8], "b{i} rect with a projection")
+                }
+                "rect" | "part" => assert_eq!(st.ground, vec![4], "b{i} rect"),
                 "L" => assert_eq!(st.ground, vec![6], "b{i} L"),
                 "T" | "U" => assert_eq!(st.ground, vec![8], "b{i} {}", t.footprint),
                 "courtyard" => assert_eq!(st.ground, vec![4, 4, 4, 4], "b{i}: a courtyard's ground is four strips"),
@@ -708,8 +964,18 @@ mod tests {
                 }
                 "hip" => assert!(st.sloped_normals.len() >= 4, "b{i}: four hips"),
                 "mansard" => {
-                    assert!(st.sloped_normals.iter().all(|n| n.z < 60f64.to_radians().cos() + 1e-3), "b{i}: steep mansard slopes {:?}", st.sloped_normals);
+                    let steep = st.sloped_normals.iter().filter(|n| n.z < 60f64.to_radians().cos() + 1e-3).count();
+                    assert!(steep >= 4, "b{i}: steep mansard slopes {:?}", st.sloped_normals);
                     assert!(has(&st.faces, "flat_roof"), "b{i}: flat mansard top");
+                }
+                "vault" => {
+                    assert!(st.sloped_normals.len() >= 4, "b{i}: vault segments");
+                    assert!(st.sloped_normals.iter().any(|n| n.z < 30f64.to_radians().cos()), "b{i}: the vault's ends are steep");
+                    assert!(t.facade != "coarse" || st.wall_vertex_counts.iter().any(|&c| c >= 8), "b{i}: arched end walls {:?} {:?}", st.wall_vertex_counts, t);
+                }
+                "pyramid" => {
+                    assert!(st.sloped_corners.len() >= 4 && st.sloped_corners.iter().all(|&c| c == 3), "b{i}: pyramid triangles {:?}", st.sloped_corners);
+                    assert!(st.sloped_normals.iter().all(|n| n.z > 60f64.to_radians().cos() - 1e-3), "b{i}: at most 60°");
                 }
                 other => panic!("unknown roof {other}"),
             }
@@ -746,6 +1012,75 @@ mod tests {
         for k in FOOTPRINTS.iter().chain(&ROOFS).chain(&FACADES).chain(&EXTRAS) {
             assert!(seen.contains_key(k), "{k} never drawn: {seen:?}");
         }
+    }
+
+    /// Plan corners of the ground (turning points of its ring, seen from above) with whether
+    /// each is an inner (reflex) corner, and the plan positions of the vertical pipe edges.
+    fn corners_and_pipes(s: &LabelledShell) -> (Vec<(DVec2, bool)>, Vec<DVec2>) {
+        let ground = s.faces.iter().zip(&s.labels.faces).find(|(r, role)| {
+            let pts: Vec<DVec3> = r.iter().map(|&i| s.points[i as usize]).collect();
+            **role == "floor" && crate::geom::ring_area_vector2(&pts).z < 0.0
+        });
+        let Some((ring, _)) = ground else {
+            return (vec![], vec![]);
+        };
+        // The ground faces down: reversed, its ring runs counter-clockwise from above.
+        let plan: Vec<DVec2> = ring.iter().rev().map(|&i| s.points[i as usize].truncate()).collect();
+        let n = plan.len();
+        let corners = (0..n)
+            .filter_map(|k| {
+                let (p, c, q) = (plan[(k + n - 1) % n], plan[k], plan[(k + 1) % n]);
+                let turn = (c - p).normalize().perp_dot((q - c).normalize());
+                (turn.abs() > 0.5).then_some((c, turn < 0.0))
+            })
+            .collect();
+        let pipes = s
+            .labels
+            .edges
+            .iter()
+            .filter(|e| e.role == "pipe")
+            .map(|e| (s.points[e.v[0] as usize], s.points[e.v[1] as usize]))
+            .filter(|(a, b)| (a.truncate() - b.truncate()).length() < 0.01)
+            .map(|(a, _)| a.truncate())
+            .collect();
+        (corners, pipes)
+    }
+
+    /// Downpipes run along the walls in inner corners (L, T, U plans, notches, a stepped-out
+    /// front) and down outer corners, but not down the short sides of a shallow projection.
+    #[test]
+    fn downpipes_in_inner_corners_and_along_stepped_fronts() {
+        let (mut inner_seen, mut projection_seen) = (0, 0);
+        for i in 0..3000 {
+            let (s, t) = generate(33, i);
+            if !t.extras.contains(&"pipes") || t.extras.contains(&"no_ground") || t.extras.contains(&"triangulated") {
+                continue;
+            }
+            let (corners, pipes) = corners_and_pipes(&s);
+            let piped = |c: DVec2| pipes.iter().any(|p| p.distance(c) < 0.01);
+            if matches!(t.footprint, "L" | "T" | "U") {
+                assert!(corners.iter().any(|(_, inner)| *inner), "b{i}: {} plans have inner corners", t.footprint);
+                for (c, inner) in &corners {
+                    assert!(piped(*c), "b{i}: a pipe down the {} corner at {c} {t:?} {corners:?}", if *inner { "inner" } else { "outer" });
+                }
+                inner_seen += 1;
+            }
+            if t.extras.contains(&"projection") {
+                assert_eq!(corners.len(), 8, "b{i}");
+                let inner: Vec<DVec2> = corners.iter().filter(|c| c.1).map(|c| c.0).collect();
+                assert_eq!(inner.len(), 2, "b{i}: a projection meets the front in two inner corners");
+                assert!(inner.iter().all(|c| piped(*c)), "b{i}: pipes along the front where it steps out");
+                // The projection's own outer corners sit on sides shorter than 1.2 m: no pipe.
+                let shallow = corners.iter().filter(|(c, inner)| !inner && !piped(*c)).count();
+                let depth = inner.iter().map(|c| corners.iter().filter(|o| !o.1).map(|o| o.0.distance(*c)).fold(f64::INFINITY, f64::min)).fold(f64::INFINITY, f64::min);
+                assert_eq!(shallow, if depth < 1.2 { 2 } else { 0 }, "b{i}: depth {depth}");
+                projection_seen += 1;
+            }
+            if inner_seen >= 10 && projection_seen >= 5 {
+                return;
+            }
+        }
+        panic!("too few plans drawn: {inner_seen} L/T/U, {projection_seen} projections");
     }
 
     #[test]
