@@ -360,7 +360,6 @@ async fn soak_a_thousand_edits() {
     l.open(&doc, base).await;
     let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(7);
     let mut lines: Vec<String> = Vec::new();
-    let mut text = base.to_string();
     for v in 2..1002 {
         // Valid edits accumulate (some removed again); an error is there for one step only.
         let (face, edge) = (rng.random_range(0..368), rng.random_range(0..770));
@@ -383,7 +382,7 @@ async fn soak_a_thousand_edits() {
             1 => "face 99999 = window\nwindow.head_profile = gothic\n",
             _ => "",
         };
-        text = format!("{base}{}{transient}", lines.iter().map(|l| format!("{l}\n")).collect::<String>());
+        let text = format!("{base}{}{transient}", lines.iter().map(|l| format!("{l}\n")).collect::<String>());
         l.change(&doc, v, &text).await;
         if rng.random_bool(0.5) {
             l.notify("textDocument/didSave", json!({"textDocument": {"uri": uri(&doc)}, "text": text})).await;
