@@ -161,6 +161,10 @@ struct ModelArgs {
     /// Compute backend.
     #[arg(long, value_enum, default_value_t = proxybuild::proxy::Backend::Flex)]
     backend: proxybuild::proxy::Backend,
+    /// The network's probabilities as they are, without the role table's slope ranges
+    /// (rules/roles.toml) ruling roles out.
+    #[arg(long)]
+    raw: bool,
 }
 
 impl ModelArgs {
@@ -169,7 +173,9 @@ impl ModelArgs {
             Some(p) => proxybuild::proxy::Model::load(p, roles, self.backend),
             None => proxybuild::proxy::Model::shipped(roles, self.backend),
         };
-        m.map_err(|e| Failure { code: 2, error: e.into() })
+        let mut m = m.map_err(|e| Failure { code: 2, error: e.into() })?;
+        m.raw = self.raw;
+        Ok(m)
     }
 }
 
@@ -505,15 +511,27 @@ fn predict(a: PredictArgs) -> Result<(), Failure> {
 fn eval(a: EvalArgs) -> Result<(), Failure> {
     use proxybuild::proxy::{baseline, data, eval::Scores, report::Grouped, train::evaluate_model};
     let roles = proxybuild::roles::RoleTable::shipped();
-    let model = a.model.load(&roles)?;
+    let mut model = a.model.load(&roles)?;
+    // Unless --raw asks for the network alone, the network's own scores (without the role
+    // table's slope ranges) are reported beside the model's.
+    let with_raw = !model.raw;
     let is_dataset = a.data.len() == 1 && a.data[0].join(&a.split).is_dir();
     if is_dataset {
         let samples = data::load_split(&a.data[0], &a.split, &roles).map_err(|e| Failure { code: 2, error: e.into() })?;
         let scores = evaluate_model(&model, &samples, &roles);
+        model.raw = true;
+        let raw = with_raw.then(|| evaluate_model(&model, &samples, &roles));
         let base = baseline::evaluate(&samples, &roles);
         if a.json {
             let mut v = serde_json::to_value(&scores).unwrap_or_default();
             v["baseline"] = serde_json::to_value(&base).unwrap_or_default();
+            if let Some(r) = &raw {
+                let mut r = serde_json::to_value(r).unwrap_or_default();
+                if let Some(o) = r.as_object_mut() {
+                    o.retain(|k, _| k.ends_with("_acc") || k.ends_with("_macro_f1"));
+                }
+                v["raw"] = r;
+            }
             v["split"] = a.split.clone().into();
             v["buildings"] = samples.len().into();
             return print_out(&(serde_json::to_string_pretty(&v).unwrap_or_default() + "\n"));
@@ -523,6 +541,9 @@ fn eval(a: EvalArgs) -> Result<(), Failure> {
         };
         let mut text = format!("{} / {}: {} buildings, {} faces, {} edges\n", a.data[0].display(), a.split, samples.len(), scores.faces, scores.edges);
         text += &line("model", &scores);
+        if let Some(r) = &raw {
+            text += &line("raw net", r);
+        }
         text += &line("baseline", &base);
         text += "role              precision  recall     F1   (model)   F1 (baseline)  support\n";
         for (name, r) in &scores.per_role {
@@ -546,7 +567,7 @@ fn eval(a: EvalArgs) -> Result<(), Failure> {
             files.push(p.clone());
         }
     }
-    let (mut net, mut rules) = (Grouped::default(), Grouped::default());
+    let (mut net, mut rules, mut raw) = (Grouped::default(), Grouped::default(), Grouped::default());
     let mut per_file = Vec::new();
     for f in &files {
         let shells = shell::load(f, &LoadOptions::default())?;
@@ -558,6 +579,11 @@ fn eval(a: EvalArgs) -> Result<(), Failure> {
             for (acc, roles_of) in [(&mut net, &p), (&mut fnet, &p), (&mut rules, &b), (&mut frules, &b)] {
                 acc.add(s, &g, roles_of, &roles);
             }
+            if with_raw {
+                model.raw = true;
+                raw.add(s, &g, &model.predict(&g).face_roles(), &roles);
+                model.raw = false;
+            }
         }
         per_file.push(serde_json::json!({"file": f.display().to_string(), "shells": shells.len(), "model": fnet, "baseline": frules}));
     }
@@ -565,7 +591,10 @@ fn eval(a: EvalArgs) -> Result<(), Failure> {
         return Err(Failure { code: 2, error: anyhow::anyhow!("no faces with semantic surface types (WallSurface, RoofSurface, GroundSurface) in {}", files.iter().map(|f| f.display().to_string()).collect::<Vec<_>>().join(", ")) });
     }
     if a.json {
-        let v = serde_json::json!({"grouped_acc": net.accuracy, "faces": net.faces, "model": net, "baseline": rules, "files": per_file});
+        let mut v = serde_json::json!({"grouped_acc": net.accuracy, "faces": net.faces, "model": net, "baseline": rules, "files": per_file});
+        if with_raw {
+            v["raw"] = serde_json::to_value(&raw).unwrap_or_default();
+        }
         return print_out(&(serde_json::to_string_pretty(&v).unwrap_or_default() + "\n"));
     }
     let mut text = String::new();
@@ -573,6 +602,9 @@ fn eval(a: EvalArgs) -> Result<(), Failure> {
         text += &format!("{}: {} shells, model {:.4}, baseline {:.4} ({} faces)\n", pf["file"].as_str().unwrap_or(""), pf["shells"], pf["model"]["accuracy"].as_f64().unwrap_or(0.0), pf["baseline"]["accuracy"].as_f64().unwrap_or(0.0), pf["model"]["faces"]);
     }
     text += &format!("grouped accuracy: model {:.4}, baseline {:.4} over {} faces\n", net.accuracy, rules.accuracy, net.faces);
+    if with_raw {
+        text += &format!("  the network without the slope ranges (--raw): {:.4}\n", raw.accuracy);
+    }
     for (t, g) in &net.per_type {
         let b = rules.per_type.get(t).map_or(0.0, |b| b.accuracy);
         text += &format!("  {t:<14} {:>6} faces  model {:.4}  baseline {:.4}  predicted {:?}\n", g.faces, g.accuracy, b, g.predicted);

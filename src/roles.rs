@@ -27,6 +27,11 @@ pub struct Role {
     pub operator: Operator,
     #[serde(default)]
     pub description: String,
+    /// Face roles only: the slopes (degrees between the face's normal and straight up: 0 faces
+    /// up, 90 is vertical, 180 faces down) the role can take, as `[low, high]` ranges; empty
+    /// means any. Applied to the encoder's probabilities through [`RoleTable::admissible`].
+    #[serde(default)]
+    pub slope: Vec<[f64; 2]>,
 }
 
 #[derive(Debug, Deserialize)]
@@ -85,6 +90,14 @@ impl RoleTable {
                 }
             }
         }
+        for r in file.face.iter().chain(&file.edge) {
+            if let Some([lo, hi]) = r.slope.iter().find(|[lo, hi]| !(0.0..=180.0).contains(lo) || !(0.0..=180.0).contains(hi) || lo > hi) {
+                return invalid(format!("role '{}': slope range [{lo}, {hi}] must lie within [0, 180] with low ≤ high", r.name));
+            }
+        }
+        if let Some(r) = file.edge.iter().find(|r| !r.slope.is_empty()) {
+            return invalid(format!("edge role '{}': slope ranges are for face roles", r.name));
+        }
         let c_fe = matrix(&file.costs.face_edge, &file.face, file.edge.len(), "costs.face_edge")?;
         let c_ff = matrix(&file.costs.face_face, &file.face, file.face.len(), "costs.face_face")?;
         for i in 0..c_ff.len() {
@@ -114,6 +127,12 @@ impl RoleTable {
     }
 
     /// The edge role that carries nothing (operator `skip`), if the table has one.
+    /// Which face roles a face with this normal can take, by the roles' slope ranges.
+    pub fn admissible(&self, normal: glam::DVec3) -> Vec<bool> {
+        let slope = normal.z.clamp(-1.0, 1.0).acos().to_degrees();
+        self.face.iter().map(|r| r.slope.is_empty() || r.slope.iter().any(|[lo, hi]| (*lo..=*hi).contains(&slope))).collect()
+    }
+
     pub fn null_edge(&self) -> Option<usize> {
         self.edge.iter().position(|r| r.operator == Operator::Skip)
     }
@@ -179,6 +198,26 @@ mod tests {
         let (w, o) = (t.face_index("window").unwrap(), t.face_index("opening").unwrap());
         assert!(t.c_ff[w][o] >= 1.0);
         assert_eq!(t.face[w].operator, Operator::InsetAttach);
+    }
+
+    #[test]
+    fn slope_ranges_rule_roles_out() {
+        let t = RoleTable::shipped();
+        let names = |ok: Vec<bool>| -> Vec<&str> { t.face.iter().zip(ok).filter(|(_, k)| *k).map(|(r, _)| r.name.as_str()).collect() };
+        let at = |deg: f64| glam::DVec3::new(deg.to_radians().sin(), 0.0, deg.to_radians().cos());
+        assert_eq!(names(t.admissible(at(0.0))), ["floor", "flat_roof"]);
+        assert_eq!(names(t.admissible(at(2.0))), ["floor", "flat_roof"]);
+        assert_eq!(names(t.admissible(at(7.0))), ["floor", "flat_roof", "sloped_roof", "window"]);
+        assert_eq!(names(t.admissible(at(30.0))), ["sloped_roof", "window"]);
+        assert_eq!(names(t.admissible(at(75.0))), ["sloped_roof", "window"]);
+        assert_eq!(names(t.admissible(at(90.0))), ["empty_wall", "opening", "window"]);
+        assert_eq!(names(t.admissible(at(86.0))), ["empty_wall", "sloped_roof", "opening", "window"]);
+        assert_eq!(names(t.admissible(at(180.0))), ["floor"]);
+        // Facing down at a slant: no role admits it.
+        assert!(names(t.admissible(at(120.0))).is_empty());
+        let bad = DEFAULT_TOML.replace("slope = [[0, 10]]", "slope = [[10, 0]]");
+        let e = RoleTable::from_toml(&bad).unwrap_err().to_string();
+        assert!(e.contains("role 'flat_roof': slope range [10, 0]"), "{e}");
     }
 
     #[test]

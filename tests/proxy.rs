@@ -98,6 +98,7 @@ fn a_tiny_model_learns_and_its_files_round_trip() {
         let x = v[k].as_f64().unwrap_or(-1.0);
         assert!((0.0..=1.0).contains(&x), "{k} = {x}");
         assert!(v["baseline"][k].as_f64().is_some(), "baseline {k}");
+        assert!((0.0..=1.0).contains(&v["raw"][k].as_f64().unwrap_or(-1.0)), "the network without slope ranges: {k}");
     }
     for role in ["empty_wall", "floor", "window", "null", "pillar"] {
         assert!(v["per_role"][role]["recall"].as_f64().is_some(), "recall of {role}");
@@ -154,17 +155,54 @@ fn shipped_model_scores_real_lod2_buildings_by_role_group() {
     let v: Value = serde_json::from_slice(&o.stdout).unwrap();
     let (net, base) = (v["model"]["accuracy"].as_f64().unwrap(), v["baseline"]["accuracy"].as_f64().unwrap());
     assert!(v["faces"].as_u64().unwrap() > 1000, "{v}");
-    // A guard against regressions of the shipped weights (measured: 0.927 overall, 3D BAG files
-    // 0.974–0.997); the target (not below the rule baseline, 0.999) is not reached yet.
-    assert!(net >= 0.90, "grouped accuracy {net} (baseline {base})");
+    // A guard against regressions of the shipped weights (measured: 0.9961 overall, 0.980 for the
+    // network without the slope ranges, 3D BAG files 0.994–1.0; the rule baseline 0.9993).
+    let raw = v["raw"]["accuracy"].as_f64().unwrap();
+    assert!(net >= 0.99, "grouped accuracy {net} (baseline {base})");
+    assert!(raw >= 0.96, "the network alone: {raw}");
     assert!(base >= 0.99, "the rule baseline reads these roofs by their slope: {base}");
     for f in v["files"].as_array().unwrap() {
         let name = f["file"].as_str().unwrap();
         if name.contains("3dbag") {
             let acc = f["model"]["accuracy"].as_f64().unwrap();
-            assert!(acc >= 0.95, "{name}: {acc}");
+            assert!(acc >= 0.99, "{name}: {acc}");
         }
     }
+}
+
+/// Every face's predicted role is one its slope admits (rules/roles.toml), its inadmissible
+/// roles carry no probability, and `--raw` gives the network's own distribution back.
+#[test]
+fn predicted_roles_respect_the_slope_ranges() {
+    let f = shared_data().join("cityjson/zurich_subset_lod2.city.json");
+    let (a, b) = (run(&["predict", f.to_str().unwrap(), "--json"]), run(&["predict", f.to_str().unwrap(), "--json", "--raw"]));
+    assert!(a.status.success() && b.status.success(), "{}{}", stderr(&a), stderr(&b));
+    let (va, vb): (Value, Value) = (serde_json::from_slice(&a.stdout).unwrap(), serde_json::from_slice(&b.stdout).unwrap());
+    let roles = RoleTable::shipped();
+    let shells = proxybuild::shell::load(&f, &Default::default()).unwrap();
+    let (mut checked, mut raw_mass) = (0, 0);
+    for ((sa, sb), shell) in va["shells"].as_array().unwrap().iter().zip(vb["shells"].as_array().unwrap()).zip(&shells) {
+        let g = proxybuild::graph::build(shell);
+        for ((fa, fb), m) in sa["faces"].as_array().unwrap().iter().zip(sb["faces"].as_array().unwrap()).zip(&g.faces) {
+            let ok = roles.admissible(m.normal);
+            if !ok.contains(&true) {
+                assert_eq!(fa["probs"], fb["probs"], "a face no role admits keeps the network's distribution");
+                continue;
+            }
+            for (r, admitted) in roles.face.iter().zip(&ok) {
+                let (pa, pb) = (fa["probs"][&r.name].as_f64().unwrap(), fb["probs"][&r.name].as_f64().unwrap());
+                if !admitted {
+                    assert_eq!(pa, 0.0, "{} ruled out by the slope of {fa}", r.name);
+                    raw_mass += usize::from(pb > 0.0);
+                }
+            }
+            let role = fa["role"].as_str().unwrap();
+            assert!(ok[roles.face_index(role).unwrap()], "{role} for a face its slope rules out: {fa}");
+            checked += 1;
+        }
+    }
+    assert!(checked > 1900, "{checked}");
+    assert!(raw_mass > 0, "--raw keeps the network's probabilities of ruled-out roles");
 }
 
 /// Flex and NdArray give the same predictions for the same weights (only with `--features ndarray`).

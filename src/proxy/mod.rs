@@ -87,6 +87,10 @@ pub struct Model {
     pub meta: ModelMeta,
     encoder: Encoder,
     device: Device,
+    /// The role table it predicts (its slope ranges rule roles out).
+    roles: RoleTable,
+    /// Give the network's probabilities as they are, without the slope ranges.
+    pub raw: bool,
 }
 
 /// Role probabilities of one shell's faces and edges, in the order of the role table.
@@ -103,6 +107,16 @@ impl Prediction {
     pub fn edge_roles(&self) -> Vec<usize> {
         self.edge.iter().map(|p| argmax(p)).collect()
     }
+}
+
+/// The probabilities of the admissible roles, renormalised; all of them as they are when none is
+/// admissible (or the admissible ones carry no probability at all).
+pub fn admit(p: &[f32], ok: &[bool]) -> Vec<f32> {
+    let kept: f32 = p.iter().zip(ok).filter(|(_, k)| **k).map(|(v, _)| *v).sum();
+    if kept <= 0.0 || !kept.is_finite() {
+        return p.to_vec();
+    }
+    p.iter().zip(ok).map(|(v, k)| if *k { v / kept } else { 0.0 }).collect()
 }
 
 pub fn argmax(p: &[f32]) -> usize {
@@ -160,8 +174,8 @@ impl ModelMeta {
 }
 
 impl Model {
-    pub fn new(encoder: Encoder, meta: ModelMeta, device: Device) -> Model {
-        Model { meta, encoder, device }
+    pub fn new(encoder: Encoder, meta: ModelMeta, device: Device, roles: &RoleTable) -> Model {
+        Model { meta, encoder, device, roles: roles.clone(), raw: false }
     }
 
     /// Load `path` (`.bpk`) and its `.json` description.
@@ -188,7 +202,7 @@ impl Model {
         let encoder = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| Encoder::new(meta.arch, &device).try_load_record(record)))
             .map_err(|_| weights("the weights could not be decoded".into()))?
             .map_err(|e| weights(e.to_string()))?;
-        Ok(Model { meta, encoder, device })
+        Ok(Model { meta, encoder, device, roles: roles.clone(), raw: false })
     }
 
     /// Write `path` (`.bpk`) and its `.json` description.
@@ -216,7 +230,15 @@ impl Model {
         let mut out = Vec::with_capacity(graphs.len());
         let (mut fo, mut eo) = (0, 0);
         for g in graphs {
-            let face = (0..g.x_f.len()).map(|i| pf[(fo + i) * nf..(fo + i + 1) * nf].to_vec()).collect();
+            let face = (0..g.x_f.len())
+                .map(|i| {
+                    let p = &pf[(fo + i) * nf..(fo + i + 1) * nf];
+                    match g.faces.get(i) {
+                        Some(m) if !self.raw => admit(p, &self.roles.admissible(m.normal)),
+                        _ => p.to_vec(),
+                    }
+                })
+                .collect();
             let edge = (0..g.x_e.len()).map(|i| pe[(eo + i) * ne..(eo + i + 1) * ne].to_vec()).collect();
             fo += g.x_f.len();
             eo += g.x_e.len();
@@ -233,3 +255,18 @@ impl Model {
 const SHIPPED_NAME: &str = "assets/model/encoder.bpk";
 const SHIPPED_META: &str = include_str!("../../assets/model/encoder.json");
 const SHIPPED_WEIGHTS: &[u8] = include_bytes!("../../assets/model/encoder.bpk");
+
+#[cfg(test)]
+mod tests {
+    use super::admit;
+
+    #[test]
+    fn admit_renormalises_over_the_admissible_roles() {
+        let p = [0.5, 0.3, 0.2];
+        let q = admit(&p, &[false, true, true]);
+        assert!((q[1] - 0.6).abs() < 1e-6 && (q[2] - 0.4).abs() < 1e-6 && q[0] == 0.0, "{q:?}");
+        // None admissible, or no mass on the admissible ones: unchanged.
+        assert_eq!(admit(&p, &[false, false, false]), p);
+        assert_eq!(admit(&[1.0, 0.0], &[false, true]), [1.0, 0.0]);
+    }
+}

@@ -180,13 +180,13 @@ pub fn train(
         }
         // Validate, keep the best, write a checkpoint.
         let meta = |training: serde_json::Value| ModelMeta::new(arch, roles, training);
-        let model = Model::new(encoder.valid(), meta(serde_json::Value::Null), base.clone());
+        let model = Model::new(encoder.valid(), meta(serde_json::Value::Null), base.clone(), roles);
         let scores = evaluate_model(&model, val, roles);
         let score = (scores.face_macro_f1 + scores.edge_macro_f1) / 2.0;
         let mean_loss = losses.iter().sum::<f32>() / losses.len().max(1) as f32;
         report.history.push(EpochStats { epoch: epoch + 1, mean_loss, val_face_acc: scores.face_acc, val_edge_acc: scores.edge_acc, val_score: score, seconds: t0.elapsed().as_secs_f64() });
         let training = serde_json::json!({"epoch": epoch + 1, "config": cfg, "val": {"face_acc": scores.face_acc, "edge_acc": scores.edge_acc, "face_macro_f1": scores.face_macro_f1, "edge_macro_f1": scores.edge_macro_f1}, "train_buildings": train.len()});
-        let m = Model::new(encoder.valid(), meta(training.clone()), base.clone());
+        let m = Model::new(encoder.valid(), meta(training.clone()), base.clone(), roles);
         m.save(&ckpt)?;
         if score > report.best_score {
             report.best_score = score;
@@ -204,7 +204,7 @@ pub fn train(
     if report.best_epoch == 0 {
         // Stopped inside the first epoch (max_steps): keep what we have.
         let training = serde_json::json!({"epoch": 0, "config": cfg, "train_buildings": train.len()});
-        Model::new(encoder.valid(), ModelMeta::new(arch, roles, training), base.clone()).save(out)?;
+        Model::new(encoder.valid(), ModelMeta::new(arch, roles, training), base.clone(), roles).save(out)?;
     }
     step_ms.sort_by(f64::total_cmp);
     report.median_step_ms = step_ms.get(step_ms.len() / 2).copied().unwrap_or(0.0);
