@@ -268,7 +268,10 @@ impl Gen {
         let pitch = if rng.random_bool(0.2) { rng.random_range(60f64..75.0) } else { rng.random_range(8f64..60.0) }.to_radians();
         // Flat roofs fall 0–3° for drainage; a shed on a compound plan is one plane at 8–25°.
         let fall = if roof == "shed" && !matches!(footprint, "rect" | "part") { rng.random_range(8f64..25.0) } else { rng.random_range(0f64..3.0) };
-        let drain = DVec2::from_angle(rng.random_range(0.0..std::f64::consts::TAU)) * fall.to_radians().tan();
+        let dir = DVec2::from_angle(rng.random_range(0.0..std::f64::consts::TAU));
+        // At most 12 m from the plane's low edge to its high one.
+        let extent = ring.iter().map(|p| p.dot(dir)).fold(f64::NEG_INFINITY, f64::max) - ring.iter().map(|p| p.dot(dir)).fold(f64::INFINITY, f64::min);
+        let drain = dir * fall.to_radians().tan().min(12.0 / extent.max(1.0));
         let overhang = if footprint == "rect" && matches!(roof, "gable" | "shed" | "hip" | "mansard") && rng.random_bool(0.45) {
             let kick = roof == "mansard" || (roof != "shed" && rng.random_bool(0.3));
             let eave = if roof == "mansard" { rng.random_range(0.3..0.8) } else { rng.random_range(0.3..1.2) };
@@ -479,6 +482,8 @@ impl Gen {
         };
         match self.roof {
             "gable" => {
+                // Roofs rise at most 12 m: steep pitches go on narrow buildings.
+                let t = t.min(24.0 / ly);
                 let (wall_apex, apex) = (h + ly / 2.0 * t, lifted + ly / 2.0 * t);
                 let he = lifted - e * t;
                 let rc = [c[0] - ey * e - ex * r, c[1] - ey * e + ex * r, c[2] + ey * e + ex * r, c[3] + ey * e - ex * r];
@@ -494,7 +499,7 @@ impl Gen {
             }
             "shed" => {
                 // Sheds stay low: at most 30°.
-                let ts = t.min(30f64.to_radians().tan());
+                let ts = t.min(30f64.to_radians().tan()).min(12.0 / ly);
                 let high = h + ly * ts;
                 let rc = [c[0] - ey * e - ex * r, c[1] - ey * e + ex * r, c[2] + ey * e + ex * r, c[3] + ey * e - ex * r];
                 let (lo_z, hi_z) = (lifted - e * ts, high + ov.lift + e * ts);
@@ -549,6 +554,7 @@ impl Gen {
             _ => {
                 // Hip: the ridge runs along the longer side; triangles at the short ends.
                 let (c, lx, ly) = if lx >= ly { (c.clone(), lx, ly) } else { (vec![c[1], c[2], c[3], c[0]], ly, lx) };
+                let t = t.min(24.0 / ly);
                 let centre = (c[0] + c[2]) / 2.0;
                 let rc: Vec<DVec2> = c.iter().map(|p| *p + (*p - centre).signum() * e).collect();
                 let (lx2, ly2) = (lx + 2.0 * e, ly + 2.0 * e);
@@ -602,7 +608,7 @@ impl Gen {
                 ((q - p).perp_dot(-p) / (q - p).length()).abs()
             })
             .fold(f64::INFINITY, f64::min);
-        let apex = DVec3::new(0.0, 0.0, h + d_min * self.pitch.min(60f64.to_radians()).tan());
+        let apex = DVec3::new(0.0, 0.0, h + (d_min * self.pitch.min(60f64.to_radians()).tan()).min(12.0));
         for k in 0..n {
             let (p, q) = (self.ring[k], self.ring[(k + 1) % n]);
             self.wall(b, rng, p, q, &[DVec2::new((q - p).length(), h), DVec2::new(0.0, h)], k == self.front(), 0.0);
@@ -916,6 +922,9 @@ mod tests {
                 *seen.entry(k).or_default() += 1;
             }
             assert_eq!(st.down_roofs, 0, "b{i}: every roof faces up");
+            let (lo, hi) = crate::shell::bounds(s.points.iter().copied());
+            let rise = hi.z - lo.z - t.storeys as f64 * t.storey_height;
+            assert!(t.roof.starts_with("flat") || rise <= 12.6, "b{i}: a {} roof rising {rise} m", t.roof);
             let no_ground = t.extras.contains(&"no_ground");
             assert_eq!(no_ground, st.ground.is_empty(), "b{i}: a ground unless drawn without");
             if t.extras.contains(&"eaves") {
