@@ -162,8 +162,19 @@ fn the_llm_path_validates_every_answer_and_caches_it() {
     assert_eq!(again["theta_r"]["empty_wall"], a["theta_r"]["empty_wall"]);
     let asked = fake.requests.load(Ordering::SeqCst) - before;
     assert!(asked <= 3, "the cached roles are not asked again ({asked} requests)");
+    // The roles asked depend on what the shipped model finds in the house; all but window,
+    // empty_wall, sloped_roof (an error) and floor (a timeout) get a refusal.
+    let asked_roles: std::collections::BTreeSet<String> = fake
+        .bodies
+        .lock()
+        .unwrap()
+        .iter()
+        .filter_map(|b| b["prompt"].as_str().and_then(|p| p.split("Predicted Role: \"").nth(1)).and_then(|x| x.split('"').next()).map(str::to_string))
+        .collect();
+    let refused = asked_roles.iter().filter(|r| !["window", "empty_wall", "sloped_roof", "floor"].contains(&r.as_str())).count();
+    assert!(refused >= 1, "some role is refused: {asked_roles:?}");
     let cached: Vec<_> = std::fs::read_dir(dir.path().join("llm-cache")).unwrap().collect();
-    assert_eq!(cached.len(), 3, "window, empty_wall and the refusal are cached; the error and the timeout are not");
+    assert_eq!(cached.len(), 2 + refused, "window, empty_wall and the refusals are cached; the error and the timeout are not ({asked_roles:?})");
 }
 
 #[test]

@@ -155,7 +155,7 @@ fn shipped_model_scores_real_lod2_buildings_by_role_group() {
     let v: Value = serde_json::from_slice(&o.stdout).unwrap();
     let (net, base) = (v["model"]["accuracy"].as_f64().unwrap(), v["baseline"]["accuracy"].as_f64().unwrap());
     assert!(v["faces"].as_u64().unwrap() > 1000, "{v}");
-    // A guard against regressions of the shipped weights (measured: 0.9964 overall, 0.979 for the
+    // A guard against regressions of the shipped weights (measured: 0.9961 overall, 0.979 for the
     // network without the slope ranges, 3D BAG files 0.994–1.0; the rule baseline 0.9993).
     let raw = v["raw"]["accuracy"].as_f64().unwrap();
     assert!(net >= 0.99, "grouped accuracy {net} (baseline {base})");

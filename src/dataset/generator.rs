@@ -438,22 +438,26 @@ impl Gen {
         // Downpipes, from the eave to the ground, decided by geometry alone (a slot the style
         // switches on or off): down every real outer corner (convex, turning by 45° or more)
         // whose walls are both at least 1.2 m long, and along the walls in every inner corner
-        // (a wing meeting the main wall, a notch, where a front steps out).
-        let n = self.ring.len();
-        let ccw = signed_area(&self.ring) > 0.0;
-        for k in 0..n {
-            if self.footprint == "part" {
-                break;
-            }
-            let (p, c, q) = (self.ring[(k + n - 1) % n], self.ring[k], self.ring[(k + 1) % n]);
-            let (d1, d2) = ((c - p).normalize_or_zero(), (q - c).normalize_or_zero());
-            let turn = d1.perp_dot(d2) * if ccw { 1.0 } else { -1.0 };
-            let sharp = d1.dot(d2) <= std::f64::consts::FRAC_1_SQRT_2;
-            let outer = turn > 0.0 && (c - p).length().min((q - c).length()) >= 1.2;
-            if sharp && (outer || turn < 0.0) {
-                let top = if self.on_plane() { self.flat_top(c) } else { h };
-                b.label(c.extend(0.0), c.extend(top), "pipe");
-                self.note("pipes");
+        // (a wing meeting the main wall, a notch, where a front steps out, a courtyard's corners).
+        if self.footprint == "part" {
+            return;
+        }
+        for (ri, ring) in rings.iter().enumerate() {
+            let n = ring.len();
+            // The outer ring runs counter-clockwise, a courtyard's clockwise: the building is on
+            // the left of both, so a left turn is an outer corner and a right turn an inner one.
+            let left = if (signed_area(ring) > 0.0) == (ri == 0) { 1.0 } else { -1.0 };
+            for k in 0..n {
+                let (p, c, q) = (ring[(k + n - 1) % n], ring[k], ring[(k + 1) % n]);
+                let (d1, d2) = ((c - p).normalize_or_zero(), (q - c).normalize_or_zero());
+                let turn = d1.perp_dot(d2) * left;
+                let sharp = d1.dot(d2) <= std::f64::consts::FRAC_1_SQRT_2;
+                let outer = turn > 0.0 && (c - p).length().min((q - c).length()) >= 1.2;
+                if sharp && (outer || turn < 0.0) {
+                    let top = if self.on_plane() { self.flat_top(c) } else { h };
+                    b.label(c.extend(0.0), c.extend(top), "pipe");
+                    self.note("pipes");
+                }
             }
         }
     }
@@ -1056,10 +1060,11 @@ mod tests {
     }
 
     /// Downpipes run along the walls in inner corners (L, T, U plans, notches, a stepped-out
-    /// front) and down outer corners, but not down the short sides of a shallow projection.
+    /// front, a courtyard's corners) and down outer corners, but not down the short sides of a
+    /// shallow projection.
     #[test]
     fn downpipes_in_inner_corners_and_along_stepped_fronts() {
-        let (mut inner_seen, mut projection_seen) = (0, 0);
+        let (mut inner_seen, mut projection_seen, mut court_seen) = (0, 0, 0);
         for i in 0..3000 {
             let (s, t) = generate(33, i);
             if !t.extras.contains(&"pipes") || t.extras.contains(&"no_ground") || t.extras.contains(&"triangulated") {
@@ -1074,6 +1079,17 @@ mod tests {
                 }
                 inner_seen += 1;
             }
+            if t.footprint == "courtyard" {
+                // Four outer corners and the yard's four (inner) corners.
+                let mut spots: Vec<DVec2> = Vec::new();
+                for p in &pipes {
+                    if spots.iter().all(|q| q.distance(*p) > 0.01) {
+                        spots.push(*p);
+                    }
+                }
+                assert_eq!(spots.len(), 8, "b{i}: courtyard pipes at {spots:?}");
+                court_seen += 1;
+            }
             if t.extras.contains(&"projection") {
                 assert_eq!(corners.len(), 8, "b{i}");
                 let inner: Vec<DVec2> = corners.iter().filter(|c| c.1).map(|c| c.0).collect();
@@ -1085,11 +1101,11 @@ mod tests {
                 assert_eq!(shallow, if depth < 1.2 { 2 } else { 0 }, "b{i}: depth {depth}");
                 projection_seen += 1;
             }
-            if inner_seen >= 10 && projection_seen >= 5 {
+            if inner_seen >= 10 && projection_seen >= 5 && court_seen >= 5 {
                 return;
             }
         }
-        panic!("too few plans drawn: {inner_seen} L/T/U, {projection_seen} projections");
+        panic!("too few plans drawn: {inner_seen} L/T/U, {projection_seen} projections, {court_seen} courtyards");
     }
 
     #[test]
