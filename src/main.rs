@@ -509,18 +509,21 @@ fn predict(a: PredictArgs) -> Result<(), Failure> {
 }
 
 fn eval(a: EvalArgs) -> Result<(), Failure> {
-    use proxybuild::proxy::{baseline, data, eval::Scores, report::Grouped, train::evaluate_model};
+    use proxybuild::proxy::{baseline, data, eval::Scores, report::Grouped, train::{evaluate_model, evaluate_model_and_raw}};
     let roles = proxybuild::roles::RoleTable::shipped();
-    let mut model = a.model.load(&roles)?;
+    let model = a.model.load(&roles)?;
     // Unless --raw asks for the network alone, the network's own scores (without the role
     // table's slope ranges) are reported beside the model's.
     let with_raw = !model.raw;
     let is_dataset = a.data.len() == 1 && a.data[0].join(&a.split).is_dir();
     if is_dataset {
         let samples = data::load_split(&a.data[0], &a.split, &roles).map_err(|e| Failure { code: 2, error: e.into() })?;
-        let scores = evaluate_model(&model, &samples, &roles);
-        model.raw = true;
-        let raw = with_raw.then(|| evaluate_model(&model, &samples, &roles));
+        let (scores, raw) = if with_raw {
+            let (s, r) = evaluate_model_and_raw(&model, &samples, &roles);
+            (s, Some(r))
+        } else {
+            (evaluate_model(&model, &samples, &roles), None)
+        };
         let base = baseline::evaluate(&samples, &roles);
         if a.json {
             let mut v = serde_json::to_value(&scores).unwrap_or_default();
@@ -574,15 +577,16 @@ fn eval(a: EvalArgs) -> Result<(), Failure> {
         let (mut fnet, mut frules) = (Grouped::default(), Grouped::default());
         for s in &shells {
             let g = proxybuild::graph::build(s);
-            let p = model.predict(&g).face_roles();
+            // One forward pass: the network's own roles, then the slope ranges applied to them.
+            let rp = model.predict_many_raw(&[&g]).pop().unwrap_or(proxybuild::proxy::Prediction { face: vec![], edge: vec![] });
+            let r = rp.face_roles();
+            let p = if with_raw { model.admit(rp, &g).face_roles() } else { r.clone() };
             let (b, _) = baseline::predict(s, &g, &roles);
             for (acc, roles_of) in [(&mut net, &p), (&mut fnet, &p), (&mut rules, &b), (&mut frules, &b)] {
                 acc.add(s, &g, roles_of, &roles);
             }
             if with_raw {
-                model.raw = true;
-                raw.add(s, &g, &model.predict(&g).face_roles(), &roles);
-                model.raw = false;
+                raw.add(s, &g, &r, &roles);
             }
         }
         per_file.push(serde_json::json!({"file": f.display().to_string(), "shells": shells.len(), "model": fnet, "baseline": frules}));

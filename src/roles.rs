@@ -126,13 +126,13 @@ impl RoleTable {
         self.edge.iter().position(|r| r.name == name)
     }
 
-    /// The edge role that carries nothing (operator `skip`), if the table has one.
     /// Which face roles a face with this normal can take, by the roles' slope ranges.
     pub fn admissible(&self, normal: glam::DVec3) -> Vec<bool> {
         let slope = normal.z.clamp(-1.0, 1.0).acos().to_degrees();
         self.face.iter().map(|r| r.slope.is_empty() || r.slope.iter().any(|[lo, hi]| (*lo..=*hi).contains(&slope))).collect()
     }
 
+    /// The edge role that carries nothing (operator `skip`), if the table has one.
     pub fn null_edge(&self) -> Option<usize> {
         self.edge.iter().position(|r| r.operator == Operator::Skip)
     }

@@ -219,8 +219,18 @@ impl Model {
         &self.encoder
     }
 
-    /// Role probabilities for each graph (one forward pass over their union).
+    /// Role probabilities for each graph (one forward pass over their union), the face roles
+    /// limited by the slope ranges unless `raw`.
     pub fn predict_many(&self, graphs: &[&Graph]) -> Vec<Prediction> {
+        let raw = self.predict_many_raw(graphs);
+        if self.raw {
+            return raw;
+        }
+        raw.into_iter().zip(graphs).map(|(p, g)| self.admit(p, g)).collect()
+    }
+
+    /// The network's own probabilities for each graph, without the slope ranges.
+    pub fn predict_many_raw(&self, graphs: &[&Graph]) -> Vec<Prediction> {
         let batch = Batch::new(graphs, None);
         let db = batch.to_device(&self.device);
         let (lf, le) = self.encoder.forward(&db, self.meta.arch.edge_stream);
@@ -230,21 +240,21 @@ impl Model {
         let mut out = Vec::with_capacity(graphs.len());
         let (mut fo, mut eo) = (0, 0);
         for g in graphs {
-            let face = (0..g.x_f.len())
-                .map(|i| {
-                    let p = &pf[(fo + i) * nf..(fo + i + 1) * nf];
-                    match g.faces.get(i) {
-                        Some(m) if !self.raw => admit(p, &self.roles.admissible(m.normal)),
-                        _ => p.to_vec(),
-                    }
-                })
-                .collect();
+            let face = (0..g.x_f.len()).map(|i| pf[(fo + i) * nf..(fo + i + 1) * nf].to_vec()).collect();
             let edge = (0..g.x_e.len()).map(|i| pe[(eo + i) * ne..(eo + i + 1) * ne].to_vec()).collect();
             fo += g.x_f.len();
             eo += g.x_e.len();
             out.push(Prediction { face, edge });
         }
         out
+    }
+
+    /// A raw prediction for `graph` with each face's roles limited by the slope ranges.
+    pub fn admit(&self, mut p: Prediction, graph: &Graph) -> Prediction {
+        for (probs, m) in p.face.iter_mut().zip(&graph.faces) {
+            *probs = admit(probs, &self.roles.admissible(m.normal));
+        }
+        p
     }
 
     pub fn predict(&self, graph: &Graph) -> Prediction {

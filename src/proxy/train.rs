@@ -213,6 +213,22 @@ pub fn train(
 }
 
 /// Scores of a model on labelled samples, in batches of 16.
+/// Scores of the model as it predicts (slope ranges applied) and of the network alone, from
+/// one forward pass.
+pub fn evaluate_model_and_raw(model: &Model, samples: &[Sample], roles: &RoleTable) -> (Scores, Scores) {
+    let (mut pf, mut rf, mut pe) = (Vec::new(), Vec::new(), Vec::new());
+    for chunk in samples.chunks(16) {
+        for (raw, s) in model.predict_many_raw(&chunk.iter().map(|s| &s.graph).collect::<Vec<_>>()).into_iter().zip(chunk) {
+            rf.extend(raw.face_roles());
+            pe.extend(raw.edge_roles());
+            pf.extend(model.admit(raw, &s.graph).face_roles());
+        }
+    }
+    let yf: Vec<usize> = samples.iter().flat_map(|s| s.y_f.iter().map(|&y| y as usize)).collect();
+    let ye: Vec<usize> = samples.iter().flat_map(|s| s.y_e.iter().map(|&y| y as usize)).collect();
+    (evaluate(&yf, &pf, &ye, &pe, roles), evaluate(&yf, &rf, &ye, &pe, roles))
+}
+
 pub fn evaluate_model(model: &Model, samples: &[Sample], roles: &RoleTable) -> Scores {
     let mut pf = Vec::new();
     let mut pe = Vec::new();
