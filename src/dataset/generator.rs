@@ -24,7 +24,9 @@ pub struct Traits {
 pub const FOOTPRINTS: [&str; 10] = ["rect", "L", "T", "U", "courtyard", "orthogonal", "polygon", "round", "curved", "part"];
 pub const ROOFS: [&str; 9] = ["flat", "flat_parapet", "flat_terrace", "shed", "gable", "hip", "mansard", "vault", "pyramid"];
 /// What `Traits::extras` can list.
-pub const EXTRAS: [&str; 12] = ["balconies", "porch", "pipes", "roof_windows", "dormers", "setback", "triangulated", "gaps", "extra_vertices", "eaves", "no_ground", "projection"];
+pub const EXTRAS: [&str; 15] = [
+    "balconies", "porch", "pipes", "roof_windows", "dormers", "setback", "ledges", "triangulated", "gaps", "extra_vertices", "eaves", "no_ground", "projection", "fragments", "canopies",
+];
 pub const FACADES: [&str; 6] = ["windows", "shop", "arcade", "half_timbered", "coarse", "strips"];
 
 /// Generate building `index` of the dataset with `seed`. A building the loader would change
@@ -104,16 +106,21 @@ struct Gen {
     balcony: bool,
     porch: bool,
     roof_windows: bool,
-    /// A stacked upper volume: its plan scale and storeys (flat-roofed, star-shaped plans).
-    setback: Option<(f64, usize)>,
+    /// A stacked upper volume (flat-roofed plans): a smaller one on star-shaped plans, or a
+    /// rectangle stepped back on some sides only (ledges).
+    setback: Option<Setback>,
     dormers: bool,
     triangulated: bool,
+    /// Roof planes in coplanar pieces, as 3D BAG's LoD2.2 cuts them where other parts meet them.
+    fragments: bool,
     /// Roof eaves standing out past the walls (rectangular plans with pitched roofs).
     overhang: Option<Overhang>,
     /// No ground face (open at the bottom, as many real LoD2 parts are).
     no_ground: bool,
     /// The rectangle's front steps out over its middle (an eight-corner plan).
     projection: bool,
+    /// Canopies (flat-roof slabs in front of plain walls, over shop fronts and oriels) on some walls.
+    canopies: bool,
     /// The extras actually built (a balcony needs a bay that takes its door, …).
     built: std::cell::RefCell<std::collections::BTreeSet<&'static str>>,
 }
@@ -128,6 +135,75 @@ struct Overhang {
     rake: f64,
     lift: f64,
     kick: Option<f64>,
+}
+
+/// An upper volume standing on the lower one's roof: its plan `inner` (corner k of the plan
+/// moved in), its storeys, and how far the ledges (the lower roof around it, one strip per side
+/// that steps back) stand out past the walls below.
+#[derive(Debug, Clone)]
+struct Setback {
+    inner: Vec<DVec2>,
+    upper: usize,
+    project: f64,
+    /// Stepped back on some sides only (a rectangle's ledges), not all round.
+    ledges: bool,
+}
+
+/// Ledges on a rectangle: each side steps back 0.4–2.2 m with even odds (at least one does),
+/// 1–4 storeys up; half of them stand out 0.05–0.4 m past the walls below, whose top edges are
+/// then free, as in Zürich's LoD2.
+fn ledges(ring: &[DVec2], rng: &mut ChaCha8Rng) -> Setback {
+    let (w, d) = (ring[1].x - ring[0].x, ring[3].y - ring[0].y);
+    // Side k steps back across the plan's depth (k even) or width (k odd), by at most a quarter of it.
+    let most = |k: usize| (if k % 2 == 0 { d } else { w } / 4.0).clamp(0.5, 2.2);
+    let mut inset: Vec<f64> = (0..4).map(|k| if rng.random_bool(0.5) { rng.random_range(0.4..most(k)) } else { 0.0 }).collect();
+    if inset.iter().all(|&x| x == 0.0) {
+        let k = rng.random_range(0..4);
+        inset[k] = rng.random_range(0.4..most(k));
+    }
+    let (x0, x1, y0, y1) = (ring[0].x + inset[3], ring[1].x - inset[1], ring[0].y + inset[0], ring[3].y - inset[2]);
+    Setback {
+        inner: pts(&[(x0, y0), (x1, y0), (x1, y1), (x0, y1)]),
+        upper: rng.random_range(1..5),
+        project: if rng.random_bool(0.5) { rng.random_range(0.05..0.4) } else { 0.0 },
+        ledges: true,
+    }
+}
+
+/// A convex planar polygon cut into pieces by `cuts` straight chords between points on its
+/// edges, each through the largest piece so far: half of them between any two edges, half
+/// snipping a corner off as a triangle (down to a few centimetres), as 3D BAG's slivers are.
+fn fragments(ring: &[DVec3], cuts: usize, rng: &mut ChaCha8Rng) -> Vec<Vec<DVec3>> {
+    let mut pieces = vec![ring.to_vec()];
+    for _ in 0..cuts {
+        let area = |p: &Vec<DVec3>| crate::geom::ring_area_vector2(p).length();
+        let Some(i) = (0..pieces.len()).max_by(|&a, &b| area(&pieces[a]).total_cmp(&area(&pieces[b]))) else {
+            break;
+        };
+        let p = pieces.swap_remove(i);
+        let n = p.len();
+        let e1 = rng.random_range(0..n);
+        let (x, y, e1, e2) = if rng.random_bool(0.5) {
+            // A corner triangle: near the end of edge e1 and the start of the next one.
+            let e2 = (e1 + 1) % n;
+            let (x, y) = (p[e1].lerp(p[e2], rng.random_range(0.55..0.98)), p[e2].lerp(p[(e2 + 1) % n], rng.random_range(0.02..0.45)));
+            if e2 > e1 { (x, y, e1, e2) } else { (y, x, e2, e1) }
+        } else {
+            let e2 = (e1 + rng.random_range(1..n)) % n;
+            let (e1, e2) = (e1.min(e2), e1.max(e2));
+            (p[e1].lerp(p[(e1 + 1) % n], rng.random_range(0.15..0.85)), p[e2].lerp(p[(e2 + 1) % n], rng.random_range(0.15..0.85)), e1, e2)
+        };
+        let mut a = vec![x];
+        a.extend_from_slice(&p[e1 + 1..=e2]);
+        a.push(y);
+        let mut b = vec![y];
+        b.extend_from_slice(&p[e2 + 1..]);
+        b.extend_from_slice(&p[..=e1]);
+        b.push(x);
+        pieces.push(a);
+        pieces.push(b);
+    }
+    pieces
 }
 
 fn rect(w: f64, d: f64) -> Vec<DVec2> {
@@ -272,7 +348,12 @@ impl Gen {
         // At most 12 m from the plane's low edge to its high one.
         let extent = ring.iter().map(|p| p.dot(dir)).fold(f64::NEG_INFINITY, f64::max) - ring.iter().map(|p| p.dot(dir)).fold(f64::INFINITY, f64::min);
         let drain = dir * fall.to_radians().tan().min(12.0 / extent.max(1.0));
-        let overhang = if footprint == "rect" && matches!(roof, "gable" | "shed" | "hip" | "mansard") && rng.random_bool(0.45) {
+        // Ledges: the upper storeys of a flat-roofed rectangle step back on some sides (see `ledges`).
+        let ledged = footprint == "rect" && roof.starts_with("flat") && storeys >= 2 && !projection && rng.random_bool(0.6);
+        let roof = if ledged { "flat" } else { roof };
+        let overhang = if ledged {
+            None
+        } else if footprint == "rect" && matches!(roof, "gable" | "shed" | "hip" | "mansard") && rng.random_bool(0.45) {
             let kick = roof == "mansard" || (roof != "shed" && rng.random_bool(0.3));
             let eave = if roof == "mansard" { rng.random_range(0.3..0.8) } else { rng.random_range(0.3..1.2) };
             Some(Overhang {
@@ -288,6 +369,16 @@ impl Gen {
         } else {
             None
         };
+        let setback = if ledged {
+            Some(ledges(&ring, rng))
+        } else {
+            let drawn = matches!(footprint, "rect" | "polygon" | "round" | "curved") && roof.starts_with("flat") && storeys >= 2 && rng.random_bool(0.35);
+            drawn.then(|| {
+                let scale = rng.random_range(0.55..0.8);
+                Setback { inner: ring.iter().map(|p| *p * scale).collect(), upper: rng.random_range(1..5), project: 0.0, ledges: false }
+            })
+        };
+        let triangulated = rng.random_bool(0.08);
         Gen {
             footprint,
             ring,
@@ -303,13 +394,14 @@ impl Gen {
             balcony: storeys > 1 && rng.random_bool(0.3),
             porch: !part && rng.random_bool(0.3),
             roof_windows: !part && matches!(roof, "shed" | "gable" | "hip" | "mansard") && rng.random_bool(0.35),
-            setback: (matches!(footprint, "rect" | "polygon" | "round" | "curved") && roof.starts_with("flat") && storeys >= 2 && rng.random_bool(0.35))
-                .then(|| (rng.random_range(0.55..0.8), rng.random_range(1..5))),
+            setback,
             dormers: rng.random_bool(0.4),
-            triangulated: rng.random_bool(0.08),
+            triangulated,
+            fragments: !triangulated && rng.random_bool(0.5),
             overhang,
             no_ground: rng.random_bool(0.2),
             projection,
+            canopies: !part && storeys >= 2 && rng.random_bool(0.35),
             built: Default::default(),
         }
     }
@@ -377,20 +469,37 @@ impl Gen {
             _ if !self.on_plane() => self.pitched(b, rng),
             _ => {
                 let top = |p: DVec2| self.flat_top(p);
-                if let Some((scale, upper)) = self.setback {
-                    self.note("setback");
-                    // The lower roof is a terrace ring around the upper volume, in trapezoids.
-                    let inner: Vec<DVec2> = self.ring.iter().map(|p| *p * scale).collect();
+                if let Some(sb) = &self.setback {
+                    self.note(if sb.ledges { "ledges" } else { "setback" });
+                    // The lower roof around the upper volume: a trapezoid on each side that steps
+                    // back (a terrace ring all round, or ledges), standing `project` out past the
+                    // walls below (at a corner between two ledges, out past both).
+                    let inner = &sb.inner;
                     let n = self.ring.len();
+                    let out = |k: usize| {
+                        let d = (self.ring[(k + 1) % n] - self.ring[k]).normalize_or_zero();
+                        DVec2::new(d.y, -d.x)
+                    };
+                    let steps = |k: usize| (inner[k] - self.ring[k]).dot(-out(k)) > 1e-6;
                     for k in 0..n {
-                        let (a, c) = (self.ring[k], self.ring[(k + 1) % n]);
-                        b.face(&[a.extend(h), c.extend(h), inner[(k + 1) % n].extend(h), inner[k].extend(h)], "flat_roof");
+                        if !steps(k) {
+                            continue;
+                        }
+                        let (prev, next) = ((k + n - 1) % n, (k + 1) % n);
+                        let corner = |other: usize| (out(k) + if steps(other) { out(other) } else { DVec2::ZERO }) * sb.project;
+                        let (a, c) = (self.ring[k] + corner(prev), self.ring[next] + corner(next));
+                        b.face(&[a.extend(h), c.extend(h), inner[next].extend(h), inner[k].extend(h)], "flat_roof");
                     }
-                    let h2 = h + upper as f64 * self.storey_h;
+                    let h2 = h + sb.upper as f64 * self.storey_h;
                     for k in 0..n {
                         let (p, q) = (inner[k], inner[(k + 1) % n]);
                         let len = (q - p).length();
                         self.wall(b, rng, p, q, &[DVec2::new(len, h2), DVec2::new(0.0, h2)], false, h);
+                        // Where the upper wall goes on in the lower one's plane, their seam is a
+                        // storey line like any other: half-timbering has a beam on it.
+                        if self.facade == "half_timbered" && !steps(k) {
+                            b.label(p.extend(h), q.extend(h), "beam");
+                        }
                     }
                     b.face(&inner.iter().map(|p| p.extend(h2)).collect::<Vec<_>>(), "flat_roof");
                 } else if let (Some(ov), "flat") = (self.overhang, self.roof) {
@@ -630,7 +739,15 @@ impl Gen {
         let to2 = |p: DVec3| DVec2::new((p - q[0]).dot(ud), (p - q[0]).dot(vdir));
         let poly: Vec<DVec2> = q.iter().map(|p| to2(*p)).collect();
         if !self.roof_windows {
-            b.face(&q, "sloped_roof");
+            if self.fragments {
+                self.note("fragments");
+                let cuts = rng.random_range(1..6);
+                for piece in fragments(&q, cuts, rng) {
+                    b.face(&piece, "sloped_roof");
+                }
+            } else {
+                b.face(&q, "sloped_roof");
+            }
             return;
         }
         let len_v = poly.iter().map(|p| p.y).fold(0.0, f64::max);
@@ -701,9 +818,24 @@ impl Gen {
             } else {
                 vec![0.0, len]
             };
-            let part = partition(&poly, us, vec![z0, zmax], "empty_wall", |_, _, _| Insert::Blank);
+            // A canopy on a coarse wall: free in front of it (its inner edge inside the wall face,
+            // touching nothing, as Zürich's are), or on a line the wall is cut at.
+            let low_top = poly[2..].iter().map(|c| c.y).fold(zmax, f64::min);
+            let canopy = (self.canopies && len >= 2.2 && low_top - 0.6 > z0 + 2.4 && rng.random_bool(0.3)).then(|| {
+                let w = rng.random_range(1.5..(len - 0.6).min(9.5).max(1.6));
+                let u0 = rng.random_range(0.3..(len - w - 0.3).max(0.31));
+                (u0, (u0 + w).min(len - 0.3), rng.random_range(z0 + 2.4..low_top - 0.6), rng.random_bool(0.5))
+            });
+            let vs = match canopy {
+                Some((_, _, z, true)) => vec![z0, z, zmax],
+                _ => vec![z0, zmax],
+            };
+            let part = partition(&poly, us, vs, "empty_wall", |_, _, _| Insert::Blank);
             for piece in part.pieces {
                 b.face(&piece.ring.iter().map(|c| at(*c)).collect::<Vec<_>>(), piece.role);
+            }
+            if let Some((u0, u1, z, _)) = canopy {
+                self.canopy(b, rng, at(DVec2::new(u0, z)), at(DVec2::new(u1, z)), normal);
             }
             return;
         }
@@ -773,6 +905,20 @@ impl Gen {
                 }
             }
         }
+        // A canopy over 1–3 bays on a storey line above the ground floor, in front of wall pieces
+        // (never on a wall with balconies: a slab in front of a door is a balcony).
+        let lines = part.vs.len().saturating_sub(2);
+        let low_top = poly[2..].iter().map(|c| c.y).fold(zmax, f64::min);
+        if self.canopies && !balcony_wall && lines >= 1 && rng.random_bool(0.3) {
+            let j = rng.random_range(1..=lines);
+            let bays = part.us.len() - 1;
+            let i0 = rng.random_range(0..bays);
+            let i1 = (i0 + rng.random_range(1..4)).min(bays);
+            let z = part.vs[j];
+            if z > z0 && z < low_top - 0.5 {
+                self.canopy(b, rng, at(DVec2::new(part.us[i0], z)), at(DVec2::new(part.us[i1], z)), normal);
+            }
+        }
         // Balconies: a slab in front of each balcony door, railings on its free edges.
         if balcony_wall {
             for (j, i, _, role) in &part.inserts {
@@ -802,6 +948,13 @@ impl Gen {
             b.wire(c + out, tc + out, "pillar");
             self.note("porch");
         }
+    }
+
+    /// A canopy: a flat-roof slab 0.5–2.1 m deep standing out from a wall along `a`–`c`.
+    fn canopy(&self, b: &mut Builder, rng: &mut ChaCha8Rng, a: DVec3, c: DVec3, normal: DVec3) {
+        let out = normal * rng.random_range(0.5..2.1);
+        b.face(&[a, a + out, c + out, c], "flat_roof");
+        self.note("canopies");
     }
 }
 
@@ -848,6 +1001,8 @@ mod tests {
         wall_reach: f64,
         /// Roof faces whose normal does not point up (there must be none).
         down_roofs: usize,
+        /// Flat roofs whose every vertex is more than 1 m below the top.
+        low_flat_roofs: usize,
     }
 
     fn stats(s: &LabelledShell) -> Stats {
@@ -864,6 +1019,7 @@ mod tests {
             roof_reach: 0.0,
             wall_reach: 0.0,
             down_roofs: 0,
+            low_flat_roofs: 0,
         };
         let (lo, hi) = crate::shell::bounds(s.points.iter().copied());
         let centre = ((lo + hi) / 2.0).truncate();
@@ -885,6 +1041,7 @@ mod tests {
                     st.ground_vertices = st.ground_vertices.max(ring.len());
                 }
                 "floor" if n.z > 0.99 => st.up_floors += 1,
+                "flat_roof" if pts.iter().all(|p| p.z < hi.z - 1.0) => st.low_flat_roofs += 1,
                 "sloped_roof" => {
                     st.sloped_normals.push(n);
                     st.sloped_corners.push(corners);
@@ -1018,6 +1175,18 @@ mod tests {
                 let roofs = st.faces["flat_roof"];
                 assert!(roofs > 4, "b{i}: a terrace ring plus the upper roof");
             }
+            if t.extras.contains(&"fragments") {
+                let n = &st.sloped_normals;
+                assert!((0..n.len()).any(|a| (a + 1..n.len()).any(|b| n[a].dot(n[b]) > 0.9999)), "b{i}: a roof plane in coplanar pieces");
+            }
+            if t.extras.contains(&"canopies") {
+                assert!(st.low_flat_roofs >= 1, "b{i}: a canopy below the top");
+            }
+            if t.extras.contains(&"ledges") {
+                let canopies = t.extras.contains(&"canopies");
+                assert!(canopies || (2..=5).contains(&st.faces["flat_roof"]), "b{i}: one to four ledges and the upper roof {:?}", st.faces);
+                assert!(st.low_flat_roofs >= 1, "b{i}: a ledge below the top");
+            }
             if FOOTPRINTS.iter().chain(&ROOFS).chain(&FACADES).chain(&EXTRAS).all(|k| seen.contains_key(k)) {
                 break;
             }
@@ -1067,7 +1236,8 @@ mod tests {
         let (mut inner_seen, mut projection_seen, mut court_seen) = (0, 0, 0);
         for i in 0..3000 {
             let (s, t) = generate(33, i);
-            if !t.extras.contains(&"pipes") || t.extras.contains(&"no_ground") || t.extras.contains(&"triangulated") {
+            // Gaps may take both walls of a corner, and its pipe edge with them.
+            if !t.extras.contains(&"pipes") || ["no_ground", "triangulated", "gaps"].iter().any(|x| t.extras.contains(x)) {
                 continue;
             }
             let (corners, pipes) = corners_and_pipes(&s);
