@@ -143,23 +143,18 @@ fn shipped_model_predicts_a_house_the_same_every_time() {
 
 #[test]
 fn shipped_model_scores_real_lod2_buildings_by_role_group() {
+    // Every real file with semantic surfaces (the folder: 3D BAG, Zürich, Den Haag).
     let dir = shared_data().join("cityjson");
-    let files: Vec<String> = ["3dbag_v21_workshop_sample.city.json", "3dbag_b2.city.json", "zurich_subset_lod2.city.json", "denhaag_random_5.city.jsonl"]
-        .iter()
-        .map(|f| dir.join(f).to_string_lossy().into_owned())
-        .collect();
-    let mut args = vec!["eval", "--json", "--data"];
-    args.extend(files.iter().map(String::as_str));
-    let o = run(&args);
+    let o = run(&["eval", "--json", "--data", dir.to_str().unwrap()]);
     assert!(o.status.success(), "{}", stderr(&o));
     let v: Value = serde_json::from_slice(&o.stdout).unwrap();
     let (net, base) = (v["model"]["accuracy"].as_f64().unwrap(), v["baseline"]["accuracy"].as_f64().unwrap());
     assert!(v["faces"].as_u64().unwrap() > 1000, "{v}");
-    // A guard against regressions of the shipped weights (measured: 0.9961 overall, 0.979 for the
-    // network without the slope ranges, 3D BAG files 0.994–1.0; the rule baseline 0.9993).
+    // Issue 4's target: not below the rule baseline (measured: 0.9996 against 0.9993 over 2,791
+    // faces; the network without the slope ranges 0.990; every 3D BAG file 1.0).
     let raw = v["raw"]["accuracy"].as_f64().unwrap();
-    assert!(net >= 0.99, "grouped accuracy {net} (baseline {base})");
-    assert!(raw >= 0.96, "the network alone: {raw}");
+    assert!(net >= base, "grouped accuracy {net} below the rule baseline's {base}");
+    assert!(raw >= 0.98, "the network alone: {raw}");
     assert!(base >= 0.99, "the rule baseline reads these roofs by their slope: {base}");
     for f in v["files"].as_array().unwrap() {
         let name = f["file"].as_str().unwrap();
