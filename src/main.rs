@@ -509,7 +509,7 @@ fn predict(a: PredictArgs) -> Result<(), Failure> {
 }
 
 fn eval(a: EvalArgs) -> Result<(), Failure> {
-    use proxybuild::proxy::{baseline, data, eval::Scores, report::Grouped, train::{evaluate_model, evaluate_model_and_raw}};
+    use proxybuild::proxy::{baseline, data, eval::Scores, report::Grouped, train::evaluate_model_and_raw};
     let roles = proxybuild::roles::RoleTable::shipped();
     let model = a.model.load(&roles)?;
     // Unless --raw asks for the network alone, the network's own scores (without the role
@@ -518,12 +518,8 @@ fn eval(a: EvalArgs) -> Result<(), Failure> {
     let is_dataset = a.data.len() == 1 && a.data[0].join(&a.split).is_dir();
     if is_dataset {
         let samples = data::load_split(&a.data[0], &a.split, &roles).map_err(|e| Failure { code: 2, error: e.into() })?;
-        let (scores, raw) = if with_raw {
-            let (s, r) = evaluate_model_and_raw(&model, &samples, &roles);
-            (s, Some(r))
-        } else {
-            (evaluate_model(&model, &samples, &roles), None)
-        };
+        let (admitted, net) = evaluate_model_and_raw(&model, &samples, &roles);
+        let (scores, raw) = if with_raw { (admitted, Some(net)) } else { (net, None) };
         let base = baseline::evaluate(&samples, &roles);
         if a.json {
             let mut v = serde_json::to_value(&scores).unwrap_or_default();
@@ -578,7 +574,7 @@ fn eval(a: EvalArgs) -> Result<(), Failure> {
         for s in &shells {
             let g = proxybuild::graph::build(s);
             // One forward pass: the network's own roles, then the slope ranges applied to them.
-            let rp = model.predict_many_raw(&[&g]).pop().unwrap_or(proxybuild::proxy::Prediction { face: vec![], edge: vec![] });
+            let rp = model.predict_raw(&g);
             let r = rp.face_roles();
             let p = if with_raw { model.admit(rp, &g).face_roles() } else { r.clone() };
             let (b, _) = baseline::predict(s, &g, &roles);

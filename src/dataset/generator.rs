@@ -174,9 +174,9 @@ fn ledges(ring: &[DVec2], rng: &mut ChaCha8Rng) -> Setback {
 /// edges, each through the largest piece so far: half of them between any two edges, half
 /// snipping a corner off as a triangle (down to a few centimetres), as 3D BAG's slivers are.
 fn fragments(ring: &[DVec3], cuts: usize, rng: &mut ChaCha8Rng) -> Vec<Vec<DVec3>> {
+    let area = |p: &Vec<DVec3>| crate::geom::ring_area_vector2(p).length();
     let mut pieces = vec![ring.to_vec()];
     for _ in 0..cuts {
-        let area = |p: &Vec<DVec3>| crate::geom::ring_area_vector2(p).length();
         let Some(i) = (0..pieces.len()).max_by(|&a, &b| area(&pieces[a]).total_cmp(&area(&pieces[b]))) else {
             break;
         };
@@ -587,6 +587,8 @@ impl Gen {
         // Eaves in the roof's own planes reach out by `e` (across) and `r` (along the ridge).
         let (e, r) = if ov.kick.is_none() { (ov.eave, ov.rake) } else { (0.0, 0.0) };
         let lifted = h + ov.lift;
+        // The plan corners of a gable or shed roof plane's outline, reaching past the walls.
+        let rc = [c[0] - ey * e - ex * r, c[1] - ey * e + ex * r, c[2] + ey * e + ex * r, c[3] + ey * e - ex * r];
         let flat_walls = |b: &mut Builder, rng: &mut ChaCha8Rng| {
             for k in 0..4 {
                 let (p, q) = (c[k], c[(k + 1) % 4]);
@@ -599,7 +601,6 @@ impl Gen {
                 let t = t.min(24.0 / ly);
                 let (wall_apex, apex) = (h + ly / 2.0 * t, lifted + ly / 2.0 * t);
                 let he = lifted - e * t;
-                let rc = [c[0] - ey * e - ex * r, c[1] - ey * e + ex * r, c[2] + ey * e + ex * r, c[3] + ey * e - ex * r];
                 let (r0, r1) = ((rc[3] + rc[0]) / 2.0, (rc[1] + rc[2]) / 2.0);
                 self.wall(b, rng, c[0], c[1], &[DVec2::new(lx, h), DVec2::new(0.0, h)], true, 0.0);
                 self.wall(b, rng, c[1], c[2], &[DVec2::new(ly, h), DVec2::new(ly / 2.0, wall_apex), DVec2::new(0.0, h)], false, 0.0);
@@ -614,7 +615,6 @@ impl Gen {
                 // Sheds stay low: at most 30°.
                 let ts = t.min(30f64.to_radians().tan()).min(12.0 / ly);
                 let high = h + ly * ts;
-                let rc = [c[0] - ey * e - ex * r, c[1] - ey * e + ex * r, c[2] + ey * e + ex * r, c[3] + ey * e - ex * r];
                 let (lo_z, hi_z) = (lifted - e * ts, high + ov.lift + e * ts);
                 self.wall(b, rng, c[0], c[1], &[DVec2::new(lx, h), DVec2::new(0.0, h)], true, 0.0);
                 self.wall(b, rng, c[1], c[2], &[DVec2::new(ly, high), DVec2::new(0.0, h)], false, 0.0);
@@ -807,6 +807,8 @@ impl Gen {
         let mut poly = vec![DVec2::new(0.0, z0), DVec2::new(len, z0)];
         poly.extend_from_slice(top);
         let zmax = poly.iter().map(|c| c.y).fold(0.0, f64::max);
+        // The lowest point of the wall's top (canopies stay under it).
+        let low_top = poly[2..].iter().map(|c| c.y).fold(zmax, f64::min);
         let coarse = matches!(self.facade, "coarse" | "strips");
         if coarse {
             let us = if self.facade == "strips" && len > 6.0 {
@@ -820,7 +822,6 @@ impl Gen {
             };
             // A canopy on a coarse wall: free in front of it (its inner edge inside the wall face,
             // touching nothing, as Zürich's are), or on a line the wall is cut at.
-            let low_top = poly[2..].iter().map(|c| c.y).fold(zmax, f64::min);
             let canopy = (self.canopies && len >= 2.2 && low_top - 0.6 > z0 + 2.4 && rng.random_bool(0.3)).then(|| {
                 let w = rng.random_range(1.5..(len - 0.6).min(9.5).max(1.6));
                 let u0 = rng.random_range(0.3..(len - w - 0.3).max(0.31));
@@ -908,7 +909,6 @@ impl Gen {
         // A canopy over 1–3 bays on a storey line above the ground floor, in front of wall pieces
         // (never on a wall with balconies: a slab in front of a door is a balcony).
         let lines = part.vs.len().saturating_sub(2);
-        let low_top = poly[2..].iter().map(|c| c.y).fold(zmax, f64::min);
         if self.canopies && !balcony_wall && lines >= 1 && rng.random_bool(0.3) {
             let j = rng.random_range(1..=lines);
             let bays = part.us.len() - 1;

@@ -260,6 +260,11 @@ impl Model {
     pub fn predict(&self, graph: &Graph) -> Prediction {
         self.predict_many(&[graph]).pop().unwrap_or(Prediction { face: vec![], edge: vec![] })
     }
+
+    /// The network's own probabilities for one graph, without the slope ranges.
+    pub fn predict_raw(&self, graph: &Graph) -> Prediction {
+        self.predict_many_raw(&[graph]).pop().unwrap_or(Prediction { face: vec![], edge: vec![] })
+    }
 }
 
 const SHIPPED_NAME: &str = "assets/model/encoder.bpk";

@@ -212,9 +212,8 @@ pub fn train(
     Ok((model, report))
 }
 
-/// Scores of a model on labelled samples, in batches of 16.
 /// Scores of the model as it predicts (slope ranges applied) and of the network alone, from
-/// one forward pass.
+/// one forward pass over the samples in batches of 16.
 pub fn evaluate_model_and_raw(model: &Model, samples: &[Sample], roles: &RoleTable) -> (Scores, Scores) {
     let (mut pf, mut rf, mut pe) = (Vec::new(), Vec::new(), Vec::new());
     for chunk in samples.chunks(16) {
@@ -229,17 +228,8 @@ pub fn evaluate_model_and_raw(model: &Model, samples: &[Sample], roles: &RoleTab
     (evaluate(&yf, &pf, &ye, &pe, roles), evaluate(&yf, &rf, &ye, &pe, roles))
 }
 
+/// Scores of a model on labelled samples as it predicts (without the slope ranges when `raw`).
 pub fn evaluate_model(model: &Model, samples: &[Sample], roles: &RoleTable) -> Scores {
-    let mut pf = Vec::new();
-    let mut pe = Vec::new();
-    for chunk in samples.chunks(16) {
-        let graphs: Vec<&crate::graph::Graph> = chunk.iter().map(|s| &s.graph).collect();
-        for p in model.predict_many(&graphs) {
-            pf.extend(p.face_roles());
-            pe.extend(p.edge_roles());
-        }
-    }
-    let yf: Vec<usize> = samples.iter().flat_map(|s| s.y_f.iter().map(|&y| y as usize)).collect();
-    let ye: Vec<usize> = samples.iter().flat_map(|s| s.y_e.iter().map(|&y| y as usize)).collect();
-    evaluate(&yf, &pf, &ye, &pe, roles)
+    let (admitted, raw) = evaluate_model_and_raw(model, samples, roles);
+    if model.raw { raw } else { admitted }
 }
