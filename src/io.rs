@@ -1,9 +1,11 @@
-//! File output at the edge of the pipeline: every output is written to a temporary file in the
-//! same folder and renamed over the target, so a failed write never leaves a half file and the
-//! last good output stays in place.
+//! Files at the edges of the pipeline. Every output is written to a temporary file in the same
+//! folder and renamed over the target, so a failed write never leaves a half file and the last
+//! good output stays in place. Paths from recipes, the command line and file events are compared
+//! after [`normalize`]; it lives here, at the bottom of the layers, because the recipe's includes,
+//! the LLM cache and the daemon all need it.
 
 use std::io::Write;
-use std::path::Path;
+use std::path::{Component, Path, PathBuf};
 
 pub fn write_atomic(path: &Path, bytes: &[u8]) -> std::io::Result<()> {
     let dir = path.parent().filter(|p| !p.as_os_str().is_empty()).unwrap_or(Path::new("."));
@@ -19,6 +21,23 @@ pub fn write_atomic(path: &Path, bytes: &[u8]) -> std::io::Result<()> {
         let _ = std::fs::remove_file(&tmp);
     }
     result
+}
+
+/// An absolute path with `.` and `..` resolved lexically (no file access), so paths from the
+/// recipe, the command line and file events compare equal.
+pub fn normalize(p: &Path) -> PathBuf {
+    let abs = if p.is_absolute() { p.to_path_buf() } else { std::env::current_dir().map(|c| c.join(p)).unwrap_or_else(|_| p.to_path_buf()) };
+    let mut out = PathBuf::new();
+    for c in abs.components() {
+        match c {
+            Component::ParentDir => {
+                out.pop();
+            }
+            Component::CurDir => {}
+            other => out.push(other),
+        }
+    }
+    out
 }
 
 #[cfg(test)]

@@ -1,8 +1,8 @@
 //! proxybuild: building shells + text recipes → structured, editable 3D buildings.
 //!
 //! The pipeline is a chain of pure stages; see `ARCHITECTURE.md`: shell loading ([`shell`]),
-//! the face–edge graph ([`graph`]), the proxy encoder ([`proxy`]), recipes ([`spec`]),
-//! attributes ([`attrs`]), the asset library ([`library`]) and instantiation ([`build`]).
+//! the face–edge graph ([`graph`]), the proxy encoder ([`proxy`]), recipes ([`recipe`]),
+//! attributes ([`attrs`]), the asset library ([`library`]) and instantiation ([`instantiate`]).
 
 pub mod error;
 pub mod geom;
@@ -11,7 +11,7 @@ pub mod inspect;
 pub mod io;
 pub mod params;
 pub mod attrs;
-pub mod build;
+pub mod instantiate;
 pub mod library;
 pub mod lsp;
 pub mod dataset;
@@ -21,6 +21,7 @@ pub mod proxy;
 pub mod render;
 pub mod roles;
 pub mod shell;
-pub mod spec;
+pub mod span;
+pub mod recipe;
 
 pub use error::{LoadError, LoadErrorKind, Location};

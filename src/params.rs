@@ -6,7 +6,31 @@ use std::collections::BTreeMap;
 
 use serde::{Deserialize, Serialize};
 
-use crate::spec::Value;
+use crate::span::Spanned;
+
+/// A parameter value as written — in a recipe, a style file or an LLM answer — before
+/// [`Param::check`] turns it into a [`ParamValue`]. List items keep their spans for diagnostics.
+#[derive(Debug, Clone, PartialEq)]
+pub enum Value {
+    Number(f64),
+    Str(String),
+    Bool(bool),
+    Ident(String),
+    List(Vec<Spanned<Value>>),
+}
+
+impl Value {
+    /// What kind of value this is, for messages.
+    pub fn kind(&self) -> &'static str {
+        match self {
+            Value::Number(_) => "a number",
+            Value::Str(_) => "a string",
+            Value::Bool(_) => "true/false",
+            Value::Ident(_) => "a name",
+            Value::List(_) => "a list",
+        }
+    }
+}
 
 #[derive(Debug, Clone, PartialEq)]
 pub enum ParamKind {
@@ -140,7 +164,7 @@ pub fn toml_to_value(v: &toml::Value) -> Option<Value> {
         toml::Value::Float(f) => Value::Number(*f),
         toml::Value::Boolean(b) => Value::Bool(*b),
         toml::Value::Array(a) => Value::List(
-            a.iter().map(|x| toml_to_value(x).map(|node| crate::spec::Spanned { node, span: Default::default() })).collect::<Option<_>>()?,
+            a.iter().map(|x| toml_to_value(x).map(|node| Spanned { node, span: Default::default() })).collect::<Option<_>>()?,
         ),
         _ => return None,
     })
@@ -217,6 +241,15 @@ impl Param {
     }
 }
 
+/// A parameter value as a plain number, when it is one.
+pub fn num(v: Option<&ParamValue>) -> Option<f64> {
+    match v? {
+        ParamValue::Number(x) => Some(*x),
+        ParamValue::Int(i) => Some(*i as f64),
+        _ => None,
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -252,7 +285,7 @@ mod tests {
         assert!(matches!(depth.check(&Value::Number(0.9)), Err(ValueError::OutOfRange(m)) if m.contains("0.05..0.4")));
         assert!(matches!(depth.check(&Value::Str("deep".into())), Err(ValueError::Bad(_))));
         let grid = t.get("window", "mullion_grid").unwrap();
-        let list = |xs: &[f64]| Value::List(xs.iter().map(|&x| crate::spec::Spanned { node: Value::Number(x), span: Default::default() }).collect());
+        let list = |xs: &[f64]| Value::List(xs.iter().map(|&x| Spanned { node: Value::Number(x), span: Default::default() }).collect());
         assert_eq!(grid.check(&list(&[2.0, 3.0])), Ok(ParamValue::IntList(vec![2, 3])));
         assert!(matches!(grid.check(&list(&[2.0])), Err(ValueError::Bad(_))));
         assert!(matches!(grid.check(&list(&[2.0, 30.0])), Err(ValueError::OutOfRange(_))));

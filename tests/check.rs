@@ -98,7 +98,7 @@ fn shell_problems_point_at_the_shell_statement() {
 #[test]
 fn every_code_is_documented() {
     let doc = std::fs::read_to_string(Path::new(env!("CARGO_MANIFEST_DIR")).join("docs/diagnostics.md")).unwrap();
-    for code in proxybuild::spec::check::CODES.iter().chain(proxybuild::engine::CODES) {
+    for code in proxybuild::recipe::check::CODES.iter().chain(proxybuild::engine::CODES) {
         assert!(doc.contains(&format!("| `{code}` |")), "{code} is in docs/diagnostics.md");
     }
 }

@@ -128,7 +128,7 @@ fn a_one_pin_edit_recomputes_only_the_slots_it_touches() {
     assert!(b.recomputed >= 1 && b.recomputed * 20 < total, "one pin recomputed {} of {total} slots", b.recomputed);
     let theta = &o.attrs.as_ref().unwrap().slots.iter().find(|s| s.id == window && s.role == "window").unwrap().theta_i;
     assert_eq!(theta.get("recess_depth_m"), Some(&proxybuild::params::ParamValue::Number(0.3)));
-    let recess = |b: &proxybuild::build::Building| b.components.iter().find(|c| c.slot == window && c.role == "window").unwrap().theta.get("recess_depth_m").cloned();
+    let recess = |b: &proxybuild::instantiate::Building| b.components.iter().find(|c| c.slot == window && c.role == "window").unwrap().theta.get("recess_depth_m").cloned();
     assert_ne!(recess(&b), recess(&b0), "the pinned window was rebuilt with the deeper recess its asset allows");
     eprintln!("TIMINGS {:?} {:?}", o.timings_ms, b.timings_ms);
     // Same text again: nothing to recompute.
@@ -208,15 +208,15 @@ fn shutters_open_on_the_wall_where_it_has_room() {
     let text = std::fs::read_to_string(&path).unwrap();
     let mut e = engine();
     let b = e.compute(&path, &text).building.unwrap();
-    let windows: Vec<&proxybuild::build::Component> = b.components.iter().filter(|c| c.role == "window").collect();
-    let with: Vec<&&proxybuild::build::Component> = windows.iter().filter(|c| c.instances.len() == 2).collect();
+    let windows: Vec<&proxybuild::instantiate::Component> = b.components.iter().filter(|c| c.role == "window").collect();
+    let with: Vec<&&proxybuild::instantiate::Component> = windows.iter().filter(|c| c.instances.len() == 2).collect();
     let dropped = windows.iter().filter(|c| c.theta.get("shutters") == Some(&proxybuild::params::ParamValue::Bool(false))).count();
     assert!(with.len() >= 10, "{} of {} windows have shutters", with.len(), windows.len());
     assert_eq!(with.len() + dropped, windows.len(), "each window has its shutters or says they were dropped");
     assert_eq!(b.ncr, 1.0, "shutters collide with nothing: {:?}", b.colliding);
     // The leaves stand beside the opening, on the wall: wider than the window's own boxes.
     let c = with[0];
-    let span = |boxes: &[proxybuild::build::mesh::Obb]| boxes.iter().flat_map(|o| o.corners()).map(|p| p.x).fold(f32::MIN, f32::max) - boxes.iter().flat_map(|o| o.corners()).map(|p| p.x).fold(f32::MAX, f32::min);
+    let span = |boxes: &[proxybuild::library::mesh::Obb]| boxes.iter().flat_map(|o| o.corners()).map(|p| p.x).fold(f32::MIN, f32::max) - boxes.iter().flat_map(|o| o.corners()).map(|p| p.x).fold(f32::MAX, f32::min);
     let window_only: Vec<_> = b.meshes[c.instances[0].mesh].boxes.clone();
     let leaves: Vec<_> = b.meshes[c.instances[1].mesh].boxes.clone();
     assert_eq!(leaves.len(), 2);

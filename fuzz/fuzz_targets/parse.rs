@@ -7,7 +7,7 @@ use std::path::Path;
 use libfuzzer_sys::fuzz_target;
 use proxybuild::params::ParamTable;
 use proxybuild::roles::RoleTable;
-use proxybuild::spec::{self, check, Span};
+use proxybuild::recipe::{self, check, Span};
 
 fn span_ok(text: &str, s: &Span) {
     assert!(s.start <= s.end && s.end <= text.len(), "{s:?} outside the text ({} bytes)", text.len());
@@ -20,7 +20,7 @@ fn span_ok(text: &str, s: &Span) {
 
 fuzz_target!(|data: &[u8]| {
     let text = String::from_utf8_lossy(data);
-    let (recipe, errors) = spec::parse(&text);
+    let (recipe, errors) = recipe::parse(&text);
     for e in &errors {
         span_ok(&text, &e.span);
     }

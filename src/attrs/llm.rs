@@ -58,8 +58,8 @@ struct ConfigFile {
 /// The configuration that applies to a recipe in `dir`: the nearest `proxybuild.toml` from `dir`
 /// up to `root`, with its cache folder made absolute. `Ok(None)`: no file, or no `[llm]` table.
 pub fn find_config(dir: &Path, root: &Path) -> Result<Option<(PathBuf, LlmConfig)>, String> {
-    let root = crate::daemon::normalize(root);
-    let mut d = crate::daemon::normalize(dir);
+    let root = crate::io::normalize(root);
+    let mut d = crate::io::normalize(dir);
     loop {
         let f = d.join("proxybuild.toml");
         if f.is_file() {
@@ -325,8 +325,8 @@ fn extract_json(answer: &str) -> Option<Json> {
     serde_json::from_str::<Json>(answer.get(start..=end)?).ok().filter(Json::is_object)
 }
 
-fn json_to_value(v: &Json) -> Option<crate::spec::Value> {
-    use crate::spec::{Span, Spanned, Value};
+fn json_to_value(v: &Json) -> Option<crate::recipe::Value> {
+    use crate::recipe::{Span, Spanned, Value};
     Some(match v {
         Json::Bool(b) => Value::Bool(*b),
         Json::Number(n) => Value::Number(n.as_f64()?),

@@ -14,8 +14,8 @@ use crate::params::{ParamTable, ParamValue};
 use crate::proxy::Prediction;
 use crate::roles::RoleTable;
 use crate::shell::Shell;
-use crate::spec::{IdItem, Recipe, Selector, SlotKind, Stmt, Which};
-use rules::num;
+use crate::recipe::{IdItem, Recipe, Selector, SlotKind, Stmt, Which};
+use crate::params::num;
 
 /// The paper's `semantic_attributes`.
 #[derive(Debug, Clone, Default, PartialEq, Serialize)]

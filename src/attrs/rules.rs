@@ -8,7 +8,7 @@ use std::path::Path;
 use serde::Deserialize;
 
 use super::{RoleAttributes, SemanticAttributes};
-use crate::params::{toml_to_value, ParamTable, ParamValue};
+use crate::params::{toml_to_value, ParamTable};
 
 #[derive(Debug, Clone, Deserialize)]
 pub struct StyleFile {
@@ -245,11 +245,3 @@ fn check_key(params: &ParamTable, role: &str, param: &str, v: &toml::Value) -> R
     })
 }
 
-/// A parameter value as a plain number, when it is one.
-pub fn num(v: Option<&ParamValue>) -> Option<f64> {
-    match v? {
-        ParamValue::Number(x) => Some(*x),
-        ParamValue::Int(i) => Some(*i as f64),
-        _ => None,
-    }
-}

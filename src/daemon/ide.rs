@@ -6,7 +6,7 @@ use std::fmt::Write;
 
 use crate::engine::{parse_slot, Diag, Engine, Outcome};
 use crate::params::{ParamKind, ParamValue};
-use crate::spec::{IdItem, SlotKind, Span, Spanned, Stmt, Value, Which};
+use crate::recipe::{IdItem, SlotKind, Span, Spanned, Stmt, Value, Which};
 
 /// A replacement of the text between two positions (line, column; end exclusive).
 #[derive(Debug, Clone, PartialEq)]
@@ -227,7 +227,7 @@ fn asset_doc(e: &Engine, id: &str) -> Option<String> {
 }
 
 /// The slot id under the cursor in a selector, else its first id.
-fn selector_slot(sel: &Spanned<crate::spec::Selector>, line: usize, col: usize) -> Option<(SlotKind, usize)> {
+fn selector_slot(sel: &Spanned<crate::recipe::Selector>, line: usize, col: usize) -> Option<(SlotKind, usize)> {
     let Which::Ids(items) = &sel.node.which else { return None };
     let pick = items.iter().find(|it| within(&it.span, line, col)).or(items.first())?;
     let id = match pick.node {
@@ -240,7 +240,7 @@ fn selector_slot(sel: &Spanned<crate::spec::Selector>, line: usize, col: usize) 
 /// Hover at a position: the text and the span it is about.
 pub fn hover(e: &Engine, o: &Outcome, line: usize, col: usize) -> Option<(Span, String)> {
     let st = o.recipe.statements.iter().find(|s| s.span.line == line && s.span.col <= col && col <= s.span.end_col)?;
-    let slot_hover = |sel: &Spanned<crate::spec::Selector>| -> Option<(Span, String)> {
+    let slot_hover = |sel: &Spanned<crate::recipe::Selector>| -> Option<(Span, String)> {
         let (k, id) = selector_slot(sel, line, col)?;
         Some((sel.span, slot_doc(e, o, k, id)?))
     };
@@ -434,7 +434,7 @@ fn clamp(kind: &ParamKind, v: &Value) -> Option<String> {
 /// One symbol per statement.
 pub fn symbols(o: &Outcome) -> Vec<Symbol> {
     // The document's own statements (an `include` is one symbol, not what it brings in).
-    crate::spec::parse(&o.text)
+    crate::recipe::parse(&o.text)
         .0
         .statements
         .iter()
@@ -457,7 +457,7 @@ pub fn symbols(o: &Outcome) -> Vec<Symbol> {
 /// The shell file a position on the `shell` line points to.
 pub fn definition(o: &Outcome, line: usize) -> Option<std::path::PathBuf> {
     let sh = o.header.shell.as_ref().filter(|s| s.span.line == line)?;
-    Some(super::normalize(&o.path.parent().unwrap_or(std::path::Path::new(".")).join(&sh.node)))
+    Some(crate::io::normalize(&o.path.parent().unwrap_or(std::path::Path::new(".")).join(&sh.node)))
 }
 
 /// Tokens of one statement's text: strings, words and numbers, punctuation.
@@ -527,7 +527,7 @@ fn canonical(src: &str) -> String {
 /// kept (two spaces before a trailing one), trailing spaces and repeated blank lines removed, one
 /// final newline. Lines that do not parse are kept as they are (less trailing spaces).
 pub fn format(text: &str) -> String {
-    let (recipe, _) = crate::spec::parse(text);
+    let (recipe, _) = crate::recipe::parse(text);
     let mut out: Vec<String> = Vec::new();
     for (i, raw) in text.split('\n').enumerate() {
         let line = raw.strip_suffix('\r').unwrap_or(raw);
@@ -568,7 +568,7 @@ mod tests {
         assert_eq!(format(text), want);
         assert_eq!(format(want), want, "formatting is idempotent");
         // The formatted recipe means the same.
-        assert_eq!(crate::spec::parse(want).0.statements.len(), crate::spec::parse(text).0.statements.len());
+        assert_eq!(crate::recipe::parse(want).0.statements.len(), crate::recipe::parse(text).0.statements.len());
         assert_eq!(format("seed -1e-3\nwindow.recess_depth_m = 0.15\n"), "seed -1e-3\nwindow.recess_depth_m = 0.15\n");
     }
 

@@ -6,7 +6,9 @@ pub mod ide;
 pub mod watch;
 
 use std::collections::BTreeSet;
-use std::path::{Component, Path, PathBuf};
+use std::path::{Path, PathBuf};
+
+use crate::io::normalize;
 use std::time::Duration;
 
 use notify::RecursiveMode;
@@ -15,23 +17,6 @@ use notify_debouncer_full::{new_debouncer, DebounceEventResult, Debouncer, Recom
 /// How long file events are gathered before a rebuild (an editor's or Blender's save is a burst
 /// of events: write a temporary file, rename it over the old one).
 pub const DEBOUNCE: Duration = Duration::from_millis(120);
-
-/// An absolute path with `.` and `..` resolved lexically (no file access), so paths from the
-/// recipe, the command line and file events compare equal.
-pub fn normalize(p: &Path) -> PathBuf {
-    let abs = if p.is_absolute() { p.to_path_buf() } else { std::env::current_dir().map(|c| c.join(p)).unwrap_or_else(|_| p.to_path_buf()) };
-    let mut out = PathBuf::new();
-    for c in abs.components() {
-        match c {
-            Component::ParentDir => {
-                out.pop();
-            }
-            Component::CurDir => {}
-            other => out.push(other),
-        }
-    }
-    out
-}
 
 /// The files a computed recipe depends on besides its own text: its shell and its includes.
 pub fn dependencies(o: &crate::engine::Outcome) -> Vec<PathBuf> {

@@ -9,7 +9,8 @@ use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::mpsc;
 use std::time::{Duration, Instant};
 
-use super::{dependencies, normalize, FileWatcher};
+use super::{dependencies, FileWatcher};
+use crate::io::normalize;
 use crate::engine::Engine;
 
 /// The user's extra asset and style folders (watched; reloaded when they change).

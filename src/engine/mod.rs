@@ -6,7 +6,7 @@
 //!   encoder runs only when the shell changes;
 //! - recipe text → syntax tree, checks, roles with overrides and attributes: recomputed (cheap);
 //! - per slot, retrieval and placement: reused from the recipe's previous build unless its inputs
-//!   or the components around it changed ([`build::build_with`]);
+//!   or the components around it changed ([`instantiate::build_with`]);
 //! - the building and its GLB: reassembled from the slots.
 //!
 //! The engine reads shell files (through the loaders) and nothing else; writing the GLB is
@@ -19,15 +19,15 @@ use std::time::{Instant, SystemTime};
 
 use crate::attrs::rules::RuleBook;
 use crate::attrs::{self, AttributeSource, Attributes};
-use crate::build::{self, Building};
+use crate::instantiate::{self, Building};
 use crate::graph::Graph;
 use crate::library::Library;
 use crate::params::ParamTable;
 use crate::proxy::{Model, Prediction};
 use crate::roles::RoleTable;
 use crate::shell::{self, LoadOptions, Shell};
-use crate::spec::check::{self, Header, Severity};
-use crate::spec::{self, IdItem, Recipe, SlotKind, Span, Stmt, Which};
+use crate::recipe::check::{self, Header, Severity};
+use crate::recipe::{self, IdItem, Recipe, SlotKind, Span, Stmt, Which};
 
 /// Limits and policies a recipe cannot change (a recipe in a repository is not trusted).
 #[derive(Debug, Clone)]
@@ -40,7 +40,7 @@ pub struct Settings {
     pub max_recipe_bytes: usize,
     /// The largest shell file accepted (bytes; the loaders have their own, larger, limits).
     pub max_shell_bytes: u64,
-    pub build: build::Options,
+    pub build: instantiate::Options,
     /// The user's own Ollama host for the LLM attribute source: it replaces the host of any
     /// `proxybuild.toml` and may be another machine. A project file alone may name only loopback.
     pub llm_host: Option<String>,
@@ -48,7 +48,7 @@ pub struct Settings {
 
 impl Default for Settings {
     fn default() -> Self {
-        Settings { workspace: None, allow_outside_shells: false, max_recipe_bytes: 1 << 20, max_shell_bytes: 256 << 20, build: build::Options::default(), llm_host: None }
+        Settings { workspace: None, allow_outside_shells: false, max_recipe_bytes: 1 << 20, max_shell_bytes: 256 << 20, build: instantiate::Options::default(), llm_host: None }
     }
 }
 
@@ -186,7 +186,7 @@ impl Engine {
     /// recipe's own folder.
     pub fn workspace_of(&self, recipe: &Path) -> PathBuf {
         match &self.settings.workspace {
-            Some(w) if check::inside(&crate::daemon::normalize(w), &crate::daemon::normalize(recipe)) => w.clone(),
+            Some(w) if check::inside(&crate::io::normalize(w), &crate::io::normalize(recipe)) => w.clone(),
             _ => dir_of(recipe).to_path_buf(),
         }
     }
@@ -203,7 +203,7 @@ impl Engine {
         }
         let dir = dir_of(path).to_path_buf();
         let workspace = self.workspace_of(path);
-        let (recipe, parse_errors) = spec::parse(text);
+        let (recipe, parse_errors) = recipe::parse(text);
         let (real_root, max) = (real_path(&workspace), self.settings.max_recipe_bytes);
         let read = |p: &Path| -> std::io::Result<String> {
             let meta = std::fs::metadata(p)?;
@@ -214,7 +214,7 @@ impl Engine {
         };
         let allow_all = self.settings.allow_outside_shells;
         let allowed = |p: &Path| allow_all || check::inside(&real_root, &real_path(p));
-        let expanded = spec::include::expand(recipe, path, &spec::include::Files { read: &read, allowed: &allowed });
+        let expanded = recipe::include::expand(recipe, path, &recipe::include::Files { read: &read, allowed: &allowed });
         let recipe = expanded.recipe;
         out.included = expanded.files;
         let (header, diags) = check::check_recipe(&recipe, &parse_errors, &self.roles, &self.params, &dir, &workspace);
@@ -288,7 +288,7 @@ impl Engine {
             self.lib.text.dense = None;
             if let Some((cfg, model)) = allowed.as_ref().and_then(|c| c.embed_model.clone().map(|m| (c, m))) {
                 let t = Instant::now();
-                let queries: Vec<String> = at.theta_r.keys().map(|r| build::role_text(&at, r)).collect();
+                let queries: Vec<String> = at.theta_r.keys().map(|r| instantiate::role_text(&at, r)).collect();
                 // The table of the last computation serves while it holds every text asked for.
                 let kept = self.dense_memo.as_ref().filter(|(host, d)| *host == cfg.host && d.model == model && d.assets.len() == self.lib.assets.len() && queries.iter().all(|q| d.texts.contains_key(q))).map(|(_, d)| d.clone());
                 let table = match kept {
@@ -310,14 +310,14 @@ impl Engine {
             let t = Instant::now();
             // The previous build of this recipe counts only if it was built on this very shell.
             let prev = self.last.get(path).filter(|(l, _)| Arc::ptr_eq(l, &loaded)).map(|(_, b)| b.clone());
-            let b = build::build_with(&loaded.shell, &loaded.graph, &at, &self.lib, &self.roles, &self.params, self.settings.build, prev.as_deref());
+            let b = instantiate::build_with(&loaded.shell, &loaded.graph, &at, &instantiate::Context { lib: &self.lib, roles: &self.roles, params: &self.params, opts: self.settings.build }, prev.as_deref());
             timings.insert("build".into(), ms(t));
             for d in &b.diagnostics {
                 diags.push(place_model_diag(d, &out.recipe, &out.header, &loaded, &at));
             }
             let t = Instant::now();
             let stem = path.file_stem().map(|s| s.to_string_lossy().to_string()).unwrap_or_else(|| "building".into());
-            out.glb = Some(build::glb::write(&b, &self.lib, &stem));
+            out.glb = Some(instantiate::glb::write(&b, &self.lib, &stem));
             timings.insert("glb".into(), ms(t));
             let b = Arc::new(b);
             self.last.insert(path.to_path_buf(), (loaded, b.clone()));
@@ -484,7 +484,7 @@ pub fn parse_slot(label: &str) -> Option<(SlotKind, usize)> {
 }
 
 /// Whether a statement's selector takes the slot.
-fn selects(sel: &spec::Selector, kind: SlotKind, id: usize, loaded: &Loaded) -> bool {
+fn selects(sel: &recipe::Selector, kind: SlotKind, id: usize, loaded: &Loaded) -> bool {
     if sel.kind != kind {
         return false;
     }
@@ -513,7 +513,7 @@ pub fn statements_for(recipe: &Recipe, kind: SlotKind, id: usize, role: &str, lo
 
 /// A model diagnostic on the line of the override or pin that caused it (the last statement
 /// naming its slot, else the last pin of its role), else on the `shell` line.
-fn place_model_diag(d: &build::Diagnostic, recipe: &Recipe, header: &Header, loaded: &Loaded, at: &Attributes) -> Diag {
+fn place_model_diag(d: &instantiate::Diagnostic, recipe: &Recipe, header: &Header, loaded: &Loaded, at: &Attributes) -> Diag {
     let shell_span = header.shell.as_ref().map(|s| s.span).unwrap_or_default();
     let slot = d.slot.as_deref().and_then(parse_slot);
     let role = slot.and_then(|(k, i)| at.slots.iter().find(|s| s.kind == k && s.id == i)).map(|s| s.role.clone()).unwrap_or_default();

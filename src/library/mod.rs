@@ -4,13 +4,14 @@
 //! known, sizes are positive, one default per role. Pure: a user's files are passed in as texts
 //! (their glTF meshes as bytes).
 
+pub mod mesh;
 pub mod text;
 
 use std::collections::BTreeMap;
 
 use serde::Deserialize;
 
-use crate::build::mesh::Mesh;
+use crate::library::mesh::Mesh;
 use crate::params::{ParamKind, ParamTable, ParamValue};
 use crate::roles::RoleTable;
 
@@ -54,7 +55,7 @@ impl Support {
 }
 
 fn num(v: &ParamValue) -> Option<f64> {
-    crate::attrs::rules::num(Some(v))
+    crate::params::num(Some(v))
 }
 
 /// How an asset's geometry is made.

@@ -133,8 +133,8 @@ pub fn run(exe: &Path, recipes: &[PathBuf], reps: usize, pins: usize) -> Result<
     let mut out = Vec::new();
     for recipe in recipes {
         let text = std::fs::read_to_string(recipe).map_err(|e| format!("{}: {e}", recipe.display()))?;
-        let (header_recipe, _) = crate::spec::parse(&text);
-        let shell = header_recipe.statements.iter().find_map(|s| if let crate::spec::Stmt::Shell(p) = &s.stmt { Some(p.node.clone()) } else { None }).ok_or_else(|| format!("{}: no shell", recipe.display()))?;
+        let (header_recipe, _) = crate::recipe::parse(&text);
+        let shell = header_recipe.statements.iter().find_map(|s| if let crate::recipe::Stmt::Shell(p) = &s.stmt { Some(p.node.clone()) } else { None }).ok_or_else(|| format!("{}: no shell", recipe.display()))?;
         let dir = scratch.join(recipe.file_stem().unwrap_or_default());
         std::fs::create_dir_all(&dir).map_err(|e| e.to_string())?;
         let src_shell = recipe.parent().unwrap_or(Path::new(".")).join(&shell);

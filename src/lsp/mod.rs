@@ -27,14 +27,14 @@ use crate::daemon::ide::{self, ItemKind, SymbolKind as Sk};
 use crate::daemon::watch::Sources;
 use crate::daemon::{dependencies, FileWatcher};
 use crate::engine::{Diag, Engine, Outcome, Settings};
-use crate::spec::check::Severity;
-use crate::spec::Span;
+use crate::recipe::check::Severity;
+use crate::recipe::Span;
 
 /// What the server is started with (the command line); the client's settings add to it.
 #[derive(Debug, Clone, Default)]
 pub struct Options {
     pub sources: Sources,
-    pub build: crate::build::Options,
+    pub build: crate::instantiate::Options,
 }
 
 /// The client's settings (`initializationOptions`, or `proxybuild` in

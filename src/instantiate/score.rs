@@ -89,7 +89,7 @@ pub fn phi_param(role: &str, theta_i: &BTreeMap<String, ParamValue>, theta_ia: &
 }
 
 fn num(v: &ParamValue) -> f64 {
-    crate::attrs::rules::num(Some(v)).unwrap_or(0.0)
+    crate::params::num(Some(v)).unwrap_or(0.0)
 }
 
 pub fn combine(phi_text: f64, phi_geom: f64, phi_param: f64, w: &Weights) -> Scored {

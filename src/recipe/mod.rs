@@ -13,44 +13,8 @@ use pest_derive::Parser;
 #[grammar = "../grammar/proxy.pest"]
 struct ProxyParser;
 
-/// Where something is in the recipe: 1-based line and columns (in characters, `end_col`
-/// exclusive), and byte offsets into the whole text.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, serde::Serialize)]
-pub struct Span {
-    pub line: usize,
-    pub col: usize,
-    pub end_col: usize,
-    pub start: usize,
-    pub end: usize,
-}
-
-#[derive(Debug, Clone, PartialEq)]
-pub struct Spanned<T> {
-    pub node: T,
-    pub span: Span,
-}
-
-#[derive(Debug, Clone, PartialEq)]
-pub enum Value {
-    Number(f64),
-    Str(String),
-    Bool(bool),
-    Ident(String),
-    List(Vec<Spanned<Value>>),
-}
-
-impl Value {
-    /// What kind of value this is, for messages.
-    pub fn kind(&self) -> &'static str {
-        match self {
-            Value::Number(_) => "a number",
-            Value::Str(_) => "a string",
-            Value::Bool(_) => "true/false",
-            Value::Ident(_) => "a name",
-            Value::List(_) => "a list",
-        }
-    }
-}
+pub use crate::params::Value;
+pub use crate::span::{Span, Spanned};
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord, serde::Serialize)]
 #[serde(rename_all = "lowercase")]

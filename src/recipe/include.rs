@@ -82,7 +82,7 @@ pub struct Expanded {
 /// Expands the includes of `recipe`, the text of the file at `path`.
 pub fn expand(recipe: Recipe, path: &Path, files: &Files) -> Expanded {
     let mut diags = Vec::new();
-    let mut stack = vec![crate::daemon::normalize(path)];
+    let mut stack = vec![crate::io::normalize(path)];
     let mut read = Vec::new();
     let statements = expand_in(recipe.statements, path, None, files, &mut stack, &mut diags, &mut read);
     Expanded { recipe: Recipe { statements }, diagnostics: diags, files: read }
@@ -101,7 +101,7 @@ fn expand_in(statements: Vec<Statement>, path: &Path, at: Option<Span>, files: &
         // Problems are reported on the outermost include line.
         let span = at.unwrap_or(st.span);
         let err = |code: &'static str, message: String| Diagnostic { code, severity: Severity::Error, span, message };
-        let file = crate::daemon::normalize(&path.parent().unwrap_or(Path::new(".")).join(&target.node));
+        let file = crate::io::normalize(&path.parent().unwrap_or(Path::new(".")).join(&target.node));
         if stack.contains(&file) {
             diags.push(err("include-cycle", format!("{} includes itself (through {})", file.display(), stack.iter().map(|p| p.display().to_string()).collect::<Vec<_>>().join(" → "))));
             continue;

@@ -12,7 +12,7 @@ use parry3d::partitioning::{Bvh, BvhBuildStrategy};
 use parry3d::query::details::{intersection_test_cuboid_cuboid, intersection_test_cuboid_triangle};
 use parry3d::shape::{Cuboid, Triangle};
 
-use super::mesh::Obb;
+use crate::library::mesh::Obb;
 
 /// Shrink of every box before testing (m).
 pub const EPS: f32 = 2e-3;

@@ -212,7 +212,7 @@ fn text<'a>(theta: &'a BTreeMap<String, ParamValue>, k: &str, or: &'a str) -> &'
 }
 
 pub fn number(theta: &BTreeMap<String, ParamValue>, k: &str, or: f64) -> f64 {
-    crate::attrs::rules::num(theta.get(k)).unwrap_or(or)
+    crate::params::num(theta.get(k)).unwrap_or(or)
 }
 
 /// The recess reveal: the outline's sides from the face (z = 0) back to z = −depth, facing in.

@@ -9,7 +9,7 @@ use std::time::Instant;
 
 use serde::Serialize;
 
-use super::{Options, State};
+use super::{Context, Options, State};
 use crate::attrs::{self, AttributeSource};
 use crate::library::Library;
 use crate::params::ParamTable;
@@ -70,7 +70,7 @@ impl BuildBench {
 }
 
 pub fn run(model: &Model, roles: &RoleTable, params: &ParamTable, lib: &Library, book: &attrs::rules::RuleBook, buildings: usize, target_slots: usize, reps: usize) -> BuildBench {
-    let (recipe, _) = crate::spec::parse("");
+    let (recipe, _) = crate::recipe::parse("");
     let mut on = Ncr::default();
     let mut off = Ncr::default();
     let mut best: Option<(usize, usize)> = None;
@@ -84,7 +84,7 @@ pub fn run(model: &Model, roles: &RoleTable, params: &ParamTable, lib: &Library,
             best = Some((i, at.slots.len()));
         }
         for (acc, constraints) in [(&mut on, true), (&mut off, false)] {
-            let b = super::build(&shell, &g, &at, lib, roles, params, Options { constraints, ..Default::default() });
+            let b = super::build(&shell, &g, &at, &Context { lib, roles, params, opts: Options { constraints, ..Default::default() } });
             let placed = b.components.iter().filter(|c| !c.boxes.is_empty()).count();
             acc.components += placed;
             acc.colliding += b.colliding.len();
@@ -114,7 +114,7 @@ pub fn run(model: &Model, roles: &RoleTable, params: &ParamTable, lib: &Library,
         let t2 = Instant::now();
         let at = attrs::resolve(&recipe, &shell, &g, &pred, roles, params, book.role_attributes(style, params), style);
         let t3 = Instant::now();
-        let b = super::build(&shell, &g, &at, lib, roles, params, Options::default());
+        let b = super::build(&shell, &g, &at, &Context { lib, roles, params, opts: Options::default() });
         let t4 = Instant::now();
         let bytes = super::glb::write(&b, lib, "bench");
         let t5 = Instant::now();

@@ -95,7 +95,7 @@ impl Writer {
         idx
     }
 
-    fn mesh(&mut self, m: &super::mesh::Mesh, name: String, lib: &Library) -> Option<Index<json::Mesh>> {
+    fn mesh(&mut self, m: &crate::library::mesh::Mesh, name: String, lib: &Library) -> Option<Index<json::Mesh>> {
         let mut prims = Vec::new();
         for (mat, tris) in &m.tris {
             if tris.is_empty() {

@@ -111,7 +111,7 @@ pub fn check_recipe(recipe: &Recipe, parse_errors: &[ParseError], roles: &RoleTa
                 }
                 h.seed = Some(n.clone());
             }
-            // Expanded before checking (`spec::include`); one left here could not be read.
+            // Expanded before checking (`recipe::include`); one left here could not be read.
             Stmt::Include(_) => {}
             Stmt::Role { selector, role } => {
                 check_where(&selector.node.which, &mut out);
@@ -294,7 +294,7 @@ pub fn inside(root: &Path, p: &Path) -> bool {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::spec::parse;
+    use crate::recipe::parse;
 
     fn diags(text: &str) -> Vec<Diagnostic> {
         let (r, e) = parse(text);
@@ -378,8 +378,8 @@ pub fn check_assets(recipe: &Recipe, lib: &crate::library::Library, roles: &Role
             }
             Some(a) => {
                 let kind_ok = a.roles.iter().any(|r| match selector.node.kind {
-                    crate::spec::SlotKind::Face => roles.face_index(r).is_some(),
-                    crate::spec::SlotKind::Edge => roles.edge_index(r).is_some(),
+                    crate::recipe::SlotKind::Face => roles.face_index(r).is_some(),
+                    crate::recipe::SlotKind::Edge => roles.edge_index(r).is_some(),
                 });
                 if !kind_ok {
                     out.push(Diagnostic::error("asset-role-mismatch", asset.span, format!("asset '{}' serves {} but the selector picks {}s", a.id, a.roles.join(", "), selector.node.kind.name())));

@@ -1,0 +1,73 @@
+//! `proxybuild check`: compiler-style diagnostics for recipes, with stable codes; exit 1 on errors (a pre-commit hook).
+
+use std::path::PathBuf;
+
+use clap::Args;
+
+use super::{print_out, Failure};
+use proxybuild::shell::{self, LoadOptions};
+
+#[derive(Args)]
+pub struct CheckArgs {
+    /// Recipe files.
+    #[arg(required = true)]
+    pub recipes: Vec<PathBuf>,
+    /// The folder outputs must stay inside (default: the recipe's folder).
+    #[arg(long)]
+    pub workspace: Option<PathBuf>,
+    /// Diagnostics as JSON.
+    #[arg(long)]
+    pub json: bool,
+}
+
+pub fn run(a: CheckArgs) -> Result<(), Failure> {
+    let (mut text, mut all, mut errors) = (String::new(), Vec::new(), 0);
+    for path in &a.recipes {
+        let diagnostics = check_one(path, a.workspace.as_deref())?;
+        let name = path.display().to_string();
+        for d in &diagnostics {
+            errors += usize::from(d.severity == proxybuild::recipe::check::Severity::Error);
+            text += &d.render(&name);
+            text.push('\n');
+        }
+        all.push(serde_json::json!({"file": name, "diagnostics": diagnostics}));
+    }
+    let out = if a.json { serde_json::to_string_pretty(&all).unwrap_or_default() + "\n" } else { text };
+    print_out(&out)?;
+    if errors > 0 {
+        return Err(Failure { code: 1, error: anyhow::anyhow!("{errors} error(s) in {} recipe(s)", a.recipes.len()) });
+    }
+    Ok(())
+}
+
+/// Parse and check one recipe (loading its shell for the slot ids, without the model).
+fn check_one(path: &std::path::Path, workspace: Option<&std::path::Path>) -> Result<Vec<proxybuild::recipe::check::Diagnostic>, Failure> {
+    use proxybuild::recipe::{self, check};
+    let roles = proxybuild::roles::RoleTable::shipped();
+    let params = proxybuild::params::ParamTable::shipped();
+    let src = std::fs::read_to_string(path).map_err(|e| Failure { code: 2, error: anyhow::anyhow!("{}: cannot read recipe: {e}", path.display()) })?;
+    let dir = path.parent().filter(|d| !d.as_os_str().is_empty()).unwrap_or(std::path::Path::new("."));
+    let workspace = workspace.map(|w| w.to_path_buf()).unwrap_or_else(|| dir.to_path_buf());
+    let (recipe, parse_errors) = recipe::parse(&src);
+    let read = |p: &std::path::Path| std::fs::read_to_string(p);
+    let allowed = |p: &std::path::Path| check::inside(&proxybuild::io::normalize(&workspace), &proxybuild::io::normalize(p));
+    let expanded = recipe::include::expand(recipe, path, &recipe::include::Files { read: &read, allowed: &allowed });
+    let recipe = expanded.recipe;
+    let (header, mut diags) = check::check_recipe(&recipe, &parse_errors, &roles, &params, dir, &workspace);
+    diags.extend(expanded.diagnostics);
+    if let Some(sh) = &header.shell {
+        let opts = LoadOptions { object: header.object.as_ref().map(|o| o.node.clone()), ..Default::default() };
+        match shell::load(&dir.join(&sh.node), &opts) {
+            Ok(shells) => {
+                if shells.len() > 1 && header.object.is_none() {
+                    diags.push(check::several_buildings(sh, shells.len(), shells[0].object.as_deref()));
+                } else if let Some(s) = shells.first() {
+                    diags.extend(check::check_slots(&recipe, s.faces.len(), s.edges.len()));
+                }
+            }
+            Err(e) => diags.push(check::shell_error(&e, &header)),
+        }
+    }
+    diags.sort_by_key(|d| (d.span.line, d.span.col));
+    Ok(diags)
+}

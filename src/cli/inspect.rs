@@ -1,0 +1,29 @@
+//! `proxybuild inspect`: the face–edge graph of a shell: counts per shell, and every face and edge with `--json`.
+
+use clap::Args;
+
+use super::{print_out, Failure, ShellArgs};
+use proxybuild::shell;
+
+#[derive(Args)]
+pub struct InspectArgs {
+    #[command(flatten)]
+    pub shell: ShellArgs,
+    /// Machine-readable output (documented in docs/inspect.md).
+    #[arg(long)]
+    pub json: bool,
+}
+
+pub fn run(a: InspectArgs) -> Result<(), Failure> {
+    let shells = shell::load(&a.shell.shell, &a.shell.options())?;
+    let report = proxybuild::inspect::Report {
+        file: a.shell.shell.display().to_string(),
+        shells: shells.iter().map(|s| proxybuild::inspect::shell_report(s, a.json)).collect(),
+    };
+    let text = if a.json {
+        serde_json::to_string_pretty(&report).map_err(|e| Failure { code: 1, error: e.into() })? + "\n"
+    } else {
+        proxybuild::inspect::human(&report)
+    };
+    print_out(&text)
+}

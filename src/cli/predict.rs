@@ -1,0 +1,38 @@
+//! `proxybuild predict`: the proxy of a shell: every face's and edge's role with its probabilities.
+
+use clap::Args;
+
+use super::{print_out, Failure, ModelArgs, ShellArgs};
+use proxybuild::shell;
+
+#[derive(Args)]
+pub struct PredictArgs {
+    #[command(flatten)]
+    pub shell: ShellArgs,
+    #[command(flatten)]
+    pub model: ModelArgs,
+    /// Every face and edge with its role and probabilities, as JSON (docs/predict.md).
+    #[arg(long)]
+    pub json: bool,
+}
+
+pub fn run(a: PredictArgs) -> Result<(), Failure> {
+    use proxybuild::proxy::report;
+    let roles = proxybuild::roles::RoleTable::shipped();
+    let model = a.model.load(&roles)?;
+    let shells = shell::load(&a.shell.shell, &a.shell.options())?;
+    let graphs: Vec<proxybuild::graph::Graph> = shells.iter().map(proxybuild::graph::build).collect();
+    let mut proxies = Vec::with_capacity(shells.len());
+    // Batches of 16 shells: one forward pass each.
+    for (ss, gs) in shells.chunks(16).zip(graphs.chunks(16)) {
+        let refs: Vec<&proxybuild::graph::Graph> = gs.iter().collect();
+        for (s, p) in ss.iter().zip(model.predict_many(&refs)) {
+            proxies.push(report::shell_proxy(s, &p, &roles));
+        }
+    }
+    if a.json {
+        let text = serde_json::to_string_pretty(&serde_json::json!({"file": a.shell.shell.display().to_string(), "shells": proxies})).map_err(|e| Failure { code: 1, error: e.into() })?;
+        return print_out(&(text + "\n"));
+    }
+    print_out(&report::human_summary(&proxies))
+}

@@ -1,0 +1,132 @@
+//! EdgeAttach / Sweep (appendix C): serves `beam`, `diagonal_brace` and `pipe` edges — a section
+//! swept along the edge, its back set against the surface the edge lies on. Constraints: at each
+//! joint it is trimmed clear of the members placed before it (pillars, then beams, then braces
+//! and pipes), and its boxes collide with nothing but the faces at the edge and its ends; a
+//! fallback asset is also tried at 60% of its section.
+
+use std::collections::BTreeMap;
+
+use glam::{DVec3, Quat, Vec3};
+
+use super::placement::{commit, frame, key, v3, Ctx, Failure};
+use super::world::World;
+use super::Component;
+use crate::attrs::SlotAttributes;
+use crate::library::mesh::{self, number};
+use crate::library::{Asset, Geometry};
+use crate::params::ParamValue;
+
+/// The outward direction of an edge: the mean normal of its wall-like faces (of all its faces
+/// when none is steep), perpendicular to the edge. A beam where a wall meets a balcony slab
+/// lies against the wall, not at 45° between the two.
+fn outward(ctx: &Ctx, e: usize, dir: DVec3) -> DVec3 {
+    let normals: Vec<DVec3> = ctx.shell.edges[e].faces.iter().map(|&f| ctx.g.faces[f as usize].normal).collect();
+    let steep: Vec<DVec3> = normals.iter().copied().filter(|n| n.z.abs() < 0.5).collect();
+    let n: DVec3 = if steep.is_empty() { normals.iter().sum() } else { steep.iter().sum() };
+    let n = n - dir * n.dot(dir);
+    if n.length() > 1e-6 {
+        return n.normalize();
+    }
+    let h = dir.cross(DVec3::Z);
+    if h.length() > 1e-6 { h.normalize() } else { DVec3::X }
+}
+
+/// EdgeAttach / Sweep: a section swept along the edge, set against its surface, trimmed where it
+/// meets a member placed before it (pillars, then beams, then braces and pipes).
+pub(super) fn edge_attach(ctx: &mut Ctx, world: &World, s: &SlotAttributes, asset: &Asset, theta: &BTreeMap<String, ParamValue>, fallback: bool) -> Result<Component, Failure> {
+    let e = &ctx.shell.edges[s.id];
+    let (a, b) = (ctx.shell.vertices[e.v[0] as usize], ctx.shell.vertices[e.v[1] as usize]);
+    let len = a.distance(b);
+    if len < 0.05 {
+        return Err(Failure::DoesNotFit("the edge is too short".into()));
+    }
+    let dir = (b - a) / len;
+    let n = outward(ctx, s.id, dir);
+    let (mut width, mut depth) = match s.role.as_str() {
+        "beam" => (number(theta, "width_m", 0.15), number(theta, "depth_m", 0.2)),
+        "pipe" => (2.0 * number(theta, "radius_m", 0.05), 2.0 * number(theta, "radius_m", 0.05)),
+        _ => (number(theta, "width_m", 0.15), number(theta, "width_m", 0.15)),
+    };
+    let generator = asset.generator().to_string();
+    let section = match theta.get("cross_section") {
+        Some(ParamValue::Text(x)) => x.clone(),
+        _ => "rectangular".into(),
+    };
+    let prio = |r: &str| match r {
+        "pillar" => 0,
+        "beam" => 1,
+        _ => 2,
+    };
+    let my = prio(&s.role);
+    let attempts: &[f64] = if fallback && ctx.cx.opts.constraints { &[1.0, 0.6] } else { &[1.0] };
+    let mut last = Failure::DoesNotFit("no section fits".into());
+    for &k in attempts {
+        width *= k;
+        depth *= k;
+        let half = (width.max(depth) / 2.0) as f32;
+        // Trim at each end against earlier members there.
+        let mut trim = [0.0f64; 2];
+        if ctx.cx.opts.constraints {
+            let before = |other: usize| ctx.edge_role.get(&other).is_some_and(|r| (prio(r), other) < (my, s.id));
+            trim[0] = joint_trim(ctx, s.id, e.v[0], dir, f64::from(half), &before);
+            trim[1] = joint_trim(ctx, s.id, e.v[1], -dir, f64::from(half), &before);
+        }
+        let l = len - trim[0] - trim[1];
+        if l < 0.05 {
+            last = Failure::DoesNotFit(format!("trimmed at its joints it would be {:.2} m long", l));
+            continue;
+        }
+        let back = match s.role.as_str() {
+            "pipe" => 0.03,
+            _ if e.faces.is_empty() => -depth / 2.0,
+            _ => -0.4 * depth,
+        };
+        let y = n.cross(dir).normalize();
+        let rot = frame(dir, y, n);
+        let t = v3(a + dir * trim[0]);
+        let local = match &asset.geometry {
+            Geometry::Mesh(m) => {
+                let mut f = mesh::fitted(m, Vec3::new(depth as f32, l as f32, width as f32), false);
+                // A user's member is modelled standing up (+y): lay it along +x.
+                f = f.transformed(Quat::from_rotation_z(-std::f32::consts::FRAC_PI_2), Vec3::ZERO);
+                f
+            }
+            _ => mesh::sweep(asset, &generator, &section, l as f32, width as f32, depth as f32, back as f32),
+        };
+        let k = key(asset, theta, &[l as f32, width as f32, depth as f32, back as f32]) + &section + &generator;
+        match commit(ctx, world, s, theta, vec![(Some(k), local, t)], rot, ctx.edge_hosts(s.id)) {
+            Ok(c) => return Ok(c),
+            Err(e) => last = e,
+        }
+    }
+    Err(last)
+}
+
+/// How far a member leaving vertex `v` along `out_dir` with half width `half` must start to
+/// clear the members at `v` that come before it (`before`), never the edge itself.
+fn joint_trim(ctx: &Ctx, me: usize, v: u32, out_dir: DVec3, half: f64, before: &dyn Fn(usize) -> bool) -> f64 {
+    let here = ctx.shell.vertices[v as usize];
+    let mut trim = 0.0f64;
+    for &other in ctx.members_at.get(&v).into_iter().flatten() {
+        if other == me || !before(other) {
+            continue;
+        }
+        let oh = ctx.member_half[&other];
+        let oe = &ctx.shell.edges[other];
+        let far = if oe.v[0] == v { oe.v[1] } else { oe.v[0] };
+        let od = (ctx.shell.vertices[far as usize] - here).normalize_or_zero();
+        let cos = out_dir.dot(od).clamp(-1.0, 1.0);
+        if cos < -0.98 {
+            continue; // a continuation of this member, pointing away
+        }
+        let sin = (1.0 - cos * cos).sqrt().max(1e-3);
+        trim = trim.max((f64::from(oh) + half * cos.abs()) / sin);
+    }
+    trim
+}
+
+/// A railing's trim against every member at its end.
+pub(super) fn member_trim(ctx: &Ctx, me: usize, v: u32, out_dir: DVec3, half: f64) -> f64 {
+    joint_trim(ctx, me, v, out_dir, half, &|_| true)
+}
+

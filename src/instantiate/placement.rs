@@ -1,0 +1,526 @@
+//! The slot loop and the one commit step. Every active slot, in the paper's operator order
+//! (surfaces, openings and windows, pillars, beams/braces/pipes, railings), retrieves its Top-K
+//! candidates (`retrieval`), and each candidate, best first, is built by its role's operator
+//! (`surface_replace`, `inset_attach`, `support_attach`, `edge_attach`, `repeat_along`). Every
+//! operator ends in [`commit`]: the parts' boxes moved into place, tested against the occupancy
+//! under the constraints, the meshes stored (shared by key). A slot whose key and surroundings
+//! are unchanged since the previous build is taken from it. Then the collision report (NCR).
+
+use std::collections::{BTreeMap, BTreeSet};
+use std::time::Instant;
+
+use geo::{Coord, LineString};
+use glam::{DVec2, DVec3, Mat3, Quat, Vec3};
+
+use super::edge_attach::edge_attach;
+use super::inset_attach::inset_attach;
+use super::repeat_along::repeat_along;
+use super::retrieval::{candidates, role_query, score_asset, slot_dims};
+use super::score::Scored;
+use super::support_attach::support_attach;
+use super::surface_replace::surface_replace;
+use super::world::{self, Hit, World};
+use super::{Building, Component, Context, Diagnostic, Instance, SlotRecord, SlotReport, State};
+use crate::attrs::{Attributes, SlotAttributes};
+use crate::graph::Graph;
+use crate::library::mesh::{Mesh, Obb, number};
+use crate::library::text::Query;
+use crate::library::Asset;
+use crate::params::ParamValue;
+use crate::recipe::SlotKind;
+use crate::roles::Operator;
+use crate::shell::Shell;
+
+/// One build's placement state: its inputs, what the operators read about a slot's
+/// neighbourhood (faces at vertices, the active members and their widths), the meshes stored so
+/// far and the region the current slot's candidates were tested in.
+pub(super) struct Ctx<'a> {
+    pub(super) shell: &'a Shell,
+    pub(super) g: &'a Graph,
+    pub(super) cx: Context<'a>,
+    /// Faces at each vertex.
+    pub(super) vertex_faces: Vec<Vec<usize>>,
+    /// Active linear members (pillar, beam, brace) per vertex.
+    pub(super) members_at: BTreeMap<u32, Vec<usize>>,
+    /// The half width of the active linear member on an edge.
+    pub(super) member_half: BTreeMap<usize, f32>,
+    pub(super) edge_role: BTreeMap<usize, String>,
+    pub(super) wall_material: String,
+    pub(super) meshes: Vec<Mesh>,
+    pub(super) keys: Vec<Option<String>>,
+    pub(super) mesh_keys: BTreeMap<String, usize>,
+    /// Union of the boxes tested for the slot being placed.
+    pub(super) probe: Option<(Vec3, Vec3)>,
+    /// Active edges at each vertex with their roles (for slot keys).
+    pub(super) edges_at: BTreeMap<u32, Vec<usize>>,
+}
+
+impl Ctx<'_> {
+    pub(super) fn store(&mut self, key: Option<String>, m: Mesh) -> usize {
+        if let Some(k) = &key {
+            if let Some(&i) = self.mesh_keys.get(k) {
+                return i;
+            }
+        }
+        self.meshes.push(m);
+        let i = self.meshes.len() - 1;
+        if let Some(k) = &key {
+            self.mesh_keys.insert(k.clone(), i);
+        }
+        self.keys.push(key);
+        i
+    }
+
+    /// The active edges (not `null`) lying on face `f`'s plane (both ends within 0.3 m of it).
+    pub(super) fn plane_members(&self, f: usize) -> Vec<usize> {
+        let fm = &self.g.faces[f];
+        let near = |v: u32| (self.shell.vertices[v as usize] - fm.origin).dot(fm.normal).abs() <= 0.3;
+        self.edge_role.iter().filter(|(e, r)| r.as_str() != "null" && self.shell.edges[**e].v.iter().all(|&v| near(v))).map(|(e, _)| *e).collect()
+    }
+
+    /// A mesh of an earlier build, stored as a fresh build would store it.
+    fn store_from(&mut self, prev: &Building, m: usize) -> usize {
+        let key = prev.mesh_keys.get(m).cloned().flatten();
+        if let Some(&i) = key.as_ref().and_then(|k| self.mesh_keys.get(k)) {
+            return i;
+        }
+        self.store(key, prev.meshes[m].clone())
+    }
+
+    /// Everything slot `s`'s placement reads besides the occupancy, as text.
+    fn slot_key(&self, s: &SlotAttributes, query_key: &str) -> String {
+        use std::fmt::Write;
+        let mut k = format!("{:?}|{}|{}|{:x}|{:?}|{}|{:?}|{query_key}", s.kind, s.id, s.role, s.prob.to_bits(), s.asset, serde_json::to_string(&s.theta_i).unwrap_or_default(), self.cx.opts);
+        let member = |k: &mut String, e: usize| {
+            let _ = write!(k, "[{e} {:?} {:?}]", self.edge_role.get(&e), self.member_half.get(&e).map(|h| h.to_bits()));
+        };
+        match s.kind {
+            SlotKind::Face => {
+                if matches!(s.role.as_str(), "window" | "opening") {
+                    k += &self.wall_material;
+                    // Shutters keep clear of the members on the wall's plane.
+                    k += "|plane";
+                    for e in self.plane_members(s.id) {
+                        member(&mut k, e);
+                    }
+                }
+                for &e in &self.shell.faces[s.id].edges {
+                    member(&mut k, e as usize);
+                }
+            }
+            SlotKind::Edge => {
+                for v in self.shell.edges[s.id].v {
+                    k += "|";
+                    for &e in self.edges_at.get(&v).into_iter().flatten() {
+                        member(&mut k, e);
+                    }
+                }
+            }
+        }
+        k
+    }
+
+    /// A face's polygon as a mesh in the building frame.
+    pub(super) fn surface_mesh(&self, f: usize, material: &str) -> Mesh {
+        ring_mesh(&face_rings(self.shell, f), self.g.faces[f].normal, material)
+    }
+
+    pub(super) fn edge_hosts(&self, e: usize) -> BTreeSet<usize> {
+        let edge = &self.shell.edges[e];
+        let mut h: BTreeSet<usize> = edge.faces.iter().map(|&f| f as usize).collect();
+        for v in edge.v {
+            h.extend(self.vertex_faces[v as usize].iter().copied());
+        }
+        h
+    }
+}
+
+pub(super) fn face_rings(shell: &Shell, f: usize) -> Vec<Vec<DVec3>> {
+    shell.faces[f].rings.iter().map(|r| r.iter().map(|&v| shell.vertices[v as usize]).collect()).collect()
+}
+
+/// The triangles of a planar polygon with holes, in f32.
+fn ring_triangles(rings: &[Vec<DVec3>], normal: DVec3) -> Vec<[Vec3; 3]> {
+    let flat: Vec<DVec3> = rings.iter().flatten().copied().collect();
+    crate::geom::triangulate(rings, normal).into_iter().map(|t| t.map(|i| v3(flat[i]))).collect()
+}
+
+pub(super) fn ring_mesh(rings: &[Vec<DVec3>], normal: DVec3, material: &str) -> Mesh {
+    let mut m = Mesh::default();
+    for t in ring_triangles(rings, normal) {
+        m.tri(material, t);
+    }
+    m
+}
+
+/// Shell triangles with their face ids, in the building frame.
+fn shell_triangles(shell: &Shell, g: &Graph) -> Vec<([Vec3; 3], usize)> {
+    (0..shell.faces.len()).flat_map(|f| ring_triangles(&face_rings(shell, f), g.faces[f].normal).into_iter().map(move |t| (t, f))).collect()
+}
+
+/// [`super::build_with`]: the slot loop, the shell's surfaces no slot built, the collision report.
+pub(super) fn build_with(shell: &Shell, g: &Graph, attrs: &Attributes, cx: &Context, prev: Option<&Building>) -> Building {
+    let Context { lib, roles, opts, .. } = *cx;
+    let t0 = Instant::now();
+    let mut timings = BTreeMap::new();
+    let mut vertex_faces = vec![Vec::new(); shell.vertices.len()];
+    for (fi, f) in shell.faces.iter().enumerate() {
+        for r in &f.rings {
+            for &v in r {
+                if vertex_faces[v as usize].last() != Some(&fi) {
+                    vertex_faces[v as usize].push(fi);
+                }
+            }
+        }
+    }
+    let mut members_at: BTreeMap<u32, Vec<usize>> = BTreeMap::new();
+    let mut edges_at: BTreeMap<u32, Vec<usize>> = BTreeMap::new();
+    let mut edge_role = BTreeMap::new();
+    let mut member_half = BTreeMap::new();
+    for s in attrs.slots.iter().filter(|s| s.kind == SlotKind::Edge) {
+        edge_role.insert(s.id, s.role.clone());
+        for v in shell.edges[s.id].v {
+            edges_at.entry(v).or_default().push(s.id);
+        }
+        let half = match s.role.as_str() {
+            "pillar" => {
+                let r = number(&s.theta_i, "radius_or_width_m", 0.15);
+                if matches!(s.theta_i.get("cross_section"), Some(ParamValue::Text(x)) if x == "circular") { r * 1.35 } else { r / 2.0 * 1.35 * std::f64::consts::SQRT_2 }
+            }
+            // Swept members stand 0.6 of their depth proud of the surface (see `edge_attach`).
+            "beam" => (number(&s.theta_i, "width_m", 0.15) / 2.0).max(0.6 * number(&s.theta_i, "depth_m", 0.2)),
+            "diagonal_brace" => 0.6 * number(&s.theta_i, "width_m", 0.15),
+            _ => continue,
+        };
+        member_half.insert(s.id, half as f32);
+        for v in shell.edges[s.id].v {
+            members_at.entry(v).or_default().push(s.id);
+        }
+    }
+    // The wall finish for reveals and for walls left around windows: the style's best wall asset.
+    let wall_query = role_query(lib, attrs, "empty_wall");
+    let wall_theta = attrs.theta_r.get("empty_wall").map(|r| r.procedural_params_theta_r.clone()).unwrap_or_default();
+    let wall_asset = lib
+        .for_role("empty_wall")
+        .map(|(i, _)| (i, score_asset(cx, "empty_wall", &wall_theta, &[], &wall_query, i).0.score))
+        .max_by(|a, b| a.1.total_cmp(&b.1).then(b.0.cmp(&a.0)))
+        .map(|(i, _)| i);
+    let wall_material = wall_asset.map(|i| lib.assets[i].material("surface")).unwrap_or_else(|| "plaster_lime".into());
+    let mut ctx = Ctx { shell, g, cx: *cx, vertex_faces, members_at, member_half, edge_role, wall_material, meshes: Vec::new(), keys: Vec::new(), mesh_keys: BTreeMap::new(), probe: None, edges_at };
+    let mut queries: BTreeMap<String, Query> = BTreeMap::new();
+    for s in &attrs.slots {
+        queries.entry(s.role.clone()).or_insert_with(|| role_query(lib, attrs, &s.role));
+    }
+    // The role's text as part of each slot's key (exact bits).
+    let query_keys: BTreeMap<&String, String> = queries.iter().map(|(r, q)| (r, q.key())).collect();
+    timings.insert("prepare".to_string(), t0.elapsed().as_secs_f64() * 1e3);
+
+    // Retrieval and placement, in the paper's order.
+    let t1 = Instant::now();
+    let mut t_retrieve = 0.0;
+    let tris = shell_triangles(shell, g);
+    let mut world = World::new(tris.clone());
+    let mut pin_diags = Vec::new();
+    for s in &attrs.slots {
+        if let (Some(pin), false) = (&s.asset, lib.for_role(&s.role).any(|(_, a)| s.asset.as_ref() == Some(&a.id))) {
+            let serves = lib.get(pin).map(|a| a.roles.join(", ")).unwrap_or_else(|| "no role".into());
+            pin_diags.push(Diagnostic { code: "asset-role-mismatch", severity: "warning", slot: Some(slot_label(s.kind, s.id)), message: format!("{} is a {} slot but the pinned asset '{pin}' serves {serves}: the role's default is used", slot_label(s.kind, s.id), s.role) });
+        }
+    }
+    let mut b = Building { meshes: Vec::new(), components: Vec::new(), slots: Vec::new(), diagnostics: pin_diags, ncr: 1.0, colliding: Vec::new(), timings_ms: BTreeMap::new(), origin: shell.origin, mesh_keys: Vec::new(), records: BTreeMap::new(), recomputed: 0, reused: 0 };
+    let rank = |s: &SlotAttributes| -> u8 {
+        let op = match s.kind {
+            SlotKind::Face => roles.face_index(&s.role).map(|i| roles.face[i].operator),
+            SlotKind::Edge => roles.edge_index(&s.role).map(|i| roles.edge[i].operator),
+        };
+        match op {
+            Some(Operator::SurfaceReplace | Operator::MaterialOverlay) => 0,
+            Some(Operator::InsetAttach) => 1,
+            Some(Operator::SupportAttach) => 2,
+            Some(Operator::EdgeAttach | Operator::Sweep) => 3,
+            Some(Operator::RepeatAlong) => 4,
+            _ => 5,
+        }
+    };
+    let mut order: Vec<usize> = (0..attrs.slots.len()).collect();
+    order.sort_by_key(|&i| (rank(&attrs.slots[i]), attrs.slots[i].kind, attrs.slots[i].id));
+    let mut built_faces = BTreeSet::new();
+    // Per placed component, a fingerprint of its name and boxes (for `seen`).
+    let mut fps: Vec<u64> = Vec::new();
+    for i in order {
+        let s = &attrs.slots[i];
+        if rank(s) == 5 {
+            continue;
+        }
+        let slot_key = ctx.slot_key(s, &query_keys[&s.role]);
+        // Reuse: same key, and the same components around the region its candidates were tested in.
+        if let Some(rec) = prev.and_then(|p| p.records.get(&(s.kind, s.id))) {
+            if rec.key == slot_key && seen(&world, &fps, rec.probe) == rec.seen {
+                let p = prev.expect("a record comes from prev");
+                match &rec.outcome {
+                    Ok(ci) => {
+                        let mut c = p.components[*ci].clone();
+                        for inst in &mut c.instances {
+                            inst.mesh = ctx.store_from(p, inst.mesh);
+                        }
+                        c.surround = c.surround.map(|m| ctx.store_from(p, m));
+                        let idx = b.components.len();
+                        if opts.constraints {
+                            world.occupy(&c.boxes, idx);
+                        }
+                        if s.kind == SlotKind::Face {
+                            built_faces.insert(s.id);
+                        }
+                        fps.push(fingerprint(&c));
+                        b.components.push(c);
+                        b.records.insert((s.kind, s.id), SlotRecord { outcome: Ok(idx), ..rec.clone() });
+                    }
+                    Err(d) => {
+                        b.diagnostics.push(d.clone());
+                        b.records.insert((s.kind, s.id), rec.clone());
+                    }
+                }
+                b.slots.push(rec.report.clone());
+                b.reused += 1;
+                continue;
+            }
+        }
+        b.recomputed += 1;
+        ctx.probe = None;
+        let tr = Instant::now();
+        let cands = candidates(&ctx, s, &queries[&s.role]);
+        t_retrieve += tr.elapsed().as_secs_f64() * 1e3;
+        let mut tried: Vec<(usize, Scored, BTreeMap<String, ParamValue>, bool)> = cands.into_iter().map(|(a, sc, t)| (a, sc, t, false)).collect();
+        if opts.constraints {
+            if let Some(d) = lib.default_for(&s.role) {
+                let (sc, ta) = score_asset(cx, &s.role, &s.theta_i, &slot_dims(&ctx, s), &queries[&s.role], d);
+                tried.push((d, sc, ta, true));
+            }
+        } else {
+            tried.truncate(1);
+        }
+        let mut last_fail = Failure::Empty;
+        let mut done = false;
+        for (ai, sc, theta_ia, is_fallback) in tried {
+            let asset = &lib.assets[ai];
+            match place(&mut ctx, &world, s, asset, &theta_ia, is_fallback) {
+                Ok(mut c) => {
+                    let idx = b.components.len();
+                    let seen_now = seen(&world, &fps, ctx.probe);
+                    if opts.constraints {
+                        world.occupy(&c.boxes, idx);
+                    }
+                    c.asset = asset.id.clone();
+                    c.scored = sc;
+                    c.prob = s.prob;
+                    c.fallback = is_fallback;
+                    let state = if is_fallback { State::Fallback } else { State::Placed };
+                    let report = SlotReport { id: s.id, kind: s.kind, role: s.role.clone(), asset: Some(asset.id.clone()), score: Some(crate::geom::round6(sc.score)), state };
+                    b.records.insert((s.kind, s.id), SlotRecord { key: slot_key.clone(), probe: ctx.probe, seen: seen_now, report: report.clone(), outcome: Ok(idx) });
+                    b.slots.push(report);
+                    if s.kind == SlotKind::Face {
+                        built_faces.insert(s.id);
+                    }
+                    fps.push(fingerprint(&c));
+                    b.components.push(c);
+                    done = true;
+                    break;
+                }
+                Err(f) => last_fail = f,
+            }
+        }
+        if !done {
+            let label = slot_label(s.kind, s.id);
+            let (code, message) = match &last_fail {
+                Failure::Collides(h) => ("collision", format!("{label} ({}): every candidate collides with {}", s.role, describe_hits(h, &b.components))),
+                Failure::Floating(why) => ("floating-component", format!("{label} ({}): {why}", s.role)),
+                Failure::DoesNotFit(why) => ("infeasible-slot", format!("{label} ({}): {why}", s.role)),
+                Failure::Empty => ("infeasible-slot", format!("{label} ({}): no asset in the library serves this role", s.role)),
+            };
+            let d = Diagnostic { code, severity: "warning", slot: Some(label), message };
+            let report = SlotReport { id: s.id, kind: s.kind, role: s.role.clone(), asset: None, score: None, state: State::Infeasible };
+            b.records.insert((s.kind, s.id), SlotRecord { key: slot_key, probe: ctx.probe, seen: seen(&world, &fps, ctx.probe), report: report.clone(), outcome: Err(d.clone()) });
+            b.diagnostics.push(d);
+            b.slots.push(report);
+        }
+    }
+    timings.insert("retrieve".to_string(), t_retrieve);
+    // Faces no slot built (an infeasible window, a role switched off) keep the shell's surface.
+    for f in 0..shell.faces.len() {
+        if built_faces.contains(&f) {
+            continue;
+        }
+        let m = ctx.surface_mesh(f, &ctx.wall_material.clone());
+        let mesh = ctx.store(None, m);
+        b.components.push(Component {
+            name: format!("face_{f:03}_shell"),
+            kind: SlotKind::Face,
+            slot: f,
+            role: "shell".into(),
+            prob: 0.0,
+            asset: String::new(),
+            scored: Scored { score: 0.0, phi_text: 0.0, phi_geom: 0.0, phi_param: 0.0 },
+            theta: BTreeMap::new(),
+            fallback: false,
+            instances: vec![Instance { mesh, rot: Quat::IDENTITY, t: Vec3::ZERO }],
+            surround: None,
+            boxes: Vec::new(),
+            hosts: BTreeSet::new(),
+        });
+    }
+    timings.insert("place".to_string(), t1.elapsed().as_secs_f64() * 1e3);
+
+    // The collision report: every placed component against the shell and every other one.
+    let t2 = Instant::now();
+    let mut check = World::new(tris);
+    for (i, c) in b.components.iter().enumerate() {
+        check.occupy(&c.boxes, i);
+    }
+    let mut placed = 0usize;
+    let mut colliding = Vec::new();
+    for (i, c) in b.components.iter().enumerate() {
+        if c.boxes.is_empty() {
+            continue;
+        }
+        placed += 1;
+        let hits = check.hits(&c.boxes, &c.hosts, Some(i));
+        if !hits.is_empty() {
+            colliding.push(c.name.clone());
+            if !opts.constraints {
+                b.diagnostics.push(Diagnostic { code: "collision", severity: "warning", slot: Some(slot_label(c.kind, c.slot)), message: format!("{} collides with {}", c.name, describe_hits(&hits, &b.components)) });
+            }
+        }
+    }
+    b.ncr = if placed == 0 { 1.0 } else { 1.0 - colliding.len() as f64 / placed as f64 };
+    b.colliding = colliding;
+    timings.insert("verify".to_string(), t2.elapsed().as_secs_f64() * 1e3);
+    b.meshes = ctx.meshes;
+    b.mesh_keys = ctx.keys;
+    b.timings_ms = timings;
+    b
+}
+
+/// A component's name and boxes as one number (SipHash with fixed keys: the same in every run).
+fn fingerprint(c: &Component) -> u64 {
+    use std::hash::{Hash, Hasher};
+    #[allow(deprecated)]
+    let mut h = std::hash::SipHasher::new();
+    c.name.hash(&mut h);
+    for b in &c.boxes {
+        for x in b.centre.to_array().into_iter().chain(b.half.to_array()).chain(b.rot.to_array()) {
+            x.to_bits().hash(&mut h);
+        }
+    }
+    h.finish()
+}
+
+/// The fingerprints of the components placed so far whose boxes reach into `probe`, sorted.
+fn seen(world: &World, fps: &[u64], probe: Option<(Vec3, Vec3)>) -> Vec<u64> {
+    let Some((lo, hi)) = probe else { return Vec::new() };
+    let mut out: Vec<u64> = world.owners_in(lo, hi).into_iter().map(|o| fps[o]).collect();
+    out.sort_unstable();
+    out
+}
+
+fn describe_hits(h: &BTreeSet<Hit>, comps: &[Component]) -> String {
+    // Faces by id, then components by name (not by index, which depends on what was placed before).
+    let mut comp_names: Vec<String> = h.iter().filter_map(|x| if let Hit::Component(c) = x { Some(comps.get(*c).map_or_else(|| format!("component {c}"), |c| c.name.clone())) } else { None }).collect();
+    comp_names.sort();
+    let names: Vec<String> = h.iter().filter_map(|x| if let Hit::Face(f) = x { Some(format!("face {f}")) } else { None }).chain(comp_names).take(4).collect();
+    let more = h.len().saturating_sub(4);
+    if more > 0 { format!("{} and {more} more", names.join(", ")) } else { names.join(", ") }
+}
+
+pub(super) enum Failure {
+    Empty,
+    DoesNotFit(String),
+    Floating(String),
+    Collides(BTreeSet<Hit>),
+}
+
+fn blank(kind: SlotKind, slot: usize, role: &str, theta: &BTreeMap<String, ParamValue>) -> Component {
+    Component {
+        name: slot_name(kind, slot, role),
+        kind,
+        slot,
+        role: role.to_string(),
+        prob: 0.0,
+        asset: String::new(),
+        scored: Scored { score: 0.0, phi_text: 0.0, phi_geom: 0.0, phi_param: 0.0 },
+        theta: theta.clone(),
+        fallback: false,
+        instances: Vec::new(),
+        surround: None,
+        boxes: Vec::new(),
+        hosts: BTreeSet::new(),
+    }
+}
+
+/// A mesh's sharing key: everything its generator reads (sizes by their exact bits).
+pub(super) fn key(asset: &Asset, theta: &BTreeMap<String, ParamValue>, dims: &[f32]) -> String {
+    let d: Vec<String> = dims.iter().map(|x| format!("{:x}", x.to_bits())).collect();
+    format!("{}|{}|{}", asset.id, d.join(","), serde_json::to_string(theta).unwrap_or_default())
+}
+
+/// The frame rotation taking local x, y, z to the given world axes (orthonormal, right-handed).
+pub(super) fn frame(x: DVec3, y: DVec3, z: DVec3) -> Quat {
+    Quat::from_mat3(&Mat3::from_cols(v3(x), v3(y), v3(z))).normalize()
+}
+
+/// The last step of every operator: the parts' boxes moved into place and, under the
+/// constraints, tested against the occupancy; then the meshes stored (shared by key) and the
+/// component made.
+pub(super) fn commit(ctx: &mut Ctx, world: &World, s: &SlotAttributes, theta: &BTreeMap<String, ParamValue>, parts: Vec<(Option<String>, Mesh, Vec3)>, rot: Quat, hosts: BTreeSet<usize>) -> Result<Component, Failure> {
+    let boxes: Vec<Obb> = parts.iter().flat_map(|(_, m, t)| m.boxes.iter().map(move |b| b.transformed(rot, *t))).collect();
+    if ctx.cx.opts.constraints {
+        for o in &boxes {
+            let (lo, hi) = world::bounds(o);
+            ctx.probe = Some(ctx.probe.map_or((lo, hi), |(a, b)| (a.min(lo), b.max(hi))));
+        }
+        let hits = world.hits(&boxes, &hosts, None);
+        if !hits.is_empty() {
+            return Err(Failure::Collides(hits));
+        }
+    }
+    let mut c = blank(s.kind, s.id, &s.role, theta);
+    for (k, m, t) in parts {
+        let mesh = ctx.store(k, m);
+        c.instances.push(Instance { mesh, rot, t });
+    }
+    c.boxes = boxes;
+    c.hosts = hosts;
+    Ok(c)
+}
+
+fn place(ctx: &mut Ctx, world: &World, s: &SlotAttributes, asset: &Asset, theta: &BTreeMap<String, ParamValue>, fallback: bool) -> Result<Component, Failure> {
+    match (s.kind, s.role.as_str()) {
+        (SlotKind::Face, "window" | "opening") => inset_attach(ctx, world, s, asset, theta, fallback),
+        (SlotKind::Face, _) => surface_replace(ctx, world, s, asset, theta),
+        (SlotKind::Edge, "pillar") => support_attach(ctx, world, s, asset, theta),
+        (SlotKind::Edge, "railing") => repeat_along(ctx, world, s, asset, theta),
+        (SlotKind::Edge, _) => edge_attach(ctx, world, s, asset, theta, fallback),
+    }
+}
+
+pub(super) fn to_geo(ring: &[DVec2]) -> LineString<f64> {
+    LineString::from(ring.iter().map(|p| Coord { x: p.x, y: p.y }).collect::<Vec<_>>())
+}
+
+pub(super) fn v3(p: DVec3) -> Vec3 {
+    p.as_vec3()
+}
+
+fn slot_name(kind: SlotKind, id: usize, role: &str) -> String {
+    match kind {
+        SlotKind::Face => format!("face_{id:03}_{role}"),
+        SlotKind::Edge => format!("edge_{id:03}_{role}"),
+    }
+}
+
+fn slot_label(kind: SlotKind, id: usize) -> String {
+    match kind {
+        SlotKind::Face => format!("face {id}"),
+        SlotKind::Edge => format!("edge {id}"),
+    }
+}
+

@@ -1,0 +1,89 @@
+//! Retrieval (paper eq. 7, 10–12): the joint score of an asset for a slot — text against the
+//! role's T_i, geometry d_a against the slot's d_i on the axes its role fixes, parameters θ_{i,a}
+//! against θ_i — and the slot's Top-K candidates, best first.
+
+use std::collections::BTreeMap;
+
+use super::placement::Ctx;
+use super::score::{self, Scored};
+use super::Context;
+use crate::attrs::{Attributes, SlotAttributes};
+use crate::library::mesh::number;
+use crate::library::text::Query;
+use crate::library::{Asset, Library};
+use crate::params::ParamValue;
+use crate::recipe::SlotKind;
+
+/// The joint score of asset `i` for a slot of `role` with θ_i and dimensions d_i, and θ_{i,a}.
+pub(super) fn score_asset(cx: &Context, role: &str, theta_i: &BTreeMap<String, ParamValue>, d_i: &[f64], query: &Query, i: usize) -> (Scored, BTreeMap<String, ParamValue>) {
+    let Context { lib, params, opts, .. } = *cx;
+    let w = &opts.weights;
+    let a = &lib.assets[i];
+    let theta_ia = score::provided(a, role, theta_i, params);
+    let pg = score::phi_geom(d_i, &asset_dims(a, role), w);
+    let pp = score::phi_param(role, theta_i, &theta_ia, params);
+    (score::combine(lib.text.phi(query, i), pg, pp, w), theta_ia)
+}
+
+/// The Top-K candidates of a slot, best first (ties by catalog order), each with θ_{i,a}.
+pub(super) fn candidates(ctx: &Ctx, slot: &SlotAttributes, query: &Query) -> Vec<(usize, Scored, BTreeMap<String, ParamValue>)> {
+    let d_i = slot_dims(ctx, slot);
+    let mut out: Vec<(usize, Scored, BTreeMap<String, ParamValue>)> = ctx
+        .cx
+        .lib
+        .for_role(&slot.role)
+        .filter(|(_, a)| slot.asset.as_ref().is_none_or(|pin| &a.id == pin))
+        .map(|(i, _)| {
+            let (sc, theta_ia) = score_asset(&ctx.cx, &slot.role, &slot.theta_i, &d_i, query, i);
+            (i, sc, theta_ia)
+        })
+        .collect();
+    out.sort_by(|a, b| b.1.score.total_cmp(&a.1.score).then(a.0.cmp(&b.0)));
+    out.truncate(ctx.cx.opts.top_k.max(1));
+    out
+}
+
+/// d_i: the slot's dimensions on the axes its role fixes (see `score`).
+pub(super) fn slot_dims(ctx: &Ctx, s: &SlotAttributes) -> Vec<f64> {
+    let t = &s.theta_i;
+    match (s.kind, s.role.as_str()) {
+        (SlotKind::Face, "window" | "opening") => vec![ctx.g.faces[s.id].width_u, ctx.g.faces[s.id].height_v],
+        (SlotKind::Face, _) => vec![],
+        (_, "pillar") => {
+            let r = number(t, "radius_or_width_m", 0.15);
+            let side = if matches!(t.get("cross_section"), Some(ParamValue::Text(x)) if x == "circular") { 2.0 * r } else { r };
+            vec![side, ctx.g.edges[s.id].length]
+        }
+        (_, "beam") => vec![number(t, "width_m", 0.15), number(t, "depth_m", 0.2)],
+        (_, "diagonal_brace") => vec![number(t, "width_m", 0.15); 2],
+        (_, "pipe") => vec![2.0 * number(t, "radius_m", 0.05); 2],
+        (_, "railing") => vec![number(t, "post_spacing_m", 1.2), number(t, "height_m", 1.0)],
+        _ => vec![],
+    }
+}
+
+/// d_a on the same axes as [`slot_dims`]: a railing's unit replaces its width.
+fn asset_dims(a: &Asset, role: &str) -> Vec<f64> {
+    match role {
+        "empty_wall" | "floor" | "flat_roof" | "sloped_roof" => vec![],
+        "railing" => vec![a.unit_length_m.unwrap_or(a.size[0]), a.size[1]],
+        _ => vec![a.size[0], a.size[1]],
+    }
+}
+
+/// The role's text T_i: family, materials and style tags from θ_r.
+pub fn role_text(attrs: &Attributes, role: &str) -> String {
+    attrs
+        .theta_r
+        .get(role)
+        .map(|r| {
+            let s = &r.semantic_attributes;
+            format!("{} {} {}", s.family, s.materials.join(" "), s.style_tags.join(" "))
+        })
+        .unwrap_or_default()
+}
+
+pub(super) fn role_query(lib: &Library, attrs: &Attributes, role: &str) -> Query {
+    lib.text.embed(&role_text(attrs, role))
+}
+
