@@ -127,10 +127,14 @@ pub fn triangulate(rings: &[Vec<DVec3>], normal: DVec3) -> Vec<[usize; 3]> {
     let (u, v) = plane_frame(normal, None);
     let origin = outer[0];
     let ring2 = |r: &Vec<DVec3>| {
-        geo::LineString::from(r.iter().map(|p| {
-            let q = to_2d(*p, origin, u, v);
-            geo::Coord { x: q.x, y: q.y }
-        }).collect::<Vec<_>>())
+        geo::LineString::from(
+            r.iter()
+                .map(|p| {
+                    let q = to_2d(*p, origin, u, v);
+                    geo::Coord { x: q.x, y: q.y }
+                })
+                .collect::<Vec<_>>(),
+        )
     };
     let poly = geo::Polygon::new(ring2(outer), rings[1..].iter().map(ring2).collect());
     let t = poly.earcut_triangulation();

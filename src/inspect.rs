@@ -166,7 +166,11 @@ pub fn human(report: &Report) -> String {
         for d in &sh.dropped {
             let _ = writeln!(s, "    input face {}: {}", d.input_index, d.reason);
         }
-        let _ = writeln!(s, "  size {:.3} × {:.3} × {:.3} m   origin ({:.3}, {:.3}, {:.3})", size[0], size[1], size[2], sh.origin[0], sh.origin[1], sh.origin[2]);
+        let _ = writeln!(
+            s,
+            "  size {:.3} × {:.3} × {:.3} m   origin ({:.3}, {:.3}, {:.3})",
+            size[0], size[1], size[2], sh.origin[0], sh.origin[1], sh.origin[2]
+        );
     }
     s
 }

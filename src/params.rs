@@ -107,7 +107,8 @@ impl ParamTable {
     }
 
     pub fn from_toml(text: &str) -> Result<ParamTable, ParamTableError> {
-        let raw: BTreeMap<String, BTreeMap<String, RawParam>> = toml::from_str(text).map_err(|e| ParamTableError::Toml(e.to_string()))?;
+        let raw: BTreeMap<String, BTreeMap<String, RawParam>> =
+            toml::from_str(text).map_err(|e| ParamTableError::Toml(e.to_string()))?;
         let mut roles = BTreeMap::new();
         for (role, params) in raw {
             let mut out = BTreeMap::new();
@@ -120,7 +121,9 @@ impl ParamTable {
                     }
                 };
                 let kind = match p.kind.as_str() {
-                    "enum" => ParamKind::Enum(p.values.clone().filter(|v| !v.is_empty()).ok_or_else(|| bad("an enum needs values".into()))?),
+                    "enum" => ParamKind::Enum(
+                        p.values.clone().filter(|v| !v.is_empty()).ok_or_else(|| bad("an enum needs values".into()))?,
+                    ),
                     "number" => {
                         let (min, max) = range()?;
                         ParamKind::Number { min, max }
@@ -131,14 +134,25 @@ impl ParamTable {
                     }
                     "int_list" => {
                         let (min, max) = range()?;
-                        ParamKind::IntList { len: p.len.ok_or_else(|| bad("an int_list needs len".into()))?, min: min as i64, max: max as i64 }
+                        ParamKind::IntList {
+                            len: p.len.ok_or_else(|| bad("an int_list needs len".into()))?,
+                            min: min as i64,
+                            max: max as i64,
+                        }
                     }
                     "bool" => ParamKind::Bool,
                     other => return Err(bad(format!("unknown type '{other}'"))),
                 };
                 let default = toml_to_value(&p.default).ok_or_else(|| bad("default is not a plain value".into()))?;
                 let param = Param { kind, default: ParamValue::Bool(false), description: p.description };
-                let default = param.check(&default).map_err(|e| bad(format!("default: {}", match e { ValueError::Bad(m) | ValueError::OutOfRange(m) => m })))?;
+                let default = param.check(&default).map_err(|e| {
+                    bad(format!(
+                        "default: {}",
+                        match e {
+                            ValueError::Bad(m) | ValueError::OutOfRange(m) => m,
+                        }
+                    ))
+                })?;
                 out.insert(name, Param { default, ..param });
             }
             roles.insert(role, out);
@@ -152,7 +166,10 @@ impl ParamTable {
 
     /// Every parameter of a role at its default.
     pub fn defaults(&self, role: &str) -> BTreeMap<String, ParamValue> {
-        self.roles.get(role).map(|ps| ps.iter().map(|(n, p)| (n.clone(), p.default.clone())).collect()).unwrap_or_default()
+        self.roles
+            .get(role)
+            .map(|ps| ps.iter().map(|(n, p)| (n.clone(), p.default.clone())).collect())
+            .unwrap_or_default()
     }
 }
 
@@ -164,7 +181,9 @@ pub fn toml_to_value(v: &toml::Value) -> Option<Value> {
         toml::Value::Float(f) => Value::Number(*f),
         toml::Value::Boolean(b) => Value::Bool(*b),
         toml::Value::Array(a) => Value::List(
-            a.iter().map(|x| toml_to_value(x).map(|node| Spanned { node, span: Default::default() })).collect::<Option<_>>()?,
+            a.iter()
+                .map(|x| toml_to_value(x).map(|node| Spanned { node, span: Default::default() }))
+                .collect::<Option<_>>()?,
         ),
         _ => return None,
     })
@@ -190,7 +209,9 @@ impl Param {
                 if values.iter().any(|x| x == s) {
                     Ok(ParamValue::Text(s.clone()))
                 } else {
-                    let hint = nearest(s, values.iter().map(String::as_str)).map(|n| format!("; did you mean '{n}'?")).unwrap_or_default();
+                    let hint = nearest(s, values.iter().map(String::as_str))
+                        .map(|n| format!("; did you mean '{n}'?"))
+                        .unwrap_or_default();
                     Err(ValueError::Bad(format!("'{s}' is not one of {}{hint}", values.join(", "))))
                 }
             }
@@ -205,17 +226,30 @@ impl Param {
             (ParamKind::Number { .. }, _) => Err(wrong("a number")),
             (ParamKind::Int { min, max }, Value::Number(x)) => {
                 let i = int(*x).ok_or_else(|| ValueError::Bad(format!("expected a whole number, found {x}")))?;
-                if (*min..=*max).contains(&i) { Ok(ParamValue::Int(i)) } else { Err(ValueError::OutOfRange(format!("{i} is outside {min}..{max}"))) }
+                if (*min..=*max).contains(&i) {
+                    Ok(ParamValue::Int(i))
+                } else {
+                    Err(ValueError::OutOfRange(format!("{i} is outside {min}..{max}")))
+                }
             }
             (ParamKind::Int { .. }, _) => Err(wrong("a whole number")),
             (ParamKind::IntList { len, min, max }, Value::List(items)) => {
                 if items.len() != *len {
-                    return Err(ValueError::Bad(format!("expected a list of {len} whole numbers, found {} entries", items.len())));
+                    return Err(ValueError::Bad(format!(
+                        "expected a list of {len} whole numbers, found {} entries",
+                        items.len()
+                    )));
                 }
                 let mut out = Vec::with_capacity(*len);
                 for it in items {
-                    let Value::Number(x) = it.node else { return Err(ValueError::Bad(format!("expected whole numbers in the list, found {}", it.node.kind()))) };
-                    let i = int(x).ok_or_else(|| ValueError::Bad(format!("expected whole numbers in the list, found {x}")))?;
+                    let Value::Number(x) = it.node else {
+                        return Err(ValueError::Bad(format!(
+                            "expected whole numbers in the list, found {}",
+                            it.node.kind()
+                        )));
+                    };
+                    let i = int(x)
+                        .ok_or_else(|| ValueError::Bad(format!("expected whole numbers in the list, found {x}")))?;
                     if !(*min..=*max).contains(&i) {
                         return Err(ValueError::OutOfRange(format!("{i} is outside {min}..{max}")));
                     }
@@ -285,11 +319,16 @@ mod tests {
         assert!(matches!(depth.check(&Value::Number(0.9)), Err(ValueError::OutOfRange(m)) if m.contains("0.05..0.4")));
         assert!(matches!(depth.check(&Value::Str("deep".into())), Err(ValueError::Bad(_))));
         let grid = t.get("window", "mullion_grid").unwrap();
-        let list = |xs: &[f64]| Value::List(xs.iter().map(|&x| Spanned { node: Value::Number(x), span: Default::default() }).collect());
+        let list = |xs: &[f64]| {
+            Value::List(xs.iter().map(|&x| Spanned { node: Value::Number(x), span: Default::default() }).collect())
+        };
         assert_eq!(grid.check(&list(&[2.0, 3.0])), Ok(ParamValue::IntList(vec![2, 3])));
         assert!(matches!(grid.check(&list(&[2.0])), Err(ValueError::Bad(_))));
         assert!(matches!(grid.check(&list(&[2.0, 30.0])), Err(ValueError::OutOfRange(_))));
         assert!(matches!(grid.check(&list(&[2.5, 3.0])), Err(ValueError::Bad(_))));
-        assert!(ParamTable::from_toml("[window.x]\ntype = \"number\"\nmin = 1\nmax = 2\ndefault = 3\n").is_err(), "defaults are checked");
+        assert!(
+            ParamTable::from_toml("[window.x]\ntype = \"number\"\nmin = 1\nmax = 2\ndefault = 3\n").is_err(),
+            "defaults are checked"
+        );
     }
 }

@@ -92,8 +92,14 @@ pub fn render(scene: &Scene, w: u32, h: u32, views: &[(f64, f64)]) -> RgbImage {
             let shade = 0.45 + 0.55 * n.normalize().dot(light).abs();
             let c = colour.map(|x| (x as f64 * shade).min(255.0) as u8);
             let s = tri.map(to_screen);
-            let (minx, maxx) = (s.iter().map(|p| p.x).fold(f64::INFINITY, f64::min), s.iter().map(|p| p.x).fold(f64::NEG_INFINITY, f64::max));
-            let (miny, maxy) = (s.iter().map(|p| p.y).fold(f64::INFINITY, f64::min), s.iter().map(|p| p.y).fold(f64::NEG_INFINITY, f64::max));
+            let (minx, maxx) = (
+                s.iter().map(|p| p.x).fold(f64::INFINITY, f64::min),
+                s.iter().map(|p| p.x).fold(f64::NEG_INFINITY, f64::max),
+            );
+            let (miny, maxy) = (
+                s.iter().map(|p| p.y).fold(f64::INFINITY, f64::min),
+                s.iter().map(|p| p.y).fold(f64::NEG_INFINITY, f64::max),
+            );
             let area = (s[1].x - s[0].x) * (s[2].y - s[0].y) - (s[2].x - s[0].x) * (s[1].y - s[0].y);
             if area.abs() < 1e-12 {
                 continue;
@@ -148,7 +154,8 @@ pub fn shell_scene(shell: &crate::shell::Shell, face_roles: Option<&[String]>, e
     let g = crate::graph::build(shell);
     let mut scene = Scene::default();
     for (i, f) in shell.faces.iter().enumerate() {
-        let rings: Vec<Vec<DVec3>> = f.rings.iter().map(|r| r.iter().map(|&v| shell.vertices[v as usize]).collect()).collect();
+        let rings: Vec<Vec<DVec3>> =
+            f.rings.iter().map(|r| r.iter().map(|&v| shell.vertices[v as usize]).collect()).collect();
         let all: Vec<DVec3> = rings.iter().flatten().copied().collect();
         let n = g.faces[i].normal;
         let colour = match face_roles.and_then(|r| r.get(i)) {
@@ -176,21 +183,6 @@ pub fn shell_scene(shell: &crate::shell::Shell, face_roles: Option<&[String]>, e
     scene
 }
 
-#[cfg(test)]
-mod tests {
-    use super::*;
-
-    #[test]
-    fn a_triangle_is_drawn_in_its_colour_and_nothing_else_changes_outside() {
-        let mut s = Scene::default();
-        s.triangles.push(([DVec3::ZERO, DVec3::X * 10.0, DVec3::Y * 10.0], [255, 0, 0]));
-        let img = render(&s, 100, 80, &[(0.0, 90.0 - 1e-3)]);
-        let reddish = img.pixels().filter(|p| p.0[0] > 100 && p.0[1] < 50).count();
-        assert!(reddish > 500, "{reddish}");
-        assert_eq!(*img.get_pixel(0, 0), Rgb([250, 250, 252]));
-    }
-}
-
 /// A scene of a glTF file as proxybuild writes it (or any glTF with PBR materials): every mesh
 /// primitive by its base colour (transparent ones lightened), node transforms applied, turned
 /// back to Z-up. `None` when the file holds no material (a bare shell: draw it as a shell).
@@ -201,7 +193,8 @@ pub fn gltf_scene(doc: &gltf::Document, buffers: &[gltf::buffer::Data]) -> Optio
         return None;
     }
     // Y-up → Z-up: (x, y, z) ↦ (x, −z, y).
-    let to_z = DMat4::from_cols_array(&[1.0, 0.0, 0.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, -1.0, 0.0, 0.0, 0.0, 0.0, 0.0, 1.0]);
+    let to_z =
+        DMat4::from_cols_array(&[1.0, 0.0, 0.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, -1.0, 0.0, 0.0, 0.0, 0.0, 0.0, 1.0]);
     let mut out = Scene::default();
     let mut stack: Vec<(gltf::Node, DMat4)> = scene.nodes().map(|n| (n, to_z)).collect();
     let mut origin: Option<DVec3> = None;
@@ -218,14 +211,19 @@ pub fn gltf_scene(doc: &gltf::Document, buffers: &[gltf::buffer::Data]) -> Optio
                 let colour = [mix(c[0]), mix(c[1]), mix(c[2])];
                 let reader = p.reader(|b| buffers.get(b.index()).map(|d| &d.0[..]));
                 let Some(pos) = reader.read_positions() else { continue };
-                let pos: Vec<DVec3> = pos.map(|q| m.transform_point3(DVec3::new(q[0] as f64, q[1] as f64, q[2] as f64))).collect();
+                let pos: Vec<DVec3> =
+                    pos.map(|q| m.transform_point3(DVec3::new(q[0] as f64, q[1] as f64, q[2] as f64))).collect();
                 let o = *origin.get_or_insert(pos.first().copied().unwrap_or(DVec3::ZERO));
                 let idx: Vec<u32> = match reader.read_indices() {
                     Some(i) => i.into_u32().collect(),
                     None => (0..pos.len() as u32).collect(),
                 };
                 for t in idx.chunks_exact(3) {
-                    let (Some(a), Some(b), Some(cc)) = (pos.get(t[0] as usize), pos.get(t[1] as usize), pos.get(t[2] as usize)) else { continue };
+                    let (Some(a), Some(b), Some(cc)) =
+                        (pos.get(t[0] as usize), pos.get(t[1] as usize), pos.get(t[2] as usize))
+                    else {
+                        continue;
+                    };
                     out.triangles.push(([*a - o, *b - o, *cc - o], colour));
                 }
             }
@@ -233,4 +231,19 @@ pub fn gltf_scene(doc: &gltf::Document, buffers: &[gltf::buffer::Data]) -> Optio
         stack.extend(node.children().map(|c| (c, m)));
     }
     Some(out)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_triangle_is_drawn_in_its_colour_and_nothing_else_changes_outside() {
+        let mut s = Scene::default();
+        s.triangles.push(([DVec3::ZERO, DVec3::X * 10.0, DVec3::Y * 10.0], [255, 0, 0]));
+        let img = render(&s, 100, 80, &[(0.0, 90.0 - 1e-3)]);
+        let reddish = img.pixels().filter(|p| p.0[0] > 100 && p.0[1] < 50).count();
+        assert!(reddish > 500, "{reddish}");
+        assert_eq!(*img.get_pixel(0, 0), Rgb([250, 250, 252]));
+    }
 }

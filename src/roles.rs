@@ -91,8 +91,13 @@ impl RoleTable {
             }
         }
         for r in file.face.iter().chain(&file.edge) {
-            if let Some([lo, hi]) = r.slope.iter().find(|[lo, hi]| !(0.0..=180.0).contains(lo) || !(0.0..=180.0).contains(hi) || lo > hi) {
-                return invalid(format!("role '{}': slope range [{lo}, {hi}] must lie within [0, 180] with low ≤ high", r.name));
+            if let Some([lo, hi]) =
+                r.slope.iter().find(|[lo, hi]| !(0.0..=180.0).contains(lo) || !(0.0..=180.0).contains(hi) || lo > hi)
+            {
+                return invalid(format!(
+                    "role '{}': slope range [{lo}, {hi}] must lie within [0, 180] with low ≤ high",
+                    r.name
+                ));
             }
         }
         if let Some(r) = file.edge.iter().find(|r| !r.slope.is_empty()) {
@@ -100,20 +105,23 @@ impl RoleTable {
         }
         let c_fe = matrix(&file.costs.face_edge, &file.face, file.edge.len(), "costs.face_edge")?;
         let c_ff = matrix(&file.costs.face_face, &file.face, file.face.len(), "costs.face_face")?;
-        for i in 0..c_ff.len() {
-            for j in 0..i {
-                if c_ff[i][j] != c_ff[j][i] {
+        for (i, row) in c_ff.iter().enumerate() {
+            for (j, &x) in row.iter().enumerate().take(i) {
+                if x != c_ff[j][i] {
                     return invalid(format!(
                         "costs.face_face must be symmetric: {}/{} is {} but {}/{} is {}",
-                        file.face[i].name, file.face[j].name, c_ff[i][j], file.face[j].name, file.face[i].name, c_ff[j][i]
+                        file.face[i].name, file.face[j].name, x, file.face[j].name, file.face[i].name, c_ff[j][i]
                     ));
                 }
             }
         }
-        if let Some(n) = file.edge.iter().position(|r| r.operator == Operator::Skip) {
-            if c_fe.iter().any(|row| row[n] != 0.0) {
-                return invalid(format!("costs.face_edge: the column of '{}' (operator skip) must be 0", file.edge[n].name));
-            }
+        if let Some(n) = file.edge.iter().position(|r| r.operator == Operator::Skip)
+            && c_fe.iter().any(|row| row[n] != 0.0)
+        {
+            return invalid(format!(
+                "costs.face_edge: the column of '{}' (operator skip) must be 0",
+                file.edge[n].name
+            ));
         }
         Ok(RoleTable { face: file.face, edge: file.edge, c_fe, c_ff })
     }
@@ -129,7 +137,10 @@ impl RoleTable {
     /// Which face roles a face with this normal can take, by the roles' slope ranges.
     pub fn admissible(&self, normal: glam::DVec3) -> Vec<bool> {
         let slope = normal.z.clamp(-1.0, 1.0).acos().to_degrees();
-        self.face.iter().map(|r| r.slope.is_empty() || r.slope.iter().any(|[lo, hi]| (*lo..=*hi).contains(&slope))).collect()
+        self.face
+            .iter()
+            .map(|r| r.slope.is_empty() || r.slope.iter().any(|[lo, hi]| (*lo..=*hi).contains(&slope)))
+            .collect()
     }
 
     /// The edge role that carries nothing (operator `skip`), if the table has one.
@@ -162,7 +173,9 @@ fn matrix(t: &toml::Table, rows: &[Role], cols: usize, what: &str) -> Result<Vec
     let mut out = Vec::with_capacity(rows.len());
     for r in rows {
         let Some(row) = t.get(&r.name) else { return invalid(format!("{what}: no row for '{}'", r.name)) };
-        let Some(arr) = row.as_array() else { return invalid(format!("{what}.{}: must be an array of numbers", r.name)) };
+        let Some(arr) = row.as_array() else {
+            return invalid(format!("{what}.{}: must be an array of numbers", r.name));
+        };
         if arr.len() != cols {
             return invalid(format!("{what}.{}: has {} values, expected {cols}", r.name, arr.len()));
         }
@@ -192,7 +205,8 @@ mod tests {
         assert_eq!(e, ["pillar", "beam", "railing", "diagonal_brace", "pipe", "null"]);
         assert_eq!(t.null_edge(), Some(5));
         // The paper's examples: flat roof next to a pipe costs 1.0, next to a pillar 0.
-        let (fr, pipe, pillar) = (t.face_index("flat_roof").unwrap(), t.edge_index("pipe").unwrap(), t.edge_index("pillar").unwrap());
+        let (fr, pipe, pillar) =
+            (t.face_index("flat_roof").unwrap(), t.edge_index("pipe").unwrap(), t.edge_index("pillar").unwrap());
         assert_eq!(t.c_fe[fr][pipe], 1.0);
         assert_eq!(t.c_fe[fr][pillar], 0.0);
         let (w, o) = (t.face_index("window").unwrap(), t.face_index("opening").unwrap());
@@ -203,7 +217,9 @@ mod tests {
     #[test]
     fn slope_ranges_rule_roles_out() {
         let t = RoleTable::shipped();
-        let names = |ok: Vec<bool>| -> Vec<&str> { t.face.iter().zip(ok).filter(|(_, k)| *k).map(|(r, _)| r.name.as_str()).collect() };
+        let names = |ok: Vec<bool>| -> Vec<&str> {
+            t.face.iter().zip(ok).filter(|(_, k)| *k).map(|(r, _)| r.name.as_str()).collect()
+        };
         let at = |deg: f64| glam::DVec3::new(deg.to_radians().sin(), 0.0, deg.to_radians().cos());
         assert_eq!(names(t.admissible(at(0.0))), ["floor", "flat_roof"]);
         assert_eq!(names(t.admissible(at(2.0))), ["floor", "flat_roof"]);
@@ -222,13 +238,15 @@ mod tests {
 
     #[test]
     fn bad_tables_are_refused_with_a_reason() {
-        let asym = DEFAULT_TOML.replace("floor       = [0.0, 0.3, 0.3, 0.5, 0.0, 0.3]", "floor       = [0.0, 0.3, 0.3, 0.9, 0.0, 0.3]");
+        let asym = DEFAULT_TOML
+            .replace("floor       = [0.0, 0.3, 0.3, 0.5, 0.0, 0.3]", "floor       = [0.0, 0.3, 0.3, 0.9, 0.0, 0.3]");
         let e = RoleTable::from_toml(&asym).unwrap_err().to_string();
         assert!(e.contains("symmetric"), "{e}");
         let short = DEFAULT_TOML.replace("window      = [0.5, 0.0, 0.5, 0.5, 1.0, 0.0]", "window      = [0.5, 0.0]");
         let e = RoleTable::from_toml(&short).unwrap_err().to_string();
         assert!(e.contains("costs.face_edge.window: has 2 values, expected 6"), "{e}");
-        let null_cost = DEFAULT_TOML.replace("empty_wall  = [0.0, 0.0, 0.3, 0.0, 0.0, 0.0]", "empty_wall  = [0.0, 0.0, 0.3, 0.0, 0.0, 0.4]");
+        let null_cost = DEFAULT_TOML
+            .replace("empty_wall  = [0.0, 0.0, 0.3, 0.0, 0.0, 0.0]", "empty_wall  = [0.0, 0.0, 0.3, 0.0, 0.0, 0.4]");
         let e = RoleTable::from_toml(&null_cost).unwrap_err().to_string();
         assert!(e.contains("'null' (operator skip) must be 0"), "{e}");
         assert!(RoleTable::from_toml("version = 2\nface=[]\nedge=[]\n[costs]\nface_edge={}\nface_face={}").is_err());

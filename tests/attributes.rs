@@ -32,20 +32,29 @@ fn styles_pins_and_overrides() {
     assert_eq!(m["procedural_params_theta_r"]["head_profile"], "flat");
     assert_ne!(g["semantic_attributes"]["family"], m["semantic_attributes"]["family"]);
     // The overridden face is an active window slot with its own θ_i.
-    let slot = |v: &Value, kind: &str, id: u64| v["slots"].as_array().unwrap().iter().find(|s| s["kind"] == kind && s["id"] == id).cloned();
+    let slot = |v: &Value, kind: &str, id: u64| {
+        v["slots"].as_array().unwrap().iter().find(|s| s["kind"] == kind && s["id"] == id).cloned()
+    };
     let w = slot(&gothic, "face", 2).expect("face 2 is a slot");
-    assert_eq!((w["role"].as_str(), w["overridden"].as_bool(), w["prob"].as_f64()), (Some("window"), Some(true), Some(1.0)));
+    assert_eq!(
+        (w["role"].as_str(), w["overridden"].as_bool(), w["prob"].as_f64()),
+        (Some("window"), Some(true), Some(1.0))
+    );
     let recess = w["theta_i"]["recess_depth_m"].as_f64().unwrap();
     assert!(recess <= 0.6 - 0.05 + 1e-9, "clamped to the wall: {recess}");
     assert!(w["theta_i"]["width_m"].as_f64().unwrap() > 1.0);
 
     // Pins: for the role, then for one slot; an asset pin; an edge chosen by a where-selector.
-    let v = attributes(dir.path(), "style \"a gothic chapel\"\nface 2 = window\nwindow.head_profile = arched\nface 2 window.mullion_grid = [5, 1]\nface 2 asset = \"win_lancet_gothic\"\nedges where slope > 80 and z_min < 0.1 = pillar\n");
+    let v = attributes(
+        dir.path(),
+        "style \"a gothic chapel\"\nface 2 = window\nwindow.head_profile = arched\nface 2 window.mullion_grid = [5, 1]\nface 2 asset = \"win_lancet_gothic\"\nedges where slope > 80 and z_min < 0.1 = pillar\n",
+    );
     assert_eq!(v["theta_r"]["window"]["procedural_params_theta_r"]["head_profile"], "arched");
     let w = slot(&v, "face", 2).unwrap();
     assert_eq!(w["theta_i"]["mullion_grid"], serde_json::json!([5, 1]));
     assert_eq!(w["asset"], "win_lancet_gothic");
-    let pillars: Vec<&Value> = v["slots"].as_array().unwrap().iter().filter(|s| s["role"] == "pillar" && s["overridden"] == true).collect();
+    let pillars: Vec<&Value> =
+        v["slots"].as_array().unwrap().iter().filter(|s| s["role"] == "pillar" && s["overridden"] == true).collect();
     assert!(pillars.len() >= 2, "the porch posts and wall corners stand on the ground: {}", pillars.len());
     for p in &pillars {
         assert!(p["theta_i"]["length_m"].as_f64().unwrap() > 0.5);

@@ -25,7 +25,8 @@ fn expect_error_at(f: &Path, needles: &[&str]) {
     }
 }
 
-const CUBE_HEAD: &str = r#"{"type":"CityJSON","version":"2.0","transform":{"scale":[0.001,0.001,0.001],"translate":[0,0,0]},"#;
+const CUBE_HEAD: &str =
+    r#"{"type":"CityJSON","version":"2.0","transform":{"scale":[0.001,0.001,0.001],"translate":[0,0,0]},"#;
 
 #[test]
 fn truncated_files() {
@@ -44,8 +45,16 @@ fn truncated_files() {
 #[test]
 fn malformed_files() {
     expect_error("bad.obj", b"v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 two 3\n", &["bad.obj:4:", "'two' is not a vertex index"]);
-    expect_error("bad.city.json", br#"{"type":"CityJSON","version":"2.0","CityObjects":[]}"#, &["no 'CityObjects' object"]);
-    expect_error("bad2.city.json", br#"{"type":"Feature","CityObjects":{}}"#, &["type is 'Feature', expected 'CityJSON'"]);
+    expect_error(
+        "bad.city.json",
+        br#"{"type":"CityJSON","version":"2.0","CityObjects":[]}"#,
+        &["no 'CityObjects' object"],
+    );
+    expect_error(
+        "bad2.city.json",
+        br#"{"type":"Feature","CityObjects":{}}"#,
+        &["type is 'Feature', expected 'CityJSON'"],
+    );
     let geom = format!(
         r#"{CUBE_HEAD}"vertices":[[0,0,0],[1000,0,0],[0,1000,0]],"CityObjects":{{"b1":{{"type":"Building","geometry":[{{"type":"Solid","lod":"2","boundaries":[[0,1,2]]}}]}}}}}}"#
     );
@@ -68,15 +77,17 @@ fn non_finite_coordinates() {
     expect_error("nan.obj", b"v 0 0 0\nv nan 0 0\nv 0 1 0\nf 1 2 3\n", &["nan.obj:2:", "not a finite number"]);
     expect_error("inf.obj", b"v 0 0 0\nv 1 0 0\nv 0 1e400 0\nf 1 2 3\n", &["inf.obj:3:", "not a finite number"]);
     // JSON has no NaN literal; a huge number overflows to infinity after the transform.
-    let cj = format!(
-        r#"{{"type":"CityJSON","version":"2.0","transform":{{"scale":[1e308,1,1],"translate":[0,0,0]}},"vertices":[[0,0,0],[10,0,0],[0,1,0]],"CityObjects":{{"b":{{"type":"Building","geometry":[{{"type":"MultiSurface","lod":"2","boundaries":[[[0,1,2]]]}}]}}}}}}"#
-    );
+    let cj = r#"{"type":"CityJSON","version":"2.0","transform":{"scale":[1e308,1,1],"translate":[0,0,0]},"vertices":[[0,0,0],[10,0,0],[0,1,0]],"CityObjects":{"b":{"type":"Building","geometry":[{"type":"MultiSurface","lod":"2","boundaries":[[[0,1,2]]]}]}}}"#.to_string();
     expect_error("inf.city.json", cj.as_bytes(), &["not a finite number"]);
 }
 
 #[test]
 fn indices_out_of_range() {
-    expect_error("idx.obj", b"v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 4\n", &["idx.obj:4:", "index 4 is out of range (3 vertices defined so far)"]);
+    expect_error(
+        "idx.obj",
+        b"v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 4\n",
+        &["idx.obj:4:", "index 4 is out of range (3 vertices defined so far)"],
+    );
     expect_error("neg.obj", b"v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 -4\n", &["neg.obj:4:", "index -4 is out of range"]);
     let cj = format!(
         r#"{CUBE_HEAD}"vertices":[[0,0,0],[1000,0,0],[0,1000,0]],"CityObjects":{{"b1":{{"type":"Building","geometry":[{{"type":"MultiSurface","lod":"2","boundaries":[[[0,1,7]]]}}]}}}}}}"#
@@ -88,7 +99,11 @@ fn indices_out_of_range() {
 fn shells_with_no_faces() {
     expect_error("verts.obj", b"v 0 0 0\nv 1 0 0\n", &["no faces"]);
     // All faces degenerate after welding.
-    expect_error("degen.obj", b"v 0 0 0\nv 1 0 0\nv 2 0 0\nf 1 2 3\n", &["no faces left after dropping 1 degenerate face(s)"]);
+    expect_error(
+        "degen.obj",
+        b"v 0 0 0\nv 1 0 0\nv 2 0 0\nf 1 2 3\n",
+        &["no faces left after dropping 1 degenerate face(s)"],
+    );
     let cj = format!(r#"{CUBE_HEAD}"vertices":[],"CityObjects":{{"b1":{{"type":"Building","geometry":[]}}}}}}"#);
     expect_error("none.city.json", cj.as_bytes(), &["no CityObject has 3D geometry"]);
     let f = shared_data().join("cityjson/3dbag_b2.city.json");
@@ -105,7 +120,11 @@ fn shells_over_the_limits() {
         s.push_str(" 1");
     }
     s.push('\n');
-    expect_error("huge.obj", s.as_bytes(), &["huge.obj:4:", "too large: vertices in one face is 100001, the limit is 100000"]);
+    expect_error(
+        "huge.obj",
+        s.as_bytes(),
+        &["huge.obj:4:", "too large: vertices in one face is 100001, the limit is 100000"],
+    );
 }
 
 #[test]

@@ -22,7 +22,11 @@ fn validate(files: &[&Path]) -> Vec<Value> {
         static INSTALL: std::sync::Mutex<()> = std::sync::Mutex::new(());
         let _guard = INSTALL.lock().unwrap_or_else(|e| e.into_inner());
         if !tool.join("node_modules/gltf-validator").is_dir() {
-            let ok = Command::new("npm").args(["ci", "--no-audit", "--no-fund", "--prefix"]).arg(&tool).status().is_ok_and(|s| s.success());
+            let ok = Command::new("npm")
+                .args(["ci", "--no-audit", "--no-fund", "--prefix"])
+                .arg(&tool)
+                .status()
+                .is_ok_and(|s| s.success());
             assert!(ok, "`npm ci --prefix tools/gltf-validator` failed: the tests need Node.js and npm");
         }
     }
@@ -51,7 +55,8 @@ fn examples_build_valid_structured_glb() {
     let mut outs = Vec::new();
     for name in ["timber_house", "modern_block", "bag_house"] {
         let out = dir.path().join(format!("{name}.glb"));
-        let r = build_json(&[root().join(format!("examples/{name}.proxy")).to_str().unwrap(), "-o", out.to_str().unwrap()]);
+        let r =
+            build_json(&[root().join(format!("examples/{name}.proxy")).to_str().unwrap(), "-o", out.to_str().unwrap()]);
         // No silent failure: every slot has a state; the infeasible ones are reported.
         let slots = r["slots"].as_array().unwrap();
         assert!(slots.len() > 100, "{name}: {} slots", slots.len());
@@ -61,7 +66,12 @@ fn examples_build_valid_structured_glb() {
             assert_eq!(s["asset"].is_null(), state == "infeasible", "{s}");
         }
         let infeasible = slots.iter().filter(|s| s["state"] == "infeasible").count();
-        let reported = r["diagnostics"].as_array().unwrap().iter().filter(|d| ["collision", "infeasible-slot", "floating-component"].contains(&d["code"].as_str().unwrap())).count();
+        let reported = r["diagnostics"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .filter(|d| ["collision", "infeasible-slot", "floating-component"].contains(&d["code"].as_str().unwrap()))
+            .count();
         assert_eq!(infeasible, reported, "{name}: every infeasible slot has a diagnostic");
         assert!(infeasible * 20 < slots.len(), "{name}: {infeasible} of {} infeasible", slots.len());
         assert_eq!(r["ncr"].as_f64(), Some(1.0), "{name}: collisions {:?}", r["colliding"]);
@@ -90,15 +100,22 @@ fn examples_build_valid_structured_glb() {
     let w = windows.children().next().unwrap();
     assert!(w.name().unwrap().starts_with("face_") && w.name().unwrap().ends_with("_window"), "{:?}", w.name());
     let ex: Value = serde_json::from_str(w.extras().as_ref().unwrap().get()).unwrap();
-    for k in ["slot", "role", "role_prob", "asset", "score", "phi_text", "phi_geom", "phi_param", "theta_i", "fallback"] {
+    for k in ["slot", "role", "role_prob", "asset", "score", "phi_text", "phi_geom", "phi_param", "theta_i", "fallback"]
+    {
         assert!(!ex[k].is_null(), "extras lack {k}: {ex}");
     }
     assert_eq!(ex["role"], "window");
     let s = ex["score"].as_f64().unwrap();
     assert!(s > 0.0 && s <= 1.0);
     // Repeated windows share one mesh.
-    let meshes: std::collections::BTreeSet<usize> = windows.children().filter_map(|n| n.mesh().map(|m| m.index())).collect();
-    assert!(meshes.len() * 2 < windows.children().count(), "{} meshes for {} windows", meshes.len(), windows.children().count());
+    let meshes: std::collections::BTreeSet<usize> =
+        windows.children().filter_map(|n| n.mesh().map(|m| m.index())).collect();
+    assert!(
+        meshes.len() * 2 < windows.children().count(),
+        "{} meshes for {} windows",
+        meshes.len(),
+        windows.children().count()
+    );
     // PBR materials by name.
     let names: Vec<&str> = doc.materials().filter_map(|m| m.name()).collect();
     assert!(names.contains(&"glass_leaded") && names.contains(&"timber_dark"), "{names:?}");
@@ -109,7 +126,11 @@ fn same_recipe_same_bytes_and_styles_differ() {
     let dir = tempfile::tempdir().unwrap();
     let shell = root().join("examples/timber_house.obj");
     let mut bytes = Vec::new();
-    for (i, style) in ["a medieval half-timbered house", "a medieval half-timbered house", "a brutalist block in beton brut"].iter().enumerate() {
+    for (i, style) in
+        ["a medieval half-timbered house", "a medieval half-timbered house", "a brutalist block in beton brut"]
+            .iter()
+            .enumerate()
+    {
         let out = dir.path().join(format!("{i}.glb"));
         let r = recipe(dir.path(), &shell, &format!("style \"{style}\"\n"));
         let o = run(&["build", r.to_str().unwrap(), "-o", out.to_str().unwrap()]);
@@ -144,14 +165,18 @@ fn asset_pins_and_bad_pins() {
     let out = dir.path().join("o.glb");
     let r = recipe(dir.path(), &shell, "style \"a medieval house\"\nfaces where area > 0 asset = \"win_shopfront\"\n");
     let j = build_json(&[r.to_str().unwrap(), "-o", out.to_str().unwrap()]);
-    let windows: Vec<&Value> = j["slots"].as_array().unwrap().iter().filter(|s| s["role"] == "window" && s["state"] != "infeasible").collect();
+    let windows: Vec<&Value> =
+        j["slots"].as_array().unwrap().iter().filter(|s| s["role"] == "window" && s["state"] != "infeasible").collect();
     assert!(!windows.is_empty());
     assert!(windows.iter().all(|s| s["asset"] == "win_shopfront" || s["state"] == "fallback"), "{windows:?}");
     let r = recipe(dir.path(), &shell, "style \"x\"\nface 3 asset = \"win_shopfrnt\"\nedge 3 asset = \"win_plain\"\n");
     let o = run(&["build", r.to_str().unwrap(), "-o", out.to_str().unwrap()]);
     assert_eq!(o.status.code(), Some(1));
     let e = stderr(&o);
-    assert!(e.contains("r.proxy:3:") && e.contains("unknown-asset") && e.contains("did you mean 'win_shopfront'"), "{e}");
+    assert!(
+        e.contains("r.proxy:3:") && e.contains("unknown-asset") && e.contains("did you mean 'win_shopfront'"),
+        "{e}"
+    );
     assert!(e.contains("r.proxy:4:") && e.contains("asset-role-mismatch"), "{e}");
 }
 
@@ -162,7 +187,11 @@ fn a_user_gltf_asset_is_retrieved_and_placed() {
     std::fs::create_dir(&lib).unwrap();
     // A box-shaped "window" modelled Y-up, 1 × 1.5 × 0.1.
     let (x, y, z) = (1.0f32, 1.5f32, 0.1f32);
-    let tris = vec![[[0.0, 0.0, 0.0], [x, 0.0, 0.0], [x, y, 0.0]], [[0.0, 0.0, 0.0], [x, y, 0.0], [0.0, y, 0.0]], [[0.0, 0.0, z], [x, y, z], [x, 0.0, z]]];
+    let tris = vec![
+        [[0.0, 0.0, 0.0], [x, 0.0, 0.0], [x, y, 0.0]],
+        [[0.0, 0.0, 0.0], [x, y, 0.0], [0.0, y, 0.0]],
+        [[0.0, 0.0, z], [x, y, z], [x, 0.0, z]],
+    ];
     write_glb(&lib.join("mine.glb"), &[("w", [0.0; 3], tris)]);
     std::fs::write(
         lib.join("mine.toml"),
@@ -175,14 +204,26 @@ fn a_user_gltf_asset_is_retrieved_and_placed() {
     std::fs::write(styles.join("z.toml"), "name = \"zorblax\"\nphrases = [\"zorblax\"]\n[roles.window]\nfamily = \"zorblax window\"\nstyle_tags = [\"zorblax\"]\n").unwrap();
     let out = dir.path().join("o.glb");
     let r = recipe(dir.path(), &shell, "style \"a zorblax house\"\n");
-    let j = build_json(&[r.to_str().unwrap(), "-o", out.to_str().unwrap(), "--assets", lib.to_str().unwrap(), "--styles", styles.to_str().unwrap()]);
+    let j = build_json(&[
+        r.to_str().unwrap(),
+        "-o",
+        out.to_str().unwrap(),
+        "--assets",
+        lib.to_str().unwrap(),
+        "--styles",
+        styles.to_str().unwrap(),
+    ]);
     let mine = j["slots"].as_array().unwrap().iter().filter(|s| s["asset"] == "my_window").count();
     assert!(mine > 10, "{mine} windows from the user's asset");
     for v in validate(&[&out]) {
         assert_eq!(v["errors"], 0, "{v}");
     }
     // A broken catalog entry is a clear error naming the file and the asset.
-    std::fs::write(lib.join("mine.toml"), "[[asset]]\nid = \"bad\"\nroles = [\"window\"]\nsize = [1, 1, 1]\ngltf = \"missing.glb\"\n").unwrap();
+    std::fs::write(
+        lib.join("mine.toml"),
+        "[[asset]]\nid = \"bad\"\nroles = [\"window\"]\nsize = [1, 1, 1]\ngltf = \"missing.glb\"\n",
+    )
+    .unwrap();
     let o = run(&["build", r.to_str().unwrap(), "-o", out.to_str().unwrap(), "--assets", lib.to_str().unwrap()]);
     assert_eq!(o.status.code(), Some(2));
     assert!(stderr(&o).contains("missing.glb"), "{}", stderr(&o));

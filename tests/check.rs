@@ -21,7 +21,14 @@ fn house() -> String {
 #[test]
 fn a_clean_recipe_passes() {
     let dir = tempfile::tempdir().unwrap();
-    let r = write(dir.path(), "ok.proxy", &format!("# ok\nshell \"{}\"\nstyle \"a medieval house\"\noutput \"out/house.glb\"\nseed 7\nface 7 = window\nfaces 0..2 = empty_wall\nedge 20 = pillar\nwindow.head_profile = arched\nface 7 window.mullion_grid = [2, 3]\n", house()));
+    let r = write(
+        dir.path(),
+        "ok.proxy",
+        &format!(
+            "# ok\nshell \"{}\"\nstyle \"a medieval house\"\noutput \"out/house.glb\"\nseed 7\nface 7 = window\nfaces 0..2 = empty_wall\nedge 20 = pillar\nwindow.head_profile = arched\nface 7 window.mullion_grid = [2, 3]\n",
+            house()
+        ),
+    );
     let o = run(&["check", &r]);
     assert_eq!(o.status.code(), Some(0), "{}{}", stdout(&o), stderr(&o));
     assert_eq!(stdout(&o), "");
@@ -30,7 +37,10 @@ fn a_clean_recipe_passes() {
 #[test]
 fn errors_name_file_line_column_and_code() {
     let dir = tempfile::tempdir().unwrap();
-    let text = format!("shell \"{}\"\nface 8 = window\nedge 3 = window\nwindow.recess_depth_m = 2\nfase 1 = floor\noutput \"../x.glb\"\nface 1 = floor\nface 1 = flat_roof\n", house());
+    let text = format!(
+        "shell \"{}\"\nface 8 = window\nedge 3 = window\nwindow.recess_depth_m = 2\nfase 1 = floor\noutput \"../x.glb\"\nface 1 = floor\nface 1 = flat_roof\n",
+        house()
+    );
     let r = write(dir.path(), "bad.proxy", &text);
     let o = run(&["check", &r]);
     assert_eq!(o.status.code(), Some(1), "{}", stderr(&o));
@@ -54,7 +64,10 @@ fn errors_name_file_line_column_and_code() {
     let d = &v[0]["diagnostics"];
     assert_eq!(d.as_array().unwrap().len(), 6);
     assert_eq!(d[0]["code"], "unknown-slot");
-    assert_eq!((d[0]["span"]["line"].as_u64(), d[0]["span"]["col"].as_u64(), d[0]["span"]["end_col"].as_u64()), (Some(2), Some(6), Some(7)));
+    assert_eq!(
+        (d[0]["span"]["line"].as_u64(), d[0]["span"]["col"].as_u64(), d[0]["span"]["end_col"].as_u64()),
+        (Some(2), Some(6), Some(7))
+    );
     let start = d[0]["span"]["start"].as_u64().unwrap() as usize;
     assert_eq!(&text[start..start + 1], "8");
     assert_eq!(d[5]["severity"], "warning");
@@ -68,7 +81,11 @@ fn shell_problems_point_at_the_shell_statement() {
     let cases = [
         ("missing.proxy", "seed 1\nshell \"nowhere/house.obj\"\n".to_string(), "2:7: error[shell-not-found]: "),
         ("broken.proxy", "shell \"broken.obj\"\n".to_string(), "1:7: error[shell-unreadable]: "),
-        ("object.proxy", format!("shell \"{city}\"\nobject \"NL.IMBAG.Pand.0503100000028341-9\"\n"), "2:8: error[unknown-object]: "),
+        (
+            "object.proxy",
+            format!("shell \"{city}\"\nobject \"NL.IMBAG.Pand.0503100000028341-9\"\n"),
+            "2:8: error[unknown-object]: ",
+        ),
         ("which.proxy", format!("shell \"{city}\"\n"), "1:7: error[unknown-object]: "),
         ("none.proxy", "style \"gothic\"\n".to_string(), "1:1: error[missing-shell]: "),
     ];
@@ -83,12 +100,26 @@ fn shell_problems_point_at_the_shell_statement() {
     let o = run(&["check", &dir.path().join("broken.proxy").to_string_lossy()]);
     assert!(stdout(&o).contains("broken.obj:2"), "{}", stdout(&o));
     // Naming the object makes the multi-building file fine, and slots are checked against it.
-    let r = write(dir.path(), "named.proxy", &format!("shell \"{city}\"\nobject \"NL.IMBAG.Pand.0503100000028341-0\"\nface 38 = flat_roof\nface 39 = flat_roof\n"));
+    let r = write(
+        dir.path(),
+        "named.proxy",
+        &format!(
+            "shell \"{city}\"\nobject \"NL.IMBAG.Pand.0503100000028341-0\"\nface 38 = flat_roof\nface 39 = flat_roof\n"
+        ),
+    );
     let o = run(&["check", &r]);
     assert_eq!(stdout(&o).lines().count(), 1, "{}", stdout(&o));
-    assert!(stdout(&o).contains(":4:6: error[unknown-slot]: there is no face 39: the shell has 39 faces"), "{}", stdout(&o));
+    assert!(
+        stdout(&o).contains(":4:6: error[unknown-slot]: there is no face 39: the shell has 39 faces"),
+        "{}",
+        stdout(&o)
+    );
     // Several files in one call; an unreadable recipe is exit 2.
-    let o = run(&["check", &dir.path().join("none.proxy").to_string_lossy(), &dir.path().join("named.proxy").to_string_lossy()]);
+    let o = run(&[
+        "check",
+        &dir.path().join("none.proxy").to_string_lossy(),
+        &dir.path().join("named.proxy").to_string_lossy(),
+    ]);
     assert_eq!(stdout(&o).lines().count(), 2);
     let o = run(&["check", &dir.path().join("absent.proxy").to_string_lossy()]);
     assert_eq!(o.status.code(), Some(2));
@@ -107,12 +138,23 @@ fn every_code_is_documented() {
 fn includes_bring_statements_and_report_on_their_line() {
     let dir = tempfile::tempdir().unwrap();
     std::fs::create_dir(dir.path().join("styles")).unwrap();
-    write(dir.path(), "styles/timber.proxy", "style \"a medieval house\"\nwindo.head_profile = arched\nfase 2 = floor\n");
-    let r = write(dir.path(), "r.proxy", &format!("shell \"{}\"\ninclude \"styles/timber.proxy\"\ninclude \"styles/none.proxy\"\n", house()));
+    write(
+        dir.path(),
+        "styles/timber.proxy",
+        "style \"a medieval house\"\nwindo.head_profile = arched\nfase 2 = floor\n",
+    );
+    let r = write(
+        dir.path(),
+        "r.proxy",
+        &format!("shell \"{}\"\ninclude \"styles/timber.proxy\"\ninclude \"styles/none.proxy\"\n", house()),
+    );
     let o = run(&["check", &r]);
     let out = stdout(&o);
     assert!(!o.status.success());
     assert!(out.contains("r.proxy:2:1: error[unknown-role]: 'windo' is not a role"), "{out}");
-    assert!(out.contains("r.proxy:2:1: error[parse-error]: in styles/timber.proxy:3:1: unknown statement 'fase'"), "{out}");
+    assert!(
+        out.contains("r.proxy:2:1: error[parse-error]: in styles/timber.proxy:3:1: unknown statement 'fase'"),
+        "{out}"
+    );
     assert!(out.contains("r.proxy:3:1: error[include-not-found]: styles/none.proxy"), "{out}");
 }

@@ -11,7 +11,8 @@ use proxybuild::shell::{self, LoadOptions};
 use serde_json::Value;
 
 fn generate(dir: &Path, count: usize, seed: u64) -> Value {
-    let o = run(&["dataset", "--count", &count.to_string(), "--seed", &seed.to_string(), "--out", dir.to_str().unwrap()]);
+    let o =
+        run(&["dataset", "--count", &count.to_string(), "--seed", &seed.to_string(), "--out", dir.to_str().unwrap()]);
     assert!(o.status.success(), "{}", stderr(&o));
     serde_json::from_slice(&std::fs::read(dir.join("card.json")).unwrap()).unwrap()
 }
@@ -27,7 +28,8 @@ fn generated_shells_load_back_with_their_labels() {
             if path.extension().and_then(|e| e.to_str()) != Some("obj") {
                 continue;
             }
-            let labels: Value = serde_json::from_slice(&std::fs::read(path.with_extension("labels.json")).unwrap()).unwrap();
+            let labels: Value =
+                serde_json::from_slice(&std::fs::read(path.with_extension("labels.json")).unwrap()).unwrap();
             let shells = shell::load(&path, &LoadOptions::default()).unwrap_or_else(|e| panic!("{e}"));
             assert_eq!(shells.len(), 1);
             let s = &shells[0];

@@ -10,7 +10,11 @@ fn the_vscode_extension_type_checks_tests_and_packages() {
     let dir = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("editors/vscode");
     if !dir.join("node_modules/.bin/vsce").exists() {
         // From the lock file (`.ci/run` does this beforehand too).
-        let ok = Command::new("npm").args(["ci", "--no-audit", "--no-fund"]).current_dir(&dir).status().is_ok_and(|s| s.success());
+        let ok = Command::new("npm")
+            .args(["ci", "--no-audit", "--no-fund"])
+            .current_dir(&dir)
+            .status()
+            .is_ok_and(|s| s.success());
         assert!(ok, "`npm ci` in editors/vscode failed: Node.js 20 and npm are needed");
     }
     let vsix = dir.join("proxybuild.vsix");

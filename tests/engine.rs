@@ -30,12 +30,23 @@ fn same(inc: &Outcome, full: &Outcome, what: &str) {
 }
 
 /// A random edit of the recipe's body (the header lines stay).
-fn edit(rng: &mut ChaCha8Rng, lines: &mut Vec<String>, faces: usize, edges: usize, windows: &[String], near: &[usize]) -> String {
+fn edit(
+    rng: &mut ChaCha8Rng,
+    lines: &mut Vec<String>,
+    faces: usize,
+    edges: usize,
+    windows: &[String],
+    near: &[usize],
+) -> String {
     let face = rng.random_range(0..faces);
     let edge = rng.random_range(0..edges);
     let line = match rng.random_range(0..13) {
         // An edge beside a window: members there decide whether its shutters fit.
-        11 | 12 if !near.is_empty() => format!("edge {} = {}", near[rng.random_range(0..near.len())], ["pipe", "pillar", "null", "beam"][rng.random_range(0..4)]),
+        11 | 12 if !near.is_empty() => format!(
+            "edge {} = {}",
+            near[rng.random_range(0..near.len())],
+            ["pipe", "pillar", "null", "beam"][rng.random_range(0..4)]
+        ),
         0 => format!("window.head_profile = {}", ["flat", "arched", "pointed"][rng.random_range(0..3)]),
         1 => format!("window.recess_depth_m = {:.2}", rng.random_range(0.05..0.4)),
         2 => format!("face {face} = {}", ["window", "empty_wall", "opening", "floor"][rng.random_range(0..4)]),
@@ -43,7 +54,14 @@ fn edit(rng: &mut ChaCha8Rng, lines: &mut Vec<String>, faces: usize, edges: usiz
         4 => format!("face {face} asset = \"{}\"", windows[rng.random_range(0..windows.len())]),
         5 => format!("face {face} window.recess_depth_m = {:.2}", rng.random_range(0.05..0.4)),
         6 => format!("beam.width_m = {:.2}", rng.random_range(0.1..0.3)),
-        7 => format!("style \"{}\"", ["a medieval house with classic half-timbered walls", "a modern glass office", "a brick warehouse with steel beams"][rng.random_range(0..3)]),
+        7 => format!(
+            "style \"{}\"",
+            [
+                "a medieval house with classic half-timbered walls",
+                "a modern glass office",
+                "a brick warehouse with steel beams"
+            ][rng.random_range(0..3)]
+        ),
         8 => "fase 3 = window".to_string(), // a typo: no build (taken out again by the caller)
         _ => {
             // Remove a body line.
@@ -109,7 +127,10 @@ fn random_edits(name: &str, seeds: std::ops::Range<u64>) {
             }
         }
     }
-    assert!(reused > 4 * recomputed, "incremental builds should mostly reuse slots: {reused} reused, {recomputed} recomputed");
+    assert!(
+        reused > 4 * recomputed,
+        "incremental builds should mostly reuse slots: {reused} reused, {recomputed} recomputed"
+    );
 }
 
 #[test]
@@ -128,7 +149,15 @@ fn a_one_pin_edit_recomputes_only_the_slots_it_touches() {
     assert!(b.recomputed >= 1 && b.recomputed * 20 < total, "one pin recomputed {} of {total} slots", b.recomputed);
     let theta = &o.attrs.as_ref().unwrap().slots.iter().find(|s| s.id == window && s.role == "window").unwrap().theta_i;
     assert_eq!(theta.get("recess_depth_m"), Some(&proxybuild::params::ParamValue::Number(0.3)));
-    let recess = |b: &proxybuild::instantiate::Building| b.components.iter().find(|c| c.slot == window && c.role == "window").unwrap().theta.get("recess_depth_m").cloned();
+    let recess = |b: &proxybuild::instantiate::Building| {
+        b.components
+            .iter()
+            .find(|c| c.slot == window && c.role == "window")
+            .unwrap()
+            .theta
+            .get("recess_depth_m")
+            .cloned()
+    };
     assert_ne!(recess(&b), recess(&b0), "the pinned window was rebuilt with the deeper recess its asset allows");
     eprintln!("TIMINGS {:?} {:?}", o.timings_ms, b.timings_ms);
     // Same text again: nothing to recompute.
@@ -155,7 +184,10 @@ fn the_encoder_runs_again_only_when_the_shell_changes() {
     // Gone: a diagnostic on the shell line; back: clean again.
     std::fs::remove_file(&shell).unwrap();
     let gone = e.compute(&recipe, text);
-    assert_eq!(gone.diagnostics.iter().map(|d| (d.code, d.span.line)).collect::<Vec<_>>(), vec![("shell-not-found", 1)]);
+    assert_eq!(
+        gone.diagnostics.iter().map(|d| (d.code, d.span.line)).collect::<Vec<_>>(),
+        vec![("shell-not-found", 1)]
+    );
     assert!(gone.glb.is_none());
     std::fs::copy(example("house.obj"), &shell).unwrap();
     assert_eq!(e.compute(&recipe, text).errors(), 0);
@@ -208,15 +240,22 @@ fn shutters_open_on_the_wall_where_it_has_room() {
     let text = std::fs::read_to_string(&path).unwrap();
     let mut e = engine();
     let b = e.compute(&path, &text).building.unwrap();
-    let windows: Vec<&proxybuild::instantiate::Component> = b.components.iter().filter(|c| c.role == "window").collect();
+    let windows: Vec<&proxybuild::instantiate::Component> =
+        b.components.iter().filter(|c| c.role == "window").collect();
     let with: Vec<&&proxybuild::instantiate::Component> = windows.iter().filter(|c| c.instances.len() == 2).collect();
-    let dropped = windows.iter().filter(|c| c.theta.get("shutters") == Some(&proxybuild::params::ParamValue::Bool(false))).count();
+    let dropped = windows
+        .iter()
+        .filter(|c| c.theta.get("shutters") == Some(&proxybuild::params::ParamValue::Bool(false)))
+        .count();
     assert!(with.len() >= 10, "{} of {} windows have shutters", with.len(), windows.len());
     assert_eq!(with.len() + dropped, windows.len(), "each window has its shutters or says they were dropped");
     assert_eq!(b.ncr, 1.0, "shutters collide with nothing: {:?}", b.colliding);
     // The leaves stand beside the opening, on the wall: wider than the window's own boxes.
     let c = with[0];
-    let span = |boxes: &[proxybuild::library::mesh::Obb]| boxes.iter().flat_map(|o| o.corners()).map(|p| p.x).fold(f32::MIN, f32::max) - boxes.iter().flat_map(|o| o.corners()).map(|p| p.x).fold(f32::MAX, f32::min);
+    let span = |boxes: &[proxybuild::library::mesh::Obb]| {
+        boxes.iter().flat_map(|o| o.corners()).map(|p| p.x).fold(f32::MIN, f32::max)
+            - boxes.iter().flat_map(|o| o.corners()).map(|p| p.x).fold(f32::MAX, f32::min)
+    };
     let window_only: Vec<_> = b.meshes[c.instances[0].mesh].boxes.clone();
     let leaves: Vec<_> = b.meshes[c.instances[1].mesh].boxes.clone();
     assert_eq!(leaves.len(), 2);
@@ -235,7 +274,8 @@ fn a_member_beside_a_window_drops_its_shutters_incrementally_too() {
     let mut full = engine();
     let first = inc.compute(&path, &base);
     let (b, loaded) = (first.building.clone().unwrap(), first.loaded.clone().unwrap());
-    let shuttered: Vec<usize> = b.components.iter().filter(|c| c.role == "window" && c.instances.len() == 2).map(|c| c.slot).collect();
+    let shuttered: Vec<usize> =
+        b.components.iter().filter(|c| c.role == "window" && c.instances.len() == 2).map(|c| c.slot).collect();
     let mut dropped = 0;
     'windows: for &f in shuttered.iter().take(4) {
         for &e in &loaded.shell.faces[f].edges {
@@ -246,9 +286,19 @@ fn a_member_beside_a_window_drops_its_shutters_incrementally_too() {
                     }
                     let text = format!("{base}edge {x} = pipe\n");
                     let a = inc.compute(&path, &text);
-                    let fresh = { full.forget(&path); full.compute(&path, &text) };
+                    let fresh = {
+                        full.forget(&path);
+                        full.compute(&path, &text)
+                    };
                     same(&a, &fresh, &format!("edge {x} = pipe beside face {f}"));
-                    let window = fresh.building.as_ref().unwrap().components.iter().find(|c| c.slot == f && c.role == "window").map(|c| c.instances.len());
+                    let window = fresh
+                        .building
+                        .as_ref()
+                        .unwrap()
+                        .components
+                        .iter()
+                        .find(|c| c.slot == f && c.role == "window")
+                        .map(|c| c.instances.len());
                     if window == Some(1) {
                         dropped += 1;
                         continue 'windows;

@@ -90,8 +90,12 @@ fn cityjsonseq_equals_its_cityjson_twin() {
     let a = inspect_json(&shared_data().join("cityjson/3dbag_b2.city.json"), &[]);
     let b = inspect_json(&shared_data().join("cityjson/3dbag_b2.city.jsonl"), &[]);
     let by_object = |r: &Value| {
-        let mut v: Vec<(String, Value)> =
-            r["shells"].as_array().unwrap().iter().map(|s| (s["object"].as_str().unwrap().to_string(), s["counts"].clone())).collect();
+        let mut v: Vec<(String, Value)> = r["shells"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .map(|s| (s["object"].as_str().unwrap().to_string(), s["counts"].clone()))
+            .collect();
         v.sort_by(|x, y| x.0.cmp(&y.0));
         v
     };
@@ -148,7 +152,19 @@ fn json_report_has_the_documented_shape() {
         assert!(!sh[k].is_null() || k == "object", "missing {k}");
     }
     let face = &sh["faces"][0];
-    for k in ["id", "vertex_count", "holes", "area", "normal", "centre", "width_u", "height_v", "planarity", "edges", "source"] {
+    for k in [
+        "id",
+        "vertex_count",
+        "holes",
+        "area",
+        "normal",
+        "centre",
+        "width_u",
+        "height_v",
+        "planarity",
+        "edges",
+        "source",
+    ] {
         assert!(!face[k].is_null(), "face misses {k}");
     }
     let edge = &sh["edges"][0];
@@ -199,7 +215,10 @@ fn glb_triangles_become_polygons_in_z_up() {
 fn gltf_with_an_external_buffer() {
     let dir = tempfile::tempdir().unwrap();
     let glb_path = dir.path().join("b.glb");
-    write_glb(&glb_path, &[("a", [0.0; 3], box_triangles([2.0, 2.0, 2.0])), ("b", [5.0, 0.0, 0.0], box_triangles([1.0, 1.0, 1.0]))]);
+    write_glb(
+        &glb_path,
+        &[("a", [0.0; 3], box_triangles([2.0, 2.0, 2.0])), ("b", [5.0, 0.0, 0.0], box_triangles([1.0, 1.0, 1.0]))],
+    );
     // Split the GLB into .gltf JSON + .bin, as exporters write it.
     let bytes = std::fs::read(&glb_path).unwrap();
     let glb = gltf::binary::Glb::from_slice(&bytes).unwrap();

@@ -68,7 +68,10 @@ fn code_only(src: &str) -> String {
                     i += 1;
                 }
             }
-        } else if c[i] == 'r' && (next == Some('"') || next == Some('#')) && (i == 0 || !(c[i - 1].is_alphanumeric() || c[i - 1] == '_')) {
+        } else if c[i] == 'r'
+            && (next == Some('"') || next == Some('#'))
+            && (i == 0 || !(c[i - 1].is_alphanumeric() || c[i - 1] == '_'))
+        {
             // A raw string: r"…", r#"…"#.
             let mut j = i + 1;
             let mut hashes = 0;
@@ -198,7 +201,8 @@ fn no_module_imports_one_above_it() {
     for f in &files {
         let rel = f.strip_prefix(&src).expect("under src");
         let Some(me) = module_of(rel) else { continue };
-        let my_rank = *layers.get(&me).unwrap_or_else(|| panic!("src/{} belongs to `{me}`, which is in no layer", rel.display()));
+        let my_rank =
+            *layers.get(&me).unwrap_or_else(|| panic!("src/{} belongs to `{me}`, which is in no layer", rel.display()));
         let code = code_only(&std::fs::read_to_string(f).expect("read source"));
         for (line, target) in crate_paths(&code) {
             checked += 1;
@@ -245,11 +249,40 @@ fn anyhow_only_in_the_binary_and_lsp_types_only_in_the_lsp_module() {
         let code = code_only(&std::fs::read_to_string(f).expect("read source"));
         let in_bin = module_of(rel).is_none() && rel != Path::new("lib.rs");
         if !in_bin && code.contains("anyhow") {
-            bad.push(format!("src/{}: anyhow in the library (typed errors there; anyhow only in the binary)", rel.display()));
+            bad.push(format!(
+                "src/{}: anyhow in the library (typed errors there; anyhow only in the binary)",
+                rel.display()
+            ));
         }
-        if module_of(rel).as_deref() != Some("lsp") && (code.contains("tower_lsp_server") || code.contains("lsp_types")) {
+        if module_of(rel).as_deref() != Some("lsp") && (code.contains("tower_lsp_server") || code.contains("lsp_types"))
+        {
             bad.push(format!("src/{}: LSP types outside src/lsp", rel.display()));
         }
     }
     assert!(bad.is_empty(), "{}", bad.join("\n"));
+}
+
+#[test]
+fn the_code_map_names_every_source_file() {
+    let map = std::fs::read_to_string(root().join("ARCHITECTURE.md")).expect("ARCHITECTURE.md");
+    let src = root().join("src");
+    let mut files = Vec::new();
+    rust_files(&src, &mut files);
+    let mut missing = Vec::new();
+    for f in &files {
+        let rel = f.strip_prefix(root()).expect("under the root");
+        let full = rel.to_string_lossy().replace('\\', "/");
+        let named = map.contains(&format!("`{full}`")) || {
+            // Within a folder's entry (`src/instantiate/`): the file (`placement.rs`) or, for a
+            // command, its name (`inspect`).
+            let dir = rel.parent().map(|d| format!("`{}/`", d.to_string_lossy())).unwrap_or_default();
+            let name = rel.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_default();
+            let stem = name.trim_end_matches(".rs");
+            map.contains(&dir) && (map.contains(&format!("`{name}`")) || map.contains(&format!("`{stem}`")))
+        };
+        if !named {
+            missing.push(full);
+        }
+    }
+    assert!(missing.is_empty(), "ARCHITECTURE.md's code map does not name: {}", missing.join(", "));
 }

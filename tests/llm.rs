@@ -75,13 +75,20 @@ fn fake_ollama() -> Fake {
                 let req: Value = serde_json::from_slice(&body).unwrap();
                 r.fetch_add(1, Ordering::SeqCst);
                 if first.starts_with("POST /api/embed ") {
-                    let inputs: Vec<String> = req["input"].as_array().map(|a| a.iter().map(|x| x.as_str().unwrap_or("").to_string()).collect()).unwrap_or_default();
+                    let inputs: Vec<String> = req["input"]
+                        .as_array()
+                        .map(|a| a.iter().map(|x| x.as_str().unwrap_or("").to_string()).collect())
+                        .unwrap_or_default();
                     let mut vecs: Vec<Vec<f64>> = inputs.iter().map(|t| embedding(t)).collect();
                     if bad.load(Ordering::SeqCst) {
                         vecs.pop();
                     }
                     let body = serde_json::json!({"model": req["model"], "embeddings": vecs}).to_string();
-                    let _ = write!(stream, "HTTP/1.1 200 OK\r\nContent-Type: application/json\r\nContent-Length: {}\r\nConnection: close\r\n\r\n{body}", body.len());
+                    let _ = write!(
+                        stream,
+                        "HTTP/1.1 200 OK\r\nContent-Type: application/json\r\nContent-Length: {}\r\nConnection: close\r\n\r\n{body}",
+                        body.len()
+                    );
                     return;
                 }
                 let prompt = req["prompt"].as_str().unwrap_or("").to_string();
@@ -97,8 +104,16 @@ fn fake_ollama() -> Fake {
                     }
                     _ => ("200 OK", "I'm sorry, I can't help with designing buildings.".to_string()),
                 };
-                let body = if status.starts_with("200") { serde_json::json!({"model": "fake", "created_at": "2026-12-15T00:00:00Z", "response": answer, "done": true}).to_string() } else { "{\"error\":\"model crashed\"}".to_string() };
-                let _ = write!(stream, "HTTP/1.1 {status}\r\nContent-Type: application/json\r\nContent-Length: {}\r\nConnection: close\r\n\r\n{body}", body.len());
+                let body = if status.starts_with("200") {
+                    serde_json::json!({"model": "fake", "created_at": "2026-12-15T00:00:00Z", "response": answer, "done": true}).to_string()
+                } else {
+                    "{\"error\":\"model crashed\"}".to_string()
+                };
+                let _ = write!(
+                    stream,
+                    "HTTP/1.1 {status}\r\nContent-Type: application/json\r\nContent-Length: {}\r\nConnection: close\r\n\r\n{body}",
+                    body.len()
+                );
             });
         }
     });
@@ -111,7 +126,11 @@ fn project(dir: &Path, config: &str) -> PathBuf {
         std::fs::write(dir.join("proxybuild.toml"), config).unwrap();
     }
     let r = dir.join("r.proxy");
-    std::fs::write(&r, "shell \"house.obj\"\nstyle \"a medieval house with classic half-timbered walls\"\nface 3 = window\n").unwrap();
+    std::fs::write(
+        &r,
+        "shell \"house.obj\"\nstyle \"a medieval house with classic half-timbered walls\"\nface 3 = window\n",
+    )
+    .unwrap();
     r
 }
 
@@ -125,14 +144,28 @@ fn attributes(r: &Path) -> (Value, String) {
 fn the_llm_path_validates_every_answer_and_caches_it() {
     let fake = fake_ollama();
     let dir = tempfile::tempdir().unwrap();
-    let r = project(dir.path(), &format!("[llm]\nhost = \"http://127.0.0.1:{}\"\nmodel = \"fake\"\ntimeout_s = 1.5\ncache = \"llm-cache\"\n", fake.port));
+    let r = project(
+        dir.path(),
+        &format!(
+            "[llm]\nhost = \"http://127.0.0.1:{}\"\nmodel = \"fake\"\ntimeout_s = 1.5\ncache = \"llm-cache\"\n",
+            fake.port
+        ),
+    );
     let (a, err) = attributes(&r);
     let roles: Vec<String> = a["theta_r"].as_object().unwrap().keys().cloned().collect();
-    assert!(fake.requests.load(Ordering::SeqCst) >= 4, "one request per role present: {}", fake.requests.load(Ordering::SeqCst));
+    assert!(
+        fake.requests.load(Ordering::SeqCst) >= 4,
+        "one request per role present: {}",
+        fake.requests.load(Ordering::SeqCst)
+    );
     // The request: the paper's system prompt, the style and geometry, a JSON schema.
     let first = fake.bodies.lock().unwrap()[0].clone();
     assert!(first["system"].as_str().unwrap().contains("expert architectural computational designer"), "{first}");
-    assert!(first["prompt"].as_str().unwrap().contains("half-timbered") && first["prompt"].as_str().unwrap().contains("width_u="), "{first}");
+    assert!(
+        first["prompt"].as_str().unwrap().contains("half-timbered")
+            && first["prompt"].as_str().unwrap().contains("width_u="),
+        "{first}"
+    );
     assert_eq!(first["format"]["type"], "object", "structured outputs: {first}");
     assert_eq!(first["model"], "fake");
 
@@ -148,7 +181,15 @@ fn the_llm_path_validates_every_answer_and_caches_it() {
     assert_eq!(wall["semantic_attributes"]["family"], "wattle and daub");
     assert_ne!(wall["procedural_params_theta_r"]["finish"], "marble");
     assert_eq!(wall["procedural_params_theta_r"]["thickness_m"].as_f64(), Some(0.8), "clamped to the range's top");
-    for want in ["warning[llm-fallback]: empty_wall: text around the JSON was ignored", "empty_wall.finish: 'marble'", "empty_wall.thickness_m: 9 is outside", "sloped_roof: the model 'fake'", "floor: the model 'fake'", "no answer within", "holds no JSON object"] {
+    for want in [
+        "warning[llm-fallback]: empty_wall: text around the JSON was ignored",
+        "empty_wall.finish: 'marble'",
+        "empty_wall.thickness_m: 9 is outside",
+        "sloped_roof: the model 'fake'",
+        "floor: the model 'fake'",
+        "no answer within",
+        "holds no JSON object",
+    ] {
         assert!(err.contains(want), "no diagnostic with {want:?}:\n{err}");
     }
     assert!(err.contains("r.proxy:2:7: warning[llm-fallback]"), "on the style line:\n{err}");
@@ -169,12 +210,23 @@ fn the_llm_path_validates_every_answer_and_caches_it() {
         .lock()
         .unwrap()
         .iter()
-        .filter_map(|b| b["prompt"].as_str().and_then(|p| p.split("Predicted Role: \"").nth(1)).and_then(|x| x.split('"').next()).map(str::to_string))
+        .filter_map(|b| {
+            b["prompt"]
+                .as_str()
+                .and_then(|p| p.split("Predicted Role: \"").nth(1))
+                .and_then(|x| x.split('"').next())
+                .map(str::to_string)
+        })
         .collect();
-    let refused = asked_roles.iter().filter(|r| !["window", "empty_wall", "sloped_roof", "floor"].contains(&r.as_str())).count();
+    let refused =
+        asked_roles.iter().filter(|r| !["window", "empty_wall", "sloped_roof", "floor"].contains(&r.as_str())).count();
     assert!(refused >= 1, "some role is refused: {asked_roles:?}");
     let cached: Vec<_> = std::fs::read_dir(dir.path().join("llm-cache")).unwrap().collect();
-    assert_eq!(cached.len(), 2 + refused, "window, empty_wall and the refusals are cached; the error and the timeout are not ({asked_roles:?})");
+    assert_eq!(
+        cached.len(),
+        2 + refused,
+        "window, empty_wall and the refusals are cached; the error and the timeout are not ({asked_roles:?})"
+    );
 }
 
 #[test]
@@ -194,7 +246,8 @@ fn off_without_a_config_and_only_loopback_from_a_project_file() {
     assert!(err.contains("warning[llm-host-refused]") && err.contains("192.0.2.7"), "{err}");
     assert_eq!(a2["theta_r"], a["theta_r"]);
     // The user's own setting may name a host (here the loopback fake, standing in for another machine).
-    let o = run(&["attributes", r2.to_str().unwrap(), "--json", "--llm-host", &format!("http://127.0.0.1:{}", fake.port)]);
+    let o =
+        run(&["attributes", r2.to_str().unwrap(), "--json", "--llm-host", &format!("http://127.0.0.1:{}", fake.port)]);
     assert!(o.status.success(), "{}", stderr(&o));
     assert!(fake.requests.load(Ordering::SeqCst) > 0);
     assert!(!stderr(&o).contains("llm-host-refused"));
@@ -215,7 +268,11 @@ fn dense_embeddings_score_the_text_when_configured() {
     let lexical = run(&["build", r.to_str().unwrap(), "--json", "-o", dir.path().join("lex.glb").to_str().unwrap()]);
     assert!(lexical.status.success(), "{}", stderr(&lexical));
     let lex: Value = serde_json::from_slice(&lexical.stdout).unwrap();
-    std::fs::write(dir.path().join("proxybuild.toml"), format!("[llm]\nhost = \"http://127.0.0.1:{}\"\nembed_model = \"fake-embed\"\ncache = \"cache\"\n", fake.port)).unwrap();
+    std::fs::write(
+        dir.path().join("proxybuild.toml"),
+        format!("[llm]\nhost = \"http://127.0.0.1:{}\"\nembed_model = \"fake-embed\"\ncache = \"cache\"\n", fake.port),
+    )
+    .unwrap();
     let build = |out: &str| {
         let o = run(&["build", r.to_str().unwrap(), "--json", "-o", dir.path().join(out).to_str().unwrap()]);
         assert!(o.status.success(), "{}", stderr(&o));
@@ -225,13 +282,19 @@ fn dense_embeddings_score_the_text_when_configured() {
     assert!(!err.contains("llm-fallback"), "{err}");
     assert!(dense["timings_ms"]["embed"].as_f64().is_some());
     assert_eq!(fake.requests.load(Ordering::SeqCst), 1, "one batched embedding request");
-    let scores = |v: &Value| -> Vec<f64> { v["slots"].as_array().unwrap().iter().filter_map(|s| s["score"].as_f64()).collect() };
+    let scores =
+        |v: &Value| -> Vec<f64> { v["slots"].as_array().unwrap().iter().filter_map(|s| s["score"].as_f64()).collect() };
     assert_ne!(scores(&dense), scores(&lex), "Φ_text comes from the dense vectors");
-    assert!(std::fs::read_dir(dir.path().join("cache/embed")).unwrap().count() > 90, "every asset text and query is cached");
+    assert!(
+        std::fs::read_dir(dir.path().join("cache/embed")).unwrap().count() > 90,
+        "every asset text and query is cached"
+    );
     // Cached: no request, the same bytes.
     let (_, _) = build("dense2.glb");
     assert_eq!(fake.requests.load(Ordering::SeqCst), 1);
-    assert!(std::fs::read(dir.path().join("dense.glb")).unwrap() == std::fs::read(dir.path().join("dense2.glb")).unwrap());
+    assert!(
+        std::fs::read(dir.path().join("dense.glb")).unwrap() == std::fs::read(dir.path().join("dense2.glb")).unwrap()
+    );
     // A malformed answer (one vector short) for new texts: the lexical model, and a diagnostic.
     std::fs::remove_dir_all(dir.path().join("cache")).unwrap();
     fake.bad_embed.store(true, Ordering::SeqCst);

@@ -8,8 +8,8 @@ use std::path::{Path, PathBuf};
 use std::time::Duration;
 
 use futures::StreamExt;
-use proxybuild::lsp::{service, Backend, Options};
-use serde_json::{json, Value};
+use proxybuild::lsp::{Backend, Options, service};
+use serde_json::{Value, json};
 use tower::{Service, ServiceExt};
 use tower_lsp_server::jsonrpc::Request;
 use tower_lsp_server::ls_types::Uri;
@@ -33,7 +33,9 @@ impl Lsp {
     async fn start(root: &Path, options: Value) -> Lsp {
         let (service, socket) = service(Options::default());
         let mut l = Lsp { service, socket, id: 0 };
-        let r = l.request("initialize", json!({"capabilities": {}, "rootUri": uri(root), "initializationOptions": options})).await;
+        let r = l
+            .request("initialize", json!({"capabilities": {}, "rootUri": uri(root), "initializationOptions": options}))
+            .await;
         assert!(r["capabilities"]["hoverProvider"].as_bool().unwrap_or(false), "{r}");
         l.notify("initialized", json!({})).await;
         l
@@ -58,7 +60,10 @@ impl Lsp {
     async fn publish(&mut self, doc: &str) -> Value {
         let deadline = tokio::time::Instant::now() + Duration::from_secs(60);
         loop {
-            let msg = tokio::time::timeout_at(deadline, self.socket.next()).await.expect("diagnostics within 60 s").expect("the server is running");
+            let msg = tokio::time::timeout_at(deadline, self.socket.next())
+                .await
+                .expect("diagnostics within 60 s")
+                .expect("the server is running");
             let v = serde_json::to_value(&msg).unwrap();
             if v["method"] == "textDocument/publishDiagnostics" && v["params"]["uri"] == doc {
                 return v["params"].clone();
@@ -67,12 +72,20 @@ impl Lsp {
     }
 
     async fn open(&mut self, p: &Path, text: &str) -> Value {
-        self.notify("textDocument/didOpen", json!({"textDocument": {"uri": uri(p), "languageId": "proxy", "version": 1, "text": text}})).await;
+        self.notify(
+            "textDocument/didOpen",
+            json!({"textDocument": {"uri": uri(p), "languageId": "proxy", "version": 1, "text": text}}),
+        )
+        .await;
         self.publish(&uri(p)).await
     }
 
     async fn change(&mut self, p: &Path, version: i32, text: &str) {
-        self.notify("textDocument/didChange", json!({"textDocument": {"uri": uri(p), "version": version}, "contentChanges": [{"text": text}]})).await;
+        self.notify(
+            "textDocument/didChange",
+            json!({"textDocument": {"uri": uri(p), "version": version}, "contentChanges": [{"text": text}]}),
+        )
+        .await;
     }
 
     async fn save(&mut self, p: &Path, text: &str) -> Value {
@@ -81,12 +94,21 @@ impl Lsp {
     }
 
     async fn at(&mut self, method: &'static str, p: &Path, line: u32, character: u32) -> Value {
-        self.request(method, json!({"textDocument": {"uri": uri(p)}, "position": {"line": line, "character": character}})).await
+        self.request(
+            method,
+            json!({"textDocument": {"uri": uri(p)}, "position": {"line": line, "character": character}}),
+        )
+        .await
     }
 }
 
 fn codes(publish: &Value) -> Vec<(String, u64)> {
-    publish["diagnostics"].as_array().unwrap().iter().map(|d| (d["code"].as_str().unwrap().to_string(), d["range"]["start"]["line"].as_u64().unwrap())).collect()
+    publish["diagnostics"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|d| (d["code"].as_str().unwrap().to_string(), d["range"]["start"]["line"].as_u64().unwrap()))
+        .collect()
 }
 
 fn workspace() -> (tempfile::TempDir, PathBuf) {
@@ -106,15 +128,31 @@ async fn diagnostics_follow_the_newest_text() {
     let mut l = Lsp::start(&ws, json!({})).await;
     let doc = ws.join("r.proxy");
     let p = l.open(&doc, BAD).await;
-    assert_eq!(codes(&p), vec![("unknown-slot".into(), 2), ("param-out-of-range".into(), 3), ("unknown-role".into(), 4), ("duplicate".into(), 6)]);
+    assert_eq!(
+        codes(&p),
+        vec![
+            ("unknown-slot".into(), 2),
+            ("param-out-of-range".into(), 3),
+            ("unknown-role".into(), 4),
+            ("duplicate".into(), 6)
+        ]
+    );
     let d = &p["diagnostics"][0];
     assert_eq!(d["severity"], 1);
     assert_eq!(d["source"], "proxybuild");
-    assert_eq!((d["range"]["start"]["character"].as_u64(), d["range"]["end"]["character"].as_u64()), (Some(5), Some(9)), "the id is underlined: {d}");
+    assert_eq!(
+        (d["range"]["start"]["character"].as_u64(), d["range"]["end"]["character"].as_u64()),
+        (Some(5), Some(9)),
+        "the id is underlined: {d}"
+    );
     assert_eq!(p["version"], 1);
     // A burst of edits: whatever is published comes in version order, and the last is the newest.
     for v in 2..=8 {
-        let text = if v == 8 { "shell \"house.obj\"\nstyle \"a modern house\"\n".to_string() } else { format!("{BAD}face {v}000 = window\n") };
+        let text = if v == 8 {
+            "shell \"house.obj\"\nstyle \"a modern house\"\n".to_string()
+        } else {
+            format!("{BAD}face {v}000 = window\n")
+        };
         l.change(&doc, v, &text).await;
     }
     let mut last = 0;
@@ -129,7 +167,8 @@ async fn diagnostics_follow_the_newest_text() {
         }
     }
     // Unicode before a problem: columns in UTF-16 units.
-    l.change(&doc, 9, "shell \"house.obj\"\nstyle \"maison ancienne à colombages 🏠\" # 🏠\nface 9999 = window\n").await;
+    l.change(&doc, 9, "shell \"house.obj\"\nstyle \"maison ancienne à colombages 🏠\" # 🏠\nface 9999 = window\n")
+        .await;
     let p = l.publish(&uri(&doc)).await;
     assert_eq!(p["diagnostics"][0]["range"]["start"], json!({"line": 2, "character": 5}));
 }
@@ -141,7 +180,12 @@ async fn model_problems_land_on_their_lines_and_have_fixes() {
     let doc = ws.join("hall.proxy");
     let text = std::fs::read_to_string(example("arcade_hall.proxy")).unwrap();
     let p = l.open(&doc, &text).await;
-    let model: Vec<&Value> = p["diagnostics"].as_array().unwrap().iter().filter(|d| ["collision", "infeasible-slot", "floating-component"].contains(&d["code"].as_str().unwrap())).collect();
+    let model: Vec<&Value> = p["diagnostics"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .filter(|d| ["collision", "infeasible-slot", "floating-component"].contains(&d["code"].as_str().unwrap()))
+        .collect();
     assert!(!model.is_empty(), "{p}");
     let d = model[0];
     assert_eq!(d["range"]["start"]["line"], 1, "no statement names the slot: the shell line: {d}");
@@ -149,10 +193,20 @@ async fn model_problems_land_on_their_lines_and_have_fixes() {
     let slot = d["message"].as_str().unwrap().split(" (").next().unwrap().to_string();
     assert!(slot.starts_with("face ") || slot.starts_with("edge "), "the slot is named: {slot}");
     // Quick fixes: pin the fallback asset, or switch the slot off.
-    let acts = l.request("textDocument/codeAction", json!({"textDocument": {"uri": uri(&doc)}, "range": d["range"], "context": {"diagnostics": [d]}})).await;
+    let acts = l
+        .request(
+            "textDocument/codeAction",
+            json!({"textDocument": {"uri": uri(&doc)}, "range": d["range"], "context": {"diagnostics": [d]}}),
+        )
+        .await;
     let titles: Vec<&str> = acts.as_array().unwrap().iter().map(|a| a["title"].as_str().unwrap()).collect();
     assert!(titles.iter().any(|t| t.starts_with("Pin the fallback asset")), "{titles:?}");
-    let off = acts.as_array().unwrap().iter().find(|a| a["title"].as_str().unwrap().starts_with(&format!("Set {slot} to"))).expect("switch off");
+    let off = acts
+        .as_array()
+        .unwrap()
+        .iter()
+        .find(|a| a["title"].as_str().unwrap().starts_with(&format!("Set {slot} to")))
+        .expect("switch off");
     let edit = &off["edit"]["changes"][uri(&doc)][0];
     let added = edit["newText"].as_str().unwrap();
     assert!(added.starts_with(&slot) && added.contains("= "), "{added}");
@@ -160,7 +214,12 @@ async fn model_problems_land_on_their_lines_and_have_fixes() {
     let fixed = format!("{text}{added}");
     l.change(&doc, 2, &fixed).await;
     let p2 = l.publish(&uri(&doc)).await;
-    let still: Vec<&Value> = p2["diagnostics"].as_array().unwrap().iter().filter(|d| d["message"].as_str().unwrap().starts_with(&format!("{slot} "))).collect();
+    let still: Vec<&Value> = p2["diagnostics"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .filter(|d| d["message"].as_str().unwrap().starts_with(&format!("{slot} ")))
+        .collect();
     assert!(still.is_empty(), "{still:?}");
     assert!(p2["diagnostics"].as_array().unwrap().iter().all(|d| d["severity"] == 2), "{p2}");
 }
@@ -176,19 +235,33 @@ async fn hover_completion_fixes_symbols_format_definition() {
     // Hover on a slot: prediction, component, θ_i, size.
     let h = l.at("textDocument/hover", &doc, 2, 5).await;
     let md = h["contents"]["value"].as_str().unwrap();
-    for want in ["face 3", "predicted:", "role: window (set by the recipe)", "asset `win_casement_oak`", "Φ_text", "θ_i:", "recess_depth_m", " m²"] {
+    for want in [
+        "face 3",
+        "predicted:",
+        "role: window (set by the recipe)",
+        "asset `win_casement_oak`",
+        "Φ_text",
+        "θ_i:",
+        "recess_depth_m",
+        " m²",
+    ] {
         assert!(md.contains(want), "hover lacks {want:?}: {md}");
     }
     // On a parameter, a role and an asset: their documentation.
     let h = l.at("textDocument/hover", &doc, 3, 10).await;
-    assert!(h["contents"]["value"].as_str().unwrap().contains("window.recess_depth_m** — a number in [0.05, 0.4]"), "{h}");
+    assert!(
+        h["contents"]["value"].as_str().unwrap().contains("window.recess_depth_m** — a number in [0.05, 0.4]"),
+        "{h}"
+    );
     let h = l.at("textDocument/hover", &doc, 2, 11).await;
     assert!(h["contents"]["value"].as_str().unwrap().contains("operator InsetAttach"), "{h}");
     let h = l.at("textDocument/hover", &doc, 4, 20).await;
     assert!(h["contents"]["value"].as_str().unwrap().contains("win_casement_oak"), "{h}");
 
     // Completion: statements, roles for a face, keys of a role, enum values, assets for the slot, slot ids.
-    let labels = |v: &Value| -> Vec<String> { v.as_array().unwrap().iter().map(|i| i["label"].as_str().unwrap().to_string()).collect() };
+    let labels = |v: &Value| -> Vec<String> {
+        v.as_array().unwrap().iter().map(|i| i["label"].as_str().unwrap().to_string()).collect()
+    };
     let complete = async |l: &mut Lsp, line: &str| -> Vec<String> {
         let t = format!("{text}{line}");
         l.change(&doc, 100 + line.len() as i32, &t).await;
@@ -196,9 +269,17 @@ async fn hover_completion_fixes_symbols_format_definition() {
         labels(&l.at("textDocument/completion", &doc, 5, line.chars().count() as u32).await)
     };
     let c = complete(&mut l, "").await;
-    assert!(c.contains(&"shell".to_string()) && c.contains(&"faces".to_string()) && c.contains(&"window.".to_string()), "{c:?}");
+    assert!(
+        c.contains(&"shell".to_string()) && c.contains(&"faces".to_string()) && c.contains(&"window.".to_string()),
+        "{c:?}"
+    );
     let c = complete(&mut l, "face 2 = ").await;
-    assert!(c.contains(&"window".to_string()) && c.contains(&"sloped_roof".to_string()) && !c.contains(&"pillar".to_string()), "{c:?}");
+    assert!(
+        c.contains(&"window".to_string())
+            && c.contains(&"sloped_roof".to_string())
+            && !c.contains(&"pillar".to_string()),
+        "{c:?}"
+    );
     let c = complete(&mut l, "edge 2 = ").await;
     assert!(c.contains(&"pillar".to_string()) && !c.contains(&"window".to_string()), "{c:?}");
     let c = complete(&mut l, "window.").await;
@@ -216,8 +297,23 @@ async fn hover_completion_fixes_symbols_format_definition() {
     let p = l.publish(&uri(&doc)).await;
     let fix = async |l: &mut Lsp, i: usize| -> Vec<(String, String)> {
         let d = &p["diagnostics"][i];
-        let acts = l.request("textDocument/codeAction", json!({"textDocument": {"uri": uri(&doc)}, "range": d["range"], "context": {"diagnostics": [d]}})).await;
-        acts.as_array().unwrap().iter().filter(|a| a["diagnostics"][0]["code"] == d["code"]).map(|a| (a["title"].as_str().unwrap().to_string(), a["edit"]["changes"][uri(&doc)][0]["newText"].as_str().unwrap().to_string())).collect()
+        let acts = l
+            .request(
+                "textDocument/codeAction",
+                json!({"textDocument": {"uri": uri(&doc)}, "range": d["range"], "context": {"diagnostics": [d]}}),
+            )
+            .await;
+        acts.as_array()
+            .unwrap()
+            .iter()
+            .filter(|a| a["diagnostics"][0]["code"] == d["code"])
+            .map(|a| {
+                (
+                    a["title"].as_str().unwrap().to_string(),
+                    a["edit"]["changes"][uri(&doc)][0]["newText"].as_str().unwrap().to_string(),
+                )
+            })
+            .collect()
     };
     assert_eq!(fix(&mut l, 0).await[0], ("Change to 'window'".to_string(), "window".to_string()));
     assert_eq!(fix(&mut l, 1).await[0], ("Clamp into range: 0.4".to_string(), "0.4".to_string()));
@@ -229,8 +325,16 @@ async fn hover_completion_fixes_symbols_format_definition() {
     l.change(&doc, 600, messy).await;
     let _ = l.publish(&uri(&doc)).await;
     let syms = l.request("textDocument/documentSymbol", json!({"textDocument": {"uri": uri(&doc)}})).await;
-    assert_eq!(labels(&syms.as_array().unwrap().iter().map(|s| json!({"label": s["name"]})).collect::<Value>()), vec!["shell \"house.obj\"", "face 3 = window"]);
-    let f = l.request("textDocument/formatting", json!({"textDocument": {"uri": uri(&doc)}, "options": {"tabSize": 4, "insertSpaces": true}})).await;
+    assert_eq!(
+        labels(&syms.as_array().unwrap().iter().map(|s| json!({"label": s["name"]})).collect::<Value>()),
+        vec!["shell \"house.obj\"", "face 3 = window"]
+    );
+    let f = l
+        .request(
+            "textDocument/formatting",
+            json!({"textDocument": {"uri": uri(&doc)}, "options": {"tabSize": 4, "insertSpaces": true}}),
+        )
+        .await;
     assert_eq!(f[0]["newText"], "shell \"house.obj\"\nface 3 = window  # mine\n");
     let def = l.at("textDocument/definition", &doc, 0, 10).await;
     assert_eq!(def["uri"], uri(&ws.join("house.obj")));
@@ -277,7 +381,12 @@ async fn a_shell_changed_by_another_tool_is_rebuilt() {
     assert_eq!(codes(&l.publish(&uri(&doc)).await), vec![]);
     // Rewritten with fewer faces: face 7 no longer exists.
     let obj = std::fs::read_to_string(example("house.obj")).unwrap();
-    let fewer: String = obj.lines().filter(|l| !l.starts_with("f ")).chain(obj.lines().filter(|l| l.starts_with("f ")).take(5)).map(|l| format!("{l}\n")).collect();
+    let fewer: String = obj
+        .lines()
+        .filter(|l| !l.starts_with("f "))
+        .chain(obj.lines().filter(|l| l.starts_with("f ")).take(5))
+        .map(|l| format!("{l}\n"))
+        .collect();
     std::fs::write(&shell, fewer).unwrap();
     assert_eq!(codes(&l.publish(&uri(&doc)).await), vec![("unknown-slot".to_string(), 1)]);
 }
@@ -290,7 +399,10 @@ async fn hostile_documents_do_not_stop_the_server() {
         "\u{0}\u{1}\u{fffd}\n\"\"\"\nface 99999999999999999999 = window\n".to_string(),
         format!("shell \"{}\"\n", "../".repeat(50) + "etc/passwd"),
         "shell \"/dev/zero\"\n".to_string(),
-        format!("faces 0..4294967295 = window\nedges where length > 1e308 = beam\nwindow.mullion_grid = [{}]\n", "9,".repeat(10_000)),
+        format!(
+            "faces 0..4294967295 = window\nedges where length > 1e308 = beam\nwindow.mullion_grid = [{}]\n",
+            "9,".repeat(10_000)
+        ),
         "shell \"house.obj\"\nshell \"house.obj\"\n".repeat(2000),
         "# padding\n".repeat(200_000),
     ];
@@ -332,7 +444,10 @@ fn neovim_receives_the_diagnostics() {
     let tail = |l: &str| l.split_once(".proxy:").map(|x| x.1.to_string()).unwrap_or_default();
     let got: Vec<String> = lines.iter().map(|l| tail(l)).collect();
     assert!(got.iter().any(|l| l.starts_with("3:6: ERROR unknown-slot: there is no face 9999")), "{out}");
-    assert!(got.iter().any(|l| l.starts_with("5:1: ERROR unknown-role: 'windo' is not a role; did you mean 'window'?")), "{out}");
+    assert!(
+        got.iter().any(|l| l.starts_with("5:1: ERROR unknown-role: 'windo' is not a role; did you mean 'window'?")),
+        "{out}"
+    );
     assert!(got.iter().any(|l| l.starts_with("7:1: WARN") && l.contains("duplicate")), "{out}");
 }
 
@@ -341,7 +456,10 @@ fn neovim_receives_the_diagnostics() {
 fn which_nvim() -> &'static str {
     let found = || std::process::Command::new("nvim").arg("--version").output().is_ok_and(|o| o.status.success());
     if !found() {
-        let _ = std::process::Command::new("apt-get").args(["install", "-y", "-q", "neovim"]).env("DEBIAN_FRONTEND", "noninteractive").status();
+        let _ = std::process::Command::new("apt-get")
+            .args(["install", "-y", "-q", "neovim"])
+            .env("DEBIAN_FRONTEND", "noninteractive")
+            .status();
     }
     assert!(found(), "Neovim is needed for the real-client test: apt-get install neovim");
     "nvim"
@@ -368,7 +486,9 @@ async fn soak_a_thousand_edits() {
             1 => format!("window.recess_depth_m = {:.2}", rng.random_range(0.05..0.4)),
             2 => format!("face {face} = {}", ["window", "empty_wall", "opening"][rng.random_range(0..3)]),
             3 => format!("edge {edge} = {}", ["beam", "null", "pillar", "railing"][rng.random_range(0..4)]),
-            4 => format!("face {face} asset = \"{}\"", ["win_casement_oak", "win_ribbon_modern"][rng.random_range(0..2)]),
+            4 => {
+                format!("face {face} asset = \"{}\"", ["win_casement_oak", "win_ribbon_modern"][rng.random_range(0..2)])
+            }
             _ => String::new(),
         };
         if line.is_empty() && !lines.is_empty() {
@@ -393,31 +513,45 @@ async fn soak_a_thousand_edits() {
         }
     }
     // The final text, saved so the GLB is written.
-    let final_text = format!("{base}{}window.head_profile = arched\n", lines.iter().map(|l| format!("{l}\n")).collect::<String>());
+    let final_text =
+        format!("{base}{}window.head_profile = arched\n", lines.iter().map(|l| format!("{l}\n")).collect::<String>());
     l.change(&doc, 2000, &final_text).await;
     l.notify("textDocument/didSave", json!({"textDocument": {"uri": uri(&doc)}, "text": final_text})).await;
     let mut last = None;
-    loop {
-        match tokio::time::timeout(Duration::from_secs(5), l.socket.next()).await {
-            Ok(Some(msg)) => {
-                let v = serde_json::to_value(&msg).unwrap();
-                if v["method"] == "textDocument/publishDiagnostics" {
-                    last = Some(v["params"].clone());
-                }
-            }
-            _ => break,
+    while let Ok(Some(msg)) = tokio::time::timeout(Duration::from_secs(5), l.socket.next()).await {
+        let v = serde_json::to_value(&msg).unwrap();
+        if v["method"] == "textDocument/publishDiagnostics" {
+            last = Some(v["params"].clone());
         }
     }
     let last = last.expect("diagnostics were published");
     assert_eq!(last["version"], 2000);
     // A fresh build of the final text, outside the server.
-    let mut e = proxybuild::engine::Engine::shipped(proxybuild::engine::Settings { workspace: Some(ws.clone()), ..Default::default() }).unwrap();
+    let mut e = proxybuild::engine::Engine::shipped(proxybuild::engine::Settings {
+        workspace: Some(ws.clone()),
+        ..Default::default()
+    })
+    .unwrap();
     let fresh = e.compute(&doc, &final_text);
-    let want: Vec<(String, u64, String)> = fresh.diagnostics.iter().map(|d| (d.code.to_string(), d.span.line as u64 - 1, d.message.clone())).collect();
-    let got: Vec<(String, u64, String)> = last["diagnostics"].as_array().unwrap().iter().map(|d| (d["code"].as_str().unwrap().to_string(), d["range"]["start"]["line"].as_u64().unwrap(), d["message"].as_str().unwrap().to_string())).collect();
+    let want: Vec<(String, u64, String)> =
+        fresh.diagnostics.iter().map(|d| (d.code.to_string(), d.span.line as u64 - 1, d.message.clone())).collect();
+    let got: Vec<(String, u64, String)> = last["diagnostics"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|d| {
+            (
+                d["code"].as_str().unwrap().to_string(),
+                d["range"]["start"]["line"].as_u64().unwrap(),
+                d["message"].as_str().unwrap().to_string(),
+            )
+        })
+        .collect();
     assert_eq!(got, want);
     match &fresh.glb {
-        Some(bytes) => assert!(std::fs::read(ws.join("out/soak.glb")).unwrap() == *bytes, "the written GLB is the fresh build's"),
+        Some(bytes) => {
+            assert!(std::fs::read(ws.join("out/soak.glb")).unwrap() == *bytes, "the written GLB is the fresh build's")
+        }
         None => panic!("the final recipe should build: {want:?}"),
     }
 }

@@ -13,7 +13,9 @@ use proxybuild::shell::{self, LoadOptions};
 /// file (each object its own shell).
 fn per_object(path: &std::path::Path, objects: Option<&[String]>) -> BTreeMap<String, (f64, f64, usize, f64)> {
     let mut out = BTreeMap::new();
-    let load = |o: Option<String>| shell::load(path, &LoadOptions { object: o, ..Default::default() }).unwrap_or_else(|e| panic!("{e}"));
+    let load = |o: Option<String>| {
+        shell::load(path, &LoadOptions { object: o, ..Default::default() }).unwrap_or_else(|e| panic!("{e}"))
+    };
     let shells = match objects {
         None => load(None),
         Some(names) => names.iter().flat_map(|n| load(Some(n.clone()))).collect(),

@@ -8,8 +8,8 @@ mod common;
 use std::path::Path;
 
 use common::*;
-use proxybuild::proxy::train::{train, TrainConfig};
-use proxybuild::proxy::{data, Backend, Model, ModelError};
+use proxybuild::proxy::train::{Files, TrainConfig, train};
+use proxybuild::proxy::{Backend, Model, ModelError, data};
 use proxybuild::roles::RoleTable;
 use serde_json::Value;
 
@@ -32,7 +32,8 @@ fn a_tiny_model_learns_and_its_files_round_trip() {
     let val = data::load_split(dir.path(), "val", &roles).unwrap();
     let out = dir.path().join("m/tiny.bpk");
     std::fs::create_dir_all(out.parent().unwrap()).unwrap();
-    let (model, report) = train(&tr, &val, &roles, tiny_config(), &out, None, |_, _, _, _| {}).unwrap();
+    let (model, report) =
+        train(&tr, &val, &roles, tiny_config(), Files { out: &out, resume: None }, |_, _, _, _| {}).unwrap();
     // One batch per epoch, the same four buildings: the loss must fall clearly.
     assert_eq!(report.steps, 12);
     let first = report.losses[..3].iter().sum::<f32>() / 3.0;
@@ -53,7 +54,15 @@ fn a_tiny_model_learns_and_its_files_round_trip() {
     // Resuming from the checkpoint continues at the epoch it stopped.
     let cfg = TrainConfig { epochs: 13, ..tiny_config() };
     let out2 = dir.path().join("m/resumed.bpk");
-    let (_, r2) = train(&tr, &val, &roles, cfg, &out2, Some(&out.with_extension("ckpt.bpk")), |_, _, _, _| {}).unwrap();
+    let (_, r2) = train(
+        &tr,
+        &val,
+        &roles,
+        cfg,
+        Files { out: &out2, resume: Some(&out.with_extension("ckpt.bpk")) },
+        |_, _, _, _| {},
+    )
+    .unwrap();
     assert_eq!(r2.steps, 1, "one epoch left after resuming at 12 of 13");
     assert!(r2.losses[0] < first, "the resumed model starts trained: {} vs {first}", r2.losses[0]);
 
@@ -69,29 +78,58 @@ fn a_tiny_model_learns_and_its_files_round_trip() {
         p
     };
     let truncated = case("truncated", &meta, &bytes[..bytes.len() / 2]);
-    assert!(matches!(Model::load(&truncated, &roles, Backend::Flex), Err(ModelError::Weights { .. })), "truncated weights");
+    assert!(
+        matches!(Model::load(&truncated, &roles, Backend::Flex), Err(ModelError::Weights { .. })),
+        "truncated weights"
+    );
     let old = case("old", &meta.replacen("\"arch_version\": 2", "\"arch_version\": 1", 1), &bytes);
-    assert!(matches!(Model::load(&old, &roles, Backend::Flex), Err(ModelError::Version { found: 1, .. })), "another architecture version");
+    assert!(
+        matches!(Model::load(&old, &roles, Backend::Flex), Err(ModelError::Version { found: 1, .. })),
+        "another architecture version"
+    );
     let fp = serde_json::from_str::<Value>(&meta).unwrap()["role_fingerprint"].as_str().unwrap().to_string();
     let foreign = case("foreign", &meta.replace(&fp, "12345"), &bytes);
-    assert!(matches!(Model::load(&foreign, &roles, Backend::Flex), Err(ModelError::Roles { .. })), "another role table");
+    assert!(
+        matches!(Model::load(&foreign, &roles, Backend::Flex), Err(ModelError::Roles { .. })),
+        "another role table"
+    );
     let garbage = case("garbage", "{not json", &bytes);
     assert!(matches!(Model::load(&garbage, &roles, Backend::Flex), Err(ModelError::Meta { .. })));
     let shape = case("shape", &meta.replacen("\"hidden\": 16", "\"hidden\": 32", 1), &bytes);
-    assert!(matches!(Model::load(&shape, &roles, Backend::Flex), Err(ModelError::Weights { .. })), "weights of another shape");
+    assert!(
+        matches!(Model::load(&shape, &roles, Backend::Flex), Err(ModelError::Weights { .. })),
+        "weights of another shape"
+    );
     assert!(matches!(Model::load(&bad.join("missing.bpk"), &roles, Backend::Flex), Err(ModelError::Io { .. })));
 
     // The command line names the file and exits 2, no panic.
     let house = Path::new(env!("CARGO_MANIFEST_DIR")).join("examples/house.obj");
-    for (p, says) in [(&truncated, "damaged"), (&old, "architecture version 1"), (&foreign, "role table"), (&bad.join("missing.bpk"), "cannot read")] {
+    for (p, says) in [
+        (&truncated, "damaged"),
+        (&old, "architecture version 1"),
+        (&foreign, "role table"),
+        (&bad.join("missing.bpk"), "cannot read"),
+    ] {
         let o = run(&["predict", house.to_str().unwrap(), "--model", p.to_str().unwrap()]);
         assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
         let e = stderr(&o);
-        assert!(e.contains(p.file_stem().unwrap().to_str().unwrap()) && e.contains(says) && !e.contains("panicked"), "{e}");
+        assert!(
+            e.contains(p.file_stem().unwrap().to_str().unwrap()) && e.contains(says) && !e.contains("panicked"),
+            "{e}"
+        );
     }
 
     // `eval` on a dataset split with the tiny model: the documented keys, scores in [0, 1].
-    let o = run(&["eval", "--data", dir.path().to_str().unwrap(), "--split", "val", "--model", out.to_str().unwrap(), "--json"]);
+    let o = run(&[
+        "eval",
+        "--data",
+        dir.path().to_str().unwrap(),
+        "--split",
+        "val",
+        "--model",
+        out.to_str().unwrap(),
+        "--json",
+    ]);
     assert!(o.status.success(), "{}", stderr(&o));
     let v: Value = serde_json::from_slice(&o.stdout).unwrap();
     for k in ["face_acc", "edge_acc", "face_macro_f1", "edge_macro_f1"] {
@@ -170,13 +208,16 @@ fn shipped_model_scores_real_lod2_buildings_by_role_group() {
 #[test]
 fn predicted_roles_respect_the_slope_ranges() {
     let f = shared_data().join("cityjson/zurich_subset_lod2.city.json");
-    let (a, b) = (run(&["predict", f.to_str().unwrap(), "--json"]), run(&["predict", f.to_str().unwrap(), "--json", "--raw"]));
+    let (a, b) =
+        (run(&["predict", f.to_str().unwrap(), "--json"]), run(&["predict", f.to_str().unwrap(), "--json", "--raw"]));
     assert!(a.status.success() && b.status.success(), "{}{}", stderr(&a), stderr(&b));
-    let (va, vb): (Value, Value) = (serde_json::from_slice(&a.stdout).unwrap(), serde_json::from_slice(&b.stdout).unwrap());
+    let (va, vb): (Value, Value) =
+        (serde_json::from_slice(&a.stdout).unwrap(), serde_json::from_slice(&b.stdout).unwrap());
     let roles = RoleTable::shipped();
     let shells = proxybuild::shell::load(&f, &Default::default()).unwrap();
     let (mut checked, mut raw_mass) = (0, 0);
-    for ((sa, sb), shell) in va["shells"].as_array().unwrap().iter().zip(vb["shells"].as_array().unwrap()).zip(&shells) {
+    for ((sa, sb), shell) in va["shells"].as_array().unwrap().iter().zip(vb["shells"].as_array().unwrap()).zip(&shells)
+    {
         let g = proxybuild::graph::build(shell);
         for ((fa, fb), m) in sa["faces"].as_array().unwrap().iter().zip(sb["faces"].as_array().unwrap()).zip(&g.faces) {
             let ok = roles.admissible(m.normal);

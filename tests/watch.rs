@@ -20,7 +20,13 @@ struct Watch {
 impl Watch {
     /// `proxybuild watch ARGS`, its stdout read line by line.
     fn start(args: &[&std::ffi::OsStr]) -> Watch {
-        let mut child = Command::new(env!("CARGO_BIN_EXE_proxybuild")).arg("watch").args(args).stdout(Stdio::piped()).stderr(Stdio::null()).spawn().unwrap();
+        let mut child = Command::new(env!("CARGO_BIN_EXE_proxybuild"))
+            .arg("watch")
+            .args(args)
+            .stdout(Stdio::piped())
+            .stderr(Stdio::null())
+            .spawn()
+            .unwrap();
         let out = child.stdout.take().unwrap();
         let (tx, rx) = mpsc::channel();
         std::thread::spawn(move || {
@@ -70,7 +76,12 @@ fn watch_rebuilds_on_recipe_and_shell_changes() {
     std::fs::write(&recipe, good).unwrap();
     let w = Watch::start(&[recipe.as_os_str()]);
     let first = w.until("watching 1 recipe");
-    assert!(first.iter().any(|l| l.contains("house.proxy: rebuilt in") && l.contains("shell loaded") && l.ends_with("out/house.glb")), "{first:?}");
+    assert!(
+        first.iter().any(|l| l.contains("house.proxy: rebuilt in")
+            && l.contains("shell loaded")
+            && l.ends_with("out/house.glb")),
+        "{first:?}"
+    );
     let glb = dir.path().join("out/house.glb");
     let good_bytes = std::fs::read(&glb).unwrap();
 

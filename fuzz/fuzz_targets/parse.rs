@@ -6,8 +6,8 @@ use std::path::Path;
 
 use libfuzzer_sys::fuzz_target;
 use proxybuild::params::ParamTable;
-use proxybuild::roles::RoleTable;
 use proxybuild::recipe::{self, check, Span};
+use proxybuild::roles::RoleTable;
 
 fn span_ok(text: &str, s: &Span) {
     assert!(s.start <= s.end && s.end <= text.len(), "{s:?} outside the text ({} bytes)", text.len());

@@ -16,7 +16,7 @@ use std::path::{Path, PathBuf};
 use std::time::Duration;
 
 use serde::Deserialize;
-use serde_json::{json, Value as Json};
+use serde_json::{Value as Json, json};
 
 use super::RoleAttributes;
 #[cfg(test)]
@@ -83,7 +83,11 @@ pub fn find_config(dir: &Path, root: &Path) -> Result<Option<(PathBuf, LlmConfig
 pub fn is_loopback(url: &str) -> bool {
     let rest = url.split_once("://").map_or(url, |x| x.1);
     let host = rest.split(['/', '?']).next().unwrap_or("");
-    let host = if let Some(h) = host.strip_prefix('[') { h.split(']').next().unwrap_or("") } else { host.rsplit_once(':').map_or(host, |x| x.0) };
+    let host = if let Some(h) = host.strip_prefix('[') {
+        h.split(']').next().unwrap_or("")
+    } else {
+        host.rsplit_once(':').map_or(host, |x| x.0)
+    };
     host == "localhost" || host == "::1" || host.parse::<std::net::Ipv4Addr>().is_ok_and(|ip| ip.is_loopback())
 }
 
@@ -159,7 +163,9 @@ pub fn schema(role: &str, params: &ParamTable) -> Json {
             ParamKind::Enum(v) => json!({"type": "string", "enum": v}),
             ParamKind::Number { min, max } => json!({"type": "number", "minimum": min, "maximum": max}),
             ParamKind::Int { min, max } => json!({"type": "integer", "minimum": min, "maximum": max}),
-            ParamKind::IntList { len, min, max } => json!({"type": "array", "items": {"type": "integer", "minimum": min, "maximum": max}, "minItems": len, "maxItems": len}),
+            ParamKind::IntList { len, min, max } => {
+                json!({"type": "array", "items": {"type": "integer", "minimum": min, "maximum": max}, "minItems": len, "maxItems": len})
+            }
             ParamKind::Bool => json!({"type": "boolean"}),
         };
         props.insert(k.clone(), s);
@@ -209,7 +215,9 @@ impl Generate for Ollama {
         use ollama_rs::generation::completion::request::GenerationRequest;
         use ollama_rs::generation::parameters::{FormatType, JsonStructure};
         let schema = schemars::Schema::try_from(schema.clone()).map_err(|e| format!("schema: {e}"))?;
-        let req = GenerationRequest::new(model.to_string(), prompt).system(system).format(FormatType::StructuredJson(Box::new(JsonStructure::new_for_schema(schema))));
+        let req = GenerationRequest::new(model.to_string(), prompt)
+            .system(system)
+            .format(FormatType::StructuredJson(Box::new(JsonStructure::new_for_schema(schema))));
         let rt = tokio::runtime::Builder::new_current_thread().enable_all().build().map_err(|e| e.to_string())?;
         let answer = rt.block_on(async { tokio::time::timeout(self.timeout, self.client.generate(req)).await });
         match answer {
@@ -242,8 +250,13 @@ impl Embed for Ollama {
 /// The dense table for Φ_text: every asset text and every query text embedded (from the cache,
 /// the rest in one request), unit length. An error when the model does not answer, or answers
 /// with the wrong count, empty, mixed-length or non-finite vectors.
-pub fn dense_table(client: &dyn Embed, cfg: &LlmConfig, asset_texts: &[String], queries: &[String]) -> Result<crate::library::text::Dense, String> {
-    use crate::library::text::{unit, Dense};
+pub fn dense_table(
+    client: &dyn Embed,
+    cfg: &LlmConfig,
+    asset_texts: &[String],
+    queries: &[String],
+) -> Result<crate::library::text::Dense, String> {
+    use crate::library::text::{Dense, unit};
     let model = cfg.embed_model.as_deref().ok_or("no embed_model")?;
     let cache = cfg.cache.clone().map(|dir| Cache { dir: dir.join("embed") });
     let mut all: Vec<String> = asset_texts.iter().chain(queries).cloned().collect();
@@ -252,7 +265,11 @@ pub fn dense_table(client: &dyn Embed, cfg: &LlmConfig, asset_texts: &[String], 
     let mut vecs: BTreeMap<String, Vec<f64>> = BTreeMap::new();
     let mut missing = Vec::new();
     for t in all {
-        match cache.as_ref().and_then(|c| c.get(model, "embed", &t)).and_then(|a| serde_json::from_str::<Vec<f64>>(&a).ok()) {
+        match cache
+            .as_ref()
+            .and_then(|c| c.get(model, "embed", &t))
+            .and_then(|a| serde_json::from_str::<Vec<f64>>(&a).ok())
+        {
             Some(v) => {
                 vecs.insert(t, v);
             }
@@ -312,7 +329,10 @@ impl Cache {
     pub fn put(&self, model: &str, system: &str, prompt: &str, answer: &str) -> std::io::Result<()> {
         std::fs::create_dir_all(&self.dir)?;
         let e = Entry { model: model.into(), system: system.into(), prompt: prompt.into(), answer: answer.into() };
-        crate::io::write_atomic(&self.path(model, system, prompt), (serde_json::to_string_pretty(&e).unwrap_or_default() + "\n").as_bytes())
+        crate::io::write_atomic(
+            &self.path(model, system, prompt),
+            (serde_json::to_string_pretty(&e).unwrap_or_default() + "\n").as_bytes(),
+        )
     }
 }
 
@@ -331,7 +351,11 @@ fn json_to_value(v: &Json) -> Option<crate::recipe::Value> {
         Json::Bool(b) => Value::Bool(*b),
         Json::Number(n) => Value::Number(n.as_f64()?),
         Json::String(s) => Value::Ident(s.clone()),
-        Json::Array(a) => Value::List(a.iter().map(|x| json_to_value(x).map(|node| Spanned { node, span: Span::default() })).collect::<Option<Vec<_>>>()?),
+        Json::Array(a) => Value::List(
+            a.iter()
+                .map(|x| json_to_value(x).map(|node| Spanned { node, span: Span::default() }))
+                .collect::<Option<Vec<_>>>()?,
+        ),
         _ => return None,
     })
 }
@@ -340,15 +364,26 @@ fn json_to_value(v: &Json) -> Option<crate::recipe::Value> {
 fn clamp(kind: &ParamKind, v: &Json) -> Option<ParamValue> {
     match (kind, v) {
         (ParamKind::Number { min, max }, Json::Number(n)) => Some(ParamValue::Number(n.as_f64()?.clamp(*min, *max))),
-        (ParamKind::Int { min, max }, Json::Number(n)) => Some(ParamValue::Int((n.as_f64()?.round() as i64).clamp(*min, *max))),
-        (ParamKind::IntList { len, min, max }, Json::Array(a)) if a.len() == *len => a.iter().map(|x| x.as_f64().map(|f| (f.round() as i64).clamp(*min, *max))).collect::<Option<Vec<_>>>().map(ParamValue::IntList),
+        (ParamKind::Int { min, max }, Json::Number(n)) => {
+            Some(ParamValue::Int((n.as_f64()?.round() as i64).clamp(*min, *max)))
+        }
+        (ParamKind::IntList { len, min, max }, Json::Array(a)) if a.len() == *len => a
+            .iter()
+            .map(|x| x.as_f64().map(|f| (f.round() as i64).clamp(*min, *max)))
+            .collect::<Option<Vec<_>>>()
+            .map(ParamValue::IntList),
         _ => None,
     }
 }
 
 /// The role's attributes from an answer, field by field, the rules' value where the answer's
 /// is unusable; and a note for every repair.
-pub fn validate(answer: &str, role: &str, rules: &RoleAttributes, params: &ParamTable) -> (RoleAttributes, Vec<String>) {
+pub fn validate(
+    answer: &str,
+    role: &str,
+    rules: &RoleAttributes,
+    params: &ParamTable,
+) -> (RoleAttributes, Vec<String>) {
     let mut out = rules.clone();
     let mut notes = Vec::new();
     let Some(v) = extract_json(answer) else {
@@ -360,21 +395,37 @@ pub fn validate(answer: &str, role: &str, rules: &RoleAttributes, params: &Param
         notes.push(format!("{role}: text around the JSON was ignored"));
     }
     let sem = v.get("semantic_attributes");
-    let strings = |x: Option<&Json>| -> Option<Vec<String>> { x?.as_array()?.iter().map(|s| s.as_str().map(str::to_string)).collect::<Option<Vec<_>>>().filter(|l| !l.is_empty()) };
+    let strings = |x: Option<&Json>| -> Option<Vec<String>> {
+        x?.as_array()?
+            .iter()
+            .map(|s| s.as_str().map(str::to_string))
+            .collect::<Option<Vec<_>>>()
+            .filter(|l| !l.is_empty())
+    };
     match sem.and_then(|s| s.get("family")).and_then(Json::as_str).filter(|s| !s.trim().is_empty()) {
         Some(f) => out.semantic_attributes.family = f.to_string(),
-        None => notes.push(format!("{role}: semantic_attributes.family missing or not a string; the rules' \"{}\" is used", rules.semantic_attributes.family)),
+        None => notes.push(format!(
+            "{role}: semantic_attributes.family missing or not a string; the rules' \"{}\" is used",
+            rules.semantic_attributes.family
+        )),
     }
-    for (key, field) in [("materials", &mut out.semantic_attributes.materials), ("style_tags", &mut out.semantic_attributes.style_tags)] {
+    for (key, field) in
+        [("materials", &mut out.semantic_attributes.materials), ("style_tags", &mut out.semantic_attributes.style_tags)]
+    {
         match strings(sem.and_then(|s| s.get(key))) {
             Some(mut l) => {
                 if l.len() > 3 {
-                    notes.push(format!("{role}: semantic_attributes.{key} has {} entries; the first 3 are kept", l.len()));
+                    notes.push(format!(
+                        "{role}: semantic_attributes.{key} has {} entries; the first 3 are kept",
+                        l.len()
+                    ));
                     l.truncate(3);
                 }
                 *field = l;
             }
-            None => notes.push(format!("{role}: semantic_attributes.{key} missing or not a list of strings; the rules' are used")),
+            None => notes.push(format!(
+                "{role}: semantic_attributes.{key} missing or not a list of strings; the rules' are used"
+            )),
         }
     }
     let theta = v.get("procedural_params_theta_r").and_then(Json::as_object);
@@ -410,7 +461,14 @@ pub fn validate(answer: &str, role: &str, rules: &RoleAttributes, params: &Param
 /// θ_r for every role in `roles` (each with the context of its representative slot) from the
 /// model, over the rules' θ_r: cached answers first, then the model. Roles the model cannot
 /// answer keep the rules' attributes. Returns the notes for `llm-fallback` diagnostics.
-pub fn attributes(model_client: &dyn Generate, cfg: &LlmConfig, style: &str, roles: &[(String, SlotContext)], rules: &BTreeMap<String, RoleAttributes>, params: &ParamTable) -> (BTreeMap<String, RoleAttributes>, Vec<String>) {
+pub fn attributes(
+    model_client: &dyn Generate,
+    cfg: &LlmConfig,
+    style: &str,
+    roles: &[(String, SlotContext)],
+    rules: &BTreeMap<String, RoleAttributes>,
+    params: &ParamTable,
+) -> (BTreeMap<String, RoleAttributes>, Vec<String>) {
     let mut out = rules.clone();
     let mut notes = Vec::new();
     let cache = cfg.cache.clone().map(|dir| Cache { dir });
@@ -423,15 +481,18 @@ pub fn attributes(model_client: &dyn Generate, cfg: &LlmConfig, style: &str, rol
             Some(a) => a,
             None => match model_client.generate(model, &system, &user, &schema(role, params)) {
                 Ok(a) => {
-                    if let Some(c) = &cache {
-                        if let Err(e) = c.put(model, &system, &user, &a) {
-                            notes.push(format!("the answer cache {} cannot be written: {e}", c.dir.display()));
-                        }
+                    if let Some(c) = &cache
+                        && let Err(e) = c.put(model, &system, &user, &a)
+                    {
+                        notes.push(format!("the answer cache {} cannot be written: {e}", c.dir.display()));
                     }
                     a
                 }
                 Err(e) => {
-                    notes.push(format!("{role}: the model '{model}' at {} did not answer ({e}); the rules' attributes are used", cfg.host));
+                    notes.push(format!(
+                        "{role}: the model '{model}' at {} did not answer ({e}); the rules' attributes are used",
+                        cfg.host
+                    ));
                     continue;
                 }
             },
@@ -449,7 +510,18 @@ mod tests {
 
     fn rules_window() -> RoleAttributes {
         let params = ParamTable::shipped();
-        RoleAttributes { role: "window".into(), style: "medieval".into(), semantic_attributes: SemanticAttributes { family: "casement".into(), materials: vec!["oak".into()], style_tags: vec!["medieval".into()] }, procedural_params_theta_r: params.defaults("window"), active: true, evidence: vec![] }
+        RoleAttributes {
+            role: "window".into(),
+            style: "medieval".into(),
+            semantic_attributes: SemanticAttributes {
+                family: "casement".into(),
+                materials: vec!["oak".into()],
+                style_tags: vec!["medieval".into()],
+            },
+            procedural_params_theta_r: params.defaults("window"),
+            active: true,
+            evidence: vec![],
+        }
     }
 
     #[test]
@@ -470,7 +542,18 @@ mod tests {
         let a = "Sure! Here is the JSON:\n```json\n{\"semantic_attributes\":{\"family\":7,\"materials\":[\"oak\",\"glass\",\"lead\",\"iron\"]},\"procedural_params_theta_r\":{\"head_profile\":\"gothic\",\"recess_depth_m\":2.5,\"mullion_grid\":\"2x3\",\"colour\":\"red\"}}\n```";
         let (ra, notes) = validate(a, "window", &r, &p);
         let all = notes.join("\n");
-        for want in ["text around the JSON", "family missing", "first 3 are kept", "style_tags missing", "head_profile: 'gothic'", "recess_depth_m: 2.5 is outside", "clamped", "mullion_grid", "frame_thickness_m: missing", "colour: not a parameter"] {
+        for want in [
+            "text around the JSON",
+            "family missing",
+            "first 3 are kept",
+            "style_tags missing",
+            "head_profile: 'gothic'",
+            "recess_depth_m: 2.5 is outside",
+            "clamped",
+            "mullion_grid",
+            "frame_thickness_m: missing",
+            "colour: not a parameter",
+        ] {
             assert!(all.contains(want), "no note with {want:?}:\n{all}");
         }
         assert_eq!(ra.semantic_attributes.family, r.semantic_attributes.family);
@@ -488,7 +571,8 @@ mod tests {
         for h in ["http://127.0.0.1:11434", "http://localhost:11434/", "http://[::1]:11434", "127.0.0.2:80"] {
             assert!(is_loopback(h), "{h}");
         }
-        for h in ["http://10.0.0.5:11434", "http://ollama.example.com", "http://localhost.evil.com:1", "http://[::2]:1"] {
+        for h in ["http://10.0.0.5:11434", "http://ollama.example.com", "http://localhost.evil.com:1", "http://[::2]:1"]
+        {
             assert!(!is_loopback(h), "{h}");
         }
     }
@@ -496,11 +580,29 @@ mod tests {
     #[test]
     fn the_prompt_carries_style_geometry_and_keys() {
         let p = ParamTable::shipped();
-        let ctx = SlotContext { slot_id: "face_042".into(), center: [12.4, 4.5, 3.2], normal: [1.0, 0.0, 0.0], width_u: 1.25, height_v: 1.8 };
+        let ctx = SlotContext {
+            slot_id: "face_042".into(),
+            center: [12.4, 4.5, 3.2],
+            normal: [1.0, 0.0, 0.0],
+            width_u: 1.25,
+            height_v: 1.8,
+        };
         let (sys, user) = prompt("a medieval house", "window", &ctx, &p);
-        assert!(sys.contains("expert architectural computational designer") && sys.contains("\"recess_depth_m\" (float, 0.05-0.4)"), "{sys}");
-        assert!(user.contains("\"a medieval house\"") && user.contains("width_u=1.25, height_v=1.8") && user.contains("face_042"), "{user}");
+        assert!(
+            sys.contains("expert architectural computational designer")
+                && sys.contains("\"recess_depth_m\" (float, 0.05-0.4)"),
+            "{sys}"
+        );
+        assert!(
+            user.contains("\"a medieval house\"")
+                && user.contains("width_u=1.25, height_v=1.8")
+                && user.contains("face_042"),
+            "{user}"
+        );
         let s = schema("window", &p);
-        assert_eq!(s["properties"]["procedural_params_theta_r"]["properties"]["head_profile"]["enum"], json!(["flat", "arched", "pointed"]));
+        assert_eq!(
+            s["properties"]["procedural_params_theta_r"]["properties"]["head_profile"]["enum"],
+            json!(["flat", "arched", "pointed"])
+        );
     }
 }

@@ -10,12 +10,12 @@ use std::collections::BTreeMap;
 use serde::Serialize;
 
 use crate::graph::Graph;
+use crate::params::num;
 use crate::params::{ParamTable, ParamValue};
 use crate::proxy::Prediction;
+use crate::recipe::{IdItem, Recipe, Selector, SlotKind, Stmt, Which};
 use crate::roles::RoleTable;
 use crate::shell::Shell;
-use crate::recipe::{IdItem, Recipe, Selector, SlotKind, Stmt, Which};
-use crate::params::num;
 
 /// The paper's `semantic_attributes`.
 #[derive(Debug, Clone, Default, PartialEq, Serialize)]
@@ -119,16 +119,51 @@ pub fn select(sel: &Selector, shell: &Shell, g: &Graph) -> Vec<usize> {
             v
         }
         Which::Where(conds) => (0..n)
-            .filter(|&i| conds.iter().all(|c| metric(shell, g, sel.kind, i, &c.metric.node).is_some_and(|m| c.cmp.holds(m, c.value))))
+            .filter(|&i| {
+                conds
+                    .iter()
+                    .all(|c| metric(shell, g, sel.kind, i, &c.metric.node).is_some_and(|m| c.cmp.holds(m, c.value)))
+            })
             .collect(),
     }
 }
 
+/// A shell with its face–edge graph and the proxy predicted on it: what a recipe's attributes
+/// are resolved over.
+#[derive(Clone, Copy)]
+pub struct Proxied<'a> {
+    pub shell: &'a Shell,
+    pub graph: &'a Graph,
+    pub pred: &'a Prediction,
+}
+
 /// θ_r with the recipe's role pins, then θ_i for every active slot.
-pub fn resolve(recipe: &Recipe, shell: &Shell, g: &Graph, pred: &Prediction, roles: &RoleTable, params: &ParamTable, mut theta_r: BTreeMap<String, RoleAttributes>, style_text: &str) -> Attributes {
+pub fn resolve(
+    recipe: &Recipe,
+    proxied: Proxied,
+    roles: &RoleTable,
+    params: &ParamTable,
+    mut theta_r: BTreeMap<String, RoleAttributes>,
+    style_text: &str,
+) -> Attributes {
+    let Proxied { shell, graph: g, pred } = proxied;
     // Slot roles: the proxy's argmax, then the recipe's overrides in order.
-    let mut face_role: Vec<(usize, f64, bool)> = pred.face.iter().map(|p| { let r = crate::proxy::argmax(p); (r, f64::from(p[r]), false) }).collect();
-    let mut edge_role: Vec<(usize, f64, bool)> = pred.edge.iter().map(|p| { let r = crate::proxy::argmax(p); (r, f64::from(p[r]), false) }).collect();
+    let mut face_role: Vec<(usize, f64, bool)> = pred
+        .face
+        .iter()
+        .map(|p| {
+            let r = crate::proxy::argmax(p);
+            (r, f64::from(p[r]), false)
+        })
+        .collect();
+    let mut edge_role: Vec<(usize, f64, bool)> = pred
+        .edge
+        .iter()
+        .map(|p| {
+            let r = crate::proxy::argmax(p);
+            (r, f64::from(p[r]), false)
+        })
+        .collect();
     let mut slot_pins: BTreeMap<(SlotKind, usize), BTreeMap<String, ParamValue>> = BTreeMap::new();
     let mut assets: BTreeMap<(SlotKind, usize), String> = BTreeMap::new();
     for st in &recipe.statements {
@@ -146,14 +181,18 @@ pub fn resolve(recipe: &Recipe, shell: &Shell, g: &Graph, pred: &Prediction, rol
                 }
             }
             Stmt::Pin { selector: None, role, param, value } => {
-                let Some(v) = params.get(&role.node, &param.node).and_then(|p| p.check(&value.node).ok()) else { continue };
+                let Some(v) = params.get(&role.node, &param.node).and_then(|p| p.check(&value.node).ok()) else {
+                    continue;
+                };
                 if let Some(ra) = theta_r.get_mut(&role.node) {
                     ra.procedural_params_theta_r.insert(param.node.clone(), v);
                     ra.evidence.push(format!("{}.{} pinned on line {}", role.node, param.node, st.span.line));
                 }
             }
             Stmt::Pin { selector: Some(sel), role, param, value } => {
-                let Some(v) = params.get(&role.node, &param.node).and_then(|p| p.check(&value.node).ok()) else { continue };
+                let Some(v) = params.get(&role.node, &param.node).and_then(|p| p.check(&value.node).ok()) else {
+                    continue;
+                };
                 for i in select(&sel.node, shell, g) {
                     slot_pins.entry((sel.node.kind, i)).or_default().insert(param.node.clone(), v.clone());
                 }
@@ -183,7 +222,15 @@ pub fn resolve(recipe: &Recipe, shell: &Shell, g: &Graph, pred: &Prediction, rol
                     }
                 }
             }
-            slots.push(SlotAttributes { kind, id, role: role.clone(), prob: round6(prob), overridden, asset: assets.get(&(kind, id)).cloned(), theta_i });
+            slots.push(SlotAttributes {
+                kind,
+                id,
+                role: role.clone(),
+                prob: round6(prob),
+                overridden,
+                asset: assets.get(&(kind, id)).cloned(),
+                theta_i,
+            });
         }
     }
     Attributes { style_text: style_text.to_string(), theta_r, slots }
@@ -192,7 +239,14 @@ pub fn resolve(recipe: &Recipe, shell: &Shell, g: &Graph, pred: &Prediction, rol
 use crate::geom::round6;
 
 /// θ_i from θ_r and the slot's metrics q_i.
-fn derive(role: &str, theta: &BTreeMap<String, ParamValue>, all: &BTreeMap<String, RoleAttributes>, g: &Graph, kind: SlotKind, id: usize) -> BTreeMap<String, ParamValue> {
+fn derive(
+    role: &str,
+    theta: &BTreeMap<String, ParamValue>,
+    all: &BTreeMap<String, RoleAttributes>,
+    g: &Graph,
+    kind: SlotKind,
+    id: usize,
+) -> BTreeMap<String, ParamValue> {
     let mut t = theta.clone();
     let set = |t: &mut BTreeMap<String, ParamValue>, k: &str, v: f64| {
         t.insert(k.to_string(), ParamValue::Number(round6(v)));
@@ -206,7 +260,8 @@ fn derive(role: &str, theta: &BTreeMap<String, ParamValue>, all: &BTreeMap<Strin
                 set(&mut t, "width_m", w);
                 set(&mut t, "height_m", h);
                 // The recess cannot be deeper than the wall holds (5 cm kept behind it).
-                let wall = num(all.get("empty_wall").and_then(|a| a.procedural_params_theta_r.get("thickness_m"))).unwrap_or(0.3);
+                let wall = num(all.get("empty_wall").and_then(|a| a.procedural_params_theta_r.get("thickness_m")))
+                    .unwrap_or(0.3);
                 if let Some(r) = num(t.get("recess_depth_m")) {
                     set(&mut t, "recess_depth_m", r.min((wall - 0.05).max(0.0)));
                 }
@@ -214,12 +269,12 @@ fn derive(role: &str, theta: &BTreeMap<String, ParamValue>, all: &BTreeMap<Strin
                     set(&mut t, "frame_thickness_m", fr.min(0.2 * w.min(h)));
                 }
                 // The style's grid is for a 1.2 × 1.5 m window: keep its pane size on this one.
-                if let Some(ParamValue::IntList(grid)) = t.get("mullion_grid").cloned() {
-                    if let [c, r] = grid[..] {
-                        let cols = (w / (1.2 / c as f64)).round().clamp(1.0, 8.0) as i64;
-                        let rows = (h / (1.5 / r as f64)).round().clamp(1.0, 8.0) as i64;
-                        t.insert("mullion_grid".into(), ParamValue::IntList(vec![cols, rows]));
-                    }
+                if let Some(ParamValue::IntList(grid)) = t.get("mullion_grid").cloned()
+                    && let [c, r] = grid[..]
+                {
+                    let cols = (w / (1.2 / c as f64)).round().clamp(1.0, 8.0) as i64;
+                    let rows = (h / (1.5 / r as f64)).round().clamp(1.0, 8.0) as i64;
+                    t.insert("mullion_grid".into(), ParamValue::IntList(vec![cols, rows]));
                 }
             }
         }
@@ -297,7 +352,10 @@ mod tests {
     #[test]
     fn a_user_style_file_is_checked() {
         let params = ParamTable::shipped();
-        let bad = vec![("mine.toml".to_string(), "name = \"x\"\nphrases = [\"x\"]\n[roles.window]\nparams = { recess_depth_m = 3.0 }\n".to_string())];
+        let bad = vec![(
+            "mine.toml".to_string(),
+            "name = \"x\"\nphrases = [\"x\"]\n[roles.window]\nparams = { recess_depth_m = 3.0 }\n".to_string(),
+        )];
         let e = RuleBook::from_texts(bad, "", &params).unwrap_err().to_string();
         assert!(e.contains("mine.toml") && e.contains("recess_depth_m"), "{e}");
         let good = vec![("mine.toml".to_string(), "name = \"art deco\"\nphrases = [\"art deco\"]\n[roles.window]\nfamily = \"steel casement\"\nparams = { head_profile = \"arched\" }\n".to_string())];

@@ -8,7 +8,7 @@ use std::path::Path;
 use serde::Deserialize;
 
 use super::{RoleAttributes, SemanticAttributes};
-use crate::params::{toml_to_value, ParamTable};
+use crate::params::{ParamTable, toml_to_value};
 
 #[derive(Debug, Clone, Deserialize)]
 pub struct StyleFile {
@@ -88,7 +88,9 @@ pub fn words(text: &str) -> Vec<String> {
         if !out.is_empty() {
             out.push("|".to_string());
         }
-        out.extend(clause.split(|c: char| !c.is_alphanumeric() && c != '\'').filter(|w| !w.is_empty()).map(str::to_string));
+        out.extend(
+            clause.split(|c: char| !c.is_alphanumeric() && c != '\'').filter(|w| !w.is_empty()).map(str::to_string),
+        );
     }
     out
 }
@@ -120,7 +122,8 @@ impl RuleBook {
 
     /// The shipped rules plus every `*.toml` style in `dir` (a file with a shipped name replaces it).
     pub fn with_dir(dir: &Path, params: &ParamTable) -> Result<RuleBook, RulesError> {
-        let mut styles: BTreeMap<String, String> = SHIPPED_STYLES.iter().map(|(f, t)| (f.to_string(), t.to_string())).collect();
+        let mut styles: BTreeMap<String, String> =
+            SHIPPED_STYLES.iter().map(|(f, t)| (f.to_string(), t.to_string())).collect();
         let rd = std::fs::read_dir(dir).map_err(|e| RulesError::Io(dir.display().to_string(), e))?;
         for e in rd.flatten() {
             let p = e.path();
@@ -132,16 +135,24 @@ impl RuleBook {
         RuleBook::from_texts(styles.into_iter().collect(), include_str!("../../rules/modifiers.toml"), params)
     }
 
-    pub fn from_texts(styles: Vec<(String, String)>, modifiers: &str, params: &ParamTable) -> Result<RuleBook, RulesError> {
+    pub fn from_texts(
+        styles: Vec<(String, String)>,
+        modifiers: &str,
+        params: &ParamTable,
+    ) -> Result<RuleBook, RulesError> {
         let mut out = Vec::new();
         for (file, text) in styles {
-            let s: StyleFile = toml::from_str(&text).map_err(|e| RulesError::Bad { file: file.clone(), message: e.to_string() })?;
+            let s: StyleFile =
+                toml::from_str(&text).map_err(|e| RulesError::Bad { file: file.clone(), message: e.to_string() })?;
             for (role, r) in &s.roles {
                 for (k, v) in &r.params {
                     check_key(params, role, k, v).map_err(|message| RulesError::Bad { file: file.clone(), message })?;
                 }
                 if !params.roles.contains_key(role) {
-                    return Err(RulesError::Bad { file: file.clone(), message: format!("'{role}' is not a role with parameters") });
+                    return Err(RulesError::Bad {
+                        file: file.clone(),
+                        message: format!("'{role}' is not a role with parameters"),
+                    });
                 }
             }
             out.push(s);
@@ -154,11 +165,16 @@ impl RuleBook {
         if by_name.is_empty() {
             return Err(RulesError::Bad { file: "rules/styles".into(), message: "no style files".into() });
         }
-        let m: ModifierFile = toml::from_str(modifiers).map_err(|e| RulesError::Bad { file: "rules/modifiers.toml".into(), message: e.to_string() })?;
+        let m: ModifierFile = toml::from_str(modifiers)
+            .map_err(|e| RulesError::Bad { file: "rules/modifiers.toml".into(), message: e.to_string() })?;
         for md in &m.modifier {
             for (k, v) in md.set.iter().chain(&md.negated) {
-                let (role, param) = k.split_once('.').ok_or_else(|| RulesError::Bad { file: "rules/modifiers.toml".into(), message: format!("'{k}' is not ROLE.PARAM") })?;
-                check_key(params, role, param, v).map_err(|message| RulesError::Bad { file: "rules/modifiers.toml".into(), message })?;
+                let (role, param) = k.split_once('.').ok_or_else(|| RulesError::Bad {
+                    file: "rules/modifiers.toml".into(),
+                    message: format!("'{k}' is not ROLE.PARAM"),
+                })?;
+                check_key(params, role, param, v)
+                    .map_err(|message| RulesError::Bad { file: "rules/modifiers.toml".into(), message })?;
             }
         }
         Ok(RuleBook { styles: by_name.into_values().collect(), modifiers: m.modifier })
@@ -170,7 +186,8 @@ impl RuleBook {
         let w = words(text);
         let mut best: Option<(&StyleFile, Vec<String>)> = None;
         for s in &self.styles {
-            let hits: Vec<String> = s.phrases.iter().filter(|p| occurrences(&w, p).iter().any(|(_, neg)| !neg)).cloned().collect();
+            let hits: Vec<String> =
+                s.phrases.iter().filter(|p| occurrences(&w, p).iter().any(|(_, neg)| !neg)).cloned().collect();
             if !hits.is_empty() && best.as_ref().is_none_or(|(_, b)| hits.len() > b.len()) {
                 best = Some((s, hits));
             }
@@ -196,7 +213,11 @@ impl RuleBook {
                 RoleAttributes {
                     role: role.clone(),
                     style: style.name.clone(),
-                    semantic_attributes: SemanticAttributes { family: sr.family.clone(), materials: sr.materials.clone(), style_tags: sr.style_tags.clone() },
+                    semantic_attributes: SemanticAttributes {
+                        family: sr.family.clone(),
+                        materials: sr.materials.clone(),
+                        style_tags: sr.style_tags.clone(),
+                    },
                     procedural_params_theta_r: theta,
                     active: sr.active.unwrap_or(true),
                     evidence,
@@ -223,7 +244,9 @@ impl RuleBook {
                     if let toml::Value::Boolean(b) = v {
                         ra.active = *b;
                     }
-                } else if let Some(pv) = toml_to_value(v).and_then(|v| params.get(role, param).and_then(|p| p.check(&v).ok())) {
+                } else if let Some(pv) =
+                    toml_to_value(v).and_then(|v| params.get(role, param).and_then(|p| p.check(&v).ok()))
+                {
                     ra.procedural_params_theta_r.insert(param.to_string(), pv);
                 }
                 let verb = if neg { "negated " } else { "" };
@@ -236,7 +259,11 @@ impl RuleBook {
 
 fn check_key(params: &ParamTable, role: &str, param: &str, v: &toml::Value) -> Result<(), String> {
     if param == "active" {
-        return if matches!(v, toml::Value::Boolean(_)) { Ok(()) } else { Err(format!("{role}.active must be true or false")) };
+        return if matches!(v, toml::Value::Boolean(_)) {
+            Ok(())
+        } else {
+            Err(format!("{role}.active must be true or false"))
+        };
     }
     let p = params.get(role, param).ok_or_else(|| format!("{role}.{param} is not a parameter (rules/params.toml)"))?;
     let val = toml_to_value(v).ok_or_else(|| format!("{role}.{param}: not a plain value"))?;
@@ -244,4 +271,3 @@ fn check_key(params: &ParamTable, role: &str, param: &str, v: &toml::Value) -> R
         crate::params::ValueError::Bad(m) | crate::params::ValueError::OutOfRange(m) => format!("{role}.{param}: {m}"),
     })
 }
-

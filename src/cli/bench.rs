@@ -4,7 +4,7 @@ use std::path::PathBuf;
 
 use clap::Args;
 
-use super::{print_out, Failure, ModelArgs};
+use super::{Failure, ModelArgs, print_out};
 
 #[derive(Args)]
 pub struct BenchArgs {
@@ -43,8 +43,13 @@ pub struct BenchArgs {
 pub fn run(a: BenchArgs) -> Result<(), Failure> {
     if a.lsp {
         let exe = std::env::current_exe().map_err(|e| Failure { code: 1, error: e.into() })?;
-        let recipes = if a.recipe.is_empty() { vec![PathBuf::from("examples/timber_house.proxy"), PathBuf::from("examples/round_tower.proxy")] } else { a.recipe.clone() };
-        let r = proxybuild::lsp::bench::run(&exe, &recipes, a.reps.clamp(1, 50), a.pins.max(1)).map_err(|e| Failure { code: 1, error: anyhow::anyhow!(e) })?;
+        let recipes = if a.recipe.is_empty() {
+            vec![PathBuf::from("examples/timber_house.proxy"), PathBuf::from("examples/round_tower.proxy")]
+        } else {
+            a.recipe.clone()
+        };
+        let r = proxybuild::lsp::bench::run(&exe, &recipes, a.reps.clamp(1, 50), a.pins.max(1))
+            .map_err(|e| Failure { code: 1, error: anyhow::anyhow!(e) })?;
         if a.json {
             return print_out(&(serde_json::to_string_pretty(&r).unwrap_or_default() + "\n"));
         }
@@ -54,9 +59,22 @@ pub fn run(a: BenchArgs) -> Result<(), Failure> {
     let model = a.model.load(&roles)?;
     if a.build {
         let params = proxybuild::params::ParamTable::shipped();
-        let lib = proxybuild::library::Library::shipped(&roles, &params).map_err(|e| Failure { code: 2, error: e.into() })?;
-        let book = proxybuild::attrs::rules::RuleBook::shipped(&params).map_err(|e| Failure { code: 2, error: e.into() })?;
-        let r = proxybuild::instantiate::bench::run(&model, &roles, &params, &lib, &book, a.buildings, a.slots, a.reps.max(3));
+        let lib =
+            proxybuild::library::Library::shipped(&roles, &params).map_err(|e| Failure { code: 2, error: e.into() })?;
+        let book =
+            proxybuild::attrs::rules::RuleBook::shipped(&params).map_err(|e| Failure { code: 2, error: e.into() })?;
+        let r = proxybuild::instantiate::bench::run(
+            &model,
+            &roles,
+            &params,
+            &lib,
+            &book,
+            proxybuild::instantiate::bench::Workload {
+                buildings: a.buildings,
+                target_slots: a.slots,
+                reps: a.reps.max(3),
+            },
+        );
         if a.json {
             return print_out(&(serde_json::to_string_pretty(&r).unwrap_or_default() + "\n"));
         }

@@ -4,7 +4,7 @@ use std::path::PathBuf;
 
 use clap::Args;
 
-use super::{engine, print_out, Failure, ModelArgs};
+use super::{Failure, ModelArgs, engine, print_out};
 
 #[derive(Args)]
 pub struct BuildArgs {
@@ -39,7 +39,8 @@ pub struct BuildArgs {
 }
 
 pub fn parse_weights(s: &str) -> Result<[f64; 3], String> {
-    let v: Vec<f64> = s.split(',').map(|x| x.trim().parse::<f64>().map_err(|e| format!("'{x}': {e}"))).collect::<Result<_, _>>()?;
+    let v: Vec<f64> =
+        s.split(',').map(|x| x.trim().parse::<f64>().map_err(|e| format!("'{x}': {e}"))).collect::<Result<_, _>>()?;
     match v[..] {
         [a, b, c] if v.iter().all(|x| x.is_finite() && *x >= 0.0) && a + b + c > 0.0 => Ok([a, b, c]),
         _ => Err("three non-negative numbers, not all zero, e.g. 1.5,1.2,0.8".into()),
@@ -51,9 +52,15 @@ pub fn run(a: BuildArgs) -> Result<(), Failure> {
     let name = a.recipe.display().to_string();
     // The user named this recipe on the command line: its shell may live anywhere; outputs stay
     // inside the recipe's folder.
-    let settings = proxybuild::engine::Settings { allow_outside_shells: true, build: build_options(a.no_constraints, a.top_k, a.weights), llm_host: a.llm_host.clone(), ..Default::default() };
+    let settings = proxybuild::engine::Settings {
+        allow_outside_shells: true,
+        build: build_options(a.no_constraints, a.top_k, a.weights),
+        llm_host: a.llm_host.clone(),
+        ..Default::default()
+    };
     let mut engine = engine(a.assets.as_deref(), a.styles.as_deref(), &a.model, settings)?;
-    let text = std::fs::read_to_string(&a.recipe).map_err(|e| Failure { code: 2, error: anyhow::anyhow!("{name}: cannot read recipe: {e}") })?;
+    let text = std::fs::read_to_string(&a.recipe)
+        .map_err(|e| Failure { code: 2, error: anyhow::anyhow!("{name}: cannot read recipe: {e}") })?;
     let mut o = engine.compute(&a.recipe, &text);
     if let Some(out) = &a.out {
         o.output = Some(out.clone());
@@ -63,18 +70,28 @@ pub fn run(a: BuildArgs) -> Result<(), Failure> {
         eprintln!("{}", d.render(&name));
     }
     let Some(b) = o.building.clone() else {
-        let errors: Vec<String> = recipe_diags.iter().filter(|d| d.severity == proxybuild::recipe::check::Severity::Error).map(|d| d.render(&name)).collect();
+        let errors: Vec<String> = recipe_diags
+            .iter()
+            .filter(|d| d.severity == proxybuild::recipe::check::Severity::Error)
+            .map(|d| d.render(&name))
+            .collect();
         return Err(Failure { code: 1, error: anyhow::anyhow!("{}", errors.join("\n")) });
     };
     let t = std::time::Instant::now();
-    let out = proxybuild::engine::write_output(&o).map_err(|e| Failure { code: 1, error: anyhow::anyhow!("{}: {e}", o.output.as_ref().map(|p| p.display().to_string()).unwrap_or_default()) })?.unwrap_or_default();
+    let out = proxybuild::engine::write_output(&o)
+        .map_err(|e| Failure {
+            code: 1,
+            error: anyhow::anyhow!("{}: {e}", o.output.as_ref().map(|p| p.display().to_string()).unwrap_or_default()),
+        })?
+        .unwrap_or_default();
     let mut timings = b.timings_ms.clone();
     for (k, v) in o.timings_ms.iter().filter(|(k, _)| !["build", "total", "shell"].contains(&k.as_str())) {
         timings.insert(k.clone(), *v);
     }
     timings.insert("write".into(), t.elapsed().as_secs_f64() * 1e3);
     timings.insert("total".into(), start.elapsed().as_secs_f64() * 1e3);
-    let timings: std::collections::BTreeMap<&String, f64> = timings.iter().map(|(k, v)| (k, (v * 1000.0).round() / 1000.0)).collect();
+    let timings: std::collections::BTreeMap<&String, f64> =
+        timings.iter().map(|(k, v)| (k, (v * 1000.0).round() / 1000.0)).collect();
     let bytes = o.glb.as_ref().map_or(0, Vec::len);
     if a.json {
         let report = serde_json::json!({
@@ -112,5 +129,9 @@ pub fn run(a: BuildArgs) -> Result<(), Failure> {
 }
 
 fn build_options(no_constraints: bool, top_k: usize, [w1, w2, w3]: [f64; 3]) -> proxybuild::instantiate::Options {
-    proxybuild::instantiate::Options { constraints: !no_constraints, top_k: top_k.max(1), weights: proxybuild::instantiate::score::Weights { text: w1, geom: w2, param: w3, ..Default::default() } }
+    proxybuild::instantiate::Options {
+        constraints: !no_constraints,
+        top_k: top_k.max(1),
+        weights: proxybuild::instantiate::score::Weights { text: w1, geom: w2, param: w3, ..Default::default() },
+    }
 }

@@ -4,7 +4,7 @@ use std::path::PathBuf;
 
 use clap::Args;
 
-use super::{print_out, Failure};
+use super::{Failure, print_out};
 use proxybuild::shell::{self, LoadOptions};
 
 #[derive(Args)]
@@ -41,16 +41,21 @@ pub fn run(a: CheckArgs) -> Result<(), Failure> {
 }
 
 /// Parse and check one recipe (loading its shell for the slot ids, without the model).
-fn check_one(path: &std::path::Path, workspace: Option<&std::path::Path>) -> Result<Vec<proxybuild::recipe::check::Diagnostic>, Failure> {
+fn check_one(
+    path: &std::path::Path,
+    workspace: Option<&std::path::Path>,
+) -> Result<Vec<proxybuild::recipe::check::Diagnostic>, Failure> {
     use proxybuild::recipe::{self, check};
     let roles = proxybuild::roles::RoleTable::shipped();
     let params = proxybuild::params::ParamTable::shipped();
-    let src = std::fs::read_to_string(path).map_err(|e| Failure { code: 2, error: anyhow::anyhow!("{}: cannot read recipe: {e}", path.display()) })?;
+    let src = std::fs::read_to_string(path)
+        .map_err(|e| Failure { code: 2, error: anyhow::anyhow!("{}: cannot read recipe: {e}", path.display()) })?;
     let dir = path.parent().filter(|d| !d.as_os_str().is_empty()).unwrap_or(std::path::Path::new("."));
     let workspace = workspace.map(|w| w.to_path_buf()).unwrap_or_else(|| dir.to_path_buf());
     let (recipe, parse_errors) = recipe::parse(&src);
     let read = |p: &std::path::Path| std::fs::read_to_string(p);
-    let allowed = |p: &std::path::Path| check::inside(&proxybuild::io::normalize(&workspace), &proxybuild::io::normalize(p));
+    let allowed =
+        |p: &std::path::Path| check::inside(&proxybuild::io::normalize(&workspace), &proxybuild::io::normalize(p));
     let expanded = recipe::include::expand(recipe, path, &recipe::include::Files { read: &read, allowed: &allowed });
     let recipe = expanded.recipe;
     let (header, mut diags) = check::check_recipe(&recipe, &parse_errors, &roles, &params, dir, &workspace);

@@ -5,7 +5,7 @@ use std::path::PathBuf;
 
 use clap::Args;
 
-use super::{print_out, Failure};
+use super::{Failure, print_out};
 
 #[derive(Args)]
 pub struct DatasetArgs {
@@ -34,7 +34,10 @@ pub fn run(a: DatasetArgs) -> Result<(), Failure> {
     bar.finish_and_clear();
     let mut text = format!("{}: {} buildings in {:.1} s\n", a.out.display(), card.count, start.elapsed().as_secs_f64());
     for (name, s) in &card.per_split {
-        text += &format!("  {name:<5} {:>5} buildings  {:>8} face slots  {:>8} edge slots\n", s.buildings, s.face_slots, s.edge_slots);
+        text += &format!(
+            "  {name:<5} {:>5} buildings  {:>8} face slots  {:>8} edge slots\n",
+            s.buildings, s.face_slots, s.edge_slots
+        );
     }
     print_out(&text)
 }

@@ -4,7 +4,7 @@ use std::path::PathBuf;
 
 use clap::Args;
 
-use super::{print_out, Failure, ModelArgs};
+use super::{Failure, ModelArgs, print_out};
 use proxybuild::shell::{self, LoadOptions};
 
 #[derive(Args)]
@@ -31,7 +31,8 @@ pub fn run(a: EvalArgs) -> Result<(), Failure> {
     let with_raw = !model.raw;
     let is_dataset = a.data.len() == 1 && a.data[0].join(&a.split).is_dir();
     if is_dataset {
-        let samples = data::load_split(&a.data[0], &a.split, &roles).map_err(|e| Failure { code: 2, error: e.into() })?;
+        let samples =
+            data::load_split(&a.data[0], &a.split, &roles).map_err(|e| Failure { code: 2, error: e.into() })?;
         let (admitted, net) = evaluate_model_and_raw(&model, &samples, &roles);
         let (scores, raw) = if with_raw { (admitted, Some(net)) } else { (net, None) };
         let base = baseline::evaluate(&samples, &roles);
@@ -50,9 +51,19 @@ pub fn run(a: EvalArgs) -> Result<(), Failure> {
             return print_out(&(serde_json::to_string_pretty(&v).unwrap_or_default() + "\n"));
         }
         let line = |name: &str, s: &Scores| {
-            format!("{name:<9} face acc {:.4}  macro-F1 {:.4}   edge acc {:.4}  macro-F1 {:.4}\n", s.face_acc, s.face_macro_f1, s.edge_acc, s.edge_macro_f1)
+            format!(
+                "{name:<9} face acc {:.4}  macro-F1 {:.4}   edge acc {:.4}  macro-F1 {:.4}\n",
+                s.face_acc, s.face_macro_f1, s.edge_acc, s.edge_macro_f1
+            )
         };
-        let mut text = format!("{} / {}: {} buildings, {} faces, {} edges\n", a.data[0].display(), a.split, samples.len(), scores.faces, scores.edges);
+        let mut text = format!(
+            "{} / {}: {} buildings, {} faces, {} edges\n",
+            a.data[0].display(),
+            a.split,
+            samples.len(),
+            scores.faces,
+            scores.edges
+        );
         text += &line("model", &scores);
         if let Some(r) = &raw {
             text += &line("raw net", r);
@@ -61,7 +72,10 @@ pub fn run(a: EvalArgs) -> Result<(), Failure> {
         text += "role              precision  recall     F1   (model)   F1 (baseline)  support\n";
         for (name, r) in &scores.per_role {
             let b = base.per_role.get(name).map_or(0.0, |b| b.f1);
-            text += &format!("{name:<17} {:>9.4} {:>7.4} {:>7.4}   {:>14.4} {:>8}\n", r.precision, r.recall, r.f1, b, r.support);
+            text += &format!(
+                "{name:<17} {:>9.4} {:>7.4} {:>7.4}   {:>14.4} {:>8}\n",
+                r.precision, r.recall, r.f1, b, r.support
+            );
         }
         return print_out(&text);
     }
@@ -72,7 +86,11 @@ pub fn run(a: EvalArgs) -> Result<(), Failure> {
             let mut inner: Vec<PathBuf> = std::fs::read_dir(p)
                 .map_err(|e| Failure { code: 2, error: anyhow::anyhow!("{}: {e}", p.display()) })?
                 .filter_map(|e| e.ok().map(|e| e.path()))
-                .filter(|f| f.file_name().and_then(|n| n.to_str()).is_some_and(|n| n.ends_with(".json") || n.ends_with(".jsonl")))
+                .filter(|f| {
+                    f.file_name()
+                        .and_then(|n| n.to_str())
+                        .is_some_and(|n| n.ends_with(".json") || n.ends_with(".jsonl"))
+                })
                 .collect();
             inner.sort();
             files.extend(inner);
@@ -102,7 +120,13 @@ pub fn run(a: EvalArgs) -> Result<(), Failure> {
         per_file.push(serde_json::json!({"file": f.display().to_string(), "shells": shells.len(), "model": fnet, "baseline": frules}));
     }
     if net.faces == 0 {
-        return Err(Failure { code: 2, error: anyhow::anyhow!("no faces with semantic surface types (WallSurface, RoofSurface, GroundSurface) in {}", files.iter().map(|f| f.display().to_string()).collect::<Vec<_>>().join(", ")) });
+        return Err(Failure {
+            code: 2,
+            error: anyhow::anyhow!(
+                "no faces with semantic surface types (WallSurface, RoofSurface, GroundSurface) in {}",
+                files.iter().map(|f| f.display().to_string()).collect::<Vec<_>>().join(", ")
+            ),
+        });
     }
     if a.json {
         let mut v = serde_json::json!({"grouped_acc": net.accuracy, "faces": net.faces, "model": net, "baseline": rules, "files": per_file});
@@ -113,15 +137,28 @@ pub fn run(a: EvalArgs) -> Result<(), Failure> {
     }
     let mut text = String::new();
     for pf in &per_file {
-        text += &format!("{}: {} shells, model {:.4}, baseline {:.4} ({} faces)\n", pf["file"].as_str().unwrap_or(""), pf["shells"], pf["model"]["accuracy"].as_f64().unwrap_or(0.0), pf["baseline"]["accuracy"].as_f64().unwrap_or(0.0), pf["model"]["faces"]);
+        text += &format!(
+            "{}: {} shells, model {:.4}, baseline {:.4} ({} faces)\n",
+            pf["file"].as_str().unwrap_or(""),
+            pf["shells"],
+            pf["model"]["accuracy"].as_f64().unwrap_or(0.0),
+            pf["baseline"]["accuracy"].as_f64().unwrap_or(0.0),
+            pf["model"]["faces"]
+        );
     }
-    text += &format!("grouped accuracy: model {:.4}, baseline {:.4} over {} faces\n", net.accuracy, rules.accuracy, net.faces);
+    text += &format!(
+        "grouped accuracy: model {:.4}, baseline {:.4} over {} faces\n",
+        net.accuracy, rules.accuracy, net.faces
+    );
     if with_raw {
         text += &format!("  the network without the slope ranges (--raw): {:.4}\n", raw.accuracy);
     }
     for (t, g) in &net.per_type {
         let b = rules.per_type.get(t).map_or(0.0, |b| b.accuracy);
-        text += &format!("  {t:<14} {:>6} faces  model {:.4}  baseline {:.4}  predicted {:?}\n", g.faces, g.accuracy, b, g.predicted);
+        text += &format!(
+            "  {t:<14} {:>6} faces  model {:.4}  baseline {:.4}  predicted {:?}\n",
+            g.faces, g.accuracy, b, g.predicted
+        );
     }
     print_out(&text)
 }

@@ -2,7 +2,7 @@
 
 use clap::Args;
 
-use super::{print_out, Failure, ShellArgs};
+use super::{Failure, ShellArgs, print_out};
 use proxybuild::shell;
 
 #[derive(Args)]

@@ -20,6 +20,9 @@ pub struct LspArgs {
 }
 
 pub fn run(a: LspArgs) -> Result<(), Failure> {
-    let opts = proxybuild::lsp::Options { sources: proxybuild::daemon::watch::Sources { assets: a.assets, styles: a.styles }, build: Default::default() };
+    let opts = proxybuild::lsp::Options {
+        sources: proxybuild::daemon::watch::Sources { assets: a.assets, styles: a.styles },
+        build: Default::default(),
+    };
     proxybuild::lsp::serve_stdio(opts).map_err(|e| Failure { code: 1, error: e.into() })
 }

@@ -86,13 +86,24 @@ pub fn parse_tolerance(s: &str) -> Result<f64, String> {
 
 impl ShellArgs {
     pub fn options(&self) -> LoadOptions {
-        LoadOptions { object: self.object.clone(), lod: self.lod.clone(), weld_relative: self.weld, up: self.up, ..Default::default() }
+        LoadOptions {
+            object: self.object.clone(),
+            lod: self.lod.clone(),
+            weld_relative: self.weld,
+            up: self.up,
+            ..Default::default()
+        }
     }
 }
 
 /// The engine for `build` and `watch`: the shipped tables, the library with a user's assets, the
 /// style rules with a user's styles, the model.
-pub fn engine(assets: Option<&std::path::Path>, styles: Option<&std::path::Path>, model: &ModelArgs, settings: proxybuild::engine::Settings) -> Result<proxybuild::engine::Engine, Failure> {
+pub fn engine(
+    assets: Option<&std::path::Path>,
+    styles: Option<&std::path::Path>,
+    model: &ModelArgs,
+    settings: proxybuild::engine::Settings,
+) -> Result<proxybuild::engine::Engine, Failure> {
     let roles = proxybuild::roles::RoleTable::shipped();
     let params = proxybuild::params::ParamTable::shipped();
     let lib = load_library(&roles, &params, assets)?;
@@ -101,7 +112,11 @@ pub fn engine(assets: Option<&std::path::Path>, styles: Option<&std::path::Path>
     Ok(proxybuild::engine::Engine::new(roles, params, lib, book, model, settings))
 }
 
-pub fn load_library(roles: &proxybuild::roles::RoleTable, params: &proxybuild::params::ParamTable, assets: Option<&std::path::Path>) -> Result<proxybuild::library::Library, Failure> {
+pub fn load_library(
+    roles: &proxybuild::roles::RoleTable,
+    params: &proxybuild::params::ParamTable,
+    assets: Option<&std::path::Path>,
+) -> Result<proxybuild::library::Library, Failure> {
     let user = match assets {
         Some(d) => proxybuild::library::load_dir(d).map_err(|e| Failure { code: 2, error: e.into() })?,
         None => Vec::new(),
@@ -109,7 +124,10 @@ pub fn load_library(roles: &proxybuild::roles::RoleTable, params: &proxybuild::p
     proxybuild::library::Library::from_files(roles, params, user).map_err(|e| Failure { code: 2, error: e.into() })
 }
 
-pub fn load_book(params: &proxybuild::params::ParamTable, styles: Option<&std::path::Path>) -> Result<proxybuild::attrs::rules::RuleBook, Failure> {
+pub fn load_book(
+    params: &proxybuild::params::ParamTable,
+    styles: Option<&std::path::Path>,
+) -> Result<proxybuild::attrs::rules::RuleBook, Failure> {
     match styles {
         Some(d) => proxybuild::attrs::rules::RuleBook::with_dir(d, params),
         None => proxybuild::attrs::rules::RuleBook::shipped(params),

@@ -4,7 +4,7 @@ use std::path::PathBuf;
 
 use clap::Args;
 
-use super::{print_out, Failure, ShellArgs};
+use super::{Failure, ShellArgs, print_out};
 use proxybuild::shell;
 
 #[derive(Args)]
@@ -26,9 +26,12 @@ pub struct PartitionArgs {
 }
 
 pub fn run(a: PartitionArgs) -> Result<(), Failure> {
-    use proxybuild::dataset::partition::{partition_shell, PartitionOptions};
+    use proxybuild::dataset::partition::{PartitionOptions, partition_shell};
     if !(a.storey >= 2.0 && a.storey <= 10.0 && a.bay >= 1.0 && a.bay <= 20.0) {
-        return Err(Failure { code: 2, error: anyhow::anyhow!("--storey must be in [2, 10] m and --bay in [1, 20] m") });
+        return Err(Failure {
+            code: 2,
+            error: anyhow::anyhow!("--storey must be in [2, 10] m and --bay in [1, 20] m"),
+        });
     }
     let shells = shell::load(&a.shell.shell, &a.shell.options())?;
     let opts = PartitionOptions { storey: a.storey, bay: a.bay, ..Default::default() };
@@ -42,9 +45,12 @@ pub fn run(a: PartitionArgs) -> Result<(), Failure> {
         offset += out.points.len();
         reports.push(serde_json::json!({"object": name, "report": rep}));
     }
-    proxybuild::io::write_atomic(&a.out, obj.as_bytes()).map_err(|e| Failure { code: 1, error: anyhow::anyhow!("{}: {e}", a.out.display()) })?;
+    proxybuild::io::write_atomic(&a.out, obj.as_bytes())
+        .map_err(|e| Failure { code: 1, error: anyhow::anyhow!("{}: {e}", a.out.display()) })?;
     if a.json {
-        let text = serde_json::to_string_pretty(&serde_json::json!({"out": a.out.display().to_string(), "shells": reports})).unwrap_or_default();
+        let text =
+            serde_json::to_string_pretty(&serde_json::json!({"out": a.out.display().to_string(), "shells": reports}))
+                .unwrap_or_default();
         return print_out(&(text + "\n"));
     }
     let (mut cut, mut windows, mut doors) = (0, 0, 0);
@@ -53,5 +59,9 @@ pub fn run(a: PartitionArgs) -> Result<(), Failure> {
         windows += r["report"]["windows"].as_u64().unwrap_or(0);
         doors += r["report"]["doors"].as_u64().unwrap_or(0);
     }
-    print_out(&format!("{}: {} shell(s), {cut} walls cut, {windows} windows, {doors} doors\n", a.out.display(), reports.len()))
+    print_out(&format!(
+        "{}: {} shell(s), {cut} walls cut, {windows} windows, {doors} doors\n",
+        a.out.display(),
+        reports.len()
+    ))
 }

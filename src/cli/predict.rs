@@ -2,7 +2,7 @@
 
 use clap::Args;
 
-use super::{print_out, Failure, ModelArgs, ShellArgs};
+use super::{Failure, ModelArgs, ShellArgs, print_out};
 use proxybuild::shell;
 
 #[derive(Args)]
@@ -31,7 +31,10 @@ pub fn run(a: PredictArgs) -> Result<(), Failure> {
         }
     }
     if a.json {
-        let text = serde_json::to_string_pretty(&serde_json::json!({"file": a.shell.shell.display().to_string(), "shells": proxies})).map_err(|e| Failure { code: 1, error: e.into() })?;
+        let text = serde_json::to_string_pretty(
+            &serde_json::json!({"file": a.shell.shell.display().to_string(), "shells": proxies}),
+        )
+        .map_err(|e| Failure { code: 1, error: e.into() })?;
         return print_out(&(text + "\n"));
     }
     print_out(&report::human_summary(&proxies))

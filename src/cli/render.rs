@@ -4,7 +4,7 @@ use std::path::PathBuf;
 
 use clap::Args;
 
-use super::{print_out, Failure, ModelArgs, ShellArgs};
+use super::{Failure, ModelArgs, ShellArgs, print_out};
 use proxybuild::shell;
 
 #[derive(Args)]
@@ -38,18 +38,21 @@ pub fn run(a: RenderArgs) -> Result<(), Failure> {
     // A built building (a glTF with materials) is drawn in its materials, from three views.
     let ext = a.shell.shell.extension().map(|e| e.to_string_lossy().to_lowercase()).unwrap_or_default();
     if a.labels.is_none() && !a.predict && (ext == "glb" || ext == "gltf") {
-        let (doc, buffers, _) = gltf::import(&a.shell.shell).map_err(|e| bad(format!("{}: cannot read glTF: {e}", a.shell.shell.display())))?;
+        let (doc, buffers, _) = gltf::import(&a.shell.shell)
+            .map_err(|e| bad(format!("{}: cannot read glTF: {e}", a.shell.shell.display())))?;
         if let Some(scene) = proxybuild::render::gltf_scene(&doc, &buffers) {
-            let img = proxybuild::render::render(&scene, a.size.0, a.size.1, &[(-60.0, 25.0), (120.0, 25.0), (20.0, 55.0)]);
+            let img =
+                proxybuild::render::render(&scene, a.size.0, a.size.1, &[(-60.0, 25.0), (120.0, 25.0), (20.0, 55.0)]);
             return write_png(&img, &a.out);
         }
     }
     let shells = shell::load(&a.shell.shell, &a.shell.options())?;
     let labels = match &a.labels {
         Some(p) => {
-            let text = std::fs::read_to_string(p).map_err(|e| bad(format!("{}: cannot read file: {e}", p.display())))?;
-            let l: proxybuild::dataset::labelled::LabelsIn =
-                serde_json::from_str(&text).map_err(|e| bad(format!("{}:{}: malformed labels: {e}", p.display(), e.line())))?;
+            let text =
+                std::fs::read_to_string(p).map_err(|e| bad(format!("{}: cannot read file: {e}", p.display())))?;
+            let l: proxybuild::dataset::labelled::LabelsIn = serde_json::from_str(&text)
+                .map_err(|e| bad(format!("{}:{}: malformed labels: {e}", p.display(), e.line())))?;
             Some((p, l))
         }
         None => None,
@@ -83,7 +86,9 @@ pub fn run(a: RenderArgs) -> Result<(), Failure> {
 
 fn write_png(img: &image::RgbImage, out: &std::path::Path) -> Result<(), Failure> {
     let mut png = Vec::new();
-    img.write_to(&mut std::io::Cursor::new(&mut png), image::ImageFormat::Png).map_err(|e| Failure { code: 1, error: e.into() })?;
-    proxybuild::io::write_atomic(out, &png).map_err(|e| Failure { code: 1, error: anyhow::anyhow!("{}: {e}", out.display()) })?;
+    img.write_to(&mut std::io::Cursor::new(&mut png), image::ImageFormat::Png)
+        .map_err(|e| Failure { code: 1, error: e.into() })?;
+    proxybuild::io::write_atomic(out, &png)
+        .map_err(|e| Failure { code: 1, error: anyhow::anyhow!("{}: {e}", out.display()) })?;
     print_out(&format!("{}\n", out.display()))
 }

@@ -4,7 +4,7 @@ use std::path::PathBuf;
 
 use clap::Args;
 
-use super::{engine, Failure, ModelArgs};
+use super::{Failure, ModelArgs, engine};
 
 #[derive(Args)]
 pub struct WatchArgs {
@@ -32,8 +32,14 @@ pub struct WatchArgs {
 
 pub fn run(a: WatchArgs) -> Result<(), Failure> {
     let sources = proxybuild::daemon::watch::Sources { assets: a.assets.clone(), styles: a.styles.clone() };
-    let settings = proxybuild::engine::Settings { workspace: a.workspace.clone(), allow_outside_shells: a.allow_outside_shells, llm_host: a.llm_host.clone(), ..Default::default() };
+    let settings = proxybuild::engine::Settings {
+        workspace: a.workspace.clone(),
+        allow_outside_shells: a.allow_outside_shells,
+        llm_host: a.llm_host.clone(),
+        ..Default::default()
+    };
     let mut engine = engine(a.assets.as_deref(), a.styles.as_deref(), &a.model, settings)?;
     let stop = std::sync::atomic::AtomicBool::new(false);
-    proxybuild::daemon::watch::run(&mut engine, &a.recipes, &sources, &mut std::io::stdout(), &stop).map_err(|e| Failure { code: 1, error: anyhow::anyhow!(e) })
+    proxybuild::daemon::watch::run(&mut engine, &a.recipes, &sources, &mut std::io::stdout(), &stop)
+        .map_err(|e| Failure { code: 1, error: anyhow::anyhow!(e) })
 }

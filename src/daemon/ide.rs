@@ -4,7 +4,7 @@
 
 use std::fmt::Write;
 
-use crate::engine::{parse_slot, Diag, Engine, Outcome};
+use crate::engine::{Diag, Engine, Outcome, parse_slot};
 use crate::params::{ParamKind, ParamValue};
 use crate::recipe::{IdItem, SlotKind, Span, Spanned, Stmt, Value, Which};
 
@@ -127,10 +127,13 @@ fn slot_role(e: &Engine, o: &Outcome, kind: SlotKind, id: usize) -> Option<Strin
     // Not built (the recipe has an error): the last override naming the slot by id.
     let named = o.recipe.statements.iter().rev().find_map(|st| match &st.stmt {
         Stmt::Role { selector, role } if selector.node.kind == kind => match &selector.node.which {
-            Which::Ids(items) => items.iter().any(|it| match it.node {
-                IdItem::One(i) => i as usize == id,
-                IdItem::Range(a, b) => (a as usize..=b as usize).contains(&id),
-            }).then(|| role.node.clone()),
+            Which::Ids(items) => items
+                .iter()
+                .any(|it| match it.node {
+                    IdItem::One(i) => i as usize == id,
+                    IdItem::Range(a, b) => (a as usize..=b as usize).contains(&id),
+                })
+                .then(|| role.node.clone()),
             Which::Where(_) => None,
         },
         _ => None,
@@ -162,7 +165,11 @@ pub fn slot_doc(e: &Engine, o: &Outcome, kind: SlotKind, id: usize) -> Option<St
     match kind {
         SlotKind::Face => {
             let f = &l.graph.faces[id];
-            let _ = write!(s, " — {:.2} × {:.2} m, {:.2} m², normal ({:.2}, {:.2}, {:.2})", f.width_u, f.height_v, f.area, f.normal.x, f.normal.y, f.normal.z);
+            let _ = write!(
+                s,
+                " — {:.2} × {:.2} m, {:.2} m², normal ({:.2}, {:.2}, {:.2})",
+                f.width_u, f.height_v, f.area, f.normal.x, f.normal.y, f.normal.z
+            );
         }
         SlotKind::Edge => {
             let g = &l.graph.edges[id];
@@ -170,7 +177,12 @@ pub fn slot_doc(e: &Engine, o: &Outcome, kind: SlotKind, id: usize) -> Option<St
         }
     }
     s += "\n\npredicted: ";
-    s += &ranked.iter().take(3).filter_map(|(i, p)| roles.get(*i).map(|r| format!("{} {:.0}%", r.name, p * 100.0))).collect::<Vec<_>>().join(", ");
+    s += &ranked
+        .iter()
+        .take(3)
+        .filter_map(|(i, p)| roles.get(*i).map(|r| format!("{} {:.0}%", r.name, p * 100.0)))
+        .collect::<Vec<_>>()
+        .join(", ");
     let slot = o.attrs.as_ref().and_then(|a| a.slots.iter().find(|s| s.kind == kind && s.id == id));
     match slot {
         Some(sl) => {
@@ -180,13 +192,22 @@ pub fn slot_doc(e: &Engine, o: &Outcome, kind: SlotKind, id: usize) -> Option<St
             let _ = write!(s, "\n\nrole: {} (no component)", slot_role(e, o, kind, id).unwrap_or_default());
         }
     }
-    if let Some(b) = &o.building {
-        if let Some(rep) = b.slots.iter().find(|r| r.kind == kind && r.id == id) {
-            let _ = write!(s, "\n\nstate: {:?}", rep.state);
-            if let Some(c) = b.components.iter().find(|c| c.kind == kind && c.slot == id && c.role == rep.role) {
-                let sc = &c.scored;
-                let _ = write!(s, " — asset `{}`, score {:.3} (Φ_text {:.3}, Φ_geom {:.3}, Φ_param {:.3}){}", c.asset, sc.score, sc.phi_text, sc.phi_geom, sc.phi_param, if c.fallback { ", the role's fallback" } else { "" });
-            }
+    if let Some(b) = &o.building
+        && let Some(rep) = b.slots.iter().find(|r| r.kind == kind && r.id == id)
+    {
+        let _ = write!(s, "\n\nstate: {:?}", rep.state);
+        if let Some(c) = b.components.iter().find(|c| c.kind == kind && c.slot == id && c.role == rep.role) {
+            let sc = &c.scored;
+            let _ = write!(
+                s,
+                " — asset `{}`, score {:.3} (Φ_text {:.3}, Φ_geom {:.3}, Φ_param {:.3}){}",
+                c.asset,
+                sc.score,
+                sc.phi_text,
+                sc.phi_geom,
+                sc.phi_param,
+                if c.fallback { ", the role's fallback" } else { "" }
+            );
         }
     }
     if let Some(sl) = slot {
@@ -201,12 +222,23 @@ fn role_doc(e: &Engine, role: &str) -> Option<String> {
     let kind = role_kind(e, role)?;
     let params: Vec<String> = e.params.roles.get(role).map(|m| m.keys().cloned().collect()).unwrap_or_default();
     let assets = e.lib.for_role(role).count();
-    Some(format!("**{role}** ({} role, operator {:?})\n\n{}\n\nparameters: {}\n\n{assets} asset(s) serve it", kind.name(), r.operator, r.description, if params.is_empty() { "none".into() } else { params.join(", ") }))
+    Some(format!(
+        "**{role}** ({} role, operator {:?})\n\n{}\n\nparameters: {}\n\n{assets} asset(s) serve it",
+        kind.name(),
+        r.operator,
+        r.description,
+        if params.is_empty() { "none".into() } else { params.join(", ") }
+    ))
 }
 
 fn param_doc(e: &Engine, role: &str, param: &str) -> Option<String> {
     let p = e.params.get(role, param)?;
-    Some(format!("**{role}.{param}** — {}\n\n{}\n\ndefault: {}", kind_doc(&p.kind), p.description, fmt_value(&p.default)))
+    Some(format!(
+        "**{role}.{param}** — {}\n\n{}\n\ndefault: {}",
+        kind_doc(&p.kind),
+        p.description,
+        fmt_value(&p.default)
+    ))
 }
 
 fn asset_doc(e: &Engine, id: &str) -> Option<String> {
@@ -247,18 +279,46 @@ pub fn hover(e: &Engine, o: &Outcome, line: usize, col: usize) -> Option<(Span, 
     match &st.stmt {
         Stmt::Shell(s) => {
             let l = o.loaded.as_ref();
-            let counts = l.map(|l| format!("{} faces, {} edges, {} vertices", l.shell.faces.len(), l.shell.edges.len(), l.shell.vertices.len())).unwrap_or_else(|| "not loaded".into());
-            Some((s.span, format!("**shell** `{}` — {counts}", l.map(|l| l.path.display().to_string()).unwrap_or_else(|| s.node.clone()))))
+            let counts = l
+                .map(|l| {
+                    format!(
+                        "{} faces, {} edges, {} vertices",
+                        l.shell.faces.len(),
+                        l.shell.edges.len(),
+                        l.shell.vertices.len()
+                    )
+                })
+                .unwrap_or_else(|| "not loaded".into());
+            Some((
+                s.span,
+                format!(
+                    "**shell** `{}` — {counts}",
+                    l.map(|l| l.path.display().to_string()).unwrap_or_else(|| s.node.clone())
+                ),
+            ))
         }
         Stmt::Style(s) => {
             let a = o.attrs.as_ref()?;
             let mut t = String::from("**style** → per role:\n");
             for (role, ra) in &a.theta_r {
-                let _ = write!(t, "\n- {role}: {} ({}){}", ra.semantic_attributes.family, ra.style, if ra.active { "" } else { ", off" });
+                let _ = write!(
+                    t,
+                    "\n- {role}: {} ({}){}",
+                    ra.semantic_attributes.family,
+                    ra.style,
+                    if ra.active { "" } else { ", off" }
+                );
             }
             Some((s.span, t))
         }
-        Stmt::Object(s) | Stmt::Output(s) | Stmt::Include(s) => Some((s.span, KEYWORDS.iter().find(|k| st.span.col == 1 && line_text(&o.text, line).starts_with(k.0)).map(|k| k.1.to_string()).unwrap_or_default())),
+        Stmt::Object(s) | Stmt::Output(s) | Stmt::Include(s) => Some((
+            s.span,
+            KEYWORDS
+                .iter()
+                .find(|k| st.span.col == 1 && line_text(&o.text, line).starts_with(k.0))
+                .map(|k| k.1.to_string())
+                .unwrap_or_default(),
+        )),
         Stmt::Seed(n) => Some((n.span, "seed N: the seed of every random choice".into())),
         Stmt::Role { selector, role } => {
             if within(&role.span, line, col) {
@@ -308,13 +368,19 @@ pub fn complete(e: &Engine, o: &Outcome, before: &str) -> Vec<Item> {
                     ParamKind::Bool => vec!["true".into(), "false".into()],
                     _ => vec![fmt_value(&p.default)],
                 };
-                return values.into_iter().map(|v| item(v, ItemKind::Value, format!("{role}.{param}: {}", kind_doc(&p.kind)))).collect();
+                return values
+                    .into_iter()
+                    .map(|v| item(v, ItemKind::Value, format!("{role}.{param}: {}", kind_doc(&p.kind))))
+                    .collect();
             }
             if word == "asset" {
                 // Assets that can serve the slot's role (of the first id), best known first.
                 let lw: Vec<&str> = lhs.split_whitespace().collect();
                 let kind = lw.first().and_then(|w| slot_kind(w));
-                let id = lw.get(1).and_then(|w| w.split(|c: char| !c.is_ascii_digit()).next()).and_then(|n| n.parse::<usize>().ok());
+                let id = lw
+                    .get(1)
+                    .and_then(|w| w.split(|c: char| !c.is_ascii_digit()).next())
+                    .and_then(|n| n.parse::<usize>().ok());
                 let role = kind.zip(id).and_then(|(k, i)| slot_role(e, o, k, i));
                 let quote = if rhs.starts_with('"') { "" } else { "\"" };
                 return e
@@ -325,18 +391,38 @@ pub fn complete(e: &Engine, o: &Outcome, before: &str) -> Vec<Item> {
                         Some(r) => a.roles.contains(r),
                         None => kind.is_none_or(|k| a.roles.iter().any(|r| role_kind(e, r) == Some(k))),
                     })
-                    .map(|a| Item { label: a.id.clone(), kind: ItemKind::Asset, detail: format!("{} — {}", a.roles.join(", "), a.description), insert: format!("{quote}{}{quote}", a.id) })
+                    .map(|a| Item {
+                        label: a.id.clone(),
+                        kind: ItemKind::Asset,
+                        detail: format!("{} — {}", a.roles.join(", "), a.description),
+                        insert: format!("{quote}{}{quote}", a.id),
+                    })
                     .collect();
             }
             if let Some(k) = lhs.split_whitespace().next().and_then(slot_kind) {
-                return kind_roles(e, k).into_iter().map(|r| item(r.name.clone(), ItemKind::Role, r.description.clone())).collect();
+                return kind_roles(e, k)
+                    .into_iter()
+                    .map(|r| item(r.name.clone(), ItemKind::Role, r.description.clone()))
+                    .collect();
             }
         }
         return Vec::new();
     }
     // ROLE.|  → parameters
     if let Some((role, _)) = last.split_once('.') {
-        return e.params.roles.get(role).into_iter().flatten().map(|(n, p)| Item { label: n.clone(), kind: ItemKind::Param, detail: format!("{} — {}", kind_doc(&p.kind), p.description), insert: n.clone() }).collect();
+        return e
+            .params
+            .roles
+            .get(role)
+            .into_iter()
+            .flatten()
+            .map(|(n, p)| Item {
+                label: n.clone(),
+                kind: ItemKind::Param,
+                detail: format!("{} — {}", kind_doc(&p.kind), p.description),
+                insert: n.clone(),
+            })
+            .collect();
     }
     let n_words = words.len() + usize::from(ends_space);
     match (words.first().copied().and_then(slot_kind), n_words) {
@@ -347,17 +433,41 @@ pub fn complete(e: &Engine, o: &Outcome, before: &str) -> Vec<Item> {
                 SlotKind::Face => l.shell.faces.len(),
                 SlotKind::Edge => l.shell.edges.len(),
             };
-            (0..n.min(5000)).map(|i| item(i.to_string(), ItemKind::Slot, format!("predicted {}", slot_role(e, o, k, i).unwrap_or_default()))).collect()
+            (0..n.min(5000))
+                .map(|i| {
+                    item(
+                        i.to_string(),
+                        ItemKind::Slot,
+                        format!("predicted {}", slot_role(e, o, k, i).unwrap_or_default()),
+                    )
+                })
+                .collect()
         }
         // `face 12 |` → `=`, `asset`, pins of the slot's kind.
         (Some(k), 3) => {
-            let mut v = vec![item("= ".into(), ItemKind::Keyword, "set the role".into()), item("asset = ".into(), ItemKind::Keyword, "pin an asset".into())];
-            v.extend(kind_roles(e, k).into_iter().filter(|r| e.params.roles.contains_key(&r.name)).map(|r| Item { label: format!("{}.", r.name), kind: ItemKind::Role, detail: "pin a parameter of this slot".into(), insert: format!("{}.", r.name) }));
+            let mut v = vec![
+                item("= ".into(), ItemKind::Keyword, "set the role".into()),
+                item("asset = ".into(), ItemKind::Keyword, "pin an asset".into()),
+            ];
+            v.extend(kind_roles(e, k).into_iter().filter(|r| e.params.roles.contains_key(&r.name)).map(|r| Item {
+                label: format!("{}.", r.name),
+                kind: ItemKind::Role,
+                detail: "pin a parameter of this slot".into(),
+                insert: format!("{}.", r.name),
+            }));
             v
         }
         (None, 0 | 1) => {
-            let mut v: Vec<Item> = KEYWORDS.iter().map(|(k, d)| item(k.to_string(), ItemKind::Keyword, d.to_string())).collect();
-            v.extend(e.roles.face.iter().chain(&e.roles.edge).filter(|r| e.params.roles.contains_key(&r.name)).map(|r| Item { label: format!("{}.", r.name), kind: ItemKind::Role, detail: format!("pin a parameter of every {} slot", r.name), insert: format!("{}.", r.name) }));
+            let mut v: Vec<Item> =
+                KEYWORDS.iter().map(|(k, d)| item(k.to_string(), ItemKind::Keyword, d.to_string())).collect();
+            v.extend(e.roles.face.iter().chain(&e.roles.edge).filter(|r| e.params.roles.contains_key(&r.name)).map(
+                |r| Item {
+                    label: format!("{}.", r.name),
+                    kind: ItemKind::Role,
+                    detail: format!("pin a parameter of every {} slot", r.name),
+                    insert: format!("{}.", r.name),
+                },
+            ));
             v
         }
         _ => Vec::new(),
@@ -371,29 +481,49 @@ pub fn fixes(e: &Engine, o: &Outcome, d: &Diag) -> Vec<Fix> {
     let here = |text: String| Edit { from: (span.line, span.col), to: (span.line, span.end_col), text };
     let delete_line = |line: usize| Edit { from: (line, 1), to: (line + 1, 1), text: String::new() };
     // "did you mean 'X'?"
-    if let Some(rest) = d.message.split("did you mean '").nth(1) {
-        if let Some(name) = rest.split('\'').next() {
-            let quoted = line_text(&o.text, span.line).chars().nth(span.col - 1) == Some('"');
-            out.push(Fix { title: format!("Change to '{name}'"), edits: vec![here(if quoted { format!("\"{name}\"") } else { name.to_string() })], preferred: true });
-        }
+    if let Some(rest) = d.message.split("did you mean '").nth(1)
+        && let Some(name) = rest.split('\'').next()
+    {
+        let quoted = line_text(&o.text, span.line).chars().nth(span.col - 1) == Some('"');
+        out.push(Fix {
+            title: format!("Change to '{name}'"),
+            edits: vec![here(if quoted { format!("\"{name}\"") } else { name.to_string() })],
+            preferred: true,
+        });
     }
     match d.code {
         "param-out-of-range" => {
             let pin = o.recipe.statements.iter().find_map(|s| match &s.stmt {
-                Stmt::Pin { role, param, value, .. } if value.span == span => Some((role.node.clone(), param.node.clone(), value.node.clone())),
+                Stmt::Pin { role, param, value, .. } if value.span == span => {
+                    Some((role.node.clone(), param.node.clone(), value.node.clone()))
+                }
                 _ => None,
             });
-            if let Some((role, param, value)) = pin {
-                if let Some(text) = e.params.get(&role, &param).and_then(|p| clamp(&p.kind, &value)) {
-                    out.push(Fix { title: format!("Clamp into range: {text}"), edits: vec![here(text)], preferred: true });
-                }
+            if let Some((role, param, value)) = pin
+                && let Some(text) = e.params.get(&role, &param).and_then(|p| clamp(&p.kind, &value))
+            {
+                out.push(Fix { title: format!("Clamp into range: {text}"), edits: vec![here(text)], preferred: true });
             }
         }
         "duplicate" => {
-            if let Some(n) = d.message.split("line ").nth(1).and_then(|r| r.split(|c: char| !c.is_ascii_digit()).next()).and_then(|n| n.parse::<usize>().ok()) {
-                out.push(Fix { title: format!("Remove the earlier statement on line {n} (this one wins)"), edits: vec![delete_line(n)], preferred: true });
+            if let Some(n) = d
+                .message
+                .split("line ")
+                .nth(1)
+                .and_then(|r| r.split(|c: char| !c.is_ascii_digit()).next())
+                .and_then(|n| n.parse::<usize>().ok())
+            {
+                out.push(Fix {
+                    title: format!("Remove the earlier statement on line {n} (this one wins)"),
+                    edits: vec![delete_line(n)],
+                    preferred: true,
+                });
             }
-            out.push(Fix { title: "Remove this statement".into(), edits: vec![delete_line(span.line)], preferred: false });
+            out.push(Fix {
+                title: "Remove this statement".into(),
+                edits: vec![delete_line(span.line)],
+                preferred: false,
+            });
         }
         "collision" | "infeasible-slot" | "floating-component" => {
             let Some((kind, id)) = d.slots.first().and_then(|s| parse_slot(s)) else { return out };
@@ -404,13 +534,21 @@ pub fn fixes(e: &Engine, o: &Outcome, d: &Diag) -> Vec<Fix> {
             };
             let role = slot_role(e, o, kind, id).unwrap_or_default();
             if let Some(a) = e.lib.default_for(&role).map(|i| &e.lib.assets[i]) {
-                out.push(Fix { title: format!("Pin the fallback asset '{}' on {} {id}", a.id, kind.name()), edits: vec![append(format!("{} {id} asset = \"{}\"", kind.name(), a.id))], preferred: false });
+                out.push(Fix {
+                    title: format!("Pin the fallback asset '{}' on {} {id}", a.id, kind.name()),
+                    edits: vec![append(format!("{} {id} asset = \"{}\"", kind.name(), a.id))],
+                    preferred: false,
+                });
             }
             let none = match kind {
                 SlotKind::Edge => "null",
                 SlotKind::Face => "empty_wall",
             };
-            out.push(Fix { title: format!("Set {} {id} to {none} (no component)", kind.name()), edits: vec![append(format!("{} {id} = {none}", kind.name()))], preferred: false });
+            out.push(Fix {
+                title: format!("Set {} {id} to {none} (no component)", kind.name()),
+                edits: vec![append(format!("{} {id} = {none}", kind.name()))],
+                preferred: false,
+            });
         }
         _ => {}
     }
@@ -424,7 +562,16 @@ fn clamp(kind: &ParamKind, v: &Value) -> Option<String> {
         (ParamKind::Number { min, max }, Value::Number(x)) => Some(num(x.clamp(*min, *max))),
         (ParamKind::Int { min, max }, Value::Number(x)) => Some(((x.round() as i64).clamp(*min, *max)).to_string()),
         (ParamKind::IntList { min, max, .. }, Value::List(items)) => {
-            let xs: Option<Vec<String>> = items.iter().map(|i| if let Value::Number(x) = i.node { Some(((x.round() as i64).clamp(*min, *max)).to_string()) } else { None }).collect();
+            let xs: Option<Vec<String>> = items
+                .iter()
+                .map(|i| {
+                    if let Value::Number(x) = i.node {
+                        Some(((x.round() as i64).clamp(*min, *max)).to_string())
+                    } else {
+                        None
+                    }
+                })
+                .collect();
             Some(format!("[{}]", xs?.join(", ")))
         }
         _ => None,
@@ -484,7 +631,10 @@ fn tokens(src: &str) -> Vec<String> {
             while j < cs.len() {
                 let d = cs[j];
                 let digit_next = cs.get(j + 1).is_some_and(|x| x.is_ascii_digit());
-                let ok = d.is_alphanumeric() || d == '_' || (number && d == '.' && digit_next && !cs[i..j].contains(&'.')) || (number && (d == '-' || d == '+') && matches!(cs[j - 1], 'e' | 'E'));
+                let ok = d.is_alphanumeric()
+                    || d == '_'
+                    || (number && d == '.' && digit_next && !cs[i..j].contains(&'.'))
+                    || (number && (d == '-' || d == '+') && matches!(cs[j - 1], 'e' | 'E'));
                 if !ok {
                     break;
                 }
@@ -575,6 +725,16 @@ mod tests {
     #[test]
     fn clamping_keeps_values_in_range() {
         assert_eq!(clamp(&ParamKind::Number { min: 0.05, max: 0.4 }, &Value::Number(2.0)).as_deref(), Some("0.4"));
-        assert_eq!(clamp(&ParamKind::IntList { len: 2, min: 1, max: 6 }, &Value::List(vec![Spanned { node: Value::Number(0.0), span: Span::default() }, Spanned { node: Value::Number(9.0), span: Span::default() }])).as_deref(), Some("[1, 6]"));
+        assert_eq!(
+            clamp(
+                &ParamKind::IntList { len: 2, min: 1, max: 6 },
+                &Value::List(vec![
+                    Spanned { node: Value::Number(0.0), span: Span::default() },
+                    Spanned { node: Value::Number(9.0), span: Span::default() }
+                ])
+            )
+            .as_deref(),
+            Some("[1, 6]")
+        );
     }
 }

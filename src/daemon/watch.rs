@@ -9,9 +9,9 @@ use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::mpsc;
 use std::time::{Duration, Instant};
 
-use super::{dependencies, FileWatcher};
-use crate::io::normalize;
+use super::{FileWatcher, dependencies};
 use crate::engine::Engine;
+use crate::io::normalize;
 
 /// The user's extra asset and style folders (watched; reloaded when they change).
 #[derive(Debug, Clone, Default)]
@@ -25,10 +25,14 @@ impl Sources {
     /// reported and the previous one kept.
     pub fn reload(&self, engine: &mut Engine, changed: &[PathBuf]) -> Vec<String> {
         let mut errors = Vec::new();
-        let under = |d: &Option<PathBuf>| d.as_ref().map(|d| normalize(d)).is_some_and(|d| changed.iter().any(|p| p.starts_with(&d)));
+        let under = |d: &Option<PathBuf>| {
+            d.as_ref().map(|d| normalize(d)).is_some_and(|d| changed.iter().any(|p| p.starts_with(&d)))
+        };
         if under(&self.assets) {
             let dir = self.assets.as_deref().unwrap_or(Path::new("."));
-            match crate::library::load_dir(dir).and_then(|u| crate::library::Library::from_files(&engine.roles, &engine.params, u)) {
+            match crate::library::load_dir(dir)
+                .and_then(|u| crate::library::Library::from_files(&engine.roles, &engine.params, u))
+            {
                 Ok(lib) => engine.set_library(lib),
                 Err(e) => errors.push(format!("{}: {e} (the previous library is kept)", dir.display())),
             }
@@ -67,7 +71,14 @@ pub fn rebuild(engine: &mut Engine, recipe: &Path) -> (String, Vec<PathBuf>) {
     let ms = start.elapsed().as_secs_f64() * 1e3;
     let out = o.output.as_ref().map(|p| p.display().to_string()).unwrap_or_default();
     match (&o.building, written) {
-        (Some(b), Ok(_)) => s += &format!("{name}: rebuilt in {ms:.1} ms: {} slots ({} recomputed){}, {warnings} warning(s) -> {out}\n", b.slots.len(), b.recomputed, if o.encoder_ran { ", shell loaded" } else { "" }),
+        (Some(b), Ok(_)) => {
+            s += &format!(
+                "{name}: rebuilt in {ms:.1} ms: {} slots ({} recomputed){}, {warnings} warning(s) -> {out}\n",
+                b.slots.len(),
+                b.recomputed,
+                if o.encoder_ran { ", shell loaded" } else { "" }
+            )
+        }
         (Some(_), Err(e)) => s += &format!("{name}: error[write-failed]: {out}: {e}\n"),
         (None, _) => s += &format!("{name}: not built: {} error(s); {out} keeps the last good build\n", o.errors()),
     }
@@ -75,7 +86,13 @@ pub fn rebuild(engine: &mut Engine, recipe: &Path) -> (String, Vec<PathBuf>) {
 }
 
 /// Builds every recipe, then rebuilds on changes until `stop` is set.
-pub fn run(engine: &mut Engine, recipes: &[PathBuf], sources: &Sources, out: &mut dyn Write, stop: &AtomicBool) -> Result<(), String> {
+pub fn run(
+    engine: &mut Engine,
+    recipes: &[PathBuf],
+    sources: &Sources,
+    out: &mut dyn Write,
+    stop: &AtomicBool,
+) -> Result<(), String> {
     let (tx, rx) = mpsc::channel();
     let mut watcher = FileWatcher::new(move |p| {
         let _ = tx.send(p);
@@ -93,7 +110,9 @@ pub fn run(engine: &mut Engine, recipes: &[PathBuf], sources: &Sources, out: &mu
         deps[i] = d;
     }
     let dirs = sources.dirs();
-    let files = |deps: &[Vec<PathBuf>]| -> BTreeSet<PathBuf> { abs.iter().cloned().chain(deps.iter().flatten().cloned()).collect() };
+    let files = |deps: &[Vec<PathBuf>]| -> BTreeSet<PathBuf> {
+        abs.iter().cloned().chain(deps.iter().flatten().cloned()).collect()
+    };
     watcher.set(&files(&deps), &dirs);
     print(&format!("watching {} recipe(s); Ctrl-C stops\n", recipes.len()));
     while !stop.load(Ordering::Relaxed) {

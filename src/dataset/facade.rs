@@ -67,7 +67,9 @@ pub fn levels(lo: f64, hi: f64, origin: f64, step: f64, keep_off: f64, avoid: &[
 /// Add the bounding-box sides of each hole to sorted grid lines `us` / `vs`.
 pub fn hole_lines(us: &mut Vec<f64>, vs: &mut Vec<f64>, holes: &[Vec<DVec2>]) {
     for h in holes {
-        let (lo, hi) = h.iter().fold((DVec2::splat(f64::INFINITY), DVec2::splat(f64::NEG_INFINITY)), |(l, u), p| (l.min(*p), u.max(*p)));
+        let (lo, hi) = h
+            .iter()
+            .fold((DVec2::splat(f64::INFINITY), DVec2::splat(f64::NEG_INFINITY)), |(l, u), p| (l.min(*p), u.max(*p)));
         us.extend([lo.x, hi.x]);
         vs.extend([lo.y, hi.y]);
     }
@@ -159,7 +161,9 @@ pub fn partition_holed(
                     let a = u0 + (w - width.min(w - 0.5)) / 2.0;
                     Some((a, u1 - (a - u0), v0, (v0 + height).min(v1 - 0.25), "opening"))
                 }
-                Insert::Arch { pier, height } => Some((u0 + pier, u1 - pier, v0, (v0 + height).min(v1 - 0.25), "opening")),
+                Insert::Arch { pier, height } => {
+                    Some((u0 + pier, u1 - pier, v0, (v0 + height).min(v1 - 0.25), "opening"))
+                }
             };
             // An insert must fit: sizes, margins, and wholly inside the polygon with 0.2 m to spare
             // above (a clipped top cell under a sloping roof line can still take a window).
@@ -202,7 +206,13 @@ mod tests {
     #[test]
     fn a_gable_wall_keeps_its_area_and_gets_windows() {
         // 8 m wide, eaves at 6 m, apex at 9 m.
-        let poly = vec![DVec2::new(0.0, 0.0), DVec2::new(8.0, 0.0), DVec2::new(8.0, 6.0), DVec2::new(4.0, 9.0), DVec2::new(0.0, 6.0)];
+        let poly = vec![
+            DVec2::new(0.0, 0.0),
+            DVec2::new(8.0, 0.0),
+            DVec2::new(8.0, 6.0),
+            DVec2::new(4.0, 9.0),
+            DVec2::new(0.0, 6.0),
+        ];
         let vs = levels(0.0, 9.0, 0.0, 3.0, 0.4, &[6.0, 9.0]);
         assert_eq!(vs, vec![0.0, 3.0, 9.0], "the 6 m level sits on the eaves and is dropped");
         let us = levels(0.0, 8.0, 0.0, 8.0 / 3.0, 0.4, &[4.0]);
@@ -211,10 +221,17 @@ mod tests {
         assert!((total - (48.0 + 12.0)).abs() < 1e-6, "{total}");
         assert!(p.pieces.iter().all(|x| area(&x.ring) > 0.0), "all counter-clockwise, none degenerate");
         let windows = p.pieces.iter().filter(|x| x.role == "window").count();
-        assert_eq!(windows, 6, "one per bay and storey: the upper band is clipped by the gable, but its windows fit under it");
+        assert_eq!(
+            windows, 6,
+            "one per bay and storey: the upper band is clipped by the gable, but its windows fit under it"
+        );
         // A cell too low for its window under the roof line stays whole.
         let low = vec![DVec2::new(0.0, 0.0), DVec2::new(3.0, 0.0), DVec2::new(3.0, 1.5), DVec2::new(0.0, 2.5)];
-        let p = partition(&low, vec![0.0, 3.0], vec![0.0, 2.5], "empty_wall", |_, _, _| Insert::Window { width: 0.5, sill: 0.9, height: 1.4 });
+        let p = partition(&low, vec![0.0, 3.0], vec![0.0, 2.5], "empty_wall", |_, _, _| Insert::Window {
+            width: 0.5,
+            sill: 0.9,
+            height: 1.4,
+        });
         assert_eq!(p.pieces.len(), 1);
         assert!(p.inserts.is_empty());
     }
@@ -222,11 +239,17 @@ mod tests {
     #[test]
     fn doors_start_at_the_bottom_and_arches_leave_piers() {
         let poly = rect(0.0, 0.0, 3.0, 3.0);
-        let p = partition(&poly, vec![0.0, 3.0], vec![0.0, 3.0], "empty_wall", |_, _, _| Insert::Door { width: 1.0, height: 2.2 });
+        let p = partition(&poly, vec![0.0, 3.0], vec![0.0, 3.0], "empty_wall", |_, _, _| Insert::Door {
+            width: 1.0,
+            height: 2.2,
+        });
         let door = p.pieces.iter().find(|x| x.role == "opening").unwrap();
         assert_eq!(door.ring[0], DVec2::new(1.0, 0.0));
         assert_eq!(p.pieces.len(), 4, "door + left + right + top, no bottom strip");
-        let p = partition(&poly, vec![0.0, 3.0], vec![0.0, 3.0], "empty_wall", |_, _, _| Insert::Arch { pier: 0.3, height: 2.5 });
+        let p = partition(&poly, vec![0.0, 3.0], vec![0.0, 3.0], "empty_wall", |_, _, _| Insert::Arch {
+            pier: 0.3,
+            height: 2.5,
+        });
         assert_eq!(p.inserts[0].2, [0.3, 0.0, 2.7, 2.5]);
     }
 }

@@ -21,11 +21,27 @@ pub struct Traits {
     pub extras: Vec<&'static str>,
 }
 
-pub const FOOTPRINTS: [&str; 10] = ["rect", "L", "T", "U", "courtyard", "orthogonal", "polygon", "round", "curved", "part"];
-pub const ROOFS: [&str; 9] = ["flat", "flat_parapet", "flat_terrace", "shed", "gable", "hip", "mansard", "vault", "pyramid"];
+pub const FOOTPRINTS: [&str; 10] =
+    ["rect", "L", "T", "U", "courtyard", "orthogonal", "polygon", "round", "curved", "part"];
+pub const ROOFS: [&str; 9] =
+    ["flat", "flat_parapet", "flat_terrace", "shed", "gable", "hip", "mansard", "vault", "pyramid"];
 /// What `Traits::extras` can list.
 pub const EXTRAS: [&str; 15] = [
-    "balconies", "porch", "pipes", "roof_windows", "dormers", "setback", "ledges", "triangulated", "gaps", "extra_vertices", "eaves", "no_ground", "projection", "fragments", "canopies",
+    "balconies",
+    "porch",
+    "pipes",
+    "roof_windows",
+    "dormers",
+    "setback",
+    "ledges",
+    "triangulated",
+    "gaps",
+    "extra_vertices",
+    "eaves",
+    "no_ground",
+    "projection",
+    "fragments",
+    "canopies",
 ];
 pub const FACADES: [&str; 6] = ["windows", "shop", "arcade", "half_timbered", "coarse", "strips"];
 
@@ -79,11 +95,13 @@ fn draw(seed: u64, index: usize, attempt: u64) -> (LabelledShell, Traits) {
     let mut shell = b.finish(&name, tol);
     // Place it: any rotation about Z, anywhere near the origin, optional sub-millimetre jitter.
     let rot = DQuat::from_rotation_z(rng.random_range(0.0..std::f64::consts::TAU));
-    let shift = DVec3::new(rng.random_range(-100.0..100.0), rng.random_range(-100.0..100.0), rng.random_range(-2.0..5.0));
+    let shift =
+        DVec3::new(rng.random_range(-100.0..100.0), rng.random_range(-100.0..100.0), rng.random_range(-2.0..5.0));
     // At most a tenth of the weld tolerance, so jitter never brings two vertices together.
     let jitter = if rng.random_bool(0.3) { (0.1 * tol).min(5e-4) } else { 0.0 };
     for p in &mut shell.points {
-        let j = DVec3::new(rng.random_range(-1.0..1.0), rng.random_range(-1.0..1.0), rng.random_range(-1.0..1.0)) * jitter;
+        let j =
+            DVec3::new(rng.random_range(-1.0..1.0), rng.random_range(-1.0..1.0), rng.random_range(-1.0..1.0)) * jitter;
         *p = rot * *p + shift + j;
     }
     (shell, traits)
@@ -155,8 +173,9 @@ struct Setback {
 fn ledges(ring: &[DVec2], rng: &mut ChaCha8Rng) -> Setback {
     let (w, d) = (ring[1].x - ring[0].x, ring[3].y - ring[0].y);
     // Side k steps back across the plan's depth (k even) or width (k odd), by at most a quarter of it.
-    let most = |k: usize| (if k % 2 == 0 { d } else { w } / 4.0).clamp(0.5, 2.2);
-    let mut inset: Vec<f64> = (0..4).map(|k| if rng.random_bool(0.5) { rng.random_range(0.4..most(k)) } else { 0.0 }).collect();
+    let most = |k: usize| (if k.is_multiple_of(2) { d } else { w } / 4.0).clamp(0.5, 2.2);
+    let mut inset: Vec<f64> =
+        (0..4).map(|k| if rng.random_bool(0.5) { rng.random_range(0.4..most(k)) } else { 0.0 }).collect();
     if inset.iter().all(|&x| x == 0.0) {
         let k = rng.random_range(0..4);
         inset[k] = rng.random_range(0.4..most(k));
@@ -186,12 +205,20 @@ fn fragments(ring: &[DVec3], cuts: usize, rng: &mut ChaCha8Rng) -> Vec<Vec<DVec3
         let (x, y, e1, e2) = if rng.random_bool(0.5) {
             // A corner triangle: near the end of edge e1 and the start of the next one.
             let e2 = (e1 + 1) % n;
-            let (x, y) = (p[e1].lerp(p[e2], rng.random_range(0.55..0.98)), p[e2].lerp(p[(e2 + 1) % n], rng.random_range(0.02..0.45)));
+            let (x, y) = (
+                p[e1].lerp(p[e2], rng.random_range(0.55..0.98)),
+                p[e2].lerp(p[(e2 + 1) % n], rng.random_range(0.02..0.45)),
+            );
             if e2 > e1 { (x, y, e1, e2) } else { (y, x, e2, e1) }
         } else {
             let e2 = (e1 + rng.random_range(1..n)) % n;
             let (e1, e2) = (e1.min(e2), e1.max(e2));
-            (p[e1].lerp(p[(e1 + 1) % n], rng.random_range(0.15..0.85)), p[e2].lerp(p[(e2 + 1) % n], rng.random_range(0.15..0.85)), e1, e2)
+            (
+                p[e1].lerp(p[(e1 + 1) % n], rng.random_range(0.15..0.85)),
+                p[e2].lerp(p[(e2 + 1) % n], rng.random_range(0.15..0.85)),
+                e1,
+                e2,
+            )
         };
         let mut a = vec![x];
         a.extend_from_slice(&p[e1 + 1..=e2]);
@@ -207,11 +234,27 @@ fn fragments(ring: &[DVec3], cuts: usize, rng: &mut ChaCha8Rng) -> Vec<Vec<DVec3
 }
 
 fn rect(w: f64, d: f64) -> Vec<DVec2> {
-    vec![DVec2::new(-w / 2.0, -d / 2.0), DVec2::new(w / 2.0, -d / 2.0), DVec2::new(w / 2.0, d / 2.0), DVec2::new(-w / 2.0, d / 2.0)]
+    vec![
+        DVec2::new(-w / 2.0, -d / 2.0),
+        DVec2::new(w / 2.0, -d / 2.0),
+        DVec2::new(w / 2.0, d / 2.0),
+        DVec2::new(-w / 2.0, d / 2.0),
+    ]
 }
 
 fn pts(v: &[(f64, f64)]) -> Vec<DVec2> {
     v.iter().map(|&(x, y)| DVec2::new(x, y)).collect()
+}
+
+/// One wall of a plan: from plan point `p` to `q` (outside on the right), from height `z0` up to
+/// its top, given as a profile of (u, z) points from the far end back to the near end; `front`
+/// when it is the street front (doors and shop windows on the ground floor).
+struct Wall<'a> {
+    p: DVec2,
+    q: DVec2,
+    top: &'a [DVec2],
+    front: bool,
+    z0: f64,
 }
 
 impl Gen {
@@ -231,7 +274,7 @@ impl Gen {
             (w, rng.random_range(1.0..w.max(1.1)))
         } else {
             let w: f64 = rng.random_range(8.0..40.0);
-            (w, rng.random_range(6.0f64..w.min(25.0).max(6.5)))
+            (w, rng.random_range(6.0f64..w.clamp(6.5, 25.0)))
         };
         let mut court = None;
         let ring = match footprint {
@@ -243,12 +286,30 @@ impl Gen {
             "T" => {
                 let s = w * rng.random_range(0.25..0.4);
                 let x0 = (w - s) / 2.0;
-                pts(&[(0.0, 0.0), (w, 0.0), (w, d * 0.5), (x0 + s, d * 0.5), (x0 + s, d + 5.0), (x0, d + 5.0), (x0, d * 0.5), (0.0, d * 0.5)])
+                pts(&[
+                    (0.0, 0.0),
+                    (w, 0.0),
+                    (w, d * 0.5),
+                    (x0 + s, d * 0.5),
+                    (x0 + s, d + 5.0),
+                    (x0, d + 5.0),
+                    (x0, d * 0.5),
+                    (0.0, d * 0.5),
+                ])
             }
             "U" => {
                 let a = w * rng.random_range(0.25..0.33);
                 let depth = d + rng.random_range(4.0..10.0);
-                pts(&[(0.0, 0.0), (w, 0.0), (w, depth), (w - a, depth), (w - a, d * 0.5), (a, d * 0.5), (a, depth), (0.0, depth)])
+                pts(&[
+                    (0.0, 0.0),
+                    (w, 0.0),
+                    (w, depth),
+                    (w - a, depth),
+                    (w - a, d * 0.5),
+                    (a, d * 0.5),
+                    (a, depth),
+                    (0.0, depth),
+                ])
             }
             "courtyard" => {
                 let (w, d) = (w.max(18.0), d.max(16.0));
@@ -280,7 +341,9 @@ impl Gen {
             "polygon" => {
                 let n = rng.random_range(5..9);
                 let r = w / 2.0;
-                let mut angles: Vec<f64> = (0..n).map(|k| (k as f64 + rng.random_range(0.15..0.85)) * std::f64::consts::TAU / n as f64).collect();
+                let mut angles: Vec<f64> = (0..n)
+                    .map(|k| (k as f64 + rng.random_range(0.15..0.85)) * std::f64::consts::TAU / n as f64)
+                    .collect();
                 angles.sort_by(f64::total_cmp);
                 angles.iter().map(|a| DVec2::new(a.cos(), a.sin()) * r * rng.random_range(0.75..1.0)).collect()
             }
@@ -304,7 +367,9 @@ impl Gen {
             }
         };
         let roof = match footprint {
-            "rect" if rng.random_bool(0.75) => ["shed", "gable", "gable", "gable", "hip", "hip", "mansard", "vault", "pyramid"][rng.random_range(0..9)],
+            "rect" if rng.random_bool(0.75) => {
+                ["shed", "gable", "gable", "gable", "hip", "hip", "mansard", "vault", "pyramid"][rng.random_range(0..9)]
+            }
             "part" => ["flat", "shed", "gable", "gable", "hip", "vault"][rng.random_range(0..6)],
             // Cones and pyramids on star-shaped plans; one tilted plane on the compound plans.
             "polygon" | "round" if rng.random_bool(0.35) => "pyramid",
@@ -317,7 +382,16 @@ impl Gen {
         let ring = if projection {
             let (half, depth) = (w * rng.random_range(0.15..0.3), rng.random_range(0.3..1.0));
             let y = -d / 2.0;
-            pts(&[(-w / 2.0, y), (-half, y), (-half, y - depth), (half, y - depth), (half, y), (w / 2.0, y), (w / 2.0, d / 2.0), (-w / 2.0, d / 2.0)])
+            pts(&[
+                (-w / 2.0, y),
+                (-half, y),
+                (-half, y - depth),
+                (half, y - depth),
+                (half, y),
+                (w / 2.0, y),
+                (w / 2.0, d / 2.0),
+                (-w / 2.0, d / 2.0),
+            ])
         } else {
             ring
         };
@@ -341,15 +415,22 @@ impl Gen {
         let sill: f64 = rng.random_range(0.7..1.0);
         let win_h = (storey_h - sill - 0.4).min(rng.random_range(1.1..1.9));
         // A fifth of the pitches are steep (60–75°), as on old town roofs.
-        let pitch = if rng.random_bool(0.2) { rng.random_range(60f64..75.0) } else { rng.random_range(8f64..60.0) }.to_radians();
+        let pitch = if rng.random_bool(0.2) { rng.random_range(60f64..75.0) } else { rng.random_range(8f64..60.0) }
+            .to_radians();
         // Flat roofs fall 0–3° for drainage; a shed on a compound plan is one plane at 8–25°.
-        let fall = if roof == "shed" && !matches!(footprint, "rect" | "part") { rng.random_range(8f64..25.0) } else { rng.random_range(0f64..3.0) };
+        let fall = if roof == "shed" && !matches!(footprint, "rect" | "part") {
+            rng.random_range(8f64..25.0)
+        } else {
+            rng.random_range(0f64..3.0)
+        };
         let dir = DVec2::from_angle(rng.random_range(0.0..std::f64::consts::TAU));
         // At most 12 m from the plane's low edge to its high one.
-        let extent = ring.iter().map(|p| p.dot(dir)).fold(f64::NEG_INFINITY, f64::max) - ring.iter().map(|p| p.dot(dir)).fold(f64::INFINITY, f64::min);
+        let extent = ring.iter().map(|p| p.dot(dir)).fold(f64::NEG_INFINITY, f64::max)
+            - ring.iter().map(|p| p.dot(dir)).fold(f64::INFINITY, f64::min);
         let drain = dir * fall.to_radians().tan().min(12.0 / extent.max(1.0));
         // Ledges: the upper storeys of a flat-roofed rectangle step back on some sides (see `ledges`).
-        let ledged = footprint == "rect" && roof.starts_with("flat") && storeys >= 2 && !projection && rng.random_bool(0.6);
+        let ledged =
+            footprint == "rect" && roof.starts_with("flat") && storeys >= 2 && !projection && rng.random_bool(0.6);
         let roof = if ledged { "flat" } else { roof };
         let overhang = if ledged {
             None
@@ -372,10 +453,18 @@ impl Gen {
         let setback = if ledged {
             Some(ledges(&ring, rng))
         } else {
-            let drawn = matches!(footprint, "rect" | "polygon" | "round" | "curved") && roof.starts_with("flat") && storeys >= 2 && rng.random_bool(0.35);
+            let drawn = matches!(footprint, "rect" | "polygon" | "round" | "curved")
+                && roof.starts_with("flat")
+                && storeys >= 2
+                && rng.random_bool(0.35);
             drawn.then(|| {
                 let scale = rng.random_range(0.55..0.8);
-                Setback { inner: ring.iter().map(|p| *p * scale).collect(), upper: rng.random_range(1..5), project: 0.0, ledges: false }
+                Setback {
+                    inner: ring.iter().map(|p| *p * scale).collect(),
+                    upper: rng.random_range(1..5),
+                    project: 0.0,
+                    ledges: false,
+                }
             })
         };
         let triangulated = rng.random_bool(0.08);
@@ -408,7 +497,14 @@ impl Gen {
 
     fn traits(&self) -> Traits {
         let extras = self.built.borrow().iter().copied().collect();
-        Traits { footprint: self.footprint, roof: self.roof, storeys: self.storeys, storey_height: self.storey_h, facade: self.facade, extras }
+        Traits {
+            footprint: self.footprint,
+            roof: self.roof,
+            storeys: self.storeys,
+            storey_height: self.storey_h,
+            facade: self.facade,
+            extras,
+        }
     }
 
     fn note(&self, extra: &'static str) {
@@ -430,7 +526,14 @@ impl Gen {
     /// The front wall (doors, shop fronts, arcades, porch): the longest side of the plan.
     fn front(&self) -> usize {
         let n = self.ring.len();
-        (0..n).max_by(|&a, &b| (self.ring[(a + 1) % n] - self.ring[a]).length().total_cmp(&(self.ring[(b + 1) % n] - self.ring[b]).length()).then(b.cmp(&a))).unwrap_or(0)
+        (0..n)
+            .max_by(|&a, &b| {
+                (self.ring[(a + 1) % n] - self.ring[a])
+                    .length()
+                    .total_cmp(&(self.ring[(b + 1) % n] - self.ring[b]).length())
+                    .then(b.cmp(&a))
+            })
+            .unwrap_or(0)
     }
 
     fn eave(&self) -> f64 {
@@ -486,7 +589,8 @@ impl Gen {
                             continue;
                         }
                         let (prev, next) = ((k + n - 1) % n, (k + 1) % n);
-                        let corner = |other: usize| (out(k) + if steps(other) { out(other) } else { DVec2::ZERO }) * sb.project;
+                        let corner =
+                            |other: usize| (out(k) + if steps(other) { out(other) } else { DVec2::ZERO }) * sb.project;
                         let (a, c) = (self.ring[k] + corner(prev), self.ring[next] + corner(next));
                         b.face(&[a.extend(h), c.extend(h), inner[next].extend(h), inner[k].extend(h)], "flat_roof");
                     }
@@ -494,7 +598,11 @@ impl Gen {
                     for k in 0..n {
                         let (p, q) = (inner[k], inner[(k + 1) % n]);
                         let len = (q - p).length();
-                        self.wall(b, rng, p, q, &[DVec2::new(len, h2), DVec2::new(0.0, h2)], false, h);
+                        self.wall(
+                            b,
+                            rng,
+                            Wall { p, q, top: &[DVec2::new(len, h2), DVec2::new(0.0, h2)], front: false, z0: h },
+                        );
                         // Where the upper wall goes on in the lower one's plane, their seam is a
                         // storey line like any other: half-timbering has a beam on it.
                         if self.facade == "half_timbered" && !steps(k) {
@@ -525,7 +633,7 @@ impl Gen {
                     for k in 0..ring.len() {
                         let (p, q) = (ring[k], ring[(k + 1) % ring.len()]);
                         let profile = vec![DVec2::new((q - p).length(), top(q)), DVec2::new(0.0, top(p))];
-                        self.wall(b, rng, p, q, &profile, ri == 0 && k == self.front(), 0.0);
+                        self.wall(b, rng, Wall { p, q, top: &profile, front: ri == 0 && k == self.front(), z0: 0.0 });
                         let (tp, tq) = (p.extend(top(p)), q.extend(top(q)));
                         match self.roof {
                             // A parapet (0.9 m) or a terrace's kerb (0.2 m) with a railing on top:
@@ -592,7 +700,11 @@ impl Gen {
         let flat_walls = |b: &mut Builder, rng: &mut ChaCha8Rng| {
             for k in 0..4 {
                 let (p, q) = (c[k], c[(k + 1) % 4]);
-                self.wall(b, rng, p, q, &[DVec2::new((q - p).length(), h), DVec2::new(0.0, h)], k == 0, 0.0);
+                self.wall(
+                    b,
+                    rng,
+                    Wall { p, q, top: &[DVec2::new((q - p).length(), h), DVec2::new(0.0, h)], front: k == 0, z0: 0.0 },
+                );
             }
         };
         match self.roof {
@@ -602,10 +714,38 @@ impl Gen {
                 let (wall_apex, apex) = (h + ly / 2.0 * t, lifted + ly / 2.0 * t);
                 let he = lifted - e * t;
                 let (r0, r1) = ((rc[3] + rc[0]) / 2.0, (rc[1] + rc[2]) / 2.0);
-                self.wall(b, rng, c[0], c[1], &[DVec2::new(lx, h), DVec2::new(0.0, h)], true, 0.0);
-                self.wall(b, rng, c[1], c[2], &[DVec2::new(ly, h), DVec2::new(ly / 2.0, wall_apex), DVec2::new(0.0, h)], false, 0.0);
-                self.wall(b, rng, c[2], c[3], &[DVec2::new(lx, h), DVec2::new(0.0, h)], false, 0.0);
-                self.wall(b, rng, c[3], c[0], &[DVec2::new(ly, h), DVec2::new(ly / 2.0, wall_apex), DVec2::new(0.0, h)], false, 0.0);
+                self.wall(
+                    b,
+                    rng,
+                    Wall { p: c[0], q: c[1], top: &[DVec2::new(lx, h), DVec2::new(0.0, h)], front: true, z0: 0.0 },
+                );
+                self.wall(
+                    b,
+                    rng,
+                    Wall {
+                        p: c[1],
+                        q: c[2],
+                        top: &[DVec2::new(ly, h), DVec2::new(ly / 2.0, wall_apex), DVec2::new(0.0, h)],
+                        front: false,
+                        z0: 0.0,
+                    },
+                );
+                self.wall(
+                    b,
+                    rng,
+                    Wall { p: c[2], q: c[3], top: &[DVec2::new(lx, h), DVec2::new(0.0, h)], front: false, z0: 0.0 },
+                );
+                self.wall(
+                    b,
+                    rng,
+                    Wall {
+                        p: c[3],
+                        q: c[0],
+                        top: &[DVec2::new(ly, h), DVec2::new(ly / 2.0, wall_apex), DVec2::new(0.0, h)],
+                        front: false,
+                        z0: 0.0,
+                    },
+                );
                 self.slope(b, rng, [up(rc[0], he), up(rc[1], he), up(r1, apex), up(r0, apex)]);
                 self.slope(b, rng, [up(rc[2], he), up(rc[3], he), up(r0, apex), up(r1, apex)]);
                 let eaves = [up(rc[0], he), up(rc[1], he), up(rc[2], he), up(rc[3], he)];
@@ -616,10 +756,32 @@ impl Gen {
                 let ts = t.min(30f64.to_radians().tan()).min(12.0 / ly);
                 let high = h + ly * ts;
                 let (lo_z, hi_z) = (lifted - e * ts, high + ov.lift + e * ts);
-                self.wall(b, rng, c[0], c[1], &[DVec2::new(lx, h), DVec2::new(0.0, h)], true, 0.0);
-                self.wall(b, rng, c[1], c[2], &[DVec2::new(ly, high), DVec2::new(0.0, h)], false, 0.0);
-                self.wall(b, rng, c[2], c[3], &[DVec2::new(lx, high), DVec2::new(0.0, high)], false, 0.0);
-                self.wall(b, rng, c[3], c[0], &[DVec2::new(ly, h), DVec2::new(0.0, high)], false, 0.0);
+                self.wall(
+                    b,
+                    rng,
+                    Wall { p: c[0], q: c[1], top: &[DVec2::new(lx, h), DVec2::new(0.0, h)], front: true, z0: 0.0 },
+                );
+                self.wall(
+                    b,
+                    rng,
+                    Wall { p: c[1], q: c[2], top: &[DVec2::new(ly, high), DVec2::new(0.0, h)], front: false, z0: 0.0 },
+                );
+                self.wall(
+                    b,
+                    rng,
+                    Wall {
+                        p: c[2],
+                        q: c[3],
+                        top: &[DVec2::new(lx, high), DVec2::new(0.0, high)],
+                        front: false,
+                        z0: 0.0,
+                    },
+                );
+                self.wall(
+                    b,
+                    rng,
+                    Wall { p: c[3], q: c[0], top: &[DVec2::new(ly, h), DVec2::new(0.0, high)], front: false, z0: 0.0 },
+                );
                 self.slope(b, rng, [up(rc[0], lo_z), up(rc[1], lo_z), up(rc[2], hi_z), up(rc[3], hi_z)]);
             }
             "mansard" => {
@@ -632,7 +794,11 @@ impl Gen {
                 let top = lifted + rise;
                 flat_walls(b, rng);
                 for k in 0..4 {
-                    self.slope(b, rng, [up(c[k], lifted), up(c[(k + 1) % 4], lifted), up(inner[(k + 1) % 4], top), up(inner[k], top)]);
+                    self.slope(
+                        b,
+                        rng,
+                        [up(c[k], lifted), up(c[(k + 1) % 4], lifted), up(inner[(k + 1) % 4], top), up(inner[k], top)],
+                    );
                 }
                 b.face(&inner.iter().map(|p| up(*p, top)).collect::<Vec<_>>(), "flat_roof");
                 let eaves = [up(c[0], lifted), up(c[1], lifted), up(c[2], lifted), up(c[3], lifted)];
@@ -652,10 +818,38 @@ impl Gen {
                         DVec2::new(ly / 2.0 + rad * phi.sin(), h + rad * (phi.cos() - alpha.cos()))
                     })
                     .collect();
-                self.wall(b, rng, c[0], c[1], &[DVec2::new(lx, h), DVec2::new(0.0, h)], true, 0.0);
-                self.wall(b, rng, c[1], c[2], &arc.iter().rev().copied().collect::<Vec<_>>(), false, 0.0);
-                self.wall(b, rng, c[2], c[3], &[DVec2::new(lx, h), DVec2::new(0.0, h)], false, 0.0);
-                self.wall(b, rng, c[3], c[0], &arc.iter().map(|a| DVec2::new(ly - a.x, a.y)).collect::<Vec<_>>(), false, 0.0);
+                self.wall(
+                    b,
+                    rng,
+                    Wall { p: c[0], q: c[1], top: &[DVec2::new(lx, h), DVec2::new(0.0, h)], front: true, z0: 0.0 },
+                );
+                self.wall(
+                    b,
+                    rng,
+                    Wall {
+                        p: c[1],
+                        q: c[2],
+                        top: &arc.iter().rev().copied().collect::<Vec<_>>(),
+                        front: false,
+                        z0: 0.0,
+                    },
+                );
+                self.wall(
+                    b,
+                    rng,
+                    Wall { p: c[2], q: c[3], top: &[DVec2::new(lx, h), DVec2::new(0.0, h)], front: false, z0: 0.0 },
+                );
+                self.wall(
+                    b,
+                    rng,
+                    Wall {
+                        p: c[3],
+                        q: c[0],
+                        top: &arc.iter().map(|a| DVec2::new(ly - a.x, a.y)).collect::<Vec<_>>(),
+                        front: false,
+                        z0: 0.0,
+                    },
+                );
                 for k in 0..n {
                     let (a0, a1) = (arc[k], arc[k + 1]);
                     let slope = ((a1.y - a0.y) / (a1.x - a0.x)).atan().abs();
@@ -678,7 +872,17 @@ impl Gen {
                 let (r0, r1) = ((rc[3] + rc[0]) / 2.0 + dir * inset, (rc[1] + rc[2]) / 2.0 - dir * inset);
                 for k in 0..4 {
                     let (p, q) = (c[k], c[(k + 1) % 4]);
-                    self.wall(b, rng, p, q, &[DVec2::new((q - p).length(), h), DVec2::new(0.0, h)], k == 0, 0.0);
+                    self.wall(
+                        b,
+                        rng,
+                        Wall {
+                            p,
+                            q,
+                            top: &[DVec2::new((q - p).length(), h), DVec2::new(0.0, h)],
+                            front: k == 0,
+                            z0: 0.0,
+                        },
+                    );
                 }
                 self.slope(b, rng, [up(rc[0], he), up(rc[1], he), up(r1, apex), up(r0, apex)]);
                 b.face(&[up(rc[1], he), up(rc[2], he), up(r1, apex)], "sloped_roof");
@@ -704,7 +908,8 @@ impl Gen {
         let drop = DVec3::Z * (eave * kick.tan());
         for &k in sides {
             let (i0, i1) = (eaves[k], eaves[(k + 1) % 4]);
-            let (n0, n1) = if corners { (out(k) + out((k + 3) % 4), out(k) + out((k + 1) % 4)) } else { (out(k), out(k)) };
+            let (n0, n1) =
+                if corners { (out(k) + out((k + 3) % 4), out(k) + out((k + 1) % 4)) } else { (out(k), out(k)) };
             let (o0, o1) = (i0 + (n0 * eave).extend(0.0) - drop, i1 + (n1 * eave).extend(0.0) - drop);
             b.face(&[o0, o1, i1, i0], "sloped_roof");
         }
@@ -724,7 +929,17 @@ impl Gen {
         let apex = DVec3::new(0.0, 0.0, h + (d_min * self.pitch.min(60f64.to_radians()).tan()).min(12.0));
         for k in 0..n {
             let (p, q) = (self.ring[k], self.ring[(k + 1) % n]);
-            self.wall(b, rng, p, q, &[DVec2::new((q - p).length(), h), DVec2::new(0.0, h)], k == self.front(), 0.0);
+            self.wall(
+                b,
+                rng,
+                Wall {
+                    p,
+                    q,
+                    top: &[DVec2::new((q - p).length(), h), DVec2::new(0.0, h)],
+                    front: k == self.front(),
+                    z0: 0.0,
+                },
+            );
             b.face(&[p.extend(h), q.extend(h), apex], "sloped_roof");
         }
     }
@@ -779,12 +994,17 @@ impl Gen {
             if *role != "hole" {
                 continue;
             }
-            let (l0, l1, u0, u1) = (at(DVec2::new(*a, *c)), at(DVec2::new(*bb, *c)), at(DVec2::new(*a, *d)), at(DVec2::new(*bb, *d)));
+            let (l0, l1, u0, u1) =
+                (at(DVec2::new(*a, *c)), at(DVec2::new(*bb, *c)), at(DVec2::new(*a, *d)), at(DVec2::new(*bb, *d)));
             let lift = DVec3::Z * (u0.z - l0.z);
             let (f0, f1) = (l0 + lift, l1 + lift);
             let (fw, fh) = ((l1 - l0).length(), lift.z);
             let front = [DVec2::ZERO, DVec2::new(fw, 0.0), DVec2::new(fw, fh), DVec2::new(0.0, fh)];
-            let part = partition(&front, vec![0.0, fw], vec![0.0, fh], "empty_wall", |_, _, _| Insert::Window { width: 0.6, sill: 0.25, height: fh - 0.55 });
+            let part = partition(&front, vec![0.0, fw], vec![0.0, fh], "empty_wall", |_, _, _| Insert::Window {
+                width: 0.6,
+                sill: 0.25,
+                height: fh - 0.55,
+            });
             for p in part.pieces {
                 b.face(&p.ring.iter().map(|c| l0 + ud * c.x + DVec3::Z * c.y).collect::<Vec<_>>(), p.role);
             }
@@ -795,10 +1015,8 @@ impl Gen {
         }
     }
 
-    /// One wall from plan point `p` to `q` (outside on the right), its top given as a profile of
-    /// (u, z) points from the far end back to the near end.
-    #[allow(clippy::too_many_arguments)]
-    fn wall(&self, b: &mut Builder, rng: &mut ChaCha8Rng, p: DVec2, q: DVec2, top: &[DVec2], front: bool, z0: f64) {
+    /// One wall (see [`Wall`]).
+    fn wall(&self, b: &mut Builder, rng: &mut ChaCha8Rng, Wall { p, q, top, front, z0 }: Wall) {
         let len = (q - p).length();
         let front = front && z0 == 0.0;
         let dir = ((q - p) / len).extend(0.0);
@@ -813,7 +1031,8 @@ impl Gen {
         if coarse {
             let us = if self.facade == "strips" && len > 6.0 {
                 let n = rng.random_range(2..6);
-                let mut cuts: Vec<f64> = (1..n).map(|k| len * k as f64 / n as f64 + rng.random_range(-0.3..0.3)).collect();
+                let mut cuts: Vec<f64> =
+                    (1..n).map(|k| len * k as f64 / n as f64 + rng.random_range(-0.3..0.3)).collect();
                 cuts.insert(0, 0.0);
                 cuts.push(len);
                 cuts
@@ -823,7 +1042,7 @@ impl Gen {
             // A canopy on a coarse wall: free in front of it (its inner edge inside the wall face,
             // touching nothing, as Zürich's are), or on a line the wall is cut at.
             let canopy = (self.canopies && len >= 2.2 && low_top - 0.6 > z0 + 2.4 && rng.random_bool(0.3)).then(|| {
-                let w = rng.random_range(1.5..(len - 0.6).min(9.5).max(1.6));
+                let w = rng.random_range(1.5..(len - 0.6).clamp(1.6, 9.5));
                 let u0 = rng.random_range(0.3..(len - w - 0.3).max(0.31));
                 (u0, (u0 + w).min(len - 0.3), rng.random_range(z0 + 2.4..low_top - 0.6), rng.random_bool(0.5))
             });
@@ -876,9 +1095,18 @@ impl Gen {
         for piece in &part.pieces {
             let r = &piece.ring;
             // Quads (full-cell strips, or top cells clipped by a sloping roof line) can be braced.
-            let (lo, hi) = r.iter().fold((DVec2::splat(f64::INFINITY), DVec2::splat(f64::NEG_INFINITY)), |(l, h), c| (l.min(*c), h.max(*c)));
+            let (lo, hi) =
+                r.iter().fold((DVec2::splat(f64::INFINITY), DVec2::splat(f64::NEG_INFINITY)), |(l, h), c| {
+                    (l.min(*c), h.max(*c))
+                });
             let (w, ht) = (hi.x - lo.x, hi.y - lo.y);
-            if half_timber && piece.storey >= 1 && piece.role == "empty_wall" && r.len() == 4 && ht > 1.5 && (0.3..3.0).contains(&w) {
+            if half_timber
+                && piece.storey >= 1
+                && piece.role == "empty_wall"
+                && r.len() == 4
+                && ht > 1.5
+                && (0.3..3.0).contains(&w)
+            {
                 // A braced panel: two triangles, the diagonal a brace.
                 let (a, c) = if (piece.bay + piece.storey) % 2 == 0 { (0, 2) } else { (1, 3) };
                 b.face(&[at(r[a]), at(r[(a + 1) % 4]), at(r[c])], "empty_wall");
@@ -1089,7 +1317,12 @@ mod tests {
             let no_ground = t.extras.contains(&"no_ground");
             assert_eq!(no_ground, st.ground.is_empty(), "b{i}: a ground unless drawn without");
             if t.extras.contains(&"eaves") {
-                assert!(st.roof_reach > st.wall_reach + 0.1, "b{i}: eaves stand out {} {}", st.roof_reach, st.wall_reach);
+                assert!(
+                    st.roof_reach > st.wall_reach + 0.1,
+                    "b{i}: eaves stand out {} {}",
+                    st.roof_reach,
+                    st.wall_reach
+                );
             }
             if t.footprint == "part" {
                 assert!(st.wall_reach < 4.0 && t.storeys == 1, "b{i}: a small part");
@@ -1128,7 +1361,7 @@ mod tests {
                 }
                 "gable" => {
                     assert!(st.wall_vertex_counts.iter().any(|&c| c >= 5) || t.facade != "coarse", "b{i}: gable ends");
-                    let dirs: Vec<DVec3> = st.sloped_normals.iter().copied().collect();
+                    let dirs: Vec<DVec3> = st.sloped_normals.to_vec();
                     let h0 = dirs[0].truncate();
                     assert!(dirs.iter().any(|n| n.truncate().dot(h0) < 0.0), "b{i}: two opposite slopes");
                 }
@@ -1140,18 +1373,44 @@ mod tests {
                 }
                 "vault" => {
                     assert!(st.sloped_normals.len() >= 4, "b{i}: vault segments");
-                    assert!(st.sloped_normals.iter().any(|n| n.z < 30f64.to_radians().cos()), "b{i}: the vault's ends are steep");
-                    assert!(t.facade != "coarse" || st.wall_vertex_counts.iter().any(|&c| c >= 8), "b{i}: arched end walls {:?} {:?}", st.wall_vertex_counts, t);
+                    assert!(
+                        st.sloped_normals.iter().any(|n| n.z < 30f64.to_radians().cos()),
+                        "b{i}: the vault's ends are steep"
+                    );
+                    assert!(
+                        t.facade != "coarse" || st.wall_vertex_counts.iter().any(|&c| c >= 8),
+                        "b{i}: arched end walls {:?} {:?}",
+                        st.wall_vertex_counts,
+                        t
+                    );
                 }
                 "pyramid" => {
-                    assert!(st.sloped_corners.len() >= 4 && st.sloped_corners.iter().all(|&c| c == 3), "b{i}: pyramid triangles {:?}", st.sloped_corners);
-                    assert!(st.sloped_normals.iter().all(|n| n.z > 60f64.to_radians().cos() - 1e-3), "b{i}: at most 60°");
+                    assert!(
+                        st.sloped_corners.len() >= 4 && st.sloped_corners.iter().all(|&c| c == 3),
+                        "b{i}: pyramid triangles {:?}",
+                        st.sloped_corners
+                    );
+                    assert!(
+                        st.sloped_normals.iter().all(|n| n.z > 60f64.to_radians().cos() - 1e-3),
+                        "b{i}: at most 60°"
+                    );
                 }
                 other => panic!("unknown roof {other}"),
             }
             match t.facade {
-                "arcade" => assert!(has(&st.edges, "pillar") && has(&st.edges, "beam") && has(&st.faces, "opening"), "b{i} arcade {:?} {:?} {:?}", st.edges, st.faces, t),
-                "half_timbered" if t.storeys >= 2 => assert!(has(&st.edges, "diagonal_brace") && has(&st.edges, "beam"), "b{i} timber {:?} {:?}", st.edges, t),
+                "arcade" => assert!(
+                    has(&st.edges, "pillar") && has(&st.edges, "beam") && has(&st.faces, "opening"),
+                    "b{i} arcade {:?} {:?} {:?}",
+                    st.edges,
+                    st.faces,
+                    t
+                ),
+                "half_timbered" if t.storeys >= 2 => assert!(
+                    has(&st.edges, "diagonal_brace") && has(&st.edges, "beam"),
+                    "b{i} timber {:?} {:?}",
+                    st.edges,
+                    t
+                ),
                 "shop" => assert!(has(&st.faces, "window"), "b{i} shop {:?} {:?}", st.faces, t),
                 "coarse" | "strips" if !t.extras.contains(&"roof_windows") && !t.extras.contains(&"dormers") => {
                     assert!(!has(&st.faces, "window"), "b{i}: coarse walls have no windows")
@@ -1169,7 +1428,10 @@ mod tests {
                 assert!(has(&st.edges, "pipe"), "b{i}: downpipes");
             }
             if t.extras.contains(&"dormers") {
-                assert!(has(&st.faces, "window") && has(&st.faces, "flat_roof"), "b{i}: dormers have windows and roofs");
+                assert!(
+                    has(&st.faces, "window") && has(&st.faces, "flat_roof"),
+                    "b{i}: dormers have windows and roofs"
+                );
             }
             if t.extras.contains(&"setback") {
                 let roofs = st.faces["flat_roof"];
@@ -1177,14 +1439,21 @@ mod tests {
             }
             if t.extras.contains(&"fragments") {
                 let n = &st.sloped_normals;
-                assert!((0..n.len()).any(|a| (a + 1..n.len()).any(|b| n[a].dot(n[b]) > 0.9999)), "b{i}: a roof plane in coplanar pieces");
+                assert!(
+                    (0..n.len()).any(|a| (a + 1..n.len()).any(|b| n[a].dot(n[b]) > 0.9999)),
+                    "b{i}: a roof plane in coplanar pieces"
+                );
             }
             if t.extras.contains(&"canopies") {
                 assert!(st.low_flat_roofs >= 1, "b{i}: a canopy below the top");
             }
             if t.extras.contains(&"ledges") {
                 let canopies = t.extras.contains(&"canopies");
-                assert!(canopies || (2..=5).contains(&st.faces["flat_roof"]), "b{i}: one to four ledges and the upper roof {:?}", st.faces);
+                assert!(
+                    canopies || (2..=5).contains(&st.faces["flat_roof"]),
+                    "b{i}: one to four ledges and the upper roof {:?}",
+                    st.faces
+                );
                 assert!(st.low_flat_roofs >= 1, "b{i}: a ledge below the top");
             }
             if FOOTPRINTS.iter().chain(&ROOFS).chain(&FACADES).chain(&EXTRAS).all(|k| seen.contains_key(k)) {
@@ -1237,7 +1506,9 @@ mod tests {
         for i in 0..3000 {
             let (s, t) = generate(33, i);
             // Gaps may take both walls of a corner, and its pipe edge with them.
-            if !t.extras.contains(&"pipes") || ["no_ground", "triangulated", "gaps"].iter().any(|x| t.extras.contains(x)) {
+            if !t.extras.contains(&"pipes")
+                || ["no_ground", "triangulated", "gaps"].iter().any(|x| t.extras.contains(x))
+            {
                 continue;
             }
             let (corners, pipes) = corners_and_pipes(&s);
@@ -1245,7 +1516,11 @@ mod tests {
             if matches!(t.footprint, "L" | "T" | "U") {
                 assert!(corners.iter().any(|(_, inner)| *inner), "b{i}: {} plans have inner corners", t.footprint);
                 for (c, inner) in &corners {
-                    assert!(piped(*c), "b{i}: a pipe down the {} corner at {c} {t:?} {corners:?}", if *inner { "inner" } else { "outer" });
+                    assert!(
+                        piped(*c),
+                        "b{i}: a pipe down the {} corner at {c} {t:?} {corners:?}",
+                        if *inner { "inner" } else { "outer" }
+                    );
                 }
                 inner_seen += 1;
             }
@@ -1267,7 +1542,10 @@ mod tests {
                 assert!(inner.iter().all(|c| piped(*c)), "b{i}: pipes along the front where it steps out");
                 // The projection's own outer corners sit on sides shorter than 1.2 m: no pipe.
                 let shallow = corners.iter().filter(|(c, inner)| !inner && !piped(*c)).count();
-                let depth = inner.iter().map(|c| corners.iter().filter(|o| !o.1).map(|o| o.0.distance(*c)).fold(f64::INFINITY, f64::min)).fold(f64::INFINITY, f64::min);
+                let depth = inner
+                    .iter()
+                    .map(|c| corners.iter().filter(|o| !o.1).map(|o| o.0.distance(*c)).fold(f64::INFINITY, f64::min))
+                    .fold(f64::INFINITY, f64::min);
                 assert_eq!(shallow, if depth < 1.2 { 2 } else { 0 }, "b{i}: depth {depth}");
                 projection_seen += 1;
             }

@@ -64,11 +64,16 @@ impl LabelsIn {
         let mut faces = Vec::with_capacity(shell.faces.len());
         for f in &shell.faces {
             let role = self.faces.get(f.input_index).ok_or_else(|| {
-                format!("has {} face labels but the shell has a face {} (labels are for another shell?)", self.faces.len(), f.input_index)
+                format!(
+                    "has {} face labels but the shell has a face {} (labels are for another shell?)",
+                    self.faces.len(),
+                    f.input_index
+                )
             })?;
             faces.push(role.clone());
         }
-        let by_pair: HashMap<[u32; 2], &str> = self.edges.iter().map(|e| ([e.v[0].min(e.v[1]), e.v[0].max(e.v[1])], e.role.as_str())).collect();
+        let by_pair: HashMap<[u32; 2], &str> =
+            self.edges.iter().map(|e| ([e.v[0].min(e.v[1]), e.v[0].max(e.v[1])], e.role.as_str())).collect();
         let edges = shell
             .edges
             .iter()
@@ -96,7 +101,14 @@ impl LabelledShell {
     /// The shell as the loader reads this shell's OBJ text (default options).
     pub fn read_back(&self) -> Option<crate::shell::Shell> {
         let opts = crate::shell::LoadOptions::default();
-        let raw = crate::shell::obj::parse(std::path::Path::new(&format!("{}.obj", self.name)), self.obj_text().as_bytes(), &opts).ok()?.into_iter().next()?;
+        let raw = crate::shell::obj::parse(
+            std::path::Path::new(&format!("{}.obj", self.name)),
+            self.obj_text().as_bytes(),
+            &opts,
+        )
+        .ok()?
+        .into_iter()
+        .next()?;
         crate::shell::topology::build_shell(raw, opts.weld_relative).ok()
     }
 }
@@ -251,7 +263,7 @@ impl Builder {
             for (ring, role) in rings.iter().zip(&face_roles) {
                 let pts: Vec<DVec3> = ring.iter().map(|&i| points[i as usize]).collect();
                 let n = crate::geom::ring_area_vector2(&pts).normalize_or_zero();
-                for t in crate::geom::triangulate(&[pts.clone()], n) {
+                for t in crate::geom::triangulate(std::slice::from_ref(&pts), n) {
                     let tn = (pts[t[1]] - pts[t[0]]).cross(pts[t[2]] - pts[t[0]]);
                     // Keep the face's orientation (outward normals).
                     let t = if tn.dot(n) < 0.0 { [t[0], t[2], t[1]] } else { t };
@@ -364,7 +376,11 @@ fn num(x: f64) -> String {
 impl LabelledShell {
     pub fn obj_text(&self) -> String {
         let mut s = String::new();
-        let _ = writeln!(s, "# proxybuild generated shell {}: Z up, metres; labels in {}.labels.json", self.name, self.name);
+        let _ = writeln!(
+            s,
+            "# proxybuild generated shell {}: Z up, metres; labels in {}.labels.json",
+            self.name, self.name
+        );
         self.obj_block(&mut s, 0);
         s
     }

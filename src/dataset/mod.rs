@@ -91,7 +91,13 @@ pub struct Card {
 /// Generate `count` buildings into `dir/{train,val,test}/` and write `dir/card.json` and
 /// `dir/buildings.jsonl` (one line per building: name, split, slot counts, what was drawn).
 /// `progress` is called after each building.
-pub fn write_dataset(dir: &Path, count: usize, seed: u64, splits: Splits, mut progress: impl FnMut(usize)) -> std::io::Result<Card> {
+pub fn write_dataset(
+    dir: &Path,
+    count: usize,
+    seed: u64,
+    splits: Splits,
+    mut progress: impl FnMut(usize),
+) -> std::io::Result<Card> {
     let mut card = Card {
         generator: concat!("proxybuild ", env!("CARGO_PKG_VERSION")),
         seed,

@@ -5,7 +5,7 @@
 
 use glam::{DVec2, DVec3};
 
-use super::facade::{hole_lines, levels, partition_holed, Insert};
+use super::facade::{Insert, hole_lines, levels, partition_holed};
 use super::labelled::{Builder, LabelledShell};
 use crate::geom;
 use crate::graph;
@@ -44,7 +44,12 @@ fn is_wall(n: DVec3) -> bool {
 }
 
 /// Partition every wall of `shell`. Output coordinates are the shell's local frame plus `shift`.
-pub fn partition_shell(shell: &Shell, name: &str, opts: PartitionOptions, shift: DVec3) -> (LabelledShell, PartitionReport) {
+pub fn partition_shell(
+    shell: &Shell,
+    name: &str,
+    opts: PartitionOptions,
+    shift: DVec3,
+) -> (LabelledShell, PartitionReport) {
     let g = graph::build(shell);
     let mut b = Builder::default();
     let mut rep = PartitionReport { faces_in: shell.faces.len(), ..Default::default() };
@@ -77,10 +82,17 @@ pub fn partition_shell(shell: &Shell, name: &str, opts: PartitionOptions, shift:
         let avoid_v: Vec<f64> = m.polygon.iter().flatten().map(|p| p.y).collect();
         let n_bays = (m.width_u / opts.bay).round().max(1.0);
         let mut us = levels(0.0, m.width_u, 0.0, m.width_u / n_bays, 0.4, &avoid_u);
-        let mut vs: Vec<f64> = levels(zmin, zmin + m.height_v * vz, 0.0, opts.storey, 0.4, &avoid_v.iter().map(|v| zmin + v * vz).collect::<Vec<_>>())
-            .into_iter()
-            .map(|z| (z - zmin) / vz)
-            .collect();
+        let mut vs: Vec<f64> = levels(
+            zmin,
+            zmin + m.height_v * vz,
+            0.0,
+            opts.storey,
+            0.4,
+            &avoid_v.iter().map(|v| zmin + v * vz).collect::<Vec<_>>(),
+        )
+        .into_iter()
+        .map(|z| (z - zmin) / vz)
+        .collect();
         hole_lines(&mut us, &mut vs, holes);
         let on_ground = zmin < 0.3;
         let door_bay = (us.len() - 1) / 2;

@@ -19,15 +19,15 @@ use std::time::{Instant, SystemTime};
 
 use crate::attrs::rules::RuleBook;
 use crate::attrs::{self, AttributeSource, Attributes};
-use crate::instantiate::{self, Building};
 use crate::graph::Graph;
+use crate::instantiate::{self, Building};
 use crate::library::Library;
 use crate::params::ParamTable;
 use crate::proxy::{Model, Prediction};
-use crate::roles::RoleTable;
-use crate::shell::{self, LoadOptions, Shell};
 use crate::recipe::check::{self, Header, Severity};
 use crate::recipe::{self, IdItem, Recipe, SlotKind, Span, Stmt, Which};
+use crate::roles::RoleTable;
+use crate::shell::{self, LoadOptions, Shell};
 
 /// Limits and policies a recipe cannot change (a recipe in a repository is not trusted).
 #[derive(Debug, Clone)]
@@ -48,12 +48,28 @@ pub struct Settings {
 
 impl Default for Settings {
     fn default() -> Self {
-        Settings { workspace: None, allow_outside_shells: false, max_recipe_bytes: 1 << 20, max_shell_bytes: 256 << 20, build: instantiate::Options::default(), llm_host: None }
+        Settings {
+            workspace: None,
+            allow_outside_shells: false,
+            max_recipe_bytes: 1 << 20,
+            max_shell_bytes: 256 << 20,
+            build: instantiate::Options::default(),
+            llm_host: None,
+        }
     }
 }
 
 /// Codes the engine adds to the checker's (`docs/diagnostics.md`).
-pub const CODES: &[&str] = &["shell-outside-workspace", "recipe-too-large", "shell-too-large", "write-failed", "internal-error", "recipe-unreadable", "llm-fallback", "llm-host-refused"];
+pub const CODES: &[&str] = &[
+    "shell-outside-workspace",
+    "recipe-too-large",
+    "shell-too-large",
+    "write-failed",
+    "internal-error",
+    "recipe-unreadable",
+    "llm-fallback",
+    "llm-host-refused",
+];
 
 /// A diagnostic on a recipe line: the checker's or the model's.
 #[derive(Debug, Clone, PartialEq, serde::Serialize)]
@@ -72,7 +88,14 @@ pub struct Diag {
 
 impl Diag {
     fn from_check(d: check::Diagnostic) -> Diag {
-        Diag { code: d.code, severity: d.severity, span: d.span, message: d.message, slots: Vec::new(), related: Vec::new() }
+        Diag {
+            code: d.code,
+            severity: d.severity,
+            span: d.span,
+            message: d.message,
+            slots: Vec::new(),
+            related: Vec::new(),
+        }
     }
 
     /// `file:line:col: warning[code]: message`.
@@ -120,7 +143,21 @@ pub struct Outcome {
 impl Outcome {
     /// Nothing computed yet.
     pub fn empty(path: &Path, text: &str) -> Outcome {
-        Outcome { path: path.to_path_buf(), text: text.to_string(), recipe: Recipe::default(), header: Header::default(), diagnostics: Vec::new(), loaded: None, attrs: None, building: None, output: None, glb: None, encoder_ran: false, included: Vec::new(), timings_ms: BTreeMap::new() }
+        Outcome {
+            path: path.to_path_buf(),
+            text: text.to_string(),
+            recipe: Recipe::default(),
+            header: Header::default(),
+            diagnostics: Vec::new(),
+            loaded: None,
+            attrs: None,
+            building: None,
+            output: None,
+            glb: None,
+            encoder_ran: false,
+            included: Vec::new(),
+            timings_ms: BTreeMap::new(),
+        }
     }
 
     pub fn errors(&self) -> usize {
@@ -141,7 +178,7 @@ pub struct Engine {
     last: BTreeMap<PathBuf, (Arc<Loaded>, Arc<Building>)>,
     /// LLM answers and failures of this session, by (host, model, system, prompt); failures are
     /// retried after a minute (a recipe edited key by key must not wait on a dead host each time).
-    llm_memo: Arc<Mutex<BTreeMap<(String, String, String, String), (Instant, Result<String, String>)>>>,
+    llm_memo: Arc<LlmMemo>,
     /// The last dense embedding table (with its host), reused while it holds the texts asked for.
     dense_memo: Option<(String, Arc<crate::library::text::Dense>)>,
 }
@@ -151,8 +188,26 @@ fn ms(t: Instant) -> f64 {
 }
 
 impl Engine {
-    pub fn new(roles: RoleTable, params: ParamTable, lib: Library, book: RuleBook, model: Model, settings: Settings) -> Engine {
-        Engine { roles, params, lib, book, model, settings, shells: BTreeMap::new(), last: BTreeMap::new(), llm_memo: Arc::new(Mutex::new(BTreeMap::new())), dense_memo: None }
+    pub fn new(
+        roles: RoleTable,
+        params: ParamTable,
+        lib: Library,
+        book: RuleBook,
+        model: Model,
+        settings: Settings,
+    ) -> Engine {
+        Engine {
+            roles,
+            params,
+            lib,
+            book,
+            model,
+            settings,
+            shells: BTreeMap::new(),
+            last: BTreeMap::new(),
+            llm_memo: Arc::new(Mutex::new(BTreeMap::new())),
+            dense_memo: None,
+        }
     }
 
     /// The shipped tables, library, style rules and model.
@@ -198,7 +253,18 @@ impl Engine {
         let mut timings = BTreeMap::new();
         let mut out = Outcome::empty(path, text);
         if text.len() > self.settings.max_recipe_bytes {
-            out.diagnostics.push(Diag { code: "recipe-too-large", severity: Severity::Error, span: Span { line: 1, col: 1, end_col: 1, start: 0, end: 0 }, message: format!("the recipe is {} bytes; the limit is {} bytes", text.len(), self.settings.max_recipe_bytes), slots: Vec::new(), related: Vec::new() });
+            out.diagnostics.push(Diag {
+                code: "recipe-too-large",
+                severity: Severity::Error,
+                span: Span { line: 1, col: 1, end_col: 1, start: 0, end: 0 },
+                message: format!(
+                    "the recipe is {} bytes; the limit is {} bytes",
+                    text.len(),
+                    self.settings.max_recipe_bytes
+                ),
+                slots: Vec::new(),
+                related: Vec::new(),
+            });
             return out;
         }
         let dir = dir_of(path).to_path_buf();
@@ -208,13 +274,17 @@ impl Engine {
         let read = |p: &Path| -> std::io::Result<String> {
             let meta = std::fs::metadata(p)?;
             if !meta.is_file() || meta.len() > max as u64 {
-                return Err(std::io::Error::new(std::io::ErrorKind::InvalidInput, format!("not a regular file under {max} bytes")));
+                return Err(std::io::Error::new(
+                    std::io::ErrorKind::InvalidInput,
+                    format!("not a regular file under {max} bytes"),
+                ));
             }
             std::fs::read_to_string(p)
         };
         let allow_all = self.settings.allow_outside_shells;
         let allowed = |p: &Path| allow_all || check::inside(&real_root, &real_path(p));
-        let expanded = recipe::include::expand(recipe, path, &recipe::include::Files { read: &read, allowed: &allowed });
+        let expanded =
+            recipe::include::expand(recipe, path, &recipe::include::Files { read: &read, allowed: &allowed });
         let recipe = expanded.recipe;
         out.included = expanded.files;
         let (header, diags) = check::check_recipe(&recipe, &parse_errors, &self.roles, &self.params, &dir, &workspace);
@@ -234,10 +304,14 @@ impl Engine {
                     for (k, v) in &loaded.timings_ms {
                         timings.insert(k.to_string(), if ran { *v } else { 0.0 });
                     }
-                    diags.extend(check::check_slots(&recipe, loaded.shell.faces.len(), loaded.shell.edges.len()).into_iter().map(Diag::from_check));
+                    diags.extend(
+                        check::check_slots(&recipe, loaded.shell.faces.len(), loaded.shell.edges.len())
+                            .into_iter()
+                            .map(Diag::from_check),
+                    );
                     out.loaded = Some(loaded);
                 }
-                Err(d) => diags.push(d),
+                Err(d) => diags.push(*d),
             }
             timings.insert("shell".into(), ms(t));
         }
@@ -248,9 +322,24 @@ impl Engine {
             let t = Instant::now();
             let style = out.header.style.as_ref().map(|s| s.node.clone()).unwrap_or_default();
             let mut theta_r = self.book.role_attributes(&style, &self.params);
-            let mut at = attrs::resolve(&out.recipe, &loaded.shell, &loaded.graph, &loaded.pred, &self.roles, &self.params, theta_r.clone(), &style);
-            let style_span = out.header.style.as_ref().or(out.header.shell.as_ref()).map(|s| s.span).unwrap_or_default();
-            let warn = |code: &'static str, message: String| Diag { code, severity: Severity::Warning, span: style_span, message, slots: Vec::new(), related: Vec::new() };
+            let mut at = attrs::resolve(
+                &out.recipe,
+                attrs::Proxied { shell: &loaded.shell, graph: &loaded.graph, pred: &loaded.pred },
+                &self.roles,
+                &self.params,
+                theta_r.clone(),
+                &style,
+            );
+            let style_span =
+                out.header.style.as_ref().or(out.header.shell.as_ref()).map(|s| s.span).unwrap_or_default();
+            let warn = |code: &'static str, message: String| Diag {
+                code,
+                severity: Severity::Warning,
+                span: style_span,
+                message,
+                slots: Vec::new(),
+                related: Vec::new(),
+            };
             // The project's LLM configuration, with the host the user allows (the user's own, else
             // the file's when it is loopback).
             let config = match attrs::llm::find_config(&dir, &workspace) {
@@ -260,7 +349,9 @@ impl Engine {
                 }
                 Ok(c) => c,
             };
-            let allowed = config.as_ref().and_then(|(_, cfg)| self.llm_host_for(cfg).map(|host| attrs::llm::LlmConfig { host, ..cfg.clone() }));
+            let allowed = config
+                .as_ref()
+                .and_then(|(_, cfg)| self.llm_host_for(cfg).map(|host| attrs::llm::LlmConfig { host, ..cfg.clone() }));
             match &config {
                 None => {}
                 Some((file, cfg)) => {
@@ -278,7 +369,14 @@ impl Engine {
                         };
                         diags.extend(notes.into_iter().map(|n| warn("llm-fallback", n)));
                         theta_r = llm_theta;
-                        at = attrs::resolve(&out.recipe, &loaded.shell, &loaded.graph, &loaded.pred, &self.roles, &self.params, theta_r.clone(), &style);
+                        at = attrs::resolve(
+                            &out.recipe,
+                            attrs::Proxied { shell: &loaded.shell, graph: &loaded.graph, pred: &loaded.pred },
+                            &self.roles,
+                            &self.params,
+                            theta_r.clone(),
+                            &style,
+                        );
                         timings.insert("llm".into(), ms(t));
                     }
                 }
@@ -290,12 +388,23 @@ impl Engine {
                 let t = Instant::now();
                 let queries: Vec<String> = at.theta_r.keys().map(|r| instantiate::role_text(&at, r)).collect();
                 // The table of the last computation serves while it holds every text asked for.
-                let kept = self.dense_memo.as_ref().filter(|(host, d)| *host == cfg.host && d.model == model && d.assets.len() == self.lib.assets.len() && queries.iter().all(|q| d.texts.contains_key(q))).map(|(_, d)| d.clone());
+                let kept = self
+                    .dense_memo
+                    .as_ref()
+                    .filter(|(host, d)| {
+                        *host == cfg.host
+                            && d.model == model
+                            && d.assets.len() == self.lib.assets.len()
+                            && queries.iter().all(|q| d.texts.contains_key(q))
+                    })
+                    .map(|(_, d)| d.clone());
                 let table = match kept {
                     Some(d) => Ok(d),
                     None => {
                         let asset_texts: Vec<String> = self.lib.assets.iter().map(|a| a.text.clone()).collect();
-                        attrs::llm::Ollama::new(&cfg.host, cfg.timeout_s).and_then(|client| attrs::llm::dense_table(&client, cfg, &asset_texts, &queries)).map(Arc::new)
+                        attrs::llm::Ollama::new(&cfg.host, cfg.timeout_s)
+                            .and_then(|client| attrs::llm::dense_table(&client, cfg, &asset_texts, &queries))
+                            .map(Arc::new)
                     }
                 };
                 match table {
@@ -303,14 +412,31 @@ impl Engine {
                         self.dense_memo = Some((cfg.host.clone(), d.clone()));
                         self.lib.text.dense = Some(d);
                     }
-                    Err(e) => diags.push(warn("llm-fallback", format!("embeddings from '{model}' at {} are unavailable ({e}); Φ_text uses the lexical model", cfg.host))),
+                    Err(e) => diags.push(warn(
+                        "llm-fallback",
+                        format!(
+                            "embeddings from '{model}' at {} are unavailable ({e}); Φ_text uses the lexical model",
+                            cfg.host
+                        ),
+                    )),
                 }
                 timings.insert("embed".into(), ms(t));
             }
             let t = Instant::now();
             // The previous build of this recipe counts only if it was built on this very shell.
             let prev = self.last.get(path).filter(|(l, _)| Arc::ptr_eq(l, &loaded)).map(|(_, b)| b.clone());
-            let b = instantiate::build_with(&loaded.shell, &loaded.graph, &at, &instantiate::Context { lib: &self.lib, roles: &self.roles, params: &self.params, opts: self.settings.build }, prev.as_deref());
+            let b = instantiate::build_with(
+                &loaded.shell,
+                &loaded.graph,
+                &at,
+                &instantiate::Context {
+                    lib: &self.lib,
+                    roles: &self.roles,
+                    params: &self.params,
+                    opts: self.settings.build,
+                },
+                prev.as_deref(),
+            );
             timings.insert("build".into(), ms(t));
             for d in &b.diagnostics {
                 diags.push(place_model_diag(d, &out.recipe, &out.header, &loaded, &at));
@@ -331,14 +457,23 @@ impl Engine {
         out
     }
 
-    fn load_shell(&mut self, file: &Path, header: &Header, workspace: &Path) -> Result<(Arc<Loaded>, bool), Diag> {
+    fn load_shell(&mut self, file: &Path, header: &Header, workspace: &Path) -> Result<(Arc<Loaded>, bool), Box<Diag>> {
         let span = header.shell.as_ref().map(|s| s.span).unwrap_or_default();
-        let diag = |code: &'static str, message: String| Diag { code, severity: Severity::Error, span, message, slots: Vec::new(), related: Vec::new() };
+        let diag = |code: &'static str, message: String| {
+            Box::new(Diag { code, severity: Severity::Error, span, message, slots: Vec::new(), related: Vec::new() })
+        };
         if !self.settings.allow_outside_shells {
             // By the real paths, so a symbolic link cannot lead outside.
             let (real, root) = (real_path(file), real_path(workspace));
             if !check::inside(&root, &real) {
-                return Err(diag("shell-outside-workspace", format!("{} is outside the workspace {}; move it inside, or allow shells from outside in the settings", file.display(), workspace.display())));
+                return Err(diag(
+                    "shell-outside-workspace",
+                    format!(
+                        "{} is outside the workspace {}; move it inside, or allow shells from outside in the settings",
+                        file.display(),
+                        workspace.display()
+                    ),
+                ));
             }
         }
         let object = header.object.as_ref().map(|o| o.node.clone());
@@ -348,23 +483,35 @@ impl Engine {
             Err(_) => (0, None),
         };
         if stamp.0 > self.settings.max_shell_bytes {
-            return Err(diag("shell-too-large", format!("{} is {} bytes; the limit is {} bytes", file.display(), stamp.0, self.settings.max_shell_bytes)));
+            return Err(diag(
+                "shell-too-large",
+                format!(
+                    "{} is {} bytes; the limit is {} bytes",
+                    file.display(),
+                    stamp.0,
+                    self.settings.max_shell_bytes
+                ),
+            ));
         }
         let k = (file.to_path_buf(), object.clone());
-        if let (Some(l), Ok(_)) = (self.shells.get(&k), &meta) {
-            if l.stamp == stamp {
-                return Ok((l.clone(), false));
-            }
+        if let (Some(l), Ok(_)) = (self.shells.get(&k), &meta)
+            && l.stamp == stamp
+        {
+            return Ok((l.clone(), false));
         }
         self.shells.remove(&k);
         let opts = LoadOptions { object: object.clone(), ..Default::default() };
         let t = Instant::now();
         let shells = shell::load(file, &opts).map_err(|e| {
             let d = check::shell_error(&e, header);
-            Diag::from_check(d)
+            Box::new(Diag::from_check(d))
         })?;
         if let (Some(sh), true) = (&header.shell, shells.len() > 1 && object.is_none()) {
-            return Err(Diag::from_check(check::several_buildings(sh, shells.len(), shells[0].object.as_deref())));
+            return Err(Box::new(Diag::from_check(check::several_buildings(
+                sh,
+                shells.len(),
+                shells[0].object.as_deref(),
+            ))));
         }
         let Some(shell) = shells.into_iter().next() else {
             return Err(diag("shell-unreadable", format!("{}: no building in the file", file.display())));
@@ -435,11 +582,29 @@ fn representatives(at: &Attributes, l: &Loaded) -> Vec<(String, attrs::llm::Slot
         let (size, ctx) = match s.kind {
             SlotKind::Face => {
                 let f = &l.graph.faces[s.id];
-                (f.area, attrs::llm::SlotContext { slot_id: format!("face_{:03}", s.id), center: f.centre.to_array(), normal: f.normal.to_array(), width_u: f.width_u, height_v: f.height_v })
+                (
+                    f.area,
+                    attrs::llm::SlotContext {
+                        slot_id: format!("face_{:03}", s.id),
+                        center: f.centre.to_array(),
+                        normal: f.normal.to_array(),
+                        width_u: f.width_u,
+                        height_v: f.height_v,
+                    },
+                )
             }
             SlotKind::Edge => {
                 let e = &l.graph.edges[s.id];
-                (e.length, attrs::llm::SlotContext { slot_id: format!("edge_{:03}", s.id), center: ((e.a + e.b) / 2.0).to_array(), normal: e.direction.to_array(), width_u: e.length, height_v: 0.0 })
+                (
+                    e.length,
+                    attrs::llm::SlotContext {
+                        slot_id: format!("edge_{:03}", s.id),
+                        center: ((e.a + e.b) / 2.0).to_array(),
+                        normal: e.direction.to_array(),
+                        width_u: e.length,
+                        height_v: 0.0,
+                    },
+                )
             }
         };
         if best.get(&s.role).is_none_or(|(b, _)| size > *b) {
@@ -449,20 +614,23 @@ fn representatives(at: &Attributes, l: &Loaded) -> Vec<(String, attrs::llm::Slot
     best.into_iter().map(|(r, (_, c))| (r, c)).collect()
 }
 
+/// LLM answers and failures by (host, model, system prompt, prompt), with when they came.
+type LlmMemo = Mutex<BTreeMap<(String, String, String, String), (Instant, Result<String, String>)>>;
+
 /// The engine's memory of LLM answers in front of a client.
 struct Memo<'a> {
     inner: &'a dyn attrs::llm::Generate,
     host: &'a str,
-    memo: &'a Mutex<BTreeMap<(String, String, String, String), (Instant, Result<String, String>)>>,
+    memo: &'a LlmMemo,
 }
 
 impl attrs::llm::Generate for Memo<'_> {
     fn generate(&self, model: &str, system: &str, prompt: &str, schema: &serde_json::Value) -> Result<String, String> {
         let k = (self.host.to_string(), model.to_string(), system.to_string(), prompt.to_string());
-        if let Some((at, r)) = self.memo.lock().ok().and_then(|m| m.get(&k).cloned()) {
-            if r.is_ok() || at.elapsed().as_secs() < 60 {
-                return r;
-            }
+        if let Some((at, r)) = self.memo.lock().ok().and_then(|m| m.get(&k).cloned())
+            && (r.is_ok() || at.elapsed().as_secs() < 60)
+        {
+            return r;
         }
         let r = self.inner.generate(model, system, prompt, schema);
         if let Ok(mut m) = self.memo.lock() {
@@ -499,11 +667,21 @@ fn selects(sel: &recipe::Selector, kind: SlotKind, id: usize, loaded: &Loaded) -
 
 /// The statements of the recipe that bear on a slot: those naming it (overrides, asset and slot
 /// pins), then the pins of its role.
-pub fn statements_for(recipe: &Recipe, kind: SlotKind, id: usize, role: &str, loaded: &Loaded) -> (Vec<Span>, Vec<Span>) {
+pub fn statements_for(
+    recipe: &Recipe,
+    kind: SlotKind,
+    id: usize,
+    role: &str,
+    loaded: &Loaded,
+) -> (Vec<Span>, Vec<Span>) {
     let (mut own, mut role_pins) = (Vec::new(), Vec::new());
     for st in &recipe.statements {
         match &st.stmt {
-            Stmt::Role { selector, .. } | Stmt::Asset { selector, .. } | Stmt::Pin { selector: Some(selector), .. } if selects(&selector.node, kind, id, loaded) => own.push(st.span),
+            Stmt::Role { selector, .. } | Stmt::Asset { selector, .. } | Stmt::Pin { selector: Some(selector), .. }
+                if selects(&selector.node, kind, id, loaded) =>
+            {
+                own.push(st.span)
+            }
             Stmt::Pin { selector: None, role: r, .. } if r.node == role => role_pins.push(st.span),
             _ => {}
         }
@@ -513,13 +691,27 @@ pub fn statements_for(recipe: &Recipe, kind: SlotKind, id: usize, role: &str, lo
 
 /// A model diagnostic on the line of the override or pin that caused it (the last statement
 /// naming its slot, else the last pin of its role), else on the `shell` line.
-fn place_model_diag(d: &instantiate::Diagnostic, recipe: &Recipe, header: &Header, loaded: &Loaded, at: &Attributes) -> Diag {
+fn place_model_diag(
+    d: &instantiate::Diagnostic,
+    recipe: &Recipe,
+    header: &Header,
+    loaded: &Loaded,
+    at: &Attributes,
+) -> Diag {
     let shell_span = header.shell.as_ref().map(|s| s.span).unwrap_or_default();
     let slot = d.slot.as_deref().and_then(parse_slot);
-    let role = slot.and_then(|(k, i)| at.slots.iter().find(|s| s.kind == k && s.id == i)).map(|s| s.role.clone()).unwrap_or_default();
+    let role = slot
+        .and_then(|(k, i)| at.slots.iter().find(|s| s.kind == k && s.id == i))
+        .map(|s| s.role.clone())
+        .unwrap_or_default();
     let (own, pins) = slot.map(|(k, i)| statements_for(recipe, k, i, &role, loaded)).unwrap_or_default();
     let span = own.last().or(pins.last()).copied().unwrap_or(shell_span);
-    let mut related: Vec<(Span, String)> = own.iter().chain(&pins).filter(|s| **s != span).map(|s| (*s, "also applies to this slot".to_string())).collect();
+    let mut related: Vec<(Span, String)> = own
+        .iter()
+        .chain(&pins)
+        .filter(|s| **s != span)
+        .map(|s| (*s, "also applies to this slot".to_string()))
+        .collect();
     if span != shell_span {
         related.push((shell_span, "the shell the slot belongs to".into()));
     }

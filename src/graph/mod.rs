@@ -15,14 +15,47 @@ use crate::shell::Shell;
 
 /// Names of the face features, in order.
 pub const FACE_FEATURES: [&str; 21] = [
-    "centre_x", "centre_y", "centre_z", "normal_x", "normal_y", "normal_z", "sqrt_area", "rel_height",
-    "rel_height_min", "rel_height_max", "planarity", "perimeter", "aspect", "boundary_edge_share",
-    "log_edge_count", "width_u", "height_v", "has_holes", "log_width_m", "log_height_m", "log_z_min_m",
+    "centre_x",
+    "centre_y",
+    "centre_z",
+    "normal_x",
+    "normal_y",
+    "normal_z",
+    "sqrt_area",
+    "rel_height",
+    "rel_height_min",
+    "rel_height_max",
+    "planarity",
+    "perimeter",
+    "aspect",
+    "boundary_edge_share",
+    "log_edge_count",
+    "width_u",
+    "height_v",
+    "has_holes",
+    "log_width_m",
+    "log_height_m",
+    "log_z_min_m",
 ];
 /// Names of the edge features, in order.
 pub const EDGE_FEATURES: [&str; 17] = [
-    "length", "dir_x", "dir_y", "dir_z", "verticality", "dihedral", "convexity", "boundary", "non_manifold",
-    "wire", "rel_height", "rel_height_min", "face_count", "mid_x", "mid_y", "log_length_m", "log_z_min_m",
+    "length",
+    "dir_x",
+    "dir_y",
+    "dir_z",
+    "verticality",
+    "dihedral",
+    "convexity",
+    "boundary",
+    "non_manifold",
+    "wire",
+    "rel_height",
+    "rel_height_min",
+    "face_count",
+    "mid_x",
+    "mid_y",
+    "log_length_m",
+    "log_z_min_m",
 ];
 pub const FACE_DIM: usize = FACE_FEATURES.len();
 pub const EDGE_DIM: usize = EDGE_FEATURES.len();
@@ -191,7 +224,8 @@ fn face_metric(f: &crate::shell::Face, vp: &dyn Fn(u32) -> DVec3) -> FaceMetric 
     }
     let planarity = rings.iter().flatten().map(|p| (*p - centre).dot(normal).abs()).fold(0.0, f64::max);
     let (u, v) = geom::plane_frame(normal, longest.1);
-    let flat: Vec<Vec<DVec2>> = rings.iter().map(|r| r.iter().map(|p| geom::to_2d(*p, centre, u, v)).collect()).collect();
+    let flat: Vec<Vec<DVec2>> =
+        rings.iter().map(|r| r.iter().map(|p| geom::to_2d(*p, centre, u, v)).collect()).collect();
     let mut min = DVec2::splat(f64::INFINITY);
     let mut max = DVec2::splat(f64::NEG_INFINITY);
     for q in flat.iter().flatten() {
@@ -200,7 +234,19 @@ fn face_metric(f: &crate::shell::Face, vp: &dyn Fn(u32) -> DVec3) -> FaceMetric 
     }
     let origin = centre + u * min.x + v * min.y;
     let polygon = flat.into_iter().map(|r| r.into_iter().map(|q| q - min).collect()).collect();
-    FaceMetric { centre, normal, area, perimeter, planarity, origin, u, v, width_u: max.x - min.x, height_v: max.y - min.y, polygon }
+    FaceMetric {
+        centre,
+        normal,
+        area,
+        perimeter,
+        planarity,
+        origin,
+        u,
+        v,
+        width_u: max.x - min.x,
+        height_v: max.y - min.y,
+        polygon,
+    }
 }
 
 fn edge_metric(e: &crate::shell::Edge, faces: &[FaceMetric], vp: &dyn Fn(u32) -> DVec3) -> EdgeMetric {
@@ -231,23 +277,30 @@ fn edge_metric(e: &crate::shell::Edge, faces: &[FaceMetric], vp: &dyn Fn(u32) ->
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::shell::{topology::build_shell, FaceSource, RawFace, RawShell};
+    use crate::shell::{FaceSource, RawFace, RawShell, topology::build_shell};
 
     /// A 10 × 6 × 3 box with a gable roof: 5-sided gable walls, two roof slopes.
     pub(crate) fn gable_house() -> Shell {
         let p = [
-            [0.0, 0.0, 0.0], [10.0, 0.0, 0.0], [10.0, 6.0, 0.0], [0.0, 6.0, 0.0],
-            [0.0, 0.0, 3.0], [10.0, 0.0, 3.0], [10.0, 6.0, 3.0], [0.0, 6.0, 3.0],
-            [0.0, 3.0, 5.0], [10.0, 3.0, 5.0],
+            [0.0, 0.0, 0.0],
+            [10.0, 0.0, 0.0],
+            [10.0, 6.0, 0.0],
+            [0.0, 6.0, 0.0],
+            [0.0, 0.0, 3.0],
+            [10.0, 0.0, 3.0],
+            [10.0, 6.0, 3.0],
+            [0.0, 6.0, 3.0],
+            [0.0, 3.0, 5.0],
+            [10.0, 3.0, 5.0],
         ];
         let faces = vec![
-            vec![0, 3, 2, 1],       // ground, facing down
-            vec![0, 1, 5, 4],       // south wall
-            vec![1, 2, 6, 9, 5],    // east gable
-            vec![2, 3, 7, 6],       // north wall
-            vec![3, 0, 4, 8, 7],    // west gable
-            vec![4, 5, 9, 8],       // south slope
-            vec![6, 7, 8, 9],       // north slope
+            vec![0, 3, 2, 1],    // ground, facing down
+            vec![0, 1, 5, 4],    // south wall
+            vec![1, 2, 6, 9, 5], // east gable
+            vec![2, 3, 7, 6],    // north wall
+            vec![3, 0, 4, 8, 7], // west gable
+            vec![4, 5, 9, 8],    // south slope
+            vec![6, 7, 8, 9],    // north slope
         ];
         let raw = RawShell {
             object: None,

@@ -59,9 +59,28 @@ fn median(mut v: Vec<f64>) -> f64 {
 
 impl BuildBench {
     pub fn human(&self) -> String {
-        let line = |n: &Ncr| format!("NCR {:.2}% ({} of {} components collide); slots {} = {} placed + {} fallback + {} infeasible", n.ncr * 100.0, n.colliding, n.components, n.slots, n.placed, n.fallback, n.infeasible);
-        let mut s = format!("{} generated buildings, eight styles in turn:\n  with hard constraints:    {}\n  without (ablation):       {}\n", self.buildings, line(&self.with_constraints), line(&self.without_constraints));
-        s += &format!("building {} ({} faces, {} active slots), median of {} runs, end to end:\n", self.single_building, self.single_faces, self.single_slots, self.reps);
+        let line = |n: &Ncr| {
+            format!(
+                "NCR {:.2}% ({} of {} components collide); slots {} = {} placed + {} fallback + {} infeasible",
+                n.ncr * 100.0,
+                n.colliding,
+                n.components,
+                n.slots,
+                n.placed,
+                n.fallback,
+                n.infeasible
+            )
+        };
+        let mut s = format!(
+            "{} generated buildings, eight styles in turn:\n  with hard constraints:    {}\n  without (ablation):       {}\n",
+            self.buildings,
+            line(&self.with_constraints),
+            line(&self.without_constraints)
+        );
+        s += &format!(
+            "building {} ({} faces, {} active slots), median of {} runs, end to end:\n",
+            self.single_building, self.single_faces, self.single_slots, self.reps
+        );
         for (k, v) in &self.stages_ms {
             s += &format!("  {k:<11} {v:>8.3} ms\n");
         }
@@ -69,7 +88,23 @@ impl BuildBench {
     }
 }
 
-pub fn run(model: &Model, roles: &RoleTable, params: &ParamTable, lib: &Library, book: &attrs::rules::RuleBook, buildings: usize, target_slots: usize, reps: usize) -> BuildBench {
+/// How much `bench --build` measures: generated buildings for the NCR figures, the active slots
+/// wanted of the timed building, and its timed repetitions.
+#[derive(Debug, Clone, Copy)]
+pub struct Workload {
+    pub buildings: usize,
+    pub target_slots: usize,
+    pub reps: usize,
+}
+
+pub fn run(
+    model: &Model,
+    roles: &RoleTable,
+    params: &ParamTable,
+    lib: &Library,
+    book: &attrs::rules::RuleBook,
+    Workload { buildings, target_slots, reps }: Workload,
+) -> BuildBench {
     let (recipe, _) = crate::recipe::parse("");
     let mut on = Ncr::default();
     let mut off = Ncr::default();
@@ -79,12 +114,24 @@ pub fn run(model: &Model, roles: &RoleTable, params: &ParamTable, lib: &Library,
         let g = crate::graph::build(&shell);
         let pred = model.predict(&g);
         let style = STYLES[i % STYLES.len()];
-        let at = attrs::resolve(&recipe, &shell, &g, &pred, roles, params, book.role_attributes(style, params), style);
+        let at = attrs::resolve(
+            &recipe,
+            attrs::Proxied { shell: &shell, graph: &g, pred: &pred },
+            roles,
+            params,
+            book.role_attributes(style, params),
+            style,
+        );
         if best.is_none_or(|(_, n)| at.slots.len().abs_diff(target_slots) < n.abs_diff(target_slots)) {
             best = Some((i, at.slots.len()));
         }
         for (acc, constraints) in [(&mut on, true), (&mut off, false)] {
-            let b = super::build(&shell, &g, &at, &Context { lib, roles, params, opts: Options { constraints, ..Default::default() } });
+            let b = super::build(
+                &shell,
+                &g,
+                &at,
+                &Context { lib, roles, params, opts: Options { constraints, ..Default::default() } },
+            );
             let placed = b.components.iter().filter(|c| !c.boxes.is_empty()).count();
             acc.components += placed;
             acc.colliding += b.colliding.len();
@@ -112,7 +159,14 @@ pub fn run(model: &Model, roles: &RoleTable, params: &ParamTable, lib: &Library,
         let t1 = Instant::now();
         let pred = model.predict(&g);
         let t2 = Instant::now();
-        let at = attrs::resolve(&recipe, &shell, &g, &pred, roles, params, book.role_attributes(style, params), style);
+        let at = attrs::resolve(
+            &recipe,
+            attrs::Proxied { shell: &shell, graph: &g, pred: &pred },
+            roles,
+            params,
+            book.role_attributes(style, params),
+            style,
+        );
         let t3 = Instant::now();
         let b = super::build(&shell, &g, &at, &Context { lib, roles, params, opts: Options::default() });
         let t4 = Instant::now();
@@ -124,7 +178,14 @@ pub fn run(model: &Model, roles: &RoleTable, params: &ParamTable, lib: &Library,
             continue; // warm-up
         }
         let ms = |a: Instant, b: Instant| (b - a).as_secs_f64() * 1e3;
-        for (k, v) in [("1 graph", ms(t0, t1)), ("2 predict", ms(t1, t2)), ("3 attributes", ms(t2, t3)), ("4 build", ms(t3, t4)), ("5 glb", ms(t4, t5)), ("total", ms(t0, t5))] {
+        for (k, v) in [
+            ("1 graph", ms(t0, t1)),
+            ("2 predict", ms(t1, t2)),
+            ("3 attributes", ms(t2, t3)),
+            ("4 build", ms(t3, t4)),
+            ("5 glb", ms(t4, t5)),
+            ("total", ms(t0, t5)),
+        ] {
             stages.entry(k.into()).or_default().push(v);
         }
         for (k, v) in &b.timings_ms {

@@ -8,9 +8,9 @@ use std::collections::BTreeMap;
 
 use glam::{DVec3, Quat, Vec3};
 
-use super::placement::{commit, frame, key, v3, Ctx, Failure};
-use super::world::World;
 use super::Component;
+use super::placement::{Candidate, Ctx, Failure, commit, frame, key, v3};
+use super::world::World;
 use crate::attrs::SlotAttributes;
 use crate::library::mesh::{self, number};
 use crate::library::{Asset, Geometry};
@@ -33,7 +33,14 @@ fn outward(ctx: &Ctx, e: usize, dir: DVec3) -> DVec3 {
 
 /// EdgeAttach / Sweep: a section swept along the edge, set against its surface, trimmed where it
 /// meets a member placed before it (pillars, then beams, then braces and pipes).
-pub(super) fn edge_attach(ctx: &mut Ctx, world: &World, s: &SlotAttributes, asset: &Asset, theta: &BTreeMap<String, ParamValue>, fallback: bool) -> Result<Component, Failure> {
+pub(super) fn edge_attach(
+    ctx: &mut Ctx,
+    world: &World,
+    s: &SlotAttributes,
+    asset: &Asset,
+    theta: &BTreeMap<String, ParamValue>,
+    fallback: bool,
+) -> Result<Component, Failure> {
     let e = &ctx.shell.edges[s.id];
     let (a, b) = (ctx.shell.vertices[e.v[0] as usize], ctx.shell.vertices[e.v[1] as usize]);
     let len = a.distance(b);
@@ -91,10 +98,26 @@ pub(super) fn edge_attach(ctx: &mut Ctx, world: &World, s: &SlotAttributes, asse
                 f = f.transformed(Quat::from_rotation_z(-std::f32::consts::FRAC_PI_2), Vec3::ZERO);
                 f
             }
-            _ => mesh::sweep(asset, &generator, &section, l as f32, width as f32, depth as f32, back as f32),
+            _ => mesh::sweep(
+                asset,
+                &mesh::Section {
+                    generator: &generator,
+                    shape: &section,
+                    width: width as f32,
+                    depth: depth as f32,
+                    back: back as f32,
+                },
+                l as f32,
+            ),
         };
         let k = key(asset, theta, &[l as f32, width as f32, depth as f32, back as f32]) + &section + &generator;
-        match commit(ctx, world, s, theta, vec![(Some(k), local, t)], rot, ctx.edge_hosts(s.id)) {
+        match commit(
+            ctx,
+            world,
+            s,
+            theta,
+            Candidate { parts: vec![(Some(k), local, t)], rot, hosts: ctx.edge_hosts(s.id) },
+        ) {
             Ok(c) => return Ok(c),
             Err(e) => last = e,
         }
@@ -129,4 +152,3 @@ fn joint_trim(ctx: &Ctx, me: usize, v: u32, out_dir: DVec3, half: f64, before: &
 pub(super) fn member_trim(ctx: &Ctx, me: usize, v: u32, out_dir: DVec3, half: f64) -> f64 {
     joint_trim(ctx, me, v, out_dir, half, &|_| true)
 }
-

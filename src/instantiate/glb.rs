@@ -28,7 +28,7 @@ fn extras(v: serde_json::Value) -> json::Extras {
 
 impl Writer {
     fn view(&mut self, bytes: &[u8], target: buffer::Target) -> Index<buffer::View> {
-        while self.bin.len() % 4 != 0 {
+        while !self.bin.len().is_multiple_of(4) {
             self.bin.push(0);
         }
         let off = self.bin.len();
@@ -75,7 +75,12 @@ impl Writer {
         if let Some(i) = self.materials.get(name) {
             return *i;
         }
-        let m = lib.materials.get(name).copied().unwrap_or(crate::library::Material { color: [0.7; 3], alpha: 1.0, metallic: 0.0, roughness: 0.8 });
+        let m = lib.materials.get(name).copied().unwrap_or(crate::library::Material {
+            color: [0.7; 3],
+            alpha: 1.0,
+            metallic: 0.0,
+            roughness: 0.8,
+        });
         let c = m.color.map(|x| x as f32);
         let blend = m.alpha < 1.0;
         let idx = self.root.push(json::Material {
@@ -113,7 +118,10 @@ impl Writer {
             let na = self.vec3_accessor(&nor, false);
             let material = self.material(mat, lib);
             prims.push(jmesh::Primitive {
-                attributes: BTreeMap::from([(Valid(jmesh::Semantic::Positions), pa), (Valid(jmesh::Semantic::Normals), na)]),
+                attributes: BTreeMap::from([
+                    (Valid(jmesh::Semantic::Positions), pa),
+                    (Valid(jmesh::Semantic::Normals), na),
+                ]),
                 extensions: None,
                 extras: None,
                 indices: None,
@@ -125,10 +133,23 @@ impl Writer {
         if prims.is_empty() {
             return None;
         }
-        Some(self.root.push(json::Mesh { extensions: None, extras: None, name: Some(name), primitives: prims, weights: None }))
+        Some(self.root.push(json::Mesh {
+            extensions: None,
+            extras: None,
+            name: Some(name),
+            primitives: prims,
+            weights: None,
+        }))
     }
 
-    fn node(&mut self, name: String, mesh: Option<Index<json::Mesh>>, rot: Option<[f32; 4]>, t: Option<[f32; 3]>, ex: json::Extras, children: Vec<Index<scene::Node>>) -> Index<scene::Node> {
+    fn node(
+        &mut self,
+        name: String,
+        mesh: Option<Index<json::Mesh>>,
+        (rot, t): Pose,
+        ex: json::Extras,
+        children: Vec<Index<scene::Node>>,
+    ) -> Index<scene::Node> {
         self.root.push(scene::Node {
             name: Some(name),
             mesh,
@@ -140,6 +161,9 @@ impl Writer {
         })
     }
 }
+
+/// A node's rotation (unit quaternion, x y z w) and translation, each left out when identity.
+type Pose = (Option<[f32; 4]>, Option<[f32; 3]>);
 
 fn component_extras(c: &Component, state: &str) -> serde_json::Value {
     j!({
@@ -158,7 +182,7 @@ fn component_extras(c: &Component, state: &str) -> serde_json::Value {
     })
 }
 
-fn trs(rot: glam::Quat, t: glam::Vec3) -> (Option<[f32; 4]>, Option<[f32; 3]>) {
+fn trs(rot: glam::Quat, t: glam::Vec3) -> Pose {
     let r = (rot.angle_between(glam::Quat::IDENTITY) > 1e-6).then(|| rot.normalize().to_array());
     let t = (t.length() > 0.0).then(|| t.to_array());
     (r, t)
@@ -179,7 +203,11 @@ pub fn write(b: &Building, lib: &Library, name: &str) -> Vec<u8> {
             let gm = match gl_mesh.get(&inst.mesh) {
                 Some(m) => *m,
                 None => {
-                    let m = w.mesh(&b.meshes[inst.mesh], format!("{}_{}", if c.asset.is_empty() { "shell" } else { &c.asset }, inst.mesh), lib);
+                    let m = w.mesh(
+                        &b.meshes[inst.mesh],
+                        format!("{}_{}", if c.asset.is_empty() { "shell" } else { &c.asset }, inst.mesh),
+                        lib,
+                    );
                     gl_mesh.insert(inst.mesh, m);
                     m
                 }
@@ -190,7 +218,7 @@ pub fn write(b: &Building, lib: &Library, name: &str) -> Vec<u8> {
                 rot = r;
                 t = tr;
             } else {
-                children.push(w.node(format!("{}_unit_{k:02}", c.name), gm, r, tr, None, vec![]));
+                children.push(w.node(format!("{}_unit_{k:02}", c.name), gm, (r, tr), None, vec![]));
             }
         }
         if let Some(sm) = c.surround {
@@ -198,8 +226,13 @@ pub fn write(b: &Building, lib: &Library, name: &str) -> Vec<u8> {
             // The surround is in the building frame: undo the component's own transform.
             let inv = if single { c.instances[0].rot.inverse() } else { glam::Quat::IDENTITY };
             let tt = if single { -(inv * c.instances[0].t) } else { glam::Vec3::ZERO };
-            let (r, tr) = trs(inv, tt);
-            children.push(w.node(format!("{}_wall", c.name), gm, r, tr, extras(j!({"role": "empty_wall", "cut_for": c.name})), vec![]));
+            children.push(w.node(
+                format!("{}_wall", c.name),
+                gm,
+                trs(inv, tt),
+                extras(j!({"role": "empty_wall", "cut_for": c.name})),
+                vec![],
+            ));
         }
         // Components exist only for placed slots (an infeasible one leaves its face to `shell`).
         let state = match (c.role.as_str(), c.fallback) {
@@ -207,13 +240,17 @@ pub fn write(b: &Building, lib: &Library, name: &str) -> Vec<u8> {
             (_, true) => "fallback",
             _ => "placed",
         };
-        let ex = if c.role == "shell" { extras(j!({"slot": c.slot, "kind": c.kind, "role": "shell", "state": state})) } else { extras(component_extras(c, state)) };
-        let n = w.node(c.name.clone(), own_mesh, rot, t, ex, children);
+        let ex = if c.role == "shell" {
+            extras(j!({"slot": c.slot, "kind": c.kind, "role": "shell", "state": state}))
+        } else {
+            extras(component_extras(c, state))
+        };
+        let n = w.node(c.name.clone(), own_mesh, (rot, t), ex, children);
         groups.entry(c.role.clone()).or_default().push(n);
     }
     let mut top = Vec::new();
     for (role, nodes) in groups {
-        top.push(w.node(role.clone(), None, None, None, extras(j!({"role": role, "count": nodes.len()})), nodes));
+        top.push(w.node(role.clone(), None, (None, None), extras(j!({"role": role, "count": nodes.len()})), nodes));
     }
     // Z-up → Y-up: −90° about X; then back to the input's place (glTF is Y-up: (x, z, −y)).
     let s = std::f32::consts::FRAC_1_SQRT_2;
@@ -226,17 +263,31 @@ pub fn write(b: &Building, lib: &Library, name: &str) -> Vec<u8> {
         "ncr": round6(b.ncr),
         "diagnostics": b.diagnostics.len(),
     }));
-    let root = w.node(name.to_string(), None, Some([-s, 0.0, 0.0, s]), (t != [0.0; 3]).then_some(t), root_extras, top);
-    while w.bin.len() % 4 != 0 {
+    let root =
+        w.node(name.to_string(), None, (Some([-s, 0.0, 0.0, s]), (t != [0.0; 3]).then_some(t)), root_extras, top);
+    while !w.bin.len().is_multiple_of(4) {
         w.bin.push(0);
     }
-    w.root.push(json::Buffer { byte_length: USize64::from(w.bin.len()), name: None, uri: None, extensions: None, extras: None });
-    let sc = w.root.push(json::Scene { extensions: None, extras: None, name: Some(name.to_string()), nodes: vec![root] });
+    w.root.push(json::Buffer {
+        byte_length: USize64::from(w.bin.len()),
+        name: None,
+        uri: None,
+        extensions: None,
+        extras: None,
+    });
+    let sc =
+        w.root.push(json::Scene { extensions: None, extras: None, name: Some(name.to_string()), nodes: vec![root] });
     w.root.scene = Some(sc);
     let mut js = json::serialize::to_vec(&w.root).unwrap_or_default();
-    while js.len() % 4 != 0 {
+    while !js.len().is_multiple_of(4) {
         js.push(b' ');
     }
     let bin = std::mem::take(&mut w.bin);
-    gltf::binary::Glb { header: gltf::binary::Header { magic: *b"glTF", version: 2, length: 0 }, json: js.into(), bin: Some(bin.into()) }.to_vec().unwrap_or_default()
+    gltf::binary::Glb {
+        header: gltf::binary::Header { magic: *b"glTF", version: 2, length: 0 },
+        json: js.into(),
+        bin: Some(bin.into()),
+    }
+    .to_vec()
+    .unwrap_or_default()
 }

@@ -10,9 +10,9 @@ use std::collections::{BTreeMap, BTreeSet};
 use geo::{Contains, Coord, LineString, Polygon};
 use glam::{DVec2, DVec3, Vec3};
 
-use super::placement::{commit, frame, key, ring_mesh, to_geo, v3, Ctx, Failure};
-use super::world::World;
 use super::Component;
+use super::placement::{Candidate, Ctx, Failure, commit, frame, key, ring_mesh, to_geo, v3};
+use super::world::World;
 use crate::attrs::SlotAttributes;
 use crate::library::mesh;
 use crate::library::{Asset, Geometry};
@@ -20,7 +20,14 @@ use crate::params::ParamValue;
 
 /// InsetAttach: fit the component's outline strictly inside the slot polygon (clear of the
 /// linear members on its boundary), recess it, cut its hole (the rest of the slot stays wall).
-pub(super) fn inset_attach(ctx: &mut Ctx, world: &World, s: &SlotAttributes, asset: &Asset, theta: &BTreeMap<String, ParamValue>, fallback: bool) -> Result<Component, Failure> {
+pub(super) fn inset_attach(
+    ctx: &mut Ctx,
+    world: &World,
+    s: &SlotAttributes,
+    asset: &Asset,
+    theta: &BTreeMap<String, ParamValue>,
+    fallback: bool,
+) -> Result<Component, Failure> {
     let f = &ctx.g.faces[s.id];
     let is_door = s.role == "opening";
     let head = match theta.get("head_profile") {
@@ -36,26 +43,41 @@ pub(super) fn inset_attach(ctx: &mut Ctx, world: &World, s: &SlotAttributes, ass
     }
     let poly = Polygon::new(to_geo(&f.polygon[0]), f.polygon[1..].iter().map(|r| to_geo(r)).collect());
     let (cx, cy) = (f.width_u / 2.0, f.height_v / 2.0);
-    let (w0, h0) = if ctx.cx.opts.constraints { (f.width_u - 2.0 * clear, f.height_v - 2.0 * clear) } else { (f.width_u, f.height_v) };
+    let (w0, h0) = if ctx.cx.opts.constraints {
+        (f.width_u - 2.0 * clear, f.height_v - 2.0 * clear)
+    } else {
+        (f.width_u, f.height_v)
+    };
     if w0 < 0.15 || h0 < 0.15 {
-        return Err(Failure::DoesNotFit(format!("the slot ({:.2} × {:.2} m) leaves no room inside its {:.2} m clearance", f.width_u, f.height_v, clear)));
+        return Err(Failure::DoesNotFit(format!(
+            "the slot ({:.2} × {:.2} m) leaves no room inside its {:.2} m clearance",
+            f.width_u, f.height_v, clear
+        )));
     }
-    let scales: &[f64] = if !ctx.cx.opts.constraints { &[1.0] } else if fallback { &[1.0, 0.9, 0.8, 0.7, 0.6, 0.5, 0.4, 0.33, 0.25] } else { &[1.0, 0.9, 0.8, 0.7, 0.6, 0.5, 0.4, 0.33] };
+    let scales: &[f64] = if !ctx.cx.opts.constraints {
+        &[1.0]
+    } else if fallback {
+        &[1.0, 0.9, 0.8, 0.7, 0.6, 0.5, 0.4, 0.33, 0.25]
+    } else {
+        &[1.0, 0.9, 0.8, 0.7, 0.6, 0.5, 0.4, 0.33]
+    };
     // Centres to try: the bounding box's, then the polygon's centroid (a triangular slot).
     let mut centres = vec![(cx, cy)];
-    if ctx.cx.opts.constraints {
-        if let Some(c) = geo::Centroid::centroid(&poly) {
-            if (c.x() - cx).abs() + (c.y() - cy).abs() > 1e-3 {
-                centres.push((c.x(), c.y()));
-            }
-        }
+    if ctx.cx.opts.constraints
+        && let Some(c) = geo::Centroid::centroid(&poly)
+        && (c.x() - cx).abs() + (c.y() - cy).abs() > 1e-3
+    {
+        centres.push((c.x(), c.y()));
     }
     let wall = ctx.wall_material.clone();
     let mut last = Failure::DoesNotFit(format!("no {} outline fits inside the slot polygon", head));
     for (k, &(cx, cy)) in scales.iter().flat_map(|k| centres.iter().map(move |c| (*k, c))) {
         let (w, h) = (w0 * k, h0 * k);
         let y0 = cy - h / 2.0;
-        let out2: Vec<DVec2> = mesh::outline(w as f32, h as f32, 0.0, &head).iter().map(|p| DVec2::new(cx + p.x as f64, y0 + p.y as f64)).collect();
+        let out2: Vec<DVec2> = mesh::outline(w as f32, h as f32, 0.0, &head)
+            .iter()
+            .map(|p| DVec2::new(cx + p.x as f64, y0 + p.y as f64))
+            .collect();
         if ctx.cx.opts.constraints && !poly.contains(&Polygon::new(to_geo(&out2), vec![])) {
             continue;
         }
@@ -70,7 +92,9 @@ pub(super) fn inset_attach(ctx: &mut Ctx, world: &World, s: &SlotAttributes, ass
         // plane, clear of its linear members; dropped (θ says so) when they would collide.
         let outline32 = mesh::outline(w as f32, h as f32, 0.0, &head);
         let hj = mesh::jamb_height(&outline32, w as f32);
-        let want = !is_door && matches!(theta.get("shutters"), Some(ParamValue::Bool(true))) && matches!(asset.geometry, Geometry::Procedural { .. });
+        let want = !is_door
+            && matches!(theta.get("shutters"), Some(ParamValue::Bool(true)))
+            && matches!(asset.geometry, Geometry::Procedural { .. });
         let tries: &[bool] = match (want, ctx.cx.opts.constraints) {
             (false, _) => &[false],
             (true, false) => &[true],
@@ -81,9 +105,13 @@ pub(super) fn inset_attach(ctx: &mut Ctx, world: &World, s: &SlotAttributes, ass
         for &with in tries {
             let mut parts = vec![(Some(k.clone()), local.clone(), t)];
             if with {
-                parts.push((Some(key(asset, theta, &[w as f32, hj]) + "|shutters"), mesh::shutters(asset, w as f32, hj), t));
+                parts.push((
+                    Some(key(asset, theta, &[w as f32, hj]) + "|shutters"),
+                    mesh::shutters(asset, w as f32, hj),
+                    t,
+                ));
             }
-            match commit(ctx, world, s, theta, parts, rot, BTreeSet::from([s.id])) {
+            match commit(ctx, world, s, theta, Candidate { parts, rot, hosts: BTreeSet::from([s.id]) }) {
                 Ok(mut c) => {
                     if want && !with {
                         c.theta.insert("shutters".into(), ParamValue::Bool(false));
@@ -96,7 +124,8 @@ pub(super) fn inset_attach(ctx: &mut Ctx, world: &World, s: &SlotAttributes, ass
         }
         if let Some(mut c) = placed {
             // The wall left around the component: the slot polygon with the footprint cut out.
-            let mut rings: Vec<Vec<DVec3>> = f.polygon.iter().map(|r| r.iter().map(|p| f.origin + f.u * p.x + f.v * p.y).collect()).collect();
+            let mut rings: Vec<Vec<DVec3>> =
+                f.polygon.iter().map(|r| r.iter().map(|p| f.origin + f.u * p.x + f.v * p.y).collect()).collect();
             rings.push(out2.iter().rev().map(|p| f.origin + f.u * p.x + f.v * p.y).collect());
             c.surround = Some(ctx.store(None, ring_mesh(&rings, f.normal, &wall)));
             return Ok(c);
@@ -113,7 +142,10 @@ fn shutters_fit(ctx: &Ctx, slot: usize, cx: f64, y0: f64, w: f64, hj: f64) -> bo
     let f = &ctx.g.faces[slot];
     let to2 = |p: DVec3| crate::geom::to_2d(p, f.origin, f.u, f.v);
     let on_plane = |p: DVec3| (p - f.origin).dot(f.normal).abs() < 0.01;
-    let mut wall = geo::MultiPolygon::new(vec![Polygon::new(to_geo(&f.polygon[0]), f.polygon[1..].iter().map(|r| to_geo(r)).collect())]);
+    let mut wall = geo::MultiPolygon::new(vec![Polygon::new(
+        to_geo(&f.polygon[0]),
+        f.polygon[1..].iter().map(|r| to_geo(r)).collect(),
+    )]);
     let mut near: BTreeSet<usize> = BTreeSet::new();
     for &e in &ctx.shell.faces[slot].edges {
         near.extend(ctx.shell.edges[e as usize].faces.iter().map(|&x| x as usize));
@@ -123,11 +155,25 @@ fn shutters_fit(ctx: &Ctx, slot: usize, cx: f64, y0: f64, w: f64, hj: f64) -> bo
         if g.normal.dot(f.normal) < 0.999 || !on_plane(g.centre) {
             continue;
         }
-        let rings: Vec<LineString<f64>> = ctx.shell.faces[n].rings.iter().map(|r| to_geo(&r.iter().map(|&v| to2(ctx.shell.vertices[v as usize])).collect::<Vec<_>>())).collect();
+        let rings: Vec<LineString<f64>> = ctx.shell.faces[n]
+            .rings
+            .iter()
+            .map(|r| to_geo(&r.iter().map(|&v| to2(ctx.shell.vertices[v as usize])).collect::<Vec<_>>()))
+            .collect();
         let Some((outer, holes)) = rings.split_first() else { continue };
         wall = wall.union(&Polygon::new(outer.clone(), holes.to_vec()));
     }
-    let rect = |x0: f64, x1: f64, grow: f64| Polygon::new(LineString::from(vec![(x0 - grow, y0 - grow), (x1 + grow, y0 - grow), (x1 + grow, y0 + hj + grow), (x0 - grow, y0 + hj + grow)]), vec![]);
+    let rect = |x0: f64, x1: f64, grow: f64| {
+        Polygon::new(
+            LineString::from(vec![
+                (x0 - grow, y0 - grow),
+                (x1 + grow, y0 - grow),
+                (x1 + grow, y0 + hj + grow),
+                (x0 - grow, y0 + hj + grow),
+            ]),
+            vec![],
+        )
+    };
     for (a, b) in mesh::shutter_spans(w as f32) {
         let (x0, x1) = (cx + f64::from(a), cx + f64::from(b));
         if !wall.contains(&rect(x0, x1, 0.0)) {
@@ -146,4 +192,3 @@ fn shutters_fit(ctx: &Ctx, slot: usize, cx: f64, y0: f64, w: f64, hj: f64) -> bo
     }
     true
 }
-

@@ -26,8 +26,8 @@ use serde::Serialize;
 
 use crate::attrs::Attributes;
 use crate::graph::Graph;
-use crate::library::mesh::{Mesh, Obb};
 use crate::library::Library;
+use crate::library::mesh::{Mesh, Obb};
 use crate::params::{ParamTable, ParamValue};
 use crate::recipe::SlotKind;
 use crate::roles::RoleTable;
@@ -154,7 +154,11 @@ pub struct SlotRecord {
 
 impl Building {
     pub fn triangle_count(&self) -> usize {
-        self.components.iter().flat_map(|c| c.instances.iter().map(|i| i.mesh).chain(c.surround)).map(|m| self.meshes[m].triangle_count()).sum()
+        self.components
+            .iter()
+            .flat_map(|c| c.instances.iter().map(|i| i.mesh).chain(c.surround))
+            .map(|m| self.meshes[m].triangle_count())
+            .sum()
     }
 }
 

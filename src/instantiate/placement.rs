@@ -23,9 +23,9 @@ use super::world::{self, Hit, World};
 use super::{Building, Component, Context, Diagnostic, Instance, SlotRecord, SlotReport, State};
 use crate::attrs::{Attributes, SlotAttributes};
 use crate::graph::Graph;
+use crate::library::Asset;
 use crate::library::mesh::{Mesh, Obb, number};
 use crate::library::text::Query;
-use crate::library::Asset;
 use crate::params::ParamValue;
 use crate::recipe::SlotKind;
 use crate::roles::Operator;
@@ -57,10 +57,10 @@ pub(super) struct Ctx<'a> {
 
 impl Ctx<'_> {
     pub(super) fn store(&mut self, key: Option<String>, m: Mesh) -> usize {
-        if let Some(k) = &key {
-            if let Some(&i) = self.mesh_keys.get(k) {
-                return i;
-            }
+        if let Some(k) = &key
+            && let Some(&i) = self.mesh_keys.get(k)
+        {
+            return i;
         }
         self.meshes.push(m);
         let i = self.meshes.len() - 1;
@@ -75,7 +75,11 @@ impl Ctx<'_> {
     pub(super) fn plane_members(&self, f: usize) -> Vec<usize> {
         let fm = &self.g.faces[f];
         let near = |v: u32| (self.shell.vertices[v as usize] - fm.origin).dot(fm.normal).abs() <= 0.3;
-        self.edge_role.iter().filter(|(e, r)| r.as_str() != "null" && self.shell.edges[**e].v.iter().all(|&v| near(v))).map(|(e, _)| *e).collect()
+        self.edge_role
+            .iter()
+            .filter(|(e, r)| r.as_str() != "null" && self.shell.edges[**e].v.iter().all(|&v| near(v)))
+            .map(|(e, _)| *e)
+            .collect()
     }
 
     /// A mesh of an earlier build, stored as a fresh build would store it.
@@ -90,7 +94,16 @@ impl Ctx<'_> {
     /// Everything slot `s`'s placement reads besides the occupancy, as text.
     fn slot_key(&self, s: &SlotAttributes, query_key: &str) -> String {
         use std::fmt::Write;
-        let mut k = format!("{:?}|{}|{}|{:x}|{:?}|{}|{:?}|{query_key}", s.kind, s.id, s.role, s.prob.to_bits(), s.asset, serde_json::to_string(&s.theta_i).unwrap_or_default(), self.cx.opts);
+        let mut k = format!(
+            "{:?}|{}|{}|{:x}|{:?}|{}|{:?}|{query_key}",
+            s.kind,
+            s.id,
+            s.role,
+            s.prob.to_bits(),
+            s.asset,
+            serde_json::to_string(&s.theta_i).unwrap_or_default(),
+            self.cx.opts
+        );
         let member = |k: &mut String, e: usize| {
             let _ = write!(k, "[{e} {:?} {:?}]", self.edge_role.get(&e), self.member_half.get(&e).map(|h| h.to_bits()));
         };
@@ -155,11 +168,19 @@ pub(super) fn ring_mesh(rings: &[Vec<DVec3>], normal: DVec3, material: &str) -> 
 
 /// Shell triangles with their face ids, in the building frame.
 fn shell_triangles(shell: &Shell, g: &Graph) -> Vec<([Vec3; 3], usize)> {
-    (0..shell.faces.len()).flat_map(|f| ring_triangles(&face_rings(shell, f), g.faces[f].normal).into_iter().map(move |t| (t, f))).collect()
+    (0..shell.faces.len())
+        .flat_map(|f| ring_triangles(&face_rings(shell, f), g.faces[f].normal).into_iter().map(move |t| (t, f)))
+        .collect()
 }
 
 /// [`super::build_with`]: the slot loop, the shell's surfaces no slot built, the collision report.
-pub(super) fn build_with(shell: &Shell, g: &Graph, attrs: &Attributes, cx: &Context, prev: Option<&Building>) -> Building {
+pub(super) fn build_with(
+    shell: &Shell,
+    g: &Graph,
+    attrs: &Attributes,
+    cx: &Context,
+    prev: Option<&Building>,
+) -> Building {
     let Context { lib, roles, opts, .. } = *cx;
     let t0 = Instant::now();
     let mut timings = BTreeMap::new();
@@ -185,7 +206,11 @@ pub(super) fn build_with(shell: &Shell, g: &Graph, attrs: &Attributes, cx: &Cont
         let half = match s.role.as_str() {
             "pillar" => {
                 let r = number(&s.theta_i, "radius_or_width_m", 0.15);
-                if matches!(s.theta_i.get("cross_section"), Some(ParamValue::Text(x)) if x == "circular") { r * 1.35 } else { r / 2.0 * 1.35 * std::f64::consts::SQRT_2 }
+                if matches!(s.theta_i.get("cross_section"), Some(ParamValue::Text(x)) if x == "circular") {
+                    r * 1.35
+                } else {
+                    r / 2.0 * 1.35 * std::f64::consts::SQRT_2
+                }
             }
             // Swept members stand 0.6 of their depth proud of the surface (see `edge_attach`).
             "beam" => (number(&s.theta_i, "width_m", 0.15) / 2.0).max(0.6 * number(&s.theta_i, "depth_m", 0.2)),
@@ -206,7 +231,21 @@ pub(super) fn build_with(shell: &Shell, g: &Graph, attrs: &Attributes, cx: &Cont
         .max_by(|a, b| a.1.total_cmp(&b.1).then(b.0.cmp(&a.0)))
         .map(|(i, _)| i);
     let wall_material = wall_asset.map(|i| lib.assets[i].material("surface")).unwrap_or_else(|| "plaster_lime".into());
-    let mut ctx = Ctx { shell, g, cx: *cx, vertex_faces, members_at, member_half, edge_role, wall_material, meshes: Vec::new(), keys: Vec::new(), mesh_keys: BTreeMap::new(), probe: None, edges_at };
+    let mut ctx = Ctx {
+        shell,
+        g,
+        cx: *cx,
+        vertex_faces,
+        members_at,
+        member_half,
+        edge_role,
+        wall_material,
+        meshes: Vec::new(),
+        keys: Vec::new(),
+        mesh_keys: BTreeMap::new(),
+        probe: None,
+        edges_at,
+    };
     let mut queries: BTreeMap<String, Query> = BTreeMap::new();
     for s in &attrs.slots {
         queries.entry(s.role.clone()).or_insert_with(|| role_query(lib, attrs, &s.role));
@@ -224,10 +263,32 @@ pub(super) fn build_with(shell: &Shell, g: &Graph, attrs: &Attributes, cx: &Cont
     for s in &attrs.slots {
         if let (Some(pin), false) = (&s.asset, lib.for_role(&s.role).any(|(_, a)| s.asset.as_ref() == Some(&a.id))) {
             let serves = lib.get(pin).map(|a| a.roles.join(", ")).unwrap_or_else(|| "no role".into());
-            pin_diags.push(Diagnostic { code: "asset-role-mismatch", severity: "warning", slot: Some(slot_label(s.kind, s.id)), message: format!("{} is a {} slot but the pinned asset '{pin}' serves {serves}: the role's default is used", slot_label(s.kind, s.id), s.role) });
+            pin_diags.push(Diagnostic {
+                code: "asset-role-mismatch",
+                severity: "warning",
+                slot: Some(slot_label(s.kind, s.id)),
+                message: format!(
+                    "{} is a {} slot but the pinned asset '{pin}' serves {serves}: the role's default is used",
+                    slot_label(s.kind, s.id),
+                    s.role
+                ),
+            });
         }
     }
-    let mut b = Building { meshes: Vec::new(), components: Vec::new(), slots: Vec::new(), diagnostics: pin_diags, ncr: 1.0, colliding: Vec::new(), timings_ms: BTreeMap::new(), origin: shell.origin, mesh_keys: Vec::new(), records: BTreeMap::new(), recomputed: 0, reused: 0 };
+    let mut b = Building {
+        meshes: Vec::new(),
+        components: Vec::new(),
+        slots: Vec::new(),
+        diagnostics: pin_diags,
+        ncr: 1.0,
+        colliding: Vec::new(),
+        timings_ms: BTreeMap::new(),
+        origin: shell.origin,
+        mesh_keys: Vec::new(),
+        records: BTreeMap::new(),
+        recomputed: 0,
+        reused: 0,
+    };
     let rank = |s: &SlotAttributes| -> u8 {
         let op = match s.kind {
             SlotKind::Face => roles.face_index(&s.role).map(|i| roles.face[i].operator),
@@ -254,43 +315,45 @@ pub(super) fn build_with(shell: &Shell, g: &Graph, attrs: &Attributes, cx: &Cont
         }
         let slot_key = ctx.slot_key(s, &query_keys[&s.role]);
         // Reuse: same key, and the same components around the region its candidates were tested in.
-        if let Some(rec) = prev.and_then(|p| p.records.get(&(s.kind, s.id))) {
-            if rec.key == slot_key && seen(&world, &fps, rec.probe) == rec.seen {
-                let p = prev.expect("a record comes from prev");
-                match &rec.outcome {
-                    Ok(ci) => {
-                        let mut c = p.components[*ci].clone();
-                        for inst in &mut c.instances {
-                            inst.mesh = ctx.store_from(p, inst.mesh);
-                        }
-                        c.surround = c.surround.map(|m| ctx.store_from(p, m));
-                        let idx = b.components.len();
-                        if opts.constraints {
-                            world.occupy(&c.boxes, idx);
-                        }
-                        if s.kind == SlotKind::Face {
-                            built_faces.insert(s.id);
-                        }
-                        fps.push(fingerprint(&c));
-                        b.components.push(c);
-                        b.records.insert((s.kind, s.id), SlotRecord { outcome: Ok(idx), ..rec.clone() });
+        if let Some(rec) = prev.and_then(|p| p.records.get(&(s.kind, s.id)))
+            && rec.key == slot_key
+            && seen(&world, &fps, rec.probe) == rec.seen
+        {
+            let p = prev.expect("a record comes from prev");
+            match &rec.outcome {
+                Ok(ci) => {
+                    let mut c = p.components[*ci].clone();
+                    for inst in &mut c.instances {
+                        inst.mesh = ctx.store_from(p, inst.mesh);
                     }
-                    Err(d) => {
-                        b.diagnostics.push(d.clone());
-                        b.records.insert((s.kind, s.id), rec.clone());
+                    c.surround = c.surround.map(|m| ctx.store_from(p, m));
+                    let idx = b.components.len();
+                    if opts.constraints {
+                        world.occupy(&c.boxes, idx);
                     }
+                    if s.kind == SlotKind::Face {
+                        built_faces.insert(s.id);
+                    }
+                    fps.push(fingerprint(&c));
+                    b.components.push(c);
+                    b.records.insert((s.kind, s.id), SlotRecord { outcome: Ok(idx), ..rec.clone() });
                 }
-                b.slots.push(rec.report.clone());
-                b.reused += 1;
-                continue;
+                Err(d) => {
+                    b.diagnostics.push(d.clone());
+                    b.records.insert((s.kind, s.id), rec.clone());
+                }
             }
+            b.slots.push(rec.report.clone());
+            b.reused += 1;
+            continue;
         }
         b.recomputed += 1;
         ctx.probe = None;
         let tr = Instant::now();
         let cands = candidates(&ctx, s, &queries[&s.role]);
         t_retrieve += tr.elapsed().as_secs_f64() * 1e3;
-        let mut tried: Vec<(usize, Scored, BTreeMap<String, ParamValue>, bool)> = cands.into_iter().map(|(a, sc, t)| (a, sc, t, false)).collect();
+        let mut tried: Vec<(usize, Scored, BTreeMap<String, ParamValue>, bool)> =
+            cands.into_iter().map(|(a, sc, t)| (a, sc, t, false)).collect();
         if opts.constraints {
             if let Some(d) = lib.default_for(&s.role) {
                 let (sc, ta) = score_asset(cx, &s.role, &s.theta_i, &slot_dims(&ctx, s), &queries[&s.role], d);
@@ -315,8 +378,24 @@ pub(super) fn build_with(shell: &Shell, g: &Graph, attrs: &Attributes, cx: &Cont
                     c.prob = s.prob;
                     c.fallback = is_fallback;
                     let state = if is_fallback { State::Fallback } else { State::Placed };
-                    let report = SlotReport { id: s.id, kind: s.kind, role: s.role.clone(), asset: Some(asset.id.clone()), score: Some(crate::geom::round6(sc.score)), state };
-                    b.records.insert((s.kind, s.id), SlotRecord { key: slot_key.clone(), probe: ctx.probe, seen: seen_now, report: report.clone(), outcome: Ok(idx) });
+                    let report = SlotReport {
+                        id: s.id,
+                        kind: s.kind,
+                        role: s.role.clone(),
+                        asset: Some(asset.id.clone()),
+                        score: Some(crate::geom::round6(sc.score)),
+                        state,
+                    };
+                    b.records.insert(
+                        (s.kind, s.id),
+                        SlotRecord {
+                            key: slot_key.clone(),
+                            probe: ctx.probe,
+                            seen: seen_now,
+                            report: report.clone(),
+                            outcome: Ok(idx),
+                        },
+                    );
                     b.slots.push(report);
                     if s.kind == SlotKind::Face {
                         built_faces.insert(s.id);
@@ -332,14 +411,35 @@ pub(super) fn build_with(shell: &Shell, g: &Graph, attrs: &Attributes, cx: &Cont
         if !done {
             let label = slot_label(s.kind, s.id);
             let (code, message) = match &last_fail {
-                Failure::Collides(h) => ("collision", format!("{label} ({}): every candidate collides with {}", s.role, describe_hits(h, &b.components))),
+                Failure::Collides(h) => (
+                    "collision",
+                    format!("{label} ({}): every candidate collides with {}", s.role, describe_hits(h, &b.components)),
+                ),
                 Failure::Floating(why) => ("floating-component", format!("{label} ({}): {why}", s.role)),
                 Failure::DoesNotFit(why) => ("infeasible-slot", format!("{label} ({}): {why}", s.role)),
-                Failure::Empty => ("infeasible-slot", format!("{label} ({}): no asset in the library serves this role", s.role)),
+                Failure::Empty => {
+                    ("infeasible-slot", format!("{label} ({}): no asset in the library serves this role", s.role))
+                }
             };
             let d = Diagnostic { code, severity: "warning", slot: Some(label), message };
-            let report = SlotReport { id: s.id, kind: s.kind, role: s.role.clone(), asset: None, score: None, state: State::Infeasible };
-            b.records.insert((s.kind, s.id), SlotRecord { key: slot_key, probe: ctx.probe, seen: seen(&world, &fps, ctx.probe), report: report.clone(), outcome: Err(d.clone()) });
+            let report = SlotReport {
+                id: s.id,
+                kind: s.kind,
+                role: s.role.clone(),
+                asset: None,
+                score: None,
+                state: State::Infeasible,
+            };
+            b.records.insert(
+                (s.kind, s.id),
+                SlotRecord {
+                    key: slot_key,
+                    probe: ctx.probe,
+                    seen: seen(&world, &fps, ctx.probe),
+                    report: report.clone(),
+                    outcome: Err(d.clone()),
+                },
+            );
             b.diagnostics.push(d);
             b.slots.push(report);
         }
@@ -387,7 +487,12 @@ pub(super) fn build_with(shell: &Shell, g: &Graph, attrs: &Attributes, cx: &Cont
         if !hits.is_empty() {
             colliding.push(c.name.clone());
             if !opts.constraints {
-                b.diagnostics.push(Diagnostic { code: "collision", severity: "warning", slot: Some(slot_label(c.kind, c.slot)), message: format!("{} collides with {}", c.name, describe_hits(&hits, &b.components)) });
+                b.diagnostics.push(Diagnostic {
+                    code: "collision",
+                    severity: "warning",
+                    slot: Some(slot_label(c.kind, c.slot)),
+                    message: format!("{} collides with {}", c.name, describe_hits(&hits, &b.components)),
+                });
             }
         }
     }
@@ -424,9 +529,23 @@ fn seen(world: &World, fps: &[u64], probe: Option<(Vec3, Vec3)>) -> Vec<u64> {
 
 fn describe_hits(h: &BTreeSet<Hit>, comps: &[Component]) -> String {
     // Faces by id, then components by name (not by index, which depends on what was placed before).
-    let mut comp_names: Vec<String> = h.iter().filter_map(|x| if let Hit::Component(c) = x { Some(comps.get(*c).map_or_else(|| format!("component {c}"), |c| c.name.clone())) } else { None }).collect();
+    let mut comp_names: Vec<String> = h
+        .iter()
+        .filter_map(|x| {
+            if let Hit::Component(c) = x {
+                Some(comps.get(*c).map_or_else(|| format!("component {c}"), |c| c.name.clone()))
+            } else {
+                None
+            }
+        })
+        .collect();
     comp_names.sort();
-    let names: Vec<String> = h.iter().filter_map(|x| if let Hit::Face(f) = x { Some(format!("face {f}")) } else { None }).chain(comp_names).take(4).collect();
+    let names: Vec<String> = h
+        .iter()
+        .filter_map(|x| if let Hit::Face(f) = x { Some(format!("face {f}")) } else { None })
+        .chain(comp_names)
+        .take(4)
+        .collect();
     let more = h.len().saturating_sub(4);
     if more > 0 { format!("{} and {more} more", names.join(", ")) } else { names.join(", ") }
 }
@@ -467,11 +586,27 @@ pub(super) fn frame(x: DVec3, y: DVec3, z: DVec3) -> Quat {
     Quat::from_mat3(&Mat3::from_cols(v3(x), v3(y), v3(z))).normalize()
 }
 
+/// What an operator made for a slot, before it is tested: its parts (a mesh's sharing key, the
+/// mesh in the component's frame, its translation), one rotation for all, and the faces it may
+/// touch (its host, the faces at an edge's ends, a pillar's support).
+pub(super) struct Candidate {
+    pub(super) parts: Vec<(Option<String>, Mesh, Vec3)>,
+    pub(super) rot: Quat,
+    pub(super) hosts: BTreeSet<usize>,
+}
+
 /// The last step of every operator: the parts' boxes moved into place and, under the
 /// constraints, tested against the occupancy; then the meshes stored (shared by key) and the
 /// component made.
-pub(super) fn commit(ctx: &mut Ctx, world: &World, s: &SlotAttributes, theta: &BTreeMap<String, ParamValue>, parts: Vec<(Option<String>, Mesh, Vec3)>, rot: Quat, hosts: BTreeSet<usize>) -> Result<Component, Failure> {
-    let boxes: Vec<Obb> = parts.iter().flat_map(|(_, m, t)| m.boxes.iter().map(move |b| b.transformed(rot, *t))).collect();
+pub(super) fn commit(
+    ctx: &mut Ctx,
+    world: &World,
+    s: &SlotAttributes,
+    theta: &BTreeMap<String, ParamValue>,
+    Candidate { parts, rot, hosts }: Candidate,
+) -> Result<Component, Failure> {
+    let boxes: Vec<Obb> =
+        parts.iter().flat_map(|(_, m, t)| m.boxes.iter().map(move |b| b.transformed(rot, *t))).collect();
     if ctx.cx.opts.constraints {
         for o in &boxes {
             let (lo, hi) = world::bounds(o);
@@ -492,7 +627,14 @@ pub(super) fn commit(ctx: &mut Ctx, world: &World, s: &SlotAttributes, theta: &B
     Ok(c)
 }
 
-fn place(ctx: &mut Ctx, world: &World, s: &SlotAttributes, asset: &Asset, theta: &BTreeMap<String, ParamValue>, fallback: bool) -> Result<Component, Failure> {
+fn place(
+    ctx: &mut Ctx,
+    world: &World,
+    s: &SlotAttributes,
+    asset: &Asset,
+    theta: &BTreeMap<String, ParamValue>,
+    fallback: bool,
+) -> Result<Component, Failure> {
     match (s.kind, s.role.as_str()) {
         (SlotKind::Face, "window" | "opening") => inset_attach(ctx, world, s, asset, theta, fallback),
         (SlotKind::Face, _) => surface_replace(ctx, world, s, asset, theta),
@@ -523,4 +665,3 @@ fn slot_label(kind: SlotKind, id: usize) -> String {
         SlotKind::Edge => format!("edge {id}"),
     }
 }
-

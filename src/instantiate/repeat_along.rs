@@ -8,10 +8,10 @@ use std::collections::BTreeMap;
 
 use glam::{DVec3, Vec3};
 
-use super::edge_attach::member_trim;
-use super::placement::{commit, frame, key, v3, Ctx, Failure};
-use super::world::World;
 use super::Component;
+use super::edge_attach::member_trim;
+use super::placement::{Candidate, Ctx, Failure, commit, frame, key, v3};
+use super::world::World;
 use crate::attrs::SlotAttributes;
 use crate::library::mesh::{self, Mesh, number};
 use crate::library::{Asset, Geometry};
@@ -20,7 +20,13 @@ use crate::params::ParamValue;
 /// RepeatAlong: units of the asset's length along the edge, set back onto the slab it guards; the
 /// last unit truncated; at a corner shared with another railing one post serves both (the edge
 /// with the smaller id owns it, the other starts clear of it).
-pub(super) fn repeat_along(ctx: &mut Ctx, world: &World, s: &SlotAttributes, asset: &Asset, theta: &BTreeMap<String, ParamValue>) -> Result<Component, Failure> {
+pub(super) fn repeat_along(
+    ctx: &mut Ctx,
+    world: &World,
+    s: &SlotAttributes,
+    asset: &Asset,
+    theta: &BTreeMap<String, ParamValue>,
+) -> Result<Component, Failure> {
     let e = &ctx.shell.edges[s.id];
     let (a, b) = (ctx.shell.vertices[e.v[0] as usize], ctx.shell.vertices[e.v[1] as usize]);
     let len = a.distance(b);
@@ -29,7 +35,12 @@ pub(super) fn repeat_along(ctx: &mut Ctx, world: &World, s: &SlotAttributes, ass
     }
     let dir = (b - a) / len;
     // Inward: across the upward face it stands on, towards that face's centre.
-    let up_face = e.faces.iter().map(|&f| f as usize).filter(|&f| ctx.g.faces[f].normal.z > 0.7).max_by(|x, y| ctx.g.faces[*x].normal.z.total_cmp(&ctx.g.faces[*y].normal.z).then(y.cmp(x)));
+    let up_face = e
+        .faces
+        .iter()
+        .map(|&f| f as usize)
+        .filter(|&f| ctx.g.faces[f].normal.z > 0.7)
+        .max_by(|x, y| ctx.g.faces[*x].normal.z.total_cmp(&ctx.g.faces[*y].normal.z).then(y.cmp(x)));
     let mut inward = DVec3::ZERO;
     if let Some(f) = up_face {
         let c = ctx.g.faces[f].centre - a;
@@ -47,7 +58,12 @@ pub(super) fn repeat_along(ctx: &mut Ctx, world: &World, s: &SlotAttributes, ass
     };
     let unit = asset.unit_length_m.unwrap_or(1.2).max(0.1);
     // Corners: other railing edges at each end.
-    let corner = |v: u32| -> Option<usize> { ctx.edge_role.iter().find(|(id, r)| **id != s.id && r.as_str() == "railing" && ctx.shell.edges[**id].v.contains(&v)).map(|(id, _)| *id) };
+    let corner = |v: u32| -> Option<usize> {
+        ctx.edge_role
+            .iter()
+            .find(|(id, r)| **id != s.id && r.as_str() == "railing" && ctx.shell.edges[**id].v.contains(&v))
+            .map(|(id, _)| *id)
+    };
     let mut start = a + inward * setback;
     let mut end = b + inward * setback;
     let mut own = [true, true];
@@ -106,7 +122,8 @@ pub(super) fn repeat_along(ctx: &mut Ctx, world: &World, s: &SlotAttributes, ass
     let mut locals = Vec::new();
     for (x0, l, post) in pieces {
         let m = match &asset.geometry {
-            Geometry::Mesh(gm) => mesh::fitted(gm, Vec3::new(l as f32, height, 0.06), false).transformed(glam::Quat::IDENTITY, Vec3::new(l as f32 / 2.0, 0.0, 0.0)),
+            Geometry::Mesh(gm) => mesh::fitted(gm, Vec3::new(l as f32, height, 0.06), false)
+                .transformed(glam::Quat::IDENTITY, Vec3::new(l as f32 / 2.0, 0.0, 0.0)),
             _ => mesh::railing_unit(asset, &infill, l as f32, height, post),
         };
         locals.push((Some(key(asset, theta, &[l as f32, height, f32::from(u8::from(post))])), m, v3(start + dir * x0)));
@@ -116,6 +133,5 @@ pub(super) fn repeat_along(ctx: &mut Ctx, world: &World, s: &SlotAttributes, ass
         m.aabox(&asset.material("post"), Vec3::new(-0.03, 0.0, -0.03), Vec3::new(0.03, height - 0.05, 0.03));
         locals.push((Some(format!("{}|endpost|{height:.4}", asset.id)), m, v3(start + dir * run)));
     }
-    commit(ctx, world, s, theta, locals, rot, ctx.edge_hosts(s.id))
+    commit(ctx, world, s, theta, Candidate { parts: locals, rot, hosts: ctx.edge_hosts(s.id) })
 }
-

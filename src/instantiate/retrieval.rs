@@ -4,9 +4,9 @@
 
 use std::collections::BTreeMap;
 
+use super::Context;
 use super::placement::Ctx;
 use super::score::{self, Scored};
-use super::Context;
 use crate::attrs::{Attributes, SlotAttributes};
 use crate::library::mesh::number;
 use crate::library::text::Query;
@@ -15,7 +15,14 @@ use crate::params::ParamValue;
 use crate::recipe::SlotKind;
 
 /// The joint score of asset `i` for a slot of `role` with θ_i and dimensions d_i, and θ_{i,a}.
-pub(super) fn score_asset(cx: &Context, role: &str, theta_i: &BTreeMap<String, ParamValue>, d_i: &[f64], query: &Query, i: usize) -> (Scored, BTreeMap<String, ParamValue>) {
+pub(super) fn score_asset(
+    cx: &Context,
+    role: &str,
+    theta_i: &BTreeMap<String, ParamValue>,
+    d_i: &[f64],
+    query: &Query,
+    i: usize,
+) -> (Scored, BTreeMap<String, ParamValue>) {
     let Context { lib, params, opts, .. } = *cx;
     let w = &opts.weights;
     let a = &lib.assets[i];
@@ -26,7 +33,11 @@ pub(super) fn score_asset(cx: &Context, role: &str, theta_i: &BTreeMap<String, P
 }
 
 /// The Top-K candidates of a slot, best first (ties by catalog order), each with θ_{i,a}.
-pub(super) fn candidates(ctx: &Ctx, slot: &SlotAttributes, query: &Query) -> Vec<(usize, Scored, BTreeMap<String, ParamValue>)> {
+pub(super) fn candidates(
+    ctx: &Ctx,
+    slot: &SlotAttributes,
+    query: &Query,
+) -> Vec<(usize, Scored, BTreeMap<String, ParamValue>)> {
     let d_i = slot_dims(ctx, slot);
     let mut out: Vec<(usize, Scored, BTreeMap<String, ParamValue>)> = ctx
         .cx
@@ -51,7 +62,11 @@ pub(super) fn slot_dims(ctx: &Ctx, s: &SlotAttributes) -> Vec<f64> {
         (SlotKind::Face, _) => vec![],
         (_, "pillar") => {
             let r = number(t, "radius_or_width_m", 0.15);
-            let side = if matches!(t.get("cross_section"), Some(ParamValue::Text(x)) if x == "circular") { 2.0 * r } else { r };
+            let side = if matches!(t.get("cross_section"), Some(ParamValue::Text(x)) if x == "circular") {
+                2.0 * r
+            } else {
+                r
+            };
             vec![side, ctx.g.edges[s.id].length]
         }
         (_, "beam") => vec![number(t, "width_m", 0.15), number(t, "depth_m", 0.2)],
@@ -86,4 +101,3 @@ pub fn role_text(attrs: &Attributes, role: &str) -> String {
 pub(super) fn role_query(lib: &Library, attrs: &Attributes, role: &str) -> Query {
     lib.text.embed(&role_text(attrs, role))
 }
-

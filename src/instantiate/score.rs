@@ -52,7 +52,12 @@ pub fn phi_geom(d_i: &[f64], d_a: &[f64], w: &Weights) -> f64 {
 }
 
 /// θ_{i,a}: per role parameter, the value the asset provides closest to θ_i.
-pub fn provided(asset: &Asset, role: &str, theta_i: &BTreeMap<String, ParamValue>, params: &ParamTable) -> BTreeMap<String, ParamValue> {
+pub fn provided(
+    asset: &Asset,
+    role: &str,
+    theta_i: &BTreeMap<String, ParamValue>,
+    params: &ParamTable,
+) -> BTreeMap<String, ParamValue> {
     let mut out = theta_i.clone();
     let Some(table) = params.roles.get(role) else { return out };
     for (name, p) in table {
@@ -68,7 +73,12 @@ pub fn provided(asset: &Asset, role: &str, theta_i: &BTreeMap<String, ParamValue
 }
 
 /// Φ_param between θ_i and what the asset provides.
-pub fn phi_param(role: &str, theta_i: &BTreeMap<String, ParamValue>, theta_ia: &BTreeMap<String, ParamValue>, params: &ParamTable) -> f64 {
+pub fn phi_param(
+    role: &str,
+    theta_i: &BTreeMap<String, ParamValue>,
+    theta_ia: &BTreeMap<String, ParamValue>,
+    params: &ParamTable,
+) -> f64 {
     let Some(table) = params.roles.get(role) else { return 1.0 };
     let mut sum = 0.0;
     for (name, p) in table {

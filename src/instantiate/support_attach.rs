@@ -8,7 +8,7 @@ use std::collections::BTreeMap;
 use geo::Polygon;
 use glam::{DVec3, Vec3};
 
-use super::placement::{commit, frame, key, to_geo, v3, Ctx, Failure};
+use super::placement::{Candidate, Ctx, Failure, commit, frame, key, to_geo, v3};
 use super::world::World;
 use super::{Component, EPS_SUPPORT, SUPPORT_REACH};
 use crate::attrs::SlotAttributes;
@@ -18,7 +18,13 @@ use crate::params::ParamValue;
 
 /// SupportAttach: a pillar along its edge, its foot on the supporting surface below (the
 /// ground, a slab or a roof within `SUPPORT_REACH`), within ε_s.
-pub(super) fn support_attach(ctx: &mut Ctx, world: &World, s: &SlotAttributes, asset: &Asset, theta: &BTreeMap<String, ParamValue>) -> Result<Component, Failure> {
+pub(super) fn support_attach(
+    ctx: &mut Ctx,
+    world: &World,
+    s: &SlotAttributes,
+    asset: &Asset,
+    theta: &BTreeMap<String, ParamValue>,
+) -> Result<Component, Failure> {
     let e = &ctx.shell.edges[s.id];
     let (mut p0, mut p1) = (ctx.shell.vertices[e.v[0] as usize], ctx.shell.vertices[e.v[1] as usize]);
     let (mut foot_v, mut top_v) = (e.v[0], e.v[1]);
@@ -39,7 +45,8 @@ pub(super) fn support_attach(ctx: &mut Ctx, world: &World, s: &SlotAttributes, a
                 continue;
             }
             // The plane's height under the foot.
-            let z = fm.centre.z - ((p0.x - fm.centre.x) * fm.normal.x + (p0.y - fm.centre.y) * fm.normal.y) / fm.normal.z;
+            let z =
+                fm.centre.z - ((p0.x - fm.centre.x) * fm.normal.x + (p0.y - fm.centre.y) * fm.normal.y) / fm.normal.z;
             if z > p0.z + EPS_SUPPORT || z < p0.z - SUPPORT_REACH {
                 continue;
             }
@@ -60,7 +67,12 @@ pub(super) fn support_attach(ctx: &mut Ctx, world: &World, s: &SlotAttributes, a
             // Aligned: the anchor lies on the support plane (dist ≤ ε_s by construction).
             DVec3::new(p0.x, p0.y, z)
         }
-        None if ctx.cx.opts.constraints => return Err(Failure::Floating(format!("its foot at {:.2} m has no floor, roof or ground within {SUPPORT_REACH} m below", p0.z - ground))),
+        None if ctx.cx.opts.constraints => {
+            return Err(Failure::Floating(format!(
+                "its foot at {:.2} m has no floor, roof or ground within {SUPPORT_REACH} m below",
+                p0.z - ground
+            )));
+        }
         _ => p0,
     };
     let axis = p1 - foot;
@@ -86,6 +98,11 @@ pub(super) fn support_attach(ctx: &mut Ctx, world: &World, s: &SlotAttributes, a
     };
     // Translated so that the asset's support anchor lands on the foot, on the support.
     let t = v3(foot) - rot * Vec3::from(asset.anchor.map(|x| x as f32));
-    commit(ctx, world, s, theta, vec![(Some(key(asset, theta, &[h as f32])), local, t)], rot, hosts)
+    commit(
+        ctx,
+        world,
+        s,
+        theta,
+        Candidate { parts: vec![(Some(key(asset, theta, &[h as f32])), local, t)], rot, hosts },
+    )
 }
-

@@ -6,15 +6,27 @@ use std::collections::{BTreeMap, BTreeSet};
 
 use glam::{Quat, Vec3};
 
-use super::placement::{commit, Ctx, Failure};
-use super::world::World;
 use super::Component;
+use super::placement::{Candidate, Ctx, Failure, commit};
+use super::world::World;
 use crate::attrs::SlotAttributes;
 use crate::library::Asset;
 use crate::params::ParamValue;
 
 /// The face in the asset's `surface` material.
-pub(super) fn surface_replace(ctx: &mut Ctx, world: &World, s: &SlotAttributes, asset: &Asset, theta: &BTreeMap<String, ParamValue>) -> Result<Component, Failure> {
+pub(super) fn surface_replace(
+    ctx: &mut Ctx,
+    world: &World,
+    s: &SlotAttributes,
+    asset: &Asset,
+    theta: &BTreeMap<String, ParamValue>,
+) -> Result<Component, Failure> {
     let m = ctx.surface_mesh(s.id, &asset.material("surface"));
-    commit(ctx, world, s, theta, vec![(None, m, Vec3::ZERO)], Quat::IDENTITY, BTreeSet::from([s.id]))
+    commit(
+        ctx,
+        world,
+        s,
+        theta,
+        Candidate { parts: vec![(None, m, Vec3::ZERO)], rot: Quat::IDENTITY, hosts: BTreeSet::from([s.id]) },
+    )
 }

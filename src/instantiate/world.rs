@@ -49,7 +49,8 @@ fn shrunk(o: &Obb) -> Option<(Cuboid, Pose)> {
 impl World {
     /// The shell's triangles, each with its face id.
     pub fn new(tris: Vec<([Vec3; 3], usize)>) -> World {
-        let tris: Vec<(Triangle, usize)> = tris.into_iter().map(|(t, f)| (Triangle::new(t[0], t[1], t[2]), f)).collect();
+        let tris: Vec<(Triangle, usize)> =
+            tris.into_iter().map(|(t, f)| (Triangle::new(t[0], t[1], t[2]), f)).collect();
         let leaves: Vec<Aabb> = tris.iter().map(|(t, _)| t.local_aabb()).collect();
         let tri_bvh = Bvh::from_leaves(BvhBuildStrategy::Binned, &leaves);
         World { tris, tri_bvh, boxes: Vec::new(), box_bvh: Bvh::new() }
@@ -113,7 +114,10 @@ mod tests {
 
     #[test]
     fn touching_is_free_overlapping_is_not() {
-        let floor = vec![([Vec3::new(-5.0, -5.0, 0.0), Vec3::new(5.0, -5.0, 0.0), Vec3::new(5.0, 5.0, 0.0)], 0), ([Vec3::new(-5.0, -5.0, 0.0), Vec3::new(5.0, 5.0, 0.0), Vec3::new(-5.0, 5.0, 0.0)], 0)];
+        let floor = vec![
+            ([Vec3::new(-5.0, -5.0, 0.0), Vec3::new(5.0, -5.0, 0.0), Vec3::new(5.0, 5.0, 0.0)], 0),
+            ([Vec3::new(-5.0, -5.0, 0.0), Vec3::new(5.0, 5.0, 0.0), Vec3::new(-5.0, 5.0, 0.0)], 0),
+        ];
         let mut w = World::new(floor);
         let none = BTreeSet::new();
         // Standing on the floor: touches it.

@@ -29,7 +29,11 @@ impl Obb {
     pub fn corners(&self) -> [Vec3; 8] {
         let mut out = [Vec3::ZERO; 8];
         for (i, c) in out.iter_mut().enumerate() {
-            let s = Vec3::new(if i & 1 == 0 { -1.0 } else { 1.0 }, if i & 2 == 0 { -1.0 } else { 1.0 }, if i & 4 == 0 { -1.0 } else { 1.0 });
+            let s = Vec3::new(
+                if i & 1 == 0 { -1.0 } else { 1.0 },
+                if i & 2 == 0 { -1.0 } else { 1.0 },
+                if i & 4 == 0 { -1.0 } else { 1.0 },
+            );
             *c = self.centre + self.rot * (self.half * s);
         }
         out
@@ -82,8 +86,12 @@ impl Mesh {
         if outline.len() < 3 || z1 <= z0 {
             return;
         }
-        let rings: Vec<Vec<glam::DVec3>> = std::iter::once(outline).chain(holes.iter().map(Vec::as_slice)).map(|r| r.iter().map(|p| glam::DVec3::new(p.x as f64, p.y as f64, 0.0)).collect()).collect();
-        let flat: Vec<Vec2> = std::iter::once(outline).chain(holes.iter().map(Vec::as_slice)).flatten().copied().collect();
+        let rings: Vec<Vec<glam::DVec3>> = std::iter::once(outline)
+            .chain(holes.iter().map(Vec::as_slice))
+            .map(|r| r.iter().map(|p| glam::DVec3::new(p.x as f64, p.y as f64, 0.0)).collect())
+            .collect();
+        let flat: Vec<Vec2> =
+            std::iter::once(outline).chain(holes.iter().map(Vec::as_slice)).flatten().copied().collect();
         for t in crate::geom::triangulate(&rings, glam::DVec3::Z) {
             let p = |i: usize, z: f32| flat[i].extend(z);
             self.tri(mat, [p(t[0], z1), p(t[1], z1), p(t[2], z1)]);
@@ -96,7 +104,11 @@ impl Mesh {
             }
         }
         let (lo, hi) = bounds2(outline);
-        self.boxes.push(Obb { centre: ((lo + hi) * 0.5).extend((z0 + z1) * 0.5), half: ((hi - lo) * 0.5).extend((z1 - z0) * 0.5), rot: Quat::IDENTITY });
+        self.boxes.push(Obb {
+            centre: ((lo + hi) * 0.5).extend((z0 + z1) * 0.5),
+            half: ((hi - lo) * 0.5).extend((z1 - z0) * 0.5),
+            rot: Quat::IDENTITY,
+        });
     }
 
     /// A cylinder of radius `r` from `a` to `b`, `n` sides.
@@ -113,7 +125,7 @@ impl Mesh {
         };
         for k in 0..n {
             let (p0, p1, q0, q1) = (ring(k, 0.0), ring(k + 1, 0.0), ring(k, len), ring(k + 1, len));
-            self.quad(&mat.to_string(), p0, p1, q1, q0);
+            self.quad(mat, p0, p1, q1, q0);
             self.tri(mat, [a, p1, p0]);
             self.tri(mat, [b, q0, q1]);
         }
@@ -123,7 +135,11 @@ impl Mesh {
     /// Every triangle and box moved by `rot` then `t`.
     pub fn transformed(&self, rot: Quat, t: Vec3) -> Mesh {
         Mesh {
-            tris: self.tris.iter().map(|(m, ts)| (m.clone(), ts.iter().map(|tr| tr.map(|p| rot * p + t)).collect())).collect(),
+            tris: self
+                .tris
+                .iter()
+                .map(|(m, ts)| (m.clone(), ts.iter().map(|tr| tr.map(|p| rot * p + t)).collect()))
+                .collect(),
             boxes: self.boxes.iter().map(|b| b.transformed(rot, t)).collect(),
         }
     }
@@ -271,7 +287,15 @@ pub fn opening(asset: &Asset, theta: &BTreeMap<String, ParamValue>, w: f32, h: f
     let bar = bar.min(f * 0.9);
     let fm = asset.material("frame");
     let (iw, ih) = (hi.x - lo.x, hi.y - lo.y);
-    let flat_top = if head == "flat" { hi.y } else { inner.iter().filter(|p| (p.x - lo.x).abs() < 1e-4 || (p.x - hi.x).abs() < 1e-4).map(|p| p.y).fold(lo.y, f32::max) };
+    let flat_top = if head == "flat" {
+        hi.y
+    } else {
+        inner
+            .iter()
+            .filter(|p| (p.x - lo.x).abs() < 1e-4 || (p.x - hi.x).abs() < 1e-4)
+            .map(|p| p.y)
+            .fold(lo.y, f32::max)
+    };
     for k in 1..cols {
         let x = lo.x + iw * k as f32 / cols as f32;
         let top = top_at(&inner, x).min(hi.y) - 0.002;
@@ -345,7 +369,10 @@ pub fn pillar(asset: &Asset, theta: &BTreeMap<String, ParamValue>, base: &str, h
     // Radius of a circular column, side of a square one.
     let half = if section == "circular" { size } else { size / 2.0 };
     let capital = text(theta, "capital", "none");
-    let (base_h, cap_h) = ((if base.is_empty() { 0.0 } else { 0.15f32 }).min(h * 0.1), (if capital == "none" { 0.0 } else { 0.15f32 }).min(h * 0.1));
+    let (base_h, cap_h) = (
+        (if base.is_empty() { 0.0 } else { 0.15f32 }).min(h * 0.1),
+        (if capital == "none" { 0.0 } else { 0.15f32 }).min(h * 0.1),
+    );
     let shaft = asset.material("shaft");
     match section {
         "circular" => m.cylinder(&shaft, Vec3::new(0.0, base_h, 0.0), Vec3::new(0.0, h - cap_h, 0.0), half, 16),
@@ -371,9 +398,21 @@ pub fn pillar(asset: &Asset, theta: &BTreeMap<String, ParamValue>, base: &str, h
     m
 }
 
-/// A member swept along +x from 0 to `len`: its section `width` (y) × `depth` (z), the back on
-/// z = `back`. Beams may be rectangular, I-shaped or round; pipes are round with wall brackets.
-pub fn sweep(asset: &Asset, generator: &str, section: &str, len: f32, width: f32, depth: f32, back: f32) -> Mesh {
+/// The cross-section of a swept member: its generator (`pipe` or a beam's), its shape
+/// (`rectangular`, `circular`; an `i` asset is I-shaped), `width` (y) × `depth` (z), its back on
+/// z = `back`.
+pub struct Section<'a> {
+    pub generator: &'a str,
+    pub shape: &'a str,
+    pub width: f32,
+    pub depth: f32,
+    pub back: f32,
+}
+
+/// A member swept along +x from 0 to `len` with the given section. Beams may be rectangular,
+/// I-shaped or round; pipes are round with wall brackets.
+pub fn sweep(asset: &Asset, sec: &Section, len: f32) -> Mesh {
+    let Section { generator, shape: section, width, depth, back } = *sec;
     let mut m = Mesh::default();
     let mat = asset.material("shaft");
     let (hw, zc) = (width / 2.0, back + depth / 2.0);
@@ -469,7 +508,10 @@ mod tests {
             for (w, h) in [(1.2f32, 1.5f32), (2.0, 0.8), (0.6, 3.0)] {
                 let o = outline(w, h, 0.0, head);
                 let (lo, hi) = bounds2(&o);
-                assert!(lo.x >= -w / 2.0 - 1e-5 && hi.x <= w / 2.0 + 1e-5 && lo.y >= -1e-5 && hi.y <= h + 1e-4, "{head} {w}x{h}: {lo} {hi}");
+                assert!(
+                    lo.x >= -w / 2.0 - 1e-5 && hi.x <= w / 2.0 + 1e-5 && lo.y >= -1e-5 && hi.y <= h + 1e-4,
+                    "{head} {w}x{h}: {lo} {hi}"
+                );
                 assert!((hi.y - h).abs() < 1e-3, "{head} {w}x{h} reaches the top: {}", hi.y);
                 let a = area(&o);
                 assert!(a > 0.0 && a <= w * h + 1e-4, "{head}: {a}");

@@ -32,9 +32,12 @@ impl Support {
         match (self, want) {
             (Support::Range(lo, hi), ParamValue::Number(x)) => ParamValue::Number(x.clamp(*lo, *hi)),
             (Support::Range(lo, hi), ParamValue::Int(x)) => ParamValue::Number((*x as f64).clamp(*lo, *hi)),
-            (Support::ListRange(lo, hi), ParamValue::IntList(xs)) => {
-                ParamValue::IntList(xs.iter().enumerate().map(|(i, x)| (*x).clamp(*lo.get(i).unwrap_or(x), *hi.get(i).unwrap_or(x))).collect())
-            }
+            (Support::ListRange(lo, hi), ParamValue::IntList(xs)) => ParamValue::IntList(
+                xs.iter()
+                    .enumerate()
+                    .map(|(i, x)| (*x).clamp(*lo.get(i).unwrap_or(x), *hi.get(i).unwrap_or(x)))
+                    .collect(),
+            ),
             (Support::Values(vs), w) => {
                 if vs.contains(w) {
                     return w.clone();
@@ -43,7 +46,10 @@ impl Support {
                 let x = num(w);
                 vs.iter()
                     .min_by(|a, b| {
-                        let (da, db) = (x.zip(num(a)).map_or(f64::MAX, |(x, a)| (x - a).abs()), x.zip(num(b)).map_or(f64::MAX, |(x, b)| (x - b).abs()));
+                        let (da, db) = (
+                            x.zip(num(a)).map_or(f64::MAX, |(x, a)| (x - a).abs()),
+                            x.zip(num(b)).map_or(f64::MAX, |(x, b)| (x - b).abs()),
+                        );
                         da.total_cmp(&db)
                     })
                     .cloned()
@@ -93,7 +99,11 @@ pub struct Asset {
 impl Asset {
     /// The material of a part, falling back on the asset's first material.
     pub fn material(&self, part: &str) -> String {
-        self.materials.get(part).or_else(|| self.materials.values().next()).cloned().unwrap_or_else(|| "concrete".into())
+        self.materials
+            .get(part)
+            .or_else(|| self.materials.values().next())
+            .cloned()
+            .unwrap_or_else(|| "concrete".into())
     }
     pub fn is_procedural(&self) -> bool {
         matches!(self.geometry, Geometry::Procedural { .. })
@@ -214,14 +224,21 @@ impl Library {
     pub fn from_files(roles: &RoleTable, params: &ParamTable, user: Vec<UserFile>) -> Result<Library, LibraryError> {
         let materials = parse_materials(MATERIALS)?;
         let mut assets: Vec<Asset> = Vec::new();
-        let shipped = SHIPPED.iter().map(|(n, t)| (true, UserFile { name: n.to_string(), text: t.to_string(), meshes: BTreeMap::new() }));
+        let shipped = SHIPPED
+            .iter()
+            .map(|(n, t)| (true, UserFile { name: n.to_string(), text: t.to_string(), meshes: BTreeMap::new() }));
         for (is_shipped, f) in shipped.chain(user.into_iter().map(|f| (false, f))) {
-            let parsed: CatalogFile = toml::from_str(&f.text).map_err(|e| LibraryError::File { file: f.name.clone(), message: e.to_string() })?;
+            let parsed: CatalogFile = toml::from_str(&f.text)
+                .map_err(|e| LibraryError::File { file: f.name.clone(), message: e.to_string() })?;
             for raw in parsed.asset {
                 let a = check_asset(raw, &f, roles, params, &materials)?;
                 if let Some(old) = assets.iter_mut().find(|o| o.id == a.id) {
                     if is_shipped {
-                        return Err(LibraryError::Asset { file: f.name.clone(), id: a.id, message: "duplicate id".into() });
+                        return Err(LibraryError::Asset {
+                            file: f.name.clone(),
+                            id: a.id,
+                            message: "duplicate id".into(),
+                        });
                     }
                     *old = a;
                 } else {
@@ -233,9 +250,13 @@ impl Library {
             if r.operator == crate::roles::Operator::Skip {
                 continue;
             }
-            let defaults: Vec<&str> = assets.iter().filter(|a| a.default && a.roles.contains(&r.name)).map(|a| a.id.as_str()).collect();
+            let defaults: Vec<&str> =
+                assets.iter().filter(|a| a.default && a.roles.contains(&r.name)).map(|a| a.id.as_str()).collect();
             if defaults.len() != 1 {
-                return Err(LibraryError::File { file: "catalog".into(), message: format!("role '{}' needs exactly one default asset, has {defaults:?}", r.name) });
+                return Err(LibraryError::File {
+                    file: "catalog".into(),
+                    message: format!("role '{}' needs exactly one default asset, has {defaults:?}", r.name),
+                });
             }
         }
         let text = text::TextModel::new(&assets);
@@ -256,19 +277,29 @@ impl Library {
 }
 
 fn parse_materials(text: &str) -> Result<BTreeMap<String, Material>, LibraryError> {
-    let raw: BTreeMap<String, RawMaterial> = toml::from_str(text).map_err(|e| LibraryError::File { file: "materials.toml".into(), message: e.to_string() })?;
+    let raw: BTreeMap<String, RawMaterial> = toml::from_str(text)
+        .map_err(|e| LibraryError::File { file: "materials.toml".into(), message: e.to_string() })?;
     let mut out = BTreeMap::new();
     for (name, m) in raw {
         let ok = m.color.iter().chain([&m.alpha, &m.metallic, &m.roughness]).all(|x| (0.0..=1.0).contains(x));
         if !ok {
-            return Err(LibraryError::File { file: "materials.toml".into(), message: format!("material '{name}': values must lie in 0..1") });
+            return Err(LibraryError::File {
+                file: "materials.toml".into(),
+                message: format!("material '{name}': values must lie in 0..1"),
+            });
         }
         out.insert(name, Material { color: m.color, alpha: m.alpha, metallic: m.metallic, roughness: m.roughness });
     }
     Ok(out)
 }
 
-fn check_asset(raw: RawAsset, f: &UserFile, roles: &RoleTable, params: &ParamTable, materials: &BTreeMap<String, Material>) -> Result<Asset, LibraryError> {
+fn check_asset(
+    raw: RawAsset,
+    f: &UserFile,
+    roles: &RoleTable,
+    params: &ParamTable,
+    materials: &BTreeMap<String, Material>,
+) -> Result<Asset, LibraryError> {
     let err = |message: String| LibraryError::Asset { file: f.name.clone(), id: raw.id.clone(), message };
     if raw.roles.is_empty() {
         return Err(err("lists no role".into()));
@@ -287,7 +318,9 @@ fn check_asset(raw: RawAsset, f: &UserFile, roles: &RoleTable, params: &ParamTab
         }
     }
     let geometry = match (&raw.generator, &raw.gltf) {
-        (Some(g), None) if GENERATORS.contains(&g.as_str()) => Geometry::Procedural { generator: g.clone(), kind: raw.kind.clone(), base: raw.base.clone() },
+        (Some(g), None) if GENERATORS.contains(&g.as_str()) => {
+            Geometry::Procedural { generator: g.clone(), kind: raw.kind.clone(), base: raw.base.clone() }
+        }
         (Some(g), None) => return Err(err(format!("unknown generator '{g}' (one of {})", GENERATORS.join(", ")))),
         (None, Some(path)) => match f.meshes.get(path) {
             Some(m) => Geometry::Mesh(m.clone()),
@@ -297,14 +330,26 @@ fn check_asset(raw: RawAsset, f: &UserFile, roles: &RoleTable, params: &ParamTab
     };
     let mut support = BTreeMap::new();
     for (name, v) in &raw.params {
-        let param = raw.roles.iter().find_map(|r| params.get(r, name)).ok_or_else(|| err(format!("no role of it has a parameter '{name}'")))?;
-        let s = parse_support(param, v).ok_or_else(|| err(format!("parameter '{name}': {v} is not a value, list or range of {}", param.describe())))?;
+        let param = raw
+            .roles
+            .iter()
+            .find_map(|r| params.get(r, name))
+            .ok_or_else(|| err(format!("no role of it has a parameter '{name}'")))?;
+        let s = parse_support(param, v).ok_or_else(|| {
+            err(format!("parameter '{name}': {v} is not a value, list or range of {}", param.describe()))
+        })?;
         support.insert(name.clone(), s);
     }
-    if raw.roles.iter().any(|r| r == "railing") && raw.unit_length_m.is_none_or(|u| !(u > 0.05)) {
+    if raw.roles.iter().any(|r| r == "railing") && raw.unit_length_m.is_none_or(|u| u.is_nan() || u <= 0.05) {
         return Err(err("a railing needs `unit_length_m` > 0.05".into()));
     }
-    let text = [raw.family.as_str(), raw.description.as_str(), &raw.style_tags.join(" "), &raw.materials.values().cloned().collect::<Vec<_>>().join(" ").replace('_', " ")].join(" ");
+    let text = [
+        raw.family.as_str(),
+        raw.description.as_str(),
+        &raw.style_tags.join(" "),
+        &raw.materials.values().cloned().collect::<Vec<_>>().join(" ").replace('_', " "),
+    ]
+    .join(" ");
     Ok(Asset {
         id: raw.id.clone(),
         roles: raw.roles,
@@ -332,10 +377,13 @@ fn parse_support(param: &crate::params::Param, v: &toml::Value) -> Option<Suppor
             let hi = a[1].as_float().or(a[1].as_integer().map(|i| i as f64))?;
             (lo <= hi && lo >= *min - 1e-9 && hi <= *max + 1e-9).then_some(Support::Range(lo, hi))
         }
-        (ParamKind::IntList { len, min, max }, toml::Value::Array(a)) if a.len() == 2 && a.iter().all(|x| x.is_array()) => {
+        (ParamKind::IntList { len, min, max }, toml::Value::Array(a))
+            if a.len() == 2 && a.iter().all(|x| x.is_array()) =>
+        {
             let ints = |x: &toml::Value| -> Option<Vec<i64>> { x.as_array()?.iter().map(|y| y.as_integer()).collect() };
             let (lo, hi) = (ints(&a[0])?, ints(&a[1])?);
-            let ok = lo.len() == *len && hi.len() == *len && lo.iter().zip(&hi).all(|(l, h)| l <= h && l >= min && h <= max);
+            let ok =
+                lo.len() == *len && hi.len() == *len && lo.iter().zip(&hi).all(|(l, h)| l <= h && l >= min && h <= max);
             ok.then_some(Support::ListRange(lo, hi))
         }
         (ParamKind::IntList { .. }, toml::Value::Array(_)) => Some(Support::Values(vec![check(v)?])),
@@ -344,68 +392,21 @@ fn parse_support(param: &crate::params::Param, v: &toml::Value) -> Option<Suppor
     }
 }
 
-#[cfg(test)]
-mod tests {
-    use super::*;
-
-    fn lib() -> Library {
-        Library::shipped(&RoleTable::shipped(), &ParamTable::shipped()).unwrap()
-    }
-
-    #[test]
-    fn the_shipped_catalog_covers_every_role_and_style() {
-        let l = lib();
-        assert!(l.assets.len() >= 60, "{}", l.assets.len());
-        let roles = RoleTable::shipped();
-        for r in roles.face.iter().chain(&roles.edge).filter(|r| r.operator != crate::roles::Operator::Skip) {
-            assert!(l.for_role(&r.name).count() >= 3, "role {} has few assets", r.name);
-            assert!(l.default_for(&r.name).is_some());
-        }
-        for style in ["medieval", "gothic", "classical", "modern", "industrial", "mediterranean", "japanese", "brutalist"] {
-            let n = l.assets.iter().filter(|a| a.style_tags.iter().any(|t| t == style)).count();
-            assert!(n >= 5, "style {style}: {n} assets");
-        }
-    }
-
-    #[test]
-    fn a_bad_entry_names_its_file_and_id() {
-        let (roles, params) = (RoleTable::shipped(), ParamTable::shipped());
-        let bad = |body: &str| {
-            let f = UserFile { name: "mine.toml".into(), text: format!("[[asset]]\nid = \"x1\"\n{body}"), meshes: BTreeMap::new() };
-            Library::from_files(&roles, &params, vec![f]).unwrap_err().to_string()
-        };
-        let e = bad("roles = [\"window\"]\nsize = [1, 1, 0.1]\ngenerator = \"window\"\nparams = { recess_depth_m = [0.1, 3.0] }\n");
-        assert!(e.contains("mine.toml") && e.contains("x1") && e.contains("recess_depth_m"), "{e}");
-        let e = bad("roles = [\"windw\"]\nsize = [1, 1, 0.1]\ngenerator = \"window\"\n");
-        assert!(e.contains("unknown role 'windw'"), "{e}");
-        let e = bad("roles = [\"window\"]\nsize = [1, 1, 0.1]\ngenerator = \"window\"\nmaterials = { frame = \"unobtainium\" }\n");
-        assert!(e.contains("unobtainium"), "{e}");
-        let e = bad("roles = [\"window\"]\nsize = [1, 0, 0.1]\ngenerator = \"window\"\n");
-        assert!(e.contains("size"), "{e}");
-        let e = bad("roles = [\"window\"]\nsize = [1, 1, 0.1]\ngltf = \"nothere.glb\"\n");
-        assert!(e.contains("nothere.glb"), "{e}");
-    }
-
-    #[test]
-    fn closest_supported_value() {
-        assert_eq!(Support::Range(0.1, 0.2).closest(&ParamValue::Number(0.5)), ParamValue::Number(0.2));
-        let s = Support::Values(vec![ParamValue::Text("flat".into())]);
-        assert_eq!(s.closest(&ParamValue::Text("arched".into())), ParamValue::Text("flat".into()));
-        assert_eq!(Support::ListRange(vec![1, 1], vec![3, 4]).closest(&ParamValue::IntList(vec![5, 0])), ParamValue::IntList(vec![3, 1]));
-    }
-}
-
 /// Reads a user's catalog folder: every `*.toml` (in name order) and the glTF files their
 /// entries name (relative to the folder). This is the library's one loader, used by the binary.
 pub fn load_dir(dir: &std::path::Path) -> Result<Vec<UserFile>, LibraryError> {
     let name = |p: &std::path::Path| p.display().to_string();
-    let rd = std::fs::read_dir(dir).map_err(|e| LibraryError::File { file: name(dir), message: format!("cannot read folder: {e}") })?;
-    let mut files: Vec<std::path::PathBuf> = rd.filter_map(|e| e.ok().map(|e| e.path())).filter(|p| p.extension().is_some_and(|x| x == "toml")).collect();
+    let rd = std::fs::read_dir(dir)
+        .map_err(|e| LibraryError::File { file: name(dir), message: format!("cannot read folder: {e}") })?;
+    let mut files: Vec<std::path::PathBuf> =
+        rd.filter_map(|e| e.ok().map(|e| e.path())).filter(|p| p.extension().is_some_and(|x| x == "toml")).collect();
     files.sort();
     let mut out = Vec::new();
     for f in files {
-        let text = std::fs::read_to_string(&f).map_err(|e| LibraryError::File { file: name(&f), message: format!("cannot read file: {e}") })?;
-        let table: toml::Table = toml::from_str(&text).map_err(|e| LibraryError::File { file: name(&f), message: e.to_string() })?;
+        let text = std::fs::read_to_string(&f)
+            .map_err(|e| LibraryError::File { file: name(&f), message: format!("cannot read file: {e}") })?;
+        let table: toml::Table =
+            toml::from_str(&text).map_err(|e| LibraryError::File { file: name(&f), message: e.to_string() })?;
         let mut meshes = BTreeMap::new();
         for a in table.get("asset").and_then(|a| a.as_array()).into_iter().flatten() {
             if let Some(g) = a.get("gltf").and_then(|g| g.as_str()) {
@@ -454,4 +455,68 @@ pub fn gltf_mesh(path: &std::path::Path) -> Result<Mesh, String> {
         return Err("the file has no triangles".into());
     }
     Ok(m)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn lib() -> Library {
+        Library::shipped(&RoleTable::shipped(), &ParamTable::shipped()).unwrap()
+    }
+
+    #[test]
+    fn the_shipped_catalog_covers_every_role_and_style() {
+        let l = lib();
+        assert!(l.assets.len() >= 60, "{}", l.assets.len());
+        let roles = RoleTable::shipped();
+        for r in roles.face.iter().chain(&roles.edge).filter(|r| r.operator != crate::roles::Operator::Skip) {
+            assert!(l.for_role(&r.name).count() >= 3, "role {} has few assets", r.name);
+            assert!(l.default_for(&r.name).is_some());
+        }
+        for style in
+            ["medieval", "gothic", "classical", "modern", "industrial", "mediterranean", "japanese", "brutalist"]
+        {
+            let n = l.assets.iter().filter(|a| a.style_tags.iter().any(|t| t == style)).count();
+            assert!(n >= 5, "style {style}: {n} assets");
+        }
+    }
+
+    #[test]
+    fn a_bad_entry_names_its_file_and_id() {
+        let (roles, params) = (RoleTable::shipped(), ParamTable::shipped());
+        let bad = |body: &str| {
+            let f = UserFile {
+                name: "mine.toml".into(),
+                text: format!("[[asset]]\nid = \"x1\"\n{body}"),
+                meshes: BTreeMap::new(),
+            };
+            Library::from_files(&roles, &params, vec![f]).unwrap_err().to_string()
+        };
+        let e = bad(
+            "roles = [\"window\"]\nsize = [1, 1, 0.1]\ngenerator = \"window\"\nparams = { recess_depth_m = [0.1, 3.0] }\n",
+        );
+        assert!(e.contains("mine.toml") && e.contains("x1") && e.contains("recess_depth_m"), "{e}");
+        let e = bad("roles = [\"windw\"]\nsize = [1, 1, 0.1]\ngenerator = \"window\"\n");
+        assert!(e.contains("unknown role 'windw'"), "{e}");
+        let e = bad(
+            "roles = [\"window\"]\nsize = [1, 1, 0.1]\ngenerator = \"window\"\nmaterials = { frame = \"unobtainium\" }\n",
+        );
+        assert!(e.contains("unobtainium"), "{e}");
+        let e = bad("roles = [\"window\"]\nsize = [1, 0, 0.1]\ngenerator = \"window\"\n");
+        assert!(e.contains("size"), "{e}");
+        let e = bad("roles = [\"window\"]\nsize = [1, 1, 0.1]\ngltf = \"nothere.glb\"\n");
+        assert!(e.contains("nothere.glb"), "{e}");
+    }
+
+    #[test]
+    fn closest_supported_value() {
+        assert_eq!(Support::Range(0.1, 0.2).closest(&ParamValue::Number(0.5)), ParamValue::Number(0.2));
+        let s = Support::Values(vec![ParamValue::Text("flat".into())]);
+        assert_eq!(s.closest(&ParamValue::Text("arched".into())), ParamValue::Text("flat".into()));
+        assert_eq!(
+            Support::ListRange(vec![1, 1], vec![3, 4]).closest(&ParamValue::IntList(vec![5, 0])),
+            ParamValue::IntList(vec![3, 1])
+        );
+    }
 }

@@ -9,7 +9,10 @@ use std::collections::BTreeMap;
 use super::Asset;
 
 const SYNONYMS: &str = include_str!("../../rules/synonyms.toml");
-const STOP: &[&str] = &["a", "an", "the", "of", "and", "with", "in", "on", "for", "to", "or", "by", "its", "it", "under", "over", "into", "as", "at"];
+const STOP: &[&str] = &[
+    "a", "an", "the", "of", "and", "with", "in", "on", "for", "to", "or", "by", "its", "it", "under", "over", "into",
+    "as", "at",
+];
 
 #[derive(Debug, Clone, Default)]
 pub struct TextModel {
@@ -72,7 +75,10 @@ fn raw_words(text: &str) -> Vec<String> {
 
 impl TextModel {
     pub fn new(assets: &[Asset]) -> TextModel {
-        let groups: Vec<Vec<String>> = toml::from_str::<BTreeMap<String, Vec<Vec<String>>>>(SYNONYMS).ok().and_then(|mut t| t.remove("groups")).unwrap_or_default();
+        let groups: Vec<Vec<String>> = toml::from_str::<BTreeMap<String, Vec<Vec<String>>>>(SYNONYMS)
+            .ok()
+            .and_then(|mut t| t.remove("groups"))
+            .unwrap_or_default();
         let mut phrases = Vec::new();
         for g in &groups {
             let Some(head) = g.first().map(|h| raw_words(h).join("_")) else { continue };
@@ -126,7 +132,10 @@ impl TextModel {
         }
         // A word no asset uses still counts (it lowers the cosine with every asset alike).
         let unseen = (1.0 + self.assets.len().max(1) as f64).ln();
-        let mut v: Vec<(String, f64)> = tf.into_iter().map(|(t, c)| (t.to_string(), c.sqrt() * self.idf.get(t).copied().unwrap_or(unseen))).collect();
+        let mut v: Vec<(String, f64)> = tf
+            .into_iter()
+            .map(|(t, c)| (t.to_string(), c.sqrt() * self.idf.get(t).copied().unwrap_or(unseen)))
+            .collect();
         let norm = v.iter().map(|(_, x)| x * x).sum::<f64>().sqrt();
         if norm > 0.0 {
             v.iter_mut().for_each(|(_, x)| *x /= norm);

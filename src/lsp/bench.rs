@@ -12,7 +12,7 @@ use std::sync::mpsc;
 use std::time::{Duration, Instant};
 
 use serde::Serialize;
-use serde_json::{json, Value};
+use serde_json::{Value, json};
 
 #[derive(Debug, Serialize)]
 pub struct RecipeFigures {
@@ -32,7 +32,9 @@ pub struct Report {
 
 impl Report {
     pub fn human(&self) -> String {
-        let mut s = String::from("didOpen/didSave → publishDiagnostics, a real `proxybuild lsp` process over stdio (medians)\n");
+        let mut s = String::from(
+            "didOpen/didSave → publishDiagnostics, a real `proxybuild lsp` process over stdio (medians)\n",
+        );
         for r in &self.recipes {
             s += &format!(
                 "{:<28} {:>4} slots  full (first open) {:>7.1} ms   one-pin save {:>6.1} ms   speed-up {:>5.1}×   ({} and {} runs)\n",
@@ -52,7 +54,13 @@ struct Server {
 
 impl Server {
     fn start(exe: &Path, root: &Path) -> Result<Server, String> {
-        let mut child = Command::new(exe).arg("lsp").stdin(Stdio::piped()).stdout(Stdio::piped()).stderr(Stdio::null()).spawn().map_err(|e| format!("{}: {e}", exe.display()))?;
+        let mut child = Command::new(exe)
+            .arg("lsp")
+            .stdin(Stdio::piped())
+            .stdout(Stdio::piped())
+            .stderr(Stdio::null())
+            .spawn()
+            .map_err(|e| format!("{}: {e}", exe.display()))?;
         let stdin = child.stdin.take().ok_or("no stdin")?;
         let stdout = child.stdout.take().ok_or("no stdout")?;
         let (tx, rx) = mpsc::channel();
@@ -77,15 +85,16 @@ impl Server {
                 if r.read_exact(&mut body).is_err() {
                     return;
                 }
-                if let Ok(v) = serde_json::from_slice::<Value>(&body) {
-                    if tx.send(v).is_err() {
-                        return;
-                    }
+                if let Ok(v) = serde_json::from_slice::<Value>(&body)
+                    && tx.send(v).is_err()
+                {
+                    return;
                 }
             }
         });
         let mut s = Server { child, stdin, rx, id: 0 };
-        let root_uri = tower_lsp_server::ls_types::Uri::from_file_path(root).map(|u| u.as_str().to_string()).unwrap_or_default();
+        let root_uri =
+            tower_lsp_server::ls_types::Uri::from_file_path(root).map(|u| u.as_str().to_string()).unwrap_or_default();
         s.id += 1;
         s.send(json!({"jsonrpc": "2.0", "id": s.id, "method": "initialize", "params": {"capabilities": {}, "rootUri": root_uri}}))?;
         s.wait(|v| v.get("id") == Some(&json!(1)))?;
@@ -95,7 +104,9 @@ impl Server {
 
     fn send(&mut self, v: Value) -> Result<(), String> {
         let body = v.to_string();
-        write!(self.stdin, "Content-Length: {}\r\n\r\n{body}", body.len()).and_then(|_| self.stdin.flush()).map_err(|e| format!("the server stopped: {e}"))
+        write!(self.stdin, "Content-Length: {}\r\n\r\n{body}", body.len())
+            .and_then(|_| self.stdin.flush())
+            .map_err(|e| format!("the server stopped: {e}"))
     }
 
     fn wait(&mut self, want: impl Fn(&Value) -> bool) -> Result<Value, String> {
@@ -134,23 +145,33 @@ pub fn run(exe: &Path, recipes: &[PathBuf], reps: usize, pins: usize) -> Result<
     for recipe in recipes {
         let text = std::fs::read_to_string(recipe).map_err(|e| format!("{}: {e}", recipe.display()))?;
         let (header_recipe, _) = crate::recipe::parse(&text);
-        let shell = header_recipe.statements.iter().find_map(|s| if let crate::recipe::Stmt::Shell(p) = &s.stmt { Some(p.node.clone()) } else { None }).ok_or_else(|| format!("{}: no shell", recipe.display()))?;
+        let shell = header_recipe
+            .statements
+            .iter()
+            .find_map(|s| if let crate::recipe::Stmt::Shell(p) = &s.stmt { Some(p.node.clone()) } else { None })
+            .ok_or_else(|| format!("{}: no shell", recipe.display()))?;
         let dir = scratch.join(recipe.file_stem().unwrap_or_default());
         std::fs::create_dir_all(&dir).map_err(|e| e.to_string())?;
         let src_shell = recipe.parent().unwrap_or(Path::new(".")).join(&shell);
         let name = Path::new(&shell).file_name().ok_or("shell has no file name")?;
         std::fs::copy(&src_shell, dir.join(name)).map_err(|e| format!("{}: {e}", src_shell.display()))?;
-        let body: String = text.lines().filter(|l| !l.trim_start().starts_with("shell") && !l.trim_start().starts_with("output")).map(|l| format!("{l}\n")).collect();
+        let body: String = text
+            .lines()
+            .filter(|l| !l.trim_start().starts_with("shell") && !l.trim_start().starts_with("output"))
+            .map(|l| format!("{l}\n"))
+            .collect();
         let base = format!("shell \"{}\"\noutput \"out/bench.glb\"\n{body}", name.to_string_lossy());
         let doc = dir.join("bench.proxy");
-        let uri = tower_lsp_server::ls_types::Uri::from_file_path(&doc).map(|u| u.as_str().to_string()).unwrap_or_default();
+        let uri =
+            tower_lsp_server::ls_types::Uri::from_file_path(&doc).map(|u| u.as_str().to_string()).unwrap_or_default();
         let (mut full, mut pin) = (Vec::new(), Vec::new());
         // The slot count, and the windows whose pins the edits change, from one computation here.
         let mut engine = crate::engine::Engine::shipped(crate::engine::Settings::default())?;
         let o = engine.compute(&doc, &base);
         let b = o.building.ok_or_else(|| format!("{}: the recipe does not build", recipe.display()))?;
         let slots = b.slots.len();
-        let windows: Vec<usize> = b.slots.iter().filter(|s| s.role == "window" && s.asset.is_some()).map(|s| s.id).collect();
+        let windows: Vec<usize> =
+            b.slots.iter().filter(|s| s.role == "window" && s.asset.is_some()).map(|s| s.id).collect();
         if windows.is_empty() {
             return Err(format!("{}: no window to pin", recipe.display()));
         }
@@ -162,7 +183,11 @@ pub fn run(exe: &Path, recipes: &[PathBuf], reps: usize, pins: usize) -> Result<
             full.push(t.elapsed().as_secs_f64() * 1e3);
             for k in 0..pins {
                 // Saved with the edit in it (the text rides on didSave): one slot's pin changed.
-                let text = format!("{base}face {} window.recess_depth_m = {:.2}\n", windows[k % windows.len()], 0.1 + 0.02 * (k % 8) as f64);
+                let text = format!(
+                    "{base}face {} window.recess_depth_m = {:.2}\n",
+                    windows[k % windows.len()],
+                    0.1 + 0.02 * (k % 8) as f64
+                );
                 let t = Instant::now();
                 s.send(json!({"jsonrpc": "2.0", "method": "textDocument/didSave", "params": {"textDocument": {"uri": uri}, "text": text}}))?;
                 s.publish()?;
@@ -171,9 +196,16 @@ pub fn run(exe: &Path, recipes: &[PathBuf], reps: usize, pins: usize) -> Result<
             s.stop();
         }
         let (f, p) = (median(full.clone()), median(pin.clone()));
-        out.push(RecipeFigures { recipe: recipe.display().to_string(), slots, full_open_ms: crate::geom::round6(f), pin_save_ms: crate::geom::round6(p), speedup: crate::geom::round6(if p > 0.0 { f / p } else { 0.0 }), full_runs: full.len(), pin_runs: pin.len() });
+        out.push(RecipeFigures {
+            recipe: recipe.display().to_string(),
+            slots,
+            full_open_ms: crate::geom::round6(f),
+            pin_save_ms: crate::geom::round6(p),
+            speedup: crate::geom::round6(if p > 0.0 { f / p } else { 0.0 }),
+            full_runs: full.len(),
+            pin_runs: pin.len(),
+        });
     }
     let _ = std::fs::remove_dir_all(&scratch);
     Ok(Report { recipes: out })
 }
-

@@ -15,7 +15,7 @@ pub mod bench;
 use std::collections::{BTreeMap, HashMap};
 use std::panic::AssertUnwindSafe;
 use std::path::PathBuf;
-use std::sync::{mpsc, Arc, Mutex};
+use std::sync::{Arc, Mutex, mpsc};
 use std::time::{Duration, Instant};
 
 use tokio::sync::oneshot;
@@ -25,10 +25,10 @@ use tower_lsp_server::{Client, ClientSocket, LanguageServer, LspService, Server}
 
 use crate::daemon::ide::{self, ItemKind, SymbolKind as Sk};
 use crate::daemon::watch::Sources;
-use crate::daemon::{dependencies, FileWatcher};
+use crate::daemon::{FileWatcher, dependencies};
 use crate::engine::{Diag, Engine, Outcome, Settings};
-use crate::recipe::check::Severity;
 use crate::recipe::Span;
+use crate::recipe::check::Severity;
 
 /// What the server is started with (the command line); the client's settings add to it.
 #[derive(Debug, Clone, Default)]
@@ -67,12 +67,26 @@ enum Query {
 }
 
 enum Job {
-    Init { root: Option<PathBuf>, settings: ClientSettings },
+    Init {
+        root: Option<PathBuf>,
+        settings: ClientSettings,
+    },
     Settings(ClientSettings),
     /// A document's newest text (`generation` counts its changes).
-    Text { uri: Uri, version: Option<i32>, text: String, generation: u64 },
-    Save { uri: Uri, text: Option<String>, generation: u64 },
-    Close { uri: Uri },
+    Text {
+        uri: Uri,
+        version: Option<i32>,
+        text: String,
+        generation: u64,
+    },
+    Save {
+        uri: Uri,
+        text: Option<String>,
+        generation: u64,
+    },
+    Close {
+        uri: Uri,
+    },
     Files(Vec<PathBuf>),
     Query(Uri, Query),
 }
@@ -147,12 +161,19 @@ fn settings_from(v: Option<serde_json::Value>) -> ClientSettings {
 
 impl LanguageServer for Backend {
     async fn initialize(&self, p: InitializeParams) -> RpcResult<InitializeResult> {
-        let root = p.workspace_folders.as_ref().and_then(|f| f.first()).and_then(|f| f.uri.to_file_path().map(|p| p.into_owned()));
+        let root = p
+            .workspace_folders
+            .as_ref()
+            .and_then(|f| f.first())
+            .and_then(|f| f.uri.to_file_path().map(|p| p.into_owned()));
         #[allow(deprecated)]
         let root = root.or_else(|| p.root_uri.as_ref().and_then(|u| u.to_file_path().map(|p| p.into_owned())));
         self.send(Job::Init { root, settings: settings_from(p.initialization_options) });
         Ok(InitializeResult {
-            server_info: Some(ServerInfo { name: "proxybuild".into(), version: Some(env!("CARGO_PKG_VERSION").into()) }),
+            server_info: Some(ServerInfo {
+                name: "proxybuild".into(),
+                version: Some(env!("CARGO_PKG_VERSION").into()),
+            }),
             capabilities: ServerCapabilities {
                 text_document_sync: Some(TextDocumentSyncCapability::Options(TextDocumentSyncOptions {
                     open_close: Some(true),
@@ -161,8 +182,14 @@ impl LanguageServer for Backend {
                     ..Default::default()
                 })),
                 hover_provider: Some(HoverProviderCapability::Simple(true)),
-                completion_provider: Some(CompletionOptions { trigger_characters: Some(vec![".".into(), " ".into(), "\"".into()]), ..Default::default() }),
-                code_action_provider: Some(CodeActionProviderCapability::Options(CodeActionOptions { code_action_kinds: Some(vec![CodeActionKind::QUICKFIX]), ..Default::default() })),
+                completion_provider: Some(CompletionOptions {
+                    trigger_characters: Some(vec![".".into(), " ".into(), "\"".into()]),
+                    ..Default::default()
+                }),
+                code_action_provider: Some(CodeActionProviderCapability::Options(CodeActionOptions {
+                    code_action_kinds: Some(vec![CodeActionKind::QUICKFIX]),
+                    ..Default::default()
+                })),
                 document_symbol_provider: Some(OneOf::Left(true)),
                 document_formatting_provider: Some(OneOf::Left(true)),
                 definition_provider: Some(OneOf::Left(true)),
@@ -191,18 +218,32 @@ impl LanguageServer for Backend {
 
     async fn did_open(&self, p: DidOpenTextDocumentParams) {
         let generation = self.bump(&p.text_document.uri);
-        self.send(Job::Text { uri: p.text_document.uri, version: Some(p.text_document.version), text: p.text_document.text, generation });
+        self.send(Job::Text {
+            uri: p.text_document.uri,
+            version: Some(p.text_document.version),
+            text: p.text_document.text,
+            generation,
+        });
     }
 
     async fn did_change(&self, p: DidChangeTextDocumentParams) {
         // Full sync: the last change holds the whole text.
         let Some(c) = p.content_changes.into_iter().last() else { return };
         let generation = self.bump(&p.text_document.uri);
-        self.send(Job::Text { uri: p.text_document.uri, version: Some(p.text_document.version), text: c.text, generation });
+        self.send(Job::Text {
+            uri: p.text_document.uri,
+            version: Some(p.text_document.version),
+            text: c.text,
+            generation,
+        });
     }
 
     async fn did_save(&self, p: DidSaveTextDocumentParams) {
-        let generation = if p.text.is_some() { self.bump(&p.text_document.uri) } else { self.gens.lock().map(|g| g.get(&p.text_document.uri).copied().unwrap_or(0)).unwrap_or(0) };
+        let generation = if p.text.is_some() {
+            self.bump(&p.text_document.uri)
+        } else {
+            self.gens.lock().map(|g| g.get(&p.text_document.uri).copied().unwrap_or(0)).unwrap_or(0)
+        };
         self.send(Job::Save { uri: p.text_document.uri, text: p.text, generation });
     }
 
@@ -241,7 +282,10 @@ impl LanguageServer for Backend {
 
     async fn goto_definition(&self, p: GotoDefinitionParams) -> RpcResult<Option<GotoDefinitionResponse>> {
         let pos = p.text_document_position_params.position;
-        Ok(self.ask(p.text_document_position_params.text_document.uri, |r| Query::Definition(pos, r)).await.map(GotoDefinitionResponse::Scalar))
+        Ok(self
+            .ask(p.text_document_position_params.text_document.uri, |r| Query::Definition(pos, r))
+            .await
+            .map(GotoDefinitionResponse::Scalar))
     }
 }
 
@@ -268,13 +312,28 @@ struct Worker {
 }
 
 impl Worker {
-    fn run(rx: mpsc::Receiver<Job>, files_tx: mpsc::Sender<Job>, publish: tokio::sync::mpsc::UnboundedSender<Publish>, gens: Arc<Mutex<BTreeMap<Uri, u64>>>, opts: Options) {
+    fn run(
+        rx: mpsc::Receiver<Job>,
+        files_tx: mpsc::Sender<Job>,
+        publish: tokio::sync::mpsc::UnboundedSender<Publish>,
+        gens: Arc<Mutex<BTreeMap<Uri, u64>>>,
+        opts: Options,
+    ) {
         let watcher = FileWatcher::new(move |paths| {
             let _ = files_tx.send(Job::Files(paths));
         })
         .map_err(|e| tracing::warn!("file watching is off: {e}"))
         .ok();
-        let mut w = Worker { engine: None, opts, client_settings: ClientSettings::default(), root: None, docs: BTreeMap::new(), publish, gens, watcher };
+        let mut w = Worker {
+            engine: None,
+            opts,
+            client_settings: ClientSettings::default(),
+            root: None,
+            docs: BTreeMap::new(),
+            publish,
+            gens,
+            watcher,
+        };
         while let Ok(first) = rx.recv() {
             let mut batch = vec![first];
             batch.extend(rx.try_iter());
@@ -300,7 +359,10 @@ impl Worker {
             Some(r) if p.is_relative() => r.join(p),
             _ => p.clone(),
         };
-        Sources { assets: self.client_settings.assets.as_ref().map(rel).or(self.opts.sources.assets.clone()), styles: self.client_settings.styles.as_ref().map(rel).or(self.opts.sources.styles.clone()) }
+        Sources {
+            assets: self.client_settings.assets.as_ref().map(rel).or(self.opts.sources.assets.clone()),
+            styles: self.client_settings.styles.as_ref().map(rel).or(self.opts.sources.styles.clone()),
+        }
     }
 
     /// The engine, made on first use (and again after the settings changed).
@@ -338,8 +400,18 @@ impl Worker {
                     todo.extend(self.docs.keys().map(|u| (u.clone(), false)));
                 }
                 Job::Text { uri, version, text, generation } => {
-                    let path = uri.to_file_path().map(|p| p.into_owned()).unwrap_or_else(|| PathBuf::from(uri.path().as_str()));
-                    let doc = self.docs.entry(uri.clone()).or_insert_with(|| Doc { path, version, text: String::new(), generation, dirty: false, outcome: None });
+                    let path = uri
+                        .to_file_path()
+                        .map(|p| p.into_owned())
+                        .unwrap_or_else(|| PathBuf::from(uri.path().as_str()));
+                    let doc = self.docs.entry(uri.clone()).or_insert_with(|| Doc {
+                        path,
+                        version,
+                        text: String::new(),
+                        generation,
+                        dirty: false,
+                        outcome: None,
+                    });
                     doc.dirty = doc.outcome.is_some() && doc.text != text;
                     doc.version = version;
                     doc.text = text;
@@ -370,11 +442,9 @@ impl Worker {
                 Job::Files(paths) => {
                     let sources = self.sources();
                     let reload = sources.dirs().iter().any(|d| paths.iter().any(|p| p.starts_with(d)));
-                    if reload {
-                        if let Some(e) = self.engine.as_mut() {
-                            for err in sources.reload(e, &paths) {
-                                tracing::error!("{err}");
-                            }
+                    if reload && let Some(e) = self.engine.as_mut() {
+                        for err in sources.reload(e, &paths) {
+                            tracing::error!("{err}");
                         }
                     }
                     for (uri, doc) in &self.docs {
@@ -414,24 +484,42 @@ impl Worker {
             Err(panic) => {
                 // A defect, not the file's fault: report it on the document and keep serving.
                 engine.forget(&path);
-                let what = panic.downcast_ref::<String>().cloned().or_else(|| panic.downcast_ref::<&str>().map(|s| s.to_string())).unwrap_or_default();
+                let what = panic
+                    .downcast_ref::<String>()
+                    .cloned()
+                    .or_else(|| panic.downcast_ref::<&str>().map(|s| s.to_string()))
+                    .unwrap_or_default();
                 tracing::error!("internal error on {}: {what}", path.display());
                 let mut o = Outcome::empty(&path, &text);
-                o.diagnostics = vec![Diag { code: "internal-error", severity: Severity::Error, span: Span { line: 1, col: 1, end_col: 1, ..Span::default() }, message: format!("proxybuild failed on this recipe: {what}; please report it"), slots: Vec::new(), related: Vec::new() }];
+                o.diagnostics = vec![Diag {
+                    code: "internal-error",
+                    severity: Severity::Error,
+                    span: Span { line: 1, col: 1, end_col: 1, ..Span::default() },
+                    message: format!("proxybuild failed on this recipe: {what}; please report it"),
+                    slots: Vec::new(),
+                    related: Vec::new(),
+                }];
                 o
             }
         };
-        if write {
-            if let Err(e) = crate::engine::write_output(&outcome) {
-                let out = outcome.output.as_ref().map(|p| p.display().to_string()).unwrap_or_default();
-                outcome.diagnostics.push(Diag { code: "write-failed", severity: Severity::Error, span: Span { line: 1, col: 1, end_col: 1, ..Span::default() }, message: format!("{out}: {e} (the last good file is kept)"), slots: Vec::new(), related: Vec::new() });
-            }
+        if write && let Err(e) = crate::engine::write_output(&outcome) {
+            let out = outcome.output.as_ref().map(|p| p.display().to_string()).unwrap_or_default();
+            outcome.diagnostics.push(Diag {
+                code: "write-failed",
+                severity: Severity::Error,
+                span: Span { line: 1, col: 1, end_col: 1, ..Span::default() },
+                message: format!("{out}: {e} (the last good file is kept)"),
+                slots: Vec::new(),
+                related: Vec::new(),
+            });
         }
         tracing::info!("{}: computed in {:.1} ms", path.display(), t.elapsed().as_secs_f64() * 1e3);
         let doc = self.docs.get_mut(uri)?;
         // Publish only if no newer text has arrived meanwhile.
         let current = self.gens.lock().map(|g| g.get(uri).copied().unwrap_or(0)).unwrap_or(0);
-        let publish = (current == doc.generation).then(|| (uri.clone(), outcome.diagnostics.iter().map(|d| to_lsp(d, &outcome.text, uri)).collect(), doc.version));
+        let publish = (current == doc.generation).then(|| {
+            (uri.clone(), outcome.diagnostics.iter().map(|d| to_lsp(d, &outcome.text, uri)).collect(), doc.version)
+        });
         doc.outcome = Some(outcome);
         publish
     }
@@ -454,7 +542,10 @@ impl Worker {
         let _ = std::panic::catch_unwind(AssertUnwindSafe(|| match q {
             Query::Hover(pos, r) => {
                 let (line, col) = from_position(text, pos);
-                let _ = r.send(ide::hover(e, o, line, col).map(|(span, value)| Hover { contents: HoverContents::Markup(MarkupContent { kind: MarkupKind::Markdown, value }), range: Some(range(text, &span)) }));
+                let _ = r.send(ide::hover(e, o, line, col).map(|(span, value)| Hover {
+                    contents: HoverContents::Markup(MarkupContent { kind: MarkupKind::Markdown, value }),
+                    range: Some(range(text, &span)),
+                }));
             }
             Query::Complete(pos, r) => {
                 let (line, col) = from_position(text, pos);
@@ -484,12 +575,25 @@ impl Worker {
                 let mut out = Vec::new();
                 for d in o.diagnostics.iter().filter(|d| d.span.line >= from && d.span.line <= to) {
                     for f in ide::fixes(e, o, d) {
-                        let edits = f.edits.iter().map(|x| TextEdit { range: Range { start: to_position(text, x.from.0, x.from.1), end: to_position(text, x.to.0, x.to.1) }, new_text: x.text.clone() }).collect();
+                        let edits = f
+                            .edits
+                            .iter()
+                            .map(|x| TextEdit {
+                                range: Range {
+                                    start: to_position(text, x.from.0, x.from.1),
+                                    end: to_position(text, x.to.0, x.to.1),
+                                },
+                                new_text: x.text.clone(),
+                            })
+                            .collect();
                         out.push(CodeActionOrCommand::CodeAction(CodeAction {
                             title: f.title,
                             kind: Some(CodeActionKind::QUICKFIX),
                             diagnostics: Some(vec![to_lsp(d, text, uri)]),
-                            edit: Some(WorkspaceEdit { changes: Some(HashMap::from([(uri.clone(), edits)])), ..Default::default() }),
+                            edit: Some(WorkspaceEdit {
+                                changes: Some(HashMap::from([(uri.clone(), edits)])),
+                                ..Default::default()
+                            }),
                             is_preferred: Some(f.preferred),
                             ..Default::default()
                         }));
@@ -525,11 +629,20 @@ impl Worker {
             Query::Format(r) => {
                 let f = ide::format(text);
                 let lines = text.split('\n').count();
-                let _ = r.send((f != *text).then(|| vec![TextEdit { range: Range { start: Position::new(0, 0), end: Position::new(lines as u32, 0) }, new_text: f }]));
+                let _ = r.send((f != *text).then(|| {
+                    vec![TextEdit {
+                        range: Range { start: Position::new(0, 0), end: Position::new(lines as u32, 0) },
+                        new_text: f,
+                    }]
+                }));
             }
             Query::Definition(pos, r) => {
                 let (line, _) = from_position(text, pos);
-                let _ = r.send(ide::definition(o, line).and_then(|p| Uri::from_file_path(p)).map(|uri| Location { uri, range: Range::default() }));
+                let _ = r.send(
+                    ide::definition(o, line)
+                        .and_then(Uri::from_file_path)
+                        .map(|uri| Location { uri, range: Range::default() }),
+                );
             }
         }));
     }
@@ -562,7 +675,14 @@ fn range(text: &str, s: &Span) -> Range {
 }
 
 fn to_lsp(d: &Diag, text: &str, uri: &Uri) -> Diagnostic {
-    let related: Vec<DiagnosticRelatedInformation> = d.related.iter().map(|(s, m)| DiagnosticRelatedInformation { location: Location { uri: uri.clone(), range: range(text, s) }, message: m.clone() }).collect();
+    let related: Vec<DiagnosticRelatedInformation> = d
+        .related
+        .iter()
+        .map(|(s, m)| DiagnosticRelatedInformation {
+            location: Location { uri: uri.clone(), range: range(text, s) },
+            message: m.clone(),
+        })
+        .collect();
     Diagnostic {
         range: range(text, &d.span),
         severity: Some(match d.severity {

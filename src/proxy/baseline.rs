@@ -28,8 +28,7 @@ pub fn predict(shell: &Shell, g: &Graph, roles: &RoleTable) -> (Vec<usize>, Vec<
         } else {
             let small = f.area < 6.0 && f.width_u < 3.5 && f.height_v < 3.0;
             let rect = (f.area - f.width_u * f.height_v).abs() < 1e-3 * f.area.max(1.0);
-            let coplanar_neighbours = shell
-                .faces[i]
+            let coplanar_neighbours = shell.faces[i]
                 .edges
                 .iter()
                 .flat_map(|&e| shell.edges[e as usize].faces.iter())

@@ -3,7 +3,7 @@
 
 use burn::prelude::*;
 
-use crate::graph::{Graph, EDGE_DIM, FACE_DIM};
+use crate::graph::{EDGE_DIM, FACE_DIM, Graph};
 
 /// Bounding-box sizes are fed to the global block in units of this many metres.
 pub const BBOX_UNIT: f32 = 50.0;

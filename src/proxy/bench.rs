@@ -38,8 +38,20 @@ impl BenchReport {
     pub fn human(&self) -> String {
         format!(
             "single building {} ({} faces, {} edges), median of {} runs on {} thread(s):\n  graph features {:.3} ms\n  predict        {:.3} ms   ({:.1}× the rule baseline, {:.3} ms)\nbatch of {} buildings ({} faces): {:.1} ms median → {:.0} buildings/s, {:.0} faces/s\n",
-            self.building, self.faces, self.edges, self.reps, self.threads, self.graph_ms, self.predict_ms, self.predict_vs_baseline, self.baseline_ms,
-            self.batch_buildings, self.batch_faces, self.batch_ms, self.buildings_per_s, self.faces_per_s
+            self.building,
+            self.faces,
+            self.edges,
+            self.reps,
+            self.threads,
+            self.graph_ms,
+            self.predict_ms,
+            self.predict_vs_baseline,
+            self.baseline_ms,
+            self.batch_buildings,
+            self.batch_faces,
+            self.batch_ms,
+            self.buildings_per_s,
+            self.faces_per_s
         )
     }
 }

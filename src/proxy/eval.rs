@@ -40,9 +40,9 @@ fn kind(truth: &[usize], pred: &[usize], n: usize) -> (f64, Vec<RoleScore>, f64,
     let acc = if truth.is_empty() { 0.0 } else { correct as f64 / truth.len() as f64 };
     let mut scores = Vec::with_capacity(n);
     let mut f1s = Vec::new();
-    for c in 0..n {
-        let tp = conf[c][c] as f64;
-        let support: usize = conf[c].iter().sum();
+    for (c, row) in conf.iter().enumerate() {
+        let tp = row[c] as f64;
+        let support: usize = row.iter().sum();
         let predicted: usize = (0..n).map(|r| conf[r][c]).sum();
         let precision = if predicted > 0 { tp / predicted as f64 } else { 0.0 };
         let recall = if support > 0 { tp / support as f64 } else { 0.0 };
@@ -63,7 +63,17 @@ pub fn evaluate(yf: &[usize], pf: &[usize], ye: &[usize], pe: &[usize], roles: &
     for (r, s) in roles.face.iter().zip(fs).chain(roles.edge.iter().zip(es)) {
         per_role.insert(r.name.clone(), s);
     }
-    Scores { face_acc, edge_acc, face_macro_f1, edge_macro_f1, per_role, face_confusion, edge_confusion, faces: yf.len(), edges: ye.len() }
+    Scores {
+        face_acc,
+        edge_acc,
+        face_macro_f1,
+        edge_macro_f1,
+        per_role,
+        face_confusion,
+        edge_confusion,
+        faces: yf.len(),
+        edges: ye.len(),
+    }
 }
 
 #[cfg(test)]

@@ -4,8 +4,8 @@
 //! trained for; a file that does not match is refused with a [`ModelError`].
 
 pub mod baseline;
-pub mod bench;
 pub mod batch;
+pub mod bench;
 pub mod data;
 pub mod eval;
 pub mod model;
@@ -17,7 +17,7 @@ use std::path::{Path, PathBuf};
 use burn::prelude::*;
 use serde::{Deserialize, Serialize};
 
-use crate::graph::{Graph, EDGE_DIM, FACE_DIM};
+use crate::graph::{EDGE_DIM, FACE_DIM, Graph};
 use crate::roles::RoleTable;
 use batch::Batch;
 use model::{Arch, Encoder};
@@ -44,7 +44,9 @@ impl Backend {
             #[allow(deprecated)]
             Backend::Ndarray => Ok(Device::ndarray()),
             #[cfg(not(feature = "ndarray"))]
-            Backend::Ndarray => Err(ModelError::Backend("this proxybuild was built without the `ndarray` feature".into())),
+            Backend::Ndarray => {
+                Err(ModelError::Backend("this proxybuild was built without the `ndarray` feature".into()))
+            }
         }
     }
 }
@@ -72,9 +74,13 @@ pub enum ModelError {
     Io { path: PathBuf, source: std::io::Error },
     #[error("{path}: not a proxybuild model description: {message}")]
     Meta { path: PathBuf, message: String },
-    #[error("{path}: model is for architecture version {found}, this proxybuild reads version {ARCH_VERSION}; retrain it (README: retraining)")]
+    #[error(
+        "{path}: model is for architecture version {found}, this proxybuild reads version {ARCH_VERSION}; retrain it (README: retraining)"
+    )]
     Version { path: PathBuf, found: u32 },
-    #[error("{path}: model was trained for another role table ({found}), not rules/roles.toml ({expected}); retrain it")]
+    #[error(
+        "{path}: model was trained for another role table ({found}), not rules/roles.toml ({expected}); retrain it"
+    )]
     Roles { path: PathBuf, found: String, expected: String },
     #[error("{path}: model weights are damaged or do not fit its description: {message}")]
     Weights { path: PathBuf, message: String },
@@ -158,7 +164,10 @@ impl ModelMeta {
             )));
         }
         let expected = roles.fingerprint().to_string();
-        if self.role_fingerprint != expected || self.arch.face_roles != roles.face.len() || self.arch.edge_roles != roles.edge.len() {
+        if self.role_fingerprint != expected
+            || self.arch.face_roles != roles.face.len()
+            || self.arch.edge_roles != roles.edge.len()
+        {
             return Err(ModelError::Roles {
                 path: path.to_path_buf(),
                 found: format!("{} / {}", self.face_roles.join(","), self.edge_roles.join(",")),
@@ -191,24 +200,38 @@ impl Model {
         Model::from_parts(SHIPPED_META, SHIPPED_WEIGHTS.to_vec(), Path::new(SHIPPED_NAME), roles, backend)
     }
 
-    fn from_parts(meta_text: &str, bytes: Vec<u8>, path: &Path, roles: &RoleTable, backend: Backend) -> Result<Model, ModelError> {
-        let meta: ModelMeta =
-            serde_json::from_str(meta_text).map_err(|e| ModelError::Meta { path: meta_path(path), message: e.to_string() })?;
+    fn from_parts(
+        meta_text: &str,
+        bytes: Vec<u8>,
+        path: &Path,
+        roles: &RoleTable,
+        backend: Backend,
+    ) -> Result<Model, ModelError> {
+        let meta: ModelMeta = serde_json::from_str(meta_text)
+            .map_err(|e| ModelError::Meta { path: meta_path(path), message: e.to_string() })?;
         meta.check(path, roles)?;
         let device = backend.device()?;
         let weights = |message: String| ModelError::Weights { path: path.to_path_buf(), message };
-        let record = burn::store::ModuleRecord::from_bytes(burn::tensor::Bytes::from_bytes_vec(bytes)).map_err(|e| weights(e.to_string()))?;
-        // A truncated or foreign file can make the reader panic deep inside; contain that.
-        let encoder = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| Encoder::new(meta.arch, &device).try_load_record(record)))
-            .map_err(|_| weights("the weights could not be decoded".into()))?
+        let record = burn::store::ModuleRecord::from_bytes(burn::tensor::Bytes::from_bytes_vec(bytes))
             .map_err(|e| weights(e.to_string()))?;
+        // A truncated or foreign file can make the reader panic deep inside; contain that.
+        let encoder = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
+            Encoder::new(meta.arch, &device).try_load_record(record)
+        }))
+        .map_err(|_| weights("the weights could not be decoded".into()))?
+        .map_err(|e| weights(e.to_string()))?;
         Ok(Model { meta, encoder, device, roles: roles.clone(), raw: false })
     }
 
     /// Write `path` (`.bpk`) and its `.json` description.
     pub fn save(&self, path: &Path) -> Result<(), ModelError> {
         let io = |source| ModelError::Io { path: path.to_path_buf(), source };
-        let bytes = self.encoder.clone().into_record().into_bytes().map_err(|e| ModelError::Weights { path: path.to_path_buf(), message: e.to_string() })?;
+        let bytes = self
+            .encoder
+            .clone()
+            .into_record()
+            .into_bytes()
+            .map_err(|e| ModelError::Weights { path: path.to_path_buf(), message: e.to_string() })?;
         let bytes: Vec<u8> = bytes.to_vec();
         crate::io::write_atomic(path, &bytes).map_err(io)?;
         let json = serde_json::to_string_pretty(&self.meta).unwrap_or_default();

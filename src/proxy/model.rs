@@ -8,8 +8,8 @@
 
 use burn::nn::{Linear, LinearConfig};
 use burn::prelude::*;
-use burn::tensor::activation::relu;
 use burn::tensor::IndexingUpdateOp;
+use burn::tensor::activation::relu;
 
 use super::batch::DeviceBatch;
 use crate::graph::{EDGE_DIM, FACE_DIM};
@@ -62,14 +62,16 @@ pub struct Encoder {
 fn mean_agg(values: Tensor<2>, src: &Tensor<1, Int>, dst: &Tensor<1, Int>, n: usize, inv_deg: &Tensor<2>) -> Tensor<2> {
     let [_, h] = values.dims();
     let dev = values.device();
-    Tensor::<2>::zeros([n, h], &dev).select_assign(0, dst.clone(), values.select(0, src.clone()), IndexingUpdateOp::Add) * inv_deg.clone()
+    Tensor::<2>::zeros([n, h], &dev).select_assign(0, dst.clone(), values.select(0, src.clone()), IndexingUpdateOp::Add)
+        * inv_deg.clone()
 }
 
 /// Mean of rows per graph.
 fn pool(values: Tensor<2>, graph: &Tensor<1, Int>, n_graphs: usize, inv_count: &Tensor<2>) -> Tensor<2> {
     let [_, h] = values.dims();
     let dev = values.device();
-    Tensor::<2>::zeros([n_graphs, h], &dev).select_assign(0, graph.clone(), values, IndexingUpdateOp::Add) * inv_count.clone()
+    Tensor::<2>::zeros([n_graphs, h], &dev).select_assign(0, graph.clone(), values, IndexingUpdateOp::Add)
+        * inv_count.clone()
 }
 
 impl Encoder {

@@ -90,7 +90,13 @@ pub fn human_summary(proxies: &[ShellProxy]) -> String {
             m.iter().map(|(r, n)| format!("{r} {n}")).collect::<Vec<_>>().join(", ")
         };
         let name = s.object.clone().unwrap_or_else(|| format!("shell {k}"));
-        out += &format!("{name}: {} faces ({}); {} edges ({})\n", s.faces.len(), count(s.faces.iter().map(|f| f.role.as_str()).collect()), s.edges.len(), count(s.edges.iter().map(|e| e.role.as_str()).collect()));
+        out += &format!(
+            "{name}: {} faces ({}); {} edges ({})\n",
+            s.faces.len(),
+            count(s.faces.iter().map(|f| f.role.as_str()).collect()),
+            s.edges.len(),
+            count(s.edges.iter().map(|e| e.role.as_str()).collect())
+        );
     }
     out
 }

@@ -8,14 +8,14 @@ use std::time::Instant;
 use burn::optim::{AdamWConfig, GradientsParams};
 use burn::prelude::*;
 use burn::tensor::activation::{log_softmax, softmax};
-use rand::seq::SliceRandom;
 use rand::SeedableRng;
+use rand::seq::SliceRandom;
 use rand_chacha::ChaCha8Rng;
 use serde::Serialize;
 
 use super::batch::{Batch, DeviceBatch};
 use super::data::Sample;
-use super::eval::{evaluate, Scores};
+use super::eval::{Scores, evaluate};
 use super::model::{Arch, Encoder};
 use super::{Backend, Model, ModelError, ModelMeta};
 use crate::roles::RoleTable;
@@ -40,7 +40,20 @@ pub struct TrainConfig {
 
 impl Default for TrainConfig {
     fn default() -> Self {
-        TrainConfig { hidden: 96, rounds: 4, epochs: 30, batch: 16, lr: 1e-3, seed: 1, edge_stream: true, lambda_s: 0.5, gamma: 2.0, beta: 0.999, patience: 5, max_steps: None }
+        TrainConfig {
+            hidden: 96,
+            rounds: 4,
+            epochs: 30,
+            batch: 16,
+            lr: 1e-3,
+            seed: 1,
+            edge_stream: true,
+            lambda_s: 0.5,
+            gamma: 2.0,
+            beta: 0.999,
+            patience: 5,
+            max_steps: None,
+        }
     }
 }
 
@@ -71,7 +84,8 @@ pub fn class_weights(labels: impl Iterator<Item = i64>, n: usize, beta: f64) -> 
     for y in labels {
         counts[y as usize] += 1;
     }
-    let raw: Vec<f64> = counts.iter().map(|&c| if c == 0 { 0.0 } else { (1.0 - beta) / (1.0 - beta.powf(c as f64)) }).collect();
+    let raw: Vec<f64> =
+        counts.iter().map(|&c| if c == 0 { 0.0 } else { (1.0 - beta) / (1.0 - beta.powf(c as f64)) }).collect();
     let present = raw.iter().filter(|w| **w > 0.0).count().max(1) as f64;
     let mean = raw.iter().sum::<f64>() / present;
     raw.iter().map(|w| (w / mean.max(1e-300)) as f32).collect()
@@ -94,11 +108,15 @@ fn structural(lf: Tensor<2>, le: Tensor<2>, b: &DeviceBatch, c_fe: &Tensor<2>, c
     let dev = pf.device();
     let mut total = Tensor::<1>::zeros([1], &dev);
     if b.inc_f.dims()[0] > 0 {
-        let t = (pf.clone().select(0, b.inc_f.clone()).matmul(c_fe.clone()) * pe.select(0, b.inc_e.clone())).sum_dim(1).mean();
+        let t = (pf.clone().select(0, b.inc_f.clone()).matmul(c_fe.clone()) * pe.select(0, b.inc_e.clone()))
+            .sum_dim(1)
+            .mean();
         total = total + t;
     }
     if b.adj_a.dims()[0] > 0 {
-        let t = (pf.clone().select(0, b.adj_a.clone()).matmul(c_ff.clone()) * pf.select(0, b.adj_b.clone())).sum_dim(1).mean();
+        let t = (pf.clone().select(0, b.adj_a.clone()).matmul(c_ff.clone()) * pf.select(0, b.adj_b.clone()))
+            .sum_dim(1)
+            .mean();
         total = total + t;
     }
     total
@@ -109,32 +127,56 @@ fn matrix(m: &[Vec<f32>], dev: &Device) -> Tensor<2> {
     Tensor::from_data(TensorData::new(m.iter().flatten().copied().collect::<Vec<f32>>(), [r, c]), dev)
 }
 
-/// Train an encoder on `train`, selecting by `val`; writes the best model to `out` (and a
-/// resumable checkpoint beside it). `progress(step, steps_total, loss, last_val)` after each step.
+/// Where training writes and what it resumes: the best model goes to `out` (with a resumable
+/// checkpoint `OUT.ckpt.bpk` beside it after every epoch); `resume` is a checkpoint to go on from.
+#[derive(Debug, Clone, Copy)]
+pub struct Files<'a> {
+    pub out: &'a Path,
+    pub resume: Option<&'a Path>,
+}
+
+/// Train an encoder on `train`, selecting by `val`, writing and resuming as `files` says.
+/// `progress(step, steps_total, loss, last_val)` after each step.
 pub fn train(
     train: &[Sample],
     val: &[Sample],
     roles: &RoleTable,
     cfg: TrainConfig,
-    out: &Path,
-    resume: Option<&Path>,
+    Files { out, resume }: Files,
     mut progress: impl FnMut(usize, usize, f32, Option<&Scores>),
 ) -> Result<(Model, TrainReport), ModelError> {
     let base = Device::flex();
     base.seed(cfg.seed);
     let ad = base.clone().autodiff();
-    let arch = Arch { hidden: cfg.hidden, rounds: cfg.rounds, edge_stream: cfg.edge_stream, face_roles: roles.face.len(), edge_roles: roles.edge.len() };
+    let arch = Arch {
+        hidden: cfg.hidden,
+        rounds: cfg.rounds,
+        edge_stream: cfg.edge_stream,
+        face_roles: roles.face.len(),
+        edge_roles: roles.edge.len(),
+    };
     let mut start_epoch = 0;
     let mut encoder = Encoder::new(arch, &ad);
     if let Some(ck) = resume {
         let m = Model::load(ck, roles, Backend::Flex)?;
         if m.meta.arch != arch {
-            return Err(ModelError::Meta { path: ck.to_path_buf(), message: format!("checkpoint shape {:?} differs from {:?}", m.meta.arch, arch) });
+            return Err(ModelError::Meta {
+                path: ck.to_path_buf(),
+                message: format!("checkpoint shape {:?} differs from {:?}", m.meta.arch, arch),
+            });
         }
         start_epoch = m.meta.training["epoch"].as_u64().unwrap_or(0) as usize;
-        let bytes = m.encoder().clone().into_record().into_bytes().map_err(|e| ModelError::Weights { path: ck.to_path_buf(), message: e.to_string() })?;
-        let rec = burn::store::ModuleRecord::from_bytes(bytes).map_err(|e| ModelError::Weights { path: ck.to_path_buf(), message: e.to_string() })?;
-        encoder = encoder.try_load_record(rec).map_err(|e| ModelError::Weights { path: ck.to_path_buf(), message: e.to_string() })?;
+        let bytes = m
+            .encoder()
+            .clone()
+            .into_record()
+            .into_bytes()
+            .map_err(|e| ModelError::Weights { path: ck.to_path_buf(), message: e.to_string() })?;
+        let rec = burn::store::ModuleRecord::from_bytes(bytes)
+            .map_err(|e| ModelError::Weights { path: ck.to_path_buf(), message: e.to_string() })?;
+        encoder = encoder
+            .try_load_record(rec)
+            .map_err(|e| ModelError::Weights { path: ck.to_path_buf(), message: e.to_string() })?;
     }
     let alpha_f = class_weights(train.iter().flat_map(|s| s.y_f.iter().copied()), roles.face.len(), cfg.beta);
     let alpha_e = class_weights(train.iter().flat_map(|s| s.y_e.iter().copied()), roles.edge.len(), cfg.beta);
@@ -146,7 +188,14 @@ pub fn train(
     let mut rng = ChaCha8Rng::seed_from_u64(cfg.seed ^ 0x5EED);
     let steps_per_epoch = train.len().div_ceil(cfg.batch);
     let total = cfg.max_steps.unwrap_or(usize::MAX).min(steps_per_epoch * cfg.epochs.saturating_sub(start_epoch));
-    let mut report = TrainReport { steps: 0, best_epoch: 0, best_score: f64::NEG_INFINITY, median_step_ms: 0.0, history: vec![], losses: vec![] };
+    let mut report = TrainReport {
+        steps: 0,
+        best_epoch: 0,
+        best_score: f64::NEG_INFINITY,
+        median_step_ms: 0.0,
+        history: vec![],
+        losses: vec![],
+    };
     let mut step_ms = Vec::new();
     let mut since_best = 0;
     let mut last_val: Option<Scores> = None;
@@ -168,8 +217,11 @@ pub fn train(
             let yf = Tensor::<1, Int>::from_data(TensorData::new(b.y_f.clone(), [b.n_faces]), &ad);
             let ye = Tensor::<1, Int>::from_data(TensorData::new(b.y_e.clone(), [b.n_edges]), &ad);
             let (lf, le) = encoder.forward(&db, cfg.edge_stream);
-            let loss = focal(lf.clone(), yf, &alpha_f, cfg.gamma) + focal(le.clone(), ye, &alpha_e, cfg.gamma) + structural(lf, le, &db, &c_fe, &c_ff) * cfg.lambda_s;
-            let lv = loss.clone().into_data().try_to_vec::<f32>().ok().and_then(|v| v.first().copied()).unwrap_or(f32::NAN);
+            let loss = focal(lf.clone(), yf, &alpha_f, cfg.gamma)
+                + focal(le.clone(), ye, &alpha_e, cfg.gamma)
+                + structural(lf, le, &db, &c_fe, &c_ff) * cfg.lambda_s;
+            let lv =
+                loss.clone().into_data().try_to_vec::<f32>().ok().and_then(|v| v.first().copied()).unwrap_or(f32::NAN);
             let grads = GradientsParams::from_grads(loss.backward(), &encoder);
             encoder = opt.step(cfg.lr, encoder, grads);
             report.steps += 1;
@@ -184,7 +236,14 @@ pub fn train(
         let scores = evaluate_model(&model, val, roles);
         let score = (scores.face_macro_f1 + scores.edge_macro_f1) / 2.0;
         let mean_loss = losses.iter().sum::<f32>() / losses.len().max(1) as f32;
-        report.history.push(EpochStats { epoch: epoch + 1, mean_loss, val_face_acc: scores.face_acc, val_edge_acc: scores.edge_acc, val_score: score, seconds: t0.elapsed().as_secs_f64() });
+        report.history.push(EpochStats {
+            epoch: epoch + 1,
+            mean_loss,
+            val_face_acc: scores.face_acc,
+            val_edge_acc: scores.edge_acc,
+            val_score: score,
+            seconds: t0.elapsed().as_secs_f64(),
+        });
         let training = serde_json::json!({"epoch": epoch + 1, "config": cfg, "val": {"face_acc": scores.face_acc, "edge_acc": scores.edge_acc, "face_macro_f1": scores.face_macro_f1, "edge_macro_f1": scores.edge_macro_f1}, "train_buildings": train.len()});
         let m = Model::new(encoder.valid(), meta(training.clone()), base.clone(), roles);
         m.save(&ckpt)?;
@@ -217,7 +276,9 @@ pub fn train(
 pub fn evaluate_model_and_raw(model: &Model, samples: &[Sample], roles: &RoleTable) -> (Scores, Scores) {
     let (mut pf, mut rf, mut pe) = (Vec::new(), Vec::new(), Vec::new());
     for chunk in samples.chunks(16) {
-        for (raw, s) in model.predict_many_raw(&chunk.iter().map(|s| &s.graph).collect::<Vec<_>>()).into_iter().zip(chunk) {
+        for (raw, s) in
+            model.predict_many_raw(&chunk.iter().map(|s| &s.graph).collect::<Vec<_>>()).into_iter().zip(chunk)
+        {
             rf.extend(raw.face_roles());
             pe.extend(raw.edge_roles());
             pf.extend(model.admit(raw, &s.graph).face_roles());

@@ -8,7 +8,7 @@ use std::path::{Component, Path, PathBuf};
 use serde::Serialize;
 
 use super::{IdItem, ParseError, Recipe, SlotKind, Span, Spanned, Stmt, Which};
-use crate::params::{nearest, ParamTable, ValueError};
+use crate::params::{ParamTable, ValueError, nearest};
 use crate::roles::RoleTable;
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord, Serialize)]
@@ -80,20 +80,35 @@ pub struct Header {
     pub seed: Option<Spanned<u64>>,
 }
 
+/// A pin for duplicates: its slot (none for a role pin), role and parameter.
+type PinKey = (Option<(SlotKind, u32)>, String, String);
+
 /// Checks that need only the recipe, the role table and the parameter table. `dir` is the
 /// recipe's folder and `workspace` the folder outputs must stay in.
-pub fn check_recipe(recipe: &Recipe, parse_errors: &[ParseError], roles: &RoleTable, params: &ParamTable, dir: &Path, workspace: &Path) -> (Header, Vec<Diagnostic>) {
-    let mut out: Vec<Diagnostic> = parse_errors.iter().map(|e| Diagnostic::error("parse-error", e.span, e.message.clone())).collect();
+pub fn check_recipe(
+    recipe: &Recipe,
+    parse_errors: &[ParseError],
+    roles: &RoleTable,
+    params: &ParamTable,
+    dir: &Path,
+    workspace: &Path,
+) -> (Header, Vec<Diagnostic>) {
+    let mut out: Vec<Diagnostic> =
+        parse_errors.iter().map(|e| Diagnostic::error("parse-error", e.span, e.message.clone())).collect();
     let mut h = Header::default();
     let set = |slot: &mut Option<Spanned<String>>, v: &Spanned<String>, what: &str, out: &mut Vec<Diagnostic>| {
         if let Some(prev) = slot {
-            out.push(Diagnostic::warning("duplicate", v.span, format!("{what} is already set on line {}; this one wins", prev.span.line)));
+            out.push(Diagnostic::warning(
+                "duplicate",
+                v.span,
+                format!("{what} is already set on line {}; this one wins", prev.span.line),
+            ));
         }
         *slot = Some(v.clone());
     };
     // Role assignments and pins seen, for duplicates: key → line.
     let mut assigned: BTreeMap<(SlotKind, u32), usize> = BTreeMap::new();
-    let mut pinned: BTreeMap<(Option<(SlotKind, u32)>, String, String), usize> = BTreeMap::new();
+    let mut pinned: BTreeMap<PinKey, usize> = BTreeMap::new();
     for st in &recipe.statements {
         match &st.stmt {
             Stmt::Shell(s) => set(&mut h.shell, s, "shell", &mut out),
@@ -102,12 +117,24 @@ pub fn check_recipe(recipe: &Recipe, parse_errors: &[ParseError], roles: &RoleTa
             Stmt::Output(s) => {
                 set(&mut h.output, s, "output", &mut out);
                 if !inside(workspace, &dir.join(&s.node)) {
-                    out.push(Diagnostic::error("output-outside-workspace", s.span, format!("'{}' is outside the workspace {}; write it inside, e.g. \"out/building.glb\"", s.node, workspace.display())));
+                    out.push(Diagnostic::error(
+                        "output-outside-workspace",
+                        s.span,
+                        format!(
+                            "'{}' is outside the workspace {}; write it inside, e.g. \"out/building.glb\"",
+                            s.node,
+                            workspace.display()
+                        ),
+                    ));
                 }
             }
             Stmt::Seed(n) => {
                 if let Some(prev) = &h.seed {
-                    out.push(Diagnostic::warning("duplicate", n.span, format!("seed is already set on line {}; this one wins", prev.span.line)));
+                    out.push(Diagnostic::warning(
+                        "duplicate",
+                        n.span,
+                        format!("seed is already set on line {}; this one wins", prev.span.line),
+                    ));
                 }
                 h.seed = Some(n.clone());
             }
@@ -120,12 +147,29 @@ pub fn check_recipe(recipe: &Recipe, parse_errors: &[ParseError], roles: &RoleTa
                     continue;
                 };
                 if kind != selector.node.kind {
-                    out.push(Diagnostic::error("role-kind-mismatch", role.span, format!("'{}' is an {} role; a {} takes one of {}", role.node, kind.name(), selector.node.kind.name(), role_names(roles, selector.node.kind))));
+                    out.push(Diagnostic::error(
+                        "role-kind-mismatch",
+                        role.span,
+                        format!(
+                            "'{}' is an {} role; a {} takes one of {}",
+                            role.node,
+                            kind.name(),
+                            selector.node.kind.name(),
+                            role_names(roles, selector.node.kind)
+                        ),
+                    ));
                     continue;
                 }
                 for id in ids(&selector.node.which) {
                     if let Some(line) = assigned.insert((selector.node.kind, id), st.span.line) {
-                        out.push(Diagnostic::warning("duplicate", selector.span, format!("{} {id} already has a role from line {line}; this one wins", selector.node.kind.name())));
+                        out.push(Diagnostic::warning(
+                            "duplicate",
+                            selector.span,
+                            format!(
+                                "{} {id} already has a role from line {line}; this one wins",
+                                selector.node.kind.name()
+                            ),
+                        ));
                         break;
                     }
                 }
@@ -140,21 +184,47 @@ pub fn check_recipe(recipe: &Recipe, parse_errors: &[ParseError], roles: &RoleTa
                     continue;
                 };
                 if let Some(s) = selector.as_ref().filter(|s| s.node.kind != kind) {
-                    out.push(Diagnostic::error("role-kind-mismatch", role.span, format!("'{}' is an {} role, pinned on a {}", role.node, kind.name(), s.node.kind.name())));
+                    out.push(Diagnostic::error(
+                        "role-kind-mismatch",
+                        role.span,
+                        format!("'{}' is an {} role, pinned on a {}", role.node, kind.name(), s.node.kind.name()),
+                    ));
                     continue;
                 }
                 let Some(p) = params.get(&role.node, &param.node) else {
-                    let names: Vec<&str> = params.roles.get(&role.node).map(|m| m.keys().map(String::as_str).collect()).unwrap_or_default();
-                    let hint = nearest(&param.node, names.iter().copied()).map(|n| format!("; did you mean '{n}'?")).unwrap_or_else(|| {
-                        if names.is_empty() { format!("; {} has no parameters", role.node) } else { format!("; {} has {}", role.node, names.join(", ")) }
-                    });
-                    out.push(Diagnostic::error("unknown-param", param.span, format!("'{}' is not a parameter of {}{hint}", param.node, role.node)));
+                    let names: Vec<&str> = params
+                        .roles
+                        .get(&role.node)
+                        .map(|m| m.keys().map(String::as_str).collect())
+                        .unwrap_or_default();
+                    let hint = nearest(&param.node, names.iter().copied())
+                        .map(|n| format!("; did you mean '{n}'?"))
+                        .unwrap_or_else(|| {
+                            if names.is_empty() {
+                                format!("; {} has no parameters", role.node)
+                            } else {
+                                format!("; {} has {}", role.node, names.join(", "))
+                            }
+                        });
+                    out.push(Diagnostic::error(
+                        "unknown-param",
+                        param.span,
+                        format!("'{}' is not a parameter of {}{hint}", param.node, role.node),
+                    ));
                     continue;
                 };
                 match p.check(&value.node) {
                     Ok(_) => {}
-                    Err(ValueError::Bad(m)) => out.push(Diagnostic::error("bad-value", value.span, format!("{}.{}: {m}", role.node, param.node))),
-                    Err(ValueError::OutOfRange(m)) => out.push(Diagnostic::error("param-out-of-range", value.span, format!("{}.{}: {m}", role.node, param.node))),
+                    Err(ValueError::Bad(m)) => out.push(Diagnostic::error(
+                        "bad-value",
+                        value.span,
+                        format!("{}.{}: {m}", role.node, param.node),
+                    )),
+                    Err(ValueError::OutOfRange(m)) => out.push(Diagnostic::error(
+                        "param-out-of-range",
+                        value.span,
+                        format!("{}.{}: {m}", role.node, param.node),
+                    )),
                 }
                 let keys: Vec<Option<(SlotKind, u32)>> = match selector {
                     None => vec![None],
@@ -162,7 +232,14 @@ pub fn check_recipe(recipe: &Recipe, parse_errors: &[ParseError], roles: &RoleTa
                 };
                 for k in keys {
                     if let Some(line) = pinned.insert((k, role.node.clone(), param.node.clone()), st.span.line) {
-                        out.push(Diagnostic::warning("duplicate", param.span, format!("{}.{} is already pinned here on line {line}; this one wins", role.node, param.node)));
+                        out.push(Diagnostic::warning(
+                            "duplicate",
+                            param.span,
+                            format!(
+                                "{}.{} is already pinned here on line {line}; this one wins",
+                                role.node, param.node
+                            ),
+                        ));
                         break;
                     }
                 }
@@ -170,7 +247,11 @@ pub fn check_recipe(recipe: &Recipe, parse_errors: &[ParseError], roles: &RoleTa
         }
     }
     if h.shell.is_none() {
-        out.push(Diagnostic::error("missing-shell", Span { line: 1, col: 1, end_col: 1, start: 0, end: 0 }, "the recipe names no shell: add `shell \"path/to/shell.obj\"`"));
+        out.push(Diagnostic::error(
+            "missing-shell",
+            Span { line: 1, col: 1, end_col: 1, start: 0, end: 0 },
+            "the recipe names no shell: add `shell \"path/to/shell.obj\"`",
+        ));
     }
     (h, out)
 }
@@ -192,7 +273,11 @@ pub fn check_slots(recipe: &Recipe, faces: usize, edges: usize) -> Vec<Diagnosti
             };
             if last as usize >= n {
                 let kind = sel.node.kind.name();
-                let have = if n == 0 { format!("the shell has no {kind}s") } else { format!("the shell has {n} {kind}s, ids 0..{}", n - 1) };
+                let have = if n == 0 {
+                    format!("the shell has no {kind}s")
+                } else {
+                    format!("the shell has {n} {kind}s, ids 0..{}", n - 1)
+                };
                 out.push(Diagnostic::error("unknown-slot", it.span, format!("there is no {kind} {last}: {have}")));
             }
         }
@@ -202,7 +287,15 @@ pub fn check_slots(recipe: &Recipe, faces: usize, edges: usize) -> Vec<Diagnosti
 
 /// A shell file with several buildings and no `object` saying which.
 pub fn several_buildings(shell: &Spanned<String>, count: usize, first: Option<&str>) -> Diagnostic {
-    Diagnostic::error("unknown-object", shell.span, format!("{} holds {count} buildings: name one with `object \"ID\"` (the first is {})", shell.node, first.unwrap_or("unnamed")))
+    Diagnostic::error(
+        "unknown-object",
+        shell.span,
+        format!(
+            "{} holds {count} buildings: name one with `object \"ID\"` (the first is {})",
+            shell.node,
+            first.unwrap_or("unnamed")
+        ),
+    )
 }
 
 /// The diagnostic for a shell that could not be loaded, on the statement that named it.
@@ -210,8 +303,12 @@ pub fn shell_error(err: &crate::LoadError, header: &Header) -> Diagnostic {
     use crate::LoadErrorKind as K;
     let shell_span = header.shell.as_ref().map(|s| s.span).unwrap_or_default();
     match &err.kind {
-        K::Io(e) if e.kind() == std::io::ErrorKind::NotFound => Diagnostic::error("shell-not-found", shell_span, format!("{}: no such file", err.path.display())),
-        K::UnknownObject { .. } => Diagnostic::error("unknown-object", header.object.as_ref().map_or(shell_span, |o| o.span), err.to_string()),
+        K::Io(e) if e.kind() == std::io::ErrorKind::NotFound => {
+            Diagnostic::error("shell-not-found", shell_span, format!("{}: no such file", err.path.display()))
+        }
+        K::UnknownObject { .. } => {
+            Diagnostic::error("unknown-object", header.object.as_ref().map_or(shell_span, |o| o.span), err.to_string())
+        }
         _ => Diagnostic::error("shell-unreadable", shell_span, err.to_string()),
     }
 }
@@ -220,8 +317,14 @@ fn check_where(w: &Which, out: &mut Vec<Diagnostic>) {
     if let Which::Where(conds) = w {
         for c in conds {
             if !METRICS.contains(&c.metric.node.as_str()) {
-                let hint = nearest(&c.metric.node, METRICS.iter().copied()).map(|n| format!("did you mean '{n}'? ")).unwrap_or_default();
-                out.push(Diagnostic::error("unknown-metric", c.metric.span, format!("'{}' is not a slot metric; {hint}metrics: {}", c.metric.node, METRICS.join(", "))));
+                let hint = nearest(&c.metric.node, METRICS.iter().copied())
+                    .map(|n| format!("did you mean '{n}'? "))
+                    .unwrap_or_default();
+                out.push(Diagnostic::error(
+                    "unknown-metric",
+                    c.metric.span,
+                    format!("'{}' is not a slot metric; {hint}metrics: {}", c.metric.node, METRICS.join(", ")),
+                ));
             }
         }
     }
@@ -263,7 +366,9 @@ fn unknown_role(roles: &RoleTable, role: &Spanned<String>, kind: Option<SlotKind
         Some(SlotKind::Edge) => roles.edge.iter().map(|r| r.name.as_str()).collect(),
         None => roles.face.iter().chain(&roles.edge).map(|r| r.name.as_str()).collect(),
     };
-    let hint = nearest(&role.node, names.iter().copied()).map(|n| format!("; did you mean '{n}'?")).unwrap_or_else(|| format!("; roles: {}", names.join(", ")));
+    let hint = nearest(&role.node, names.iter().copied())
+        .map(|n| format!("; did you mean '{n}'?"))
+        .unwrap_or_else(|| format!("; roles: {}", names.join(", ")));
     Diagnostic::error("unknown-role", role.span, format!("'{}' is not a role{hint}", role.node))
 }
 
@@ -291,6 +396,46 @@ pub fn inside(root: &Path, p: &Path) -> bool {
     }
 }
 
+/// `asset` statements against the asset library: the id exists (with a suggestion when it is a
+/// typo) and serves a role of the selected kind (faces or edges).
+pub fn check_assets(recipe: &Recipe, lib: &crate::library::Library, roles: &RoleTable) -> Vec<Diagnostic> {
+    let mut out = Vec::new();
+    for st in &recipe.statements {
+        let Stmt::Asset { selector, asset } = &st.stmt else { continue };
+        match lib.get(&asset.node) {
+            None => {
+                let hint = crate::params::nearest(&asset.node, lib.assets.iter().map(|a| a.id.as_str()))
+                    .map(|n| format!("; did you mean '{n}'?"))
+                    .unwrap_or_default();
+                out.push(Diagnostic::error(
+                    "unknown-asset",
+                    asset.span,
+                    format!("no asset '{}' in the library{hint}", asset.node),
+                ));
+            }
+            Some(a) => {
+                let kind_ok = a.roles.iter().any(|r| match selector.node.kind {
+                    crate::recipe::SlotKind::Face => roles.face_index(r).is_some(),
+                    crate::recipe::SlotKind::Edge => roles.edge_index(r).is_some(),
+                });
+                if !kind_ok {
+                    out.push(Diagnostic::error(
+                        "asset-role-mismatch",
+                        asset.span,
+                        format!(
+                            "asset '{}' serves {} but the selector picks {}s",
+                            a.id,
+                            a.roles.join(", "),
+                            selector.node.kind.name()
+                        ),
+                    ));
+                }
+            }
+        }
+    }
+    out
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -298,7 +443,14 @@ mod tests {
 
     fn diags(text: &str) -> Vec<Diagnostic> {
         let (r, e) = parse(text);
-        let (_, mut d) = check_recipe(&r, &e, &RoleTable::shipped(), &ParamTable::shipped(), Path::new("/ws/recipes"), Path::new("/ws"));
+        let (_, mut d) = check_recipe(
+            &r,
+            &e,
+            &RoleTable::shipped(),
+            &ParamTable::shipped(),
+            Path::new("/ws/recipes"),
+            Path::new("/ws"),
+        );
         d.extend(check_slots(&r, 10, 20));
         d
     }
@@ -352,7 +504,9 @@ mod tests {
 
     #[test]
     fn a_good_recipe_is_clean() {
-        let d = diags("shell \"a.obj\"\nstyle \"gothic\"\noutput \"out/a.glb\"\nface 3 = window\nfaces 4..6 window.mullion_grid = [2, 3]\nedge 2 = pillar\npillar.cross_section = circular\nfaces where z_min > 3 = flat_roof\n");
+        let d = diags(
+            "shell \"a.obj\"\nstyle \"gothic\"\noutput \"out/a.glb\"\nface 3 = window\nfaces 4..6 window.mullion_grid = [2, 3]\nedge 2 = pillar\npillar.cross_section = circular\nfaces where z_min > 3 = flat_roof\n",
+        );
         assert!(d.is_empty(), "{d:?}");
     }
 
@@ -363,29 +517,4 @@ mod tests {
         assert!(!inside(Path::new("/ws"), Path::new("/wsx/a.glb")));
         assert!(!inside(Path::new("/ws"), Path::new("/etc/passwd")));
     }
-}
-
-/// `asset` statements against the asset library: the id exists (with a suggestion when it is a
-/// typo) and serves a role of the selected kind (faces or edges).
-pub fn check_assets(recipe: &Recipe, lib: &crate::library::Library, roles: &RoleTable) -> Vec<Diagnostic> {
-    let mut out = Vec::new();
-    for st in &recipe.statements {
-        let Stmt::Asset { selector, asset } = &st.stmt else { continue };
-        match lib.get(&asset.node) {
-            None => {
-                let hint = crate::params::nearest(&asset.node, lib.assets.iter().map(|a| a.id.as_str())).map(|n| format!("; did you mean '{n}'?")).unwrap_or_default();
-                out.push(Diagnostic::error("unknown-asset", asset.span, format!("no asset '{}' in the library{hint}", asset.node)));
-            }
-            Some(a) => {
-                let kind_ok = a.roles.iter().any(|r| match selector.node.kind {
-                    crate::recipe::SlotKind::Face => roles.face_index(r).is_some(),
-                    crate::recipe::SlotKind::Edge => roles.edge_index(r).is_some(),
-                });
-                if !kind_ok {
-                    out.push(Diagnostic::error("asset-role-mismatch", asset.span, format!("asset '{}' serves {} but the selector picks {}s", a.id, a.roles.join(", "), selector.node.kind.name())));
-                }
-            }
-        }
-    }
-    out
 }

@@ -9,7 +9,7 @@
 use std::path::{Path, PathBuf};
 
 use super::check::{Diagnostic, Severity};
-use super::{parse, Recipe, Selector, Span, Spanned, Statement, Stmt, Value, Which};
+use super::{Recipe, Selector, Span, Spanned, Statement, Stmt, Value, Which, parse};
 
 /// How deep includes may nest.
 pub const MAX_DEPTH: usize = 8;
@@ -81,56 +81,82 @@ pub struct Expanded {
 
 /// Expands the includes of `recipe`, the text of the file at `path`.
 pub fn expand(recipe: Recipe, path: &Path, files: &Files) -> Expanded {
-    let mut diags = Vec::new();
-    let mut stack = vec![crate::io::normalize(path)];
-    let mut read = Vec::new();
-    let statements = expand_in(recipe.statements, path, None, files, &mut stack, &mut diags, &mut read);
-    Expanded { recipe: Recipe { statements }, diagnostics: diags, files: read }
+    let mut x = Expansion { files, stack: vec![crate::io::normalize(path)], diags: Vec::new(), read: Vec::new() };
+    let statements = x.expand_in(recipe.statements, path, None);
+    Expanded { recipe: Recipe { statements }, diagnostics: x.diags, files: x.read }
 }
 
-fn expand_in(statements: Vec<Statement>, path: &Path, at: Option<Span>, files: &Files, stack: &mut Vec<PathBuf>, diags: &mut Vec<Diagnostic>, read: &mut Vec<PathBuf>) -> Vec<Statement> {
-    let mut out = Vec::new();
-    for st in statements {
-        let Stmt::Include(target) = &st.stmt else {
-            out.push(match at {
-                Some(span) => respan(st, span),
-                None => st,
-            });
-            continue;
-        };
-        // Problems are reported on the outermost include line.
-        let span = at.unwrap_or(st.span);
-        let err = |code: &'static str, message: String| Diagnostic { code, severity: Severity::Error, span, message };
-        let file = crate::io::normalize(&path.parent().unwrap_or(Path::new(".")).join(&target.node));
-        if stack.contains(&file) {
-            diags.push(err("include-cycle", format!("{} includes itself (through {})", file.display(), stack.iter().map(|p| p.display().to_string()).collect::<Vec<_>>().join(" → "))));
-            continue;
-        }
-        if stack.len() > MAX_DEPTH {
-            diags.push(err("include-cycle", format!("includes nest deeper than {MAX_DEPTH} at {}", file.display())));
-            continue;
-        }
-        if !(files.allowed)(&file) {
-            diags.push(err("include-outside-workspace", format!("{} is outside the workspace; include files from inside it", target.node)));
-            continue;
-        }
-        read.push(file.clone());
-        let text = match (files.read)(&file) {
-            Ok(t) => t,
-            Err(e) => {
-                diags.push(err("include-not-found", format!("{}: {e}", target.node)));
+/// One expansion under way: how files are read, the chain of files being expanded (for cycles),
+/// the diagnostics so far and the files read.
+struct Expansion<'a> {
+    files: &'a Files<'a>,
+    stack: Vec<PathBuf>,
+    diags: Vec<Diagnostic>,
+    read: Vec<PathBuf>,
+}
+
+impl Expansion<'_> {
+    /// The statements of the file at `path` with its includes expanded; `at` is the outermost
+    /// include line they stand on (none for the recipe itself).
+    fn expand_in(&mut self, statements: Vec<Statement>, path: &Path, at: Option<Span>) -> Vec<Statement> {
+        let mut out = Vec::new();
+        for st in statements {
+            let Stmt::Include(target) = &st.stmt else {
+                out.push(match at {
+                    Some(span) => respan(st, span),
+                    None => st,
+                });
+                continue;
+            };
+            // Problems are reported on the outermost include line.
+            let span = at.unwrap_or(st.span);
+            let err =
+                |code: &'static str, message: String| Diagnostic { code, severity: Severity::Error, span, message };
+            let file = crate::io::normalize(&path.parent().unwrap_or(Path::new(".")).join(&target.node));
+            if self.stack.contains(&file) {
+                self.diags.push(err(
+                    "include-cycle",
+                    format!(
+                        "{} includes itself (through {})",
+                        file.display(),
+                        self.stack.iter().map(|p| p.display().to_string()).collect::<Vec<_>>().join(" → ")
+                    ),
+                ));
                 continue;
             }
-        };
-        let (inner, errors) = parse(&text);
-        for e in errors {
-            diags.push(err("parse-error", format!("in {}:{}:{}: {}", target.node, e.span.line, e.span.col, e.message)));
+            if self.stack.len() > MAX_DEPTH {
+                self.diags
+                    .push(err("include-cycle", format!("includes nest deeper than {MAX_DEPTH} at {}", file.display())));
+                continue;
+            }
+            if !(self.files.allowed)(&file) {
+                self.diags.push(err(
+                    "include-outside-workspace",
+                    format!("{} is outside the workspace; include files from inside it", target.node),
+                ));
+                continue;
+            }
+            self.read.push(file.clone());
+            let text = match (self.files.read)(&file) {
+                Ok(t) => t,
+                Err(e) => {
+                    self.diags.push(err("include-not-found", format!("{}: {e}", target.node)));
+                    continue;
+                }
+            };
+            let (inner, errors) = parse(&text);
+            for e in errors {
+                self.diags.push(err(
+                    "parse-error",
+                    format!("in {}:{}:{}: {}", target.node, e.span.line, e.span.col, e.message),
+                ));
+            }
+            self.stack.push(file.clone());
+            out.extend(self.expand_in(inner.statements, &file, Some(span)));
+            self.stack.pop();
         }
-        stack.push(file.clone());
-        out.extend(expand_in(inner.statements, &file, Some(span), files, stack, diags, read));
-        stack.pop();
+        out
     }
-    out
 }
 
 #[cfg(test)]
@@ -145,7 +171,9 @@ mod tests {
 
     fn run_files(files: &[(&str, &str)], main: &str) -> Expanded {
         let map: BTreeMap<PathBuf, String> = files.iter().map(|(p, t)| (PathBuf::from(p), t.to_string())).collect();
-        let read = |p: &Path| map.get(p).cloned().ok_or_else(|| std::io::Error::new(std::io::ErrorKind::NotFound, "no such file"));
+        let read = |p: &Path| {
+            map.get(p).cloned().ok_or_else(|| std::io::Error::new(std::io::ErrorKind::NotFound, "no such file"))
+        };
         let allowed = |p: &Path| p.starts_with("/ws");
         let (r, _) = parse(main);
         expand(r, Path::new("/ws/house.proxy"), &Files { read: &read, allowed: &allowed })
@@ -153,9 +181,19 @@ mod tests {
 
     #[test]
     fn included_statements_sit_on_the_include_line() {
-        let (r, d) = run(&[("/ws/styles/timber.proxy", "style \"half-timbered\"\nwindow.head_profile = arched\ninclude \"deeper.proxy\"\n"), ("/ws/styles/deeper.proxy", "beam.width_m = 0.2\n")], "shell \"a.obj\"\ninclude \"styles/timber.proxy\"\nwindow.head_profile = flat\n");
+        let (r, d) = run(
+            &[
+                (
+                    "/ws/styles/timber.proxy",
+                    "style \"half-timbered\"\nwindow.head_profile = arched\ninclude \"deeper.proxy\"\n",
+                ),
+                ("/ws/styles/deeper.proxy", "beam.width_m = 0.2\n"),
+            ],
+            "shell \"a.obj\"\ninclude \"styles/timber.proxy\"\nwindow.head_profile = flat\n",
+        );
         assert!(d.is_empty(), "{d:?}");
-        let lines: Vec<(usize, String)> = r.statements.iter().map(|s| (s.span.line, format!("{:?}", std::mem::discriminant(&s.stmt)))).collect();
+        let lines: Vec<(usize, String)> =
+            r.statements.iter().map(|s| (s.span.line, format!("{:?}", std::mem::discriminant(&s.stmt)))).collect();
         assert_eq!(lines.len(), 5);
         assert_eq!(lines.iter().map(|l| l.0).collect::<Vec<_>>(), vec![1, 2, 2, 2, 3], "in order, on the include line");
         assert!(matches!(&r.statements[1].stmt, Stmt::Style(s) if s.node == "half-timbered" && s.span.line == 2));
@@ -163,9 +201,16 @@ mod tests {
 
     #[test]
     fn cycles_missing_files_outside_and_syntax_errors_are_reported() {
-        let (_, d) = run(&[("/ws/a.proxy", "include \"b.proxy\"\n"), ("/ws/b.proxy", "include \"a.proxy\"\nfase 1 = window\n")], "include \"a.proxy\"\ninclude \"gone.proxy\"\ninclude \"../etc/x.proxy\"\n");
+        let (_, d) = run(
+            &[("/ws/a.proxy", "include \"b.proxy\"\n"), ("/ws/b.proxy", "include \"a.proxy\"\nfase 1 = window\n")],
+            "include \"a.proxy\"\ninclude \"gone.proxy\"\ninclude \"../etc/x.proxy\"\n",
+        );
         let got: Vec<(&str, usize)> = d.iter().map(|x| (x.code, x.span.line)).collect();
-        assert_eq!(got, vec![("parse-error", 1), ("include-cycle", 1), ("include-not-found", 2), ("include-outside-workspace", 3)], "{d:?}");
+        assert_eq!(
+            got,
+            vec![("parse-error", 1), ("include-cycle", 1), ("include-not-found", 2), ("include-outside-workspace", 3)],
+            "{d:?}"
+        );
         assert!(d[0].message.starts_with("in b.proxy:2:1: unknown statement 'fase'"), "{}", d[0].message);
         assert_eq!((d[0].span.line, d[0].span.col), (1, 1), "on the outermost include statement");
         // A file including itself.

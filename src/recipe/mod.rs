@@ -88,11 +88,22 @@ pub enum Stmt {
     Seed(Spanned<u64>),
     Include(Spanned<String>),
     /// `face 42 = window`
-    Role { selector: Spanned<Selector>, role: Spanned<String> },
+    Role {
+        selector: Spanned<Selector>,
+        role: Spanned<String>,
+    },
     /// `face 42 asset = "name"`
-    Asset { selector: Spanned<Selector>, asset: Spanned<String> },
+    Asset {
+        selector: Spanned<Selector>,
+        asset: Spanned<String>,
+    },
     /// `window.recess_depth_m = 0.15` (every slot of the role) or `face 42 window.… = …`.
-    Pin { selector: Option<Spanned<Selector>>, role: Spanned<String>, param: Spanned<String>, value: Spanned<Value> },
+    Pin {
+        selector: Option<Spanned<Selector>>,
+        role: Spanned<String>,
+        param: Spanned<String>,
+        value: Spanned<Value>,
+    },
 }
 
 #[derive(Debug, Clone, PartialEq)]
@@ -174,15 +185,24 @@ impl LineCtx<'_> {
         let at = at.min(self.text.len());
         // Underline the word the parser stopped at (at least one character).
         let rest = &self.text[at..];
-        let word = rest.find(|c: char| c.is_whitespace()).unwrap_or(rest.len()).max(rest.chars().next().map_or(0, char::len_utf8));
+        let word = rest
+            .find(|c: char| c.is_whitespace())
+            .unwrap_or(rest.len())
+            .max(rest.chars().next().map_or(0, char::len_utf8));
         let message = match &e.variant {
             pest::error::ErrorVariant::ParsingError { positives, .. } => {
                 let mut want: Vec<&str> = positives.iter().filter_map(|r| describe(*r)).collect();
                 want.sort_unstable();
                 want.dedup();
-                let found = if rest.trim().is_empty() { "the end of the line".to_string() } else { format!("'{}'", &rest[..word]) };
+                let found = if rest.trim().is_empty() {
+                    "the end of the line".to_string()
+                } else {
+                    format!("'{}'", &rest[..word])
+                };
                 if at == 0 || self.text[..at].trim().is_empty() {
-                    format!("unknown statement {found}: expected shell, object, style, output, seed, include, face/faces/edge/edges, or ROLE.PARAM = VALUE")
+                    format!(
+                        "unknown statement {found}: expected shell, object, style, output, seed, include, face/faces/edge/edges, or ROLE.PARAM = VALUE"
+                    )
                 } else if want.is_empty() {
                     format!("unexpected {found}")
                 } else {
@@ -252,7 +272,9 @@ impl LineCtx<'_> {
     fn selector(&self, p: Pair) -> Result<Spanned<Selector>, ParseError> {
         let span = self.span(&p);
         let mut it = p.into_inner();
-        let (Some(kind), Some(which)) = (it.next(), it.next()) else { return Err(ParseError { span, message: "incomplete selector".into() }) };
+        let (Some(kind), Some(which)) = (it.next(), it.next()) else {
+            return Err(ParseError { span, message: "incomplete selector".into() });
+        };
         let kind = if kind.as_str().starts_with("face") { SlotKind::Face } else { SlotKind::Edge };
         let which = match which.as_rule() {
             Rule::ids => {
@@ -264,7 +286,9 @@ impl LineCtx<'_> {
                         let (Some(a), Some(b)) = (r.next(), r.next()) else { continue };
                         let (a, b) = (self.id(&a)?, self.id(&b)?);
                         if b < a {
-                            return Err(self.bad(&x, format!("the range {a}..{b} is empty: write the smaller id first")));
+                            return Err(
+                                self.bad(&x, format!("the range {a}..{b} is empty: write the smaller id first"))
+                            );
                         }
                         IdItem::Range(a, b)
                     } else {
@@ -319,7 +343,12 @@ impl LineCtx<'_> {
             }
             Rule::role_pin => {
                 let (role, param, value) = (next()?, next()?, next()?);
-                Stmt::Pin { selector: None, role: self.ident(role), param: self.ident(param), value: self.value(value)? }
+                Stmt::Pin {
+                    selector: None,
+                    role: self.ident(role),
+                    param: self.ident(param),
+                    value: self.value(value)?,
+                }
             }
             Rule::slot_statement => {
                 let selector = self.selector(next()?)?;
@@ -332,14 +361,21 @@ impl LineCtx<'_> {
                         Stmt::Role { selector, role: self.ident(r) }
                     }
                     Rule::asset_pin => {
-                        let s = w.find(|x| x.as_rule() == Rule::string).ok_or_else(|| ParseError { span, message: "missing asset name".into() })?;
+                        let s = w
+                            .find(|x| x.as_rule() == Rule::string)
+                            .ok_or_else(|| ParseError { span, message: "missing asset name".into() })?;
                         Stmt::Asset { selector, asset: self.string(s)? }
                     }
                     _ => {
                         let (Some(role), Some(param), Some(value)) = (w.next(), w.next(), w.next()) else {
                             return Err(ParseError { span, message: "incomplete pin".into() });
                         };
-                        Stmt::Pin { selector: Some(selector), role: self.ident(role), param: self.ident(param), value: self.value(value)? }
+                        Stmt::Pin {
+                            selector: Some(selector),
+                            role: self.ident(role),
+                            param: self.ident(param),
+                            value: self.value(value)?,
+                        }
                     }
                 }
             }
@@ -408,7 +444,10 @@ faces where z_min > 10 and area >= 2.5 = flat_roof
                 assert_eq!(role.node, "opening");
                 assert_eq!((role.span.line, role.span.col, role.span.end_col), (9, 20, 27));
                 let Which::Ids(ids) = &selector.node.which else { panic!() };
-                assert_eq!(ids.iter().map(|i| i.node).collect::<Vec<_>>(), vec![IdItem::Range(10, 14), IdItem::One(20)]);
+                assert_eq!(
+                    ids.iter().map(|i| i.node).collect::<Vec<_>>(),
+                    vec![IdItem::Range(10, 14), IdItem::One(20)]
+                );
                 assert_eq!(selector.node.kind, SlotKind::Face);
             }
             other => panic!("{other:?}"),

@@ -10,7 +10,7 @@ use std::path::Path;
 use glam::DVec3;
 use serde_json::Value;
 
-use super::{check_finite, limits, FaceSource, LoadOptions, RawFace, RawShell};
+use super::{FaceSource, LoadOptions, RawFace, RawShell, check_finite, limits};
 use crate::error::{LoadError, LoadErrorKind, Location};
 
 const FORMAT: &str = "CityJSON";
@@ -44,7 +44,12 @@ impl Transform {
     }
 }
 
-fn read_vertices(doc: &Value, t: Transform, path: &Path, loc: &dyn Fn() -> Option<Location>) -> Result<Vec<DVec3>, LoadError> {
+fn read_vertices(
+    doc: &Value,
+    t: Transform,
+    path: &Path,
+    loc: &dyn Fn() -> Option<Location>,
+) -> Result<Vec<DVec3>, LoadError> {
     let err = |k| LoadError::new(path, loc(), k);
     let Some(list) = doc.get("vertices") else { return Ok(Vec::new()) };
     let list = list.as_array().ok_or_else(|| err(malformed("'vertices' must be an array")))?;
@@ -53,10 +58,15 @@ fn read_vertices(doc: &Value, t: Transform, path: &Path, loc: &dyn Fn() -> Optio
     }
     let mut out = Vec::with_capacity(list.len());
     for (i, v) in list.iter().enumerate() {
-        let a = v.as_array().filter(|a| a.len() >= 3).ok_or_else(|| err(malformed(format!("vertex {i} is not [x, y, z]"))))?;
+        let a = v
+            .as_array()
+            .filter(|a| a.len() >= 3)
+            .ok_or_else(|| err(malformed(format!("vertex {i} is not [x, y, z]"))))?;
         let mut c = [0.0; 3];
         for (o, x) in c.iter_mut().zip(a) {
-            *o = x.as_f64().ok_or_else(|| err(malformed(format!("vertex {i} has a coordinate that is not a number"))))?;
+            *o = x
+                .as_f64()
+                .ok_or_else(|| err(malformed(format!("vertex {i} has a coordinate that is not a number"))))?;
         }
         out.push(check_finite(DVec3::from(c) * t.scale + t.translate, path, loc())?);
     }
@@ -89,7 +99,9 @@ pub fn parse(path: &Path, bytes: &[u8], opts: &LoadOptions) -> Result<Vec<RawShe
         .ok_or_else(|| LoadError::new(path, None, malformed("no 'CityObjects' object")))?;
     let mut shells = Vec::new();
     for (id, obj) in objects {
-        if let Some(s) = object_shell(id, obj, &vertices, opts).map_err(|k| LoadError::new(path, Some(Location::Object(id.clone())), k))? {
+        if let Some(s) = object_shell(id, obj, &vertices, opts)
+            .map_err(|k| LoadError::new(path, Some(Location::Object(id.clone())), k))?
+        {
             shells.push(s);
         }
     }
@@ -109,10 +121,9 @@ pub fn parse_seq(path: &Path, bytes: &[u8], opts: &LoadOptions) -> Result<Vec<Ra
         let feature = parse_json(path, line, ln)?;
         check_type(&feature, "CityJSONFeature", path, Some(Location::Line(line_no)))?;
         let vertices = read_vertices(&feature, t, path, &|| Some(Location::Line(line_no)))?;
-        let objects = feature
-            .get("CityObjects")
-            .and_then(Value::as_object)
-            .ok_or_else(|| LoadError::new(path, Some(Location::Line(line_no)), malformed("feature has no 'CityObjects' object")))?;
+        let objects = feature.get("CityObjects").and_then(Value::as_object).ok_or_else(|| {
+            LoadError::new(path, Some(Location::Line(line_no)), malformed("feature has no 'CityObjects' object"))
+        })?;
         for (id, obj) in objects {
             ids.push(id.clone());
             let loc = || Some(Location::LineObject(line_no, id.clone()));
@@ -127,15 +138,27 @@ pub fn parse_seq(path: &Path, bytes: &[u8], opts: &LoadOptions) -> Result<Vec<Ra
 fn finish(path: &Path, shells: Vec<RawShell>, opts: &LoadOptions, ids: Vec<&str>) -> Result<Vec<RawShell>, LoadError> {
     if let Some(w) = &opts.object {
         if !ids.contains(&w.as_str()) {
-            return Err(LoadError::new(path, None, LoadErrorKind::UnknownObject { wanted: w.clone(), hint: super::object_hint(w, &ids) }));
+            return Err(LoadError::new(
+                path,
+                None,
+                LoadErrorKind::UnknownObject { wanted: w.clone(), hint: super::object_hint(w, &ids) },
+            ));
         }
         if !shells.iter().any(|s| s.object.as_deref() == Some(w)) {
-            return Err(LoadError::new(path, Some(Location::Object(w.clone())), LoadErrorKind::NoFaces(" with 3D geometry at the chosen LoD".into())));
+            return Err(LoadError::new(
+                path,
+                Some(Location::Object(w.clone())),
+                LoadErrorKind::NoFaces(" with 3D geometry at the chosen LoD".into()),
+            ));
         }
     }
     if shells.is_empty() {
         let lod = opts.lod.as_deref().map(|l| format!(" at LoD {l}")).unwrap_or_default();
-        return Err(LoadError::new(path, None, LoadErrorKind::NoFaces(format!(": no CityObject has 3D geometry{lod}"))));
+        return Err(LoadError::new(
+            path,
+            None,
+            LoadErrorKind::NoFaces(format!(": no CityObject has 3D geometry{lod}")),
+        ));
     }
     Ok(shells)
 }
@@ -159,11 +182,16 @@ fn depth_of(kind: &str) -> Option<usize> {
 }
 
 /// The shell of one CityObject at the chosen LoD, or `None` when it has no 3D geometry there.
-fn object_shell(id: &str, obj: &Value, vertices: &[DVec3], opts: &LoadOptions) -> Result<Option<RawShell>, LoadErrorKind> {
-    if let Some(w) = &opts.object {
-        if w != id {
-            return Ok(None);
-        }
+fn object_shell(
+    id: &str,
+    obj: &Value,
+    vertices: &[DVec3],
+    opts: &LoadOptions,
+) -> Result<Option<RawShell>, LoadErrorKind> {
+    if let Some(w) = &opts.object
+        && w != id
+    {
+        return Ok(None);
     }
     let Some(geoms) = obj.get("geometry").and_then(Value::as_array) else { return Ok(None) };
     let candidates: Vec<(&Value, String)> = geoms
@@ -175,8 +203,14 @@ fn object_shell(id: &str, obj: &Value, vertices: &[DVec3], opts: &LoadOptions) -
     let chosen: Vec<&Value> = match &opts.lod {
         Some(want) => candidates.iter().filter(|(_, l)| l == want).map(|(g, _)| *g).collect(),
         None => {
-            let best = candidates.iter().map(|(_, l)| l.parse::<f64>().unwrap_or(0.0)).fold(f64::NEG_INFINITY, f64::max);
-            candidates.iter().filter(|(_, l)| l.parse::<f64>().unwrap_or(0.0) == best).take(1).map(|(g, _)| *g).collect()
+            let best =
+                candidates.iter().map(|(_, l)| l.parse::<f64>().unwrap_or(0.0)).fold(f64::NEG_INFINITY, f64::max);
+            candidates
+                .iter()
+                .filter(|(_, l)| l.parse::<f64>().unwrap_or(0.0) == best)
+                .take(1)
+                .map(|(g, _)| *g)
+                .collect()
         }
     };
     if chosen.is_empty() {
@@ -191,22 +225,32 @@ fn object_shell(id: &str, obj: &Value, vertices: &[DVec3], opts: &LoadOptions) -
     for g in chosen {
         let kind = g.get("type").and_then(Value::as_str).unwrap_or_default();
         let depth = depth_of(kind).unwrap_or(3);
-        let boundaries = g.get("boundaries").ok_or_else(|| malformed(format!("{kind} geometry has no 'boundaries'")))?;
+        let boundaries =
+            g.get("boundaries").ok_or_else(|| malformed(format!("{kind} geometry has no 'boundaries'")))?;
         let sem = g.get("semantics");
         let sem_surfaces = sem.and_then(|s| s.get("surfaces")).and_then(Value::as_array);
         let sem_values = sem.and_then(|s| s.get("values"));
         let mut polys: Vec<(&Value, Option<&Value>)> = Vec::new();
         collect_surfaces(boundaries, sem_values, depth, &mut polys)?;
         for (poly, value) in polys {
-            let rings = poly.as_array().ok_or_else(|| malformed(format!("surface {surface} is not an array of rings")))?;
+            let rings =
+                poly.as_array().ok_or_else(|| malformed(format!("surface {surface} is not an array of rings")))?;
             let mut out_rings = Vec::with_capacity(rings.len());
             for ring in rings {
-                let ring = ring.as_array().ok_or_else(|| malformed(format!("surface {surface} has a ring that is not an array")))?;
+                let ring = ring
+                    .as_array()
+                    .ok_or_else(|| malformed(format!("surface {surface} has a ring that is not an array")))?;
                 let mut r = Vec::with_capacity(ring.len());
                 for i in ring {
-                    let i = i.as_i64().ok_or_else(|| malformed(format!("surface {surface} has an index that is not an integer")))?;
+                    let i = i
+                        .as_i64()
+                        .ok_or_else(|| malformed(format!("surface {surface} has an index that is not an integer")))?;
                     if i < 0 || i as usize >= vertices.len() {
-                        return Err(LoadErrorKind::IndexOutOfRange { index: i, count: vertices.len(), what: "vertices" });
+                        return Err(LoadErrorKind::IndexOutOfRange {
+                            index: i,
+                            count: vertices.len(),
+                            what: "vertices",
+                        });
                     }
                     let next = shell.positions.len() as u32;
                     let local = *remap.entry(i as usize).or_insert_with(|| {
@@ -226,10 +270,17 @@ fn object_shell(id: &str, obj: &Value, vertices: &[DVec3], opts: &LoadOptions) -
                 .and_then(|s| s.get("type"))
                 .and_then(Value::as_str)
                 .map(str::to_string);
-            shell.faces.push(RawFace { rings: out_rings, source: FaceSource { object: Some(id.to_string()), surface: Some(surface), label, line: None } });
+            shell.faces.push(RawFace {
+                rings: out_rings,
+                source: FaceSource { object: Some(id.to_string()), surface: Some(surface), label, line: None },
+            });
             surface += 1;
             if shell.faces.len() > limits::MAX_FACES {
-                return Err(LoadErrorKind::TooLarge { what: "faces in one shell", value: shell.faces.len(), limit: limits::MAX_FACES });
+                return Err(LoadErrorKind::TooLarge {
+                    what: "faces in one shell",
+                    value: shell.faces.len(),
+                    limit: limits::MAX_FACES,
+                });
             }
         }
     }
@@ -238,7 +289,12 @@ fn object_shell(id: &str, obj: &Value, vertices: &[DVec3], opts: &LoadOptions) -
 
 /// Walk `boundaries` down to surfaces (arrays of rings), pairing each with its semantic value
 /// (semantics.values has one nesting level less than boundaries).
-fn collect_surfaces<'a>(b: &'a Value, sem: Option<&'a Value>, depth: usize, out: &mut Vec<(&'a Value, Option<&'a Value>)>) -> Result<(), LoadErrorKind> {
+fn collect_surfaces<'a>(
+    b: &'a Value,
+    sem: Option<&'a Value>,
+    depth: usize,
+    out: &mut Vec<(&'a Value, Option<&'a Value>)>,
+) -> Result<(), LoadErrorKind> {
     if depth == 2 {
         out.push((b, sem));
         return Ok(());

@@ -10,7 +10,7 @@ use std::path::Path;
 
 use glam::{DMat4, DVec3};
 
-use super::{check_finite, limits, topology::weld, FaceSource, LoadOptions, RawFace, RawShell};
+use super::{FaceSource, LoadOptions, RawFace, RawShell, check_finite, limits, topology::weld};
 use crate::error::{LoadError, LoadErrorKind};
 use crate::geom;
 
@@ -30,20 +30,23 @@ pub fn parse(path: &Path, bytes: &[u8], opts: &LoadOptions) -> Result<Vec<RawShe
     let err = |k| LoadError::new(path, None, k);
     let doc = gltf::Gltf::from_slice(bytes).map_err(|e| err(malformed(e.to_string())))?;
     let base = path.parent();
-    let buffers = gltf::import_buffers(&doc.document, base, doc.blob.clone()).map_err(|e| err(malformed(format!("buffers: {e}"))))?;
+    let buffers = gltf::import_buffers(&doc.document, base, doc.blob.clone())
+        .map_err(|e| err(malformed(format!("buffers: {e}"))))?;
     let mut soup = Soup { positions: Vec::new(), triangles: Vec::new(), node_of: Vec::new(), node_names: Vec::new() };
     let scene = doc.document.default_scene().or_else(|| doc.document.scenes().next());
     let Some(scene) = scene else { return Err(err(LoadErrorKind::NoFaces(": the file has no scene".into()))) };
     // glTF is Y-up; proxybuild is Z-up: (x, y, z) → (x, −z, y).
-    let y_to_z = DMat4::from_cols_array(&[1.0, 0.0, 0.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, -1.0, 0.0, 0.0, 0.0, 0.0, 0.0, 1.0]);
+    let y_to_z =
+        DMat4::from_cols_array(&[1.0, 0.0, 0.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, -1.0, 0.0, 0.0, 0.0, 0.0, 0.0, 1.0]);
+    let mut walk = Walk { path, buffers: &buffers, opts, soup: &mut soup };
     for node in scene.nodes() {
-        visit(path, &node, y_to_z, &buffers, opts, &mut soup, 0)?;
+        visit(&mut walk, &node, y_to_z, 0)?;
     }
-    if let Some(w) = &opts.object {
-        if soup.triangles.is_empty() {
-            let names: Vec<&str> = doc.document.nodes().filter_map(|n| n.name()).collect();
-            return Err(err(LoadErrorKind::UnknownObject { wanted: w.clone(), hint: super::object_hint(w, &names) }));
-        }
+    if let Some(w) = &opts.object
+        && soup.triangles.is_empty()
+    {
+        let names: Vec<&str> = doc.document.nodes().filter_map(|n| n.name()).collect();
+        return Err(err(LoadErrorKind::UnknownObject { wanted: w.clone(), hint: super::object_hint(w, &names) }));
     }
     if soup.triangles.is_empty() {
         return Err(err(LoadErrorKind::NoFaces(": the scene has no triangles".into())));
@@ -53,15 +56,18 @@ pub fn parse(path: &Path, bytes: &[u8], opts: &LoadOptions) -> Result<Vec<RawShe
     Ok(vec![RawShell { object: opts.object.clone().or(stem), positions: soup.positions, faces, wires: Vec::new() }])
 }
 
-fn visit(
-    path: &Path,
-    node: &gltf::Node,
-    parent: DMat4,
-    buffers: &[gltf::buffer::Data],
-    opts: &LoadOptions,
-    soup: &mut Soup,
-    depth: usize,
-) -> Result<(), LoadError> {
+/// A walk over a scene's node tree, gathering every kept node's triangles into `soup`.
+struct Walk<'a> {
+    path: &'a Path,
+    buffers: &'a [gltf::buffer::Data],
+    opts: &'a LoadOptions,
+    soup: &'a mut Soup,
+}
+
+/// Adds `node` (under the transform `parent`) and its children to the walk's soup.
+fn visit(walk: &mut Walk, node: &gltf::Node, parent: DMat4, depth: usize) -> Result<(), LoadError> {
+    let (path, buffers, opts) = (walk.path, walk.buffers, walk.opts);
+    let soup = &mut *walk.soup;
     if depth > 256 {
         return Err(LoadError::new(path, None, malformed("node hierarchy deeper than 256 (a cycle?)")));
     }
@@ -84,20 +90,32 @@ fn visit(
             }
             let n = soup.positions.len() as u32 - base;
             if soup.positions.len() > limits::MAX_VERTICES {
-                return Err(at(LoadErrorKind::TooLarge { what: "vertices", value: soup.positions.len(), limit: limits::MAX_VERTICES }));
+                return Err(at(LoadErrorKind::TooLarge {
+                    what: "vertices",
+                    value: soup.positions.len(),
+                    limit: limits::MAX_VERTICES,
+                }));
             }
             let idx: Vec<u32> = match reader.read_indices() {
                 Some(i) => i.into_u32().collect(),
                 None => (0..n).collect(),
             };
             if let Some(&bad) = idx.iter().find(|&&i| i >= n) {
-                return Err(at(LoadErrorKind::IndexOutOfRange { index: bad as i64, count: n as usize, what: "vertices in the primitive" }));
+                return Err(at(LoadErrorKind::IndexOutOfRange {
+                    index: bad as i64,
+                    count: n as usize,
+                    what: "vertices in the primitive",
+                }));
             }
             let tris: Vec<[u32; 3]> = match prim.mode() {
                 gltf::mesh::Mode::Triangles => idx.chunks_exact(3).map(|c| [c[0], c[1], c[2]]).collect(),
-                gltf::mesh::Mode::TriangleStrip => (2..idx.len())
-                    .map(|k| if k % 2 == 0 { [idx[k - 2], idx[k - 1], idx[k]] } else { [idx[k - 1], idx[k - 2], idx[k]] })
-                    .collect(),
+                gltf::mesh::Mode::TriangleStrip => {
+                    (2..idx.len())
+                        .map(|k| {
+                            if k % 2 == 0 { [idx[k - 2], idx[k - 1], idx[k]] } else { [idx[k - 1], idx[k - 2], idx[k]] }
+                        })
+                        .collect()
+                }
                 gltf::mesh::Mode::TriangleFan => (2..idx.len()).map(|k| [idx[0], idx[k - 1], idx[k]]).collect(),
                 other => {
                     tracing::warn!("{}: node '{name}': primitive mode {other:?} has no faces, skipped", path.display());
@@ -112,12 +130,16 @@ fn visit(
                 soup.node_of.push(node_id);
             }
             if soup.triangles.len() > limits::MAX_FACES {
-                return Err(at(LoadErrorKind::TooLarge { what: "triangles", value: soup.triangles.len(), limit: limits::MAX_FACES }));
+                return Err(at(LoadErrorKind::TooLarge {
+                    what: "triangles",
+                    value: soup.triangles.len(),
+                    limit: limits::MAX_FACES,
+                }));
             }
         }
     }
     for child in node.children() {
-        visit(path, &child, world, buffers, opts, soup, depth + 1)?;
+        visit(walk, &child, world, depth + 1)?;
     }
     Ok(())
 }
@@ -197,7 +219,12 @@ fn merge_coplanar(soup: &Soup, weld_relative: f64, angle_deg: f64) -> Vec<RawFac
         }
         faces.push(RawFace {
             rings,
-            source: FaceSource { object: Some(soup.node_names[snode as usize].clone()), surface: Some(rid as usize), label: None, line: None },
+            source: FaceSource {
+                object: Some(soup.node_names[snode as usize].clone()),
+                surface: Some(rid as usize),
+                label: None,
+                line: None,
+            },
         });
     }
     faces
@@ -205,7 +232,12 @@ fn merge_coplanar(soup: &Soup, weld_relative: f64, angle_deg: f64) -> Vec<RawFac
 
 /// Boundary loops of a set of triangles: the undirected edges used once, chained in their
 /// triangles' direction. The loop with the largest area along `n` is the outer ring, first.
-fn boundary_loops(members: &[u32], tris: &[([u32; 3], DVec3, u32)], n: DVec3, p: &dyn Fn(u32) -> DVec3) -> Vec<Vec<u32>> {
+fn boundary_loops(
+    members: &[u32],
+    tris: &[([u32; 3], DVec3, u32)],
+    n: DVec3,
+    p: &dyn Fn(u32) -> DVec3,
+) -> Vec<Vec<u32>> {
     let mut count: HashMap<[u32; 2], (u32, [u32; 2])> = HashMap::new();
     for &k in members {
         let t = tris[k as usize].0;
@@ -227,8 +259,7 @@ fn boundary_loops(members: &[u32], tris: &[([u32; 3], DVec3, u32)], n: DVec3, p:
     while let Some((&start, _)) = out.iter().find(|(_, v)| !v.is_empty()) {
         let mut ring = vec![start];
         let mut cur = start;
-        loop {
-            let Some(next) = out.get_mut(&cur).and_then(|v| if v.is_empty() { None } else { Some(v.remove(0)) }) else { break };
+        while let Some(next) = out.get_mut(&cur).and_then(|v| if v.is_empty() { None } else { Some(v.remove(0)) }) {
             if next == start {
                 break;
             }
@@ -254,7 +285,16 @@ mod tests {
     /// Two triangles per quad, a unit cube: 12 triangles must become 6 quads.
     #[test]
     fn triangles_merge_into_planar_polygons() {
-        let c = [[0.0, 0.0, 0.0], [1.0, 0.0, 0.0], [1.0, 1.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0], [1.0, 0.0, 1.0], [1.0, 1.0, 1.0], [0.0, 1.0, 1.0]];
+        let c = [
+            [0.0, 0.0, 0.0],
+            [1.0, 0.0, 0.0],
+            [1.0, 1.0, 0.0],
+            [0.0, 1.0, 0.0],
+            [0.0, 0.0, 1.0],
+            [1.0, 0.0, 1.0],
+            [1.0, 1.0, 1.0],
+            [0.0, 1.0, 1.0],
+        ];
         let quads = [[0, 3, 2, 1], [4, 5, 6, 7], [0, 1, 5, 4], [1, 2, 6, 5], [2, 3, 7, 6], [3, 0, 4, 7]];
         let mut triangles = Vec::new();
         for q in quads {

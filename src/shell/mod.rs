@@ -193,11 +193,7 @@ pub fn bounds(points: impl Iterator<Item = DVec3>) -> (DVec3, DVec3) {
         lo = lo.min(p);
         hi = hi.max(p);
     }
-    if lo.x > hi.x {
-        (DVec3::ZERO, DVec3::ZERO)
-    } else {
-        (lo, hi)
-    }
+    if lo.x > hi.x { (DVec3::ZERO, DVec3::ZERO) } else { (lo, hi) }
 }
 
 /// The shell formats proxybuild reads.
@@ -236,7 +232,8 @@ impl Format {
         let head = String::from_utf8_lossy(&bytes[..bytes.len().min(4096)]);
         let first_line = head.lines().next().unwrap_or("");
         if head.contains("\"CityJSON\"") {
-            if first_line.contains("\"CityJSON\"") && head.lines().nth(1).is_some_and(|l| l.contains("CityJSONFeature")) {
+            if first_line.contains("\"CityJSON\"") && head.lines().nth(1).is_some_and(|l| l.contains("CityJSONFeature"))
+            {
                 return Some(Format::CityJsonSeq);
             }
             return Some(Format::CityJson);
@@ -261,12 +258,26 @@ pub fn read_raw(path: &Path, opts: &LoadOptions) -> Result<Vec<RawShell>, LoadEr
     }
     if !meta.is_file() {
         // A device or a pipe (`/dev/zero`) could be read forever.
-        return Err(err(LoadErrorKind::Io(std::io::Error::new(std::io::ErrorKind::InvalidInput, "not a regular file"))));
+        return Err(err(LoadErrorKind::Io(std::io::Error::new(
+            std::io::ErrorKind::InvalidInput,
+            "not a regular file",
+        ))));
     }
     let mut bytes = Vec::with_capacity(meta.len() as usize);
-    std::io::Read::read_to_end(&mut std::io::Read::take(std::fs::File::open(path).map_err(|e| err(LoadErrorKind::Io(e)))?, limits::MAX_FILE_BYTES + 1), &mut bytes).map_err(|e| err(LoadErrorKind::Io(e)))?;
+    std::io::Read::read_to_end(
+        &mut std::io::Read::take(
+            std::fs::File::open(path).map_err(|e| err(LoadErrorKind::Io(e)))?,
+            limits::MAX_FILE_BYTES + 1,
+        ),
+        &mut bytes,
+    )
+    .map_err(|e| err(LoadErrorKind::Io(e)))?;
     if bytes.len() as u64 > limits::MAX_FILE_BYTES {
-        return Err(err(LoadErrorKind::TooLarge { what: "file size in bytes", value: bytes.len(), limit: limits::MAX_FILE_BYTES as usize }));
+        return Err(err(LoadErrorKind::TooLarge {
+            what: "file size in bytes",
+            value: bytes.len(),
+            limit: limits::MAX_FILE_BYTES as usize,
+        }));
     }
     if bytes.iter().all(|b| b.is_ascii_whitespace()) {
         return Err(err(LoadErrorKind::Empty));
@@ -289,7 +300,10 @@ fn select_object(path: &Path, shells: Vec<RawShell>, opts: &LoadOptions) -> Resu
         return Ok(shells.into_iter().filter(|s| s.object.as_deref() == Some(wanted.as_str())).collect());
     }
     // Loaders of single-shell formats filter faces by object themselves and keep the shell's name.
-    if shells.len() == 1 && shells[0].faces.iter().all(|f| f.source.object.as_deref() == Some(wanted.as_str())) && !shells[0].faces.is_empty() {
+    if shells.len() == 1
+        && shells[0].faces.iter().all(|f| f.source.object.as_deref() == Some(wanted.as_str()))
+        && !shells[0].faces.is_empty()
+    {
         return Ok(shells);
     }
     let names: Vec<&str> = shells.iter().filter_map(|s| s.object.as_deref()).collect();
@@ -310,7 +324,12 @@ pub(crate) fn object_hint(wanted: &str, names: &[&str]) -> String {
         Some(b) if strsim::levenshtein(wanted, b) <= wanted.len().max(3) / 3 => format!("; did you mean '{b}'?"),
         _ => {
             let shown: Vec<&str> = names.iter().take(5).copied().collect();
-            format!("; it has {} object(s): {}{}", names.len(), shown.join(", "), if names.len() > 5 { ", …" } else { "" })
+            format!(
+                "; it has {} object(s): {}{}",
+                names.len(),
+                shown.join(", "),
+                if names.len() > 5 { ", …" } else { "" }
+            )
         }
     }
 }
@@ -321,9 +340,8 @@ pub fn load(path: &Path, opts: &LoadOptions) -> Result<Vec<Shell>, LoadError> {
     let mut shells = Vec::with_capacity(raws.len());
     for raw in raws {
         let object = raw.object.clone();
-        let shell = topology::build_shell(raw, opts.weld_relative).map_err(|kind| {
-            LoadError::new(path, object.clone().map(Location::Object), kind)
-        })?;
+        let shell = topology::build_shell(raw, opts.weld_relative)
+            .map_err(|kind| LoadError::new(path, object.clone().map(Location::Object), kind))?;
         for d in &shell.dropped {
             tracing::warn!(
                 "{}: dropped face {} ({}){}",

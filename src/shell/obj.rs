@@ -8,7 +8,7 @@ use std::path::Path;
 
 use glam::DVec3;
 
-use super::{check_finite, limits, FaceSource, LoadOptions, RawFace, RawShell, UpAxis};
+use super::{FaceSource, LoadOptions, RawFace, RawShell, UpAxis, check_finite, limits};
 use crate::error::{LoadError, LoadErrorKind, Location};
 
 pub fn parse(path: &Path, bytes: &[u8], opts: &LoadOptions) -> Result<Vec<RawShell>, LoadError> {
@@ -34,8 +34,10 @@ pub fn parse(path: &Path, bytes: &[u8], opts: &LoadOptions) -> Result<Vec<RawShe
             "v" => {
                 let mut c = [0.0f64; 3];
                 for (k, slot) in c.iter_mut().enumerate() {
-                    let tok = tokens.next().ok_or_else(|| at(malformed(&format!("vertex needs 3 coordinates, got {k}"))))?;
-                    *slot = tok.parse::<f64>().ok().ok_or_else(|| at(malformed(&format!("'{tok}' is not a number"))))?;
+                    let tok =
+                        tokens.next().ok_or_else(|| at(malformed(&format!("vertex needs 3 coordinates, got {k}"))))?;
+                    *slot =
+                        tok.parse::<f64>().ok().ok_or_else(|| at(malformed(&format!("'{tok}' is not a number"))))?;
                 }
                 let p = match opts.up {
                     UpAxis::Z => DVec3::from(c),
@@ -43,7 +45,11 @@ pub fn parse(path: &Path, bytes: &[u8], opts: &LoadOptions) -> Result<Vec<RawShe
                 };
                 positions.push(check_finite(p, path, Some(Location::Line(line_no)))?);
                 if positions.len() > limits::MAX_VERTICES {
-                    return Err(at(LoadErrorKind::TooLarge { what: "vertices", value: positions.len(), limit: limits::MAX_VERTICES }));
+                    return Err(at(LoadErrorKind::TooLarge {
+                        what: "vertices",
+                        value: positions.len(),
+                        limit: limits::MAX_VERTICES,
+                    }));
                 }
             }
             "f" | "l" => {
@@ -52,13 +58,27 @@ pub fn parse(path: &Path, bytes: &[u8], opts: &LoadOptions) -> Result<Vec<RawShe
                     let idx = tok.split('/').next().unwrap_or("");
                     let i: i64 = idx.parse().map_err(|_| at(malformed(&format!("'{tok}' is not a vertex index"))))?;
                     let n = positions.len() as i64;
-                    let resolved = if i > 0 { i - 1 } else if i < 0 { n + i } else { -1 };
+                    let resolved = if i > 0 {
+                        i - 1
+                    } else if i < 0 {
+                        n + i
+                    } else {
+                        -1
+                    };
                     if resolved < 0 || resolved >= n {
-                        return Err(at(LoadErrorKind::IndexOutOfRange { index: i, count: positions.len(), what: "vertices defined so far" }));
+                        return Err(at(LoadErrorKind::IndexOutOfRange {
+                            index: i,
+                            count: positions.len(),
+                            what: "vertices defined so far",
+                        }));
                     }
                     ring.push(resolved as u32);
                     if ring.len() > limits::MAX_RING_VERTICES {
-                        return Err(at(LoadErrorKind::TooLarge { what: "vertices in one face", value: ring.len(), limit: limits::MAX_RING_VERTICES }));
+                        return Err(at(LoadErrorKind::TooLarge {
+                            what: "vertices in one face",
+                            value: ring.len(),
+                            limit: limits::MAX_RING_VERTICES,
+                        }));
                     }
                 }
                 let src_obj = group.clone().or_else(|| object.clone());
@@ -70,12 +90,21 @@ pub fn parse(path: &Path, bytes: &[u8], opts: &LoadOptions) -> Result<Vec<RawShe
                     if keep {
                         faces.push(RawFace {
                             rings: vec![ring],
-                            source: FaceSource { object: src_obj, surface: Some(face_count), label: None, line: Some(line_no) },
+                            source: FaceSource {
+                                object: src_obj,
+                                surface: Some(face_count),
+                                label: None,
+                                line: Some(line_no),
+                            },
                         });
                     }
                     face_count += 1;
                     if face_count > limits::MAX_FACES {
-                        return Err(at(LoadErrorKind::TooLarge { what: "faces", value: face_count, limit: limits::MAX_FACES }));
+                        return Err(at(LoadErrorKind::TooLarge {
+                            what: "faces",
+                            value: face_count,
+                            limit: limits::MAX_FACES,
+                        }));
                     }
                 } else {
                     if ring.len() < 2 {
@@ -89,10 +118,10 @@ pub fn parse(path: &Path, bytes: &[u8], opts: &LoadOptions) -> Result<Vec<RawShe
             "o" | "g" => {
                 let name = tokens.collect::<Vec<_>>().join(" ");
                 let name = (!name.is_empty()).then_some(name);
-                if let Some(n) = &name {
-                    if !names.contains(n) {
-                        names.push(n.clone());
-                    }
+                if let Some(n) = &name
+                    && !names.contains(n)
+                {
+                    names.push(n.clone());
                 }
                 if keyword == "o" {
                     object = name;
@@ -101,17 +130,23 @@ pub fn parse(path: &Path, bytes: &[u8], opts: &LoadOptions) -> Result<Vec<RawShe
                     group = name;
                 }
             }
-            "vt" | "vn" | "vp" | "usemtl" | "mtllib" | "s" | "p" | "cstype" | "deg" | "curv" | "surf" | "parm" | "end" => {}
+            "vt" | "vn" | "vp" | "usemtl" | "mtllib" | "s" | "p" | "cstype" | "deg" | "curv" | "surf" | "parm"
+            | "end" => {}
             other => {
                 tracing::debug!("{}:{line_no}: ignoring OBJ statement '{other}'", path.display());
             }
         }
     }
-    if let Some(w) = &opts.object {
-        if faces.is_empty() && wires.is_empty() {
-            let names: Vec<&str> = names.iter().map(String::as_str).collect();
-            return Err(LoadError::new(path, None, LoadErrorKind::UnknownObject { wanted: w.clone(), hint: super::object_hint(w, &names) }));
-        }
+    if let Some(w) = &opts.object
+        && faces.is_empty()
+        && wires.is_empty()
+    {
+        let names: Vec<&str> = names.iter().map(String::as_str).collect();
+        return Err(LoadError::new(
+            path,
+            None,
+            LoadErrorKind::UnknownObject { wanted: w.clone(), hint: super::object_hint(w, &names) },
+        ));
     }
     if faces.is_empty() && wires.is_empty() {
         return Err(LoadError::new(path, None, LoadErrorKind::NoFaces(" (no 'f' or 'l' statement)".into())));

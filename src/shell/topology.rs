@@ -11,7 +11,7 @@ use std::collections::HashMap;
 
 use glam::DVec3;
 
-use super::{limits, DroppedFace, Edge, Face, RawShell, Shell};
+use super::{DroppedFace, Edge, Face, RawShell, Shell, limits};
 use crate::error::LoadErrorKind;
 use crate::geom;
 
@@ -19,13 +19,21 @@ use crate::geom;
 /// under which two vertices become one.
 pub fn build_shell(raw: RawShell, weld_relative: f64) -> Result<Shell, LoadErrorKind> {
     if raw.faces.len() > limits::MAX_FACES {
-        return Err(LoadErrorKind::TooLarge { what: "faces in one shell", value: raw.faces.len(), limit: limits::MAX_FACES });
+        return Err(LoadErrorKind::TooLarge {
+            what: "faces in one shell",
+            value: raw.faces.len(),
+            limit: limits::MAX_FACES,
+        });
     }
     let n_pos = raw.positions.len();
     let mut used = vec![false; n_pos];
     for ring in raw.faces.iter().flat_map(|f| f.rings.iter()).chain(raw.wires.iter()) {
         if ring.len() > limits::MAX_RING_VERTICES {
-            return Err(LoadErrorKind::TooLarge { what: "vertices in one face", value: ring.len(), limit: limits::MAX_RING_VERTICES });
+            return Err(LoadErrorKind::TooLarge {
+                what: "vertices in one face",
+                value: ring.len(),
+                limit: limits::MAX_RING_VERTICES,
+            });
         }
         for &i in ring {
             let Some(u) = used.get_mut(i as usize) else {
@@ -293,7 +301,13 @@ impl AxisIndex {
         }
         let len = len2.sqrt();
         let abs = d.abs();
-        let k = if abs.x >= abs.y && abs.x >= abs.z { 0 } else if abs.y >= abs.z { 1 } else { 2 };
+        let k = if abs.x >= abs.y && abs.x >= abs.z {
+            0
+        } else if abs.y >= abs.z {
+            1
+        } else {
+            2
+        };
         let (lo, hi) = (pa[k].min(pb[k]) - tol, pa[k].max(pb[k]) + tol);
         let list = &self.sorted[k];
         let start = list.partition_point(|(x, _)| *x < lo);
@@ -323,7 +337,13 @@ impl AxisIndex {
 /// Insert every vertex of `in_use` that lies on a segment of a closed ring or an open polyline
 /// (farther than `tol` from its ends, within `tol` of it) into that segment, in order along it.
 /// Returns the number of insertions.
-pub fn split_tjunctions(points: &[DVec3], in_use: &[bool], rings: &mut [&mut Vec<u32>], lines: &mut [Vec<u32>], tol: f64) -> usize {
+pub fn split_tjunctions(
+    points: &[DVec3],
+    in_use: &[bool],
+    rings: &mut [&mut Vec<u32>],
+    lines: &mut [Vec<u32>],
+    tol: f64,
+) -> usize {
     let index = AxisIndex::new(points, in_use);
     let mut splits = 0;
     for ring in rings.iter_mut() {
@@ -434,8 +454,14 @@ mod tests {
     fn tjunctions_are_split_so_neighbours_share_edges() {
         // A wall 0..2 whose top edge is one segment, with two roof-ish faces above meeting at x=1.
         let pos = vec![
-            [0.0, 0.0, 0.0], [2.0, 0.0, 0.0], [2.0, 0.0, 1.0], [0.0, 0.0, 1.0], // wall 0-3
-            [1.0, 0.0, 1.0], [0.0, 0.0, 2.0], [1.0, 0.0, 2.0], [2.0, 0.0, 2.0], // 4 is on the wall's top edge
+            [0.0, 0.0, 0.0],
+            [2.0, 0.0, 0.0],
+            [2.0, 0.0, 1.0],
+            [0.0, 0.0, 1.0], // wall 0-3
+            [1.0, 0.0, 1.0],
+            [0.0, 0.0, 2.0],
+            [1.0, 0.0, 2.0],
+            [2.0, 0.0, 2.0], // 4 is on the wall's top edge
         ];
         let faces = vec![vec![0, 1, 2, 3], vec![3, 4, 6, 5], vec![4, 2, 7, 6]];
         let s = build_shell(raw(pos, faces), 1e-4).unwrap();
@@ -478,7 +504,8 @@ mod tests {
     #[test]
     fn wires_and_non_manifold_edges_are_flagged() {
         // Three faces on one edge (0,1) plus a wire from 0 up.
-        let pos = vec![[0.0, 0.0, 0.0], [1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, -1.0, 0.0], [0.0, 0.0, 1.0], [0.0, 0.0, 3.0]];
+        let pos =
+            vec![[0.0, 0.0, 0.0], [1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, -1.0, 0.0], [0.0, 0.0, 1.0], [0.0, 0.0, 3.0]];
         let mut r = raw(pos, vec![vec![0, 1, 2], vec![1, 0, 3], vec![0, 1, 4]]);
         r.wires.push(vec![4, 5]);
         let s = build_shell(r, 1e-4).unwrap();

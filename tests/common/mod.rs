@@ -11,7 +11,11 @@ pub fn shared_data() -> PathBuf {
     let dir = std::env::var_os("PROXYBUILD_SHARED_DATA")
         .map(PathBuf::from)
         .unwrap_or_else(|| Path::new(env!("CARGO_MANIFEST_DIR")).join("../shared/data"));
-    assert!(dir.join("cityjson").is_dir(), "shared fixtures not found at {} (set PROXYBUILD_SHARED_DATA)", dir.display());
+    assert!(
+        dir.join("cityjson").is_dir(),
+        "shared fixtures not found at {} (set PROXYBUILD_SHARED_DATA)",
+        dir.display()
+    );
     dir
 }
 
@@ -37,8 +41,11 @@ pub fn inspect_json(path: &Path, extra: &[&str]) -> serde_json::Value {
     serde_json::from_slice(&o.stdout).expect("inspect --json prints JSON")
 }
 
-/// A GLB with one mesh per node: (name, translation, triangles as position triples, Y-up).
-pub fn write_glb(path: &Path, nodes: &[(&str, [f32; 3], Vec<[[f32; 3]; 3]>)]) {
+/// One node of a test GLB: its name, translation and triangles (position triples, Y-up).
+pub type GlbNode<'a> = (&'a str, [f32; 3], Vec<[[f32; 3]; 3]>);
+
+/// A GLB with one mesh per node.
+pub fn write_glb(path: &Path, nodes: &[GlbNode]) {
     use gltf::json;
     use json::validation::Checked::Valid;
     use json::validation::USize64;
@@ -103,9 +110,20 @@ pub fn write_glb(path: &Path, nodes: &[(&str, [f32; 3], Vec<[[f32; 3]; 3]>)]) {
             }],
             weights: None,
         });
-        scene_nodes.push(root.push(json::Node { mesh: Some(mesh), name: Some(name.to_string()), translation: Some(*t), ..Default::default() }));
+        scene_nodes.push(root.push(json::Node {
+            mesh: Some(mesh),
+            name: Some(name.to_string()),
+            translation: Some(*t),
+            ..Default::default()
+        }));
     }
-    root.push(json::Buffer { byte_length: USize64::from(bin.len()), name: None, uri: None, extensions: None, extras: Default::default() });
+    root.push(json::Buffer {
+        byte_length: USize64::from(bin.len()),
+        name: None,
+        uri: None,
+        extensions: None,
+        extras: Default::default(),
+    });
     let scene = root.push(json::Scene { extensions: None, extras: Default::default(), name: None, nodes: scene_nodes });
     root.scene = Some(scene);
     let mut js = json::serialize::to_vec(&root).unwrap();
@@ -123,7 +141,9 @@ pub fn write_glb(path: &Path, nodes: &[(&str, [f32; 3], Vec<[[f32; 3]; 3]>)]) {
 /// Triangles of an axis-aligned box in glTF's Y-up frame, two per side, outward winding.
 pub fn box_triangles(size: [f32; 3]) -> Vec<[[f32; 3]; 3]> {
     let [x, y, z] = size;
-    let c = |i: usize| [if i & 1 != 0 { x } else { 0.0 }, if i & 2 != 0 { y } else { 0.0 }, if i & 4 != 0 { z } else { 0.0 }];
+    let c = |i: usize| {
+        [if i & 1 != 0 { x } else { 0.0 }, if i & 2 != 0 { y } else { 0.0 }, if i & 4 != 0 { z } else { 0.0 }]
+    };
     // Quads (outward, counter-clockwise seen from outside) on corner ids (bit0 x, bit1 y, bit2 z).
     let quads = [[0, 4, 6, 2], [1, 3, 7, 5], [0, 1, 5, 4], [2, 6, 7, 3], [0, 2, 3, 1], [4, 5, 7, 6]];
     let mut t = Vec::new();
