@@ -204,17 +204,16 @@ fn shipped_model_scores_real_lod2_buildings_by_role_group() {
 }
 
 /// Every face's predicted role is one its slope admits (rules/roles.toml), its inadmissible
-/// roles carry no probability, and `--raw` gives the network's own distribution back.
-#[test]
-fn predicted_roles_respect_the_slope_ranges() {
-    let f = shared_data().join("cityjson/zurich_subset_lod2.city.json");
+/// roles carry no probability, and `--raw` gives the network's own distribution back. Returns
+/// the faces checked and how many ruled-out roles the raw network gave some probability.
+fn assert_slope_ranges_hold(f: &Path) -> (usize, usize) {
     let (a, b) =
         (run(&["predict", f.to_str().unwrap(), "--json"]), run(&["predict", f.to_str().unwrap(), "--json", "--raw"]));
     assert!(a.status.success() && b.status.success(), "{}{}", stderr(&a), stderr(&b));
     let (va, vb): (Value, Value) =
         (serde_json::from_slice(&a.stdout).unwrap(), serde_json::from_slice(&b.stdout).unwrap());
     let roles = RoleTable::shipped();
-    let shells = proxybuild::shell::load(&f, &Default::default()).unwrap();
+    let shells = proxybuild::shell::load(f, &Default::default()).unwrap();
     let (mut checked, mut raw_mass) = (0, 0);
     for ((sa, sb), shell) in va["shells"].as_array().unwrap().iter().zip(vb["shells"].as_array().unwrap()).zip(&shells)
     {
@@ -237,8 +236,45 @@ fn predicted_roles_respect_the_slope_ranges() {
             checked += 1;
         }
     }
+    (checked, raw_mass)
+}
+
+#[test]
+fn predicted_roles_respect_the_slope_ranges() {
+    let (checked, raw_mass) = assert_slope_ranges_hold(&shared_data().join("cityjson/zurich_subset_lod2.city.json"));
     assert!(checked > 1900, "{checked}");
     assert!(raw_mass > 0, "--raw keeps the network's probabilities of ruled-out roles");
+}
+
+/// A shell far outside the training range (a 10 × 8 × 6 km box): the network alone calls its
+/// ground and roof walls with probability 1.0, every admissible role underflowing to exactly 0 in
+/// the softmax. The slope ranges still hold: the ground is a floor, the roof a floor or flat roof.
+#[test]
+fn the_slope_ranges_hold_where_the_softmax_underflows() {
+    let dir = tempfile::tempdir().unwrap();
+    let f = dir.path().join("huge_box.obj");
+    let (x, y, z) = (10_000.0, 8_000.0, 6_000.0);
+    let v = [
+        [0.0, 0.0, 0.0],
+        [x, 0.0, 0.0],
+        [x, y, 0.0],
+        [0.0, y, 0.0],
+        [0.0, 0.0, z],
+        [x, 0.0, z],
+        [x, y, z],
+        [0.0, y, z],
+    ];
+    let mut obj: String = v.iter().map(|p| format!("v {} {} {}\n", p[0], p[1], p[2])).collect();
+    obj += "f 1 4 3 2\nf 5 6 7 8\nf 1 2 6 5\nf 2 3 7 6\nf 3 4 8 7\nf 4 1 5 8\n";
+    std::fs::write(&f, obj).unwrap();
+    let raw: Value = serde_json::from_slice(&run(&["predict", f.to_str().unwrap(), "--json", "--raw"]).stdout).unwrap();
+    let ground = &raw["shells"][0]["faces"][0];
+    assert_eq!(ground["role"], "empty_wall", "the case under test: the raw network calls the ground a wall");
+    assert_eq!(ground["probs"]["floor"].as_f64().unwrap(), 0.0, "and its softmax underflows: {ground}");
+    let (checked, raw_mass) = assert_slope_ranges_hold(&f);
+    assert_eq!((checked, raw_mass > 0), (6, true));
+    let v: Value = serde_json::from_slice(&run(&["predict", f.to_str().unwrap(), "--json"]).stdout).unwrap();
+    assert_eq!(v["shells"][0]["faces"][0]["role"], "floor");
 }
 
 /// Flex and NdArray give the same predictions for the same weights (only with `--features ndarray`).

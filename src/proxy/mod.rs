@@ -104,6 +104,9 @@ pub struct Model {
 pub struct Prediction {
     pub face: Vec<Vec<f32>>,
     pub edge: Vec<Vec<f32>>,
+    /// The network's face logits (empty where a prediction did not come from the network), so
+    /// that the slope ranges can be applied where the admissible roles' probabilities underflowed.
+    pub face_logits: Vec<Vec<f32>>,
 }
 
 impl Prediction {
@@ -115,14 +118,38 @@ impl Prediction {
     }
 }
 
-/// The probabilities of the admissible roles, renormalised; all of them as they are when none is
-/// admissible (or the admissible ones carry no probability at all).
-pub fn admit(p: &[f32], ok: &[bool]) -> Vec<f32> {
-    let kept: f32 = p.iter().zip(ok).filter(|(_, k)| **k).map(|(v, _)| *v).sum();
-    if kept <= 0.0 || !kept.is_finite() {
+/// Below this the admissible roles' probability mass is renormalised from the logits: in f32 a
+/// softmax underflows to exactly 0 for roles 100 nats behind the best one, as on shells far
+/// outside the training range.
+const MIN_KEPT_MASS: f32 = 1e-20;
+
+/// The probabilities of the admissible roles, renormalised, the others 0; all of them as they are
+/// only when no role is admissible. An admissible role always wins over an inadmissible one: when
+/// the admissible roles carry (almost) no probability, their softmax is taken again over their
+/// `logits` alone (uniform when there are none, or they are not finite).
+pub fn admit(p: &[f32], logits: &[f32], ok: &[bool]) -> Vec<f32> {
+    if !ok.iter().any(|k| *k) {
         return p.to_vec();
     }
-    p.iter().zip(ok).map(|(v, k)| if *k { v / kept } else { 0.0 }).collect()
+    let kept: f32 = p.iter().zip(ok).filter(|(_, k)| **k).map(|(v, _)| *v).sum();
+    if kept >= MIN_KEPT_MASS && kept.is_finite() {
+        return p.iter().zip(ok).map(|(v, k)| if *k { v / kept } else { 0.0 }).collect();
+    }
+    let admissible = |i: usize| ok.get(i).copied().unwrap_or(false);
+    let top =
+        logits.iter().enumerate().filter(|(i, _)| admissible(*i)).map(|(_, l)| *l).fold(f32::NEG_INFINITY, f32::max);
+    let exps: Vec<f32> = (0..ok.len())
+        .map(|i| match logits.get(i) {
+            Some(l) if admissible(i) && top.is_finite() && l.is_finite() => (l - top).exp(),
+            _ => 0.0,
+        })
+        .collect();
+    let sum: f32 = exps.iter().sum();
+    if sum > 0.0 && sum.is_finite() {
+        return exps.iter().map(|e| e / sum).collect();
+    }
+    let n = ok.iter().filter(|k| **k).count() as f32;
+    ok.iter().map(|k| if *k { 1.0 / n } else { 0.0 }).collect()
 }
 
 pub fn argmax(p: &[f32]) -> usize {
@@ -257,6 +284,7 @@ impl Model {
         let batch = Batch::new(graphs, None);
         let db = batch.to_device(&self.device);
         let (lf, le) = self.encoder.forward(&db, self.meta.arch.edge_stream);
+        let logits = lf.clone().into_data().try_to_vec::<f32>().unwrap_or_default();
         let pf = burn::tensor::activation::softmax(lf, 1).into_data().try_to_vec::<f32>().unwrap_or_default();
         let pe = burn::tensor::activation::softmax(le, 1).into_data().try_to_vec::<f32>().unwrap_or_default();
         let (nf, ne) = (self.meta.arch.face_roles, self.meta.arch.edge_roles);
@@ -264,29 +292,33 @@ impl Model {
         let (mut fo, mut eo) = (0, 0);
         for g in graphs {
             let face = (0..g.x_f.len()).map(|i| pf[(fo + i) * nf..(fo + i + 1) * nf].to_vec()).collect();
+            let face_logits = (0..g.x_f.len())
+                .map(|i| logits.get((fo + i) * nf..(fo + i + 1) * nf).map(<[f32]>::to_vec).unwrap_or_default())
+                .collect();
             let edge = (0..g.x_e.len()).map(|i| pe[(eo + i) * ne..(eo + i + 1) * ne].to_vec()).collect();
             fo += g.x_f.len();
             eo += g.x_e.len();
-            out.push(Prediction { face, edge });
+            out.push(Prediction { face, edge, face_logits });
         }
         out
     }
 
     /// A raw prediction for `graph` with each face's roles limited by the slope ranges.
     pub fn admit(&self, mut p: Prediction, graph: &Graph) -> Prediction {
-        for (probs, m) in p.face.iter_mut().zip(&graph.faces) {
-            *probs = admit(probs, &self.roles.admissible(m.normal));
+        for (i, (probs, m)) in p.face.iter_mut().zip(&graph.faces).enumerate() {
+            let logits = p.face_logits.get(i).map_or(&[][..], Vec::as_slice);
+            *probs = admit(probs, logits, &self.roles.admissible(m.normal));
         }
         p
     }
 
     pub fn predict(&self, graph: &Graph) -> Prediction {
-        self.predict_many(&[graph]).pop().unwrap_or(Prediction { face: vec![], edge: vec![] })
+        self.predict_many(&[graph]).pop().unwrap_or(Prediction { face: vec![], edge: vec![], face_logits: vec![] })
     }
 
     /// The network's own probabilities for one graph, without the slope ranges.
     pub fn predict_raw(&self, graph: &Graph) -> Prediction {
-        self.predict_many_raw(&[graph]).pop().unwrap_or(Prediction { face: vec![], edge: vec![] })
+        self.predict_many_raw(&[graph]).pop().unwrap_or(Prediction { face: vec![], edge: vec![], face_logits: vec![] })
     }
 }
 
@@ -301,10 +333,34 @@ mod tests {
     #[test]
     fn admit_renormalises_over_the_admissible_roles() {
         let p = [0.5, 0.3, 0.2];
-        let q = admit(&p, &[false, true, true]);
+        let logits = p.map(f32::ln);
+        let q = admit(&p, &logits, &[false, true, true]);
         assert!((q[1] - 0.6).abs() < 1e-6 && (q[2] - 0.4).abs() < 1e-6 && q[0] == 0.0, "{q:?}");
-        // None admissible, or no mass on the admissible ones: unchanged.
-        assert_eq!(admit(&p, &[false, false, false]), p);
-        assert_eq!(admit(&[1.0, 0.0], &[false, true]), [1.0, 0.0]);
+        // None admissible: unchanged.
+        assert_eq!(admit(&p, &logits, &[false, false, false]), p);
+    }
+
+    /// Logits far outside the training range: the softmax gives the inadmissible role 1.0 and
+    /// every admissible one exactly 0 in f32; the admissible roles still win, in their own order.
+    #[test]
+    fn an_admissible_role_wins_even_where_the_softmax_underflowed() {
+        let logits = [400.0f32, 10.0, 12.0, -3.0];
+        let p = softmax(&logits);
+        assert_eq!(p, [1.0, 0.0, 0.0, 0.0], "the case under test: the admissible mass underflows");
+        let q = admit(&p, &logits, &[false, true, true, false]);
+        assert_eq!(q[0], 0.0);
+        assert_eq!(q[3], 0.0);
+        assert!(q[2] > q[1] && (q[1] + q[2] - 1.0).abs() < 1e-6, "{q:?}");
+        assert!((q[2] - 1.0 / (1.0 + (-2.0f32).exp())).abs() < 1e-6, "{q:?}");
+        // Without logits (or with NaN ones) the admissible roles share it evenly.
+        assert_eq!(admit(&p, &[], &[false, true, true, false]), [0.0, 0.5, 0.5, 0.0]);
+        assert_eq!(admit(&p, &[f32::NAN; 4], &[false, true, true, false]), [0.0, 0.5, 0.5, 0.0]);
+    }
+
+    fn softmax(l: &[f32; 4]) -> [f32; 4] {
+        let m = l.iter().copied().fold(f32::NEG_INFINITY, f32::max);
+        let e = l.map(|x| (x - m).exp());
+        let s: f32 = e.iter().sum();
+        e.map(|x| x / s)
     }
 }
