@@ -11,7 +11,8 @@ use serde_json::Value;
 fn recipe(dir: &Path, body: &str) -> String {
     let house = Path::new(env!("CARGO_MANIFEST_DIR")).join("examples/house.obj");
     let p = dir.join("r.proxy");
-    std::fs::write(&p, format!("shell \"{}\"\n{body}", house.display())).unwrap();
+    // The house's own faces (its coarse walls stay whole), as the slot ids below name them.
+    std::fs::write(&p, format!("shell \"{}\"\n{body}partition off\n", house.display())).unwrap();
     p.to_string_lossy().into_owned()
 }
 

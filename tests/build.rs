@@ -245,3 +245,47 @@ fn render_draws_the_built_building_in_its_materials() {
     let oak = img.pixels().filter(|p| p.0[0] < 90 && p.0[1] < 70 && p.0[2] < 60).count();
     assert!(tile > 500 && oak > 100, "tile {tile} oak {oak}");
 }
+
+/// A recipe pointing at a raw 3D BAG building (no hand-made OBJ): its coarse walls are cut
+/// (`partition auto`), so windows and a door are built; the GLB is validator-clean. `partition off`
+/// keeps the shell's own faces (and gets no window); other sizes cut other cells; sizes out of
+/// range are an error on their line.
+#[test]
+fn a_raw_3dbag_building_builds_with_windows_and_partition_controls_the_cut() {
+    let dir = tempfile::tempdir().unwrap();
+    let city = shared_data().join("cityjson/3dbag_b2.city.json");
+    let head = "object \"NL.IMBAG.Pand.0503100000028341-0\"\nstyle \"a dutch brick house\"\n";
+    let count = |r: &Value, role: &str| r["slots"].as_array().unwrap().iter().filter(|s| s["role"] == role).count();
+    let out = dir.path().join("auto.glb");
+    let auto = build_json(&[recipe(dir.path(), &city, head).to_str().unwrap(), "-o", out.to_str().unwrap()]);
+    assert!(count(&auto, "window") >= 10 && count(&auto, "opening") >= 1, "{}", auto["slots"]);
+    assert!(auto["ncr"].as_f64().unwrap() >= 0.995, "{}", auto["colliding"]);
+    for v in validate(&[&out]) {
+        assert_eq!((v["errors"].as_u64(), v["warnings"].as_u64()), (Some(0), Some(0)), "{v}");
+    }
+    let off = build_json(&[
+        recipe(dir.path(), &city, &format!("{head}partition off\n")).to_str().unwrap(),
+        "-o",
+        out.to_str().unwrap(),
+    ]);
+    assert_eq!((count(&off, "window"), off["slots"].as_array().unwrap().len()), (0, 39), "the shell's own 39 faces");
+    let sized = build_json(&[
+        recipe(dir.path(), &city, &format!("{head}partition storey 4.5 bay 6\n")).to_str().unwrap(),
+        "-o",
+        out.to_str().unwrap(),
+    ]);
+    assert!(
+        count(&sized, "window") < count(&auto, "window"),
+        "fewer, larger cells: {} vs {}",
+        count(&sized, "window"),
+        count(&auto, "window")
+    );
+    let bad = recipe(dir.path(), &city, &format!("{head}partition bay 0.5\n"));
+    let o = run(&["check", bad.to_str().unwrap()]);
+    assert_eq!(o.status.code(), Some(1));
+    assert!(
+        stdout(&o).contains(":4:15: error[param-out-of-range]: partition bay 0.5 m is outside 1..20 m"),
+        "{}",
+        stdout(&o)
+    );
+}

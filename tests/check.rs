@@ -38,7 +38,7 @@ fn a_clean_recipe_passes() {
 fn errors_name_file_line_column_and_code() {
     let dir = tempfile::tempdir().unwrap();
     let text = format!(
-        "shell \"{}\"\nface 8 = window\nedge 3 = window\nwindow.recess_depth_m = 2\nfase 1 = floor\noutput \"../x.glb\"\nface 1 = floor\nface 1 = flat_roof\n",
+        "shell \"{}\"\nface 8 = window\nedge 3 = window\nwindow.recess_depth_m = 2\nfase 1 = floor\noutput \"../x.glb\"\nface 1 = floor\nface 1 = flat_roof\npartition off\n",
         house()
     );
     let r = write(dir.path(), "bad.proxy", &text);
@@ -104,7 +104,7 @@ fn shell_problems_point_at_the_shell_statement() {
         dir.path(),
         "named.proxy",
         &format!(
-            "shell \"{city}\"\nobject \"NL.IMBAG.Pand.0503100000028341-0\"\nface 38 = flat_roof\nface 39 = flat_roof\n"
+            "shell \"{city}\"\nobject \"NL.IMBAG.Pand.0503100000028341-0\"\nface 38 = flat_roof\nface 39 = flat_roof\npartition off\n"
         ),
     );
     let o = run(&["check", &r]);

@@ -2,7 +2,11 @@
 //! over random edit sequences of a shipped example; a one-pin edit recomputes only a few slots;
 //! the encoder runs only when the shell changes.
 
+mod common;
+
 use std::path::{Path, PathBuf};
+
+use common::shared_data;
 
 use proxybuild::engine::{Engine, Outcome, Settings};
 use rand::{Rng, SeedableRng};
@@ -308,4 +312,68 @@ fn a_member_beside_a_window_drops_its_shutters_incrementally_too() {
         }
     }
     assert!(dropped >= 1, "a pipe beside a shuttered window should take its shutters away");
+}
+
+/// A recipe on a raw 3D BAG building (coarse LoD2 walls, one polygon each) gets windows with no
+/// manual step: `partition auto` cuts the walls before the proxy is predicted. Every building of
+/// the polygonal 3D BAG files; windows on at least 90% of the wall faces at least 3 m wide and
+/// 2.5 m tall (26 of 28 today: on the other two the network calls the cut window cell a wall;
+/// issue 15's target is all of them), NCR ≥ 99.5%. (The multi-LoD file's LoD2.2 is triangulated:
+/// its walls are triangles, which take no window until triangles are merged back into polygons.)
+#[test]
+fn raw_3dbag_buildings_get_windows_without_a_manual_step() {
+    use proxybuild::dataset::partition::Partitioned;
+    let dir = tempfile::tempdir().unwrap();
+    let data = shared_data().join("cityjson");
+    let mut e = Engine::shipped(Settings { allow_outside_shells: true, ..Default::default() }).unwrap();
+    let (mut buildings, mut walls, mut bare, mut components, mut colliding) = (0, 0, 0, 0, 0);
+    for file in ["3dbag_b2.city.json", "3dbag_v21_workshop_sample.city.json"] {
+        let path = data.join(file);
+        for raw in proxybuild::shell::load(&path, &Default::default()).unwrap() {
+            let object = raw.object.clone().unwrap();
+            let recipe = dir.path().join("r.proxy");
+            let text = format!("shell \"{}\"\nobject \"{object}\"\nstyle \"a dutch brick house\"\n", path.display());
+            let o = e.compute(&recipe, &text);
+            let (Some(b), Some(l)) = (&o.building, &o.loaded) else {
+                panic!("{object}: no building: {:?}", o.diagnostics)
+            };
+            assert!(matches!(l.partition, Partitioned::Cut(_)), "{object}: a coarse shell is cut: {:?}", l.partition);
+            assert!(o.diagnostics.iter().any(|d| d.code == "partitioned"), "{object}: the cut is reported");
+            buildings += 1;
+            components += b.components.iter().filter(|c| !c.boxes.is_empty()).count();
+            colliding += b.colliding.len();
+            // The placed windows' faces, in the cut shell.
+            let windows: Vec<&proxybuild::graph::FaceMetric> = b
+                .components
+                .iter()
+                .filter(|c| c.role == "window" && c.kind == proxybuild::recipe::SlotKind::Face)
+                .map(|c| &l.graph.faces[c.slot])
+                .collect();
+            let g = proxybuild::graph::build(&raw);
+            // The cut shell is in the raw shell's place: compare in world coordinates.
+            let shift = l.shell.origin - raw.origin;
+            for (fi, m) in g.faces.iter().enumerate() {
+                if m.normal.z.abs() > 0.17 || m.width_u < 3.0 || m.height_v < 2.5 {
+                    continue;
+                }
+                walls += 1;
+                let on_it = windows.iter().any(|w| {
+                    let p = w.centre + shift - m.origin;
+                    w.normal.dot(m.normal) > 0.999
+                        && p.dot(m.normal).abs() < 0.05
+                        && (0.0..=m.width_u).contains(&p.dot(m.u))
+                        && (0.0..=m.height_v).contains(&p.dot(m.v))
+                });
+                if !on_it {
+                    eprintln!("{object}: wall face {fi} ({:.1} × {:.1} m) has no window", m.width_u, m.height_v);
+                    bare += 1;
+                }
+            }
+        }
+    }
+    let ncr = 1.0 - colliding as f64 / components.max(1) as f64;
+    assert!(buildings >= 5 && walls >= 25, "{buildings} buildings, {walls} walls");
+    eprintln!("{buildings} buildings, {walls} walls, {bare} without a window, NCR {ncr}");
+    assert!(ncr >= 0.995, "NCR {ncr} over {components} components");
+    assert!(bare * 10 <= walls, "{bare} of {walls} walls have no window");
 }

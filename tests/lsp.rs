@@ -120,7 +120,8 @@ fn workspace() -> (tempfile::TempDir, PathBuf) {
     (dir, p)
 }
 
-const BAD: &str = "shell \"house.obj\"\nstyle \"a modern house\"\nface 9999 = window\nwindow.recess_depth_m = 2\nwindo.head_profile = arched\nface 1 = floor\nface 1 = window\n";
+// The house's own faces (`partition off`: its coarse walls stay whole), as the ids name them.
+const BAD: &str = "shell \"house.obj\"\nstyle \"a modern house\"\nface 9999 = window\nwindow.recess_depth_m = 2\nwindo.head_profile = arched\nface 1 = floor\nface 1 = window\npartition off\n";
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn diagnostics_follow_the_newest_text() {
@@ -149,7 +150,7 @@ async fn diagnostics_follow_the_newest_text() {
     // A burst of edits: whatever is published comes in version order, and the last is the newest.
     for v in 2..=8 {
         let text = if v == 8 {
-            "shell \"house.obj\"\nstyle \"a modern house\"\n".to_string()
+            "shell \"house.obj\"\nstyle \"a modern house\"\npartition off\n".to_string()
         } else {
             format!("{BAD}face {v}000 = window\n")
         };
@@ -167,8 +168,12 @@ async fn diagnostics_follow_the_newest_text() {
         }
     }
     // Unicode before a problem: columns in UTF-16 units.
-    l.change(&doc, 9, "shell \"house.obj\"\nstyle \"maison ancienne à colombages 🏠\" # 🏠\nface 9999 = window\n")
-        .await;
+    l.change(
+        &doc,
+        9,
+        "shell \"house.obj\"\nstyle \"maison ancienne à colombages 🏠\" # 🏠\nface 9999 = window\npartition off\n",
+    )
+    .await;
     let p = l.publish(&uri(&doc)).await;
     assert_eq!(p["diagnostics"][0]["range"]["start"], json!({"line": 2, "character": 5}));
 }
@@ -229,7 +234,7 @@ async fn hover_completion_fixes_symbols_format_definition() {
     let (_d, ws) = workspace();
     let mut l = Lsp::start(&ws, json!({})).await;
     let doc = ws.join("r.proxy");
-    let text = "shell \"house.obj\"\nstyle \"a medieval house with small arched windows\"\nface 3 = window\nwindow.recess_depth_m = 0.15\nface 3 asset = \"win_casement_oak\"\n";
+    let text = "shell \"house.obj\"\nstyle \"a medieval house with small arched windows\"\nface 3 = window\nwindow.recess_depth_m = 0.15\nface 3 asset = \"win_casement_oak\"\npartition off\n";
     let p = l.open(&doc, text).await;
     assert!(p["diagnostics"].as_array().unwrap().iter().all(|d| d["severity"] != 1), "{p}");
     // Hover on a slot: prediction, component, θ_i, size.
@@ -266,7 +271,7 @@ async fn hover_completion_fixes_symbols_format_definition() {
         let t = format!("{text}{line}");
         l.change(&doc, 100 + line.len() as i32, &t).await;
         let _ = l.publish(&uri(&doc)).await;
-        labels(&l.at("textDocument/completion", &doc, 5, line.chars().count() as u32).await)
+        labels(&l.at("textDocument/completion", &doc, 6, line.chars().count() as u32).await)
     };
     let c = complete(&mut l, "").await;
     assert!(
@@ -292,7 +297,7 @@ async fn hover_completion_fixes_symbols_format_definition() {
     assert_eq!(c.len(), 8, "the house has 8 faces: {c:?}");
 
     // Quick fixes for the checker's codes.
-    let bad = "shell \"house.obj\"\nwindo.head_profile = arched\nwindow.recess_depth_m = 2\nface 1 = floor\nface 1 = window\n";
+    let bad = "shell \"house.obj\"\nwindo.head_profile = arched\nwindow.recess_depth_m = 2\nface 1 = floor\nface 1 = window\npartition off\n";
     l.change(&doc, 500, bad).await;
     let p = l.publish(&uri(&doc)).await;
     let fix = async |l: &mut Lsp, i: usize| -> Vec<(String, String)> {
@@ -350,16 +355,18 @@ async fn save_writes_the_glb_and_a_failed_build_keeps_it() {
     l.open(&doc, good).await;
     assert!(!out.exists(), "nothing is written before a save");
     let p = l.save(&doc, good).await;
-    assert_eq!(codes(&p), vec![]);
+    // The house's coarse walls are cut (`partition auto`), and the editor is told so.
+    assert_eq!(codes(&p), vec![("partitioned".to_string(), 0)]);
+    assert_eq!(p["diagnostics"][0]["severity"], 3, "information: {p}");
     let bytes = std::fs::read(&out).expect("written on save");
     assert_eq!(&bytes[..4], b"glTF");
     // A broken recipe saved: diagnostics, and the last good GLB stays.
     let p = l.save(&doc, &format!("{good}face 99 = window\n")).await;
-    assert_eq!(codes(&p), vec![("unknown-slot".to_string(), 3)]);
+    assert_eq!(codes(&p), vec![("partitioned".to_string(), 0), ("unknown-slot".to_string(), 3)]);
     assert_eq!(std::fs::read(&out).unwrap(), bytes);
     // Outputs outside the workspace are refused.
     let p = l.save(&doc, "shell \"house.obj\"\noutput \"../escape.glb\"\n").await;
-    assert_eq!(codes(&p), vec![("output-outside-workspace".to_string(), 1)]);
+    assert_eq!(codes(&p), vec![("partitioned".to_string(), 0), ("output-outside-workspace".to_string(), 1)]);
     assert!(!ws.parent().unwrap().join("escape.glb").exists());
 }
 
@@ -369,7 +376,7 @@ async fn a_shell_changed_by_another_tool_is_rebuilt() {
     let mut l = Lsp::start(&ws, json!({})).await;
     let doc = ws.join("r.proxy");
     let shell = ws.join("house.obj");
-    let text = "shell \"house.obj\"\nface 7 = empty_wall\n";
+    let text = "shell \"house.obj\"\nface 7 = empty_wall\npartition off\n";
     assert_eq!(codes(&l.open(&doc, text).await), vec![]);
     // Deleted: shell-not-found on the shell line.
     std::fs::remove_file(&shell).unwrap();
@@ -416,9 +423,10 @@ async fn hostile_documents_do_not_stop_the_server() {
     assert_eq!(codes(&p), vec![("shell-unreadable".to_string(), 0)]);
     // Still serving another document.
     let doc = ws.join("ok.proxy");
-    assert_eq!(codes(&l.open(&doc, "shell \"house.obj\"\n").await), vec![]);
+    assert_eq!(codes(&l.open(&doc, "shell \"house.obj\"\n").await), vec![("partitioned".to_string(), 0)]);
     let h = l.at("textDocument/hover", &doc, 0, 8).await;
-    assert!(h["contents"]["value"].as_str().unwrap().contains("8 faces"), "{h}");
+    let md = h["contents"]["value"].as_str().unwrap();
+    assert!(md.contains("43 faces") && md.contains("cut by `partition`; 8 faces in the file"), "{h}");
 }
 
 /// A real editor: Neovim headless opens a recipe with errors and reads the diagnostics it got.

@@ -66,7 +66,9 @@ fn check_one(
             Ok(shells) => {
                 if shells.len() > 1 && header.object.is_none() {
                     diags.push(check::several_buildings(sh, shells.len(), shells[0].object.as_deref()));
-                } else if let Some(s) = shells.first() {
+                } else if let Some(s) = shells.into_iter().next() {
+                    // Slot ids refer to the shell the proxy sees: the cut one where `partition` cuts.
+                    let (s, _) = proxybuild::dataset::partition::subdivide(s, header.partition_options());
                     diags.extend(check::check_slots(&recipe, s.faces.len(), s.edges.len()));
                 }
             }

@@ -66,6 +66,10 @@ pub const KEYWORDS: &[(&str, &str)] = &[
     ("style", "style \"…\": the style in words; it becomes the roles' attributes"),
     ("output", "output \"out/building.glb\": where the GLB is written (inside the workspace)"),
     ("seed", "seed N: the seed of every random choice"),
+    (
+        "partition",
+        "partition auto | off | storey M bay M: cut coarse walls into storeys and bays with window and door faces (auto: only a shell without openings of its own); face and edge ids refer to the cut shell",
+    ),
     ("face", "face N = ROLE | face N asset = \"ID\" | face N ROLE.PARAM = VALUE"),
     ("faces", "faces 10..14, 20 = ROLE | faces where z_min > 10 = ROLE"),
     ("edge", "edge N = ROLE | edge N asset = \"ID\" | edge N ROLE.PARAM = VALUE"),
@@ -281,8 +285,14 @@ pub fn hover(e: &Engine, o: &Outcome, line: usize, col: usize) -> Option<(Span, 
             let l = o.loaded.as_ref();
             let counts = l
                 .map(|l| {
+                    let cut = match &l.partition {
+                        crate::dataset::partition::Partitioned::Cut(r) => {
+                            format!(" (its coarse walls cut by `partition`; {} faces in the file)", r.faces_in)
+                        }
+                        _ => String::new(),
+                    };
                     format!(
-                        "{} faces, {} edges, {} vertices",
+                        "{} faces, {} edges, {} vertices{cut}",
                         l.shell.faces.len(),
                         l.shell.edges.len(),
                         l.shell.vertices.len()
@@ -320,6 +330,7 @@ pub fn hover(e: &Engine, o: &Outcome, line: usize, col: usize) -> Option<(Span, 
                 .unwrap_or_default(),
         )),
         Stmt::Seed(n) => Some((n.span, "seed N: the seed of every random choice".into())),
+        Stmt::Partition(p) => Some((p.span, KEYWORDS.iter().find(|k| k.0 == "partition").map(|k| k.1.to_string())?)),
         Stmt::Role { selector, role } => {
             if within(&role.span, line, col) {
                 return Some((role.span, role_doc(e, &role.node)?));
@@ -591,6 +602,7 @@ pub fn symbols(o: &Outcome) -> Vec<Symbol> {
                 Stmt::Object(_) => SymbolKind::Object,
                 Stmt::Style(_) => SymbolKind::Text,
                 Stmt::Seed(_) => SymbolKind::Number,
+                Stmt::Partition(_) => SymbolKind::Override,
                 Stmt::Role { .. } => SymbolKind::Override,
                 Stmt::Asset { .. } => SymbolKind::Asset,
                 Stmt::Pin { .. } => SymbolKind::Pin,

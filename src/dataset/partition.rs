@@ -10,6 +10,7 @@ use super::labelled::{Builder, LabelledShell};
 use crate::geom;
 use crate::graph;
 use crate::shell::Shell;
+use serde::Serialize;
 
 #[derive(Debug, Clone, Copy)]
 pub struct PartitionOptions {
@@ -28,7 +29,7 @@ impl Default for PartitionOptions {
 }
 
 /// Counts of what was done.
-#[derive(Debug, Default, Clone, Copy, serde::Serialize)]
+#[derive(Debug, Default, Clone, Copy, PartialEq, Eq, serde::Serialize)]
 pub struct PartitionReport {
     pub walls_cut: usize,
     pub walls_whole: usize,
@@ -36,6 +37,80 @@ pub struct PartitionReport {
     pub doors: usize,
     pub faces_in: usize,
     pub faces_out: usize,
+}
+
+/// The largest wall piece taken for an opening of a subdivided facade (m²).
+const MAX_OPENING_AREA: f64 = 12.0;
+
+/// Whether `partition auto` cuts this shell: it is coarse — its walls carry no openings of their
+/// own — and at least one wall is big enough to cut. A shell has openings of its own when a wall
+/// has holes (LoD3 openings filling them) or a wall piece of at most 12 m², at least 0.3 m each
+/// way and with four sides or more, is enclosed on every side by faces in its own plane (a window
+/// cell of a subdivided facade, a window polygon welded into its wall). Coarse LoD2 walls meet only other planes: roofs, the ground, the next wall.
+pub fn is_coarse(shell: &Shell, g: &graph::Graph, opts: PartitionOptions) -> bool {
+    let coplanar = |a: usize, b: usize| {
+        let (fa, fb) = (&g.faces[a], &g.faces[b]);
+        fa.normal.dot(fb.normal) > 0.9998 && (fb.centre - fa.centre).dot(fa.normal).abs() < 0.05
+    };
+    let mut cuttable = false;
+    for (fi, f) in shell.faces.iter().enumerate() {
+        let m = &g.faces[fi];
+        if !is_wall(m.normal) {
+            continue;
+        }
+        if f.rings.len() > 1 {
+            return false;
+        }
+        let enclosed = !f.edges.is_empty()
+            && f.edges
+                .iter()
+                .all(|&e| shell.edges[e as usize].faces.iter().any(|&o| o as usize != fi && coplanar(fi, o as usize)));
+        // An opening has four sides at least and some size; a sliver triangle that a wall was
+        // split into is none.
+        let opening_like = f.edges.len() >= 4 && m.width_u >= 0.3 && m.height_v >= 0.3 && m.area <= MAX_OPENING_AREA;
+        if enclosed && opening_like {
+            return false;
+        }
+        cuttable |= m.width_u >= opts.min_wall && m.height_v >= opts.min_wall;
+    }
+    cuttable
+}
+
+/// What the facade subdivision did to a shell.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+#[serde(tag = "state", rename_all = "lowercase")]
+pub enum Partitioned {
+    /// Not asked for (`partition off`).
+    Off,
+    /// The shell has openings of its own; it is left as it is.
+    Detailed,
+    /// Its coarse walls were cut.
+    Cut(PartitionReport),
+    /// It could not be cut (degenerate geometry); it is left as it is.
+    Failed,
+}
+
+/// The shell `partition` gives the proxy: with `opts` (`None`: off), a coarse shell's walls cut
+/// into storeys and bays (in the same world place, renumbered), any other shell as it is.
+pub fn subdivide(shell: Shell, opts: Option<PartitionOptions>) -> (Shell, Partitioned) {
+    let Some(opts) = opts else { return (shell, Partitioned::Off) };
+    let g = graph::build(&shell);
+    if !is_coarse(&shell, &g, opts) {
+        return (shell, Partitioned::Detailed);
+    }
+    let name = shell.object.clone().unwrap_or_else(|| "shell".into());
+    // Untrusted geometry: a defect in the cut must not take the engine down.
+    let cut = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
+        let (out, report) = partition_shell(&shell, &name, opts, shell.origin);
+        out.read_back().map(|s| (s, report))
+    }));
+    match cut {
+        Ok(Some((mut s, report))) if !s.faces.is_empty() => {
+            s.object = shell.object.clone();
+            (s, Partitioned::Cut(report))
+        }
+        _ => (shell, Partitioned::Failed),
+    }
 }
 
 /// A wall is a face within 10° of vertical.
@@ -148,5 +223,54 @@ fn add_whole(b: &mut Builder, rings: &[Vec<DVec3>], n: DVec3, role: &'static str
         let tri = [all[t[0]], all[t[1]], all[t[2]]];
         let tn = (tri[1] - tri[0]).cross(tri[2] - tri[0]);
         b.face(&if tn.dot(n) < 0.0 { [tri[0], tri[2], tri[1]] } else { tri }, role);
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn shell(obj: &str) -> Shell {
+        let opts = crate::shell::LoadOptions::default();
+        let raw = crate::shell::obj::parse(std::path::Path::new("t.obj"), obj.as_bytes(), &opts).unwrap();
+        crate::shell::topology::build_shell(raw.into_iter().next().unwrap(), opts.weld_relative).unwrap()
+    }
+
+    /// A 12 × 8 × 6 m box: four coarse walls, a roof, a ground.
+    const BOX: &str = "v 0 0 0\nv 12 0 0\nv 12 8 0\nv 0 8 0\nv 0 0 6\nv 12 0 6\nv 12 8 6\nv 0 8 6\n\
+        f 1 4 3 2\nf 5 6 7 8\nf 1 2 6 5\nf 2 3 7 6\nf 3 4 8 7\nf 4 1 5 8\n";
+
+    #[test]
+    fn a_coarse_box_is_cut_once_and_its_cut_is_left_alone() {
+        let s = shell(BOX);
+        let (cut, done) = subdivide(s, Some(PartitionOptions::default()));
+        let Partitioned::Cut(r) = done else { panic!("{done:?}") };
+        assert_eq!((r.walls_cut, r.doors, r.faces_in), (4, 1, 6));
+        assert!(r.windows >= 8 && cut.faces.len() == r.faces_out && r.faces_out > 20, "{r:?}");
+        // The cut shell has openings of its own (window cells enclosed by their wall): as a
+        // detailed shell is, it is not cut again.
+        let n = cut.faces.len();
+        let (again, done) = subdivide(cut, Some(PartitionOptions::default()));
+        assert_eq!((done, again.faces.len()), (Partitioned::Detailed, n));
+        assert_eq!(subdivide(shell(BOX), None).1, Partitioned::Off);
+    }
+
+    #[test]
+    fn a_wall_with_a_hole_is_detailed_and_small_walls_are_nothing_to_cut() {
+        let s = shell(BOX);
+        let g = graph::build(&s);
+        assert!(is_coarse(&s, &g, PartitionOptions::default()));
+        // Walls smaller than `min_wall` are nothing to cut.
+        assert!(!is_coarse(&s, &g, PartitionOptions { min_wall: 50.0, ..Default::default() }));
+        // The same box whose front wall has a window-sized hole (an LoD3 opening): detailed.
+        let opts = crate::shell::LoadOptions::default();
+        let mut raw = crate::shell::obj::parse(std::path::Path::new("t.obj"), BOX.as_bytes(), &opts).unwrap().remove(0);
+        let base = raw.positions.len() as u32;
+        raw.positions.extend([[2.0, 0.0, 1.0], [2.0, 0.0, 2.5], [3.0, 0.0, 2.5], [3.0, 0.0, 1.0]].map(DVec3::from));
+        raw.faces[2].rings.push((base..base + 4).collect());
+        let holed = crate::shell::topology::build_shell(raw, opts.weld_relative).unwrap();
+        assert_eq!(holed.faces[2].rings.len(), 2, "the hole is kept");
+        assert!(!is_coarse(&holed, &graph::build(&holed), PartitionOptions::default()));
+        assert_eq!(subdivide(holed, Some(PartitionOptions::default())).1, Partitioned::Detailed);
     }
 }

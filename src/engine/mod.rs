@@ -19,6 +19,7 @@ use std::time::{Instant, SystemTime};
 
 use crate::attrs::rules::RuleBook;
 use crate::attrs::{self, AttributeSource, Attributes};
+use crate::dataset::partition::{self, Partitioned};
 use crate::graph::Graph;
 use crate::instantiate::{self, Building};
 use crate::library::Library;
@@ -69,6 +70,8 @@ pub const CODES: &[&str] = &[
     "recipe-unreadable",
     "llm-fallback",
     "llm-host-refused",
+    "partitioned",
+    "partition-failed",
 ];
 
 /// A diagnostic on a recipe line: the checker's or the model's.
@@ -100,10 +103,7 @@ impl Diag {
 
     /// `file:line:col: warning[code]: message`.
     pub fn render(&self, file: &str) -> String {
-        let sev = match self.severity {
-            Severity::Error => "error",
-            Severity::Warning => "warning",
-        };
+        let sev = self.severity.name();
         format!("{file}:{}:{}: {sev}[{}]: {}", self.span.line, self.span.col, self.code, self.message)
     }
 }
@@ -115,6 +115,8 @@ pub struct Loaded {
     pub shell: Shell,
     pub graph: Graph,
     pub pred: Prediction,
+    /// What the facade subdivision did: `shell` is the cut shell when it cut.
+    pub partition: Partitioned,
     /// How long loading, the graph and the prediction took (ms).
     pub timings_ms: [(&'static str, f64); 3],
 }
@@ -173,7 +175,7 @@ pub struct Engine {
     pub book: RuleBook,
     model: Model,
     pub settings: Settings,
-    shells: BTreeMap<(PathBuf, Option<String>), Arc<Loaded>>,
+    shells: BTreeMap<ShellKey, Arc<Loaded>>,
     /// The last building of each recipe, for incremental rebuilds (with the shell it was built on).
     last: BTreeMap<PathBuf, (Arc<Loaded>, Arc<Building>)>,
     /// LLM answers and failures of this session, by (host, model, system, prompt); failures are
@@ -309,6 +311,7 @@ impl Engine {
                             .into_iter()
                             .map(Diag::from_check),
                     );
+                    diags.extend(partition_diag(&header, &loaded.partition));
                     out.loaded = Some(loaded);
                 }
                 Err(d) => diags.push(*d),
@@ -493,7 +496,8 @@ impl Engine {
                 ),
             ));
         }
-        let k = (file.to_path_buf(), object.clone());
+        let popts = header.partition_options();
+        let k = (file.to_path_buf(), object.clone(), popts.map(|o| (o.storey.to_bits(), o.bay.to_bits())));
         if let (Some(l), Ok(_)) = (self.shells.get(&k), &meta)
             && l.stamp == stamp
         {
@@ -516,6 +520,7 @@ impl Engine {
         let Some(shell) = shells.into_iter().next() else {
             return Err(diag("shell-unreadable", format!("{}: no building in the file", file.display())));
         };
+        let (shell, partition) = partition::subdivide(shell, popts);
         let load_ms = ms(t);
         let t = Instant::now();
         let graph = crate::graph::build(&shell);
@@ -523,7 +528,7 @@ impl Engine {
         let t = Instant::now();
         let pred = self.model.predict(&graph);
         let timings_ms = [("load", load_ms), ("graph", graph_ms), ("predict", ms(t))];
-        let l = Arc::new(Loaded { path: file.to_path_buf(), stamp, shell, graph, pred, timings_ms });
+        let l = Arc::new(Loaded { path: file.to_path_buf(), stamp, shell, graph, pred, partition, timings_ms });
         self.shells.insert(k, l.clone());
         Ok((l, true))
     }
@@ -542,6 +547,35 @@ impl Engine {
         let used: Vec<*const Loaded> = self.last.values().map(|(l, _)| Arc::as_ptr(l)).collect();
         self.shells.retain(|_, l| used.contains(&Arc::as_ptr(l)));
     }
+}
+
+/// What the facade subdivision did, on the `partition` line (else the `shell` line).
+fn partition_diag(header: &Header, p: &Partitioned) -> Option<Diag> {
+    let at = header.partition.as_ref().map(|p| p.span).or(header.shell.as_ref().map(|s| s.span))?;
+    let sizes = matches!(header.partition.as_ref().map(|p| &p.node), Some(recipe::Partition::Sizes { .. }));
+    let (code, severity, message) = match p {
+        Partitioned::Cut(r) => (
+            "partitioned",
+            Severity::Info,
+            format!(
+                "the shell's coarse walls were cut into storeys and bays: {} walls cut into {} window and {} door faces ({} faces → {}); face and edge ids refer to the cut shell (`partition off` keeps the shell as it is)",
+                r.walls_cut, r.windows, r.doors, r.faces_in, r.faces_out
+            ),
+        ),
+        Partitioned::Detailed if sizes => (
+            "partitioned",
+            Severity::Info,
+            "the shell has openings of its own, so it is not partitioned and the sizes are not used".to_string(),
+        ),
+        Partitioned::Failed => (
+            "partition-failed",
+            Severity::Warning,
+            "the shell's walls could not be cut into storeys and bays (degenerate geometry); it is used as it is"
+                .to_string(),
+        ),
+        Partitioned::Off | Partitioned::Detailed => return None,
+    };
+    Some(Diag { code, severity, span: at, message, slots: Vec::new(), related: Vec::new() })
 }
 
 /// The path with symbolic links resolved as far as it exists (a missing file: its folder's real
@@ -613,6 +647,10 @@ fn representatives(at: &Attributes, l: &Loaded) -> Vec<(String, attrs::llm::Slot
     }
     best.into_iter().map(|(r, (_, c))| (r, c)).collect()
 }
+
+/// A loaded shell's cache key: its path, `object`, and the facade subdivision's storey and bay
+/// (exact bits; none for `partition off`). The file's stamp is checked on every use.
+type ShellKey = (PathBuf, Option<String>, Option<(u64, u64)>);
 
 /// LLM answers and failures by (host, model, system prompt, prompt), with when they came.
 type LlmMemo = Mutex<BTreeMap<(String, String, String, String), (Instant, Result<String, String>)>>;

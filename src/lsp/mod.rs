@@ -688,6 +688,7 @@ fn to_lsp(d: &Diag, text: &str, uri: &Uri) -> Diagnostic {
         severity: Some(match d.severity {
             Severity::Error => DiagnosticSeverity::ERROR,
             Severity::Warning => DiagnosticSeverity::WARNING,
+            Severity::Info => DiagnosticSeverity::INFORMATION,
         }),
         code: Some(NumberOrString::String(d.code.to_string())),
         source: Some("proxybuild".into()),

@@ -7,7 +7,8 @@ use std::path::{Component, Path, PathBuf};
 
 use serde::Serialize;
 
-use super::{IdItem, ParseError, Recipe, SlotKind, Span, Spanned, Stmt, Which};
+use super::{IdItem, ParseError, Partition, Recipe, SlotKind, Span, Spanned, Stmt, Which};
+use crate::dataset::partition::PartitionOptions;
 use crate::params::{ParamTable, ValueError, nearest};
 use crate::roles::RoleTable;
 
@@ -16,6 +17,18 @@ use crate::roles::RoleTable;
 pub enum Severity {
     Error,
     Warning,
+    /// What proxybuild assumed or did on the user's behalf (e.g. the walls it subdivided).
+    Info,
+}
+
+impl Severity {
+    pub fn name(self) -> &'static str {
+        match self {
+            Severity::Error => "error",
+            Severity::Warning => "warning",
+            Severity::Info => "info",
+        }
+    }
 }
 
 #[derive(Debug, Clone, PartialEq, Serialize)]
@@ -36,10 +49,7 @@ impl Diagnostic {
 
     /// `file:line:col: error[code]: message`, as compilers print.
     pub fn render(&self, file: &str) -> String {
-        let sev = match self.severity {
-            Severity::Error => "error",
-            Severity::Warning => "warning",
-        };
+        let sev = self.severity.name();
         format!("{file}:{}:{}: {sev}[{}]: {}", self.span.line, self.span.col, self.code, self.message)
     }
 }
@@ -78,7 +88,32 @@ pub struct Header {
     pub style: Option<Spanned<String>>,
     pub output: Option<Spanned<String>>,
     pub seed: Option<Spanned<u64>>,
+    pub partition: Option<Spanned<Partition>>,
 }
+
+impl Header {
+    /// The facade subdivision the recipe asks for: `None` for `partition off`, else the sizes
+    /// (the defaults where the recipe gives none, or gives one out of range).
+    pub fn partition_options(&self) -> Option<PartitionOptions> {
+        let mut o = PartitionOptions::default();
+        match self.partition.as_ref().map(|p| &p.node) {
+            Some(Partition::Off) => return None,
+            None | Some(Partition::Auto) => {}
+            Some(Partition::Sizes { storey, bay }) => {
+                let within = |v: &Option<Spanned<f64>>, (lo, hi): (f64, f64)| {
+                    v.as_ref().map(|v| v.node).filter(|x| (lo..=hi).contains(x))
+                };
+                o.storey = within(storey, STOREY_RANGE_M).unwrap_or(o.storey);
+                o.bay = within(bay, BAY_RANGE_M).unwrap_or(o.bay);
+            }
+        }
+        Some(o)
+    }
+}
+
+/// The storey heights and bay widths `partition` takes (metres), as `proxybuild partition` does.
+pub const STOREY_RANGE_M: (f64, f64) = (2.0, 10.0);
+pub const BAY_RANGE_M: (f64, f64) = (1.0, 20.0);
 
 /// A pin for duplicates: its slot (none for a role pin), role and parameter.
 type PinKey = (Option<(SlotKind, u32)>, String, String);
@@ -140,6 +175,27 @@ pub fn check_recipe(
             }
             // Expanded before checking (`recipe::include`); one left here could not be read.
             Stmt::Include(_) => {}
+            Stmt::Partition(p) => {
+                if let Some(prev) = &h.partition {
+                    out.push(Diagnostic::warning(
+                        "duplicate",
+                        p.span,
+                        format!("partition is already set on line {}; this one wins", prev.span.line),
+                    ));
+                }
+                if let Partition::Sizes { storey, bay } = &p.node {
+                    for (what, v, (lo, hi)) in [("storey", storey, STOREY_RANGE_M), ("bay", bay, BAY_RANGE_M)] {
+                        if let Some(v) = v.as_ref().filter(|v| !(lo..=hi).contains(&v.node)) {
+                            out.push(Diagnostic::error(
+                                "param-out-of-range",
+                                v.span,
+                                format!("partition {what} {} m is outside {lo}..{hi} m", v.node),
+                            ));
+                        }
+                    }
+                }
+                h.partition = Some(p.clone());
+            }
             Stmt::Role { selector, role } => {
                 check_where(&selector.node.which, &mut out);
                 let Some(kind) = role_kind(roles, &role.node) else {

@@ -9,7 +9,7 @@
 use std::path::{Path, PathBuf};
 
 use super::check::{Diagnostic, Severity};
-use super::{Recipe, Selector, Span, Spanned, Statement, Stmt, Value, Which, parse};
+use super::{Partition, Recipe, Selector, Span, Spanned, Statement, Stmt, Value, Which, parse};
 
 /// How deep includes may nest.
 pub const MAX_DEPTH: usize = 8;
@@ -51,6 +51,14 @@ fn respan(mut st: Statement, span: Span) -> Statement {
     match &mut st.stmt {
         Stmt::Shell(s) | Stmt::Object(s) | Stmt::Style(s) | Stmt::Output(s) | Stmt::Include(s) => s.span = span,
         Stmt::Seed(n) => n.span = span,
+        Stmt::Partition(p) => {
+            p.span = span;
+            if let Partition::Sizes { storey, bay } = &mut p.node {
+                for v in [storey, bay].into_iter().flatten() {
+                    v.span = span;
+                }
+            }
+        }
         Stmt::Role { selector, role } => {
             respan_sel(selector, span);
             role.span = span;

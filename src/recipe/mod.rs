@@ -87,6 +87,7 @@ pub enum Stmt {
     Output(Spanned<String>),
     Seed(Spanned<u64>),
     Include(Spanned<String>),
+    Partition(Spanned<Partition>),
     /// `face 42 = window`
     Role {
         selector: Spanned<Selector>,
@@ -104,6 +105,18 @@ pub enum Stmt {
         param: Spanned<String>,
         value: Spanned<Value>,
     },
+}
+
+/// `partition …`: whether and how the coarse walls of the shell are cut into storeys and bays
+/// with window and door cells before the proxy is predicted.
+#[derive(Debug, Clone, PartialEq)]
+pub enum Partition {
+    /// Cut a coarse shell (no openings of its own), leave a detailed one alone (the default).
+    Auto,
+    /// Never cut.
+    Off,
+    /// As `Auto`, with these sizes (metres) instead of the defaults.
+    Sizes { storey: Option<Spanned<f64>>, bay: Option<Spanned<f64>> },
 }
 
 #[derive(Debug, Clone, PartialEq)]
@@ -201,7 +214,7 @@ impl LineCtx<'_> {
                 };
                 if at == 0 || self.text[..at].trim().is_empty() {
                     format!(
-                        "unknown statement {found}: expected shell, object, style, output, seed, include, face/faces/edge/edges, or ROLE.PARAM = VALUE"
+                        "unknown statement {found}: expected shell, object, style, output, seed, include, partition, face/faces/edge/edges, or ROLE.PARAM = VALUE"
                     )
                 } else if want.is_empty() {
                     format!("unexpected {found}")
@@ -336,6 +349,28 @@ impl LineCtx<'_> {
                     _ => Stmt::Include(s),
                 }
             }
+            Rule::partition => {
+                let _kw = next()?;
+                let first = next()?;
+                let at = self.span(&first);
+                let node = if first.as_rule() == Rule::partition_mode {
+                    if first.as_str().starts_with("off") { Partition::Off } else { Partition::Auto }
+                } else {
+                    let (mut storey, mut bay) = (None, None);
+                    for size in std::iter::once(first).chain(it) {
+                        let mut parts = size.clone().into_inner();
+                        let (Some(kw), Some(n)) = (parts.next(), parts.next()) else { continue };
+                        let value = n.as_str().parse().map_err(|_| self.bad(&n, "not a number"))?;
+                        let slot = if kw.as_rule() == Rule::kw_storey { &mut storey } else { &mut bay };
+                        if slot.is_some() {
+                            return Err(self.bad(&size, format!("{} is given twice", kw.as_str())));
+                        }
+                        *slot = Some(self.spanned(&n, value));
+                    }
+                    Partition::Sizes { storey, bay }
+                };
+                Stmt::Partition(Spanned { node, span: Span { col: at.col, start: at.start, ..span } })
+            }
             Rule::seed => {
                 let _kw = next()?;
                 let n = next()?;
@@ -400,6 +435,8 @@ fn describe(r: Rule) -> Option<&'static str> {
         Rule::comparison => "a comparison (> >= < <= ==)",
         Rule::condition => "a condition",
         Rule::kw_where => "'where'",
+        Rule::partition_mode => "'auto' or 'off'",
+        Rule::partition_size => "'storey M' or 'bay M'",
         Rule::EOI => "the end of the line",
         _ => return None,
     })
@@ -483,6 +520,30 @@ faces where z_min > 10 and area >= 2.5 = flat_roof
         assert!(errors[4].message.contains("empty"), "{}", errors[4].message);
         // Byte offsets point into the whole text.
         assert_eq!(&text[errors[0].span.start..errors[0].span.end], "fase");
+    }
+
+    #[test]
+    fn partition_statements() {
+        let (r, e) = parse("partition auto\npartition off\npartition storey 3.2 bay 3.5\npartition bay 4\n");
+        assert!(e.is_empty(), "{e:?}");
+        let p: Vec<&Partition> = r
+            .statements
+            .iter()
+            .map(|s| match &s.stmt {
+                Stmt::Partition(p) => &p.node,
+                other => panic!("{other:?}"),
+            })
+            .collect();
+        assert_eq!((p[0], p[1]), (&Partition::Auto, &Partition::Off));
+        let Partition::Sizes { storey: Some(st), bay: Some(b) } = p[2] else { panic!("{:?}", p[2]) };
+        assert_eq!((st.node, b.node, st.span.col, b.span.col), (3.2, 3.5, 18, 26));
+        assert!(matches!(p[3], Partition::Sizes { storey: None, bay: Some(_) }));
+        // Bad ones: no mode or size, a size without a number, a size twice, an unknown word.
+        let (r, e) = parse("partition\npartition storey\npartition bay 3 bay 4\npartition sometimes\n");
+        assert!(r.statements.is_empty(), "{r:?}");
+        assert_eq!(e.iter().map(|e| e.span.line).collect::<Vec<_>>(), [1, 2, 3, 4], "{e:?}");
+        assert!(e[2].message.contains("bay is given twice"), "{}", e[2].message);
+        assert!(e[3].message.contains("'auto' or 'off'"), "{}", e[3].message);
     }
 
     #[test]
