@@ -296,3 +296,73 @@ fn flex_and_ndarray_agree() {
     assert_eq!(a.face_roles(), b.face_roles());
     assert_eq!(a.edge_roles(), b.edge_roles());
 }
+
+/// `eval` on real files with openings (CityJSON LoD3 `Window` and `Door` surfaces filling holes
+/// in their wall) reports window and door recall beside the rule baseline's, outside the grouped
+/// accuracy of the LoD2 groups.
+#[test]
+fn eval_reports_the_recall_of_real_openings() {
+    let dir = tempfile::tempdir().unwrap();
+    let f = dir.path().join("lod3_box.city.json");
+    // A 10 × 8 × 6 m box; the front wall (y = 0) has a window and a door as holes, each filled
+    // by its own polygon. Millimetre integers.
+    let mm = |p: [f64; 3]| p.map(|x| (x * 1000.0) as i64);
+    let v: Vec<[i64; 3]> = [
+        [0.0, 0.0, 0.0],
+        [10.0, 0.0, 0.0],
+        [10.0, 8.0, 0.0],
+        [0.0, 8.0, 0.0],
+        [0.0, 0.0, 6.0],
+        [10.0, 0.0, 6.0],
+        [10.0, 8.0, 6.0],
+        [0.0, 8.0, 6.0],
+        [2.0, 0.0, 2.0],
+        [3.5, 0.0, 2.0],
+        [3.5, 0.0, 3.5],
+        [2.0, 0.0, 3.5],
+        [6.0, 0.0, 0.2],
+        [7.2, 0.0, 0.2],
+        [7.2, 0.0, 2.4],
+        [6.0, 0.0, 2.4],
+    ]
+    .map(mm)
+    .to_vec();
+    let shell = serde_json::json!([[
+        [[0, 3, 2, 1]],
+        [[4, 5, 6, 7]],
+        [[0, 1, 5, 4], [8, 11, 10, 9], [12, 15, 14, 13]],
+        [[1, 2, 6, 5]],
+        [[2, 3, 7, 6]],
+        [[3, 0, 4, 7]],
+        [[8, 9, 10, 11]],
+        [[12, 13, 14, 15]]
+    ]]);
+    let doc = serde_json::json!({
+        "type": "CityJSON", "version": "2.0",
+        "transform": {"scale": [0.001, 0.001, 0.001], "translate": [0, 0, 0]},
+        "CityObjects": {"b1": {"type": "Building", "geometry": [{
+            "type": "Solid", "lod": "3", "boundaries": shell,
+            "semantics": {
+                "surfaces": [{"type": "GroundSurface"}, {"type": "RoofSurface"}, {"type": "WallSurface"}, {"type": "Window"}, {"type": "Door"}],
+                "values": [[0, 1, 2, 2, 2, 2, 3, 4]]
+            }
+        }]}},
+        "vertices": v
+    });
+    std::fs::write(&f, serde_json::to_string(&doc).unwrap()).unwrap();
+    let o = run(&["eval", "--data", f.to_str().unwrap(), "--json"]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let r: Value = serde_json::from_slice(&o.stdout).unwrap();
+    for who in ["model", "baseline"] {
+        for (t, want) in [("Window", "window"), ("Door", "opening")] {
+            let s = &r[who]["openings"][t];
+            assert_eq!(s["faces"], 1, "{who} {t}: {s}");
+            let recall = s["accuracy"].as_f64().unwrap();
+            assert_eq!(recall, if s["predicted"][want] == 1 { 1.0 } else { 0.0 }, "{who} {t}: {s}");
+        }
+        // The grouped accuracy is over the six LoD2 faces alone.
+        assert_eq!(r[who]["faces"], 6, "{who}: {}", r[who]);
+    }
+    let text = stdout(&run(&["eval", "--data", f.to_str().unwrap()]));
+    assert!(text.contains("Window") && text.contains("recall: model"), "{text}");
+}

@@ -160,5 +160,13 @@ pub fn run(a: EvalArgs) -> Result<(), Failure> {
             g.faces, g.accuracy, b, g.predicted
         );
     }
+    // Real openings (LoD3 Window and Door surfaces): recall, beside the rule baseline's.
+    for (t, g) in &net.openings {
+        let b = rules.openings.get(t).map_or(0.0, |b| b.accuracy);
+        text += &format!(
+            "  {t:<14} {:>6} faces  recall: model {:.4}  baseline {:.4}  predicted {:?}\n",
+            g.faces, g.accuracy, b, g.predicted
+        );
+    }
     print_out(&text)
 }

@@ -133,6 +133,19 @@ pub struct Grouped {
     pub per_type: BTreeMap<String, GroupScore>,
     /// Faces without a scored surface type.
     pub unscored: usize,
+    /// Real openings (CityJSON LoD3 `Window`, `Door` surfaces): per type, how many the roles found
+    /// (`accuracy` is the recall: a window face called `window`, a door face `opening`). Kept out
+    /// of the grouped accuracy, which scores the LoD2 groups only.
+    pub openings: BTreeMap<String, GroupScore>,
+}
+
+/// The face role a real opening of this semantic type should get, if it is one.
+pub fn opening_role(label: &str) -> Option<&'static str> {
+    match label {
+        "Window" => Some("window"),
+        "Door" => Some("opening"),
+        _ => None,
+    }
 }
 
 #[derive(Debug, Clone, Default, Serialize)]
@@ -151,6 +164,14 @@ impl Grouped {
                 self.unscored += 1;
                 continue;
             };
+            let name = roles.face.get(r).map(|x| x.name.clone()).unwrap_or_default();
+            if let Some(want) = opening_role(label) {
+                let o = self.openings.entry(label.to_string()).or_default();
+                o.faces += 1;
+                o.correct += usize::from(name == want);
+                *o.predicted.entry(name).or_default() += 1;
+                continue;
+            }
             let Some(ok) = allowed(label, m.normal.z, roles) else {
                 self.unscored += 1;
                 continue;
@@ -159,12 +180,12 @@ impl Grouped {
             let t = self.per_type.entry(label.to_string()).or_default();
             t.faces += 1;
             t.correct += usize::from(hit);
-            *t.predicted.entry(roles.face.get(r).map(|x| x.name.clone()).unwrap_or_default()).or_default() += 1;
+            *t.predicted.entry(name).or_default() += 1;
             self.faces += 1;
             self.correct += usize::from(hit);
         }
         self.accuracy = ratio(self.correct, self.faces);
-        for t in self.per_type.values_mut() {
+        for t in self.per_type.values_mut().chain(self.openings.values_mut()) {
             t.accuracy = ratio(t.correct, t.faces);
         }
     }
