@@ -377,3 +377,55 @@ fn raw_3dbag_buildings_get_windows_without_a_manual_step() {
     assert!(ncr >= 0.995, "NCR {ncr} over {components} components");
     assert!(bare * 10 <= walls, "{bare} of {walls} walls have no window");
 }
+
+/// A shell without metric scale and with another up axis — the hand-made house written Y-up in
+/// centimetres, or normalised to a unit box — builds like the house itself once the recipe says
+/// `up y` and `scale 0.01` (or `height`); a scale of 0 is a warning on its line and the rest is
+/// still built.
+#[test]
+fn up_scale_and_height_make_a_foreign_mesh_the_house() {
+    let dir = tempfile::tempdir().unwrap();
+    let obj = std::fs::read_to_string(example("house.obj")).unwrap();
+    let rewrite = |f: &dyn Fn([f64; 3]) -> [f64; 3]| -> String {
+        obj.lines()
+            .map(|l| match l.strip_prefix("v ") {
+                Some(rest) => {
+                    let c: Vec<f64> = rest.split_whitespace().map(|x| x.parse().unwrap()).collect();
+                    let p = f([c[0], c[1], c[2]]);
+                    format!("v {} {} {}\n", p[0], p[1], p[2])
+                }
+                None => format!("{l}\n"),
+            })
+            .collect()
+    };
+    // Z-up metres → Y-up centimetres: (x, y, z) → 100 (x, z, −y).
+    std::fs::write(dir.path().join("house_cm_y.obj"), rewrite(&|[x, y, z]| [100.0 * x, 100.0 * z, -100.0 * y]))
+        .unwrap();
+    // Normalised so that its height (5 m) is 1.
+    std::fs::write(dir.path().join("house_unit.obj"), rewrite(&|[x, y, z]| [x / 5.0, y / 5.0, z / 5.0])).unwrap();
+    std::fs::copy(example("house.obj"), dir.path().join("house.obj")).unwrap();
+    let mut e = engine();
+    let recipe = dir.path().join("r.proxy");
+    let style = "style \"a medieval house with small arched windows\"\n";
+    let roles = |o: &Outcome| -> Vec<(u64, String)> {
+        let b = o.building.as_ref().unwrap_or_else(|| panic!("{:?}", o.diagnostics));
+        b.slots.iter().map(|s| (s.id as u64, s.role.clone())).collect()
+    };
+    let house = e.compute(&recipe, &format!("shell \"house.obj\"\n{style}"));
+    let cm_y = e.compute(&recipe, &format!("shell \"house_cm_y.obj\" up y\nscale 0.01\n{style}"));
+    let unit = e.compute(&recipe, &format!("shell \"house_unit.obj\"\nheight 5\n{style}"));
+    assert!(roles(&house).iter().filter(|(_, r)| r == "window").count() >= 4, "{:?}", roles(&house));
+    assert_eq!(roles(&cm_y), roles(&house), "Y-up centimetres, said so");
+    assert_eq!(roles(&unit), roles(&house), "a unit box, given its height");
+    // Unsaid, the centimetre mesh lies on its side, 600 m tall: its own faces get other roles than
+    // the house's (compared uncut, as a 600 m slab would be cut into thousands of cells).
+    let off = "partition off\n";
+    let unsaid = e.compute(&recipe, &format!("shell \"house_cm_y.obj\"\n{style}{off}"));
+    let house_off = e.compute(&recipe, &format!("shell \"house.obj\"\n{style}{off}"));
+    assert_ne!(roles(&unsaid), roles(&house_off));
+    // A scale of 0: a warning on its line, the house still built as it is.
+    let zero = e.compute(&recipe, &format!("shell \"house.obj\"\nscale 0\n{style}"));
+    let d = zero.diagnostics.iter().find(|d| d.code == "bad-value").expect("a diagnostic for scale 0");
+    assert_eq!((d.span.line, d.severity), (2, proxybuild::recipe::check::Severity::Warning));
+    assert_eq!(roles(&zero), roles(&house));
+}

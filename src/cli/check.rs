@@ -61,14 +61,15 @@ fn check_one(
     let (header, mut diags) = check::check_recipe(&recipe, &parse_errors, &roles, &params, dir, &workspace);
     diags.extend(expanded.diagnostics);
     if let Some(sh) = &header.shell {
-        let opts = LoadOptions { object: header.object.as_ref().map(|o| o.node.clone()), ..Default::default() };
+        let up = header.up.as_ref().map_or(shell::UpAxis::Z, |u| u.node);
+        let opts = LoadOptions { object: header.object.as_ref().map(|o| o.node.clone()), up, ..Default::default() };
         match shell::load(&dir.join(&sh.node), &opts) {
             Ok(shells) => {
                 if shells.len() > 1 && header.object.is_none() {
                     diags.push(check::several_buildings(sh, shells.len(), shells[0].object.as_deref()));
                 } else if let Some(s) = shells.into_iter().next() {
-                    // Slot ids refer to the shell the proxy sees: the cut one where `partition` cuts.
-                    let (s, _) = proxybuild::dataset::partition::subdivide(s, header.partition_options());
+                    // Slot ids refer to the shell the proxy sees: scaled, and cut where `partition` cuts.
+                    let (s, _) = header.prepare(s);
                     diags.extend(check::check_slots(&recipe, s.faces.len(), s.edges.len()));
                 }
             }

@@ -66,6 +66,9 @@ pub const KEYWORDS: &[(&str, &str)] = &[
     ("style", "style \"…\": the style in words; it becomes the roles' attributes"),
     ("output", "output \"out/building.glb\": where the GLB is written (inside the workspace)"),
     ("seed", "seed N: the seed of every random choice"),
+    ("up", "up y | up z (or shell \"x.obj\" up y): the shell's up axis, for OBJ files exported Y-up"),
+    ("scale", "scale S: the shell's units in metres (0.01 for centimetres); the shell is scaled before anything else"),
+    ("height", "height H: the shell scaled to H metres tall (for shells normalised to a unit box)"),
     (
         "partition",
         "partition auto | off | storey M bay M: cut coarse walls into storeys and bays with window and door faces (auto: only a shell without openings of its own); face and edge ids refer to the cut shell",
@@ -75,6 +78,10 @@ pub const KEYWORDS: &[(&str, &str)] = &[
     ("edge", "edge N = ROLE | edge N asset = \"ID\" | edge N ROLE.PARAM = VALUE"),
     ("edges", "edges 3..9 = ROLE | edges where length > 2 = ROLE"),
 ];
+
+fn keyword_doc(k: &str) -> Option<String> {
+    KEYWORDS.iter().find(|w| w.0 == k).map(|w| w.1.to_string())
+}
 
 fn line_text(text: &str, line: usize) -> &str {
     let l = text.split('\n').nth(line.saturating_sub(1)).unwrap_or("");
@@ -330,7 +337,10 @@ pub fn hover(e: &Engine, o: &Outcome, line: usize, col: usize) -> Option<(Span, 
                 .unwrap_or_default(),
         )),
         Stmt::Seed(n) => Some((n.span, "seed N: the seed of every random choice".into())),
-        Stmt::Partition(p) => Some((p.span, KEYWORDS.iter().find(|k| k.0 == "partition").map(|k| k.1.to_string())?)),
+        Stmt::Partition(p) => Some((p.span, keyword_doc("partition")?)),
+        Stmt::Up(a) => Some((a.span, keyword_doc("up")?)),
+        Stmt::Scale(x) => Some((x.span, keyword_doc("scale")?)),
+        Stmt::Height(x) => Some((x.span, keyword_doc("height")?)),
         Stmt::Role { selector, role } => {
             if within(&role.span, line, col) {
                 return Some((role.span, role_doc(e, &role.node)?));
@@ -602,7 +612,8 @@ pub fn symbols(o: &Outcome) -> Vec<Symbol> {
                 Stmt::Object(_) => SymbolKind::Object,
                 Stmt::Style(_) => SymbolKind::Text,
                 Stmt::Seed(_) => SymbolKind::Number,
-                Stmt::Partition(_) => SymbolKind::Override,
+                Stmt::Partition(_) | Stmt::Up(_) => SymbolKind::Override,
+                Stmt::Scale(_) | Stmt::Height(_) => SymbolKind::Number,
                 Stmt::Role { .. } => SymbolKind::Override,
                 Stmt::Asset { .. } => SymbolKind::Asset,
                 Stmt::Pin { .. } => SymbolKind::Pin,

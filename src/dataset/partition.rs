@@ -88,7 +88,13 @@ pub enum Partitioned {
     Cut(PartitionReport),
     /// It could not be cut (degenerate geometry); it is left as it is.
     Failed,
+    /// Cutting it would make more cells than [`MAX_CELLS`] (a shell far larger than a building,
+    /// or not in metres); it is left as it is.
+    TooLarge { cells: usize },
 }
+
+/// The most storey × bay cells one shell is cut into (a 250 m block of 20 storeys has ~3,500).
+pub const MAX_CELLS: usize = 20_000;
 
 /// The shell `partition` gives the proxy: with `opts` (`None`: off), a coarse shell's walls cut
 /// into storeys and bays (in the same world place, renumbered), any other shell as it is.
@@ -97,6 +103,15 @@ pub fn subdivide(shell: Shell, opts: Option<PartitionOptions>) -> (Shell, Partit
     let g = graph::build(&shell);
     if !is_coarse(&shell, &g, opts) {
         return (shell, Partitioned::Detailed);
+    }
+    let cells: f64 = g
+        .faces
+        .iter()
+        .filter(|m| is_wall(m.normal) && m.width_u >= opts.min_wall && m.height_v >= opts.min_wall)
+        .map(|m| (m.width_u / opts.bay).ceil() * (m.height_v / opts.storey).ceil())
+        .sum();
+    if cells > MAX_CELLS as f64 {
+        return (shell, Partitioned::TooLarge { cells: cells as usize });
     }
     let name = shell.object.clone().unwrap_or_else(|| "shell".into());
     // Untrusted geometry: a defect in the cut must not take the engine down.
@@ -253,6 +268,12 @@ mod tests {
         let (again, done) = subdivide(cut, Some(PartitionOptions::default()));
         assert_eq!((done, again.faces.len()), (Partitioned::Detailed, n));
         assert_eq!(subdivide(shell(BOX), None).1, Partitioned::Off);
+        // Thousands of times larger (a shell in millimetres read as metres): left alone.
+        let mut huge = shell(BOX);
+        huge.scale(1000.0);
+        assert!(
+            matches!(subdivide(huge, Some(PartitionOptions::default())).1, Partitioned::TooLarge { cells } if cells > MAX_CELLS)
+        );
     }
 
     #[test]

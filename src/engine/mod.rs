@@ -28,7 +28,7 @@ use crate::proxy::{Model, Prediction};
 use crate::recipe::check::{self, Header, Severity};
 use crate::recipe::{self, IdItem, Recipe, SlotKind, Span, Stmt, Which};
 use crate::roles::RoleTable;
-use crate::shell::{self, LoadOptions, Shell};
+use crate::shell::{self, LoadOptions, Shell, UpAxis};
 
 /// Limits and policies a recipe cannot change (a recipe in a repository is not trusted).
 #[derive(Debug, Clone)]
@@ -497,14 +497,21 @@ impl Engine {
             ));
         }
         let popts = header.partition_options();
-        let k = (file.to_path_buf(), object.clone(), popts.map(|o| (o.storey.to_bits(), o.bay.to_bits())));
+        let k = ShellKey {
+            path: file.to_path_buf(),
+            object: object.clone(),
+            partition: popts.map(|o| (o.storey.to_bits(), o.bay.to_bits())),
+            up: header.up.as_ref().map(|u| u.node),
+            scale: (header.scale.as_ref().map(|s| s.node.to_bits()), header.height.as_ref().map(|h| h.node.to_bits())),
+        };
         if let (Some(l), Ok(_)) = (self.shells.get(&k), &meta)
             && l.stamp == stamp
         {
             return Ok((l.clone(), false));
         }
         self.shells.remove(&k);
-        let opts = LoadOptions { object: object.clone(), ..Default::default() };
+        let up = header.up.as_ref().map_or(UpAxis::Z, |u| u.node);
+        let opts = LoadOptions { object: object.clone(), up, ..Default::default() };
         let t = Instant::now();
         let shells = shell::load(file, &opts).map_err(|e| {
             let d = check::shell_error(&e, header);
@@ -520,7 +527,7 @@ impl Engine {
         let Some(shell) = shells.into_iter().next() else {
             return Err(diag("shell-unreadable", format!("{}: no building in the file", file.display())));
         };
-        let (shell, partition) = partition::subdivide(shell, popts);
+        let (shell, partition) = header.prepare(shell);
         let load_ms = ms(t);
         let t = Instant::now();
         let graph = crate::graph::build(&shell);
@@ -572,6 +579,14 @@ fn partition_diag(header: &Header, p: &Partitioned) -> Option<Diag> {
             Severity::Warning,
             "the shell's walls could not be cut into storeys and bays (degenerate geometry); it is used as it is"
                 .to_string(),
+        ),
+        Partitioned::TooLarge { cells } => (
+            "partition-failed",
+            Severity::Warning,
+            format!(
+                "cutting the shell's walls would make {cells} storey × bay cells, more than {}: it is used as it is (is it in metres? `scale`, `height`)",
+                partition::MAX_CELLS
+            ),
         ),
         Partitioned::Off | Partitioned::Detailed => return None,
     };
@@ -648,9 +663,18 @@ fn representatives(at: &Attributes, l: &Loaded) -> Vec<(String, attrs::llm::Slot
     best.into_iter().map(|(r, (_, c))| (r, c)).collect()
 }
 
-/// A loaded shell's cache key: its path, `object`, and the facade subdivision's storey and bay
-/// (exact bits; none for `partition off`). The file's stamp is checked on every use.
-type ShellKey = (PathBuf, Option<String>, Option<(u64, u64)>);
+/// A loaded shell's cache key: everything the recipe says about how it is read (exact bits for
+/// numbers). The file's stamp is checked on every use.
+#[derive(Debug, Clone, PartialEq, Eq, PartialOrd, Ord)]
+struct ShellKey {
+    path: PathBuf,
+    object: Option<String>,
+    /// The facade subdivision's storey and bay; none for `partition off`.
+    partition: Option<(u64, u64)>,
+    up: Option<UpAxis>,
+    /// `scale` and `height`.
+    scale: (Option<u64>, Option<u64>),
+}
 
 /// LLM answers and failures by (host, model, system prompt, prompt), with when they came.
 type LlmMemo = Mutex<BTreeMap<(String, String, String, String), (Instant, Result<String, String>)>>;

@@ -7,10 +7,11 @@ use std::path::{Component, Path, PathBuf};
 
 use serde::Serialize;
 
-use super::{IdItem, ParseError, Partition, Recipe, SlotKind, Span, Spanned, Stmt, Which};
-use crate::dataset::partition::PartitionOptions;
+use super::{IdItem, ParseError, Partition, Recipe, SlotKind, Span, Spanned, Stmt, UpAxis, Which};
+use crate::dataset::partition::{PartitionOptions, Partitioned};
 use crate::params::{ParamTable, ValueError, nearest};
 use crate::roles::RoleTable;
+use crate::shell::Shell;
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord, Serialize)]
 #[serde(rename_all = "lowercase")]
@@ -89,9 +90,34 @@ pub struct Header {
     pub output: Option<Spanned<String>>,
     pub seed: Option<Spanned<u64>>,
     pub partition: Option<Spanned<Partition>>,
+    pub up: Option<Spanned<UpAxis>>,
+    pub scale: Option<Spanned<f64>>,
+    pub height: Option<Spanned<f64>>,
 }
 
+/// The scales (shell units in metres) and heights (metres) `scale` and `height` take.
+pub const SCALE_RANGE: (f64, f64) = (1e-4, 1e4);
+pub const HEIGHT_RANGE_M: (f64, f64) = (0.5, 1000.0);
+
 impl Header {
+    /// The shell the proxy sees: scaled as `scale` or `height` say, then cut where `partition`
+    /// cuts (the engine and `check` both go through here, so slot ids agree).
+    pub fn prepare(&self, mut shell: Shell) -> (Shell, Partitioned) {
+        let (lo, hi) = shell.bounds();
+        shell.scale(self.scale_factor(hi.z - lo.z));
+        crate::dataset::partition::subdivide(shell, self.partition_options())
+    }
+
+    /// The factor the shell's coordinates are multiplied by: `height` (the shell's height span
+    /// scaled to it) wins over `scale`; 1 without either.
+    pub fn scale_factor(&self, shell_height: f64) -> f64 {
+        match (&self.height, &self.scale) {
+            (Some(h), _) if shell_height > 1e-9 => h.node / shell_height,
+            (_, Some(s)) => s.node,
+            _ => 1.0,
+        }
+    }
+
     /// The facade subdivision the recipe asks for: `None` for `partition off`, else the sizes
     /// (the defaults where the recipe gives none, or gives one out of range).
     pub fn partition_options(&self) -> Option<PartitionOptions> {
@@ -175,6 +201,39 @@ pub fn check_recipe(
             }
             // Expanded before checking (`recipe::include`); one left here could not be read.
             Stmt::Include(_) => {}
+            Stmt::Up(a) => {
+                if let Some(prev) = h.up.as_ref().filter(|p| p.node != a.node) {
+                    out.push(Diagnostic::warning(
+                        "duplicate",
+                        a.span,
+                        format!("the up axis is already set on line {}; this one wins", prev.span.line),
+                    ));
+                }
+                h.up = Some(a.clone());
+            }
+            Stmt::Scale(x) | Stmt::Height(x) => {
+                let (what, slot) = match &st.stmt {
+                    Stmt::Scale(_) => ("scale", &mut h.scale),
+                    _ => ("height", &mut h.height),
+                };
+                if let Some(prev) = slot.as_ref() {
+                    out.push(Diagnostic::warning(
+                        "duplicate",
+                        x.span,
+                        format!("{what} is already set on line {}; this one wins", prev.span.line),
+                    ));
+                }
+                let (lo, hi) = if what == "scale" { SCALE_RANGE } else { HEIGHT_RANGE_M };
+                if (lo..=hi).contains(&x.node) {
+                    *slot = Some(x.clone());
+                } else {
+                    out.push(Diagnostic::warning(
+                        "bad-value",
+                        x.span,
+                        format!("{what} {} is outside {lo}..{hi}; it is ignored and the shell keeps its size", x.node),
+                    ));
+                }
+            }
             Stmt::Partition(p) => {
                 if let Some(prev) = &h.partition {
                     out.push(Diagnostic::warning(

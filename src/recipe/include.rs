@@ -51,6 +51,8 @@ fn respan(mut st: Statement, span: Span) -> Statement {
     match &mut st.stmt {
         Stmt::Shell(s) | Stmt::Object(s) | Stmt::Style(s) | Stmt::Output(s) | Stmt::Include(s) => s.span = span,
         Stmt::Seed(n) => n.span = span,
+        Stmt::Up(a) => a.span = span,
+        Stmt::Scale(x) | Stmt::Height(x) => x.span = span,
         Stmt::Partition(p) => {
             p.span = span;
             if let Partition::Sizes { storey, bay } = &mut p.node {

@@ -14,6 +14,7 @@ use pest_derive::Parser;
 struct ProxyParser;
 
 pub use crate::params::Value;
+pub use crate::shell::UpAxis;
 pub use crate::span::{Span, Spanned};
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord, serde::Serialize)]
@@ -88,6 +89,12 @@ pub enum Stmt {
     Seed(Spanned<u64>),
     Include(Spanned<String>),
     Partition(Spanned<Partition>),
+    /// `up y` / `up z` (also `shell "x.obj" up y`): the shell's up axis (OBJ files).
+    Up(Spanned<UpAxis>),
+    /// `scale 0.01`: the shell's units in metres.
+    Scale(Spanned<f64>),
+    /// `height 18`: the shell scaled to this height (metres).
+    Height(Spanned<f64>),
     /// `face 42 = window`
     Role {
         selector: Spanned<Selector>,
@@ -150,9 +157,19 @@ pub fn parse(text: &str) -> (Recipe, Vec<ParseError>) {
             Ok(mut pairs) => {
                 let inner = pairs.next().map(|p| p.into_inner());
                 if let Some(stmt) = inner.and_then(|mut it| it.find(|p| p.as_rule() != Rule::EOI)) {
+                    // `shell "x.obj" up y` is two statements: the shell and its up axis.
+                    let up = (stmt.as_rule() == Rule::shell)
+                        .then(|| stmt.clone().into_inner().find(|p| p.as_rule() == Rule::up))
+                        .flatten();
                     match ctx.statement(stmt) {
                         Ok(s) => recipe.statements.push(s),
                         Err(e) => errors.push(e),
+                    }
+                    if let Some(up) = up {
+                        match ctx.statement(up) {
+                            Ok(s) => recipe.statements.push(s),
+                            Err(e) => errors.push(e),
+                        }
                     }
                 }
             }
@@ -214,7 +231,7 @@ impl LineCtx<'_> {
                 };
                 if at == 0 || self.text[..at].trim().is_empty() {
                     format!(
-                        "unknown statement {found}: expected shell, object, style, output, seed, include, partition, face/faces/edge/edges, or ROLE.PARAM = VALUE"
+                        "unknown statement {found}: expected shell, object, style, output, seed, include, partition, up, scale, height, face/faces/edge/edges, or ROLE.PARAM = VALUE"
                     )
                 } else if want.is_empty() {
                     format!("unexpected {found}")
@@ -333,7 +350,10 @@ impl LineCtx<'_> {
     }
 
     fn statement(&self, p: Pair) -> Result<Statement, ParseError> {
-        let span = self.span(&p);
+        // To the end of its last part: an optional part left out (`shell "x" up y` without its
+        // `up y`) must not stretch the statement over the spaces before a comment.
+        let end = p.clone().into_inner().last().map_or(p.as_span().end(), |c| c.as_span().end());
+        let span = self.span_of(p.as_span().start(), end);
         let rule = p.as_rule();
         let mut it = p.into_inner();
         let mut next = || it.next().ok_or_else(|| ParseError { span, message: "incomplete statement".into() });
@@ -348,6 +368,17 @@ impl LineCtx<'_> {
                     Rule::output => Stmt::Output(s),
                     _ => Stmt::Include(s),
                 }
+            }
+            Rule::up => {
+                let _kw = next()?;
+                let a = next()?;
+                Stmt::Up(self.spanned(&a, if a.as_str() == "y" { UpAxis::Y } else { UpAxis::Z }))
+            }
+            Rule::scale | Rule::height => {
+                let _kw = next()?;
+                let n = next()?;
+                let x = self.spanned(&n, n.as_str().parse().map_err(|_| self.bad(&n, "not a number"))?);
+                if rule == Rule::scale { Stmt::Scale(x) } else { Stmt::Height(x) }
             }
             Rule::partition => {
                 let _kw = next()?;
@@ -436,6 +467,8 @@ fn describe(r: Rule) -> Option<&'static str> {
         Rule::condition => "a condition",
         Rule::kw_where => "'where'",
         Rule::partition_mode => "'auto' or 'off'",
+        Rule::axis => "'y' or 'z'",
+        Rule::up => "'up y' or 'up z'",
         Rule::partition_size => "'storey M' or 'bay M'",
         Rule::EOI => "the end of the line",
         _ => return None,
@@ -544,6 +577,21 @@ faces where z_min > 10 and area >= 2.5 = flat_roof
         assert_eq!(e.iter().map(|e| e.span.line).collect::<Vec<_>>(), [1, 2, 3, 4], "{e:?}");
         assert!(e[2].message.contains("bay is given twice"), "{}", e[2].message);
         assert!(e[3].message.contains("'auto' or 'off'"), "{}", e[3].message);
+    }
+
+    #[test]
+    fn up_scale_and_height() {
+        let (r, e) = parse("shell \"x.obj\" up y\nup z\nscale 0.01\nheight 18\n");
+        assert!(e.is_empty(), "{e:?}");
+        let s: Vec<&Stmt> = r.statements.iter().map(|s| &s.stmt).collect();
+        assert!(matches!(s[0], Stmt::Shell(p) if p.node == "x.obj"), "{s:?}");
+        assert!(matches!(s[1], Stmt::Up(a) if a.node == UpAxis::Y && a.span.line == 1 && a.span.col == 18), "{s:?}");
+        assert!(matches!(s[2], Stmt::Up(a) if a.node == UpAxis::Z), "{s:?}");
+        assert!(matches!(s[3], Stmt::Scale(x) if x.node == 0.01), "{s:?}");
+        assert!(matches!(s[4], Stmt::Height(x) if x.node == 18.0), "{s:?}");
+        let (r, e) = parse("up x\nscale\nshell \"x.obj\" up\n");
+        assert!(r.statements.is_empty() && e.len() == 3, "{r:?} {e:?}");
+        assert!(e[0].message.contains("'y' or 'z'"), "{}", e[0].message);
     }
 
     #[test]

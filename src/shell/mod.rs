@@ -63,7 +63,7 @@ pub struct RawShell {
 }
 
 /// Which axis is up in a file whose format does not say (OBJ).
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, clap::ValueEnum, Serialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord, Default, clap::ValueEnum, Serialize)]
 pub enum UpAxis {
     /// Z up, as in GIS data and proxybuild's own shells (the default for OBJ).
     #[default]
@@ -181,6 +181,14 @@ impl Shell {
     }
 
     /// Axis-aligned bounds of the vertices in the local frame.
+    /// The shell `factor` times as large about its local origin (on the ground): its world
+    /// placement (`origin`) stays.
+    pub fn scale(&mut self, factor: f64) {
+        for v in &mut self.vertices {
+            *v *= factor;
+        }
+    }
+
     pub fn bounds(&self) -> (DVec3, DVec3) {
         bounds(self.vertices.iter().copied())
     }
