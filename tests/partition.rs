@@ -86,3 +86,30 @@ fn a_coarse_house_gets_windows_and_a_door() {
     assert_eq!(s.tjunction_splits, 0);
     assert!(s.dropped.is_empty());
 }
+
+/// `predict --partition` and `inspect --partition` show the shell a recipe's default
+/// `partition auto` builds on: a raw 3D BAG building cut (its cut window cells found as windows),
+/// a detailed generated shell as it is.
+#[test]
+fn predict_and_inspect_show_the_cut_shell_a_recipe_names() {
+    let city = shared_data().join("cityjson/3dbag_b2.city.json");
+    let obj = ["--object", "NL.IMBAG.Pand.0503100000028341-0"];
+    let predict = |extra: &[&str]| -> serde_json::Value {
+        let mut args = vec!["predict", city.to_str().unwrap(), "--json"];
+        args.extend_from_slice(&obj);
+        args.extend_from_slice(extra);
+        let o = run(&args);
+        assert!(o.status.success(), "{}", stderr(&o));
+        serde_json::from_slice(&o.stdout).unwrap()
+    };
+    let faces = |v: &serde_json::Value| v["shells"][0]["faces"].as_array().unwrap().clone();
+    let (raw, cut) = (faces(&predict(&[])), faces(&predict(&["--partition"])));
+    assert_eq!(raw.len(), 39);
+    assert!(cut.len() > 100, "{}", cut.len());
+    let windows = cut.iter().filter(|f| f["role"] == "window").count();
+    assert!(windows >= 10, "{windows} windows among the cut faces");
+    let timber = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("examples/timber_house.obj");
+    let a = inspect_json(&timber, &[]);
+    let b = inspect_json(&timber, &["--partition"]);
+    assert_eq!(a, b, "a detailed shell is not cut");
+}

@@ -79,6 +79,14 @@ pub struct ShellArgs {
     pub up: UpAxis,
 }
 
+/// Loads the shells; with `partition`, each coarse one cut into storeys and bays as a recipe's
+/// default `partition auto` cuts it (default sizes), so the ids shown are those a recipe names.
+pub fn load_shells(a: &ShellArgs, partition: bool) -> Result<Vec<proxybuild::shell::Shell>, Failure> {
+    let opts = partition.then(proxybuild::dataset::partition::PartitionOptions::default);
+    let shells = proxybuild::shell::load(&a.shell, &a.options())?;
+    Ok(shells.into_iter().map(|s| proxybuild::dataset::partition::subdivide(s, opts).0).collect())
+}
+
 pub fn parse_tolerance(s: &str) -> Result<f64, String> {
     let v: f64 = s.parse().map_err(|_| format!("'{s}' is not a number"))?;
     if v.is_finite() && (0.0..0.1).contains(&v) { Ok(v) } else { Err(format!("{s} must be in [0, 0.1)")) }

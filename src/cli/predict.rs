@@ -2,13 +2,16 @@
 
 use clap::Args;
 
-use super::{Failure, ModelArgs, ShellArgs, print_out};
-use proxybuild::shell;
+use super::{Failure, ModelArgs, ShellArgs, load_shells, print_out};
 
 #[derive(Args)]
 pub struct PredictArgs {
     #[command(flatten)]
     pub shell: ShellArgs,
+    /// Cut a coarse shell's walls into storeys and bays first, as a recipe's `partition auto`
+    /// does (default sizes): the ids shown are then those a recipe's `face N` names.
+    #[arg(long)]
+    pub partition: bool,
     #[command(flatten)]
     pub model: ModelArgs,
     /// Every face and edge with its role and probabilities, as JSON (docs/predict.md).
@@ -20,7 +23,7 @@ pub fn run(a: PredictArgs) -> Result<(), Failure> {
     use proxybuild::proxy::report;
     let roles = proxybuild::roles::RoleTable::shipped();
     let model = a.model.load(&roles)?;
-    let shells = shell::load(&a.shell.shell, &a.shell.options())?;
+    let shells = load_shells(&a.shell, a.partition)?;
     let graphs: Vec<proxybuild::graph::Graph> = shells.iter().map(proxybuild::graph::build).collect();
     let mut proxies = Vec::with_capacity(shells.len());
     // Batches of 16 shells: one forward pass each.
