@@ -40,7 +40,7 @@ pub fn run(a: PartitionArgs) -> Result<(), Failure> {
     let mut reports = Vec::new();
     for (k, s) in shells.iter().enumerate() {
         let name = s.object.clone().unwrap_or_else(|| format!("shell{k}"));
-        let (out, rep) = partition_shell(s, &name, opts, s.origin);
+        let (out, rep) = partition_shell(s, &proxybuild::graph::build(s), &name, opts, s.origin);
         out.obj_block(&mut obj, offset);
         offset += out.points.len();
         reports.push(serde_json::json!({"object": name, "report": rep}));

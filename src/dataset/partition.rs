@@ -116,7 +116,7 @@ pub fn subdivide(shell: Shell, opts: Option<PartitionOptions>) -> (Shell, Partit
     let name = shell.object.clone().unwrap_or_else(|| "shell".into());
     // Untrusted geometry: a defect in the cut must not take the engine down.
     let cut = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
-        let (out, report) = partition_shell(&shell, &name, opts, shell.origin);
+        let (out, report) = partition_shell(&shell, &g, &name, opts, shell.origin);
         out.read_back().map(|s| (s, report))
     }));
     match cut {
@@ -133,14 +133,15 @@ fn is_wall(n: DVec3) -> bool {
     n.z.abs() < 10f64.to_radians().sin()
 }
 
-/// Partition every wall of `shell`. Output coordinates are the shell's local frame plus `shift`.
+/// Partition every wall of `shell` (with `g`, its graph). Output coordinates are the shell's
+/// local frame plus `shift`.
 pub fn partition_shell(
     shell: &Shell,
+    g: &graph::Graph,
     name: &str,
     opts: PartitionOptions,
     shift: DVec3,
 ) -> (LabelledShell, PartitionReport) {
-    let g = graph::build(shell);
     let mut b = Builder::default();
     let mut rep = PartitionReport { faces_in: shell.faces.len(), ..Default::default() };
     let vp = |i: u32| shell.vertices[i as usize];
