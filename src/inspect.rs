@@ -25,6 +25,9 @@ pub struct Counts {
     pub wire_edges: usize,
     pub dropped_faces: usize,
     pub tjunction_splits: usize,
+    /// Input triangles merged into another one's polygon (`shell::merge`): faces + dropped +
+    /// merged is the number of faces the file gave.
+    pub merged_triangles: usize,
     /// Connected pieces of the shell.
     pub components: usize,
 }
@@ -58,6 +61,9 @@ pub struct FaceReport {
     pub planarity: f64,
     pub edges: Vec<u32>,
     pub source: FaceSource,
+    /// Input indices of the other triangles merged into this polygon, if it was merged.
+    #[serde(skip_serializing_if = "Vec::is_empty")]
+    pub merged: Vec<usize>,
 }
 
 #[derive(Debug, Serialize)]
@@ -93,6 +99,12 @@ pub fn shell_report(shell: &Shell, detail: bool) -> ShellReport {
         wire_edges: shell.edges.iter().filter(|e| e.is_wire()).count(),
         dropped_faces: shell.dropped.len(),
         tjunction_splits: shell.tjunction_splits,
+        merged_triangles: shell
+            .faces
+            .iter()
+            .map(|f| f.merged.len())
+            .chain(shell.dropped.iter().map(|d| d.merged.len()))
+            .sum(),
         components: shell.components(),
     };
     let faces = detail.then(|| {
@@ -113,6 +125,7 @@ pub fn shell_report(shell: &Shell, detail: bool) -> ShellReport {
                 planarity: round(m.planarity),
                 edges: f.edges.clone(),
                 source: f.source.clone(),
+                merged: f.merged.clone(),
             })
             .collect()
     });
@@ -162,7 +175,11 @@ pub fn human(report: &Report) -> String {
             "  boundary edges {}   non-manifold edges {}   wire edges {}   T-junction splits {}",
             c.boundary_edges, c.non_manifold_edges, c.wire_edges, c.tjunction_splits
         );
-        let _ = writeln!(s, "  connected components {}   dropped faces {}", c.components, c.dropped_faces);
+        let _ = writeln!(
+            s,
+            "  connected components {}   dropped faces {}   merged triangles {}",
+            c.components, c.dropped_faces, c.merged_triangles
+        );
         for d in &sh.dropped {
             let _ = writeln!(s, "    input face {}: {}", d.input_index, d.reason);
         }

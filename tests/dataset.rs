@@ -34,7 +34,14 @@ fn generated_shells_load_back_with_their_labels() {
             assert_eq!(shells.len(), 1);
             let s = &shells[0];
             assert!(s.dropped.is_empty(), "{}: dropped {:?}", path.display(), s.dropped);
-            assert_eq!(s.faces.len(), labels["faces"].as_array().unwrap().len(), "{}", path.display());
+            // A triangulated shell's triangles are merged back into its polygons (`shell::merge`):
+            // every merged triangle carries its polygon's role.
+            let face_labels = labels["faces"].as_array().unwrap();
+            let merged: usize = s.faces.iter().map(|f| f.merged.len()).sum();
+            assert_eq!(s.faces.len() + merged, face_labels.len(), "{}", path.display());
+            for f in &s.faces {
+                assert!(f.merged.iter().all(|&m| face_labels[m] == face_labels[f.input_index]), "{}", path.display());
+            }
             assert_eq!(s.tjunction_splits, 0, "{}: the generator leaves no T-junction", path.display());
             // Edge for edge: the loader's edges, as file vertex pairs, are exactly the labelled ones.
             let loaded: BTreeSet<[u32; 2]> = s
@@ -51,8 +58,15 @@ fn generated_shells_load_back_with_their_labels() {
                 .iter()
                 .map(|e| [e["v"][0].as_u64().unwrap() as u32, e["v"][1].as_u64().unwrap() as u32])
                 .collect();
-            assert_eq!(loaded, labelled, "{}", path.display());
-            assert_eq!(s.edges.len(), labelled.len());
+            // Merging leaves out the diagonals inside a polygon, never a labelled edge.
+            assert!(loaded.is_subset(&labelled), "{}", path.display());
+            if merged == 0 {
+                assert_eq!(loaded, labelled, "{}", path.display());
+            }
+            for e in labels["edges"].as_array().unwrap() {
+                let v = [e["v"][0].as_u64().unwrap() as u32, e["v"][1].as_u64().unwrap() as u32];
+                assert!(loaded.contains(&v) || e["role"] == "null", "{}: labelled edge {v:?} lost", path.display());
+            }
             checked += 1;
         }
     }
@@ -104,4 +118,31 @@ fn same_seed_same_bytes() {
     let d = tempfile::tempdir().unwrap();
     generate(d.path(), 10, 9);
     assert_eq!(read(a.path(), "train/b00003.obj"), read(d.path(), "train/b00003.obj"));
+}
+
+/// `up auto` (`shell::up`) on generated buildings, Z up as generated and turned Y up as most
+/// modelling tools export them: a Z-up building is never turned (the one mistake that would
+/// break a shell that was right), and a good share of Y-up ones are found (the detector is
+/// cautious: 40% here; the rest stay Z up, with the info diagnostic saying so).
+#[test]
+fn the_up_axis_is_found_on_generated_buildings_or_z_is_assumed() {
+    use glam::DVec3;
+    use proxybuild::shell::{UpAxis, up};
+    let (mut found_y, n) = (0, 600);
+    for i in 0..n {
+        let (s, t) = proxybuild::dataset::generator::generate(4, i);
+        let rings: Vec<Vec<Vec<u32>>> = s.faces.iter().map(|r| vec![r.clone()]).collect();
+        let z = up::detect(&s.points, &rings);
+        assert_eq!(
+            z.axis,
+            UpAxis::Z,
+            "b{i} ({} plan, {} roof): a Z-up building is never turned: {z:?}",
+            t.footprint,
+            t.roof
+        );
+        let y_up: Vec<DVec3> = s.points.iter().map(|p| DVec3::new(p.x, p.z, -p.y)).collect();
+        found_y += usize::from(up::detect(&y_up, &rings).axis == UpAxis::Y);
+    }
+    eprintln!("up auto: {found_y} of {n} Y-up buildings found Y up, 0 of {n} Z-up ones turned");
+    assert!(found_y * 10 >= n * 3, "{found_y} of {n}");
 }

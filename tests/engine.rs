@@ -417,12 +417,21 @@ fn up_scale_and_height_make_a_foreign_mesh_the_house() {
     assert!(roles(&house).iter().filter(|(_, r)| r == "window").count() >= 4, "{:?}", roles(&house));
     assert_eq!(roles(&cm_y), roles(&house), "Y-up centimetres, said so");
     assert_eq!(roles(&unit), roles(&house), "a unit box, given its height");
-    // Unsaid, the centimetre mesh lies on its side, 600 m tall: its own faces get other roles than
-    // the house's (compared uncut, as a 600 m slab would be cut into thousands of cells).
+    // Unsaid, `up auto` finds the house Y up from its shape (ground at the bottom, roof slopes on
+    // top) and says so on the shell line.
+    let unsaid = e.compute(&recipe, &format!("shell \"house_cm_y.obj\"\nscale 0.01\n{style}"));
+    assert_eq!(roles(&unsaid), roles(&house), "Y up found from the shape");
+    let d = unsaid.diagnostics.iter().find(|d| d.code == "up-axis").expect("an up-axis info");
+    assert_eq!((d.span.line, d.severity), (1, proxybuild::recipe::check::Severity::Info), "{}", d.message);
+    assert!(d.message.contains("says Y"), "{}", d.message);
+    assert!(!house.diagnostics.iter().any(|d| d.code == "up-axis"), "a clear Z-up shell needs no word");
+    // `up z` keeps the mesh on its side, 600 m tall: its own faces get other roles than the
+    // house's (compared uncut, as a 600 m slab would be cut into thousands of cells).
     let off = "partition off\n";
-    let unsaid = e.compute(&recipe, &format!("shell \"house_cm_y.obj\"\n{style}{off}"));
+    let side = e.compute(&recipe, &format!("shell \"house_cm_y.obj\" up z\n{style}{off}"));
     let house_off = e.compute(&recipe, &format!("shell \"house.obj\"\n{style}{off}"));
-    assert_ne!(roles(&unsaid), roles(&house_off));
+    assert_ne!(roles(&side), roles(&house_off));
+    assert!(!side.diagnostics.iter().any(|d| d.code == "up-axis"), "said, so nothing to say");
     // A scale of 0: a warning on its line, the house still built as it is.
     let zero = e.compute(&recipe, &format!("shell \"house.obj\"\nscale 0\n{style}"));
     let d = zero.diagnostics.iter().find(|d| d.code == "bad-value").expect("a diagnostic for scale 0");

@@ -55,7 +55,13 @@ fn every_cityjson_fixture_loads_with_all_its_surfaces() {
             assert_eq!(sh["object"].as_str().unwrap(), id, "{}", f.display());
             let faces = sh["counts"]["faces"].as_u64().unwrap() as usize;
             let dropped = sh["counts"]["dropped_faces"].as_u64().unwrap() as usize;
-            assert_eq!(faces + dropped, *n, "{} object {id}: faces + dropped = surfaces", f.display());
+            let merged = sh["counts"]["merged_triangles"].as_u64().unwrap() as usize;
+            assert_eq!(
+                faces + dropped + merged,
+                *n,
+                "{} object {id}: faces + dropped + merged = surfaces",
+                f.display()
+            );
             assert_eq!(sh["dropped"].as_array().unwrap().len(), dropped);
             // Every face remembers its object, its surface index and its semantic label.
             for face in sh["faces"].as_array().unwrap() {
@@ -127,7 +133,9 @@ fn the_obj_soup_welds_into_one_connected_shell() {
     let shells = r["shells"].as_array().unwrap();
     assert_eq!(shells.len(), 1);
     let c = &shells[0]["counts"];
-    assert_eq!(c["faces"].as_u64().unwrap() + c["dropped_faces"].as_u64().unwrap(), 608);
+    let merged = c["merged_triangles"].as_u64().unwrap();
+    assert_eq!(c["faces"].as_u64().unwrap() + c["dropped_faces"].as_u64().unwrap() + merged, 608);
+    assert_eq!(merged, 0, "a polygon soup of n-gons is not a triangulated shell: its few triangles are its own");
     assert_eq!(c["components"].as_u64().unwrap(), 1);
     // Welding turned a soup (no shared indices) into a mostly closed surface.
     assert!(c["vertices"].as_u64().unwrap() < 1000);

@@ -366,3 +366,84 @@ fn eval_reports_the_recall_of_real_openings() {
     let text = stdout(&run(&["eval", "--data", f.to_str().unwrap()]));
     assert!(text.contains("Window") && text.contains("recall: model"), "{text}");
 }
+
+/// Issue 15: real LoD2 buildings triangulated as modelling tools and engines write them (earcut,
+/// with T-junctions, double-sided) score within a point of the same buildings as polygons: the
+/// loader merges the triangles back into the polygons (`shell::merge`), and `eval` scores the
+/// file's surfaces (each triangle) by its semantics.
+#[test]
+fn triangulated_real_buildings_score_as_their_polygons() {
+    let tmp = tempfile::tempdir().unwrap();
+    let grouped = |f: &Path| -> (f64, u64) {
+        let o = run(&["eval", "--json", "--data", f.to_str().unwrap()]);
+        assert!(o.status.success(), "{}", stderr(&o));
+        let v: Value = serde_json::from_slice(&o.stdout).unwrap();
+        (v["model"]["accuracy"].as_f64().unwrap(), v["faces"].as_u64().unwrap())
+    };
+    for name in ["3dbag_b2", "3dbag_v21_workshop_sample", "zurich_subset_lod2"] {
+        let src = shared_data().join(format!("cityjson/{name}.city.json"));
+        let (poly, n_poly) = grouped(&src);
+        let ways = [
+            ("earcut", Triangulation::default()),
+            ("T-junctions", Triangulation { tjunctions: true, ..Default::default() }),
+            ("double-sided", Triangulation { double_sided: true, ..Default::default() }),
+        ];
+        for (tag, how) in ways {
+            let dst = tmp.path().join(format!("{name}.{}.city.json", tag.replace(' ', "_")));
+            triangulate_cityjson(&src, &dst, how);
+            let (tri, n_tri) = grouped(&dst);
+            eprintln!("{name} {tag}: {tri:.4} over {n_tri} triangles; as polygons {poly:.4} over {n_poly}");
+            assert!(n_tri > n_poly * 2, "{name} {tag}: triangulated ({n_tri} surfaces against {n_poly})");
+            assert!(tri >= poly - 0.01, "{name} {tag}: {tri} triangulated against {poly} as polygons");
+        }
+    }
+}
+
+/// Issue 15: a BuildingNet-style mesh — the hand-made house fan-triangulated, every triangle
+/// also given back to back, normalised to a unit box and Y up — is predicted as the house itself
+/// with default options: the triangles merge back into the house's polygons, the back copies go,
+/// `up auto` finds Y up; so no up-facing face is a wall.
+#[test]
+fn a_triangulated_double_sided_unit_y_up_mesh_is_predicted_as_its_polygons() {
+    let tmp = tempfile::tempdir().unwrap();
+    let house = Path::new(env!("CARGO_MANIFEST_DIR")).join("examples/house.obj");
+    let text = std::fs::read_to_string(&house).unwrap();
+    let mut out = String::new();
+    for l in text.lines() {
+        if let Some(rest) = l.strip_prefix("v ") {
+            let c: Vec<f64> = rest.split_whitespace().map(|x| x.parse().unwrap()).collect();
+            // Z-up metres → Y-up, 5 m to 1: (x, y, z) → (x, z, −y) / 5.
+            out += &format!("v {} {} {}\n", c[0] / 5.0, c[2] / 5.0, -c[1] / 5.0);
+        } else if let Some(rest) = l.strip_prefix("f ") {
+            let v: Vec<&str> = rest.split_whitespace().collect();
+            for k in 1..v.len() - 1 {
+                out += &format!("f {} {} {}\nf {} {} {}\n", v[0], v[k], v[k + 1], v[0], v[k + 1], v[k]);
+            }
+        } else {
+            out += &format!("{l}\n");
+        }
+    }
+    let mesh = tmp.path().join("house_buildingnet.obj");
+    std::fs::write(&mesh, out).unwrap();
+    let predict = |f: &Path, extra: &[&str]| -> Value {
+        let mut args = vec!["predict", f.to_str().unwrap(), "--json"];
+        args.extend_from_slice(extra);
+        let o = run(&args);
+        assert!(o.status.success(), "{}", stderr(&o));
+        serde_json::from_slice(&o.stdout).unwrap()
+    };
+    let roles = |v: &Value| -> Vec<String> {
+        v["shells"][0]["faces"].as_array().unwrap().iter().map(|f| f["role"].as_str().unwrap().to_string()).collect()
+    };
+    let (want, got) = (predict(&house, &[]), predict(&mesh, &[]));
+    assert_eq!(roles(&got), roles(&want), "the mesh is predicted as the house it was made from");
+    let report = inspect_json(&mesh, &[]);
+    let counts = &report["shells"][0]["counts"];
+    assert_eq!(counts["faces"], inspect_json(&house, &[])["shells"][0]["counts"]["faces"], "{counts}");
+    let shell = &report["shells"][0];
+    for (f, role) in shell["faces"].as_array().unwrap().iter().zip(roles(&got)) {
+        if f["normal"][2].as_f64().unwrap() > 0.2 {
+            assert_ne!(role, "empty_wall", "an up-facing face called a wall: {f}");
+        }
+    }
+}

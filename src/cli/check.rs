@@ -61,7 +61,7 @@ fn check_one(
     let (header, mut diags) = check::check_recipe(&recipe, &parse_errors, &roles, &params, dir, &workspace);
     diags.extend(expanded.diagnostics);
     if let Some(sh) = &header.shell {
-        let up = header.up.as_ref().map_or(shell::UpAxis::Z, |u| u.node);
+        let up = header.up.as_ref().map_or(shell::UpAxis::Auto, |u| u.node);
         let opts = LoadOptions { object: header.object.as_ref().map(|o| o.node.clone()), up, ..Default::default() };
         match shell::load(&dir.join(&sh.node), &opts) {
             Ok(shells) => {

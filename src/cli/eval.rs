@@ -138,7 +138,7 @@ pub fn run(a: EvalArgs) -> Result<(), Failure> {
     let mut text = String::new();
     for pf in &per_file {
         text += &format!(
-            "{}: {} shells, model {:.4}, baseline {:.4} ({} faces)\n",
+            "{}: {} shells, model {:.4}, baseline {:.4} ({} surfaces)\n",
             pf["file"].as_str().unwrap_or(""),
             pf["shells"],
             pf["model"]["accuracy"].as_f64().unwrap_or(0.0),
@@ -147,7 +147,7 @@ pub fn run(a: EvalArgs) -> Result<(), Failure> {
         );
     }
     text += &format!(
-        "grouped accuracy: model {:.4}, baseline {:.4} over {} faces\n",
+        "grouped accuracy: model {:.4}, baseline {:.4} over {} surfaces\n",
         net.accuracy, rules.accuracy, net.faces
     );
     if with_raw {
@@ -156,7 +156,7 @@ pub fn run(a: EvalArgs) -> Result<(), Failure> {
     for (t, g) in &net.per_type {
         let b = rules.per_type.get(t).map_or(0.0, |b| b.accuracy);
         text += &format!(
-            "  {t:<14} {:>6} faces  model {:.4}  baseline {:.4}  predicted {:?}\n",
+            "  {t:<14} {:>6} surfaces  model {:.4}  baseline {:.4}  predicted {:?}\n",
             g.faces, g.accuracy, b, g.predicted
         );
     }
@@ -164,7 +164,7 @@ pub fn run(a: EvalArgs) -> Result<(), Failure> {
     for (t, g) in &net.openings {
         let b = rules.openings.get(t).map_or(0.0, |b| b.accuracy);
         text += &format!(
-            "  {t:<14} {:>6} faces  recall: model {:.4}  baseline {:.4}  predicted {:?}\n",
+            "  {t:<14} {:>6} surfaces  recall: model {:.4}  baseline {:.4}  predicted {:?}\n",
             g.faces, g.accuracy, b, g.predicted
         );
     }

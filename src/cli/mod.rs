@@ -74,8 +74,8 @@ pub struct ShellArgs {
     /// Weld vertices closer than this fraction of the shell's bounding-box diagonal.
     #[arg(long, default_value_t = 1e-4, value_parser = parse_tolerance)]
     pub weld: f64,
-    /// Up axis of OBJ files.
-    #[arg(long, value_enum, default_value_t = UpAxis::Z)]
+    /// Up axis of OBJ files: auto detects Y or Z from the shape where it tells, else Z.
+    #[arg(long, value_enum, default_value_t = UpAxis::Auto)]
     pub up: UpAxis,
 }
 
@@ -94,13 +94,7 @@ pub fn parse_tolerance(s: &str) -> Result<f64, String> {
 
 impl ShellArgs {
     pub fn options(&self) -> LoadOptions {
-        LoadOptions {
-            object: self.object.clone(),
-            lod: self.lod.clone(),
-            weld_relative: self.weld,
-            up: self.up,
-            ..Default::default()
-        }
+        LoadOptions { object: self.object.clone(), lod: self.lod.clone(), weld_relative: self.weld, up: self.up }
     }
 }
 

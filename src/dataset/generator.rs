@@ -61,9 +61,20 @@ pub fn generate(seed: u64, index: usize) -> (LabelledShell, Traits) {
     last.unwrap_or_else(|| draw(seed, index, 8))
 }
 
-/// Whether the loader reads the shell back with the same faces, no T-junction split, nothing dropped.
+/// Whether the loader reads the shell back with the same faces, no T-junction split, nothing
+/// dropped; triangles it merges back into polygons (`shell::merge`: a triangulated shell's faces)
+/// must all carry the polygon's role, since the labels reach a merged face through its first one.
 fn reads_back_unchanged(s: &LabelledShell) -> bool {
-    s.read_back().is_some_and(|sh| sh.tjunction_splits == 0 && sh.dropped.is_empty() && sh.faces.len() == s.faces.len())
+    s.read_back().is_some_and(|sh| {
+        let merged: usize = sh.faces.iter().map(|f| f.merged.len()).sum();
+        sh.tjunction_splits == 0
+            && sh.dropped.is_empty()
+            && sh.faces.len() + merged == s.faces.len()
+            && sh.faces.iter().all(|f| {
+                let role = s.labels.faces.get(f.input_index);
+                f.merged.iter().all(|&m| s.labels.faces.get(m) == role)
+            })
+    })
 }
 
 fn draw(seed: u64, index: usize, attempt: u64) -> (LabelledShell, Traits) {

@@ -100,7 +100,8 @@ pub struct LabelledShell {
 impl LabelledShell {
     /// The shell as the loader reads this shell's OBJ text (default options).
     pub fn read_back(&self) -> Option<crate::shell::Shell> {
-        let opts = crate::shell::LoadOptions::default();
+        // Generated shells are Z up by construction: no detection.
+        let opts = crate::shell::LoadOptions { up: crate::shell::UpAxis::Z, ..Default::default() };
         let raw = crate::shell::obj::parse(
             std::path::Path::new(&format!("{}.obj", self.name)),
             self.obj_text().as_bytes(),

@@ -117,6 +117,8 @@ pub struct Loaded {
     pub pred: Prediction,
     /// What the facade subdivision did: `shell` is the cut shell when it cut.
     pub partition: Partitioned,
+    /// What `up auto` found, for a file that does not say which axis is up (OBJ).
+    pub up: Option<shell::up::UpDetection>,
     /// How long loading, the graph and the prediction took (ms).
     pub timings_ms: [(&'static str, f64); 3],
 }
@@ -312,6 +314,7 @@ impl Engine {
                             .map(Diag::from_check),
                     );
                     diags.extend(partition_diag(&header, &loaded.partition));
+                    diags.extend(up_diag(&header, loaded.up.as_ref()));
                     out.loaded = Some(loaded);
                 }
                 Err(d) => diags.push(*d),
@@ -510,7 +513,7 @@ impl Engine {
             return Ok((l.clone(), false));
         }
         self.shells.remove(&k);
-        let up = header.up.as_ref().map_or(UpAxis::Z, |u| u.node);
+        let up = header.up.as_ref().map_or(UpAxis::Auto, |u| u.node);
         let opts = LoadOptions { object: object.clone(), up, ..Default::default() };
         let t = Instant::now();
         let shells = shell::load(file, &opts).map_err(|e| {
@@ -527,6 +530,7 @@ impl Engine {
         let Some(shell) = shells.into_iter().next() else {
             return Err(diag("shell-unreadable", format!("{}: no building in the file", file.display())));
         };
+        let up = shell.up;
         let (shell, partition) = header.prepare(shell);
         let load_ms = ms(t);
         let t = Instant::now();
@@ -535,7 +539,7 @@ impl Engine {
         let t = Instant::now();
         let pred = self.model.predict(&graph);
         let timings_ms = [("load", load_ms), ("graph", graph_ms), ("predict", ms(t))];
-        let l = Arc::new(Loaded { path: file.to_path_buf(), stamp, shell, graph, pred, partition, timings_ms });
+        let l = Arc::new(Loaded { path: file.to_path_buf(), stamp, shell, graph, pred, partition, up, timings_ms });
         self.shells.insert(k, l.clone());
         Ok((l, true))
     }
@@ -554,6 +558,26 @@ impl Engine {
         let used: Vec<*const Loaded> = self.last.values().map(|(l, _)| Arc::as_ptr(l)).collect();
         self.shells.retain(|_, l| used.contains(&Arc::as_ptr(l)));
     }
+}
+
+/// What `up auto` decided for a file that does not say (OBJ), on the `shell` line: always when
+/// it turned the shell Y up; when it kept Z, only where the shape leaned towards Y without
+/// deciding it (a clear Z, or a box that could stand either way, needs no word).
+fn up_diag(header: &Header, up: Option<&shell::up::UpDetection>) -> Option<Diag> {
+    let at = header.up.as_ref().map(|u| u.span).or(header.shell.as_ref().map(|s| s.span))?;
+    let d = up?;
+    let message = match d.axis {
+        UpAxis::Y => format!(
+            "the file does not say which axis is up; its shape says Y (footprint at the bottom, roof slopes on top: score {:.2} against {:.2} for Z), so it was turned Z up (`up z` keeps it as it is)",
+            d.score_y, d.score_z
+        ),
+        _ if d.score_y >= shell::up::LEANS => format!(
+            "the file does not say which axis is up and its shape does not decide it (Y scores {:.2}, Z {:.2}): Z up was assumed (`up y` if it was exported Y up)",
+            d.score_y, d.score_z
+        ),
+        _ => return None,
+    };
+    Some(Diag { code: "up-axis", severity: Severity::Info, span: at, message, slots: Vec::new(), related: Vec::new() })
 }
 
 /// What the facade subdivision did, on the `partition` line (else the `shell` line).

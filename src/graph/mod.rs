@@ -307,6 +307,7 @@ mod tests {
             positions: p.iter().map(|v| DVec3::from(*v)).collect(),
             faces: faces.into_iter().map(|r| RawFace { rings: vec![r], source: FaceSource::default() }).collect(),
             wires: vec![],
+            up: None,
         };
         build_shell(raw, 1e-4).unwrap()
     }

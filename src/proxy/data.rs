@@ -52,7 +52,8 @@ pub fn load_sample(obj: &Path, roles: &RoleTable) -> Result<Sample, DataError> {
     let lp = obj.with_extension("labels.json");
     let text = std::fs::read_to_string(&lp).map_err(|e| DataError::Io(lp.clone(), e))?;
     let labels: LabelsIn = serde_json::from_str(&text).map_err(|e| DataError::Labels(lp.clone(), e.to_string()))?;
-    let shells = shell::load(obj, &LoadOptions::default())?;
+    // A dataset's shells are Z up by construction: no detection.
+    let shells = shell::load(obj, &LoadOptions { up: shell::UpAxis::Z, ..Default::default() })?;
     let Some(s) = shells.into_iter().next() else { return Err(DataError::Labels(lp, "no shell".into())) };
     let (faces, edges) = labels.for_shell(&s).map_err(|m| DataError::Labels(lp.clone(), m))?;
     let idx = |names: Vec<String>, face: bool| -> Result<Vec<i64>, DataError> {

@@ -157,32 +157,35 @@ pub struct GroupScore {
 }
 
 impl Grouped {
-    /// Add one shell's predicted face roles.
+    /// Add one shell's predicted face roles. Counts are the file's surfaces: a polygon merged
+    /// from triangles (`shell::merge`, which merges only triangles of one semantic type) counts
+    /// once per triangle, so a triangulated file is scored on the same surfaces as it has.
     pub fn add(&mut self, shell: &Shell, g: &Graph, face_roles: &[usize], roles: &RoleTable) {
         for ((f, m), &r) in shell.faces.iter().zip(&g.faces).zip(face_roles) {
+            let w = 1 + f.merged.len();
             let Some(label) = f.source.label.as_deref() else {
-                self.unscored += 1;
+                self.unscored += w;
                 continue;
             };
             let name = roles.face.get(r).map(|x| x.name.clone()).unwrap_or_default();
             if let Some(want) = opening_role(label) {
                 let o = self.openings.entry(label.to_string()).or_default();
-                o.faces += 1;
-                o.correct += usize::from(name == want);
-                *o.predicted.entry(name).or_default() += 1;
+                o.faces += w;
+                o.correct += w * usize::from(name == want);
+                *o.predicted.entry(name).or_default() += w;
                 continue;
             }
             let Some(ok) = allowed(label, m.normal.z, roles) else {
-                self.unscored += 1;
+                self.unscored += w;
                 continue;
             };
             let hit = ok.contains(&r);
             let t = self.per_type.entry(label.to_string()).or_default();
-            t.faces += 1;
-            t.correct += usize::from(hit);
-            *t.predicted.entry(name).or_default() += 1;
-            self.faces += 1;
-            self.correct += usize::from(hit);
+            t.faces += w;
+            t.correct += w * usize::from(hit);
+            *t.predicted.entry(name).or_default() += w;
+            self.faces += w;
+            self.correct += w * usize::from(hit);
         }
         self.accuracy = ratio(self.correct, self.faces);
         for t in self.per_type.values_mut().chain(self.openings.values_mut()) {

@@ -372,7 +372,12 @@ impl LineCtx<'_> {
             Rule::up => {
                 let _kw = next()?;
                 let a = next()?;
-                Stmt::Up(self.spanned(&a, if a.as_str() == "y" { UpAxis::Y } else { UpAxis::Z }))
+                let axis = match a.as_str() {
+                    "y" => UpAxis::Y,
+                    "z" => UpAxis::Z,
+                    _ => UpAxis::Auto,
+                };
+                Stmt::Up(self.spanned(&a, axis))
             }
             Rule::scale | Rule::height => {
                 let _kw = next()?;

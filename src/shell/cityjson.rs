@@ -272,7 +272,13 @@ fn object_shell(
                 .map(str::to_string);
             shell.faces.push(RawFace {
                 rings: out_rings,
-                source: FaceSource { object: Some(id.to_string()), surface: Some(surface), label, line: None },
+                source: FaceSource {
+                    object: Some(id.to_string()),
+                    surface: Some(surface),
+                    label,
+                    line: None,
+                    material: None,
+                },
             });
             surface += 1;
             if shell.faces.len() > limits::MAX_FACES {

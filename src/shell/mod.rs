@@ -7,8 +7,11 @@
 
 pub mod cityjson;
 pub mod gltf;
+pub mod merge;
 pub mod obj;
+pub mod sides;
 pub mod topology;
+pub mod up;
 
 use std::path::Path;
 
@@ -42,6 +45,10 @@ pub struct FaceSource {
     /// 1-based line in the file, for text formats with one face per line (OBJ).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub line: Option<usize>,
+    /// Material name (OBJ `usemtl`, glTF material): triangles of different materials are not
+    /// merged into one polygon.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub material: Option<String>,
 }
 
 /// One polygon as read: rings of indices into [`RawShell::positions`], the first the outer ring.
@@ -60,13 +67,18 @@ pub struct RawShell {
     pub faces: Vec<RawFace>,
     /// Free-standing polylines (OBJ `l`): each consecutive pair is a wire edge.
     pub wires: Vec<Vec<u32>>,
+    /// How the up axis was decided, when the reader detected it (OBJ with `up auto`).
+    pub up: Option<up::UpDetection>,
 }
 
 /// Which axis is up in a file whose format does not say (OBJ).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord, Default, clap::ValueEnum, Serialize)]
 pub enum UpAxis {
-    /// Z up, as in GIS data and proxybuild's own shells (the default for OBJ).
+    /// Z or Y, decided from the shape where it tells (`shell::up`), else Z: the default for OBJ.
+    /// Formats that say which axis is up keep theirs (CityJSON Z, glTF Y).
     #[default]
+    Auto,
+    /// Z up, as in GIS data and proxybuild's own shells.
     Z,
     /// Y up, as in most DCC exports (Blender's OBJ exporter default); turned to Z up on load.
     Y,
@@ -83,13 +95,11 @@ pub struct LoadOptions {
     pub weld_relative: f64,
     /// Up axis of OBJ files.
     pub up: UpAxis,
-    /// glTF: largest angle between normals of triangles merged into one polygon, degrees.
-    pub merge_angle_deg: f64,
 }
 
 impl Default for LoadOptions {
     fn default() -> Self {
-        LoadOptions { object: None, lod: None, weld_relative: 1e-4, up: UpAxis::Z, merge_angle_deg: 1.0 }
+        LoadOptions { object: None, lod: None, weld_relative: 1e-4, up: UpAxis::Auto }
     }
 }
 
@@ -104,6 +114,9 @@ pub struct Face {
     /// Position of this face among the faces the file gave for this shell (before dropping).
     pub input_index: usize,
     pub source: FaceSource,
+    /// Input indices of the other triangles merged into this polygon (`shell::merge`), ascending;
+    /// empty for a face the file gave as a polygon.
+    pub merged: Vec<usize>,
 }
 
 /// An undirected edge between two welded vertices. Its id is its index in [`Shell::edges`].
@@ -136,6 +149,9 @@ pub struct DroppedFace {
     pub input_index: usize,
     pub reason: String,
     pub source: FaceSource,
+    /// Input indices of the other triangles merged into this face before it was dropped.
+    #[serde(skip_serializing_if = "Vec::is_empty")]
+    pub merged: Vec<usize>,
 }
 
 /// A welded shell with its face–edge topology, in the building-local frame: origin at the
@@ -158,6 +174,8 @@ pub struct Shell {
     pub weld_tolerance: f64,
     /// Vertices inserted into face rings to split T-junctions.
     pub tjunction_splits: usize,
+    /// How the up axis was decided, when it was detected (OBJ with `up auto`).
+    pub up: Option<up::UpDetection>,
 }
 
 impl Shell {
@@ -350,7 +368,23 @@ pub fn load(path: &Path, opts: &LoadOptions) -> Result<Vec<Shell>, LoadError> {
         let object = raw.object.clone();
         let shell = topology::build_shell(raw, opts.weld_relative)
             .map_err(|kind| LoadError::new(path, object.clone().map(Location::Object), kind))?;
-        for d in &shell.dropped {
+        let copy = |d: &&DroppedFace| d.reason.starts_with("back-to-back") || d.reason.starts_with("repeats");
+        let copies = shell.dropped.iter().filter(copy).count();
+        if copies > 0 {
+            tracing::info!(
+                "{}: {copies} face(s) given twice (a double-sided mesh?): one copy of each kept, the one facing out",
+                path.display()
+            );
+        }
+        let degenerate: Vec<&DroppedFace> = shell.dropped.iter().filter(|d| !copy(d)).collect();
+        if degenerate.len() > 10 {
+            tracing::warn!(
+                "{}: {} degenerate faces dropped; the first 10 follow (`inspect` lists them all)",
+                path.display(),
+                degenerate.len()
+            );
+        }
+        for d in degenerate.into_iter().take(10) {
             tracing::warn!(
                 "{}: dropped face {} ({}){}",
                 path.display(),

@@ -1,6 +1,7 @@
 //! Wavefront OBJ: `v`, `f` (n-gons, `v/vt/vn` forms, negative indices), `l` polylines (wire
-//! edges), `o` and `g` names (kept as each face's source object). Other statements (`vt`, `vn`,
-//! `usemtl`, `mtllib`, `s`, …) are ignored. One file is one shell; `--object` keeps the faces of
+//! edges), `o` and `g` names (kept as each face's source object), `usemtl` (each face's material:
+//! triangles of different materials are not merged). Other statements (`vt`, `vn`, `mtllib`,
+//! `s`, …) are ignored. One file is one shell; `--object` keeps the faces of
 //! one `o`/`g` name. A hand-written reader, because errors must name the line and the crates
 //! (tobj, obj-rs) report neither lines nor out-of-range indices in a way a user can act on.
 
@@ -21,6 +22,7 @@ pub fn parse(path: &Path, bytes: &[u8], opts: &LoadOptions) -> Result<Vec<RawShe
     let mut wires: Vec<Vec<u32>> = Vec::new();
     let mut object: Option<String> = None;
     let mut group: Option<String> = None;
+    let mut material: Option<String> = None;
     let mut names: Vec<String> = Vec::new();
     let mut face_count = 0usize;
 
@@ -40,8 +42,8 @@ pub fn parse(path: &Path, bytes: &[u8], opts: &LoadOptions) -> Result<Vec<RawShe
                         tok.parse::<f64>().ok().ok_or_else(|| at(malformed(&format!("'{tok}' is not a number"))))?;
                 }
                 let p = match opts.up {
-                    UpAxis::Z => DVec3::from(c),
-                    UpAxis::Y => DVec3::new(c[0], -c[2], c[1]),
+                    UpAxis::Y => super::up::y_to_z(DVec3::from(c)),
+                    UpAxis::Z | UpAxis::Auto => DVec3::from(c),
                 };
                 positions.push(check_finite(p, path, Some(Location::Line(line_no)))?);
                 if positions.len() > limits::MAX_VERTICES {
@@ -95,6 +97,7 @@ pub fn parse(path: &Path, bytes: &[u8], opts: &LoadOptions) -> Result<Vec<RawShe
                                 surface: Some(face_count),
                                 label: None,
                                 line: Some(line_no),
+                                material: material.clone(),
                             },
                         });
                     }
@@ -130,8 +133,11 @@ pub fn parse(path: &Path, bytes: &[u8], opts: &LoadOptions) -> Result<Vec<RawShe
                     group = name;
                 }
             }
-            "vt" | "vn" | "vp" | "usemtl" | "mtllib" | "s" | "p" | "cstype" | "deg" | "curv" | "surf" | "parm"
-            | "end" => {}
+            "usemtl" => {
+                let name = tokens.collect::<Vec<_>>().join(" ");
+                material = (!name.is_empty()).then_some(name);
+            }
+            "vt" | "vn" | "vp" | "mtllib" | "s" | "p" | "cstype" | "deg" | "curv" | "surf" | "parm" | "end" => {}
             other => {
                 tracing::debug!("{}:{line_no}: ignoring OBJ statement '{other}'", path.display());
             }
@@ -152,7 +158,15 @@ pub fn parse(path: &Path, bytes: &[u8], opts: &LoadOptions) -> Result<Vec<RawShe
         return Err(LoadError::new(path, None, LoadErrorKind::NoFaces(" (no 'f' or 'l' statement)".into())));
     }
     let stem = path.file_stem().map(|s| s.to_string_lossy().into_owned());
-    Ok(vec![RawShell { object: opts.object.clone().or(stem), positions, faces, wires }])
+    // `up auto`: Y up where the shape says so (`shell::up`), else Z as read.
+    let up = (opts.up == UpAxis::Auto).then(|| {
+        let rings: Vec<Vec<Vec<u32>>> = faces.iter().map(|f| f.rings.clone()).collect();
+        super::up::detect(&positions, &rings)
+    });
+    if up.is_some_and(|d| d.axis == UpAxis::Y) {
+        positions.iter_mut().for_each(|p| *p = super::up::y_to_z(*p));
+    }
+    Ok(vec![RawShell { object: opts.object.clone().or(stem), positions, faces, wires, up }])
 }
 
 fn malformed(message: &str) -> LoadErrorKind {

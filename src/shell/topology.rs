@@ -1,4 +1,5 @@
 //! From a [`RawShell`] to a [`Shell`]: local frame, welding, degenerate faces, T-junctions,
+//! triangles merged back into polygons (`shell::merge`), back-to-back copies (`shell::sides`),
 //! edges, incidence and adjacency. Pure: no I/O.
 //!
 //! Numbering (stable as long as the input does not change):
@@ -14,6 +15,10 @@ use glam::DVec3;
 use super::{DroppedFace, Edge, Face, RawShell, Shell, limits};
 use crate::error::LoadErrorKind;
 use crate::geom;
+
+/// Corners of triangles merged into one polygon lie within this many weld tolerances of the
+/// first triangle's plane.
+const MERGE_PLANE_RELATIVE: f64 = 10.0;
 
 /// Build the welded, numbered shell. `weld_relative` × the bounding-box diagonal is the distance
 /// under which two vertices become one.
@@ -81,7 +86,7 @@ pub fn build_shell(raw: RawShell, weld_relative: f64) -> Result<Shell, LoadError
             }
         }
         match reason {
-            Some(reason) => dropped.push(DroppedFace { input_index, reason, source: f.source }),
+            Some(reason) => dropped.push(DroppedFace { input_index, reason, source: f.source, merged: Vec::new() }),
             None => faces.push((rings, input_index, f.source)),
         }
     }
@@ -112,6 +117,58 @@ pub fn build_shell(raw: RawShell, weld_relative: f64) -> Result<Shell, LoadError
     let mut rings: Vec<&mut Vec<u32>> = faces.iter_mut().flat_map(|f| f.0.iter_mut()).collect();
     let splits = split_tjunctions(&local, &in_use, &mut rings, &mut wires, tol);
 
+    // A face left without area once its T-junctions are split (a collinear triangle whose middle
+    // vertex went into its long side) only repeats its neighbours' edges: it goes.
+    let mut kept = Vec::with_capacity(faces.len());
+    for (rings, input_index, source) in faces {
+        let pts: Vec<Vec<DVec3>> = rings.iter().map(|r| r.iter().map(|&i| local[i as usize]).collect()).collect();
+        match geom::polygon_props(&pts) {
+            Some((_, area, _)) if area > tol * tol => kept.push((rings, input_index, source)),
+            _ => dropped.push(DroppedFace {
+                input_index,
+                reason: "no area once its T-junctions are split".into(),
+                source,
+                merged: Vec::new(),
+            }),
+        }
+    }
+    if kept.is_empty() && wires.is_empty() {
+        return Err(LoadErrorKind::NoFaces(format!(" left after dropping {} degenerate face(s)", dropped.len())));
+    }
+    dropped.sort_by_key(|d| d.input_index);
+
+    // Triangles back to the planar polygons they were cut from (`shell::merge`).
+    let faces = super::merge::merge_triangles(kept, &local, tol, MERGE_PLANE_RELATIVE * tol);
+
+    // A double-sided mesh's back-to-back copies: the one facing out stays (`shell::sides`).
+    let verdict = super::sides::copies(&faces, &local);
+    let input_of: Vec<usize> = faces.iter().map(|f| f.1).collect();
+    let mut faces_kept = Vec::with_capacity(faces.len());
+    for (f, v) in faces.into_iter().zip(verdict) {
+        match v {
+            None => faces_kept.push(f),
+            Some((other, reversed)) => dropped.push(DroppedFace {
+                input_index: f.1,
+                reason: if reversed {
+                    format!("back-to-back copy of input face {}, which faces out", input_of[other])
+                } else {
+                    format!("repeats input face {}", input_of[other])
+                },
+                source: f.2,
+                merged: f.3,
+            }),
+        }
+    }
+    dropped.sort_by_key(|d| d.input_index);
+    let faces = faces_kept;
+    if faces.is_empty() && wires.is_empty() {
+        return Err(LoadErrorKind::NoFaces(format!(" left after dropping {} degenerate face(s)", dropped.len())));
+    }
+    let mut in_use = vec![false; n_pos];
+    for i in faces.iter().flat_map(|f| f.0.iter().flatten()).chain(wires.iter().flatten()) {
+        in_use[*i as usize] = true;
+    }
+
     // Compact vertex numbering in input order.
     let mut new_id = vec![u32::MAX; n_pos];
     let mut vertices = Vec::new();
@@ -130,7 +187,7 @@ pub fn build_shell(raw: RawShell, weld_relative: f64) -> Result<Shell, LoadError
     let mut edges: Vec<Edge> = Vec::new();
     let mut out_faces = Vec::with_capacity(faces.len());
     let mut incidence = Vec::new();
-    for (fid, (mut rings, input_index, source)) in faces.into_iter().enumerate() {
+    for (fid, (mut rings, input_index, source, merged)) in faces.into_iter().enumerate() {
         rings.iter_mut().for_each(renum);
         let mut fedges: Vec<u32> = Vec::new();
         for ring in &rings {
@@ -149,7 +206,7 @@ pub fn build_shell(raw: RawShell, weld_relative: f64) -> Result<Shell, LoadError
                 }
             }
         }
-        out_faces.push(Face { rings, edges: fedges, input_index, source });
+        out_faces.push(Face { rings, edges: fedges, input_index, source, merged });
     }
     for mut w in wires {
         renum(&mut w);
@@ -184,6 +241,7 @@ pub fn build_shell(raw: RawShell, weld_relative: f64) -> Result<Shell, LoadError
         dropped,
         weld_tolerance: tol,
         tjunction_splits: splits,
+        up: raw.up,
     })
 }
 
@@ -385,6 +443,7 @@ mod tests {
             positions: positions.into_iter().map(DVec3::from).collect(),
             faces: faces.into_iter().map(|r| RawFace { rings: vec![r], source: FaceSource::default() }).collect(),
             wires: vec![],
+            up: None,
         }
     }
 
@@ -503,9 +562,10 @@ mod tests {
 
     #[test]
     fn wires_and_non_manifold_edges_are_flagged() {
-        // Three faces on one edge (0,1) plus a wire from 0 up.
+        // Three faces on one edge (0,1) plus a wire from 0 up (no two of them coplanar, so they
+        // are not merged).
         let pos =
-            vec![[0.0, 0.0, 0.0], [1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, -1.0, 0.0], [0.0, 0.0, 1.0], [0.0, 0.0, 3.0]];
+            vec![[0.0, 0.0, 0.0], [1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, -1.0, 0.5], [0.0, 0.0, 1.0], [0.0, 0.0, 3.0]];
         let mut r = raw(pos, vec![vec![0, 1, 2], vec![1, 0, 3], vec![0, 1, 4]]);
         r.wires.push(vec![4, 5]);
         let s = build_shell(r, 1e-4).unwrap();

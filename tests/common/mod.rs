@@ -153,3 +153,143 @@ pub fn box_triangles(size: [f32; 3]) -> Vec<[[f32; 3]; 3]> {
     }
     t
 }
+
+/// How [`triangulate_cityjson`] writes each surface.
+#[derive(Clone, Copy, Default)]
+pub struct Triangulation {
+    /// Put a vertex on the middle of every third ring edge first, in this surface only (its
+    /// neighbour keeps the long edge: a T-junction).
+    pub tjunctions: bool,
+    /// Write every triangle twice, back to back.
+    pub double_sided: bool,
+}
+
+/// Copy a CityJSON file with every surface of every MultiSurface / CompositeSurface / Solid
+/// earcut into triangles, each keeping its surface's semantic value: triangulated real data, as
+/// modelling tools and game engines write it, scored on the same semantics.
+pub fn triangulate_cityjson(src: &Path, dst: &Path, how: Triangulation) {
+    use glam::DVec3;
+    use serde_json::{Value, json};
+    let mut cj: Value = serde_json::from_slice(&std::fs::read(src).unwrap()).unwrap();
+    let (scale, translate) = match cj.get("transform") {
+        Some(t) => {
+            ([0, 1, 2].map(|k| t["scale"][k].as_f64().unwrap()), [0, 1, 2].map(|k| t["translate"][k].as_f64().unwrap()))
+        }
+        None => ([1.0; 3], [0.0; 3]),
+    };
+    let mut verts: Vec<DVec3> = cj["vertices"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|v| DVec3::from([0, 1, 2].map(|k| v[k].as_f64().unwrap() * scale[k] + translate[k])))
+        .collect();
+    let surface = |rings: &Value, verts: &mut Vec<DVec3>| -> Vec<[u32; 3]> {
+        let mut rings: Vec<Vec<u32>> = rings
+            .as_array()
+            .unwrap()
+            .iter()
+            .map(|r| r.as_array().unwrap().iter().map(|i| i.as_u64().unwrap() as u32).collect())
+            .collect();
+        if how.tjunctions {
+            for r in rings.iter_mut() {
+                let mut out = Vec::new();
+                for k in 0..r.len() {
+                    out.push(r[k]);
+                    if k % 3 == 1 {
+                        let (a, b) = (verts[r[k] as usize], verts[r[(k + 1) % r.len()] as usize]);
+                        verts.push((a + b) * 0.5);
+                        out.push(verts.len() as u32 - 1);
+                    }
+                }
+                *r = out;
+            }
+        }
+        let pts: Vec<Vec<DVec3>> = rings.iter().map(|r| r.iter().map(|&i| verts[i as usize]).collect()).collect();
+        let n = proxybuild::geom::ring_area_vector2(&pts[0]).normalize_or_zero();
+        let flat: Vec<u32> = rings.iter().flatten().copied().collect();
+        let all: Vec<DVec3> = pts.iter().flatten().copied().collect();
+        proxybuild::geom::triangulate(&pts, n)
+            .into_iter()
+            .filter_map(|t| {
+                let tn = (all[t[1]] - all[t[0]]).cross(all[t[2]] - all[t[0]]);
+                let t = if tn.dot(n) < 0.0 { [t[0], t[2], t[1]] } else { t };
+                (tn.length() > 0.0).then(|| t.map(|i| flat[i]))
+            })
+            .collect()
+    };
+    let objects: Vec<String> = cj["CityObjects"].as_object().unwrap().keys().cloned().collect();
+    for id in objects {
+        let Some(geoms) = cj["CityObjects"][&id].get("geometry").and_then(Value::as_array).cloned() else { continue };
+        let mut new_geoms = Vec::new();
+        for mut g in geoms {
+            let kind = g["type"].as_str().unwrap_or("").to_string();
+            let solid = kind == "Solid";
+            if !(solid || kind == "MultiSurface" || kind == "CompositeSurface") {
+                new_geoms.push(g);
+                continue;
+            }
+            let shells: Vec<Value> =
+                if solid { g["boundaries"].as_array().unwrap().clone() } else { vec![g["boundaries"].clone()] };
+            let values: Option<Vec<Value>> = g
+                .get("semantics")
+                .map(|s| if solid { s["values"].as_array().unwrap().clone() } else { vec![s["values"].clone()] });
+            let (mut nb, mut nv) = (Vec::new(), Vec::new());
+            for (si, sh) in shells.iter().enumerate() {
+                let (mut b, mut v) = (Vec::new(), Vec::new());
+                for (fi, rings) in sh.as_array().unwrap().iter().enumerate() {
+                    let val =
+                        values.as_ref().map(|vs| vs[si].get(fi).cloned().unwrap_or(Value::Null)).unwrap_or(Value::Null);
+                    for t in surface(rings, &mut verts) {
+                        b.push(json!([t]));
+                        v.push(val.clone());
+                        if how.double_sided {
+                            b.push(json!([[t[0], t[2], t[1]]]));
+                            v.push(val.clone());
+                        }
+                    }
+                }
+                nb.push(Value::Array(b));
+                nv.push(Value::Array(v));
+            }
+            g["boundaries"] = if solid { Value::Array(nb) } else { nb.remove(0) };
+            if kind == "CompositeSurface" || (how.double_sided && solid) {
+                // A double-sided mesh is no solid: write its shells' surfaces as one MultiSurface.
+                if solid {
+                    let all: Vec<Value> = g["boundaries"]
+                        .as_array()
+                        .unwrap()
+                        .iter()
+                        .flat_map(|s| s.as_array().unwrap().clone())
+                        .collect();
+                    g["boundaries"] = Value::Array(all);
+                    nv = vec![Value::Array(nv.iter().flat_map(|v| v.as_array().unwrap().clone()).collect())];
+                }
+                g["type"] = json!("MultiSurface");
+            }
+            if let Some(s) = g.get_mut("semantics") {
+                s["values"] = if g_is_solid(&kind, how) { Value::Array(nv) } else { nv.remove(0) };
+            }
+            new_geoms.push(g);
+        }
+        cj["CityObjects"][&id]["geometry"] = Value::Array(new_geoms);
+    }
+    let lo = verts.iter().fold(DVec3::splat(f64::INFINITY), |a, b| a.min(*b));
+    cj["transform"] = json!({"scale": [0.001, 0.001, 0.001], "translate": [lo.x, lo.y, lo.z]});
+    cj["vertices"] = Value::Array(
+        verts
+            .iter()
+            .map(|v| {
+                json!([
+                    ((v.x - lo.x) / 0.001).round() as i64,
+                    ((v.y - lo.y) / 0.001).round() as i64,
+                    ((v.z - lo.z) / 0.001).round() as i64
+                ])
+            })
+            .collect(),
+    );
+    std::fs::write(dst, serde_json::to_vec(&cj).unwrap()).unwrap();
+}
+
+fn g_is_solid(kind: &str, how: Triangulation) -> bool {
+    kind == "Solid" && !how.double_sided
+}
