@@ -438,3 +438,50 @@ fn up_scale_and_height_make_a_foreign_mesh_the_house() {
     assert_eq!((d.span.line, d.severity), (2, proxybuild::recipe::check::Severity::Warning));
     assert_eq!(roles(&zero), roles(&house));
 }
+
+/// The style text sets the facade rhythm coarse walls are cut to (issue 15): a style's storey and
+/// bay, phrases such as "many small windows" or "wide shop fronts", and the recipe's own
+/// `partition storey M bay M` over both; the `partitioned` diagnostic says which sizes and why.
+#[test]
+fn the_style_text_sets_where_coarse_walls_are_cut() {
+    let dir = tempfile::tempdir().unwrap();
+    let path = shared_data().join("cityjson/3dbag_b2.city.json");
+    let mut e = Engine::shipped(Settings { allow_outside_shells: true, ..Default::default() }).unwrap();
+    let recipe = dir.path().join("r.proxy");
+    let mut cut = |style: &str, extra: &str| -> (usize, f64, String) {
+        let text = format!(
+            "shell \"{}\"\nobject \"NL.IMBAG.Pand.0503100000028341-0\"\nstyle \"{style}\"\n{extra}",
+            path.display()
+        );
+        let o = e.compute(&recipe, &text);
+        let l = o.loaded.as_ref().unwrap_or_else(|| panic!("{:?}", o.diagnostics));
+        let proxybuild::dataset::partition::Partitioned::Cut(r) = &l.partition else { panic!("{:?}", l.partition) };
+        // The mean width of the window faces the cut made.
+        let window = proxybuild::roles::RoleTable::shipped().face_index("window").unwrap();
+        let windows: Vec<f64> = l
+            .pred
+            .face_roles()
+            .iter()
+            .zip(&l.graph.faces)
+            .filter(|(r, _)| **r == window)
+            .map(|(_, m)| m.width_u)
+            .collect();
+        let mean = windows.iter().sum::<f64>() / windows.len().max(1) as f64;
+        let d = o.diagnostics.iter().find(|d| d.code == "partitioned").expect("the cut is reported");
+        (r.windows, mean, d.message.clone())
+    };
+    let (plain, plain_w, msg) = cut("a house", "");
+    assert!(msg.contains("bays of 3.0 m") && msg.contains("the defaults"), "{msg}");
+    let (small, _, msg) = cut("a house with many small windows", "");
+    assert!(small > plain, "many small windows: {small} against {plain}");
+    assert!(msg.contains("\"many small windows\"") && msg.contains("bays of 2.0 m"), "{msg}");
+    let (shops, shops_w, msg) = cut("a row of shops with wide shop fronts", "");
+    assert!(shops < plain && shops_w > plain_w * 1.5, "shop fronts: {shops} windows {shops_w:.2} m wide");
+    assert!(msg.contains("\"wide shop fronts\""), "{msg}");
+    let (_, _, msg) = cut("a gothic church", "");
+    assert!(msg.contains("storeys of 4.2 m") && msg.contains("style 'gothic'"), "{msg}");
+    // The recipe's own sizes win over the text's (the window proportions still come from it).
+    let (pinned, _, msg) = cut("a house with many small windows", "partition storey 3 bay 3\n");
+    assert!(pinned < small, "{msg}");
+    assert!(msg.contains("bays of 3.0 m") && msg.contains("the recipe's sizes"), "{msg}");
+}

@@ -19,6 +19,58 @@ pub struct StyleFile {
     pub phrases: Vec<String>,
     #[serde(default)]
     pub roles: BTreeMap<String, StyleRole>,
+    /// The style's facade rhythm, for the facade subdivision of coarse walls.
+    #[serde(default)]
+    pub facade: Rhythm,
+}
+
+/// Storey height, bay width and window proportions (metres, share of the bay) a style or a
+/// phrase gives the facade subdivision (`partition auto`): what it leaves out, it leaves as it was.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Deserialize, serde::Serialize)]
+#[serde(deny_unknown_fields)]
+pub struct Rhythm {
+    pub storey_m: Option<f64>,
+    pub bay_m: Option<f64>,
+    pub window_share: Option<f64>,
+    pub window_height_m: Option<f64>,
+}
+
+impl Rhythm {
+    /// `other`'s values over these.
+    fn over(self, other: Rhythm) -> Rhythm {
+        Rhythm {
+            storey_m: other.storey_m.or(self.storey_m),
+            bay_m: other.bay_m.or(self.bay_m),
+            window_share: other.window_share.or(self.window_share),
+            window_height_m: other.window_height_m.or(self.window_height_m),
+        }
+    }
+
+    /// Whether every value is in the range the partitioner takes.
+    fn check(&self) -> Result<(), String> {
+        let within = |v: Option<f64>, (lo, hi): (f64, f64), what: &str| match v {
+            Some(x) if !(lo..=hi).contains(&x) => Err(format!("facade {what} {x} is outside {lo}..{hi}")),
+            _ => Ok(()),
+        };
+        within(self.storey_m, (2.0, 10.0), "storey_m")?;
+        within(self.bay_m, (1.0, 20.0), "bay_m")?;
+        within(self.window_share, (0.15, 0.95), "window_share")?;
+        within(self.window_height_m, (0.6, 8.0), "window_height_m")
+    }
+
+    /// The partition options with these values over `base`.
+    pub fn apply(
+        &self,
+        base: crate::dataset::partition::PartitionOptions,
+    ) -> crate::dataset::partition::PartitionOptions {
+        crate::dataset::partition::PartitionOptions {
+            storey: self.storey_m.unwrap_or(base.storey),
+            bay: self.bay_m.unwrap_or(base.bay),
+            window_share: self.window_share.unwrap_or(base.window_share),
+            window_height: self.window_height_m.or(base.window_height),
+            ..base
+        }
+    }
 }
 
 #[derive(Debug, Clone, Deserialize, Default)]
@@ -47,6 +99,9 @@ pub struct Modifier {
     pub set: BTreeMap<String, toml::Value>,
     #[serde(default)]
     pub negated: BTreeMap<String, toml::Value>,
+    /// The facade rhythm the phrase asks for ("tall narrow windows", "wide shop fronts").
+    #[serde(default)]
+    pub facade: Rhythm,
 }
 
 #[derive(Debug, thiserror::Error)]
@@ -144,6 +199,7 @@ impl RuleBook {
         for (file, text) in styles {
             let s: StyleFile =
                 toml::from_str(&text).map_err(|e| RulesError::Bad { file: file.clone(), message: e.to_string() })?;
+            s.facade.check().map_err(|message| RulesError::Bad { file: file.clone(), message })?;
             for (role, r) in &s.roles {
                 for (k, v) in &r.params {
                     check_key(params, role, k, v).map_err(|message| RulesError::Bad { file: file.clone(), message })?;
@@ -168,6 +224,7 @@ impl RuleBook {
         let m: ModifierFile = toml::from_str(modifiers)
             .map_err(|e| RulesError::Bad { file: "rules/modifiers.toml".into(), message: e.to_string() })?;
         for md in &m.modifier {
+            md.facade.check().map_err(|message| RulesError::Bad { file: "rules/modifiers.toml".into(), message })?;
             for (k, v) in md.set.iter().chain(&md.negated) {
                 let (role, param) = k.split_once('.').ok_or_else(|| RulesError::Bad {
                     file: "rules/modifiers.toml".into(),
@@ -193,6 +250,34 @@ impl RuleBook {
             }
         }
         best.unwrap_or_else(|| (self.styles.iter().find(|s| s.name == "default").unwrap_or(&self.styles[0]), vec![]))
+    }
+
+    /// The facade rhythm the style text asks for: the chosen style's, under the phrases' (later
+    /// phrases win; a negated phrase gives none), with the evidence for each.
+    pub fn facade(&self, text: &str) -> (Rhythm, Vec<String>) {
+        let (style, _) = self.choose(text);
+        let mut r = style.facade;
+        let mut evidence = Vec::new();
+        if r != Rhythm::default() {
+            evidence.push(format!("style '{}'", style.name));
+        }
+        let w = words(text);
+        let mut applied: Vec<(usize, &Modifier, &str)> = Vec::new();
+        for m in self.modifiers.iter().filter(|m| m.facade != Rhythm::default()) {
+            for p in &m.phrases {
+                for (at, neg) in occurrences(&w, p) {
+                    if !neg {
+                        applied.push((at, m, p.as_str()));
+                    }
+                }
+            }
+        }
+        applied.sort_by_key(|(at, ..)| *at);
+        for (_, m, phrase) in applied {
+            r = r.over(m.facade);
+            evidence.push(format!("\"{phrase}\""));
+        }
+        (r, evidence)
     }
 
     /// θ_r of every role with parameters, from the style text.

@@ -18,12 +18,16 @@ pub struct CheckArgs {
     /// Diagnostics as JSON.
     #[arg(long)]
     pub json: bool,
+    /// A folder of style files (`*.toml`) beside the shipped ones, as `build --styles` takes:
+    /// a style's facade rhythm decides where coarse walls are cut, so the slot ids agree.
+    #[arg(long)]
+    pub styles: Option<PathBuf>,
 }
 
 pub fn run(a: CheckArgs) -> Result<(), Failure> {
     let (mut text, mut all, mut errors) = (String::new(), Vec::new(), 0);
     for path in &a.recipes {
-        let diagnostics = check_one(path, a.workspace.as_deref())?;
+        let diagnostics = check_one(path, a.workspace.as_deref(), a.styles.as_deref())?;
         let name = path.display().to_string();
         for d in &diagnostics {
             errors += usize::from(d.severity == proxybuild::recipe::check::Severity::Error);
@@ -44,10 +48,12 @@ pub fn run(a: CheckArgs) -> Result<(), Failure> {
 fn check_one(
     path: &std::path::Path,
     workspace: Option<&std::path::Path>,
+    styles: Option<&std::path::Path>,
 ) -> Result<Vec<proxybuild::recipe::check::Diagnostic>, Failure> {
     use proxybuild::recipe::{self, check};
     let roles = proxybuild::roles::RoleTable::shipped();
     let params = proxybuild::params::ParamTable::shipped();
+    let book = super::load_book(&params, styles)?;
     let src = std::fs::read_to_string(path)
         .map_err(|e| Failure { code: 2, error: anyhow::anyhow!("{}: cannot read recipe: {e}", path.display()) })?;
     let dir = path.parent().filter(|d| !d.as_os_str().is_empty()).unwrap_or(std::path::Path::new("."));
@@ -69,7 +75,9 @@ fn check_one(
                     diags.push(check::several_buildings(sh, shells.len(), shells[0].object.as_deref()));
                 } else if let Some(s) = shells.into_iter().next() {
                     // Slot ids refer to the shell the proxy sees: scaled, and cut where `partition` cuts.
-                    let (s, _) = header.prepare(s);
+                    let rhythm = book.facade(header.style.as_ref().map_or("", |s| s.node.as_str())).0;
+                    let base = rhythm.apply(proxybuild::dataset::partition::PartitionOptions::default());
+                    let (s, _) = header.prepare(s, base);
                     diags.extend(check::check_slots(&recipe, s.faces.len(), s.edges.len()));
                 }
             }

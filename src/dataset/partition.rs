@@ -20,11 +20,42 @@ pub struct PartitionOptions {
     pub bay: f64,
     /// Smallest wall (width and height, metres) that is cut; smaller ones stay whole.
     pub min_wall: f64,
+    /// Share of a bay's width a window takes (the rest is wall strips beside it).
+    pub window_share: f64,
+    /// Window height, metres; `None`: the storey height less 1.5 m (0.6–1.6 m).
+    pub window_height: Option<f64>,
 }
 
 impl Default for PartitionOptions {
     fn default() -> Self {
-        PartitionOptions { storey: 3.0, bay: 3.0, min_wall: 2.0 }
+        PartitionOptions { storey: 3.0, bay: 3.0, min_wall: 2.0, window_share: 0.45, window_height: None }
+    }
+}
+
+impl PartitionOptions {
+    /// The window height: as given (at most the storey less 0.8 m), else the storey less 1.5 m
+    /// (0.6–1.6 m).
+    pub fn window_height(&self) -> f64 {
+        match self.window_height {
+            Some(h) => h.clamp(0.6, (self.storey - 0.8).max(0.6)),
+            None => (self.storey - 1.5).clamp(0.6, 1.6),
+        }
+    }
+
+    /// The sill: 0.9 m, lowered so a tall window keeps 0.3 m below the next storey.
+    pub fn sill(&self) -> f64 {
+        0.9f64.min(self.storey - 0.3 - self.window_height()).max(0.3)
+    }
+
+    /// The cache key's bits: equal options, equal cut.
+    pub fn key(&self) -> [u64; 5] {
+        [
+            self.storey.to_bits(),
+            self.bay.to_bits(),
+            self.min_wall.to_bits(),
+            self.window_share.to_bits(),
+            self.window_height.map_or(u64::MAX, f64::to_bits),
+        ]
     }
 }
 
@@ -192,7 +223,7 @@ pub fn partition_shell(
             if j == 0 && on_ground && is_door_wall && i == door_bay {
                 Insert::Door { width: 1.1, height: 2.2 }
             } else {
-                Insert::Window { width: 0.45, sill: 0.9, height: (opts.storey - 1.5).clamp(0.6, 1.6) }
+                Insert::Window { width: opts.window_share, sill: opts.sill(), height: opts.window_height() }
             }
         });
         // Back to 3D, snapping to the original boundary so neighbours keep matching exactly.

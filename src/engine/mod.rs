@@ -117,6 +117,8 @@ pub struct Loaded {
     pub pred: Prediction,
     /// What the facade subdivision did: `shell` is the cut shell when it cut.
     pub partition: Partitioned,
+    /// The sizes the subdivision used and where they came from, for its diagnostic.
+    pub partition_sizes: Option<String>,
     /// What `up auto` found, for a file that does not say which axis is up (OBJ).
     pub up: Option<shell::up::UpDetection>,
     /// How long loading, the graph and the prediction took (ms).
@@ -313,7 +315,7 @@ impl Engine {
                             .into_iter()
                             .map(Diag::from_check),
                     );
-                    diags.extend(partition_diag(&header, &loaded.partition));
+                    diags.extend(partition_diag(&header, &loaded.partition, loaded.partition_sizes.as_deref()));
                     diags.extend(up_diag(&header, loaded.up.as_ref()));
                     out.loaded = Some(loaded);
                 }
@@ -499,11 +501,31 @@ impl Engine {
                 ),
             ));
         }
-        let popts = header.partition_options();
+        let (rhythm, evidence) = self.book.facade(header.style.as_ref().map_or("", |s| s.node.as_str()));
+        let base = rhythm.apply(partition::PartitionOptions::default());
+        let popts = header.partition_options(base);
+        let sizes = popts.map(|o| {
+            let from = if matches!(header.partition.as_ref().map(|p| &p.node), Some(recipe::Partition::Sizes { .. })) {
+                match evidence.is_empty() {
+                    true => "the recipe's sizes".to_string(),
+                    false => format!("the recipe's sizes; the rest from {}", evidence.join(", ")),
+                }
+            } else if evidence.is_empty() {
+                "the defaults".to_string()
+            } else {
+                evidence.join(", ")
+            };
+            format!(
+                "storeys of {:.1} m, bays of {:.1} m, windows {:.0}% of a bay ({from})",
+                o.storey,
+                o.bay,
+                100.0 * o.window_share
+            )
+        });
         let k = ShellKey {
             path: file.to_path_buf(),
             object: object.clone(),
-            partition: popts.map(|o| (o.storey.to_bits(), o.bay.to_bits())),
+            partition: popts.map(|o| o.key()),
             up: header.up.as_ref().map(|u| u.node),
             scale: (header.scale.as_ref().map(|s| s.node.to_bits()), header.height.as_ref().map(|h| h.node.to_bits())),
         };
@@ -513,6 +535,24 @@ impl Engine {
             return Ok((l.clone(), false));
         }
         self.shells.remove(&k);
+        // A detailed shell is not cut whatever the sizes (the style's rhythm, the recipe's pins):
+        // one cached for other sizes is this one.
+        if let (Some(_), Ok(_)) = (k.partition, &meta) {
+            let same = self.shells.iter().find(|(o, l)| {
+                o.path == k.path
+                    && o.object == k.object
+                    && o.up == k.up
+                    && o.scale == k.scale
+                    && o.partition.is_some()
+                    && l.stamp == stamp
+                    && matches!(l.partition, Partitioned::Detailed)
+            });
+            if let Some((_, l)) = same {
+                let l = l.clone();
+                self.shells.insert(k, l.clone());
+                return Ok((l, false));
+            }
+        }
         let up = header.up.as_ref().map_or(UpAxis::Auto, |u| u.node);
         let opts = LoadOptions { object: object.clone(), up, ..Default::default() };
         let t = Instant::now();
@@ -531,7 +571,7 @@ impl Engine {
             return Err(diag("shell-unreadable", format!("{}: no building in the file", file.display())));
         };
         let up = shell.up;
-        let (shell, partition) = header.prepare(shell);
+        let (shell, partition) = header.prepare(shell, base);
         let load_ms = ms(t);
         let t = Instant::now();
         let graph = crate::graph::build(&shell);
@@ -539,7 +579,17 @@ impl Engine {
         let t = Instant::now();
         let pred = self.model.predict(&graph);
         let timings_ms = [("load", load_ms), ("graph", graph_ms), ("predict", ms(t))];
-        let l = Arc::new(Loaded { path: file.to_path_buf(), stamp, shell, graph, pred, partition, up, timings_ms });
+        let l = Arc::new(Loaded {
+            path: file.to_path_buf(),
+            stamp,
+            shell,
+            graph,
+            pred,
+            partition,
+            partition_sizes: sizes,
+            up,
+            timings_ms,
+        });
         self.shells.insert(k, l.clone());
         Ok((l, true))
     }
@@ -581,7 +631,7 @@ fn up_diag(header: &Header, up: Option<&shell::up::UpDetection>) -> Option<Diag>
 }
 
 /// What the facade subdivision did, on the `partition` line (else the `shell` line).
-fn partition_diag(header: &Header, p: &Partitioned) -> Option<Diag> {
+fn partition_diag(header: &Header, p: &Partitioned, cut_sizes: Option<&str>) -> Option<Diag> {
     let at = header.partition.as_ref().map(|p| p.span).or(header.shell.as_ref().map(|s| s.span))?;
     let sizes = matches!(header.partition.as_ref().map(|p| &p.node), Some(recipe::Partition::Sizes { .. }));
     let (code, severity, message) = match p {
@@ -589,8 +639,13 @@ fn partition_diag(header: &Header, p: &Partitioned) -> Option<Diag> {
             "partitioned",
             Severity::Info,
             format!(
-                "the shell's coarse walls were cut into storeys and bays: {} walls cut into {} window and {} door faces ({} faces → {}); face and edge ids refer to the cut shell (`partition off` keeps the shell as it is)",
-                r.walls_cut, r.windows, r.doors, r.faces_in, r.faces_out
+                "the shell's coarse walls were cut into storeys and bays: {} walls cut into {} window and {} door faces ({} faces → {}), {}; face and edge ids refer to the cut shell (`partition off` keeps the shell as it is)",
+                r.walls_cut,
+                r.windows,
+                r.doors,
+                r.faces_in,
+                r.faces_out,
+                cut_sizes.unwrap_or("")
             ),
         ),
         Partitioned::Detailed if sizes => (
@@ -694,7 +749,7 @@ struct ShellKey {
     path: PathBuf,
     object: Option<String>,
     /// The facade subdivision's storey and bay; none for `partition off`.
-    partition: Option<(u64, u64)>,
+    partition: Option<[u64; 5]>,
     up: Option<UpAxis>,
     /// `scale` and `height`.
     scale: (Option<u64>, Option<u64>),

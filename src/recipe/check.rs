@@ -101,11 +101,12 @@ pub const HEIGHT_RANGE_M: (f64, f64) = (0.5, 1000.0);
 
 impl Header {
     /// The shell the proxy sees: scaled as `scale` or `height` say, then cut where `partition`
-    /// cuts (the engine and `check` both go through here, so slot ids agree).
-    pub fn prepare(&self, mut shell: Shell) -> (Shell, Partitioned) {
+    /// cuts, `base` giving the sizes the recipe does not (the style's facade rhythm; the engine
+    /// and `check` both go through here, so slot ids agree).
+    pub fn prepare(&self, mut shell: Shell, base: PartitionOptions) -> (Shell, Partitioned) {
         let (lo, hi) = shell.bounds();
         shell.scale(self.scale_factor(hi.z - lo.z));
-        crate::dataset::partition::subdivide(shell, self.partition_options())
+        crate::dataset::partition::subdivide(shell, self.partition_options(base))
     }
 
     /// The factor the shell's coordinates are multiplied by: `height` (the shell's height span
@@ -119,9 +120,9 @@ impl Header {
     }
 
     /// The facade subdivision the recipe asks for: `None` for `partition off`, else the sizes
-    /// (the defaults where the recipe gives none, or gives one out of range).
-    pub fn partition_options(&self) -> Option<PartitionOptions> {
-        let mut o = PartitionOptions::default();
+    /// (`base`'s where the recipe gives none, or gives one out of range).
+    pub fn partition_options(&self, base: PartitionOptions) -> Option<PartitionOptions> {
+        let mut o = base;
         match self.partition.as_ref().map(|p| &p.node) {
             Some(Partition::Off) => return None,
             None | Some(Partition::Auto) => {}
