@@ -447,3 +447,35 @@ fn a_triangulated_double_sided_unit_y_up_mesh_is_predicted_as_its_polygons() {
         }
     }
 }
+
+/// Issue 15: a shell hundreds of metres wide — the ten 3D BAG buildings of the multi-LoD file as
+/// one shell, 475 × 525 m — is predicted in overlapping clipped segments (`proxy::segment`), so
+/// the network alone scores as on the buildings one by one; `predict` and `eval` agree.
+#[test]
+fn a_shell_hundreds_of_metres_wide_is_predicted_in_segments() {
+    let tmp = tempfile::tempdir().unwrap();
+    let block = tmp.path().join("block.city.json");
+    combine_cityjson(&shared_data().join("cityjson/3dbag_multi_lod_10buildings.city.json"), &block, "2.2");
+    let shell = &proxybuild::shell::load(&block, &Default::default()).unwrap()[0];
+    let (lo, hi) = shell.bounds();
+    assert!(hi.x - lo.x > 400.0 && hi.y - lo.y > 400.0, "{lo} {hi}");
+    assert!(proxybuild::proxy::segment::is_large(shell));
+    let o = run(&["eval", "--json", "--data", block.to_str().unwrap()]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let v: Value = serde_json::from_slice(&o.stdout).unwrap();
+    let (net, raw) = (v["model"]["accuracy"].as_f64().unwrap(), v["raw"]["accuracy"].as_f64().unwrap());
+    // Measured: 1.0000 and 1.0000; in one pass the network alone scored 0.9569.
+    assert!(net >= 0.99 && raw >= 0.99, "model {net}, network alone {raw}");
+    // predict gives the same roles, twice the same bytes.
+    let p1 = run(&["predict", block.to_str().unwrap(), "--json"]);
+    let p2 = run(&["predict", block.to_str().unwrap(), "--json"]);
+    assert!(p1.status.success(), "{}", stderr(&p1));
+    assert_eq!(p1.stdout, p2.stdout);
+    // A building alone is not segmented: the same prediction as one pass.
+    let model = Model::shipped(&RoleTable::shipped(), Backend::Flex).unwrap();
+    let small =
+        &proxybuild::shell::load(&shared_data().join("cityjson/3dbag_b2.city.json"), &Default::default()).unwrap()[0];
+    let g = proxybuild::graph::build(small);
+    assert!(!proxybuild::proxy::segment::is_large(small));
+    assert_eq!(model.predict_shell(small, &g).face, model.predict(&g).face);
+}

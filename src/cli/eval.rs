@@ -106,7 +106,7 @@ pub fn run(a: EvalArgs) -> Result<(), Failure> {
         for s in &shells {
             let g = proxybuild::graph::build(s);
             // One forward pass: the network's own roles, then the slope ranges applied to them.
-            let rp = model.predict_raw(&g);
+            let rp = model.predict_shell_raw(s, &g);
             let r = rp.face_roles();
             let p = if with_raw { model.admit(rp, &g).face_roles() } else { r.clone() };
             let (b, _) = baseline::predict(s, &g, &roles);

@@ -25,14 +25,10 @@ pub fn run(a: PredictArgs) -> Result<(), Failure> {
     let model = a.model.load(&roles)?;
     let shells = load_shells(&a.shell, a.partition)?;
     let graphs: Vec<proxybuild::graph::Graph> = shells.iter().map(proxybuild::graph::build).collect();
-    let mut proxies = Vec::with_capacity(shells.len());
-    // Batches of 16 shells: one forward pass each.
-    for (ss, gs) in shells.chunks(16).zip(graphs.chunks(16)) {
-        let refs: Vec<&proxybuild::graph::Graph> = gs.iter().collect();
-        for (s, p) in ss.iter().zip(model.predict_many(&refs)) {
-            proxies.push(report::shell_proxy(s, &p, &roles));
-        }
-    }
+    // Batches of 16 shells, one forward pass each; a large shell in segments.
+    let pairs: Vec<_> = shells.iter().zip(&graphs).collect();
+    let proxies: Vec<_> =
+        pairs.iter().zip(model.predict_shells(&pairs)).map(|((s, _), p)| report::shell_proxy(s, &p, &roles)).collect();
     if a.json {
         let text = serde_json::to_string_pretty(
             &serde_json::json!({"file": a.shell.shell.display().to_string(), "shells": proxies}),

@@ -67,7 +67,8 @@ pub fn run(a: RenderArgs) -> Result<(), Failure> {
                 (Some(f), Some(e))
             }
             (None, Some(m)) => {
-                let p = m.predict(&proxybuild::graph::build(s));
+                let g = proxybuild::graph::build(s);
+                let p = m.predict_shell(s, &g);
                 let f = p.face_roles().into_iter().map(|r| roles.face[r].name.clone()).collect::<Vec<_>>();
                 let e = p.edge_roles().into_iter().map(|r| roles.edge[r].name.clone()).collect::<Vec<_>>();
                 (Some(f), Some(e))

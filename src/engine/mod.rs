@@ -577,7 +577,7 @@ impl Engine {
         let graph = crate::graph::build(&shell);
         let graph_ms = ms(t);
         let t = Instant::now();
-        let pred = self.model.predict(&graph);
+        let pred = self.model.predict_shell(&shell, &graph);
         let timings_ms = [("load", load_ms), ("graph", graph_ms), ("predict", ms(t))];
         let l = Arc::new(Loaded {
             path: file.to_path_buf(),

@@ -10,6 +10,7 @@ pub mod data;
 pub mod eval;
 pub mod model;
 pub mod report;
+pub mod segment;
 pub mod train;
 
 use std::path::{Path, PathBuf};

@@ -293,3 +293,41 @@ pub fn triangulate_cityjson(src: &Path, dst: &Path, how: Triangulation) {
 fn g_is_solid(kind: &str, how: Triangulation) -> bool {
     kind == "Solid" && !how.double_sided
 }
+
+/// Copy a CityJSON file with the surfaces of every object's `lod` geometry in one MultiSurface
+/// object `all`, semantics kept: a block or a tile as one shell, hundreds of metres wide.
+pub fn combine_cityjson(src: &Path, dst: &Path, lod: &str) {
+    use serde_json::{Value, json};
+    let mut cj: Value = serde_json::from_slice(&std::fs::read(src).unwrap()).unwrap();
+    let (mut surfaces, mut values, mut types): (Vec<Value>, Vec<Value>, Vec<String>) = (vec![], vec![], vec![]);
+    for o in cj["CityObjects"].as_object().unwrap().values() {
+        for g in o.get("geometry").and_then(Value::as_array).into_iter().flatten() {
+            if g["lod"].as_str() != Some(lod) {
+                continue;
+            }
+            let solid = g["type"] == "Solid";
+            let shells: Vec<Value> =
+                if solid { g["boundaries"].as_array().unwrap().clone() } else { vec![g["boundaries"].clone()] };
+            let vals: Vec<Value> = if solid {
+                g["semantics"]["values"].as_array().unwrap().clone()
+            } else {
+                vec![g["semantics"]["values"].clone()]
+            };
+            for (sh, vs) in shells.iter().zip(&vals) {
+                for (rings, v) in sh.as_array().unwrap().iter().zip(vs.as_array().unwrap()) {
+                    let t =
+                        g["semantics"]["surfaces"][v.as_u64().unwrap() as usize]["type"].as_str().unwrap().to_string();
+                    if !types.contains(&t) {
+                        types.push(t.clone());
+                    }
+                    surfaces.push(rings.clone());
+                    values.push(json!(types.iter().position(|x| *x == t).unwrap()));
+                }
+            }
+        }
+    }
+    let sem: Vec<Value> = types.iter().map(|t| json!({"type": t})).collect();
+    cj["CityObjects"] = json!({"all": {"type": "Building", "geometry": [{"type": "MultiSurface", "lod": lod,
+        "boundaries": surfaces, "semantics": {"surfaces": sem, "values": values}}]}});
+    std::fs::write(dst, serde_json::to_vec(&cj).unwrap()).unwrap();
+}
