@@ -95,6 +95,11 @@ pub struct Header {
     pub height: Option<Spanned<f64>>,
 }
 
+/// A header statement given again: a warning on the new one, which wins.
+fn already_set(what: &str, at: Span, prev: Span) -> Diagnostic {
+    Diagnostic::warning("duplicate", at, format!("{what} is already set on line {}; this one wins", prev.line))
+}
+
 /// The scales (shell units in metres) and heights (metres) `scale` and `height` take.
 pub const SCALE_RANGE: (f64, f64) = (1e-4, 1e4);
 pub const HEIGHT_RANGE_M: (f64, f64) = (0.5, 1000.0);
@@ -160,11 +165,7 @@ pub fn check_recipe(
     let mut h = Header::default();
     let set = |slot: &mut Option<Spanned<String>>, v: &Spanned<String>, what: &str, out: &mut Vec<Diagnostic>| {
         if let Some(prev) = slot {
-            out.push(Diagnostic::warning(
-                "duplicate",
-                v.span,
-                format!("{what} is already set on line {}; this one wins", prev.span.line),
-            ));
+            out.push(already_set(what, v.span, prev.span));
         }
         *slot = Some(v.clone());
     };
@@ -192,11 +193,7 @@ pub fn check_recipe(
             }
             Stmt::Seed(n) => {
                 if let Some(prev) = &h.seed {
-                    out.push(Diagnostic::warning(
-                        "duplicate",
-                        n.span,
-                        format!("seed is already set on line {}; this one wins", prev.span.line),
-                    ));
+                    out.push(already_set("seed", n.span, prev.span));
                 }
                 h.seed = Some(n.clone());
             }
@@ -204,11 +201,7 @@ pub fn check_recipe(
             Stmt::Include(_) => {}
             Stmt::Up(a) => {
                 if let Some(prev) = h.up.as_ref().filter(|p| p.node != a.node) {
-                    out.push(Diagnostic::warning(
-                        "duplicate",
-                        a.span,
-                        format!("the up axis is already set on line {}; this one wins", prev.span.line),
-                    ));
+                    out.push(already_set("the up axis", a.span, prev.span));
                 }
                 h.up = Some(a.clone());
             }
@@ -218,11 +211,7 @@ pub fn check_recipe(
                     _ => ("height", &mut h.height),
                 };
                 if let Some(prev) = slot.as_ref() {
-                    out.push(Diagnostic::warning(
-                        "duplicate",
-                        x.span,
-                        format!("{what} is already set on line {}; this one wins", prev.span.line),
-                    ));
+                    out.push(already_set(what, x.span, prev.span));
                 }
                 let (lo, hi) = if what == "scale" { SCALE_RANGE } else { HEIGHT_RANGE_M };
                 if (lo..=hi).contains(&x.node) {
@@ -237,11 +226,7 @@ pub fn check_recipe(
             }
             Stmt::Partition(p) => {
                 if let Some(prev) = &h.partition {
-                    out.push(Diagnostic::warning(
-                        "duplicate",
-                        p.span,
-                        format!("partition is already set on line {}; this one wins", prev.span.line),
-                    ));
+                    out.push(already_set("partition", p.span, prev.span));
                 }
                 if let Partition::Sizes { storey, bay } = &p.node {
                     for (what, v, (lo, hi)) in [("storey", storey, STOREY_RANGE_M), ("bay", bay, BAY_RANGE_M)] {

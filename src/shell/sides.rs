@@ -32,10 +32,7 @@ pub(crate) fn copies(faces: &[MergedFace], points: &[DVec3]) -> Vec<Option<(usiz
         k.dedup();
         k
     };
-    let normal = |f: &MergedFace| {
-        let pts: Vec<Vec<DVec3>> = f.0.iter().map(|r| r.iter().map(|&i| points[i as usize]).collect()).collect();
-        geom::polygon_props(&pts).map(|(n, _, c)| (n, c))
-    };
+    let normal = |f: &MergedFace| geom::polygon_props(&rings_at(f, points)).map(|(n, _, c)| (n, c));
     let mut first: HashMap<Vec<u32>, usize> = HashMap::new();
     let mut pairs = Vec::new();
     for (k, f) in faces.iter().enumerate() {
@@ -63,7 +60,7 @@ pub(crate) fn copies(faces: &[MergedFace], points: &[DVec3]) -> Vec<Option<(usiz
         if out[k].is_some() || twin.get(&k).is_some_and(|&j| j < k) {
             continue;
         }
-        let pts: Vec<Vec<DVec3>> = f.0.iter().map(|r| r.iter().map(|&i| points[i as usize]).collect()).collect();
+        let pts = rings_at(f, points);
         let Some((n, _, _)) = geom::polygon_props(&pts) else { continue };
         let all: Vec<DVec3> = pts.iter().flatten().copied().collect();
         for t in geom::triangulate(&pts, n) {
@@ -72,8 +69,7 @@ pub(crate) fn copies(faces: &[MergedFace], points: &[DVec3]) -> Vec<Option<(usiz
     }
     let (mut wsum, mut centre) = (0.0, DVec3::ZERO);
     for f in faces {
-        let pts: Vec<Vec<DVec3>> = f.0.iter().map(|r| r.iter().map(|&i| points[i as usize]).collect()).collect();
-        if let Some((_, a, c)) = geom::polygon_props(&pts) {
+        if let Some((_, a, c)) = geom::polygon_props(&rings_at(f, points)) {
             wsum += a;
             centre += c * a;
         }
@@ -81,7 +77,7 @@ pub(crate) fn copies(faces: &[MergedFace], points: &[DVec3]) -> Vec<Option<(usiz
     let centre = centre / wsum.max(f64::MIN_POSITIVE);
     let rays = pairs.len().saturating_mul(tris.len()) <= RAY_BUDGET;
     for (a, b) in pairs {
-        let (Some((na, ca)), Some(_)) = (normal(&faces[a]), normal(&faces[b])) else { continue };
+        let Some((na, ca)) = normal(&faces[a]) else { continue };
         let by_centre = (ca - centre).dot(na) >= 0.0;
         let a_out = if rays {
             let from = inner_point(&faces[a], points).unwrap_or(ca);
@@ -104,7 +100,7 @@ pub(crate) fn copies(faces: &[MergedFace], points: &[DVec3]) -> Vec<Option<(usiz
 
 /// A point inside the face: the centroid of its largest triangle.
 fn inner_point(f: &MergedFace, points: &[DVec3]) -> Option<DVec3> {
-    let pts: Vec<Vec<DVec3>> = f.0.iter().map(|r| r.iter().map(|&i| points[i as usize]).collect()).collect();
+    let pts = rings_at(f, points);
     let (n, _, _) = geom::polygon_props(&pts)?;
     let all: Vec<DVec3> = pts.iter().flatten().copied().collect();
     geom::triangulate(&pts, n)
@@ -112,6 +108,11 @@ fn inner_point(f: &MergedFace, points: &[DVec3]) -> Option<DVec3> {
         .map(|t| [all[t[0]], all[t[1]], all[t[2]]])
         .max_by(|x, y| area(x).total_cmp(&area(y)))
         .map(|t| (t[0] + t[1] + t[2]) / 3.0)
+}
+
+/// A face's rings as points.
+fn rings_at(f: &MergedFace, points: &[DVec3]) -> Vec<Vec<DVec3>> {
+    f.0.iter().map(|r| r.iter().map(|&i| points[i as usize]).collect()).collect()
 }
 
 fn area(t: &[DVec3; 3]) -> f64 {

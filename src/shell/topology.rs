@@ -78,12 +78,8 @@ pub fn build_shell(raw: RawShell, weld_relative: f64) -> Result<Shell, LoadError
             }
             rings.push(r);
         }
-        if reason.is_none() {
-            let pts: Vec<Vec<DVec3>> = rings.iter().map(|r| r.iter().map(|&i| local[i as usize]).collect()).collect();
-            match geom::polygon_props(&pts) {
-                Some((_, area, _)) if area > tol * tol => {}
-                _ => reason = Some("zero area".to_string()),
-            }
+        if reason.is_none() && !has_area(&rings, &local, tol) {
+            reason = Some("zero area".to_string());
         }
         match reason {
             Some(reason) => dropped.push(DroppedFace { input_index, reason, source: f.source, merged: Vec::new() }),
@@ -121,21 +117,13 @@ pub fn build_shell(raw: RawShell, weld_relative: f64) -> Result<Shell, LoadError
     // vertex went into its long side) only repeats its neighbours' edges: it goes.
     let mut kept = Vec::with_capacity(faces.len());
     for (rings, input_index, source) in faces {
-        let pts: Vec<Vec<DVec3>> = rings.iter().map(|r| r.iter().map(|&i| local[i as usize]).collect()).collect();
-        match geom::polygon_props(&pts) {
-            Some((_, area, _)) if area > tol * tol => kept.push((rings, input_index, source)),
-            _ => dropped.push(DroppedFace {
-                input_index,
-                reason: "no area once its T-junctions are split".into(),
-                source,
-                merged: Vec::new(),
-            }),
+        if has_area(&rings, &local, tol) {
+            kept.push((rings, input_index, source));
+        } else {
+            let reason = "no area once its T-junctions are split".into();
+            dropped.push(DroppedFace { input_index, reason, source, merged: Vec::new() });
         }
     }
-    if kept.is_empty() && wires.is_empty() {
-        return Err(LoadErrorKind::NoFaces(format!(" left after dropping {} degenerate face(s)", dropped.len())));
-    }
-    dropped.sort_by_key(|d| d.input_index);
 
     // Triangles back to the planar polygons they were cut from (`shell::merge`).
     let faces = super::merge::merge_triangles(kept, &local, tol, MERGE_PLANE_RELATIVE * tol);
@@ -243,6 +231,12 @@ pub fn build_shell(raw: RawShell, weld_relative: f64) -> Result<Shell, LoadError
         tjunction_splits: splits,
         up: raw.up,
     })
+}
+
+/// Whether a face's rings (indices into `points`) enclose more than `tol²`.
+fn has_area(rings: &[Vec<u32>], points: &[DVec3], tol: f64) -> bool {
+    let pts: Vec<Vec<DVec3>> = rings.iter().map(|r| r.iter().map(|&i| points[i as usize]).collect()).collect();
+    geom::polygon_props(&pts).is_some_and(|(_, area, _)| area > tol * tol)
 }
 
 /// The building-local origin: the area-weighted centroid of the downward-facing faces (the
