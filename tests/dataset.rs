@@ -25,11 +25,11 @@ fn generated_shells_load_back_with_their_labels() {
     for split in ["train", "val", "test"] {
         for entry in std::fs::read_dir(dir.path().join(split)).unwrap() {
             let path = entry.unwrap().path();
-            if path.extension().and_then(|e| e.to_str()) != Some("obj") {
-                continue;
-            }
+            // Shells are OBJ, or CityJSON where a face has holes (LoD3 openings).
+            let Some(name) = proxybuild::proxy::data::shell_name(&path) else { continue };
             let labels: Value =
-                serde_json::from_slice(&std::fs::read(path.with_extension("labels.json")).unwrap()).unwrap();
+                serde_json::from_slice(&std::fs::read(path.with_file_name(format!("{name}.labels.json"))).unwrap())
+                    .unwrap();
             let shells = shell::load(&path, &LoadOptions::default()).unwrap_or_else(|e| panic!("{e}"));
             assert_eq!(shells.len(), 1);
             let s = &shells[0];
@@ -74,6 +74,66 @@ fn generated_shells_load_back_with_their_labels() {
     assert_eq!(card["count"], 120);
 }
 
+/// LoD3 openings (`Lod3` in the generator): the wall is one polygon with a hole per window, the
+/// window its own polygon, in the hole (sharing its ring), recessed behind it with reveals, or
+/// floating inside it; written as CityJSON, since OBJ has no holes, and read back with its holes.
+#[test]
+fn lod3_openings_are_polygons_in_holes_of_their_wall() {
+    let dir = tempfile::tempdir().unwrap();
+    generate(dir.path(), 80, 3);
+    let (mut shells, mut holes, mut welded, mut recessed, mut floating) = (0, 0, 0, 0, 0);
+    for split in ["train", "val", "test"] {
+        for entry in std::fs::read_dir(dir.path().join(split)).unwrap() {
+            let path = entry.unwrap().path();
+            if !path.to_string_lossy().ends_with(".city.json") {
+                continue;
+            }
+            let name = proxybuild::proxy::data::shell_name(&path).unwrap().to_string();
+            let labels: Value =
+                serde_json::from_slice(&std::fs::read(path.with_file_name(format!("{name}.labels.json"))).unwrap())
+                    .unwrap();
+            let s = &shell::load(&path, &LoadOptions::default()).unwrap()[0];
+            shells += 1;
+            let role = |f: &proxybuild::shell::Face| labels["faces"][f.input_index].as_str().unwrap().to_string();
+            let pos = |v: u32| s.vertices[v as usize];
+            for wall in s.faces.iter().filter(|f| f.rings.len() > 1) {
+                assert_eq!(role(wall), "empty_wall", "{name}: only walls have holes");
+                for hole in &wall.rings[1..] {
+                    holes += 1;
+                    let hv: BTreeSet<u32> = hole.iter().copied().collect();
+                    let centre = hole.iter().map(|&v| pos(v)).sum::<glam::DVec3>() / hole.len() as f64;
+                    // The opening in this hole: the window or door face nearest its centre.
+                    let opening = s
+                        .faces
+                        .iter()
+                        .filter(|f| matches!(role(f).as_str(), "window" | "opening"))
+                        .min_by(|a, b| {
+                            let c = |f: &proxybuild::shell::Face| {
+                                f.rings[0].iter().map(|&v| pos(v)).sum::<glam::DVec3>() / f.rings[0].len() as f64
+                            };
+                            c(a).distance(centre).total_cmp(&c(b).distance(centre))
+                        })
+                        .unwrap_or_else(|| panic!("{name}: a hole with no opening"));
+                    let ov: BTreeSet<u32> = opening.rings[0].iter().copied().collect();
+                    if ov == hv {
+                        welded += 1;
+                    } else if s.faces.iter().any(|f| {
+                        // A reveal joins the hole's ring to the recessed opening's.
+                        f.rings[0].iter().any(|v| hv.contains(v)) && f.rings[0].iter().any(|v| ov.contains(v))
+                    }) {
+                        recessed += 1;
+                    } else {
+                        assert!(ov.is_disjoint(&hv), "{name}");
+                        floating += 1;
+                    }
+                }
+            }
+        }
+    }
+    assert!(shells >= 5, "{shells} LoD3 shells in 80");
+    assert!(holes >= 50 && welded > 0 && recessed > 0 && floating > 0, "{holes} {welded} {recessed} {floating}");
+}
+
 #[test]
 fn every_role_in_every_split_and_every_kind_drawn() {
     let dir = tempfile::tempdir().unwrap();
@@ -101,6 +161,9 @@ fn every_role_in_every_split_and_every_kind_drawn() {
     for f in proxybuild::dataset::generator::FACADES {
         assert!(kinds("facades").contains_key(f), "facade {f} never drawn");
     }
+    for x in ["lod3_openings", "terrace"] {
+        assert!(kinds("extras").contains_key(x), "{x} never drawn");
+    }
 }
 
 #[test]
@@ -109,7 +172,12 @@ fn same_seed_same_bytes() {
     generate(a.path(), 30, 9);
     generate(b.path(), 30, 9);
     generate(c.path(), 30, 10);
-    let read = |d: &Path, f: &str| std::fs::read(d.join(f)).unwrap();
+    // A shell is NAME.obj, or NAME.city.json where a face has holes.
+    let read = |d: &Path, f: &str| {
+        std::fs::read(d.join(f))
+            .or_else(|_| std::fs::read(d.join(f.replace(".obj", ".city.json"))))
+            .unwrap_or_else(|e| panic!("{f}: {e}"))
+    };
     for f in ["card.json", "train/b00000.obj", "train/b00007.labels.json", "test/b00029.obj"] {
         assert_eq!(read(a.path(), f), read(b.path(), f), "{f}");
     }

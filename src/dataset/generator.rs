@@ -26,7 +26,7 @@ pub const FOOTPRINTS: [&str; 10] =
 pub const ROOFS: [&str; 9] =
     ["flat", "flat_parapet", "flat_terrace", "shed", "gable", "hip", "mansard", "vault", "pyramid"];
 /// What `Traits::extras` can list.
-pub const EXTRAS: [&str; 15] = [
+pub const EXTRAS: [&str; 17] = [
     "balconies",
     "porch",
     "pipes",
@@ -42,6 +42,8 @@ pub const EXTRAS: [&str; 15] = [
     "projection",
     "fragments",
     "canopies",
+    "lod3_openings",
+    "terrace",
 ];
 pub const FACADES: [&str; 6] = ["windows", "shop", "arcade", "half_timbered", "coarse", "strips"];
 
@@ -67,6 +69,15 @@ pub fn generate(seed: u64, index: usize) -> (LabelledShell, Traits) {
 fn reads_back_unchanged(s: &LabelledShell) -> bool {
     s.read_back().is_some_and(|sh| {
         let merged: usize = sh.faces.iter().map(|f| f.merged.len()).sum();
+        tracing::debug!(
+            "{}: read back with {} T-junction splits, {} dropped, {} + {} merged faces of {}",
+            s.name,
+            sh.tjunction_splits,
+            sh.dropped.len(),
+            sh.faces.len(),
+            merged,
+            s.faces.len()
+        );
         sh.tjunction_splits == 0
             && sh.dropped.is_empty()
             && sh.faces.len() + merged == s.faces.len()
@@ -150,8 +161,25 @@ struct Gen {
     projection: bool,
     /// Canopies (flat-roof slabs in front of plain walls, over shop fronts and oriels) on some walls.
     canopies: bool,
+    /// Windows and doors as their own polygons in holes of one wall polygon (LoD3).
+    lod3: Option<Lod3>,
+    /// A terraced block: a rectangle 60–250 m long.
+    terrace: bool,
     /// The extras actually built (a balcony needs a bay that takes its door, …).
     built: std::cell::RefCell<std::collections::BTreeSet<&'static str>>,
+}
+
+/// LoD3 openings, as CityGML 3.0 filling surfaces and CityJSON LoD3 windows are: the wall is one
+/// polygon with a hole (or, for a door on the ground, a notch) per opening, and the opening is
+/// its own polygon: in the wall's plane on the hole's ring, recessed `depth` behind it with
+/// reveal faces joining it to the hole, or floating `gap` inside the hole, not joined at all.
+#[derive(Debug, Clone, Copy)]
+struct Lod3 {
+    depth: f64,
+    gap: Option<f64>,
+    /// The share of windows with a round (semicircular) head, and its segment count.
+    arched: f64,
+    segments: usize,
 }
 
 /// How a pitched roof stands out past its walls. The roof is lifted `lift` above the wall tops
@@ -280,9 +308,13 @@ impl Gen {
         } else {
             FOOTPRINTS[rng.random_range(1..FOOTPRINTS.len() - 1)]
         };
+        // A terraced block (one rectangle in eight): 60–250 m of houses in a row.
+        let terrace = footprint == "rect" && rng.random_bool(0.12);
         let (w, d) = if footprint == "part" {
             let w: f64 = rng.random_range(1.2..5.0);
             (w, rng.random_range(1.0..w.max(1.1)))
+        } else if terrace {
+            (rng.random_range(60.0..250.0), rng.random_range(9.0..16.0))
         } else {
             let w: f64 = rng.random_range(8.0..40.0);
             (w, rng.random_range(6.0f64..w.clamp(6.5, 25.0)))
@@ -417,6 +449,8 @@ impl Gen {
         };
         let storeys = if part {
             1
+        } else if terrace {
+            rng.random_range(2..6)
         } else if facade == "half_timbered" {
             rng.random_range(1..5)
         } else {
@@ -479,6 +513,23 @@ impl Gen {
             })
         };
         let triangulated = rng.random_bool(0.08);
+        // LoD3 openings on two windowed facades in five. The gap of a floating opening is well
+        // over the loader's weld tolerance (1e-4 of the diagonal) so it stays a gap.
+        let lod3 = (matches!(facade, "windows" | "shop") && rng.random_bool(0.4)).then(|| {
+            let r = ring.iter().map(|p| p.length()).fold(0.0, f64::max);
+            let tol = 1e-4 * (8.0 * r * r + (storeys as f64 * storey_h + 12.0).powi(2)).sqrt();
+            let (depth, gap) = match rng.random_range(0..100) {
+                0..35 => (0.0, None),
+                35..80 => (rng.random_range(0.05..0.35), None),
+                _ => (rng.random_range(0.0..0.1), Some(rng.random_range(0.01..0.05f64).max(8.0 * tol))),
+            };
+            Lod3 {
+                depth,
+                gap,
+                arched: if rng.random_bool(0.3) { rng.random_range(0.3..1.0) } else { 0.0 },
+                segments: rng.random_range(4..17),
+            }
+        });
         Gen {
             footprint,
             ring,
@@ -492,7 +543,8 @@ impl Gen {
             drain,
             win: (rng.random_range(0.35..0.7), sill, win_h),
             balcony: storeys > 1 && rng.random_bool(0.3),
-            porch: !part && rng.random_bool(0.3),
+            // A porch stands on free posts (OBJ lines), which a LoD3 shell (CityJSON) cannot hold.
+            porch: !part && lod3.is_none() && rng.random_bool(0.3),
             roof_windows: !part && matches!(roof, "shed" | "gable" | "hip" | "mansard") && rng.random_bool(0.35),
             setback,
             dormers: rng.random_bool(0.4),
@@ -502,6 +554,8 @@ impl Gen {
             no_ground: rng.random_bool(0.2),
             projection,
             canopies: !part && storeys >= 2 && rng.random_bool(0.35),
+            lod3,
+            terrace,
             built: Default::default(),
         }
     }
@@ -562,6 +616,9 @@ impl Gen {
 
     fn build(&self, b: &mut Builder, rng: &mut ChaCha8Rng) {
         b.triangulate = self.triangulated;
+        if self.terrace {
+            self.note("terrace");
+        }
         if self.triangulated {
             self.note("triangulated");
         }
@@ -1103,7 +1160,10 @@ impl Gen {
             Insert::Window { width: wf, sill, height: wh }
         });
         let half_timber = facade == "half_timbered";
-        for piece in &part.pieces {
+        if let Some(l3) = self.lod3.filter(|_| matches!(facade, "windows" | "shop")) {
+            self.lod3_wall(b, rng, &poly, &part, &at, normal, z0, l3);
+        }
+        for piece in part.pieces.iter().filter(|_| self.lod3.is_none() || !matches!(facade, "windows" | "shop")) {
             let r = &piece.ring;
             // Quads (full-cell strips, or top cells clipped by a sloping roof line) can be braced.
             let (lo, hi) =
@@ -1186,6 +1246,99 @@ impl Gen {
             b.wire(a + out, ta + out, "pillar");
             b.wire(c + out, tc + out, "pillar");
             self.note("porch");
+        }
+    }
+
+    /// A LoD3 wall: one polygon with a hole per window (a notch per door on the ground line), the
+    /// openings as their own polygons (see [`Lod3`]); windows take a round head by `arched`.
+    #[allow(clippy::too_many_arguments)]
+    fn lod3_wall(
+        &self,
+        b: &mut Builder,
+        rng: &mut ChaCha8Rng,
+        poly: &[DVec2],
+        part: &super::facade::Partition,
+        at: &dyn Fn(DVec2) -> DVec3,
+        normal: DVec3,
+        z0: f64,
+        l3: Lod3,
+    ) {
+        // Each opening's outline, counter-clockwise in (u, v) like the wall's.
+        let mut outlines: Vec<(Vec<DVec2>, &'static str, bool)> = Vec::new();
+        for (_, _, [u0, v0, u1, v1], role) in &part.inserts {
+            if !matches!(*role, "window" | "opening") {
+                continue;
+            }
+            let (w, h) = (u1 - u0, v1 - v0);
+            let on_ground = *role == "opening" && (v0 - z0).abs() < 1e-9;
+            let mut o = vec![DVec2::new(*u0, *v0), DVec2::new(*u1, *v0)];
+            if *role == "window" && h > w / 2.0 + 0.3 && rng.random_bool(l3.arched) {
+                // A round head: a semicircle on the window's width, its top the window's.
+                let (c, r) = (DVec2::new((u0 + u1) / 2.0, v1 - w / 2.0), w / 2.0);
+                let n = l3.segments;
+                for k in 0..=n {
+                    let a = std::f64::consts::PI * k as f64 / n as f64;
+                    o.push(c + DVec2::new(a.cos(), a.sin()) * r);
+                }
+            } else {
+                o.extend([DVec2::new(*u1, *v1), DVec2::new(*u0, *v1)]);
+            }
+            outlines.push((o, role, on_ground));
+        }
+        // The wall: doors on the ground line notch its bottom edge (which runs from u = 0 to the
+        // wall's length), windows and upper doors are holes (wound clockwise).
+        let mut ring = vec![poly[0]];
+        let mut notches: Vec<&Vec<DVec2>> = outlines.iter().filter(|o| o.2).map(|o| &o.0).collect();
+        notches.sort_by(|a, c| a[0].x.total_cmp(&c[0].x));
+        for o in notches {
+            // Bottom-left, up the left side, across the head (reversed), down to bottom-right.
+            ring.push(o[0]);
+            ring.extend(o[2..].iter().rev());
+            ring.push(o[1]);
+        }
+        ring.extend_from_slice(&poly[1..]);
+        let holes: Vec<Vec<DVec3>> =
+            outlines.iter().filter(|o| !o.2).map(|o| o.0.iter().rev().map(|c| at(*c)).collect()).collect();
+        b.face_with_holes(&ring.iter().map(|c| at(*c)).collect::<Vec<_>>(), &holes, "empty_wall");
+        self.note("lod3_openings");
+        let back = -normal;
+        for (o, role, _) in &outlines {
+            let centre = o.iter().copied().sum::<DVec2>() / o.len() as f64;
+            match l3.gap {
+                Some(gap) => {
+                    // Floating: the outline shrunk by the gap towards its centre, no reveals.
+                    let shrunk: Vec<DVec3> = o
+                        .iter()
+                        .map(|c| {
+                            let d = centre - *c;
+                            let step = DVec2::new(gap * d.x.signum(), gap * d.y.signum());
+                            at(*c + step) + back * l3.depth
+                        })
+                        .collect();
+                    b.face(&shrunk, role);
+                }
+                None => {
+                    let inner: Vec<DVec3> = o.iter().map(|c| at(*c) + back * l3.depth).collect();
+                    b.face(&inner, role);
+                    if l3.depth > 0.0 {
+                        let c3 = at(centre) + back * (l3.depth / 2.0);
+                        for k in 0..o.len() {
+                            let (p, q) = (at(o[k]), at(o[(k + 1) % o.len()]));
+                            let mut quad = vec![p, q, q + back * l3.depth, p + back * l3.depth];
+                            // The reveal faces into the opening.
+                            let n = crate::geom::ring_area_vector2(&quad);
+                            if n.dot(c3 - (p + q) / 2.0) < 0.0 {
+                                quad.reverse();
+                            }
+                            let nz = n.normalize_or_zero().z.abs();
+                            // Sill and soffit are horizontal faces of the wall: `floor` is the role
+                            // their slope admits; the sides and a round head's slopes are wall.
+                            let reveal = if nz > 0.985 { "floor" } else { "empty_wall" };
+                            b.face(&quad, reveal);
+                        }
+                    }
+                }
+            }
         }
     }
 
@@ -1275,7 +1428,8 @@ mod tests {
                 })
                 .count();
             match *role {
-                "floor" if n.z < -0.99 => {
+                // The ground (a door's soffit in a LoD3 reveal faces down too, above it).
+                "floor" if n.z < -0.99 && pts.iter().all(|p| p.z < lo.z + 0.01) => {
                     st.ground.push(corners);
                     st.ground_vertices = st.ground_vertices.max(ring.len());
                 }
@@ -1337,6 +1491,15 @@ mod tests {
             }
             if t.footprint == "part" {
                 assert!(st.wall_reach < 4.0 && t.storeys == 1, "b{i}: a small part");
+            }
+            if t.extras.contains(&"terrace") {
+                let plan = (hi - lo).truncate().length();
+                assert!(plan >= 60.0, "b{i}: a terrace {plan} m across");
+            }
+            if t.extras.contains(&"lod3_openings") && !t.extras.contains(&"triangulated") {
+                // Windows in holes of their wall (a wall whose only openings are ground-floor
+                // doors has notches instead).
+                assert!(s.has_holes() || s.labels.faces.contains(&"opening"), "b{i}: LoD3 openings");
             }
             if t.extras.contains(&"triangulated") {
                 assert!(st.triangles * 10 >= s.faces.len() * 9, "b{i}: triangulated shells are (almost) all triangles");

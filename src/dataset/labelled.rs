@@ -11,12 +11,15 @@ use serde::Serialize;
 
 use crate::shell::topology::split_tjunctions;
 
+/// A face being built: outer ring, hole rings, role.
+type BuilderFace = (Vec<u32>, Vec<Vec<u32>>, &'static str);
+
 /// Builds a labelled shell. Vertices closer than 1e-5 m are one.
 #[derive(Default)]
 pub struct Builder {
     points: Vec<DVec3>,
     grid: HashMap<[i64; 3], Vec<u32>>,
-    faces: Vec<(Vec<u32>, &'static str)>,
+    faces: Vec<BuilderFace>,
     /// Segments whose edges take a role: (from, to, role).
     segments: Vec<(DVec3, DVec3, &'static str)>,
     wires: Vec<(Vec<u32>, &'static str)>,
@@ -91,7 +94,11 @@ impl LabelsIn {
 pub struct LabelledShell {
     pub name: String,
     pub points: Vec<DVec3>,
+    /// Outer rings.
     pub faces: Vec<Vec<u32>>,
+    /// Each face's hole rings (parallel to `faces`; empty for most). A shell with holes is
+    /// written as CityJSON, since OBJ cannot hold them.
+    pub holes: Vec<Vec<Vec<u32>>>,
     /// Free-standing polylines (OBJ `l`), two vertices each.
     pub wires: Vec<[u32; 2]>,
     pub labels: Labels,
@@ -102,11 +109,12 @@ impl LabelledShell {
     pub fn read_back(&self) -> Option<crate::shell::Shell> {
         // Generated shells are Z up by construction: no detection.
         let opts = crate::shell::LoadOptions { up: crate::shell::UpAxis::Z, ..Default::default() };
-        let raw = crate::shell::obj::parse(
-            std::path::Path::new(&format!("{}.obj", self.name)),
-            self.obj_text().as_bytes(),
-            &opts,
-        )
+        let path = std::path::PathBuf::from(self.file_name());
+        let raw = if self.has_holes() {
+            crate::shell::cityjson::parse(&path, self.cityjson_text().0.as_bytes(), &opts)
+        } else {
+            crate::shell::obj::parse(&path, self.obj_text().as_bytes(), &opts)
+        }
         .ok()?
         .into_iter()
         .next()?;
@@ -143,6 +151,20 @@ impl Builder {
     /// A planar polygon (outer ring, no holes) with a face role. Consecutive repeats are dropped;
     /// a ring of fewer than 3 vertices is ignored.
     pub fn face(&mut self, ring: &[DVec3], role: &'static str) {
+        self.face_with_holes(ring, &[], role);
+    }
+
+    /// A planar polygon with holes (wound opposite to the outer ring), as LoD3 walls around
+    /// their windows are. A hole of fewer than 3 vertices is ignored.
+    pub fn face_with_holes(&mut self, ring: &[DVec3], holes: &[Vec<DVec3>], role: &'static str) {
+        let r = self.ring(ring);
+        if r.len() >= 3 {
+            let holes = holes.iter().map(|h| self.ring(h)).filter(|h| h.len() >= 3).collect();
+            self.faces.push((r, holes, role));
+        }
+    }
+
+    fn ring(&mut self, ring: &[DVec3]) -> Vec<u32> {
         let mut r: Vec<u32> = Vec::with_capacity(ring.len());
         for p in ring {
             let v = self.vertex(*p);
@@ -153,9 +175,7 @@ impl Builder {
         while r.len() > 1 && r.first() == r.last() {
             r.pop();
         }
-        if r.len() >= 3 {
-            self.faces.push((r, role));
-        }
+        r
     }
 
     /// Give every face edge lying along segment a–b this edge role.
@@ -176,7 +196,7 @@ impl Builder {
     /// often is: the remaining faces keep their labels, the edges around the gap become borders).
     pub fn drop_faces(&mut self, rng: &mut impl rand::Rng, n: usize, roles: &[&str]) {
         for _ in 0..n {
-            let candidates: Vec<usize> = (0..self.faces.len()).filter(|&i| roles.contains(&self.faces[i].1)).collect();
+            let candidates: Vec<usize> = (0..self.faces.len()).filter(|&i| roles.contains(&self.faces[i].2)).collect();
             if candidates.len() < 2 {
                 return;
             }
@@ -220,7 +240,11 @@ impl Builder {
         // Weld as the loader will (with a margin): vertices closer than weld_margin·tol become one, and
         // faces left with fewer than 3 distinct vertices go.
         let mut used = vec![false; points.len()];
-        for i in faces.iter().flat_map(|f| f.0.iter()).chain(wires.iter().flat_map(|w| w.0.iter())) {
+        for i in faces
+            .iter()
+            .flat_map(|f| f.0.iter().chain(f.1.iter().flatten()))
+            .chain(wires.iter().flat_map(|w| w.0.iter()))
+        {
             used[*i as usize] = true;
         }
         let rep = match weld_margin {
@@ -240,61 +264,67 @@ impl Builder {
             }
             out
         };
-        let mut rings: Vec<Vec<u32>> = Vec::with_capacity(faces.len());
+        // Every face as its rings (outer first, then holes).
+        let mut polys: Vec<Vec<Vec<u32>>> = Vec::with_capacity(faces.len());
         let mut face_roles: Vec<&'static str> = Vec::with_capacity(faces.len());
-        for (r, role) in &faces {
+        for (r, holes, role) in &faces {
             let r = remap(r);
             if r.len() >= 3 {
-                rings.push(r);
+                let mut rings = vec![r];
+                rings.extend(holes.iter().map(|h| remap(h)).filter(|h| h.len() >= 3));
+                polys.push(rings);
                 face_roles.push(role);
             }
         }
         let mut lines: Vec<Vec<u32>> = wires.iter().map(|w| remap(&w.0)).filter(|w| w.len() >= 2).collect();
         // Only vertices still on a face or wire take part in splitting.
         let mut in_use = vec![false; points.len()];
-        for i in rings.iter().flatten().chain(lines.iter().flatten()) {
+        for i in polys.iter().flatten().flatten().chain(lines.iter().flatten()) {
             in_use[*i as usize] = true;
         }
         if triangulate {
             // Split first, so the triangles take the T-junction vertices as corners.
-            let mut refs: Vec<&mut Vec<u32>> = rings.iter_mut().collect();
+            let mut refs: Vec<&mut Vec<u32>> = polys.iter_mut().flatten().collect();
             split_tjunctions(&points, &in_use, &mut refs, &mut lines, tol);
-            let mut tri_rings = Vec::new();
+            let mut tri_polys = Vec::new();
             let mut tri_roles = Vec::new();
-            for (ring, role) in rings.iter().zip(&face_roles) {
-                let pts: Vec<DVec3> = ring.iter().map(|&i| points[i as usize]).collect();
-                let n = crate::geom::ring_area_vector2(&pts).normalize_or_zero();
-                for t in crate::geom::triangulate(std::slice::from_ref(&pts), n) {
+            for (rings, role) in polys.iter().zip(&face_roles) {
+                let all: Vec<u32> = rings.iter().flatten().copied().collect();
+                let pts: Vec<DVec3> = all.iter().map(|&i| points[i as usize]).collect();
+                let ring_pts: Vec<Vec<DVec3>> =
+                    rings.iter().map(|r| r.iter().map(|&i| points[i as usize]).collect()).collect();
+                let n = crate::geom::ring_area_vector2(&ring_pts[0]).normalize_or_zero();
+                for t in crate::geom::triangulate(&ring_pts, n) {
                     let tn = (pts[t[1]] - pts[t[0]]).cross(pts[t[2]] - pts[t[0]]);
                     // Keep the face's orientation (outward normals).
                     let t = if tn.dot(n) < 0.0 { [t[0], t[2], t[1]] } else { t };
-                    tri_rings.push(vec![ring[t[0]], ring[t[1]], ring[t[2]]]);
+                    tri_polys.push(vec![vec![all[t[0]], all[t[1]], all[t[2]]]]);
                     tri_roles.push(*role);
                 }
             }
-            rings = tri_rings;
+            polys = tri_polys;
             face_roles = tri_roles;
         }
         // Split T-junctions as the loader will. A face left with no area (a collinear triangle
         // from earcut, a thin triangle whose apex lands on its base) is one the loader would drop:
         // leave it out and split again, since its removal can uncover another T-junction.
         for _ in 0..4 {
-            let mut refs: Vec<&mut Vec<u32>> = rings.iter_mut().collect();
+            let mut refs: Vec<&mut Vec<u32>> = polys.iter_mut().flatten().collect();
             split_tjunctions(&points, &in_use, &mut refs, &mut lines, tol);
-            let keep: Vec<bool> = rings.iter().map(|r| has_area(&points, r, tol)).collect();
+            let keep: Vec<bool> = polys.iter().map(|r| has_area(&points, r, tol)).collect();
             if keep.iter().all(|k| *k) {
                 break;
             }
             tracing::debug!("{name}: {} face(s) without area left out", keep.iter().filter(|k| !**k).count());
             let mut k = keep.iter();
-            rings.retain(|_| *k.next().unwrap_or(&true));
+            polys.retain(|_| *k.next().unwrap_or(&true));
             let mut k = keep.iter();
             face_roles.retain(|_| *k.next().unwrap_or(&true));
         }
         // Keep only the vertices still used, in their order.
         let mut new_id = vec![u32::MAX; points.len()];
         let mut kept = Vec::new();
-        for i in rings.iter().flatten().chain(lines.iter().flatten()) {
+        for i in polys.iter().flatten().flatten().chain(lines.iter().flatten()) {
             if new_id[*i as usize] == u32::MAX {
                 new_id[*i as usize] = 0;
             }
@@ -306,7 +336,7 @@ impl Builder {
             }
         }
         let points = kept;
-        for i in rings.iter_mut().flatten().chain(lines.iter_mut().flatten()) {
+        for i in polys.iter_mut().flatten().flatten().chain(lines.iter_mut().flatten()) {
             *i = new_id[*i as usize];
         }
         let role_of = |a: u32, b: u32| -> &'static str {
@@ -326,7 +356,7 @@ impl Builder {
                 edges.push(EdgeLabel { v, role: role_of(a, b) });
             }
         };
-        for r in &rings {
+        for r in polys.iter().flatten() {
             for k in 0..r.len() {
                 push(r[k], r[(k + 1) % r.len()], &mut edges);
             }
@@ -338,20 +368,28 @@ impl Builder {
                 wire_pairs.push([w[0], w[1]]);
             }
         }
+        let mut rings = Vec::with_capacity(polys.len());
+        let mut holes = Vec::with_capacity(polys.len());
+        for mut p in polys {
+            let hs = p.split_off(1);
+            rings.push(p.pop().unwrap_or_default());
+            holes.push(hs);
+        }
         LabelledShell {
             name: name.to_string(),
             points,
             wires: wire_pairs,
             labels: Labels { faces: face_roles, edges },
             faces: rings,
+            holes,
         }
     }
 }
 
 /// Whether a face has more area than the loader's zero-area threshold (tol², with a margin).
-fn has_area(points: &[DVec3], ring: &[u32], tol: f64) -> bool {
-    let pts: Vec<DVec3> = ring.iter().map(|&i| points[i as usize]).collect();
-    crate::geom::polygon_props(&[pts]).is_some_and(|(_, area, _)| area > 4.0 * tol * tol)
+fn has_area(points: &[DVec3], rings: &[Vec<u32>], tol: f64) -> bool {
+    let pts: Vec<Vec<DVec3>> = rings.iter().map(|r| r.iter().map(|&i| points[i as usize]).collect()).collect();
+    crate::geom::polygon_props(&pts).is_some_and(|(_, area, _)| area > 4.0 * tol * tol)
 }
 
 /// Whether p lies on segment s–t within `tol`.
@@ -386,7 +424,8 @@ impl LabelledShell {
         s
     }
 
-    /// Append `o NAME`, its vertices and faces, numbering vertices after `offset` earlier ones.
+    /// Append `o NAME`, its vertices and faces (outer rings: OBJ has no holes; a shell with holes
+    /// is written by [`Self::write`] as CityJSON), numbering vertices after `offset` earlier ones.
     pub fn obj_block(&self, s: &mut String, offset: usize) {
         let _ = writeln!(s, "o {}", self.name);
         for p in &self.points {
@@ -404,10 +443,80 @@ impl LabelledShell {
         }
     }
 
-    /// Write `DIR/NAME.obj` and `DIR/NAME.labels.json`.
+    /// Whether a face has holes (the shell is then written as CityJSON).
+    pub fn has_holes(&self) -> bool {
+        self.holes.iter().any(|h| !h.is_empty())
+    }
+
+    /// The shell's file name: `NAME.obj`, or `NAME.city.json` when a face has holes.
+    pub fn file_name(&self) -> String {
+        if self.has_holes() { format!("{}.city.json", self.name) } else { format!("{}.obj", self.name) }
+    }
+
+    /// The shell as CityJSON 2.0: one `Building` with one LoD3 `MultiSurface`, vertices in
+    /// the order the faces first use them (the order the reader gives them), quantised to
+    /// 1e-6 m as the OBJ text is. Also the labels, their edge vertex pairs in that order.
+    /// Free-standing wires have no place in a MultiSurface and are left out.
+    pub fn cityjson_text(&self) -> (String, Labels) {
+        let mut order = vec![u32::MAX; self.points.len()];
+        let mut verts: Vec<[i64; 3]> = Vec::new();
+        let q = |x: f64| (x * 1e6).round() as i64;
+        let mut boundaries = Vec::with_capacity(self.faces.len());
+        for (outer, holes) in self.faces.iter().zip(&self.holes) {
+            let mut rings = Vec::with_capacity(1 + holes.len());
+            for r in std::iter::once(outer).chain(holes) {
+                let ids: Vec<u32> = r
+                    .iter()
+                    .map(|&i| {
+                        if order[i as usize] == u32::MAX {
+                            order[i as usize] = verts.len() as u32;
+                            let p = self.points[i as usize];
+                            verts.push([q(p.x), q(p.y), q(p.z)]);
+                        }
+                        order[i as usize]
+                    })
+                    .collect();
+                rings.push(ids);
+            }
+            boundaries.push(rings);
+        }
+        let mut objects = serde_json::Map::new();
+        objects.insert(
+            self.name.clone(),
+            serde_json::json!({
+                "type": "Building",
+                "geometry": [{"type": "MultiSurface", "lod": "3", "boundaries": boundaries}],
+            }),
+        );
+        let title =
+            format!("proxybuild generated shell {}: Z up, metres; labels in {}.labels.json", self.name, self.name);
+        let doc = serde_json::json!({
+            "type": "CityJSON",
+            "version": "2.0",
+            "transform": {"scale": [1e-6, 1e-6, 1e-6], "translate": [0.0, 0.0, 0.0]},
+            "metadata": {"title": title},
+            "CityObjects": objects,
+            "vertices": verts,
+        });
+        let edges = self
+            .labels
+            .edges
+            .iter()
+            .filter_map(|e| {
+                let (a, b) = (order[e.v[0] as usize], order[e.v[1] as usize]);
+                (a != u32::MAX && b != u32::MAX).then(|| EdgeLabel { v: [a.min(b), a.max(b)], role: e.role })
+            })
+            .collect();
+        (format!("{doc}\n"), Labels { faces: self.labels.faces.clone(), edges })
+    }
+
+    /// Write `DIR/NAME.obj` (or `DIR/NAME.city.json` when a face has holes) and
+    /// `DIR/NAME.labels.json`.
     pub fn write(&self, dir: &Path) -> std::io::Result<()> {
-        crate::io::write_atomic(&dir.join(format!("{}.obj", self.name)), self.obj_text().as_bytes())?;
-        let json = serde_json::to_string(&self.labels).map_err(std::io::Error::other)?;
+        let (text, labels) =
+            if self.has_holes() { self.cityjson_text() } else { (self.obj_text(), self.labels.clone()) };
+        crate::io::write_atomic(&dir.join(self.file_name()), text.as_bytes())?;
+        let json = serde_json::to_string(&labels).map_err(std::io::Error::other)?;
         crate::io::write_atomic(&dir.join(format!("{}.labels.json", self.name)), format!("{json}\n").as_bytes())
     }
 }
@@ -439,6 +548,38 @@ mod tests {
         assert_eq!(role([3.0, 0.0], [3.0, 2.0]), "pillar");
         assert_eq!(s.wires.len(), 1);
         assert!(s.obj_text().contains("\nl "));
+    }
+
+    #[test]
+    fn a_wall_with_a_window_in_its_hole_is_written_as_cityjson_and_reads_back() {
+        let mut b = Builder::default();
+        let v = |x: f64, z: f64| DVec3::new(x, 0.0, z);
+        let hole = vec![v(1.0, 1.0), v(1.0, 2.0), v(2.0, 2.0), v(2.0, 1.0)];
+        b.face_with_holes(
+            &[v(0.0, 0.0), v(3.0, 0.0), v(3.0, 3.0), v(0.0, 3.0)],
+            std::slice::from_ref(&hole),
+            "empty_wall",
+        );
+        b.face(&hole.iter().rev().copied().collect::<Vec<_>>(), "window");
+        b.label(v(1.0, 1.0), v(2.0, 1.0), "beam");
+        let s = b.finish("w", 1e-4);
+        assert!(s.has_holes());
+        assert_eq!(s.file_name(), "w.city.json");
+        let (_, labels) = s.cityjson_text();
+        let shell = s.read_back().expect("reads back");
+        assert_eq!(shell.faces.len(), 2);
+        assert_eq!(shell.faces[0].rings.len(), 2, "the wall keeps its hole");
+        // The window shares the hole's four edges: 8 edges in all.
+        assert_eq!(shell.edges.len(), 8);
+        let json = serde_json::to_string(&labels).unwrap();
+        let back: LabelsIn = serde_json::from_str(&json).unwrap();
+        let (faces, edges) = back.for_shell(&shell).unwrap();
+        assert_eq!(faces, ["empty_wall", "window"]);
+        assert_eq!(edges.iter().filter(|e| *e == "beam").count(), 1);
+        // Without holes the same shell is an OBJ.
+        let mut b = Builder::default();
+        b.face(&[v(0.0, 0.0), v(3.0, 0.0), v(3.0, 3.0), v(0.0, 3.0)], "empty_wall");
+        assert_eq!(b.finish("p", 1e-4).file_name(), "p.obj");
     }
 
     #[test]

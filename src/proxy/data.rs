@@ -1,5 +1,5 @@
-//! Labelled samples for training and evaluation: a dataset split (`DIR/SPLIT/*.obj` with their
-//! `.labels.json`) read into graphs with role indices.
+//! Labelled samples for training and evaluation: a dataset split (`DIR/SPLIT/*.obj` or
+//! `*.city.json`, each with its `.labels.json`) read into graphs with role indices.
 
 use std::path::{Path, PathBuf};
 
@@ -25,7 +25,7 @@ pub enum DataError {
     Load(#[from] crate::error::LoadError),
     #[error("{0}: {1}")]
     Labels(PathBuf, String),
-    #[error("{0}: no shells with labels (expected NAME.obj + NAME.labels.json)")]
+    #[error("{0}: no shells with labels (expected NAME.obj or NAME.city.json + NAME.labels.json)")]
     Empty(PathBuf),
 }
 
@@ -35,7 +35,7 @@ pub fn load_split(dir: &Path, split: &str, roles: &RoleTable) -> Result<Vec<Samp
     let mut names: Vec<PathBuf> = std::fs::read_dir(&folder)
         .map_err(|e| DataError::Io(folder.clone(), e))?
         .filter_map(|e| e.ok().map(|e| e.path()))
-        .filter(|p| p.extension().is_some_and(|x| x == "obj"))
+        .filter(|p| shell_name(p).is_some())
         .collect();
     names.sort();
     let mut out = Vec::with_capacity(names.len());
@@ -48,8 +48,16 @@ pub fn load_split(dir: &Path, split: &str, roles: &RoleTable) -> Result<Vec<Samp
     Ok(out)
 }
 
+/// The building's name of a dataset shell file: `NAME.obj`, or `NAME.city.json` (a shell
+/// whose faces have holes).
+pub fn shell_name(p: &Path) -> Option<&str> {
+    let f = p.file_name()?.to_str()?;
+    f.strip_suffix(".obj").or_else(|| f.strip_suffix(".city.json"))
+}
+
 pub fn load_sample(obj: &Path, roles: &RoleTable) -> Result<Sample, DataError> {
-    let lp = obj.with_extension("labels.json");
+    let name = shell_name(obj).unwrap_or_default().to_string();
+    let lp = obj.with_file_name(format!("{name}.labels.json"));
     let text = std::fs::read_to_string(&lp).map_err(|e| DataError::Io(lp.clone(), e))?;
     let labels: LabelsIn = serde_json::from_str(&text).map_err(|e| DataError::Labels(lp.clone(), e.to_string()))?;
     // A dataset's shells are Z up by construction: no detection.
@@ -65,11 +73,5 @@ pub fn load_sample(obj: &Path, roles: &RoleTable) -> Result<Sample, DataError> {
             })
             .collect()
     };
-    Ok(Sample {
-        name: obj.file_stem().map(|n| n.to_string_lossy().into_owned()).unwrap_or_default(),
-        graph: graph::build(&s),
-        shell: s,
-        y_f: idx(faces, true)?,
-        y_e: idx(edges, false)?,
-    })
+    Ok(Sample { name, graph: graph::build(&s), shell: s, y_f: idx(faces, true)?, y_e: idx(edges, false)? })
 }
