@@ -27,7 +27,7 @@ pub struct LoadError {
 pub enum LoadErrorKind {
     #[error("cannot read file: {0}")]
     Io(#[from] std::io::Error),
-    #[error("unknown shell format (expected .obj, .gltf, .glb, .city.json or .city.jsonl)")]
+    #[error("unknown shell format (expected .obj, .gltf, .glb, .city.json, .city.jsonl or CityGML .gml)")]
     UnknownFormat,
     #[error("file is empty")]
     Empty,

@@ -89,7 +89,7 @@ pub fn run(a: EvalArgs) -> Result<(), Failure> {
                 .filter(|f| {
                     f.file_name()
                         .and_then(|n| n.to_str())
-                        .is_some_and(|n| n.ends_with(".json") || n.ends_with(".jsonl"))
+                        .is_some_and(|n| n.ends_with(".json") || n.ends_with(".jsonl") || n.ends_with(".gml"))
                 })
                 .collect();
             inner.sort();

@@ -1134,6 +1134,8 @@ impl Gen {
         let vs = levels(z0, zmax, 0.0, self.storey_h, 0.4, &avoid_v);
         let blank = rng.random_bool(0.12) && !front;
         let door_bay = (us.len() - 1) / 2;
+        // Front doors 0.9–2.1 m wide (single and double leaves), 2.0–2.6 m tall.
+        let (door_w, door_h) = (rng.random_range(0.9..2.1), rng.random_range(2.0..2.6));
         let (wf, sill, wh) = self.win;
         let balcony_wall = self.balcony && front;
         let h = self.storey_h;
@@ -1152,7 +1154,7 @@ impl Gen {
                     return Insert::Window { width: (cw - 0.6) / cw, sill: 0.5, height: 0.75 * h - 0.5 };
                 }
                 if front && i == door_bay {
-                    return Insert::Door { width: 1.1, height: 2.2 };
+                    return Insert::Door { width: door_w, height: door_h };
                 }
             } else if j > 0 && balcony_wall && i % 2 == 1 {
                 return Insert::Door { width: 0.9, height: 2.2 };
@@ -1270,8 +1272,15 @@ impl Gen {
                 continue;
             }
             let (w, h) = (u1 - u0, v1 - v0);
-            let on_ground = *role == "opening" && (v0 - z0).abs() < 1e-9;
-            let mut o = vec![DVec2::new(*u0, *v0), DVec2::new(*u1, *v0)];
+            let mut on_ground = *role == "opening" && (v0 - z0).abs() < 1e-9;
+            // Most real ground-floor doors stand on a threshold or plinth 8–35 cm up: a hole.
+            let v0 = if on_ground && rng.random_bool(0.6) {
+                on_ground = false;
+                v0 + rng.random_range(0.08..0.35)
+            } else {
+                *v0
+            };
+            let mut o = vec![DVec2::new(*u0, v0), DVec2::new(*u1, v0)];
             if *role == "window" && h > w / 2.0 + 0.3 && rng.random_bool(l3.arched) {
                 // A round head: a semicircle on the window's width, its top the window's.
                 let (c, r) = (DVec2::new((u0 + u1) / 2.0, v1 - w / 2.0), w / 2.0);

@@ -135,7 +135,12 @@ pub fn parse_seq(path: &Path, bytes: &[u8], opts: &LoadOptions) -> Result<Vec<Ra
     finish(path, shells, opts, ids.iter().map(String::as_str).collect())
 }
 
-fn finish(path: &Path, shells: Vec<RawShell>, opts: &LoadOptions, ids: Vec<&str>) -> Result<Vec<RawShell>, LoadError> {
+pub(super) fn finish(
+    path: &Path,
+    shells: Vec<RawShell>,
+    opts: &LoadOptions,
+    ids: Vec<&str>,
+) -> Result<Vec<RawShell>, LoadError> {
     if let Some(w) = &opts.object {
         if !ids.contains(&w.as_str()) {
             return Err(LoadError::new(

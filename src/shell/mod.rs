@@ -5,6 +5,7 @@
 //! vertices, drops degenerate faces, splits T-junctions and numbers edges — producing a [`Shell`].
 //! Only this module and its loaders read files.
 
+pub mod citygml;
 pub mod cityjson;
 pub mod gltf;
 pub mod merge;
@@ -229,6 +230,7 @@ pub enum Format {
     Gltf,
     CityJson,
     CityJsonSeq,
+    CityGml,
 }
 
 impl Format {
@@ -243,6 +245,9 @@ impl Format {
         }
         if name.ends_with(".jsonl") || name.ends_with(".cjseq") {
             return Some(Format::CityJsonSeq);
+        }
+        if name.ends_with(".gml") || name.ends_with(".citygml") {
+            return Some(Format::CityGml);
         }
         if name.ends_with(".json") || name.ends_with(".cityjson") {
             // A .json may still be a glTF: look inside.
@@ -263,6 +268,9 @@ impl Format {
                 return Some(Format::CityJsonSeq);
             }
             return Some(Format::CityJson);
+        }
+        if citygml::sniff(&head) {
+            return Some(Format::CityGml);
         }
         if head.lines().any(|l| l.trim_start().starts_with("v ")) {
             return Some(Format::Obj);
@@ -314,6 +322,7 @@ pub fn read_raw(path: &Path, opts: &LoadOptions) -> Result<Vec<RawShell>, LoadEr
         Format::Gltf => gltf::parse(path, &bytes, opts)?,
         Format::CityJson => cityjson::parse(path, &bytes, opts)?,
         Format::CityJsonSeq => cityjson::parse_seq(path, &bytes, opts)?,
+        Format::CityGml => citygml::parse(path, &bytes, opts)?,
     };
     select_object(path, shells, opts)
 }

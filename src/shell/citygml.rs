@@ -1,0 +1,566 @@
+//! CityGML 1.0, 2.0 and 3.0 (`.gml`, `.xml`, or sniffed by its `CityModel` root) through
+//! `quick-xml`'s pull reader: one pass over the events, keeping only the polygons of buildings.
+//!
+//! - Objects: every `Building` and `BuildingPart` is a shell of its own (as CityJSON objects are;
+//!   `--object` picks one by `gml:id`); a polygon belongs to the innermost one it is in.
+//! - Surfaces: the innermost thematic surface a polygon is in gives its label (`WallSurface`,
+//!   `RoofSurface`, `GroundSurface`, `ClosureSurface`, `OuterCeilingSurface`,
+//!   `OuterFloorSurface`, `BuildingInstallation`, and `Window` / `Door` for 1.0/2.0 openings and
+//!   3.0 `WindowSurface` / `DoorSurface` filling surfaces). Interiors (rooms, furniture, interior
+//!   installations and their surfaces) are left out of the shell.
+//! - Geometry: `gml:Polygon` exterior and interiors (`posList` with `srsDimension`, `pos`, 1.0's
+//!   `coordinates`) under any `lodN…` property (Solid, MultiSurface, CompositeSurface,
+//!   OrientableSurface, whose `-` orientation reverses its rings). A member given as
+//!   `xlink:href="#id"` refers to a polygon defined elsewhere: the polygon is taken once, where it
+//!   is defined, and takes the label of a thematic surface that refers to it. The LoD is chosen
+//!   as for CityJSON: the highest of each object (`--lod 3` picks one).
+//! - Every face keeps its object, its index and line in the file and its label, so `eval` can
+//!   score real openings.
+//!
+//! Errors name the line: malformed XML, a ring of fewer than 3 points, a coordinate that is not
+//! a number, an `xlink:href` that no polygon's `gml:id` answers.
+
+use std::collections::HashMap;
+use std::path::Path;
+
+use glam::DVec3;
+use quick_xml::events::{BytesStart, Event};
+
+use super::{FaceSource, LoadOptions, RawFace, RawShell, limits};
+use crate::error::{LoadError, LoadErrorKind, Location};
+
+fn malformed(message: impl Into<String>) -> LoadErrorKind {
+    LoadErrorKind::Malformed { format: "CityGML", message: message.into() }
+}
+
+/// Elements whose content is inside the building, or not part of its shell.
+const SKIPPED: [&str; 14] = [
+    "interiorRoom",
+    "Room",
+    "BuildingRoom",
+    "buildingRoom",
+    "interiorFurniture",
+    "BuildingFurniture",
+    "buildingFurniture",
+    "interiorBuildingInstallation",
+    "IntBuildingInstallation",
+    "InteriorWallSurface",
+    "CeilingSurface",
+    "FloorSurface",
+    "InteriorFurniture",
+    "appearance",
+];
+
+/// The label a thematic surface element gives its polygons.
+fn surface_label(name: &str) -> Option<&'static str> {
+    Some(match name {
+        "WallSurface" => "WallSurface",
+        "RoofSurface" => "RoofSurface",
+        "GroundSurface" => "GroundSurface",
+        "ClosureSurface" => "ClosureSurface",
+        "OuterCeilingSurface" => "OuterCeilingSurface",
+        "OuterFloorSurface" => "OuterFloorSurface",
+        "Window" | "WindowSurface" => "Window",
+        "Door" | "DoorSurface" => "Door",
+        "BuildingInstallation" => "BuildingInstallation",
+        _ => return None,
+    })
+}
+
+/// `lod3MultiSurface` → 3.
+fn lod_of(name: &str) -> Option<u8> {
+    let rest = name.strip_prefix("lod")?;
+    let d = rest.chars().next()?.to_digit(10)?;
+    (rest.len() > 1 && d <= 4).then_some(d as u8)
+}
+
+struct Poly {
+    id: Option<String>,
+    object: usize,
+    lod: u8,
+    label: Option<&'static str>,
+    reversed: bool,
+    line: usize,
+    rings: Vec<Vec<DVec3>>,
+}
+
+struct Ref {
+    target: String,
+    label: Option<&'static str>,
+    line: usize,
+}
+
+/// What one open element is, so its end undoes what its start did.
+#[derive(Clone, Copy, PartialEq)]
+enum Open {
+    Other,
+    Object,
+    Surface,
+    Lod,
+    Orientable,
+    Skip,
+    Polygon,
+    Ring,
+    Coords,
+}
+
+struct Lines(Vec<usize>);
+
+impl Lines {
+    fn new(bytes: &[u8]) -> Lines {
+        Lines(bytes.iter().enumerate().filter(|(_, b)| **b == b'\n').map(|(i, _)| i).collect())
+    }
+    /// 1-based line of a byte offset.
+    fn at(&self, offset: u64) -> usize {
+        self.0.partition_point(|&n| (n as u64) < offset) + 1
+    }
+}
+
+fn attr(e: &BytesStart, local: &[u8]) -> Option<String> {
+    e.attributes()
+        .flatten()
+        .find(|a| a.key.local_name().as_ref() == local)
+        .and_then(|a| a.unescape_value().ok().map(|v| v.into_owned()))
+}
+
+fn attr_qualified(e: &BytesStart, name: &[u8]) -> Option<String> {
+    e.attributes()
+        .flatten()
+        .find(|a| a.key.as_ref() == name)
+        .and_then(|a| a.unescape_value().ok().map(|v| v.into_owned()))
+}
+
+/// The reader's state between events.
+#[derive(Default)]
+struct State {
+    open: Vec<Open>,
+    objects: Vec<String>,
+    object_stack: Vec<usize>,
+    surfaces: Vec<&'static str>,
+    lods: Vec<u8>,
+    orientation: Vec<bool>,
+    skipping: usize,
+    /// `srsDimension` of the open elements that set it.
+    dims: Vec<(usize, usize)>,
+    polygon: Option<Poly>,
+    ring: Option<Vec<DVec3>>,
+    /// The coordinate element being read: its kind, dimension, separators and text.
+    coords: Option<(String, usize, String, String, String)>,
+    polys: Vec<Poly>,
+    refs: Vec<Ref>,
+    unnamed: usize,
+    /// Open geometry elements with a `gml:id` (a CompositeSurface, a MultiSurface, …) that a
+    /// reference may name, and the polygons each holds.
+    containers: Vec<(usize, String)>,
+    groups: HashMap<String, Vec<usize>>,
+}
+
+impl State {
+    fn in_object(&self) -> bool {
+        self.skipping == 0 && !self.object_stack.is_empty()
+    }
+
+    fn dim(&self) -> usize {
+        self.dims.last().map(|d| d.1).unwrap_or(3)
+    }
+
+    /// An element starts (`empty`: it ends at once).
+    fn start(&mut self, e: &BytesStart, line: usize) -> Result<Open, LoadErrorKind> {
+        let name = String::from_utf8_lossy(e.local_name().as_ref()).into_owned();
+        let depth = self.open.len();
+        if let Some(d) = attr(e, b"srsDimension").and_then(|d| d.trim().parse::<usize>().ok()) {
+            self.dims.push((depth, d));
+        }
+        if self.skipping > 0 || SKIPPED.contains(&name.as_str()) {
+            self.skipping += 1;
+            return Ok(Open::Skip);
+        }
+        if let Some(href) = attr_qualified(e, b"xlink:href").or_else(|| attr(e, b"href")) {
+            if self.in_object() && !self.lods.is_empty() {
+                let target = href.trim().trim_start_matches('#').to_string();
+                self.refs.push(Ref { target, label: self.surfaces.last().copied(), line });
+            }
+            return Ok(Open::Other);
+        }
+        Ok(match name.as_str() {
+            "Building" | "BuildingPart" => {
+                let id = attr(e, b"id").unwrap_or_else(|| {
+                    self.unnamed += 1;
+                    format!("{}-{}", name, self.unnamed)
+                });
+                self.objects.push(id);
+                self.object_stack.push(self.objects.len() - 1);
+                Open::Object
+            }
+            _ if !self.in_object() => Open::Other,
+            n if surface_label(n).is_some() => {
+                self.surfaces.push(surface_label(n).unwrap_or("WallSurface"));
+                Open::Surface
+            }
+            n if lod_of(n).is_some() => {
+                self.lods.push(lod_of(n).unwrap_or(0));
+                Open::Lod
+            }
+            "OrientableSurface" => {
+                self.orientation.push(attr(e, b"orientation").is_some_and(|o| o.trim() == "-"));
+                Open::Orientable
+            }
+            "CompositeSurface" | "MultiSurface" | "Surface" | "Shell" | "Solid" | "TriangulatedSurface"
+                if attr(e, b"id").is_some() =>
+            {
+                self.containers.push((depth, attr(e, b"id").unwrap_or_default()));
+                Open::Other
+            }
+            "Polygon" if !self.lods.is_empty() => {
+                if self.polygon.is_some() {
+                    return Err(malformed("a Polygon inside a Polygon"));
+                }
+                let object = *self.object_stack.last().unwrap_or(&0);
+                self.polygon = Some(Poly {
+                    id: attr(e, b"id"),
+                    object,
+                    lod: *self.lods.last().unwrap_or(&0),
+                    label: self.surfaces.last().copied(),
+                    reversed: self.orientation.iter().filter(|o| **o).count() % 2 == 1,
+                    line,
+                    rings: Vec::new(),
+                });
+                Open::Polygon
+            }
+            "LinearRing" if self.polygon.is_some() => {
+                self.ring = Some(Vec::new());
+                Open::Ring
+            }
+            "posList" | "pos" | "coordinates" if self.ring.is_some() => {
+                let dim = attr(e, b"srsDimension").and_then(|d| d.trim().parse().ok()).unwrap_or(self.dim());
+                let cs = attr(e, b"cs").unwrap_or_else(|| ",".into());
+                let ts = attr(e, b"ts").unwrap_or_else(|| " ".into());
+                self.coords = Some((name, dim, cs, ts, String::new()));
+                Open::Coords
+            }
+            _ => Open::Other,
+        })
+    }
+
+    fn end(&mut self, what: Open, line: usize) -> Result<(), LoadErrorKind> {
+        let depth = self.open.len();
+        while self.dims.last().is_some_and(|d| d.0 >= depth) {
+            self.dims.pop();
+        }
+        while self.containers.last().is_some_and(|c| c.0 >= depth) {
+            self.containers.pop();
+        }
+        match what {
+            Open::Skip => self.skipping -= 1,
+            Open::Object => {
+                self.object_stack.pop();
+            }
+            Open::Surface => {
+                self.surfaces.pop();
+            }
+            Open::Lod => {
+                self.lods.pop();
+            }
+            Open::Orientable => {
+                self.orientation.pop();
+            }
+            Open::Coords => {
+                if let (Some((kind, dim, cs, ts, text)), Some(ring)) = (self.coords.take(), self.ring.as_mut()) {
+                    read_coords(&kind, dim, &cs, &ts, &text, ring)?;
+                }
+            }
+            Open::Ring => {
+                if let (Some(mut r), Some(p)) = (self.ring.take(), self.polygon.as_mut()) {
+                    if r.len() > 1 && r.first() == r.last() {
+                        r.pop();
+                    }
+                    if r.len() < 3 {
+                        return Err(malformed(format!(
+                            "a ring of polygon starting on line {} has {} distinct points (at least 3 needed)",
+                            p.line,
+                            r.len()
+                        )));
+                    }
+                    p.rings.push(r);
+                }
+            }
+            Open::Polygon => {
+                if let Some(mut p) = self.polygon.take() {
+                    if p.rings.is_empty() {
+                        return Err(malformed(format!("the polygon ending on line {line} has no ring")));
+                    }
+                    if p.reversed {
+                        for r in &mut p.rings {
+                            r.reverse();
+                        }
+                    }
+                    for (_, id) in &self.containers {
+                        self.groups.entry(id.clone()).or_default().push(self.polys.len());
+                    }
+                    self.polys.push(p);
+                    if self.polys.len() > limits::MAX_FACES {
+                        return Err(LoadErrorKind::TooLarge {
+                            what: "polygons in one file",
+                            value: self.polys.len(),
+                            limit: limits::MAX_FACES,
+                        });
+                    }
+                }
+            }
+            Open::Other => {}
+        }
+        Ok(())
+    }
+}
+
+/// Points from a `posList`, a `pos` or a 1.0 `coordinates` text, appended to `ring`.
+fn read_coords(
+    kind: &str,
+    dim: usize,
+    cs: &str,
+    ts: &str,
+    text: &str,
+    ring: &mut Vec<DVec3>,
+) -> Result<(), LoadErrorKind> {
+    let num = |s: &str| -> Result<f64, LoadErrorKind> {
+        s.parse::<f64>()
+            .ok()
+            .filter(|x| x.is_finite())
+            .ok_or_else(|| LoadErrorKind::NonFinite(format!("'{s}' in a {kind} is not a number")))
+    };
+    let point = |v: &[f64]| match v {
+        [x, y] => DVec3::new(*x, *y, 0.0),
+        [x, y, z, ..] => DVec3::new(*x, *y, *z),
+        _ => DVec3::ZERO,
+    };
+    if kind == "coordinates" {
+        let tuples: Vec<&str> = if ts.trim().is_empty() {
+            text.split_whitespace().collect()
+        } else {
+            text.split(ts).map(str::trim).filter(|t| !t.is_empty()).collect()
+        };
+        for t in tuples {
+            let v = t.split(cs).map(|c| num(c.trim())).collect::<Result<Vec<_>, _>>()?;
+            if v.len() < 2 {
+                return Err(malformed(format!("coordinate tuple '{t}' has fewer than 2 values")));
+            }
+            ring.push(point(&v));
+        }
+        return Ok(());
+    }
+    let v = text.split_whitespace().map(num).collect::<Result<Vec<_>, _>>()?;
+    let dim = dim.clamp(2, 3);
+    if v.len() % dim != 0 {
+        return Err(malformed(format!("a {kind} of {} numbers is not a list of {dim}-D points", v.len())));
+    }
+    ring.extend(v.chunks_exact(dim).map(point));
+    Ok(())
+}
+
+/// Whether bytes look like a CityGML document (its `CityModel` root near the start).
+pub fn sniff(head: &str) -> bool {
+    head.trim_start().starts_with('<') && head.contains("CityModel")
+}
+
+pub fn parse(path: &Path, bytes: &[u8], opts: &LoadOptions) -> Result<Vec<RawShell>, LoadError> {
+    let lines = Lines::new(bytes);
+    let mut reader = quick_xml::Reader::from_reader(bytes);
+    reader.config_mut().trim_text(true);
+    let mut st = State::default();
+    let mut buf = Vec::new();
+    let at = |pos: u64| Some(Location::Line(lines.at(pos)));
+    loop {
+        let ev = reader
+            .read_event_into(&mut buf)
+            .map_err(|e| LoadError::new(path, at(reader.error_position()), malformed(format!("malformed XML: {e}"))))?;
+        // The line of the event's last byte (a tag's `>`).
+        let line = lines.at(reader.buffer_position().saturating_sub(1));
+        let here = |k: LoadErrorKind| LoadError::new(path, Some(Location::Line(line)), k);
+        match ev {
+            Event::Start(e) => {
+                let open = st.start(&e, line).map_err(here)?;
+                st.open.push(open);
+            }
+            Event::Empty(e) => {
+                let open = st.start(&e, line).map_err(here)?;
+                st.open.push(open);
+                let what = st.open.pop().unwrap_or(Open::Other);
+                st.end(what, line).map_err(here)?;
+            }
+            Event::End(_) => {
+                let what = st.open.pop().unwrap_or(Open::Other);
+                st.end(what, line).map_err(here)?;
+            }
+            Event::Text(t) => {
+                if let Some(c) = st.coords.as_mut() {
+                    let s = t.decode().map_err(|e| here(malformed(format!("text is not UTF-8: {e}"))))?;
+                    c.4.push(' ');
+                    c.4.push_str(&s);
+                }
+            }
+            Event::Eof => break,
+            _ => {}
+        }
+        buf.clear();
+    }
+    if !st.open.is_empty() {
+        return Err(LoadError::new(path, None, malformed("the file ends inside an element")));
+    }
+    // References: a polygon is taken where it is defined; a thematic surface referring to it
+    // gives it its label.
+    let mut by_id: HashMap<&str, Vec<usize>> = HashMap::new();
+    for (i, p) in st.polys.iter().enumerate() {
+        if let Some(id) = p.id.as_deref() {
+            by_id.entry(id).or_default().push(i);
+        }
+    }
+    for (id, g) in &st.groups {
+        by_id.entry(id.as_str()).or_default().extend(g.iter().copied());
+    }
+    let mut labels: Vec<(usize, &'static str)> = Vec::new();
+    for r in &st.refs {
+        let Some(found) = by_id.get(r.target.as_str()) else {
+            return Err(LoadError::new(
+                path,
+                Some(Location::Line(r.line)),
+                malformed(format!("xlink:href '#{}' names no polygon or surface in this file", r.target)),
+            ));
+        };
+        if let Some(l) = r.label {
+            labels.extend(found.iter().map(|&i| (i, l)));
+        }
+    }
+    for (i, l) in labels {
+        if st.polys[i].label.is_none() {
+            st.polys[i].label = Some(l);
+        }
+    }
+    let want: Option<u8> = opts.lod.as_deref().and_then(|l| l.trim().chars().next()?.to_digit(10)).map(|d| d as u8);
+    let mut shells = Vec::new();
+    for (oi, id) in st.objects.iter().enumerate() {
+        if opts.object.as_ref().is_some_and(|w| w != id) {
+            continue;
+        }
+        let mine: Vec<&Poly> = st.polys.iter().filter(|p| p.object == oi && p.lod >= 1).collect();
+        let lod = match want {
+            Some(w) => w,
+            None => match mine.iter().map(|p| p.lod).max() {
+                Some(l) => l,
+                None => continue,
+            },
+        };
+        let mut shell = RawShell { object: Some(id.clone()), ..Default::default() };
+        for (k, p) in mine.into_iter().filter(|p| p.lod == lod).enumerate() {
+            let mut rings = Vec::with_capacity(p.rings.len());
+            for r in &p.rings {
+                let base = shell.positions.len() as u32;
+                shell.positions.extend(r.iter().copied());
+                rings.push((base..base + r.len() as u32).collect());
+            }
+            shell.faces.push(RawFace {
+                rings,
+                source: FaceSource {
+                    object: Some(id.clone()),
+                    surface: Some(k),
+                    label: p.label.map(str::to_string),
+                    line: Some(p.line),
+                    material: None,
+                },
+            });
+        }
+        if !shell.faces.is_empty() {
+            shells.push(shell);
+        }
+    }
+    super::cityjson::finish(path, shells, opts, st.objects.iter().map(String::as_str).collect())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn read(doc: &str) -> Result<Vec<RawShell>, LoadError> {
+        parse(Path::new("t.gml"), doc.as_bytes(), &LoadOptions::default())
+    }
+
+    const HEAD: &str = r#"<?xml version="1.0"?>
+<core:CityModel xmlns:core="http://www.opengis.net/citygml/2.0" xmlns:bldg="http://www.opengis.net/citygml/building/2.0" xmlns:gml="http://www.opengis.net/gml" xmlns:xlink="http://www.w3.org/1999/xlink">
+<core:cityObjectMember><bldg:Building gml:id="B1">"#;
+    const TAIL: &str = "</bldg:Building></core:cityObjectMember></core:CityModel>";
+
+    fn square(id: &str, z: f64) -> String {
+        format!(
+            r#"<gml:Polygon gml:id="{id}"><gml:exterior><gml:LinearRing><gml:posList srsDimension="3">0 0 {z} 1 0 {z} 1 1 {z} 0 1 {z} 0 0 {z}</gml:posList></gml:LinearRing></gml:exterior></gml:Polygon>"#
+        )
+    }
+
+    #[test]
+    fn a_solid_of_references_does_not_double_the_surfaces_and_gives_their_labels() {
+        let doc = format!(
+            r##"{HEAD}<bldg:lod2Solid><gml:Solid><gml:exterior><gml:CompositeSurface>
+<gml:surfaceMember xlink:href="#r"/><gml:surfaceMember xlink:href="#g"/>
+</gml:CompositeSurface></gml:exterior></gml:Solid></bldg:lod2Solid>
+<bldg:boundedBy><bldg:RoofSurface><bldg:lod2MultiSurface><gml:MultiSurface><gml:surfaceMember>{}</gml:surfaceMember></gml:MultiSurface></bldg:lod2MultiSurface></bldg:RoofSurface></bldg:boundedBy>
+<bldg:boundedBy><bldg:GroundSurface><bldg:lod2MultiSurface><gml:MultiSurface><gml:surfaceMember><gml:OrientableSurface orientation="-"><gml:baseSurface>{}</gml:baseSurface></gml:OrientableSurface></gml:surfaceMember></gml:MultiSurface></bldg:lod2MultiSurface></bldg:GroundSurface></bldg:boundedBy>
+{TAIL}"##,
+            square("r", 3.0),
+            square("g", 0.0)
+        );
+        let s = read(&doc).unwrap();
+        assert_eq!(s.len(), 1);
+        assert_eq!(s[0].object.as_deref(), Some("B1"));
+        let labels: Vec<_> = s[0].faces.iter().map(|f| f.source.label.clone().unwrap()).collect();
+        assert_eq!(labels, ["RoofSurface", "GroundSurface"]);
+        // The ground's orientation "-" reverses its ring: it faces down.
+        let g = &s[0].faces[1].rings[0];
+        let p: Vec<DVec3> = g.iter().map(|&i| s[0].positions[i as usize]).collect();
+        assert!(crate::geom::ring_area_vector2(&p).z < 0.0);
+        assert!(s[0].faces[0].source.line.unwrap() > 3);
+    }
+
+    #[test]
+    fn errors_name_the_line() {
+        let bad_ref = format!(
+            r##"{HEAD}<bldg:lod2MultiSurface><gml:MultiSurface>
+<gml:surfaceMember xlink:href="#nowhere"/></gml:MultiSurface></bldg:lod2MultiSurface>{TAIL}"##
+        );
+        let e = read(&bad_ref).unwrap_err().to_string();
+        assert!(e.starts_with("t.gml:4:") && e.contains("#nowhere"), "{e}");
+        let bad_num = format!(
+            "{HEAD}<bldg:lod2MultiSurface><gml:MultiSurface><gml:surfaceMember>\n{}</gml:surfaceMember></gml:MultiSurface></bldg:lod2MultiSurface>{TAIL}",
+            square("a", 0.0).replace("1 1 0", "1 x 0")
+        );
+        let e = read(&bad_num).unwrap_err().to_string();
+        assert!(e.starts_with("t.gml:4:") && e.contains("'x'"), "{e}");
+        let short = format!(
+            "{HEAD}<bldg:lod2MultiSurface><gml:MultiSurface><gml:surfaceMember>\n<gml:Polygon><gml:exterior><gml:LinearRing><gml:posList>0 0 0 1 0 0 0 0 0</gml:posList></gml:LinearRing></gml:exterior></gml:Polygon></gml:surfaceMember></gml:MultiSurface></bldg:lod2MultiSurface>{TAIL}"
+        );
+        let e = read(&short).unwrap_err().to_string();
+        assert!(e.starts_with("t.gml:4:") && e.contains("at least 3"), "{e}");
+        let e = read(&format!("{HEAD}<bldg:lod2MultiSurface></bldg:lod2Solid>{TAIL}")).unwrap_err().to_string();
+        assert!(e.contains("malformed XML"), "{e}");
+    }
+
+    #[test]
+    fn citygml_1_coordinates_and_the_lod_choice() {
+        let poly = |z: f64| {
+            format!(
+                "<gml:Polygon><gml:exterior><gml:LinearRing><gml:coordinates>0,0,{z} 2,0,{z} 2,2,{z} 0,0,{z}</gml:coordinates></gml:LinearRing></gml:exterior></gml:Polygon>"
+            )
+        };
+        let doc = format!(
+            "{HEAD}<bldg:lod1Solid><gml:Solid><gml:exterior><gml:CompositeSurface><gml:surfaceMember>{}</gml:surfaceMember></gml:CompositeSurface></gml:exterior></gml:Solid></bldg:lod1Solid>\
+             <bldg:lod2MultiSurface><gml:MultiSurface><gml:surfaceMember>{}</gml:surfaceMember><gml:surfaceMember>{}</gml:surfaceMember></gml:MultiSurface></bldg:lod2MultiSurface>{TAIL}",
+            poly(1.0),
+            poly(2.0),
+            poly(3.0)
+        );
+        let s = read(&doc).unwrap();
+        assert_eq!(s[0].faces.len(), 2, "the highest LoD");
+        assert_eq!(s[0].positions[0], DVec3::new(0.0, 0.0, 2.0));
+        let one =
+            parse(Path::new("t.gml"), doc.as_bytes(), &LoadOptions { lod: Some("1".into()), ..Default::default() })
+                .unwrap();
+        assert_eq!(one[0].faces.len(), 1);
+    }
+}
