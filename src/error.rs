@@ -41,6 +41,8 @@ pub enum LoadErrorKind {
     NoFaces(String),
     #[error("too large: {what} is {value}, the limit is {limit} (see docs/limits.md)")]
     TooLarge { what: &'static str, value: usize, limit: usize },
+    #[error("coordinates out of range: {0} (see docs/limits.md)")]
+    OutOfRange(String),
     #[error("no object '{wanted}' in this file{hint}")]
     UnknownObject { wanted: String, hint: String },
 }

@@ -127,6 +127,22 @@ fn shells_over_the_limits() {
     );
 }
 
+/// Coordinates no building has (a wrong transform or unit): refused, the object named, instead
+/// of a shell 10³¹ m wide.
+#[test]
+fn coordinates_beyond_any_building() {
+    expect_error(
+        "far.obj",
+        b"v 0 0 0\nv 1 0 0\nv 0 1e9 0\nf 1 2 3\n",
+        &["far.obj", "coordinates out of range", "1.000e9 from the origin"],
+    );
+    // A CityJSON transform scaled 1e6 too far: a 1,000 km house.
+    let cj = r#"{"type":"CityJSON","version":"2.0","transform":{"scale":[1000,1000,1000],"translate":[0,0,0]},
+        "vertices":[[0,0,0],[1000,0,0],[0,1000,0],[0,0,1000]],
+        "CityObjects":{"b1":{"type":"Building","geometry":[{"type":"MultiSurface","lod":"2","boundaries":[[[0,2,1]],[[0,1,3]],[[0,3,2]],[[1,2,3]]]}]}}}"#;
+    expect_error("wide.city.json", cj.as_bytes(), &["object 'b1'", "1000000 m across", "10000 m limit"]);
+}
+
 #[test]
 fn bad_usage_exits_2() {
     let o = run(&["inspect"]);

@@ -235,9 +235,12 @@ fn gltf_with_an_external_buffer() {
     std::fs::write(dir.path().join("b.bin"), glb.bin.unwrap()).unwrap();
     let gltf_path = dir.path().join("b.gltf");
     std::fs::write(&gltf_path, serde_json::to_vec(&doc).unwrap()).unwrap();
+    // Two separate boxes, each a whole building (walls and a roof of its own): two shells.
     let r = inspect_json(&gltf_path, &[]);
-    assert_eq!(r["shells"][0]["counts"]["faces"], 12);
-    assert_eq!(r["shells"][0]["counts"]["components"], 2);
+    let shells = r["shells"].as_array().unwrap();
+    assert_eq!(shells.len(), 2);
+    assert_eq!((shells[0]["object"].as_str(), shells[1]["object"].as_str()), (Some("a"), Some("b")));
+    assert!(shells.iter().all(|s| s["counts"]["faces"] == 6 && s["counts"]["components"] == 1));
     // --object keeps one node.
     let r = inspect_json(&gltf_path, &["--object", "b"]);
     assert_eq!(r["shells"][0]["counts"]["faces"], 6);
@@ -245,7 +248,94 @@ fn gltf_with_an_external_buffer() {
     std::fs::remove_file(dir.path().join("b.bin")).unwrap();
     let o = run(&["inspect", gltf_path.to_str().unwrap()]);
     assert_eq!(o.status.code(), Some(2));
-    assert!(stderr(&o).contains("b.gltf: malformed glTF: buffers"), "{}", stderr(&o));
+    assert!(stderr(&o).contains("b.gltf: malformed glTF: buffer 0: URI 'b.bin'"), "{}", stderr(&o));
+}
+
+/// A city exported as one glTF (a node per building) reads as one shell per node; a building
+/// exported in parts (its walls in one node, its roof in another) reads as one shell.
+#[test]
+fn a_gltf_city_is_a_shell_per_building_and_a_building_in_parts_is_one() {
+    let dir = tempfile::tempdir().unwrap();
+    let city = dir.path().join("city.glb");
+    let nodes: Vec<GlbNode> = (0..5)
+        .map(|k| {
+            let name: &'static str = ["b0", "b1", "b2", "b3", "b4"][k];
+            (name, [k as f32 * 12.0, 0.0, 0.0], box_triangles([8.0, 6.0 + k as f32, 9.0]))
+        })
+        .collect();
+    write_glb(&city, &nodes);
+    let r = inspect_json(&city, &[]);
+    let shells = r["shells"].as_array().unwrap();
+    assert_eq!(shells.len(), 5);
+    for (k, s) in shells.iter().enumerate() {
+        assert_eq!(s["object"], format!("b{k}"));
+        assert_eq!(s["counts"]["faces"], 6);
+        assert!((s["bbox"][1][2].as_f64().unwrap() - (6.0 + k as f64)).abs() < 1e-6, "heights stay per building");
+    }
+    let one = inspect_json(&city, &["--object", "b3"]);
+    assert_eq!(one["shells"].as_array().unwrap().len(), 1);
+    assert_eq!(one["shells"][0]["object"], "b3");
+    // Parts: the box's four walls (glTF Y up: normals with no y) in one node, the bottom and the
+    // top in another; neither is a building by itself.
+    let tris = box_triangles([8.0, 6.0, 9.0]);
+    let normal_y = |t: &[[f32; 3]; 3]| {
+        let (a, b) = (
+            [t[1][0] - t[0][0], t[1][1] - t[0][1], t[1][2] - t[0][2]],
+            [t[2][0] - t[0][0], t[2][1] - t[0][1], t[2][2] - t[0][2]],
+        );
+        a[2] * b[0] - a[0] * b[2]
+    };
+    let walls: Vec<_> = tris.iter().copied().filter(|t| normal_y(t).abs() < 1e-6).collect();
+    let caps: Vec<_> = tris.iter().copied().filter(|t| normal_y(t).abs() >= 1e-6).collect();
+    assert_eq!((walls.len(), caps.len()), (8, 4));
+    let parts = dir.path().join("parts.glb");
+    write_glb(&parts, &[("walls", [0.0; 3], walls), ("roof and ground", [0.0; 3], caps)]);
+    let r = inspect_json(&parts, &[]);
+    let shells = r["shells"].as_array().unwrap();
+    assert_eq!(shells.len(), 1);
+    assert_eq!(shells[0]["object"], "parts");
+    assert_eq!(shells[0]["counts"]["faces"], 6);
+    assert_eq!(shells[0]["counts"]["boundary_edges"], 0);
+}
+
+/// A shell from a repository is untrusted: its buffer URIs may not leave its folder.
+#[test]
+fn gltf_buffers_outside_the_folder_are_refused() {
+    let dir = tempfile::tempdir().unwrap();
+    let inner = dir.path().join("shells");
+    std::fs::create_dir(&inner).unwrap();
+    let glb_path = inner.join("b.glb");
+    write_glb(&glb_path, &[("a", [0.0; 3], box_triangles([2.0, 2.0, 2.0]))]);
+    let bytes = std::fs::read(&glb_path).unwrap();
+    let glb = gltf::binary::Glb::from_slice(&bytes).unwrap();
+    let bin = glb.bin.unwrap().into_owned();
+    let doc: Value = serde_json::from_slice(&glb.json).unwrap();
+    std::fs::write(dir.path().join("secret.bin"), &bin).unwrap();
+    std::fs::write(inner.join("ok.bin"), &bin).unwrap();
+    let write = |uri: &str| {
+        let mut d = doc.clone();
+        d["buffers"][0]["uri"] = Value::from(uri);
+        let p = inner.join("t.gltf");
+        std::fs::write(&p, serde_json::to_vec(&d).unwrap()).unwrap();
+        run(&["inspect", p.to_str().unwrap()])
+    };
+    let secret = dir.path().join("secret.bin");
+    for (uri, msg) in [
+        ("../secret.bin", "leads outside"),
+        ("..%2Fsecret.bin", "leads outside"),
+        (secret.to_str().unwrap(), "absolute"),
+        (&format!("file://{}", secret.display()), "scheme"),
+    ] {
+        let o = write(uri);
+        assert_eq!(o.status.code(), Some(2), "{uri}");
+        assert!(stderr(&o).contains(msg), "{uri}: {}", stderr(&o));
+    }
+    assert!(write("ok.bin").status.success());
+    use base64::Engine as _;
+    let data =
+        format!("data:application/octet-stream;base64,{}", base64::engine::general_purpose::STANDARD.encode(&bin));
+    let o = write(&data);
+    assert!(o.status.success(), "{}", stderr(&o));
 }
 
 #[test]

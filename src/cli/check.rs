@@ -68,7 +68,12 @@ fn check_one(
     diags.extend(expanded.diagnostics);
     if let Some(sh) = &header.shell {
         let up = header.up.as_ref().map_or(shell::UpAxis::Auto, |u| u.node);
-        let opts = LoadOptions { object: header.object.as_ref().map(|o| o.node.clone()), up, ..Default::default() };
+        let opts = LoadOptions {
+            object: header.object.as_ref().map(|o| o.node.clone()),
+            up,
+            root: Some(workspace.clone()),
+            ..Default::default()
+        };
         match shell::load(&dir.join(&sh.node), &opts) {
             Ok(shells) => {
                 if shells.len() > 1 && header.object.is_none() {

@@ -94,7 +94,13 @@ pub fn parse_tolerance(s: &str) -> Result<f64, String> {
 
 impl ShellArgs {
     pub fn options(&self) -> LoadOptions {
-        LoadOptions { object: self.object.clone(), lod: self.lod.clone(), weld_relative: self.weld, up: self.up }
+        LoadOptions {
+            object: self.object.clone(),
+            lod: self.lod.clone(),
+            weld_relative: self.weld,
+            up: self.up,
+            root: None,
+        }
     }
 }
 

@@ -554,7 +554,9 @@ impl Engine {
             }
         }
         let up = header.up.as_ref().map_or(UpAxis::Auto, |u| u.node);
-        let opts = LoadOptions { object: object.clone(), up, ..Default::default() };
+        // A glTF's buffers stay inside the workspace too.
+        let root = (!self.settings.allow_outside_shells).then(|| workspace.to_path_buf());
+        let opts = LoadOptions { object: object.clone(), up, root, ..Default::default() };
         let t = Instant::now();
         let shells = shell::load(file, &opts).map_err(|e| {
             let d = check::shell_error(&e, header);

@@ -1,15 +1,25 @@
 //! glTF 2.0 (`.gltf` with its buffers, or `.glb`) through the `gltf` crate. Node transforms are
 //! applied and Y-up is turned Z-up. Every triangle is one raw face with its node's name and its
 //! material; `topology::build_shell` merges coplanar triangles back into polygons
-//! (`shell::merge`), as for every format. One file is one shell; `--object` keeps the triangles
-//! of one node name.
+//! (`shell::merge`), as for every format.
+//!
+//! Objects: the scene's top-level nodes (below single wrapper nodes) are its objects, each with
+//! its descendants. A city exported as one glTF (a node per building) reads as one shell per
+//! node, as CityJSON objects do; a building exported as parts (a walls node, a roof node, a
+//! windows node) is one shell: a node that is not a whole building by itself (no walls and roofs
+//! of its own) joins the nodes its bounding box touches. `--object` keeps the triangles of the
+//! nodes of one name.
+//!
+//! Buffers are read here, not by the crate, so their URIs can be confined: `data:` URIs, and
+//! relative paths that stay inside the allowed folder (the recipe's workspace, or the shell's
+//! own folder) and nothing else, since a shell from a repository is untrusted.
 
-use std::path::Path;
+use std::path::{Path, PathBuf};
 
 use glam::{DMat4, DVec3};
 
 use super::{FaceSource, LoadOptions, RawFace, RawShell, check_finite, limits};
-use crate::error::{LoadError, LoadErrorKind};
+use crate::error::{LoadError, LoadErrorKind, Location};
 
 fn malformed(message: impl Into<String>) -> LoadErrorKind {
     LoadErrorKind::Malformed { format: "glTF", message: message.into() }
@@ -24,14 +34,17 @@ struct Soup {
     /// Per triangle: its primitive's material name (or `material N`), if it has one.
     material_of: Vec<Option<u32>>,
     material_names: Vec<String>,
+    /// Per triangle: the top-level object (unit) it belongs to.
+    unit_of: Vec<u32>,
+    unit_names: Vec<String>,
 }
 
 pub fn parse(path: &Path, bytes: &[u8], opts: &LoadOptions) -> Result<Vec<RawShell>, LoadError> {
     let err = |k| LoadError::new(path, None, k);
     let doc = gltf::Gltf::from_slice(bytes).map_err(|e| err(malformed(e.to_string())))?;
-    let base = path.parent();
-    let buffers = gltf::import_buffers(&doc.document, base, doc.blob.clone())
-        .map_err(|e| err(malformed(format!("buffers: {e}"))))?;
+    let base = path.parent().map(Path::to_path_buf).unwrap_or_default();
+    let root = opts.root.clone().unwrap_or_else(|| base.clone());
+    let buffers = load_buffers(&doc, path, &base, &root)?;
     let mut soup = Soup {
         positions: Vec::new(),
         triangles: Vec::new(),
@@ -39,15 +52,29 @@ pub fn parse(path: &Path, bytes: &[u8], opts: &LoadOptions) -> Result<Vec<RawShe
         node_names: Vec::new(),
         material_of: Vec::new(),
         material_names: Vec::new(),
+        unit_of: Vec::new(),
+        unit_names: Vec::new(),
     };
     let scene = doc.document.default_scene().or_else(|| doc.document.scenes().next());
     let Some(scene) = scene else { return Err(err(LoadErrorKind::NoFaces(": the file has no scene".into()))) };
     // glTF is Y-up; proxybuild is Z-up: (x, y, z) → (x, −z, y).
     let y_to_z =
         DMat4::from_cols_array(&[1.0, 0.0, 0.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, -1.0, 0.0, 0.0, 0.0, 0.0, 0.0, 1.0]);
-    let mut walk = Walk { path, buffers: &buffers, opts, soup: &mut soup };
-    for node in scene.nodes() {
-        visit(&mut walk, &node, y_to_z, 0)?;
+    // The objects: the top-level nodes, below wrappers (a single root without a mesh).
+    let mut units: Vec<(gltf::Node, DMat4)> = scene.nodes().map(|n| (n, y_to_z)).collect();
+    while let [(only, m)] = units.as_slice()
+        && only.mesh().is_none()
+        && only.children().len() > 0
+    {
+        let local = DMat4::from_cols_array_2d(&only.transform().matrix().map(|c| c.map(f64::from)));
+        let world = *m * local;
+        units = only.children().map(|c| (c, world)).collect();
+    }
+    let mut walk = Walk { path, buffers: &buffers, opts, soup: &mut soup, unit: 0 };
+    for (k, (node, m)) in units.iter().enumerate() {
+        walk.unit = k as u32;
+        walk.soup.unit_names.push(node_name(node));
+        visit(&mut walk, node, *m, 0)?;
     }
     if let Some(w) = &opts.object
         && soup.triangles.is_empty()
@@ -58,29 +85,217 @@ pub fn parse(path: &Path, bytes: &[u8], opts: &LoadOptions) -> Result<Vec<RawShe
     if soup.triangles.is_empty() {
         return Err(err(LoadErrorKind::NoFaces(": the scene has no triangles".into())));
     }
-    let faces = soup
-        .triangles
-        .iter()
-        .enumerate()
-        .map(|(k, t)| RawFace {
-            rings: vec![t.to_vec()],
+    let groups = if opts.object.is_some() { vec![0; soup.unit_names.len()] } else { group_units(&soup) };
+    let count = groups.iter().copied().max().map_or(1, |g| g + 1);
+    let stem = path.file_stem().map(|s| s.to_string_lossy().into_owned());
+    let mut shells: Vec<RawShell> = (0..count)
+        .map(|g| {
+            let first = groups.iter().position(|x| *x == g).unwrap_or(0);
+            let name =
+                if count == 1 { opts.object.clone().or(stem.clone()) } else { Some(soup.unit_names[first].clone()) };
+            RawShell { object: name, ..Default::default() }
+        })
+        .collect();
+    // Each group's vertices renumbered in first-use order.
+    let mut local: Vec<u32> = vec![u32::MAX; soup.positions.len()];
+    for (k, t) in soup.triangles.iter().enumerate() {
+        let g = groups[soup.unit_of[k] as usize];
+        let shell = &mut shells[g];
+        let ring = t
+            .iter()
+            .map(|&i| {
+                if local[i as usize] == u32::MAX {
+                    local[i as usize] = shell.positions.len() as u32;
+                    shell.positions.push(soup.positions[i as usize]);
+                }
+                local[i as usize]
+            })
+            .collect();
+        shell.faces.push(RawFace {
+            rings: vec![ring],
             source: FaceSource {
                 object: Some(soup.node_names[soup.node_of[k] as usize].clone()),
-                surface: Some(k),
+                surface: Some(shell.faces.len()),
                 label: None,
                 line: None,
                 material: soup.material_of[k].map(|m| soup.material_names[m as usize].clone()),
             },
+        });
+    }
+    for s in &shells {
+        if s.faces.len() > limits::MAX_FACES {
+            return Err(LoadError::new(
+                path,
+                s.object.clone().map(Location::Object),
+                LoadErrorKind::TooLarge {
+                    what: "triangles in one shell",
+                    value: s.faces.len(),
+                    limit: limits::MAX_FACES,
+                },
+            ));
+        }
+    }
+    shells.retain(|s| !s.faces.is_empty());
+    Ok(shells)
+}
+
+fn node_name(node: &gltf::Node) -> String {
+    node.name().map(str::to_string).unwrap_or_else(|| format!("node{}", node.index()))
+}
+
+/// Which shell each top-level object goes to. An object with walls and roofs of its own (at
+/// least a tenth of its area near vertical, a tenth facing up) is a whole building and keeps its
+/// shell; one that is not (a roof, a walls node, the windows) joins every object whose bounding
+/// box touches its own. Groups are numbered in order of their first object.
+fn group_units(soup: &Soup) -> Vec<usize> {
+    let n = soup.unit_names.len();
+    let mut lo = vec![DVec3::splat(f64::INFINITY); n];
+    let mut hi = vec![DVec3::splat(f64::NEG_INFINITY); n];
+    let mut area = vec![[0.0f64; 3]; n]; // total, near vertical, facing up
+    for (k, t) in soup.triangles.iter().enumerate() {
+        let u = soup.unit_of[k] as usize;
+        let p = t.map(|i| soup.positions[i as usize]);
+        for q in p {
+            lo[u] = lo[u].min(q);
+            hi[u] = hi[u].max(q);
+        }
+        let a = (p[1] - p[0]).cross(p[2] - p[0]) * 0.5;
+        let (len, nz) = (a.length(), a.normalize_or_zero().z);
+        area[u][0] += len;
+        if nz.abs() < 0.2 {
+            area[u][1] += len;
+        }
+        if nz > 0.3 {
+            area[u][2] += len;
+        }
+    }
+    let whole: Vec<bool> = area.iter().map(|a| a[0] > 0.0 && a[1] >= 0.1 * a[0] && a[2] >= 0.1 * a[0]).collect();
+    let size = (0..n).filter(|&u| lo[u].x.is_finite()).map(|u| (hi[u] - lo[u]).length()).fold(0.0, f64::max);
+    let tol = 1e-4 * size;
+    let mut parent: Vec<usize> = (0..n).collect();
+    fn find(parent: &mut [usize], mut x: usize) -> usize {
+        while parent[x] != x {
+            parent[x] = parent[parent[x]];
+            x = parent[x];
+        }
+        x
+    }
+    // A sweep along x: only objects whose x ranges overlap are compared.
+    let mut order: Vec<usize> = (0..n).filter(|&u| lo[u].x.is_finite()).collect();
+    order.sort_by(|&a, &b| lo[a].x.total_cmp(&lo[b].x));
+    let mut active: Vec<usize> = Vec::new();
+    for &u in &order {
+        active.retain(|&v| hi[v].x + tol >= lo[u].x);
+        for &v in &active {
+            let touch =
+                (lo[u] - DVec3::splat(tol)).cmple(hi[v]).all() && (lo[v] - DVec3::splat(tol)).cmple(hi[u]).all();
+            if touch && !(whole[u] && whole[v]) {
+                let (a, b) = (find(&mut parent, u), find(&mut parent, v));
+                parent[a.max(b)] = a.min(b);
+            }
+        }
+        active.push(u);
+    }
+    let mut id = vec![usize::MAX; n];
+    let mut next = 0;
+    (0..n)
+        .map(|u| {
+            let r = find(&mut parent, u);
+            if id[r] == usize::MAX {
+                id[r] = next;
+                next += 1;
+            }
+            id[r]
         })
-        .collect();
-    let stem = path.file_stem().map(|s| s.to_string_lossy().into_owned());
-    Ok(vec![RawShell {
-        object: opts.object.clone().or(stem),
-        positions: soup.positions,
-        faces,
-        wires: Vec::new(),
-        up: None,
-    }])
+        .collect()
+}
+
+/// The file's buffers: the GLB's binary chunk, `data:` URIs, and files by relative URIs that stay
+/// inside `root`. Image URIs are checked the same way (they are never read).
+fn load_buffers(doc: &gltf::Gltf, path: &Path, base: &Path, root: &Path) -> Result<Vec<gltf::buffer::Data>, LoadError> {
+    let err = |k| LoadError::new(path, None, k);
+    let mut blob = doc.blob.clone();
+    let mut out = Vec::new();
+    for b in doc.document.buffers() {
+        let data = match b.source() {
+            gltf::buffer::Source::Bin => blob.take().ok_or_else(|| {
+                err(malformed(format!("buffer {} names the GLB binary chunk, which is missing", b.index())))
+            })?,
+            gltf::buffer::Source::Uri(uri) => {
+                read_uri(uri, base, root).map_err(|m| err(malformed(format!("buffer {}: {m}", b.index()))))?
+            }
+        };
+        if data.len() < b.length() {
+            return Err(err(malformed(format!(
+                "buffer {} has {} bytes, fewer than its byteLength {}",
+                b.index(),
+                data.len(),
+                b.length()
+            ))));
+        }
+        out.push(gltf::buffer::Data(data));
+    }
+    for im in doc.document.images() {
+        if let gltf::image::Source::Uri { uri, .. } = im.source()
+            && !uri.starts_with("data:")
+        {
+            confined(uri, base, root).map_err(|m| err(malformed(format!("image {}: {m}", im.index()))))?;
+        }
+    }
+    Ok(out)
+}
+
+/// The bytes a buffer URI names.
+fn read_uri(uri: &str, base: &Path, root: &Path) -> Result<Vec<u8>, String> {
+    use base64::Engine as _;
+    if let Some(rest) = uri.strip_prefix("data:") {
+        let (_, payload) = rest.split_once(";base64,").ok_or("a data: URI that is not base64")?;
+        return base64::engine::general_purpose::STANDARD
+            .decode(payload.trim())
+            .map_err(|e| format!("bad base64: {e}"));
+    }
+    let file = confined(uri, base, root)?;
+    let len = std::fs::metadata(&file).map_err(|e| format!("{}: {e}", file.display()))?.len();
+    if len > limits::MAX_FILE_BYTES {
+        return Err(format!("{} is {len} bytes, over the {} byte limit", file.display(), limits::MAX_FILE_BYTES));
+    }
+    std::fs::read(&file).map_err(|e| format!("{}: {e}", file.display()))
+}
+
+/// The file a relative URI names, if it lies inside `root` (by real paths, so a link cannot lead
+/// out); an absolute path or a scheme other than `data:` is refused.
+fn confined(uri: &str, base: &Path, root: &Path) -> Result<PathBuf, String> {
+    let decoded = percent_decode(uri);
+    let scheme = decoded.split_once(':').is_some_and(|(s, _)| !s.contains('/') && !s.is_empty());
+    if scheme || decoded.starts_with('/') || decoded.starts_with('\\') || Path::new(&decoded).is_absolute() {
+        return Err(format!("URI '{uri}' is absolute or has a scheme; only data: URIs and relative paths are read"));
+    }
+    let file = base.join(&decoded);
+    let real = std::fs::canonicalize(&file).map_err(|e| format!("URI '{uri}': {}: {e}", file.display()))?;
+    let real_root = std::fs::canonicalize(root).unwrap_or_else(|_| root.to_path_buf());
+    if !real.starts_with(&real_root) {
+        return Err(format!("URI '{uri}' leads outside {}; refused", real_root.display()));
+    }
+    Ok(real)
+}
+
+/// `%20` → space; malformed escapes stay as they are.
+fn percent_decode(s: &str) -> String {
+    let b = s.as_bytes();
+    let mut out = Vec::with_capacity(b.len());
+    let mut i = 0;
+    while i < b.len() {
+        if b[i] == b'%'
+            && let Some(v) = s.get(i + 1..i + 3).and_then(|h| u8::from_str_radix(h, 16).ok())
+        {
+            out.push(v);
+            i += 3;
+            continue;
+        }
+        out.push(b[i]);
+        i += 1;
+    }
+    String::from_utf8_lossy(&out).into_owned()
 }
 
 /// A walk over a scene's node tree, gathering every kept node's triangles into `soup`.
@@ -89,6 +304,8 @@ struct Walk<'a> {
     buffers: &'a [gltf::buffer::Data],
     opts: &'a LoadOptions,
     soup: &'a mut Soup,
+    /// The top-level object being walked.
+    unit: u32,
 }
 
 /// Adds `node` (under the transform `parent`) and its children to the walk's soup.
@@ -101,7 +318,8 @@ fn visit(walk: &mut Walk, node: &gltf::Node, parent: DMat4, depth: usize) -> Res
     let m = node.transform().matrix();
     let local = DMat4::from_cols_array_2d(&m.map(|c| c.map(f64::from)));
     let world = parent * local;
-    let name = node.name().map(str::to_string).unwrap_or_else(|| format!("node{}", node.index()));
+    let name = node_name(node);
+    let unit = walk.unit;
     let keep = opts.object.as_ref().is_none_or(|w| *w == name);
     if let (Some(mesh), true) = (node.mesh(), keep) {
         let node_id = soup.node_names.len() as u32;
@@ -166,12 +384,13 @@ fn visit(walk: &mut Walk, node: &gltf::Node, parent: DMat4, depth: usize) -> Res
                 soup.triangles.push(t.map(|i| i + base));
                 soup.node_of.push(node_id);
                 soup.material_of.push(material);
+                soup.unit_of.push(unit);
             }
-            if soup.triangles.len() > limits::MAX_FACES {
+            if soup.triangles.len() > limits::MAX_FILE_TRIANGLES {
                 return Err(at(LoadErrorKind::TooLarge {
-                    what: "triangles",
+                    what: "triangles in one file",
                     value: soup.triangles.len(),
-                    limit: limits::MAX_FACES,
+                    limit: limits::MAX_FILE_TRIANGLES,
                 }));
             }
         }

@@ -14,7 +14,7 @@ pub mod sides;
 pub mod topology;
 pub mod up;
 
-use std::path::Path;
+use std::path::{Path, PathBuf};
 
 use glam::DVec3;
 use serde::Serialize;
@@ -31,7 +31,13 @@ pub mod limits {
     /// Most vertices in one face ring.
     pub const MAX_RING_VERTICES: usize = 100_000;
     /// Most vertex positions in one file.
-    pub const MAX_VERTICES: usize = 5_000_000;
+    pub const MAX_VERTICES: usize = 20_000_000;
+    /// Largest distance of a coordinate from the file's origin (after CityJSON's transform).
+    pub const MAX_COORDINATE: f64 = 1e7;
+    /// Widest shell in a georeferenced format (CityJSON, CityGML: metres), in metres.
+    pub const MAX_EXTENT_M: f64 = 10_000.0;
+    /// Most triangles in one glTF file (a city of buildings; each shell is held to `MAX_FACES`).
+    pub const MAX_FILE_TRIANGLES: usize = 20_000_000;
 }
 
 /// Where a face came from in its file. Never used as a feature: only for tracing and evaluation.
@@ -96,11 +102,14 @@ pub struct LoadOptions {
     pub weld_relative: f64,
     /// Up axis of OBJ files.
     pub up: UpAxis,
+    /// The folder a shell's own files (glTF buffers and images) must lie in: the recipe's
+    /// workspace; `None`, the shell's folder.
+    pub root: Option<PathBuf>,
 }
 
 impl Default for LoadOptions {
     fn default() -> Self {
-        LoadOptions { object: None, lod: None, weld_relative: 1e-4, up: UpAxis::Auto }
+        LoadOptions { object: None, lod: None, weld_relative: 1e-4, up: UpAxis::Auto, root: None }
     }
 }
 
@@ -324,7 +333,39 @@ pub fn read_raw(path: &Path, opts: &LoadOptions) -> Result<Vec<RawShell>, LoadEr
         Format::CityJsonSeq => cityjson::parse_seq(path, &bytes, opts)?,
         Format::CityGml => citygml::parse(path, &bytes, opts)?,
     };
+    // Georeferenced formats are in metres: a shell wider than a district is a wrong transform.
+    let metres = matches!(format, Format::CityJson | Format::CityJsonSeq | Format::CityGml);
+    for s in &shells {
+        check_coordinates(s, metres).map_err(|k| LoadError::new(path, s.object.clone().map(Location::Object), k))?;
+    }
     select_object(path, shells, opts)
+}
+
+/// The coordinates of a shell that can be a building: none farther than
+/// [`limits::MAX_COORDINATE`] from the origin, and (in metres) no extent over
+/// [`limits::MAX_EXTENT_M`].
+fn check_coordinates(s: &RawShell, metres: bool) -> Result<(), LoadErrorKind> {
+    let used = |i: &u32| s.positions.get(*i as usize).copied();
+    let pts = s.faces.iter().flat_map(|f| f.rings.iter().flatten()).chain(s.wires.iter().flatten()).filter_map(used);
+    let (lo, hi) = bounds(pts);
+    if !lo.is_finite() || !hi.is_finite() {
+        return Ok(());
+    }
+    let far = lo.abs().max(hi.abs()).max_element();
+    if far > limits::MAX_COORDINATE {
+        return Err(LoadErrorKind::OutOfRange(format!(
+            "a coordinate is {far:.3e} from the origin, beyond the {:.0e} limit (a wrong transform or scale?)",
+            limits::MAX_COORDINATE
+        )));
+    }
+    let extent = (hi - lo).max_element();
+    if metres && extent > limits::MAX_EXTENT_M {
+        return Err(LoadErrorKind::OutOfRange(format!(
+            "the shell is {extent:.0} m across, more than the {} m limit for one building or block (a wrong transform?)",
+            limits::MAX_EXTENT_M
+        )));
+    }
+    Ok(())
 }
 
 /// Apply `--object` to loaders that split by object (CityJSON): keep the named shell, or fail
