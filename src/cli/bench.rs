@@ -36,11 +36,39 @@ pub struct BenchArgs {
     /// One-pin saves per server (with --lsp).
     #[arg(long, default_value_t = 10)]
     pub pins: usize,
+    /// Measure the CityGML reader instead: a generated file of about this many megabytes (a
+    /// city of LoD2 boxes), read streamed for one building, streamed whole, and from memory.
+    #[arg(long, value_name = "MB")]
+    pub citygml: Option<u64>,
     #[arg(long)]
     pub json: bool,
 }
 
 pub fn run(a: BenchArgs) -> Result<(), Failure> {
+    if let Some(mb) = a.citygml {
+        let r = citygml_bench(mb).map_err(|e| Failure { code: 1, error: e })?;
+        if a.json {
+            return print_out(&(serde_json::to_string_pretty(&r).unwrap_or_default() + "\n"));
+        }
+        let text = format!(
+            "CityGML reader on a generated file of {:.0} MB ({} buildings)\n\
+             one building (--object), streamed: {:6.2} s  {:6.1} MB/s  peak RSS {:6.1} MB\n\
+             every building, streamed:          {:6.2} s  {:6.1} MB/s  peak RSS {:6.1} MB\n\
+             every building, file in memory:    {:6.2} s  {:6.1} MB/s  peak RSS {:6.1} MB (the file read whole first, as the other formats are)\n",
+            r["file_mb"].as_f64().unwrap_or(0.0),
+            r["buildings"],
+            r["one"]["seconds"].as_f64().unwrap_or(0.0),
+            r["one"]["mb_per_s"].as_f64().unwrap_or(0.0),
+            r["one"]["peak_rss_mb"].as_f64().unwrap_or(0.0),
+            r["all"]["seconds"].as_f64().unwrap_or(0.0),
+            r["all"]["mb_per_s"].as_f64().unwrap_or(0.0),
+            r["all"]["peak_rss_mb"].as_f64().unwrap_or(0.0),
+            r["in_memory"]["seconds"].as_f64().unwrap_or(0.0),
+            r["in_memory"]["mb_per_s"].as_f64().unwrap_or(0.0),
+            r["in_memory"]["peak_rss_mb"].as_f64().unwrap_or(0.0),
+        );
+        return print_out(&text);
+    }
     if a.lsp {
         let exe = std::env::current_exe().map_err(|e| Failure { code: 1, error: e.into() })?;
         let recipes = if a.recipe.is_empty() {
@@ -85,4 +113,97 @@ pub fn run(a: BenchArgs) -> Result<(), Failure> {
         return print_out(&(serde_json::to_string_pretty(&report).unwrap_or_default() + "\n"));
     }
     print_out(&report.human())
+}
+
+/// Peak resident memory of this process since the last reset, in MB (Linux; 0 elsewhere).
+fn peak_rss_mb() -> f64 {
+    std::fs::read_to_string("/proc/self/status")
+        .ok()
+        .and_then(|s| {
+            s.lines().find(|l| l.starts_with("VmHWM:")).and_then(|l| l.split_whitespace().nth(1)?.parse().ok())
+        })
+        .map_or(0.0, |kb: f64| kb / 1024.0)
+}
+
+/// Reset the peak to the current resident memory (Linux `clear_refs` 5).
+fn reset_peak() {
+    let _ = std::fs::write("/proc/self/clear_refs", "5");
+}
+
+/// Write a CityGML 2.0 city of about `mb` megabytes (10 × 8 × 6 m LoD2 boxes on a grid, walls,
+/// roof and ground as thematic surfaces under a `lod2Solid` of references) and time the reader.
+fn citygml_bench(mb: u64) -> anyhow::Result<serde_json::Value> {
+    use std::io::Write as _;
+    use std::time::Instant;
+    let path = std::env::temp_dir().join(format!("proxybuild-bench-{}.gml", std::process::id()));
+    struct Remove(PathBuf);
+    impl Drop for Remove {
+        fn drop(&mut self) {
+            let _ = std::fs::remove_file(&self.0);
+        }
+    }
+    let _guard = Remove(path.clone());
+    let mut out = std::io::BufWriter::new(std::fs::File::create(&path)?);
+    writeln!(
+        out,
+        r#"<?xml version="1.0" encoding="UTF-8"?>
+<core:CityModel xmlns:core="http://www.opengis.net/citygml/2.0" xmlns:bldg="http://www.opengis.net/citygml/building/2.0" xmlns:gml="http://www.opengis.net/gml" xmlns:xlink="http://www.w3.org/1999/xlink">"#
+    )?;
+    let target = mb.max(1) * 1_000_000;
+    let mut written = 0u64;
+    let mut n = 0usize;
+    while written < target {
+        let (x0, y0) = ((n % 1000) as f64 * 20.0, (n / 1000) as f64 * 20.0);
+        let p = |x: f64, y: f64, z: f64| format!("{:.3} {:.3} {z:.3}", 85000.0 + x0 + x, 446000.0 + y0 + y);
+        let c = [(0.0, 0.0), (10.0, 0.0), (10.0, 8.0), (0.0, 8.0)];
+        let mut faces: Vec<(&str, Vec<String>)> = Vec::new();
+        faces.push(("GroundSurface", c.iter().rev().map(|&(x, y)| p(x, y, 0.0)).collect()));
+        faces.push(("RoofSurface", c.iter().map(|&(x, y)| p(x, y, 6.0)).collect()));
+        for k in 0..4 {
+            let ((ax, ay), (bx, by)) = (c[k], c[(k + 1) % 4]);
+            faces.push(("WallSurface", vec![p(ax, ay, 0.0), p(bx, by, 0.0), p(bx, by, 6.0), p(ax, ay, 6.0)]));
+        }
+        let mut b = format!(
+            "<core:cityObjectMember><bldg:Building gml:id=\"b{n}\"><bldg:lod2Solid><gml:Solid><gml:exterior><gml:CompositeSurface>"
+        );
+        for k in 0..faces.len() {
+            b += &format!("<gml:surfaceMember xlink:href=\"#b{n}p{k}\"/>");
+        }
+        b += "</gml:CompositeSurface></gml:exterior></gml:Solid></bldg:lod2Solid>\n";
+        for (k, (label, ring)) in faces.iter().enumerate() {
+            b += &format!(
+                "<bldg:boundedBy><bldg:{label}><bldg:lod2MultiSurface><gml:MultiSurface><gml:surfaceMember><gml:Polygon gml:id=\"b{n}p{k}\"><gml:exterior><gml:LinearRing><gml:posList srsDimension=\"3\">{} {}</gml:posList></gml:LinearRing></gml:exterior></gml:Polygon></gml:surfaceMember></gml:MultiSurface></bldg:lod2MultiSurface></bldg:{label}></bldg:boundedBy>\n",
+                ring.join(" "),
+                ring[0]
+            );
+        }
+        b += "</bldg:Building></core:cityObjectMember>\n";
+        out.write_all(b.as_bytes())?;
+        written += b.len() as u64;
+        n += 1;
+    }
+    writeln!(out, "</core:CityModel>")?;
+    out.flush()?;
+    drop(out);
+    let size = std::fs::metadata(&path)?.len() as f64 / 1e6;
+    let phase = |opts: proxybuild::shell::LoadOptions, in_memory: bool| -> anyhow::Result<serde_json::Value> {
+        reset_peak();
+        let t = Instant::now();
+        let shells = if in_memory {
+            let bytes = std::fs::read(&path)?;
+            proxybuild::shell::citygml::parse(&path, &bytes, &opts)?
+        } else {
+            proxybuild::shell::read_raw(&path, &opts)?
+        };
+        let secs = t.elapsed().as_secs_f64();
+        let faces: usize = shells.iter().map(|s| s.faces.len()).sum();
+        let r = serde_json::json!({"seconds": secs, "mb_per_s": size / secs.max(1e-9), "peak_rss_mb": peak_rss_mb(), "shells": shells.len(), "faces": faces});
+        drop(shells);
+        Ok(r)
+    };
+    let one = proxybuild::shell::LoadOptions { object: Some(format!("b{}", n - 1)), ..Default::default() };
+    let one = phase(one, false)?;
+    let all = phase(Default::default(), false)?;
+    let in_memory = phase(Default::default(), true)?;
+    Ok(serde_json::json!({"file_mb": size, "buildings": n, "one": one, "all": all, "in_memory": in_memory}))
 }

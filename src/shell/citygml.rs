@@ -21,6 +21,7 @@
 //! a number, an `xlink:href` that no polygon's `gml:id` answers.
 
 use std::collections::HashMap;
+use std::io::BufRead;
 use std::path::Path;
 
 use glam::DVec3;
@@ -88,6 +89,8 @@ struct Ref {
     target: String,
     label: Option<&'static str>,
     line: usize,
+    /// From an object `--object` leaves out: only checked to resolve.
+    check_only: bool,
 }
 
 /// What one open element is, so its end undoes what its start did.
@@ -104,15 +107,30 @@ enum Open {
     Coords,
 }
 
-struct Lines(Vec<usize>);
+/// A reader that counts the newlines it has handed out, so an event's line is known without
+/// keeping the file: quick-xml consumes exactly up to the end of each event.
+struct Counting<R> {
+    inner: R,
+    newlines: usize,
+}
 
-impl Lines {
-    fn new(bytes: &[u8]) -> Lines {
-        Lines(bytes.iter().enumerate().filter(|(_, b)| **b == b'\n').map(|(i, _)| i).collect())
+impl<R: std::io::Read> std::io::Read for Counting<R> {
+    fn read(&mut self, buf: &mut [u8]) -> std::io::Result<usize> {
+        let n = self.inner.read(buf)?;
+        self.newlines += buf[..n].iter().filter(|b| **b == b'\n').count();
+        Ok(n)
     }
-    /// 1-based line of a byte offset.
-    fn at(&self, offset: u64) -> usize {
-        self.0.partition_point(|&n| (n as u64) < offset) + 1
+}
+
+impl<R: BufRead> BufRead for Counting<R> {
+    fn fill_buf(&mut self) -> std::io::Result<&[u8]> {
+        self.inner.fill_buf()
+    }
+    fn consume(&mut self, amt: usize) {
+        if let Ok(b) = self.inner.fill_buf() {
+            self.newlines += b[..amt.min(b.len())].iter().filter(|c| **c == b'\n').count();
+        }
+        self.inner.consume(amt);
     }
 }
 
@@ -153,11 +171,23 @@ struct State {
     /// reference may name, and the polygons each holds.
     containers: Vec<(usize, String)>,
     groups: HashMap<String, Vec<usize>>,
+    /// `--object`: the polygons of other objects are not kept, only their ids (a reference may
+    /// name them), so memory holds one building whatever the file's size.
+    wanted: Option<String>,
+    other_ids: std::collections::HashSet<String>,
+    /// Polygons kept per object, and points kept in all.
+    per_object: Vec<usize>,
+    points: usize,
 }
 
 impl State {
     fn in_object(&self) -> bool {
         self.skipping == 0 && !self.object_stack.is_empty()
+    }
+
+    /// Whether the polygons of the innermost open object are kept (every object, or `--object`).
+    fn keeping(&self) -> bool {
+        self.wanted.as_ref().is_none_or(|w| self.object_stack.last().and_then(|&o| self.objects.get(o)) == Some(w))
     }
 
     fn dim(&self) -> usize {
@@ -178,7 +208,10 @@ impl State {
         if let Some(href) = attr_qualified(e, b"xlink:href").or_else(|| attr(e, b"href")) {
             if self.in_object() && !self.lods.is_empty() {
                 let target = href.trim().trim_start_matches('#').to_string();
-                self.refs.push(Ref { target, label: self.surfaces.last().copied(), line });
+                let check_only = !self.keeping();
+                if !check_only || !self.other_ids.contains(&target) {
+                    self.refs.push(Ref { target, label: self.surfaces.last().copied(), line, check_only });
+                }
             }
             return Ok(Open::Other);
         }
@@ -208,7 +241,12 @@ impl State {
             "CompositeSurface" | "MultiSurface" | "Surface" | "Shell" | "Solid" | "TriangulatedSurface"
                 if attr(e, b"id").is_some() =>
             {
-                self.containers.push((depth, attr(e, b"id").unwrap_or_default()));
+                let id = attr(e, b"id").unwrap_or_default();
+                if self.keeping() {
+                    self.containers.push((depth, id));
+                } else {
+                    self.other_ids.insert(id);
+                }
                 Open::Other
             }
             "Polygon" if !self.lods.is_empty() => {
@@ -294,17 +332,33 @@ impl State {
                             r.reverse();
                         }
                     }
+                    if !self.keeping() {
+                        self.other_ids.extend(p.id);
+                        return Ok(());
+                    }
                     for (_, id) in &self.containers {
                         self.groups.entry(id.clone()).or_default().push(self.polys.len());
                     }
-                    self.polys.push(p);
-                    if self.polys.len() > limits::MAX_FACES {
+                    if self.per_object.len() <= p.object {
+                        self.per_object.resize(p.object + 1, 0);
+                    }
+                    self.per_object[p.object] += 1;
+                    if self.per_object[p.object] > limits::MAX_FACES {
                         return Err(LoadErrorKind::TooLarge {
-                            what: "polygons in one file",
-                            value: self.polys.len(),
+                            what: "polygons in one building",
+                            value: self.per_object[p.object],
                             limit: limits::MAX_FACES,
                         });
                     }
+                    self.points += p.rings.iter().map(Vec::len).sum::<usize>();
+                    if self.points > limits::MAX_VERTICES {
+                        return Err(LoadErrorKind::TooLarge {
+                            what: "vertex positions in one file",
+                            value: self.points,
+                            limit: limits::MAX_VERTICES,
+                        });
+                    }
+                    self.polys.push(p);
                 }
             }
             Open::Other => {}
@@ -363,18 +417,23 @@ pub fn sniff(head: &str) -> bool {
 }
 
 pub fn parse(path: &Path, bytes: &[u8], opts: &LoadOptions) -> Result<Vec<RawShell>, LoadError> {
-    let lines = Lines::new(bytes);
-    let mut reader = quick_xml::Reader::from_reader(bytes);
+    parse_reader(path, bytes, opts)
+}
+
+/// [`parse`] from a reader, in one pass: memory holds the polygons read (with `--object`, only
+/// that object's), never the file.
+pub fn parse_reader(path: &Path, input: impl BufRead, opts: &LoadOptions) -> Result<Vec<RawShell>, LoadError> {
+    let mut reader = quick_xml::Reader::from_reader(Counting { inner: input, newlines: 0 });
     reader.config_mut().trim_text(true);
-    let mut st = State::default();
+    let mut st = State { wanted: opts.object.clone(), ..Default::default() };
     let mut buf = Vec::new();
-    let at = |pos: u64| Some(Location::Line(lines.at(pos)));
     loop {
-        let ev = reader
-            .read_event_into(&mut buf)
-            .map_err(|e| LoadError::new(path, at(reader.error_position()), malformed(format!("malformed XML: {e}"))))?;
+        let ev = reader.read_event_into(&mut buf).map_err(|e| {
+            let line = reader.get_ref().newlines + 1;
+            LoadError::new(path, Some(Location::Line(line)), malformed(format!("malformed XML: {e}")))
+        })?;
         // The line of the event's last byte (a tag's `>`).
-        let line = lines.at(reader.buffer_position().saturating_sub(1));
+        let line = reader.get_ref().newlines + 1;
         let here = |k: LoadErrorKind| LoadError::new(path, Some(Location::Line(line)), k);
         match ev {
             Event::Start(e) => {
@@ -420,13 +479,16 @@ pub fn parse(path: &Path, bytes: &[u8], opts: &LoadOptions) -> Result<Vec<RawShe
     let mut labels: Vec<(usize, &'static str)> = Vec::new();
     for r in &st.refs {
         let Some(found) = by_id.get(r.target.as_str()) else {
+            if st.other_ids.contains(&r.target) {
+                continue;
+            }
             return Err(LoadError::new(
                 path,
                 Some(Location::Line(r.line)),
                 malformed(format!("xlink:href '#{}' names no polygon or surface in this file", r.target)),
             ));
         };
-        if let Some(l) = r.label {
+        if let (Some(l), false) = (r.label, r.check_only) {
             labels.extend(found.iter().map(|&i| (i, l)));
         }
     }
@@ -437,11 +499,15 @@ pub fn parse(path: &Path, bytes: &[u8], opts: &LoadOptions) -> Result<Vec<RawShe
     }
     let want: Option<u8> = opts.lod.as_deref().and_then(|l| l.trim().chars().next()?.to_digit(10)).map(|d| d as u8);
     let mut shells = Vec::new();
+    let mut by_object: Vec<Vec<&Poly>> = (0..st.objects.len()).map(|_| Vec::new()).collect();
+    for p in st.polys.iter().filter(|p| p.lod >= 1) {
+        by_object[p.object].push(p);
+    }
     for (oi, id) in st.objects.iter().enumerate() {
         if opts.object.as_ref().is_some_and(|w| w != id) {
             continue;
         }
-        let mine: Vec<&Poly> = st.polys.iter().filter(|p| p.object == oi && p.lod >= 1).collect();
+        let mine = std::mem::take(&mut by_object[oi]);
         let lod = match want {
             Some(w) => w,
             None => match mine.iter().map(|p| p.lod).max() {
@@ -539,6 +605,27 @@ mod tests {
         assert!(e.starts_with("t.gml:4:") && e.contains("at least 3"), "{e}");
         let e = read(&format!("{HEAD}<bldg:lod2MultiSurface></bldg:lod2Solid>{TAIL}")).unwrap_err().to_string();
         assert!(e.contains("malformed XML"), "{e}");
+    }
+
+    #[test]
+    fn with_object_other_buildings_are_checked_but_not_kept() {
+        let building = |id: &str, target: &str| {
+            format!(
+                r##"<core:cityObjectMember><bldg:Building gml:id="{id}"><bldg:lod2Solid><gml:Solid><gml:exterior><gml:CompositeSurface><gml:surfaceMember xlink:href="#{target}"/></gml:CompositeSurface></gml:exterior></gml:Solid></bldg:lod2Solid>
+<bldg:boundedBy><bldg:WallSurface><bldg:lod2MultiSurface><gml:MultiSurface><gml:surfaceMember>{}</gml:surfaceMember></gml:MultiSurface></bldg:lod2MultiSurface></bldg:WallSurface></bldg:boundedBy></bldg:Building></core:cityObjectMember>"##,
+                square(&format!("{id}p"), 0.0)
+            )
+        };
+        let head = HEAD.split("<core:cityObjectMember>").next().unwrap_or_default();
+        let doc = |a: &str| format!("{head}{}{}</core:CityModel>", building("A", a), building("B", "Bp"));
+        let opts = LoadOptions { object: Some("B".into()), ..Default::default() };
+        let s = parse(Path::new("t.gml"), doc("Ap").as_bytes(), &opts).unwrap();
+        assert_eq!(s.len(), 1);
+        assert_eq!(s[0].object.as_deref(), Some("B"));
+        assert_eq!(s[0].faces.len(), 1);
+        // A reference in a building left out must still resolve.
+        let e = parse(Path::new("t.gml"), doc("nowhere").as_bytes(), &opts).unwrap_err().to_string();
+        assert!(e.contains("#nowhere"), "{e}");
     }
 
     #[test]

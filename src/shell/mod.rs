@@ -306,6 +306,22 @@ pub fn read_raw(path: &Path, opts: &LoadOptions) -> Result<Vec<RawShell>, LoadEr
             "not a regular file",
         ))));
     }
+    // CityGML is streamed (it can be a city of a gigabyte); every other format is read whole.
+    let mut head = vec![0u8; 4096];
+    let n = {
+        let mut f = std::fs::File::open(path).map_err(|e| err(LoadErrorKind::Io(e)))?;
+        read_up_to(&mut f, &mut head).map_err(|e| err(LoadErrorKind::Io(e)))?
+    };
+    head.truncate(n);
+    if Format::detect(path, &head) == Some(Format::CityGml) && !head.iter().all(|b| b.is_ascii_whitespace()) {
+        let f = std::fs::File::open(path).map_err(|e| err(LoadErrorKind::Io(e)))?;
+        let input = std::io::BufReader::with_capacity(1 << 16, std::io::Read::take(f, limits::MAX_FILE_BYTES));
+        let shells = citygml::parse_reader(path, input, opts)?;
+        for s in &shells {
+            check_coordinates(s, true).map_err(|k| LoadError::new(path, s.object.clone().map(Location::Object), k))?;
+        }
+        return select_object(path, shells, opts);
+    }
     let mut bytes = Vec::with_capacity(meta.len() as usize);
     std::io::Read::read_to_end(
         &mut std::io::Read::take(
@@ -366,6 +382,18 @@ fn check_coordinates(s: &RawShell, metres: bool) -> Result<(), LoadErrorKind> {
         )));
     }
     Ok(())
+}
+
+/// Read until `buf` is full or the input ends; the count read.
+fn read_up_to(r: &mut impl std::io::Read, buf: &mut [u8]) -> std::io::Result<usize> {
+    let mut n = 0;
+    while n < buf.len() {
+        match r.read(&mut buf[n..])? {
+            0 => break,
+            k => n += k,
+        }
+    }
+    Ok(n)
 }
 
 /// Apply `--object` to loaders that split by object (CityJSON): keep the named shell, or fail
