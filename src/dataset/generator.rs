@@ -85,6 +85,19 @@ fn reads_back_unchanged(s: &LabelledShell) -> bool {
                 let role = s.labels.faces.get(f.input_index);
                 f.merged.iter().all(|&m| s.labels.faces.get(m) == role)
             })
+            && (merged == 0 || {
+                // Merging may leave out a polygon's diagonals, never a labelled edge (a beam
+                // between two coplanar panels of one material).
+                let loaded: std::collections::HashSet<[u32; 2]> = sh
+                    .edges
+                    .iter()
+                    .map(|e| {
+                        let (a, b) = (sh.input_vertex[e.v[0] as usize], sh.input_vertex[e.v[1] as usize]);
+                        [a.min(b), a.max(b)]
+                    })
+                    .collect();
+                s.labels.edges.iter().all(|e| e.role == "null" || loaded.contains(&e.v))
+            })
     })
 }
 
@@ -616,6 +629,8 @@ impl Gen {
 
     fn build(&self, b: &mut Builder, rng: &mut ChaCha8Rng) {
         b.triangulate = self.triangulated;
+        // Most triangulated meshes come from modelling tools, with materials.
+        b.materials = self.triangulated && rng.random_bool(0.8);
         if self.terrace {
             self.note("terrace");
         }

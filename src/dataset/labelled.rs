@@ -25,6 +25,10 @@ pub struct Builder {
     wires: Vec<(Vec<u32>, &'static str)>,
     /// Write every face as triangles (earcut), as triangulated real data comes.
     pub triangulate: bool,
+    /// Give the OBJ's faces materials by what they are made of (`usemtl wall`, `glass`, `door`,
+    /// `roof`, `floor`), as modelling tools export them: the loader then merges a triangulated
+    /// wall's triangles without its windows'.
+    pub materials: bool,
     /// Weld vertices closer than this many tolerances in `finish`, as the loader will after
     /// the shell is moved (the generator); `None` keeps every vertex (the partitioner, whose
     /// vertices come from a shell that is already welded).
@@ -99,6 +103,8 @@ pub struct LabelledShell {
     /// Each face's hole rings (parallel to `faces`; empty for most). A shell with holes is
     /// written as CityJSON, since OBJ cannot hold them.
     pub holes: Vec<Vec<Vec<u32>>>,
+    /// Write `usemtl` lines by face role (see [`Builder::materials`]).
+    pub materials: bool,
     /// Free-standing polylines (OBJ `l`), two vertices each.
     pub wires: Vec<[u32; 2]>,
     pub labels: Labels,
@@ -236,7 +242,7 @@ impl Builder {
 
     /// Split T-junctions (as the loader would), number edges as the loader does, label them.
     pub fn finish(self, name: &str, tol: f64) -> LabelledShell {
-        let Builder { points, faces, segments, wires, triangulate, weld_margin, .. } = self;
+        let Builder { points, faces, segments, wires, triangulate, weld_margin, materials, .. } = self;
         // Weld as the loader will (with a margin): vertices closer than weld_margin·tol become one, and
         // faces left with fewer than 3 distinct vertices go.
         let mut used = vec![false; points.len()];
@@ -382,6 +388,7 @@ impl Builder {
             labels: Labels { faces: face_roles, edges },
             faces: rings,
             holes,
+            materials,
         }
     }
 }
@@ -401,6 +408,17 @@ fn on_segment(p: DVec3, s: DVec3, t: DVec3, tol: f64) -> bool {
     }
     let u = ((p - s).dot(d) / l2).clamp(0.0, 1.0);
     (s + d * u).distance(p) <= tol && (p - s).dot(d) >= -tol * d.length() && (p - t).dot(d) <= tol * d.length()
+}
+
+/// The material a face of this role is made of, as a modelling tool would name it.
+fn material_of(role: &str) -> &'static str {
+    match role {
+        "window" => "glass",
+        "opening" => "door",
+        "flat_roof" | "sloped_roof" => "roof",
+        "floor" => "floor",
+        _ => "wall",
+    }
 }
 
 /// A coordinate printed to 1e-6 m, without trailing zeros, so files are byte-stable.
@@ -431,7 +449,13 @@ impl LabelledShell {
         for p in &self.points {
             let _ = writeln!(s, "v {} {} {}", num(p.x), num(p.y), num(p.z));
         }
-        for f in &self.faces {
+        let mut current = None;
+        for (f, role) in self.faces.iter().zip(&self.labels.faces) {
+            let m = material_of(role);
+            if self.materials && current != Some(m) {
+                let _ = writeln!(s, "usemtl {m}");
+                current = Some(m);
+            }
             s.push('f');
             for i in f {
                 let _ = write!(s, " {}", *i as usize + 1 + offset);
