@@ -121,6 +121,26 @@ fn examples_build_valid_structured_glb() {
     assert!(names.contains(&"glass_leaded") && names.contains(&"timber_dark"), "{names:?}");
 }
 
+/// Issue 15: a real LoD3 house read straight from CityGML 3.0 (`examples/fzk_lod3.proxy`): its
+/// 11 windows and 2 doors, polygons of their own in holes of the walls recessed behind reveals,
+/// are found by the network and built; no collision; the GLB validator-clean.
+#[test]
+fn a_real_lod3_citygml_house_gets_its_windows_and_doors() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("fzk.glb");
+    let r = build_json(&[root().join("examples/fzk_lod3.proxy").to_str().unwrap(), "-o", out.to_str().unwrap()]);
+    let slots = r["slots"].as_array().unwrap();
+    let placed = |role: &str| {
+        slots.iter().filter(|s| s["role"] == role && s["state"] != "infeasible" && s["asset"].is_string()).count()
+    };
+    assert!(placed("window") >= 11, "{} windows placed", placed("window"));
+    assert!(placed("opening") >= 2, "{} doors placed", placed("opening"));
+    assert!(r["ncr"].as_f64().unwrap() >= 0.995, "{}", r["ncr"]);
+    for v in validate(&[out.as_path()]) {
+        assert_eq!(v["errors"], 0, "{v}");
+    }
+}
+
 #[test]
 fn same_recipe_same_bytes_and_styles_differ() {
     let dir = tempfile::tempdir().unwrap();
