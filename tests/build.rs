@@ -121,14 +121,19 @@ fn examples_build_valid_structured_glb() {
     assert!(names.contains(&"glass_leaded") && names.contains(&"timber_dark"), "{names:?}");
 }
 
-/// Issue 15: a real LoD3 house read straight from CityGML 3.0 (`examples/fzk_lod3.proxy`): its
+/// Issue 15: a real LoD3 house read straight from CityGML 3.0 (as `examples/fzk_lod3.proxy`): its
 /// 11 windows and 2 doors, polygons of their own in holes of the walls recessed behind reveals,
 /// are found by the network and built; no collision; the GLB validator-clean.
 #[test]
 fn a_real_lod3_citygml_house_gets_its_windows_and_doors() {
     let dir = tempfile::tempdir().unwrap();
     let out = dir.path().join("fzk.glb");
-    let r = build_json(&[root().join("examples/fzk_lod3.proxy").to_str().unwrap(), "-o", out.to_str().unwrap()]);
+    // The example's recipe, on the fixture wherever it is (the example names it beside the clone).
+    let example = std::fs::read_to_string(root().join("examples/fzk_lod3.proxy")).unwrap();
+    let style = example.lines().find(|l| l.starts_with("style ")).unwrap();
+    let house = shared_data().join("citygml/fzk_haus_lod3_citygml3.gml");
+    let r =
+        build_json(&[recipe(dir.path(), &house, &format!("{style}\n")).to_str().unwrap(), "-o", out.to_str().unwrap()]);
     let slots = r["slots"].as_array().unwrap();
     let placed = |role: &str| {
         slots.iter().filter(|s| s["role"] == role && s["state"] != "infeasible" && s["asset"].is_string()).count()
