@@ -1177,10 +1177,12 @@ impl Gen {
             Insert::Window { width: wf, sill, height: wh }
         });
         let half_timber = facade == "half_timbered";
-        if let Some(l3) = self.lod3.filter(|_| matches!(facade, "windows" | "shop")) {
+        // LoD3 walls are one polygon with holes instead of the partition's pieces.
+        let lod3 = self.lod3.filter(|_| matches!(facade, "windows" | "shop"));
+        if let Some(l3) = lod3 {
             self.lod3_wall(b, rng, &poly, &part, &at, normal, z0, l3);
         }
-        for piece in part.pieces.iter().filter(|_| self.lod3.is_none() || !matches!(facade, "windows" | "shop")) {
+        for piece in part.pieces.iter().filter(|_| lod3.is_none()) {
             let r = &piece.ring;
             // Quads (full-cell strips, or top cells clipped by a sloping roof line) can be braced.
             let (lo, hi) =

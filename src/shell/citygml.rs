@@ -148,6 +148,16 @@ fn attr_qualified(e: &BytesStart, name: &[u8]) -> Option<String> {
         .and_then(|a| a.unescape_value().ok().map(|v| v.into_owned()))
 }
 
+/// A `posList`, `pos` or `coordinates` element being read: its kind, dimension, 1.0's tuple
+/// and coordinate separators, and its text so far.
+struct Coords {
+    kind: String,
+    dim: usize,
+    cs: String,
+    ts: String,
+    text: String,
+}
+
 /// The reader's state between events.
 #[derive(Default)]
 struct State {
@@ -162,8 +172,8 @@ struct State {
     dims: Vec<(usize, usize)>,
     polygon: Option<Poly>,
     ring: Option<Vec<DVec3>>,
-    /// The coordinate element being read: its kind, dimension, separators and text.
-    coords: Option<(String, usize, String, String, String)>,
+    /// The coordinate element being read.
+    coords: Option<Coords>,
     polys: Vec<Poly>,
     refs: Vec<Ref>,
     unnamed: usize,
@@ -239,9 +249,8 @@ impl State {
                 Open::Orientable
             }
             "CompositeSurface" | "MultiSurface" | "Surface" | "Shell" | "Solid" | "TriangulatedSurface"
-                if attr(e, b"id").is_some() =>
+                if let Some(id) = attr(e, b"id") =>
             {
-                let id = attr(e, b"id").unwrap_or_default();
                 if self.keeping() {
                     self.containers.push((depth, id));
                 } else {
@@ -273,7 +282,7 @@ impl State {
                 let dim = attr(e, b"srsDimension").and_then(|d| d.trim().parse().ok()).unwrap_or(self.dim());
                 let cs = attr(e, b"cs").unwrap_or_else(|| ",".into());
                 let ts = attr(e, b"ts").unwrap_or_else(|| " ".into());
-                self.coords = Some((name, dim, cs, ts, String::new()));
+                self.coords = Some(Coords { kind: name, dim, cs, ts, text: String::new() });
                 Open::Coords
             }
             _ => Open::Other,
@@ -303,8 +312,8 @@ impl State {
                 self.orientation.pop();
             }
             Open::Coords => {
-                if let (Some((kind, dim, cs, ts, text)), Some(ring)) = (self.coords.take(), self.ring.as_mut()) {
-                    read_coords(&kind, dim, &cs, &ts, &text, ring)?;
+                if let (Some(c), Some(ring)) = (self.coords.take(), self.ring.as_mut()) {
+                    read_coords(&c, ring)?;
                 }
             }
             Open::Ring => {
@@ -368,14 +377,9 @@ impl State {
 }
 
 /// Points from a `posList`, a `pos` or a 1.0 `coordinates` text, appended to `ring`.
-fn read_coords(
-    kind: &str,
-    dim: usize,
-    cs: &str,
-    ts: &str,
-    text: &str,
-    ring: &mut Vec<DVec3>,
-) -> Result<(), LoadErrorKind> {
+fn read_coords(c: &Coords, ring: &mut Vec<DVec3>) -> Result<(), LoadErrorKind> {
+    let Coords { kind, dim, cs, ts, text } = c;
+    let (kind, dim, cs, ts) = (kind.as_str(), *dim, cs.as_str(), ts.as_str());
     let num = |s: &str| -> Result<f64, LoadErrorKind> {
         s.parse::<f64>()
             .ok()
@@ -453,8 +457,8 @@ pub fn parse_reader(path: &Path, input: impl BufRead, opts: &LoadOptions) -> Res
             Event::Text(t) => {
                 if let Some(c) = st.coords.as_mut() {
                     let s = t.decode().map_err(|e| here(malformed(format!("text is not UTF-8: {e}"))))?;
-                    c.4.push(' ');
-                    c.4.push_str(&s);
+                    c.text.push(' ');
+                    c.text.push_str(&s);
                 }
             }
             Event::Eof => break,

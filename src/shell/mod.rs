@@ -317,9 +317,7 @@ pub fn read_raw(path: &Path, opts: &LoadOptions) -> Result<Vec<RawShell>, LoadEr
         let f = std::fs::File::open(path).map_err(|e| err(LoadErrorKind::Io(e)))?;
         let input = std::io::BufReader::with_capacity(1 << 16, std::io::Read::take(f, limits::MAX_FILE_BYTES));
         let shells = citygml::parse_reader(path, input, opts)?;
-        for s in &shells {
-            check_coordinates(s, true).map_err(|k| LoadError::new(path, s.object.clone().map(Location::Object), k))?;
-        }
+        check_coordinates(path, &shells, true)?;
         return select_object(path, shells, opts);
     }
     let mut bytes = Vec::with_capacity(meta.len() as usize);
@@ -351,16 +349,21 @@ pub fn read_raw(path: &Path, opts: &LoadOptions) -> Result<Vec<RawShell>, LoadEr
     };
     // Georeferenced formats are in metres: a shell wider than a district is a wrong transform.
     let metres = matches!(format, Format::CityJson | Format::CityJsonSeq | Format::CityGml);
-    for s in &shells {
-        check_coordinates(s, metres).map_err(|k| LoadError::new(path, s.object.clone().map(Location::Object), k))?;
-    }
+    check_coordinates(path, &shells, metres)?;
     select_object(path, shells, opts)
 }
 
 /// The coordinates of a shell that can be a building: none farther than
 /// [`limits::MAX_COORDINATE`] from the origin, and (in metres) no extent over
 /// [`limits::MAX_EXTENT_M`].
-fn check_coordinates(s: &RawShell, metres: bool) -> Result<(), LoadErrorKind> {
+fn check_coordinates(path: &Path, shells: &[RawShell], metres: bool) -> Result<(), LoadError> {
+    for s in shells {
+        shell_coordinates(s, metres).map_err(|k| LoadError::new(path, s.object.clone().map(Location::Object), k))?;
+    }
+    Ok(())
+}
+
+fn shell_coordinates(s: &RawShell, metres: bool) -> Result<(), LoadErrorKind> {
     let used = |i: &u32| s.positions.get(*i as usize).copied();
     let pts = s.faces.iter().flat_map(|f| f.rings.iter().flatten()).chain(s.wires.iter().flatten()).filter_map(used);
     let (lo, hi) = bounds(pts);
