@@ -394,12 +394,10 @@ fn triangulated_real_buildings_score_as_their_polygons() {
             let (tri, n_tri) = grouped(&dst);
             eprintln!("{name} {tag}: {tri:.4} over {n_tri} triangles; as polygons {poly:.4} over {n_poly}");
             assert!(n_tri > n_poly * 2, "{name} {tag}: triangulated ({n_tri} surfaces against {n_poly})");
-            // Issue 15's target is within 1 point. Measured with the epoch-119 weights: 1 point
-            // or less everywhere but Zürich with T-junctions (0.9890-0.9912 against 1.0000):
-            // there the roof triangles the merge leaves inside a roof plane look like windows in
-            // holes of their roof, which the LoD3 data taught the network. Held at 1.5 points
-            // until that is fixed, so it cannot get worse unseen.
-            let allowed = if name == "zurich_subset_lod2" && tag == "T-junctions" { 0.015 } else { 0.01 };
+            // Issue 15's target: within 1 point. Zürich with T-junctions was 0.9890 against
+            // 1.0000 while the merge left needles along polygon sides and blurred small triangles,
+            // and welded finer than the file's millimetre grid; now every case scores as polygons.
+            let allowed = 0.01;
             assert!(tri >= poly - allowed, "{name} {tag}: {tri} triangulated against {poly} as polygons");
         }
     }

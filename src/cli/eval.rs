@@ -168,5 +168,13 @@ pub fn run(a: EvalArgs) -> Result<(), Failure> {
             g.faces, g.accuracy, b, g.predicted
         );
     }
+    if net.reveals.faces > 0 {
+        let b = rules.reveals.accuracy;
+        let g = &net.reveals;
+        text += &format!(
+            "  reveals        {:>6} surfaces  (WallSurface at a slope no wall role admits: not in the grouped accuracy)\n                                  not a roof: model {:.4}  baseline {:.4}  predicted {:?}\n",
+            g.faces, g.accuracy, b, g.predicted
+        );
+    }
     print_out(&text)
 }

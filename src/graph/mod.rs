@@ -308,6 +308,7 @@ mod tests {
             faces: faces.into_iter().map(|r| RawFace { rings: vec![r], source: FaceSource::default() }).collect(),
             wires: vec![],
             up: None,
+            precision: None,
         };
         build_shell(raw, 1e-4).unwrap()
     }

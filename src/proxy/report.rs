@@ -137,6 +137,21 @@ pub struct Grouped {
     /// (`accuracy` is the recall: a window face called `window`, a door face `opening`). Kept out
     /// of the grouped accuracy, which scores the LoD2 groups only.
     pub openings: BTreeMap<String, GroupScore>,
+    /// Reveals: `WallSurface` faces at a slope no wall role admits (an LoD3 opening's sill,
+    /// soffit or splayed side, which CityGML files under the wall). No wall role can be right, so
+    /// they are kept out of the grouped accuracy; `correct` counts those not called a roof (a
+    /// roof covering on a window sill is the mistake a user sees).
+    pub reveals: GroupScore,
+}
+
+/// Whether a `WallSurface` face of this normal is a reveal: its slope outside every range of the
+/// role table's `empty_wall`.
+pub fn is_reveal(normal_z: f64, roles: &RoleTable) -> bool {
+    let slope = normal_z.clamp(-1.0, 1.0).acos().to_degrees();
+    roles
+        .face_index("empty_wall")
+        .and_then(|k| roles.face.get(k))
+        .is_some_and(|w| !w.slope.is_empty() && !w.slope.iter().any(|[lo, hi]| (*lo..=*hi).contains(&slope)))
 }
 
 /// The face role a real opening of this semantic type should get, if it is one.
@@ -175,6 +190,13 @@ impl Grouped {
                 *o.predicted.entry(name).or_default() += w;
                 continue;
             }
+            if label == "WallSurface" && is_reveal(m.normal.z, roles) {
+                let roof = name.ends_with("_roof");
+                self.reveals.faces += w;
+                self.reveals.correct += w * usize::from(!roof);
+                *self.reveals.predicted.entry(name).or_default() += w;
+                continue;
+            }
             let Some(ok) = allowed(label, m.normal.z, roles) else {
                 self.unscored += w;
                 continue;
@@ -188,6 +210,7 @@ impl Grouped {
             self.correct += w * usize::from(hit);
         }
         self.accuracy = ratio(self.correct, self.faces);
+        self.reveals.accuracy = ratio(self.reveals.correct, self.reveals.faces);
         for t in self.per_type.values_mut().chain(self.openings.values_mut()) {
             t.accuracy = ratio(t.correct, t.faces);
         }
@@ -212,5 +235,16 @@ mod tests {
         assert_eq!(allowed("RoofSurface", 7f64.to_radians().cos(), &roles), Some(vec![flat, sloped]));
         assert_eq!(allowed("WallSurface", 0.0, &roles).map(|v| v.len()), Some(3));
         assert_eq!(allowed("ClosureSurface", 0.0, &roles), None);
+    }
+
+    /// A wall's sill (facing up), soffit (down) and a 30° splay are reveals; a wall leaning 5°
+    /// is not.
+    #[test]
+    fn non_vertical_wall_surfaces_are_reveals() {
+        let roles = RoleTable::shipped();
+        for (slope, reveal) in [(0.0, true), (180.0, true), (60.0, true), (90.0, false), (85.0, false)] {
+            let z = f64::cos(f64::to_radians(slope));
+            assert_eq!(is_reveal(z, &roles), reveal, "slope {slope}");
+        }
     }
 }

@@ -136,6 +136,7 @@ fn segments(shell: &Shell, g: &Graph) -> Vec<Segment> {
                 .map(|(_, e)| e.v.to_vec())
                 .collect(),
             up: None,
+            precision: None,
         };
         // The whole shell's welding tolerance, relative to the segment's size.
         let (slo, shi) = crate::shell::bounds(

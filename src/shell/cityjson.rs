@@ -24,12 +24,15 @@ fn malformed(message: impl Into<String>) -> LoadErrorKind {
 struct Transform {
     scale: DVec3,
     translate: DVec3,
+    /// The largest scale, when the file has a transform, at most a centimetre (a coarser
+    /// transform is a file's choice of storage, not a building's precision to weld at).
+    quantum: Option<f64>,
 }
 
 impl Transform {
     fn read(doc: &Value) -> Result<Transform, LoadErrorKind> {
         let Some(t) = doc.get("transform") else {
-            return Ok(Transform { scale: DVec3::ONE, translate: DVec3::ZERO });
+            return Ok(Transform { scale: DVec3::ONE, translate: DVec3::ZERO, quantum: None });
         };
         let vec3 = |key: &str| -> Result<DVec3, LoadErrorKind> {
             let a = t.get(key).and_then(Value::as_array).filter(|a| a.len() == 3);
@@ -40,7 +43,9 @@ impl Transform {
             }
             Ok(DVec3::from(out))
         };
-        Ok(Transform { scale: vec3("scale")?, translate: vec3("translate")? })
+        let scale = vec3("scale")?;
+        let quantum = Some(scale.abs().max_element().min(0.01)).filter(|q| q.is_finite() && *q > 0.0);
+        Ok(Transform { scale, translate: vec3("translate")?, quantum })
     }
 }
 
@@ -99,7 +104,7 @@ pub fn parse(path: &Path, bytes: &[u8], opts: &LoadOptions) -> Result<Vec<RawShe
         .ok_or_else(|| LoadError::new(path, None, malformed("no 'CityObjects' object")))?;
     let mut shells = Vec::new();
     for (id, obj) in objects {
-        if let Some(s) = object_shell(id, obj, &vertices, opts)
+        if let Some(s) = object_shell(id, obj, &vertices, t.quantum, opts)
             .map_err(|k| LoadError::new(path, Some(Location::Object(id.clone())), k))?
         {
             shells.push(s);
@@ -109,30 +114,104 @@ pub fn parse(path: &Path, bytes: &[u8], opts: &LoadOptions) -> Result<Vec<RawShe
 }
 
 pub fn parse_seq(path: &Path, bytes: &[u8], opts: &LoadOptions) -> Result<Vec<RawShell>, LoadError> {
-    let mut lines = bytes.split(|b| *b == b'\n').enumerate().filter(|(_, l)| !l.iter().all(u8::is_ascii_whitespace));
-    let Some((h_ln, header)) = lines.next() else { return Err(LoadError::new(path, None, LoadErrorKind::Empty)) };
-    let head = parse_json(path, header, h_ln)?;
-    check_type(&head, "CityJSON", path, Some(Location::Line(h_ln + 1)))?;
-    let t = Transform::read(&head).map_err(|k| LoadError::new(path, Some(Location::Line(h_ln + 1)), k))?;
+    let mut r = SeqReader::new(path, bytes, opts)?;
     let mut shells = Vec::new();
     let mut ids: Vec<String> = Vec::new();
-    for (ln, line) in lines {
-        let line_no = ln + 1;
-        let feature = parse_json(path, line, ln)?;
-        check_type(&feature, "CityJSONFeature", path, Some(Location::Line(line_no)))?;
-        let vertices = read_vertices(&feature, t, path, &|| Some(Location::Line(line_no)))?;
-        let objects = feature.get("CityObjects").and_then(Value::as_object).ok_or_else(|| {
-            LoadError::new(path, Some(Location::Line(line_no)), malformed("feature has no 'CityObjects' object"))
-        })?;
-        for (id, obj) in objects {
-            ids.push(id.clone());
-            let loc = || Some(Location::LineObject(line_no, id.clone()));
-            if let Some(s) = object_shell(id, obj, &vertices, opts).map_err(|k| LoadError::new(path, loc(), k))? {
-                shells.push(s);
+    while let Some(line) = r.next_line() {
+        let (ln, bytes) = line?;
+        let (these, found) = r.feature(ln, &bytes)?;
+        ids.extend(these);
+        shells.extend(found);
+    }
+    finish(path, shells, opts, ids.iter().map(String::as_str).collect())
+}
+
+/// A CityJSONSeq stream read one feature at a time (`batch`): what it holds is one line, so a
+/// stream of any length reads in the memory of its largest feature. Each feature is checked as
+/// [`parse_seq`] checks a whole file; a bad feature is an error for that feature alone, and the
+/// next one reads on.
+pub struct SeqReader<R: std::io::BufRead> {
+    path: std::path::PathBuf,
+    input: R,
+    t: Transform,
+    /// Lines read so far (the next line's number is `line + 1`).
+    line: usize,
+    opts: LoadOptions,
+}
+
+impl<R: std::io::BufRead> SeqReader<R> {
+    /// Reads the header line (the `CityJSON` object with the transform).
+    pub fn new(path: &Path, input: R, opts: &LoadOptions) -> Result<Self, LoadError> {
+        let mut r = SeqReader {
+            path: path.to_path_buf(),
+            input,
+            t: Transform { scale: DVec3::ONE, translate: DVec3::ZERO, quantum: None },
+            line: 0,
+            opts: opts.clone(),
+        };
+        let Some(head) = r.next_line() else { return Err(LoadError::new(path, None, LoadErrorKind::Empty)) };
+        let (ln, bytes) = head?;
+        let head = parse_json(path, &bytes, ln - 1)?;
+        check_type(&head, "CityJSON", path, Some(Location::Line(ln)))?;
+        r.t = Transform::read(&head).map_err(|k| LoadError::new(path, Some(Location::Line(ln)), k))?;
+        Ok(r)
+    }
+
+    /// The next non-blank line and its number.
+    fn next_line(&mut self) -> Option<Result<(usize, Vec<u8>), LoadError>> {
+        use std::io::{BufRead, Read};
+        loop {
+            let mut buf = Vec::new();
+            let read = (&mut self.input).take(limits::MAX_FILE_BYTES + 1).read_until(b'\n', &mut buf);
+            self.line += 1;
+            match read {
+                Ok(0) => return None,
+                Ok(n) if n as u64 > limits::MAX_FILE_BYTES => {
+                    let kind = LoadErrorKind::TooLarge {
+                        what: "bytes in one line",
+                        value: n,
+                        limit: limits::MAX_FILE_BYTES as usize,
+                    };
+                    return Some(Err(LoadError::new(&self.path, Some(Location::Line(self.line)), kind)));
+                }
+                Ok(_) if buf.iter().all(u8::is_ascii_whitespace) => continue,
+                Ok(_) => return Some(Ok((self.line, buf))),
+                Err(e) => return Some(Err(LoadError::new(&self.path, None, LoadErrorKind::Io(e)))),
             }
         }
     }
-    finish(path, shells, opts, ids.iter().map(String::as_str).collect())
+
+    /// The next feature: its line and its shells (one per CityObject with 3D geometry at the
+    /// chosen LoD, in the feature's order; none for a feature without), or `None` at the end.
+    pub fn next_feature(&mut self) -> Option<(usize, Result<Vec<RawShell>, LoadError>)> {
+        let (ln, bytes) = match self.next_line()? {
+            Ok(l) => l,
+            Err(e) => return Some((self.line, Err(e))),
+        };
+        Some((ln, self.feature(ln, &bytes).map(|(_, shells)| shells)))
+    }
+
+    /// A feature's object ids (all of them) and shells.
+    fn feature(&self, ln: usize, bytes: &[u8]) -> Result<(Vec<String>, Vec<RawShell>), LoadError> {
+        let path = self.path.as_path();
+        let feature = parse_json(path, bytes, ln - 1)?;
+        check_type(&feature, "CityJSONFeature", path, Some(Location::Line(ln)))?;
+        let vertices = read_vertices(&feature, self.t, path, &|| Some(Location::Line(ln)))?;
+        let objects = feature.get("CityObjects").and_then(Value::as_object).ok_or_else(|| {
+            LoadError::new(path, Some(Location::Line(ln)), malformed("feature has no 'CityObjects' object"))
+        })?;
+        let mut shells = Vec::new();
+        for (id, obj) in objects {
+            let loc = || Some(Location::LineObject(ln, id.clone()));
+            if let Some(s) = object_shell(id, obj, &vertices, self.t.quantum, &self.opts)
+                .map_err(|k| LoadError::new(path, loc(), k))?
+            {
+                super::shell_coordinates(&s, true).map_err(|k| LoadError::new(path, loc(), k))?;
+                shells.push(s);
+            }
+        }
+        Ok((objects.keys().cloned().collect(), shells))
+    }
 }
 
 pub(super) fn finish(
@@ -191,6 +270,7 @@ fn object_shell(
     id: &str,
     obj: &Value,
     vertices: &[DVec3],
+    precision: Option<f64>,
     opts: &LoadOptions,
 ) -> Result<Option<RawShell>, LoadErrorKind> {
     if let Some(w) = &opts.object
@@ -224,7 +304,7 @@ fn object_shell(
         }
         return Ok(None);
     }
-    let mut shell = RawShell { object: Some(id.to_string()), ..Default::default() };
+    let mut shell = RawShell { object: Some(id.to_string()), precision, ..Default::default() };
     let mut remap: HashMap<usize, u32> = HashMap::new();
     let mut surface = 0usize;
     for g in chosen {

@@ -9,10 +9,13 @@
 //! and from the same source are merged into one polygon, with holes where the region has them:
 //! - only faces with three corners take part (a T-junction vertex on a side is not a corner), so
 //!   the real polygons of a mixed mesh (an LoD3 window quad in its wall) are never merged;
-//! - a region grows from its first triangle across shared edges (manifold or not) to triangles
-//!   whose normal lies within [`MERGE_ANGLE_DEG`] of the seed's, facing the same way (a
-//!   back-to-back copy of a double-sided mesh grows its own region), and whose corners lie within
-//!   the plane distance of the seed's plane — fixed, so a curved surface does not drift into one face.
+//! - a region grows from a seed triangle (the largest first, so its plane is the best measured)
+//!   across shared edges (manifold or not) to triangles whose normal lies within
+//!   [`MERGE_ANGLE_DEG`] of the seed's — more for a small triangle, whose corners rounded to the
+//!   file's precision blur its normal by about the plane distance over its height, up to
+//!   [`MERGE_ANGLE_MAX_DEG`] — facing the same way (a back-to-back copy of a double-sided mesh
+//!   grows its own region), and whose corners lie within the plane distance of the seed's plane —
+//!   fixed, so a curved surface does not drift into one face.
 //!   A sliver (lower than the plane distance: collinear corners of a real triangulation) has no
 //!   normal to trust, so for it the plane distance alone decides, and it never seeds a region;
 //! - triangles of another object, semantic surface or material are not merged (a triangulated
@@ -33,6 +36,8 @@ use crate::geom;
 
 /// Largest angle between the normals of two triangles merged into one polygon, degrees.
 pub const MERGE_ANGLE_DEG: f64 = 1.0;
+/// Largest angle allowed for a small triangle whose normal its rounded corners blur, degrees.
+pub const MERGE_ANGLE_MAX_DEG: f64 = 10.0;
 /// Share of a shell's faces that must be triangles for it to count as triangulated.
 pub const TRIANGULATED_SHARE: f64 = 0.8;
 
@@ -42,6 +47,15 @@ pub(crate) type Rings = (Vec<Vec<u32>>, usize, FaceSource);
 /// A face after merging: rings, the input index of its first triangle, source, and the input
 /// indices of the other triangles merged into it.
 pub(crate) type MergedFace = (Vec<Vec<u32>>, usize, FaceSource, Vec<usize>);
+
+/// A triangle that may merge: its unit normal, whether it is a sliver (no normal to trust), the
+/// cosine of the angle its normal may make with a seed's, and its twice-area.
+struct Triangle {
+    normal: DVec3,
+    thin: bool,
+    cos_tol: f64,
+    area2: f64,
+}
 
 /// A merged region: its rings and the input indices of the triangles after its first.
 type Region = (Vec<Vec<u32>>, Vec<usize>);
@@ -53,7 +67,11 @@ pub(crate) fn merge_triangles(faces: Vec<Rings>, points: &[DVec3], tol: f64, pla
     let p = |i: u32| points[i as usize];
     // Per face: Some((unit normal, thin)) if it is a triangle that may merge. A thin triangle
     // (a sliver, lower than the plane distance) has no normal to trust: the plane test decides.
-    let tri: Vec<Option<(DVec3, bool)>> = faces
+    // Besides, the cosine of the largest angle its normal may make with the seed's: its corners
+    // come rounded to the file's precision, so a small triangle's normal is only good to about
+    // the plane distance over its height; never less than MERGE_ANGLE_DEG, never more than
+    // MERGE_ANGLE_MAX_DEG (the plane test bounds the rest), and its twice-area (seeds go largest first).
+    let tri: Vec<Option<Triangle>> = faces
         .iter()
         .map(|(rings, _, _)| {
             if rings.len() != 1 || corners(&rings[0], points, tol) != 3 {
@@ -63,7 +81,14 @@ pub(crate) fn merge_triangles(faces: Vec<Rings>, points: &[DVec3], tol: f64, pla
             let n = geom::ring_area_vector2(&pts);
             let longest = (0..pts.len()).map(|k| pts[k].distance(pts[(k + 1) % pts.len()])).fold(0.0, f64::max);
             let thin = n.length() <= plane_tol * longest;
-            (n.length() > 0.0).then(|| (n.normalize(), thin))
+            let height = n.length() / longest.max(f64::MIN_POSITIVE);
+            let angle = (plane_tol / height).atan().to_degrees().clamp(MERGE_ANGLE_DEG, MERGE_ANGLE_MAX_DEG);
+            (n.length() > 0.0).then(|| Triangle {
+                normal: n.normalize(),
+                thin,
+                cos_tol: angle.to_radians().cos(),
+                area2: n.length(),
+            })
         })
         .collect();
     let triangles = tri.iter().filter(|t| t.is_some()).count();
@@ -81,13 +106,19 @@ pub(crate) fn merge_triangles(faces: Vec<Rings>, points: &[DVec3], tol: f64, pla
             by_edge.entry([a.min(b), a.max(b)]).or_default().push(k as u32);
         }
     }
-    let cos_tol = MERGE_ANGLE_DEG.to_radians().cos();
-    // For each face: the region's rings if it is a region's first face, or None when it went
-    // into an earlier face's region.
+    // Seeds go largest first, so a region's plane is that of its best-measured triangle; ties
+    // in input order.
+    let mut seeds: Vec<usize> = (0..faces.len()).filter(|&k| tri[k].as_ref().is_some_and(|t| !t.thin)).collect();
+    seeds.sort_by(|&a, &b| {
+        let area = |k: usize| tri[k].as_ref().map_or(0.0, |t| t.area2);
+        area(b).total_cmp(&area(a)).then(a.cmp(&b))
+    });
+    // For each face: the region's rings if it is a region's first face (by input order), or None
+    // when it went into an earlier face's region.
     let mut region_of = vec![u32::MAX; faces.len()];
     let mut result: Vec<Option<Region>> = vec![None; faces.len()];
-    for seed in 0..faces.len() {
-        let Some((sn, false)) = tri[seed] else { continue };
+    for seed in seeds {
+        let Some(sn) = tri[seed].as_ref().map(|t| t.normal) else { continue };
         if region_of[seed] != u32::MAX {
             continue;
         }
@@ -112,8 +143,11 @@ pub(crate) fn merge_triangles(faces: Vec<Rings>, points: &[DVec3], tol: f64, pla
                 let Some(nb) = by_edge.get(&[a.min(b), a.max(b)]) else { continue };
                 for &o in nb {
                     let o = o as usize;
-                    let Some((on, thin)) = tri[o] else { continue };
-                    if region_of[o] != u32::MAX || (!thin && on.dot(sn) < cos_tol) || !same_source(&faces[o].2, src) {
+                    let Some(t) = &tri[o] else { continue };
+                    if region_of[o] != u32::MAX
+                        || (!t.thin && t.normal.dot(sn) < t.cos_tol)
+                        || !same_source(&faces[o].2, src)
+                    {
                         continue;
                     }
                     if faces[o].0[0].iter().any(|&v| (p(v) - sp).dot(sn).abs() > plane_tol) {
@@ -136,8 +170,11 @@ pub(crate) fn merge_triangles(faces: Vec<Rings>, points: &[DVec3], tol: f64, pla
         members.sort_unstable();
         match boundary(&members, &faces, sn, points) {
             Some(rings) => {
+                // The merged face takes its first triangle's place.
+                let first = members[0];
+                members.iter().for_each(|&m| region_of[m as usize] = first);
                 let inputs = members[1..].iter().map(|&m| faces[m as usize].1).collect();
-                result[seed] = Some((rings, inputs));
+                result[first as usize] = Some((rings, inputs));
             }
             // The region cannot be one polygon: its triangles stay as they are.
             None => members.iter().for_each(|&m| region_of[m as usize] = m),
@@ -329,6 +366,30 @@ mod tests {
         assert_eq!((out[1].0[0].len(), out[1].1), (4, 6));
         faces.extend((7..9).map(|k| (vec![vec![6, 8, 9, 7]], k, src())));
         assert_eq!(merge_triangles(faces, &pts, 1e-6, 1e-5).len(), 9, "with 6 of 9 faces triangles, none merge");
+    }
+
+    /// A small triangle on a square's side whose tip is lifted by half the plane distance (as
+    /// rounding to a file's precision does): its normal is 1.4° off, within what its height
+    /// allows, so it merges. It comes first in the input, yet the square's triangle seeds (the
+    /// largest first) and the merged face takes the first triangle's place.
+    #[test]
+    fn a_small_triangle_blurred_by_rounding_merges_into_its_plane() {
+        let plane_tol = 1e-3;
+        let pts = vec![
+            DVec3::new(0.0, 0.0, 0.0),
+            DVec3::new(1.0, 0.0, 0.0),
+            DVec3::new(1.0, 1.0, 0.0),
+            DVec3::new(0.0, 1.0, 0.0),
+            DVec3::new(0.5, 1.02, 0.5 * plane_tol),
+        ];
+        let faces = tris(&[[3, 2, 4], [0, 1, 2], [0, 2, 3]]);
+        let out = merge_triangles(faces.clone(), &pts, 1e-6, plane_tol);
+        assert_eq!(out.len(), 1, "{out:?}");
+        assert_eq!((out[0].1, out[0].0[0].len(), out[0].3.clone()), (0, 5, vec![1, 2]));
+        // Lifted by three plane distances, the tip is off the plane: it stays on its own.
+        let mut off = pts.clone();
+        off[4].z = 3.0 * plane_tol;
+        assert_eq!(merge_triangles(faces, &off, 1e-6, plane_tol).len(), 2);
     }
 
     /// A fan whose side carries a T-junction vertex (four vertices, three corners) still merges.

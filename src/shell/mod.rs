@@ -76,6 +76,9 @@ pub struct RawShell {
     pub wires: Vec<Vec<u32>>,
     /// How the up axis was decided, when the reader detected it (OBJ with `up auto`).
     pub up: Option<up::UpDetection>,
+    /// The file's coordinate quantum, where it has one (CityJSON's `transform.scale`): the weld
+    /// tolerance is never below it, since coordinates rounded to it differ by that much.
+    pub precision: Option<f64>,
 }
 
 /// Which axis is up in a file whose format does not say (OBJ).
@@ -336,16 +339,24 @@ pub fn read_raw(path: &Path, opts: &LoadOptions) -> Result<Vec<RawShell>, LoadEr
             limit: limits::MAX_FILE_BYTES as usize,
         }));
     }
+    parse_bytes(path, &bytes, opts)
+}
+
+/// Read a shell file's bytes into raw shells, as [`read_raw`] does once it has them (`path`
+/// names the file in errors and picks the format with the bytes). For callers that hold the
+/// bytes already, and for the readers' fuzz target.
+pub fn parse_bytes(path: &Path, bytes: &[u8], opts: &LoadOptions) -> Result<Vec<RawShell>, LoadError> {
+    let err = |kind| LoadError::new(path, None, kind);
     if bytes.iter().all(|b| b.is_ascii_whitespace()) {
         return Err(err(LoadErrorKind::Empty));
     }
-    let format = Format::detect(path, &bytes).ok_or_else(|| err(LoadErrorKind::UnknownFormat))?;
+    let format = Format::detect(path, bytes).ok_or_else(|| err(LoadErrorKind::UnknownFormat))?;
     let shells = match format {
-        Format::Obj => obj::parse(path, &bytes, opts)?,
-        Format::Gltf => gltf::parse(path, &bytes, opts)?,
-        Format::CityJson => cityjson::parse(path, &bytes, opts)?,
-        Format::CityJsonSeq => cityjson::parse_seq(path, &bytes, opts)?,
-        Format::CityGml => citygml::parse(path, &bytes, opts)?,
+        Format::Obj => obj::parse(path, bytes, opts)?,
+        Format::Gltf => gltf::parse(path, bytes, opts)?,
+        Format::CityJson => cityjson::parse(path, bytes, opts)?,
+        Format::CityJsonSeq => cityjson::parse_seq(path, bytes, opts)?,
+        Format::CityGml => citygml::parse(path, bytes, opts)?,
     };
     // Georeferenced formats are in metres: a shell wider than a district is a wrong transform.
     let metres = matches!(format, Format::CityJson | Format::CityJsonSeq | Format::CityGml);

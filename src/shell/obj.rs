@@ -18,6 +18,8 @@ pub fn parse(path: &Path, bytes: &[u8], opts: &LoadOptions) -> Result<Vec<RawShe
         LoadError::new(path, Some(Location::Line(line)), malformed("the file is not UTF-8 text"))
     })?;
     let mut positions: Vec<DVec3> = Vec::new();
+    // The most decimals any coordinate is written with (`precision` below).
+    let mut decimals = 0u32;
     let mut faces: Vec<RawFace> = Vec::new();
     let mut wires: Vec<Vec<u32>> = Vec::new();
     let mut object: Option<String> = None;
@@ -40,6 +42,7 @@ pub fn parse(path: &Path, bytes: &[u8], opts: &LoadOptions) -> Result<Vec<RawShe
                         tokens.next().ok_or_else(|| at(malformed(&format!("vertex needs 3 coordinates, got {k}"))))?;
                     *slot =
                         tok.parse::<f64>().ok().ok_or_else(|| at(malformed(&format!("'{tok}' is not a number"))))?;
+                    decimals = decimals.max(written_decimals(tok));
                 }
                 let p = match opts.up {
                     UpAxis::Y => super::up::y_to_z(DVec3::from(c)),
@@ -166,7 +169,19 @@ pub fn parse(path: &Path, bytes: &[u8], opts: &LoadOptions) -> Result<Vec<RawShe
     if up.is_some_and(|d| d.axis == UpAxis::Y) {
         positions.iter_mut().for_each(|p| *p = super::up::y_to_z(*p));
     }
-    Ok(vec![RawShell { object: opts.object.clone().or(stem), positions, faces, wires, up }])
+    // Coordinates written with at most 1–9 decimals are rounded to that grid (a millimetre for
+    // three); capped at a centimetre like CityJSON's transform, none when written as integers.
+    let precision = (1..=9).contains(&decimals).then(|| 10f64.powi(-(decimals as i32)).min(0.01));
+    Ok(vec![RawShell { object: opts.object.clone().or(stem), positions, faces, wires, up, precision }])
+}
+
+/// Digits after the decimal point as a coordinate is written (`12.340` → 3, `7` → 0), at most
+/// 10; exponent notation (`1e-3`) counts as 10, a grid too fine to say.
+fn written_decimals(tok: &str) -> u32 {
+    if tok.contains(['e', 'E']) {
+        return 10;
+    }
+    tok.split_once('.').map_or(0, |(_, frac)| frac.len().min(10) as u32)
 }
 
 fn malformed(message: &str) -> LoadErrorKind {
@@ -194,6 +209,17 @@ mod tests {
         assert_eq!(s.faces[0].source.object.as_deref(), Some("walls"));
         assert_eq!(s.faces[0].source.line, Some(9));
         assert_eq!(s.wires, vec![vec![5, 0]]);
+    }
+
+    /// The grid the coordinates are written on is the file's precision.
+    #[test]
+    fn the_precision_is_the_finest_grid_written() {
+        let precision = |v: &str| read(&format!("{v}f 1 2 3\n")).unwrap()[0].precision;
+        assert_eq!(precision("v 0 0 0\nv 4 0 0\nv 0 3 0\n"), None, "integers");
+        assert_eq!(precision("v 0.5 0 0\nv 4.125 0 0\nv 0 3.25 0\n"), Some(0.001));
+        assert_eq!(precision("v 0.5 0 0\nv 4.1 0 0\nv 0 3.2 0\n"), Some(0.01), "a decimetre grid caps at 1 cm");
+        assert_eq!(precision("v 0.000001 0 0\nv 4 0 0\nv 0 3 0\n"), Some(1e-6));
+        assert_eq!(precision("v 1e-3 0 0\nv 4 0 0\nv 0 3 0\n"), None, "exponent notation");
     }
 
     #[test]

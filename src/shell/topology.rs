@@ -55,7 +55,7 @@ pub fn build_shell(raw: RawShell, weld_relative: f64) -> Result<Shell, LoadError
     let local: Vec<DVec3> = raw.positions.iter().map(|p| *p - origin).collect();
     let (lo, hi) = super::bounds(local.iter().zip(&used).filter(|(_, u)| **u).map(|(p, _)| *p));
     let size = (hi - lo).length();
-    let tol = (weld_relative * size).max(1e-9);
+    let tol = (weld_relative * size).max(raw.precision.unwrap_or(0.0)).max(1e-9);
 
     // Weld: map every used input vertex to a representative input vertex.
     let rep = weld(&local, &used, tol);
@@ -114,10 +114,13 @@ pub fn build_shell(raw: RawShell, weld_relative: f64) -> Result<Shell, LoadError
     let splits = split_tjunctions(&local, &in_use, &mut rings, &mut wires, tol);
 
     // A face left without area once its T-junctions are split (a collinear triangle whose middle
-    // vertex went into its long side) only repeats its neighbours' edges: it goes.
+    // vertex went into its long side) only repeats its neighbours' edges: it goes. So does a
+    // needle no wider than the weld tolerance (a triangulation's sliver along its polygon's
+    // side, its middle vertex off the line by a rounding; `shell::merge` counts no corner on it
+    // either): it lies on its neighbours' edges.
     let mut kept = Vec::with_capacity(faces.len());
     for (rings, input_index, source) in faces {
-        if has_area(&rings, &local, tol) {
+        if has_area(&rings, &local, tol) && wider_than(&rings[0], &local, tol) {
             kept.push((rings, input_index, source));
         } else {
             let reason = "no area once its T-junctions are split".into();
@@ -234,6 +237,14 @@ pub fn build_shell(raw: RawShell, weld_relative: f64) -> Result<Shell, LoadError
 }
 
 /// Whether a face's rings (indices into `points`) enclose more than `tol²`.
+/// Whether a ring is wider than `tol` across: twice its area over its length (its bounding box's
+/// diagonal; for a sliver triangle, about its least height).
+fn wider_than(ring: &[u32], points: &[DVec3], tol: f64) -> bool {
+    let pts: Vec<DVec3> = ring.iter().map(|&i| points[i as usize]).collect();
+    let (lo, hi) = super::bounds(pts.iter().copied());
+    geom::ring_area_vector2(&pts).length() > tol * lo.distance(hi)
+}
+
 fn has_area(rings: &[Vec<u32>], points: &[DVec3], tol: f64) -> bool {
     let pts: Vec<Vec<DVec3>> = rings.iter().map(|r| r.iter().map(|&i| points[i as usize]).collect()).collect();
     geom::polygon_props(&pts).is_some_and(|(_, area, _)| area > tol * tol)
@@ -438,6 +449,7 @@ mod tests {
             faces: faces.into_iter().map(|r| RawFace { rings: vec![r], source: FaceSource::default() }).collect(),
             wires: vec![],
             up: None,
+            precision: None,
         }
     }
 
@@ -524,6 +536,37 @@ mod tests {
         assert!(s.adjacency.contains(&[0, 1]) && s.adjacency.contains(&[0, 2]) && s.adjacency.contains(&[1, 2]));
         let shared = s.edges.iter().filter(|e| e.faces.len() == 2).count();
         assert_eq!(shared, 3);
+    }
+
+    /// A triangulation's needle along a square's side (its tip off the side by a rounding, far
+    /// less than the weld tolerance but with area): it goes, the square stays whole.
+    #[test]
+    fn a_needle_along_a_side_is_dropped() {
+        let pos = vec![[0.0, 0.0, 0.0], [1.0, 0.0, 0.0], [1.0, 1.0, 0.0], [0.0, 1.0, 0.0], [0.5, 1.0 + 1e-5, 0.0]];
+        let s = build_shell(raw(pos, vec![vec![0, 1, 2, 3], vec![3, 2, 4]]), 1e-4).unwrap();
+        assert_eq!(s.faces.len(), 1);
+        assert_eq!(s.dropped.iter().map(|d| d.input_index).collect::<Vec<_>>(), vec![1]);
+    }
+
+    /// The T-junction vertex of the test above rounded to a millimetre grid lies 0.7 mm off the
+    /// wall's top: beyond a 3 m shell's relative tolerance, within the file's precision.
+    #[test]
+    fn the_weld_tolerance_is_never_below_the_files_precision() {
+        let pos = vec![
+            [0.0, 0.0, 0.0],
+            [2.0, 0.0, 0.0],
+            [2.0, 0.0, 1.0],
+            [0.0, 0.0, 1.0],
+            [1.0, 0.0, 1.0007],
+            [0.0, 0.0, 2.0],
+            [1.0, 0.0, 2.0],
+            [2.0, 0.0, 2.0],
+        ];
+        let faces = vec![vec![0, 1, 2, 3], vec![3, 4, 6, 5], vec![4, 2, 7, 6]];
+        let s = build_shell(raw(pos.clone(), faces.clone()), 1e-4).unwrap();
+        assert_eq!(s.tjunction_splits, 0);
+        let s = build_shell(RawShell { precision: Some(0.001), ..raw(pos, faces) }, 1e-4).unwrap();
+        assert_eq!((s.tjunction_splits, s.weld_tolerance), (1, 0.001));
     }
 
     #[test]
