@@ -43,6 +43,8 @@ enum Command {
     Attributes(cli::attributes::AttributesArgs),
     /// Build a recipe: predict the proxy, retrieve and place every active slot's asset under hard constraints, write a GLB.
     Build(cli::build::BuildArgs),
+    /// Build every building of cities (CityJSON, CityJSONSeq streams, CityGML, folders) with one style or a template recipe: a GLB each and DIR/report.jsonl.
+    Batch(cli::batch::BatchArgs),
     /// Check `.proxy` recipes: compiler-style diagnostics with stable codes (docs/diagnostics.md); exit 1 on errors.
     Check(cli::check::CheckArgs),
     /// Build recipes, then rebuild each whenever it, its shell, or the asset/style folders change, until interrupted.
@@ -92,6 +94,7 @@ fn run(command: Command) -> Result<(), Failure> {
         Command::Bench(a) => cli::bench::run(a),
         Command::Check(a) => cli::check::run(a),
         Command::Build(a) => cli::build::run(a),
+        Command::Batch(a) => cli::batch::run(a),
         Command::Watch(a) => cli::watch::run(a),
         Command::Lsp(a) => cli::lsp::run(a),
         Command::Attributes(a) => cli::attributes::run(a),

@@ -4,6 +4,7 @@
 //! failed job) and [`print_out`] (stdout carries only the result).
 
 pub mod attributes;
+pub mod batch;
 pub mod bench;
 pub mod build;
 pub mod check;

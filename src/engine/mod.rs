@@ -187,6 +187,9 @@ pub struct Engine {
     llm_memo: Arc<LlmMemo>,
     /// The last dense embedding table (with its host), reused while it holds the texts asked for.
     dense_memo: Option<(String, Arc<crate::library::text::Dense>)>,
+    /// Shells handed over by the caller (`batch`, which reads a city once), by file and object:
+    /// the next recipe naming that pair takes its shell from here instead of reading the file.
+    provided: BTreeMap<(PathBuf, String), Shell>,
 }
 
 fn ms(t: Instant) -> f64 {
@@ -213,6 +216,7 @@ impl Engine {
             last: BTreeMap::new(),
             llm_memo: Arc::new(Mutex::new(BTreeMap::new())),
             dense_memo: None,
+            provided: BTreeMap::new(),
         }
     }
 
@@ -240,6 +244,14 @@ impl Engine {
     /// Forgets what was kept for a recipe (its document closed).
     pub fn forget(&mut self, recipe: &Path) {
         self.last.remove(recipe);
+    }
+
+    /// Hands over the shell of `object` in `file`, read by the caller: the next recipe whose
+    /// `shell` and `object` name them builds on it without reading the file (once; `batch` reads
+    /// a city once and builds each building from it). The recipe's `up`, `scale`, `height` and
+    /// `partition` still apply.
+    pub fn provide_shell(&mut self, file: &Path, object: &str, shell: Shell) {
+        self.provided.insert((file.to_path_buf(), object.to_string()), shell);
     }
 
     /// The workspace a recipe's outputs and shells must stay in.
@@ -558,10 +570,14 @@ impl Engine {
         let root = (!self.settings.allow_outside_shells).then(|| workspace.to_path_buf());
         let opts = LoadOptions { object: object.clone(), up, root, ..Default::default() };
         let t = Instant::now();
-        let shells = shell::load(file, &opts).map_err(|e| {
-            let d = check::shell_error(&e, header);
-            Box::new(Diag::from_check(d))
-        })?;
+        let provided = object.as_ref().and_then(|o| self.provided.remove(&(file.to_path_buf(), o.clone())));
+        let shells = match provided {
+            Some(s) => vec![s],
+            None => shell::load(file, &opts).map_err(|e| {
+                let d = check::shell_error(&e, header);
+                Box::new(Diag::from_check(d))
+            })?,
+        };
         if let (Some(sh), true) = (&header.shell, shells.len() > 1 && object.is_none()) {
             return Err(Box::new(Diag::from_check(check::several_buildings(
                 sh,
