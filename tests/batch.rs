@@ -162,3 +162,31 @@ fn a_template_recipe_applies_to_every_building() {
     assert_eq!(o.status.code(), Some(2));
     assert!(stderr(&o).contains("--style"), "{}", stderr(&o));
 }
+
+/// `--style-by`: the shipped 3D BAG rules give each building its style from its `Building`'s
+/// attributes (the parts have none of their own): the workshop sample's buildings are of 1980,
+/// two with slanted roofs, one flat; Zürich's have no such attributes and get the default.
+#[test]
+fn style_rules_map_a_buildings_attributes_to_its_style() {
+    let tmp = tempfile::tempdir().unwrap();
+    let out = tmp.path().join("out");
+    let rules = Path::new(env!("CARGO_MANIFEST_DIR")).join("examples/bag_styles.toml");
+    let bag = shared_data().join("cityjson/3dbag_v21_workshop_sample.city.json");
+    let o =
+        run(&["batch", bag.to_str().unwrap(), "--out", out.to_str().unwrap(), "--style-by", rules.to_str().unwrap()]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let styles: BTreeMap<String, String> = report(&out)
+        .iter()
+        .map(|l| (l["id"].as_str().unwrap().to_string(), l["style"].as_str().unwrap().to_string()))
+        .collect();
+    let modern = "a modern house with large windows";
+    assert_eq!(styles["NL.IMBAG.Pand.0518100000285075-0"], format!("{modern}, with a tiled roof"));
+    assert_eq!(styles["NL.IMBAG.Pand.0518100000346770-0"], format!("{modern}, with a tiled roof"));
+    assert_eq!(styles["NL.IMBAG.Pand.0518100000269458-0"], modern, "a flat roof adds nothing");
+    // A bad rules file: exit 2 naming it.
+    let bad = tmp.path().join("bad.toml");
+    std::fs::write(&bad, "[[rule]]\nattribute = \"x\"\nstyle = \"y\"\n").unwrap();
+    let o = run(&["batch", bag.to_str().unwrap(), "--out", out.to_str().unwrap(), "--style-by", bad.to_str().unwrap()]);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(stderr(&o).contains("bad.toml: rule 1"), "{}", stderr(&o));
+}

@@ -4,6 +4,7 @@
 
 pub mod llm;
 pub mod rules;
+pub mod style_by;
 
 use std::collections::BTreeMap;
 

@@ -18,6 +18,7 @@ use clap::Args;
 use serde::Serialize;
 
 use super::{Failure, ModelArgs, print_out};
+use proxybuild::attrs::style_by::StyleRules;
 use proxybuild::shell::{self, LoadOptions, Shell};
 
 #[derive(Args)]
@@ -30,12 +31,16 @@ pub struct BatchArgs {
     #[arg(long)]
     pub out: PathBuf,
     /// The style text for every building.
-    #[arg(long, conflicts_with = "recipe")]
+    #[arg(long, conflicts_with_all = ["recipe", "style_by"])]
     pub style: Option<String>,
     /// A template recipe: its statements apply to every building; its `shell`, `object` and
     /// `output` are filled in per building.
-    #[arg(long)]
+    #[arg(long, conflicts_with = "style_by")]
     pub recipe: Option<PathBuf>,
+    /// Rules mapping a building's attributes (CityJSON `attributes`, with its parents') to its
+    /// style text (TOML, `docs/batch.md`).
+    #[arg(long)]
+    pub style_by: Option<PathBuf>,
     /// Worker threads (default: the machine's cores).
     #[arg(long)]
     pub jobs: Option<usize>,
@@ -67,6 +72,12 @@ pub struct ReportLine {
     pub input: String,
     /// `ok`, `failed` or `skipped` (`--resume`, the output exists).
     pub state: &'static str,
+    /// With `--style-by`: the style text the rules gave (empty: none matched, no default) and
+    /// the rules (1-based) that matched.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub style: Option<String>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub rules: Option<Vec<usize>>,
     #[serde(skip_serializing_if = "Option::is_none")]
     pub output: Option<String>,
     pub slots: usize,
@@ -87,20 +98,31 @@ struct Work {
     /// The output's file name (without folder), unique in this run.
     name: String,
     shell: Result<Shell, String>,
+    /// The object's attributes (for `--style-by`).
+    attributes: serde_json::Map<String, serde_json::Value>,
 }
 
 pub fn run(a: BatchArgs) -> Result<(), Failure> {
     let usage = |m: String| Failure { code: 2, error: anyhow::anyhow!(m) };
-    if a.style.is_none() && a.recipe.is_none() {
-        return Err(usage("give the style of every building: --style TEXT or --recipe TEMPLATE.proxy".into()));
+    if a.style.is_none() && a.recipe.is_none() && a.style_by.is_none() {
+        return Err(usage(
+            "give the style of every building: --style TEXT, --recipe TEMPLATE.proxy or --style-by RULES.toml".into(),
+        ));
     }
+    let rules = match &a.style_by {
+        Some(p) => {
+            let text = std::fs::read_to_string(p).map_err(|e| usage(format!("{}: {e}", p.display())))?;
+            Some(StyleRules::parse(&text).map_err(|e| usage(format!("{}: {e}", p.display())))?)
+        }
+        None => None,
+    };
     let template = match &a.recipe {
         Some(p) => {
             let text =
                 std::fs::read_to_string(p).map_err(|e| usage(format!("{}: cannot read recipe: {e}", p.display())))?;
             template_body(&text)
         }
-        None => format!("style \"{}\"\n", escape(a.style.as_deref().unwrap_or(""))),
+        None => a.style.as_deref().map(|s| format!("style \"{}\"\n", escape(s))).unwrap_or_default(),
     };
     std::fs::create_dir_all(&a.out).map_err(|e| usage(format!("{}: {e}", a.out.display())))?;
     let out = a.out.canonicalize().map_err(|e| usage(format!("{}: {e}", a.out.display())))?;
@@ -121,14 +143,14 @@ pub fn run(a: BatchArgs) -> Result<(), Failure> {
     let report_path = out.join("report.jsonl");
     let summary = std::thread::scope(|scope| -> Result<Summary, Failure> {
         for mut engine in engines {
-            let (rx, tx, template, out) = (&work_rx, done_tx.clone(), &template, &out);
+            let (rx, tx, template, out, rules) = (&work_rx, done_tx.clone(), &template, &out, rules.as_ref());
             let resume = a.resume;
             scope.spawn(move || {
                 loop {
                     let next = rx.lock().ok().and_then(|r| r.recv().ok());
                     let Some(w) = next else { break };
                     let seq = w.seq;
-                    let line = build_one(&mut engine, w, template, out, resume);
+                    let line = build_one(&mut engine, w, template, rules, out, resume);
                     if tx.send((seq, line)).is_err() {
                         break;
                     }
@@ -240,24 +262,29 @@ fn is_stream(f: &Path) -> bool {
     f.as_os_str() == "-" || n.ends_with(".jsonl") || n.ends_with(".cjseq")
 }
 
+/// A building as read: its id, its shell (or why not), its attributes.
+type Built = (String, Result<Shell, String>, serde_json::Map<String, serde_json::Value>);
+
 /// Reads every input in order and hands its buildings to the workers; a file or feature that
 /// cannot be read becomes a failed building.
 fn read_inputs(inputs: &[PathBuf], opts: &LoadOptions, tx: mpsc::SyncSender<Work>) {
     let mut seq = 0usize;
     let mut names = HashSet::new();
-    let mut send = |input: &Path, id: String, shell: Result<Shell, String>| {
+    let mut send = |input: &Path, (id, shell, attributes): Built| {
         let name = unique_name(&id, &mut names);
-        let w = Work { seq, input: input.to_path_buf(), id, name, shell };
+        let w = Work { seq, input: input.to_path_buf(), id, name, shell, attributes };
         seq += 1;
         tx.send(w).is_ok()
     };
-    let build = |raw: shell::RawShell, input: &Path| -> (String, Result<Shell, String>) {
+    let build = |mut raw: shell::RawShell, input: &Path| -> Built {
         let id = raw.object.clone().unwrap_or_else(|| "building".into());
+        let attributes = std::mem::take(&mut raw.attributes);
         let s = shell::topology::build_shell(raw, opts.weld_relative).map_err(|k| {
             proxybuild::LoadError::new(input, Some(proxybuild::error::Location::Object(id.clone())), k).to_string()
         });
-        (id, s)
+        (id, s, attributes)
     };
+    let unread = |id: String, e: String| -> Built { (id, Err(e), Default::default()) };
     for input in inputs {
         if is_stream(input) {
             let reader: Box<dyn BufRead> = if input.as_os_str() == "-" {
@@ -266,7 +293,7 @@ fn read_inputs(inputs: &[PathBuf], opts: &LoadOptions, tx: mpsc::SyncSender<Work
                 match std::fs::File::open(input) {
                     Ok(f) => Box::new(std::io::BufReader::with_capacity(1 << 16, f)),
                     Err(e) => {
-                        send(input, input.display().to_string(), Err(format!("{}: {e}", input.display())));
+                        send(input, unread(input.display().to_string(), format!("{}: {e}", input.display())));
                         continue;
                     }
                 }
@@ -274,7 +301,7 @@ fn read_inputs(inputs: &[PathBuf], opts: &LoadOptions, tx: mpsc::SyncSender<Work
             let mut r = match shell::cityjson::SeqReader::new(input, reader, opts) {
                 Ok(r) => r,
                 Err(e) => {
-                    send(input, input.display().to_string(), Err(e.to_string()));
+                    send(input, unread(input.display().to_string(), e.to_string()));
                     continue;
                 }
             };
@@ -282,14 +309,13 @@ fn read_inputs(inputs: &[PathBuf], opts: &LoadOptions, tx: mpsc::SyncSender<Work
                 match feature {
                     Ok(raws) => {
                         for raw in raws {
-                            let (id, s) = build(raw, input);
-                            if !send(input, id, s) {
+                            if !send(input, build(raw, input)) {
                                 return;
                             }
                         }
                     }
                     Err(e) => {
-                        if !send(input, format!("{}:{line}", input.display()), Err(e.to_string())) {
+                        if !send(input, unread(format!("{}:{line}", input.display()), e.to_string())) {
                             return;
                         }
                     }
@@ -300,14 +326,13 @@ fn read_inputs(inputs: &[PathBuf], opts: &LoadOptions, tx: mpsc::SyncSender<Work
         match shell::read_raw(input, opts) {
             Ok(raws) => {
                 for raw in raws {
-                    let (id, s) = build(raw, input);
-                    if !send(input, id, s) {
+                    if !send(input, build(raw, input)) {
                         return;
                     }
                 }
             }
             Err(e) => {
-                if !send(input, input.display().to_string(), Err(e.to_string())) {
+                if !send(input, unread(input.display().to_string(), e.to_string())) {
                     return;
                 }
             }
@@ -334,7 +359,14 @@ fn unique_name(id: &str, used: &mut HashSet<String>) -> String {
 
 /// One building through the engine: the recipe is the template with the building's shell,
 /// object and output; the GLB written atomically.
-fn build_one(engine: &mut proxybuild::engine::Engine, w: Work, template: &str, out: &Path, resume: bool) -> ReportLine {
+fn build_one(
+    engine: &mut proxybuild::engine::Engine,
+    w: Work,
+    template: &str,
+    rules: Option<&StyleRules>,
+    out: &Path,
+    resume: bool,
+) -> ReportLine {
     let t = Instant::now();
     let glb = out.join(format!("{}.glb", w.name));
     let mut line = ReportLine {
@@ -365,8 +397,17 @@ fn build_one(engine: &mut proxybuild::engine::Engine, w: Work, template: &str, o
         true => out.join("-stdin-"),
         false => std::path::absolute(&w.input).unwrap_or_else(|_| w.input.clone()),
     };
+    let style = rules.map(|r| r.style_for(&w.attributes).unwrap_or_default());
+    let style_line = match &style {
+        Some((s, _)) if !s.is_empty() => format!("style \"{}\"\n", escape(s)),
+        _ => String::new(),
+    };
+    if let Some((s, hits)) = style {
+        line.style = Some(s);
+        line.rules = Some(hits);
+    }
     let text = format!(
-        "{template}shell \"{}\"\nobject \"{}\"\noutput \"{}.glb\"\n",
+        "{template}{style_line}shell \"{}\"\nobject \"{}\"\noutput \"{}.glb\"\n",
         escape(&file.display().to_string()),
         escape(&w.id),
         escape(&w.name)

@@ -137,6 +137,7 @@ fn segments(shell: &Shell, g: &Graph) -> Vec<Segment> {
                 .collect(),
             up: None,
             precision: None,
+            attributes: Default::default(),
         };
         // The whole shell's welding tolerance, relative to the segment's size.
         let (slo, shi) = crate::shell::bounds(

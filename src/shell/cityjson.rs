@@ -104,9 +104,10 @@ pub fn parse(path: &Path, bytes: &[u8], opts: &LoadOptions) -> Result<Vec<RawShe
         .ok_or_else(|| LoadError::new(path, None, malformed("no 'CityObjects' object")))?;
     let mut shells = Vec::new();
     for (id, obj) in objects {
-        if let Some(s) = object_shell(id, obj, &vertices, t.quantum, opts)
+        if let Some(mut s) = object_shell(id, obj, &vertices, t.quantum, opts)
             .map_err(|k| LoadError::new(path, Some(Location::Object(id.clone())), k))?
         {
+            s.attributes = attributes_of(id, objects);
             shells.push(s);
         }
     }
@@ -203,15 +204,41 @@ impl<R: std::io::BufRead> SeqReader<R> {
         let mut shells = Vec::new();
         for (id, obj) in objects {
             let loc = || Some(Location::LineObject(ln, id.clone()));
-            if let Some(s) = object_shell(id, obj, &vertices, self.t.quantum, &self.opts)
+            if let Some(mut s) = object_shell(id, obj, &vertices, self.t.quantum, &self.opts)
                 .map_err(|k| LoadError::new(path, loc(), k))?
             {
+                s.attributes = attributes_of(id, objects);
                 super::shell_coordinates(&s, true).map_err(|k| LoadError::new(path, loc(), k))?;
                 shells.push(s);
             }
         }
         Ok((objects.keys().cloned().collect(), shells))
     }
+}
+
+/// An object's attributes with its parents' under them (a 3D BAG `BuildingPart` has none of
+/// its own; its `Building` has the construction year): the farthest ancestor's first, up to 8
+/// levels, the object's own last.
+fn attributes_of(id: &str, objects: &serde_json::Map<String, Value>) -> serde_json::Map<String, Value> {
+    let mut chain = vec![id];
+    let mut cur = id;
+    while chain.len() <= 8 {
+        let parent = objects.get(cur).and_then(|o| o.get("parents")).and_then(Value::as_array).and_then(|p| p.first());
+        match parent.and_then(Value::as_str) {
+            Some(p) if !chain.contains(&p) => {
+                chain.push(p);
+                cur = p;
+            }
+            _ => break,
+        }
+    }
+    let mut out = serde_json::Map::new();
+    for k in chain.iter().rev() {
+        if let Some(a) = objects.get(*k).and_then(|o| o.get("attributes")).and_then(Value::as_object) {
+            out.extend(a.iter().map(|(k, v)| (k.clone(), v.clone())));
+        }
+    }
+    out
 }
 
 pub(super) fn finish(

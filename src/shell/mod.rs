@@ -79,6 +79,9 @@ pub struct RawShell {
     /// The file's coordinate quantum, where it has one (CityJSON's `transform.scale`): the weld
     /// tolerance is never below it, since coordinates rounded to it differ by that much.
     pub precision: Option<f64>,
+    /// The object's attributes where the file has them (CityJSON `attributes`, its parents'
+    /// first, its own over them): what `batch --style-by` maps to a style.
+    pub attributes: serde_json::Map<String, serde_json::Value>,
 }
 
 /// Which axis is up in a file whose format does not say (OBJ).

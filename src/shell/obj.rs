@@ -172,7 +172,15 @@ pub fn parse(path: &Path, bytes: &[u8], opts: &LoadOptions) -> Result<Vec<RawShe
     // Coordinates written with at most 1–9 decimals are rounded to that grid (a millimetre for
     // three); capped at a centimetre like CityJSON's transform, none when written as integers.
     let precision = (1..=9).contains(&decimals).then(|| 10f64.powi(-(decimals as i32)).min(0.01));
-    Ok(vec![RawShell { object: opts.object.clone().or(stem), positions, faces, wires, up, precision }])
+    Ok(vec![RawShell {
+        object: opts.object.clone().or(stem),
+        positions,
+        faces,
+        wires,
+        up,
+        precision,
+        attributes: Default::default(),
+    }])
 }
 
 /// Digits after the decimal point as a coordinate is written (`12.340` → 3, `7` → 0), at most

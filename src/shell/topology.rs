@@ -450,6 +450,7 @@ mod tests {
             wires: vec![],
             up: None,
             precision: None,
+            attributes: Default::default(),
         }
     }
 
