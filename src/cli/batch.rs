@@ -14,11 +14,14 @@ use std::path::{Path, PathBuf};
 use std::sync::mpsc;
 use std::time::Instant;
 
+use std::sync::Arc;
+
 use clap::Args;
 use serde::Serialize;
 
 use super::{Failure, ModelArgs, print_out};
 use proxybuild::attrs::style_by::StyleRules;
+use proxybuild::instantiate::cityjson::{self, Feature, Frame};
 use proxybuild::shell::{self, LoadOptions, Shell};
 
 #[derive(Args)]
@@ -56,11 +59,21 @@ pub struct BatchArgs {
     /// CityJSON level of detail (e.g. 2.2); default the highest 3D LoD of each object.
     #[arg(long)]
     pub lod: Option<String>,
+    /// What to write: `glb` (a GLB per building), `cityjson` (per input, its buildings at LoD 3:
+    /// INPUT.city.json, or INPUT.city.jsonl for a CityJSONSeq stream), or both.
+    #[arg(long, value_enum, value_delimiter = ',', default_value = "glb")]
+    pub format: Vec<OutFormat>,
     #[command(flatten)]
     pub model: ModelArgs,
     /// The summary as JSON on stdout.
     #[arg(long)]
     pub json: bool,
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum OutFormat {
+    Glb,
+    Cityjson,
 }
 
 /// One building's line in `report.jsonl`.
@@ -80,6 +93,9 @@ pub struct ReportLine {
     pub rules: Option<Vec<usize>>,
     #[serde(skip_serializing_if = "Option::is_none")]
     pub output: Option<String>,
+    /// With `--format cityjson`: the CityJSON file of its input, which holds it.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub cityjson: Option<String>,
     pub slots: usize,
     pub placed: usize,
     pub fallback: usize,
@@ -88,6 +104,20 @@ pub struct ReportLine {
     pub ms: f64,
     #[serde(skip_serializing_if = "Option::is_none")]
     pub error: Option<String>,
+    /// The building as CityJSON, for its input's file (not in the report).
+    #[serde(skip)]
+    pub feature: Option<Feature>,
+    #[serde(skip)]
+    pub sink: Option<Arc<CityJsonOut>>,
+}
+
+/// Where an input's buildings go as CityJSON, in one frame.
+#[derive(Debug)]
+pub struct CityJsonOut {
+    path: PathBuf,
+    stream: bool,
+    frame: Frame,
+    crs: Option<String>,
 }
 
 /// A building on its way to a worker.
@@ -100,6 +130,8 @@ struct Work {
     shell: Result<Shell, String>,
     /// The object's attributes (for `--style-by`).
     attributes: serde_json::Map<String, serde_json::Value>,
+    /// Its input's CityJSON output (`--format cityjson`).
+    sink: Option<Arc<CityJsonOut>>,
 }
 
 pub fn run(a: BatchArgs) -> Result<(), Failure> {
@@ -144,13 +176,13 @@ pub fn run(a: BatchArgs) -> Result<(), Failure> {
     let summary = std::thread::scope(|scope| -> Result<Summary, Failure> {
         for mut engine in engines {
             let (rx, tx, template, out, rules) = (&work_rx, done_tx.clone(), &template, &out, rules.as_ref());
-            let resume = a.resume;
+            let (resume, glb) = (a.resume, a.format.contains(&OutFormat::Glb));
             scope.spawn(move || {
                 loop {
                     let next = rx.lock().ok().and_then(|r| r.recv().ok());
                     let Some(w) = next else { break };
                     let seq = w.seq;
-                    let line = build_one(&mut engine, w, template, rules, out, resume);
+                    let line = build_one(&mut engine, w, template, rules, out, Outputs { glb, resume });
                     if tx.send((seq, line)).is_err() {
                         break;
                     }
@@ -159,7 +191,7 @@ pub fn run(a: BatchArgs) -> Result<(), Failure> {
         }
         drop(done_tx);
         let writer = scope.spawn(|| write_report(&report_path, done_rx));
-        read_inputs(&inputs, &opts, work_tx);
+        read_inputs(&inputs, &opts, work_tx, a.format.contains(&OutFormat::Cityjson).then_some(out.as_path()));
         writer.join().map_err(|_| Failure { code: 1, error: anyhow::anyhow!("the report writer stopped") })?
     })?;
     let secs = start.elapsed().as_secs_f64();
@@ -253,29 +285,71 @@ fn expand(inputs: &[PathBuf]) -> Result<Vec<PathBuf>, String> {
 }
 
 fn is_shell_name(f: &Path) -> bool {
-    let n = f.file_name().map(|n| n.to_string_lossy().to_lowercase()).unwrap_or_default();
-    [".city.json", ".city.jsonl", ".jsonl", ".gml", ".xml", ".obj", ".glb", ".gltf"].iter().any(|e| n.ends_with(e))
+    shell::Format::from_name(f).is_some()
 }
 
 fn is_stream(f: &Path) -> bool {
-    let n = f.file_name().map(|n| n.to_string_lossy().to_lowercase()).unwrap_or_default();
-    f.as_os_str() == "-" || n.ends_with(".jsonl") || n.ends_with(".cjseq")
+    f.as_os_str() == "-" || shell::Format::from_name(f) == Some(shell::Format::CityJsonSeq)
 }
 
 /// A building as read: its id, its shell (or why not), its attributes.
 type Built = (String, Result<Shell, String>, serde_json::Map<String, serde_json::Value>);
 
+/// The reading thread's state: what it has sent, and the CityJSON output of the input it reads.
+struct Reader<'a> {
+    tx: mpsc::SyncSender<Work>,
+    seq: usize,
+    names: HashSet<String>,
+    /// `--format cityjson`: the output folder, the output names used, the current input's.
+    cityjson: Option<&'a Path>,
+    stems: HashSet<String>,
+    sink: Option<Arc<CityJsonOut>>,
+}
+
+impl Reader<'_> {
+    fn start(&mut self) {
+        self.sink = None;
+    }
+
+    /// Hands a building to the workers; false when they are gone. The first building read from
+    /// an input sets its CityJSON output's frame: the file's own `translate`, else its origin.
+    fn send(&mut self, input: &Path, (id, shell, attributes): Built) -> bool {
+        if let (Some(out), None, Ok(s)) = (self.cityjson, &self.sink, &shell) {
+            let stream = is_stream(input);
+            let stem = if input.as_os_str() == "-" { "stdin".to_string() } else { input_stem(input) };
+            let ext = if stream { "city.jsonl" } else { "city.json" };
+            let name = unique_name(&format!("{stem}.{ext}"), &mut self.stems);
+            self.sink = Some(Arc::new(CityJsonOut {
+                path: out.join(name),
+                stream,
+                frame: Frame::of(&s.provenance, s.origin),
+                crs: s.provenance.crs.clone(),
+            }));
+        }
+        let name = unique_name(&id, &mut self.names);
+        let w =
+            Work { seq: self.seq, input: input.to_path_buf(), id, name, shell, attributes, sink: self.sink.clone() };
+        self.seq += 1;
+        self.tx.send(w).is_ok()
+    }
+}
+
+/// An input's name without its folder and its shell extension (`tile.city.json` → `tile`).
+fn input_stem(input: &Path) -> String {
+    let name = input.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_default();
+    let lower = name.to_lowercase();
+    for ext in [".city.jsonl", ".city.json", ".cityjson", ".cjseq", ".jsonl", ".json", ".citygml", ".gml", ".xml"] {
+        if lower.ends_with(ext) && lower.len() > ext.len() {
+            return name[..name.len() - ext.len()].to_string();
+        }
+    }
+    input.file_stem().map(|n| n.to_string_lossy().into_owned()).unwrap_or(name)
+}
+
 /// Reads every input in order and hands its buildings to the workers; a file or feature that
 /// cannot be read becomes a failed building.
-fn read_inputs(inputs: &[PathBuf], opts: &LoadOptions, tx: mpsc::SyncSender<Work>) {
-    let mut seq = 0usize;
-    let mut names = HashSet::new();
-    let mut send = |input: &Path, (id, shell, attributes): Built| {
-        let name = unique_name(&id, &mut names);
-        let w = Work { seq, input: input.to_path_buf(), id, name, shell, attributes };
-        seq += 1;
-        tx.send(w).is_ok()
-    };
+fn read_inputs(inputs: &[PathBuf], opts: &LoadOptions, tx: mpsc::SyncSender<Work>, cityjson: Option<&Path>) {
+    let mut r = Reader { tx, seq: 0, names: HashSet::new(), cityjson, stems: HashSet::new(), sink: None };
     let build = |mut raw: shell::RawShell, input: &Path| -> Built {
         let id = raw.object.clone().unwrap_or_else(|| "building".into());
         let attributes = std::mem::take(&mut raw.attributes);
@@ -286,6 +360,7 @@ fn read_inputs(inputs: &[PathBuf], opts: &LoadOptions, tx: mpsc::SyncSender<Work
     };
     let unread = |id: String, e: String| -> Built { (id, Err(e), Default::default()) };
     for input in inputs {
+        r.start();
         if is_stream(input) {
             let reader: Box<dyn BufRead> = if input.as_os_str() == "-" {
                 Box::new(std::io::BufReader::new(std::io::stdin()))
@@ -293,49 +368,35 @@ fn read_inputs(inputs: &[PathBuf], opts: &LoadOptions, tx: mpsc::SyncSender<Work
                 match std::fs::File::open(input) {
                     Ok(f) => Box::new(std::io::BufReader::with_capacity(1 << 16, f)),
                     Err(e) => {
-                        send(input, unread(input.display().to_string(), format!("{}: {e}", input.display())));
+                        r.send(input, unread(input.display().to_string(), format!("{}: {e}", input.display())));
                         continue;
                     }
                 }
             };
-            let mut r = match shell::cityjson::SeqReader::new(input, reader, opts) {
-                Ok(r) => r,
+            let mut seq = match shell::cityjson::SeqReader::new(input, reader, opts) {
+                Ok(s) => s,
                 Err(e) => {
-                    send(input, unread(input.display().to_string(), e.to_string()));
+                    r.send(input, unread(input.display().to_string(), e.to_string()));
                     continue;
                 }
             };
-            while let Some((line, feature)) = r.next_feature() {
-                match feature {
-                    Ok(raws) => {
-                        for raw in raws {
-                            if !send(input, build(raw, input)) {
-                                return;
-                            }
-                        }
-                    }
-                    Err(e) => {
-                        if !send(input, unread(format!("{}:{line}", input.display()), e.to_string())) {
-                            return;
-                        }
-                    }
+            while let Some((line, feature)) = seq.next_feature() {
+                let sent = match feature {
+                    Ok(raws) => raws.into_iter().all(|raw| r.send(input, build(raw, input))),
+                    Err(e) => r.send(input, unread(format!("{}:{line}", input.display()), e.to_string())),
+                };
+                if !sent {
+                    return;
                 }
             }
             continue;
         }
-        match shell::read_raw(input, opts) {
-            Ok(raws) => {
-                for raw in raws {
-                    if !send(input, build(raw, input)) {
-                        return;
-                    }
-                }
-            }
-            Err(e) => {
-                if !send(input, unread(input.display().to_string(), e.to_string())) {
-                    return;
-                }
-            }
+        let sent = match shell::read_raw(input, opts) {
+            Ok(raws) => raws.into_iter().all(|raw| r.send(input, build(raw, input))),
+            Err(e) => r.send(input, unread(input.display().to_string(), e.to_string())),
+        };
+        if !sent {
+            return;
         }
     }
 }
@@ -348,41 +409,58 @@ fn unique_name(id: &str, used: &mut HashSet<String>) -> String {
     if base.is_empty() || base.starts_with('.') {
         base.insert(0, '_');
     }
+    // A number goes before a CityJSON extension (`tile-2.city.json`).
+    let (stem, ext) = match [".city.jsonl", ".city.json"].iter().find(|e| base.len() > e.len() && base.ends_with(*e)) {
+        Some(e) => (&base[..base.len() - e.len()], *e),
+        None => (base.as_str(), ""),
+    };
     let mut name = base.clone();
     let mut k = 2;
     while !used.insert(name.clone()) {
-        name = format!("{base}-{k}");
+        name = format!("{stem}-{k}{ext}");
         k += 1;
     }
     name
 }
 
+/// What a worker writes.
+#[derive(Clone, Copy)]
+struct Outputs {
+    glb: bool,
+    resume: bool,
+}
+
 /// One building through the engine: the recipe is the template with the building's shell,
-/// object and output; the GLB written atomically.
+/// object and output; the GLB written atomically, the CityJSON feature handed to the report
+/// writer. With `--resume` a building is skipped when every output it goes to exists (its GLB;
+/// its input's CityJSON file, renamed into place only once the input is done).
 fn build_one(
     engine: &mut proxybuild::engine::Engine,
     w: Work,
     template: &str,
     rules: Option<&StyleRules>,
     out: &Path,
-    resume: bool,
+    outputs: Outputs,
 ) -> ReportLine {
     let t = Instant::now();
     let glb = out.join(format!("{}.glb", w.name));
     let mut line = ReportLine {
         id: w.id.clone(),
         input: w.input.display().to_string(),
-        output: Some(glb.display().to_string()),
+        output: outputs.glb.then(|| glb.display().to_string()),
+        cityjson: w.sink.as_ref().map(|s| s.path.display().to_string()),
+        sink: w.sink.clone(),
         ..Default::default()
     };
     let failed = |mut line: ReportLine, e: String| {
         line.state = "failed";
         line.output = None;
+        line.cityjson = None;
         line.error = Some(e);
         line.ms = ms(t);
         line
     };
-    if resume && glb.is_file() {
+    if outputs.resume && (!outputs.glb || glb.is_file()) && w.sink.as_ref().is_none_or(|s| s.path.is_file()) {
         line.state = "skipped";
         return line;
     }
@@ -390,6 +468,7 @@ fn build_one(
         Ok(s) => s,
         Err(e) => return failed(line, e),
     };
+    let provenance = w.sink.as_ref().map(|_| shell.provenance.clone());
     let recipe_path = out.join(format!("{}.proxy", w.name));
     // The recipe (in the output folder) names its shell by an absolute path; stdin by a name in
     // the output folder that no file has: the shell is handed over, never read.
@@ -425,10 +504,15 @@ fn build_one(
     let Some(b) = o.building.clone().filter(|_| errors.is_empty()) else {
         return failed(line, if errors.is_empty() { "nothing was built".into() } else { errors.join("; ") });
     };
-    let mut o = o;
-    o.output = Some(glb.clone());
-    if let Err(e) = proxybuild::engine::write_output(&o) {
-        return failed(line, format!("{}: {e}", glb.display()));
+    if outputs.glb {
+        let mut o = o;
+        o.output = Some(glb.clone());
+        if let Err(e) = proxybuild::engine::write_output(&o) {
+            return failed(line, format!("{}: {e}", glb.display()));
+        }
+    }
+    if let (Some(sink), Some(p)) = (&w.sink, &provenance) {
+        line.feature = Some(cityjson::feature(&b, p, &w.id, sink.frame));
     }
     let counts = proxybuild::instantiate::summary(&b);
     line.state = "ok";
@@ -441,8 +525,9 @@ fn build_one(
     line
 }
 
+/// Milliseconds since `t`, to 0.1 ms (the report's precision).
 fn ms(t: Instant) -> f64 {
-    (t.elapsed().as_secs_f64() * 1e4).round() / 10.0
+    (proxybuild::engine::ms(t) * 10.0).round() / 10.0
 }
 
 /// Writes the report lines in input order as they come (a later building's line waits for the
@@ -463,11 +548,22 @@ fn write_report(path: &Path, rx: mpsc::Receiver<(usize, ReportLine)>) -> Result<
     let mut next = 0usize;
     let mut s = Summary::default();
     let start = Instant::now();
+    let mut city: Option<OpenCityJson> = None;
     for (seq, line) in rx {
         pending.insert(seq, line);
-        while let Some(line) = pending.remove(&next) {
+        while let Some(mut line) = pending.remove(&next) {
             next += 1;
             s.total += 1;
+            if let Some(sink) = line.sink.take() {
+                if city.as_ref().is_some_and(|c| !Arc::ptr_eq(&c.sink, &sink)) {
+                    city.take().map(OpenCityJson::finish).transpose()?;
+                }
+                let c = city.get_or_insert_with(|| OpenCityJson::new(sink));
+                c.skipped |= line.state == "skipped";
+                if let Some(f) = line.feature.take() {
+                    c.add(f)?;
+                }
+            }
             match line.state {
                 "ok" => s.ok += 1,
                 "skipped" => s.skipped += 1,
@@ -497,6 +593,9 @@ fn write_report(path: &Path, rx: mpsc::Receiver<(usize, ReportLine)>) -> Result<
             }
         }
     }
+    if let Some(c) = city {
+        c.finish()?;
+    }
     if let Some(b) = bar {
         b.finish_and_clear();
     }
@@ -504,6 +603,88 @@ fn write_report(path: &Path, rx: mpsc::Receiver<(usize, ReportLine)>) -> Result<
     drop(f);
     std::fs::rename(&tmp, path).map_err(fail)?;
     Ok(s)
+}
+
+/// An input's CityJSON output being written, in input order: a stream's features go to its
+/// temporary file as they come (the parts of one building joined into one feature), a file's are
+/// gathered into one document; either is renamed into place when the input is done. An input
+/// some of whose buildings were skipped (`--resume`) keeps the file it has.
+struct OpenCityJson {
+    sink: Arc<CityJsonOut>,
+    skipped: bool,
+    doc: cityjson::Document,
+    stream: Option<std::io::BufWriter<std::fs::File>>,
+    pending: Option<Feature>,
+    features: usize,
+}
+
+impl OpenCityJson {
+    fn new(sink: Arc<CityJsonOut>) -> OpenCityJson {
+        let doc = cityjson::Document::new(sink.frame, sink.crs.clone());
+        OpenCityJson { sink, skipped: false, doc, stream: None, pending: None, features: 0 }
+    }
+
+    fn tmp(&self) -> PathBuf {
+        let mut name = self.sink.path.file_name().unwrap_or_default().to_os_string();
+        name.push(".tmp");
+        self.sink.path.with_file_name(name)
+    }
+
+    fn fail(&self, e: std::io::Error) -> Failure {
+        Failure { code: 1, error: anyhow::anyhow!("{}: {e}", self.sink.path.display()) }
+    }
+
+    fn add(&mut self, f: Feature) -> Result<(), Failure> {
+        self.features += 1;
+        if !self.sink.stream {
+            self.doc.add(f);
+            return Ok(());
+        }
+        match &mut self.pending {
+            Some(p) if p.id == f.id => cityjson::join(p, f),
+            _ => {
+                if let Some(p) = self.pending.replace(f) {
+                    self.write_line(&p)?;
+                }
+            }
+        }
+        Ok(())
+    }
+
+    fn write_line(&mut self, f: &Feature) -> Result<(), Failure> {
+        if self.stream.is_none() {
+            let file = std::fs::File::create(self.tmp()).map_err(|e| self.fail(e))?;
+            let mut w = std::io::BufWriter::new(file);
+            w.write_all(&self.doc.seq_header()).map_err(|e| self.fail(e))?;
+            self.stream = Some(w);
+        }
+        let line = cityjson::feature_line(f);
+        match &mut self.stream {
+            Some(w) => w.write_all(&line).map_err(|e| Failure { code: 1, error: anyhow::anyhow!("{e}") }),
+            None => Ok(()),
+        }
+    }
+
+    fn finish(mut self) -> Result<(), Failure> {
+        if self.skipped || self.features == 0 {
+            if self.stream.take().is_some() {
+                let _ = std::fs::remove_file(self.tmp());
+            }
+            return Ok(());
+        }
+        if !self.sink.stream {
+            let bytes = self.doc.to_bytes();
+            return proxybuild::io::write_atomic(&self.sink.path, &bytes).map_err(|e| self.fail(e));
+        }
+        if let Some(p) = self.pending.take() {
+            self.write_line(&p)?;
+        }
+        if let Some(mut w) = self.stream.take() {
+            w.flush().map_err(|e| self.fail(e))?;
+            w.into_inner().map_err(|e| self.fail(e.into_error()))?.sync_all().map_err(|e| self.fail(e))?;
+        }
+        std::fs::rename(self.tmp(), &self.sink.path).map_err(|e| self.fail(e))
+    }
 }
 
 #[cfg(test)]
@@ -518,6 +699,9 @@ mod tests {
         assert_eq!(unique_name("a/b", &mut used), "a_b");
         assert_eq!(unique_name("a:b", &mut used), "a_b-2");
         assert_eq!(unique_name("", &mut used), "_");
+        assert_eq!(unique_name("tile.city.json", &mut used), "tile.city.json");
+        assert_eq!(unique_name("tile.city.jsonl", &mut used), "tile.city.jsonl");
+        assert_eq!(unique_name("tile.city.json", &mut used), "tile-2.city.json");
     }
 
     #[test]

@@ -87,9 +87,8 @@ pub fn run(a: EvalArgs) -> Result<(), Failure> {
                 .map_err(|e| Failure { code: 2, error: anyhow::anyhow!("{}: {e}", p.display()) })?
                 .filter_map(|e| e.ok().map(|e| e.path()))
                 .filter(|f| {
-                    f.file_name()
-                        .and_then(|n| n.to_str())
-                        .is_some_and(|n| n.ends_with(".json") || n.ends_with(".jsonl") || n.ends_with(".gml"))
+                    use proxybuild::shell::Format;
+                    matches!(Format::from_name(f), Some(Format::CityJson | Format::CityJsonSeq | Format::CityGml))
                 })
                 .collect();
             inner.sort();

@@ -153,6 +153,7 @@ pub fn subdivide(shell: Shell, opts: Option<PartitionOptions>) -> (Shell, Partit
     match cut {
         Ok(Some((mut s, report))) if !s.faces.is_empty() => {
             s.object = shell.object.clone();
+            s.provenance = shell.provenance.clone();
             (s, Partitioned::Cut(report))
         }
         _ => (shell, Partitioned::Failed),

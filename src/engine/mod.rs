@@ -192,7 +192,8 @@ pub struct Engine {
     provided: BTreeMap<(PathBuf, String), Shell>,
 }
 
-fn ms(t: Instant) -> f64 {
+/// Milliseconds since `t`.
+pub fn ms(t: Instant) -> f64 {
     t.elapsed().as_secs_f64() * 1e3
 }
 
@@ -712,12 +713,49 @@ fn dir_of(p: &Path) -> &Path {
 /// Writes the outcome's GLB atomically (creating its folder). Nothing is written when the recipe
 /// had errors, so the last good file stays.
 pub fn write_output(o: &Outcome) -> std::io::Result<Option<PathBuf>> {
-    let (Some(out), Some(bytes)) = (&o.output, &o.glb) else { return Ok(None) };
+    let (Some(out), Some(glb)) = (&o.output, &o.glb) else { return Ok(None) };
+    let bytes = match (OutputFormat::of(out), &o.building, &o.loaded) {
+        (OutputFormat::Glb, ..) => glb.clone(),
+        (f, Some(b), Some(l)) => {
+            let object = l.shell.object.clone().unwrap_or_else(|| "building".into());
+            let prov = &l.shell.provenance;
+            match f {
+                OutputFormat::CityJsonSeq => {
+                    let frame = instantiate::cityjson::Frame::of(prov, b.origin);
+                    let head = instantiate::cityjson::Document::new(frame, prov.crs.clone()).seq_header();
+                    let line =
+                        instantiate::cityjson::feature_line(&instantiate::cityjson::feature(b, prov, &object, frame));
+                    [head, line].concat()
+                }
+                _ => instantiate::cityjson::document(b, prov, &object),
+            }
+        }
+        _ => return Ok(None),
+    };
     if let Some(parent) = out.parent().filter(|p| !p.as_os_str().is_empty()) {
         std::fs::create_dir_all(parent)?;
     }
-    crate::io::write_atomic(out, bytes)?;
+    crate::io::write_atomic(out, &bytes)?;
     Ok(Some(out.clone()))
+}
+
+/// What an output file holds, by its name: CityJSON (`.city.json`, `.json`), CityJSONSeq
+/// (`.city.jsonl`, `.jsonl`), else GLB.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum OutputFormat {
+    Glb,
+    CityJson,
+    CityJsonSeq,
+}
+
+impl OutputFormat {
+    pub fn of(path: &Path) -> OutputFormat {
+        match crate::shell::Format::from_name(path) {
+            Some(crate::shell::Format::CityJson) => OutputFormat::CityJson,
+            Some(crate::shell::Format::CityJsonSeq) => OutputFormat::CityJsonSeq,
+            _ => OutputFormat::Glb,
+        }
+    }
 }
 
 /// Per role among the active slots, the context of its representative slot (the largest face,

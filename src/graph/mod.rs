@@ -309,7 +309,7 @@ mod tests {
             wires: vec![],
             up: None,
             precision: None,
-            attributes: Default::default(),
+            ..Default::default()
         };
         build_shell(raw, 1e-4).unwrap()
     }

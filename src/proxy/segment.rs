@@ -138,6 +138,7 @@ fn segments(shell: &Shell, g: &Graph) -> Vec<Segment> {
             up: None,
             precision: None,
             attributes: Default::default(),
+            provenance: shell.provenance.clone(),
         };
         // The whole shell's welding tolerance, relative to the segment's size.
         let (slo, shi) = crate::shell::bounds(

@@ -163,6 +163,11 @@ struct Coords {
 struct State {
     open: Vec<Open>,
     objects: Vec<String>,
+    /// Per object: `Building` or `BuildingPart`, and the object it is inside.
+    kinds: Vec<&'static str>,
+    parents: Vec<Option<usize>>,
+    /// The first `srsName` in the file (the CityModel's envelope, or a geometry's).
+    srs: Option<String>,
     object_stack: Vec<usize>,
     surfaces: Vec<&'static str>,
     lods: Vec<u8>,
@@ -211,6 +216,11 @@ impl State {
         if let Some(d) = attr(e, b"srsDimension").and_then(|d| d.trim().parse::<usize>().ok()) {
             self.dims.push((depth, d));
         }
+        if self.srs.is_none()
+            && let Some(srs) = attr(e, b"srsName").filter(|s| !s.trim().is_empty())
+        {
+            self.srs = Some(srs.trim().to_string());
+        }
         if self.skipping > 0 || SKIPPED.contains(&name.as_str()) {
             self.skipping += 1;
             return Ok(Open::Skip);
@@ -232,6 +242,8 @@ impl State {
                     format!("{}-{}", name, self.unnamed)
                 });
                 self.objects.push(id);
+                self.kinds.push(if name == "Building" { "Building" } else { "BuildingPart" });
+                self.parents.push(self.object_stack.last().copied());
                 self.object_stack.push(self.objects.len() - 1);
                 Open::Object
             }
@@ -520,6 +532,16 @@ pub fn parse_reader(path: &Path, input: impl BufRead, opts: &LoadOptions) -> Res
             },
         };
         let mut shell = RawShell { object: Some(id.clone()), ..Default::default() };
+        shell.provenance.crs = st.srs.clone();
+        let mut cur = Some(oi);
+        while let Some(o) = cur.filter(|_| shell.provenance.lineage.len() < 8) {
+            shell.provenance.lineage.push(super::CityObjectInfo {
+                id: st.objects[o].clone(),
+                kind: st.kinds[o].to_string(),
+                attributes: Default::default(),
+            });
+            cur = st.parents[o];
+        }
         for (k, p) in mine.into_iter().filter(|p| p.lod == lod).enumerate() {
             let mut rings = Vec::with_capacity(p.rings.len());
             for r in &p.rings {

@@ -98,6 +98,7 @@ pub fn parse(path: &Path, bytes: &[u8], opts: &LoadOptions) -> Result<Vec<RawShe
     check_type(&doc, "CityJSON", path, None)?;
     let t = Transform::read(&doc).map_err(|k| LoadError::new(path, None, k))?;
     let vertices = read_vertices(&doc, t, path, &|| None)?;
+    let frame = file_frame(&doc);
     let objects = doc
         .get("CityObjects")
         .and_then(Value::as_object)
@@ -107,7 +108,7 @@ pub fn parse(path: &Path, bytes: &[u8], opts: &LoadOptions) -> Result<Vec<RawShe
         if let Some(mut s) = object_shell(id, obj, &vertices, t.quantum, opts)
             .map_err(|k| LoadError::new(path, Some(Location::Object(id.clone())), k))?
         {
-            s.attributes = attributes_of(id, objects);
+            describe(&mut s, id, objects, &frame);
             shells.push(s);
         }
     }
@@ -135,6 +136,8 @@ pub struct SeqReader<R: std::io::BufRead> {
     path: std::path::PathBuf,
     input: R,
     t: Transform,
+    /// The header's reference system and coordinate origin.
+    frame: (Option<String>, Option<[f64; 3]>),
     /// Lines read so far (the next line's number is `line + 1`).
     line: usize,
     opts: LoadOptions,
@@ -147,6 +150,7 @@ impl<R: std::io::BufRead> SeqReader<R> {
             path: path.to_path_buf(),
             input,
             t: Transform { scale: DVec3::ONE, translate: DVec3::ZERO, quantum: None },
+            frame: (None, None),
             line: 0,
             opts: opts.clone(),
         };
@@ -155,6 +159,7 @@ impl<R: std::io::BufRead> SeqReader<R> {
         let head = parse_json(path, &bytes, ln - 1)?;
         check_type(&head, "CityJSON", path, Some(Location::Line(ln)))?;
         r.t = Transform::read(&head).map_err(|k| LoadError::new(path, Some(Location::Line(ln)), k))?;
+        r.frame = file_frame(&head);
         Ok(r)
     }
 
@@ -207,7 +212,7 @@ impl<R: std::io::BufRead> SeqReader<R> {
             if let Some(mut s) = object_shell(id, obj, &vertices, self.t.quantum, &self.opts)
                 .map_err(|k| LoadError::new(path, loc(), k))?
             {
-                s.attributes = attributes_of(id, objects);
+                describe(&mut s, id, objects, &self.frame);
                 super::shell_coordinates(&s, true).map_err(|k| LoadError::new(path, loc(), k))?;
                 shells.push(s);
             }
@@ -216,29 +221,58 @@ impl<R: std::io::BufRead> SeqReader<R> {
     }
 }
 
-/// An object's attributes with its parents' under them (a 3D BAG `BuildingPart` has none of
-/// its own; its `Building` has the construction year): the farthest ancestor's first, up to 8
-/// levels, the object's own last.
-fn attributes_of(id: &str, objects: &serde_json::Map<String, Value>) -> serde_json::Map<String, Value> {
-    let mut chain = vec![id];
-    let mut cur = id;
-    while chain.len() <= 8 {
-        let parent = objects.get(cur).and_then(|o| o.get("parents")).and_then(Value::as_array).and_then(|p| p.first());
-        match parent.and_then(Value::as_str) {
-            Some(p) if !chain.contains(&p) => {
-                chain.push(p);
-                cur = p;
-            }
-            _ => break,
-        }
+/// An object and its ancestors (a 3D BAG `BuildingPart`, then its `Building`), each with its
+/// own type and attributes, up to 8 levels.
+fn lineage_of(id: &str, objects: &serde_json::Map<String, Value>) -> Vec<super::CityObjectInfo> {
+    let mut chain: Vec<super::CityObjectInfo> = Vec::new();
+    let mut cur = Some(id);
+    while let Some(k) = cur.filter(|k| chain.len() < 8 && !chain.iter().any(|c| c.id == *k)) {
+        let obj = objects.get(k);
+        chain.push(super::CityObjectInfo {
+            id: k.to_string(),
+            kind: obj.and_then(|o| o.get("type")).and_then(Value::as_str).unwrap_or_default().to_string(),
+            attributes: obj.and_then(|o| o.get("attributes")).and_then(Value::as_object).cloned().unwrap_or_default(),
+        });
+        cur = obj
+            .and_then(|o| o.get("parents"))
+            .and_then(Value::as_array)
+            .and_then(|p| p.first())
+            .and_then(Value::as_str);
     }
+    chain
+}
+
+/// An object's attributes with its parents' under them (a 3D BAG `BuildingPart` has none of
+/// its own; its `Building` has the construction year): the farthest ancestor's first, the
+/// object's own last.
+fn merged_attributes(lineage: &[super::CityObjectInfo]) -> serde_json::Map<String, Value> {
     let mut out = serde_json::Map::new();
-    for k in chain.iter().rev() {
-        if let Some(a) = objects.get(*k).and_then(|o| o.get("attributes")).and_then(Value::as_object) {
-            out.extend(a.iter().map(|(k, v)| (k.clone(), v.clone())));
-        }
+    for o in lineage.iter().rev() {
+        out.extend(o.attributes.iter().map(|(k, v)| (k.clone(), v.clone())));
     }
     out
+}
+
+/// The file's coordinate reference system and its coordinate origin.
+fn file_frame(doc: &Value) -> (Option<String>, Option<[f64; 3]>) {
+    let crs = doc.get("metadata").and_then(|m| m.get("referenceSystem")).and_then(Value::as_str).map(str::to_string);
+    let translate = doc.get("transform").and_then(|t| t.get("translate")).and_then(Value::as_array).and_then(|a| {
+        let v: Vec<f64> = a.iter().filter_map(Value::as_f64).collect();
+        <[f64; 3]>::try_from(v).ok()
+    });
+    (crs, translate)
+}
+
+/// Fills a shell's attributes and provenance from its object.
+fn describe(
+    s: &mut RawShell,
+    id: &str,
+    objects: &serde_json::Map<String, Value>,
+    frame: &(Option<String>, Option<[f64; 3]>),
+) {
+    let lineage = lineage_of(id, objects);
+    s.attributes = merged_attributes(&lineage);
+    s.provenance = super::Provenance { lineage, crs: frame.0.clone(), translate: frame.1 };
 }
 
 pub(super) fn finish(

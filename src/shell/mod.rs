@@ -65,6 +65,27 @@ pub struct RawFace {
     pub source: FaceSource,
 }
 
+/// One city object a shell came from, as its file has it: what the CityJSON writer gives back.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct CityObjectInfo {
+    pub id: String,
+    /// CityJSON / CityGML type: `Building`, `BuildingPart`, … (empty where the format has none).
+    pub kind: String,
+    /// Its own attributes (not its parents').
+    pub attributes: serde_json::Map<String, serde_json::Value>,
+}
+
+/// Where a shell came from beyond its geometry: the object and its ancestors (the object first,
+/// then its parent, …), the file's coordinate reference system and its coordinate origin (the
+/// CityJSON `transform.translate`). Carried through every stage to the CityJSON writer.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct Provenance {
+    pub lineage: Vec<CityObjectInfo>,
+    /// `metadata.referenceSystem` (CityJSON) or `srsName` (CityGML).
+    pub crs: Option<String>,
+    pub translate: Option<[f64; 3]>,
+}
+
 /// A shell as read from a file, before welding: world coordinates, Z up, metres.
 #[derive(Debug, Clone, Default)]
 pub struct RawShell {
@@ -82,6 +103,7 @@ pub struct RawShell {
     /// The object's attributes where the file has them (CityJSON `attributes`, its parents'
     /// first, its own over them): what `batch --style-by` maps to a style.
     pub attributes: serde_json::Map<String, serde_json::Value>,
+    pub provenance: Provenance,
 }
 
 /// Which axis is up in a file whose format does not say (OBJ).
@@ -192,6 +214,7 @@ pub struct Shell {
     pub tjunction_splits: usize,
     /// How the up axis was decided, when it was detected (OBJ with `up auto`).
     pub up: Option<up::UpDetection>,
+    pub provenance: Provenance,
 }
 
 impl Shell {
@@ -249,22 +272,34 @@ pub enum Format {
 }
 
 impl Format {
+    /// The format a file name says (`.obj`, `.glb`/`.gltf`, `.jsonl`/`.cjseq`, `.gml`/`.citygml`/
+    /// `.xml`, `.json`/`.cityjson`), case-insensitive; `None` for any other name. A `.json` may
+    /// still hold glTF: [`Format::detect`] looks inside.
+    pub fn from_name(path: &Path) -> Option<Format> {
+        let name = path.file_name().map(|n| n.to_string_lossy().to_lowercase()).unwrap_or_default();
+        let ends = |exts: &[&str]| exts.iter().any(|e| name.ends_with(e));
+        if ends(&[".obj"]) {
+            Some(Format::Obj)
+        } else if ends(&[".glb", ".gltf"]) {
+            Some(Format::Gltf)
+        } else if ends(&[".jsonl", ".cjseq"]) {
+            Some(Format::CityJsonSeq)
+        } else if ends(&[".gml", ".citygml", ".xml"]) {
+            Some(Format::CityGml)
+        } else if ends(&[".json", ".cityjson"]) {
+            Some(Format::CityJson)
+        } else {
+            None
+        }
+    }
+
     /// Guess the format from the file name, then from the first bytes.
     pub fn detect(path: &Path, bytes: &[u8]) -> Option<Format> {
-        let name = path.file_name().map(|n| n.to_string_lossy().to_lowercase()).unwrap_or_default();
-        if name.ends_with(".obj") {
-            return Some(Format::Obj);
+        let named = Format::from_name(path);
+        if let Some(f) = named.filter(|f| *f != Format::CityJson) {
+            return Some(f);
         }
-        if name.ends_with(".glb") || name.ends_with(".gltf") {
-            return Some(Format::Gltf);
-        }
-        if name.ends_with(".jsonl") || name.ends_with(".cjseq") {
-            return Some(Format::CityJsonSeq);
-        }
-        if name.ends_with(".gml") || name.ends_with(".citygml") {
-            return Some(Format::CityGml);
-        }
-        if name.ends_with(".json") || name.ends_with(".cityjson") {
+        if named.is_some() {
             // A .json may still be a glTF: look inside.
             let head = String::from_utf8_lossy(&bytes[..bytes.len().min(4096)]);
             if head.contains("\"asset\"") && !head.contains("\"CityJSON\"") {
@@ -362,8 +397,11 @@ pub fn parse_bytes(path: &Path, bytes: &[u8], opts: &LoadOptions) -> Result<Vec<
         Format::CityGml => citygml::parse(path, bytes, opts)?,
     };
     // Georeferenced formats are in metres: a shell wider than a district is a wrong transform.
-    let metres = matches!(format, Format::CityJson | Format::CityJsonSeq | Format::CityGml);
-    check_coordinates(path, &shells, metres)?;
+    // (A CityJSONSeq reader checks each feature as it reads it.)
+    let metres = matches!(format, Format::CityJson | Format::CityGml);
+    if format != Format::CityJsonSeq {
+        check_coordinates(path, &shells, metres)?;
+    }
     select_object(path, shells, opts)
 }
 

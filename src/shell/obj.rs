@@ -179,7 +179,7 @@ pub fn parse(path: &Path, bytes: &[u8], opts: &LoadOptions) -> Result<Vec<RawShe
         wires,
         up,
         precision,
-        attributes: Default::default(),
+        ..Default::default()
     }])
 }
 

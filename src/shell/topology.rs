@@ -233,6 +233,7 @@ pub fn build_shell(raw: RawShell, weld_relative: f64) -> Result<Shell, LoadError
         weld_tolerance: tol,
         tjunction_splits: splits,
         up: raw.up,
+        provenance: raw.provenance,
     })
 }
 
@@ -450,7 +451,7 @@ mod tests {
             wires: vec![],
             up: None,
             precision: None,
-            attributes: Default::default(),
+            ..Default::default()
         }
     }
 

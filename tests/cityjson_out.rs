@@ -1,0 +1,247 @@
+//! Issue 17: CityJSON LoD 3 out. `build -o X.city.json` (and `.city.jsonl`) and `batch --format
+//! cityjson` write CityJSON 2.0 that the CityJSON validator (cjval) passes with no error and no
+//! warning: the input's objects with their ids, types and attributes, the CRS kept, an LoD 3
+//! geometry whose semantic surfaces say what was built, edge components as installations.
+
+mod common;
+
+use std::collections::{BTreeMap, BTreeSet};
+use std::path::Path;
+
+use common::*;
+use serde_json::Value;
+
+/// Everything cjval reports about a CityJSON file (errors and warnings), as "check: message".
+fn problems(doc: &str) -> Vec<String> {
+    let v = cjval::CJValidator::from_str(doc);
+    summarise(&v)
+}
+
+fn summarise(v: &cjval::CJValidator) -> Vec<String> {
+    let mut out = Vec::new();
+    for (check, summary) in v.validate() {
+        out.extend(summary.get_errors().iter().map(|e| format!("{check}: {e}")));
+    }
+    out
+}
+
+/// cjval over a CityJSONSeq stream: the header, then every feature against it.
+fn seq_problems(text: &str) -> Vec<String> {
+    let mut lines = text.lines();
+    let head = lines.next().expect("a header line");
+    let mut v = cjval::CJValidator::from_str(head);
+    let mut out = summarise(&v);
+    for (i, l) in lines.enumerate() {
+        if let Err(e) = v.from_str_cjfeature(l) {
+            out.push(format!("line {}: {e}", i + 2));
+            continue;
+        }
+        out.extend(summarise(&v).into_iter().map(|p| format!("line {}: {p}", i + 2)));
+    }
+    out
+}
+
+fn read_json(p: &Path) -> Value {
+    serde_json::from_str(&std::fs::read_to_string(p).unwrap()).unwrap()
+}
+
+/// The semantic surface types of an object's geometries, with how many surfaces have each.
+fn semantic_counts(o: &Value) -> BTreeMap<String, usize> {
+    let mut out = BTreeMap::new();
+    for g in o["geometry"].as_array().into_iter().flatten() {
+        let surfaces = g["semantics"]["surfaces"].as_array().cloned().unwrap_or_default();
+        for v in g["semantics"]["values"].as_array().into_iter().flatten() {
+            let t = surfaces[v.as_u64().unwrap() as usize]["type"].as_str().unwrap().to_string();
+            *out.entry(t).or_default() += 1;
+        }
+    }
+    out
+}
+
+fn world_vertices(d: &Value) -> Vec<[f64; 3]> {
+    let s: Vec<f64> = d["transform"]["scale"].as_array().unwrap().iter().map(|x| x.as_f64().unwrap()).collect();
+    let t: Vec<f64> = d["transform"]["translate"].as_array().unwrap().iter().map(|x| x.as_f64().unwrap()).collect();
+    d["vertices"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|v| {
+            let v: Vec<f64> = v.as_array().unwrap().iter().map(|x| x.as_f64().unwrap()).collect();
+            [v[0] * s[0] + t[0], v[1] * s[1] + t[1], v[2] * s[2] + t[2]]
+        })
+        .collect()
+}
+
+#[test]
+fn a_3dbag_building_comes_back_as_lod3_cityjson_with_its_ids_attributes_and_crs() {
+    let tmp = tempfile::tempdir().unwrap();
+    let recipe = Path::new(env!("CARGO_MANIFEST_DIR")).join("examples/bag_raw.proxy");
+    let out = tmp.path().join("bag.city.json");
+    let o = run(&["build", recipe.to_str().unwrap(), "-o", out.to_str().unwrap()]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let text = std::fs::read_to_string(&out).unwrap();
+    assert_eq!(problems(&text), Vec::<String>::new());
+    let d: Value = serde_json::from_str(&text).unwrap();
+    let input = read_json(&shared_data().join("cityjson/3dbag_b2.city.json"));
+    assert_eq!(d["version"], "2.0");
+    assert_eq!(d["metadata"]["referenceSystem"], input["metadata"]["referenceSystem"]);
+    // The part the recipe names, and its building with the attributes it had.
+    let (part, building) = ("NL.IMBAG.Pand.0503100000028341-0", "NL.IMBAG.Pand.0503100000028341");
+    let objects = d["CityObjects"].as_object().unwrap();
+    assert_eq!(objects.len(), 2, "{:?}", objects.keys().collect::<Vec<_>>());
+    assert_eq!(objects[part]["type"], "BuildingPart");
+    assert_eq!(objects[part]["parents"], serde_json::json!([building]));
+    assert_eq!(objects[building]["type"], "Building");
+    assert_eq!(objects[building]["attributes"], input["CityObjects"][building]["attributes"]);
+    assert_eq!(objects[building]["children"], serde_json::json!([part]));
+    let g = &objects[part]["geometry"][0];
+    assert_eq!((g["type"].as_str(), g["lod"].as_str()), (Some("MultiSurface"), Some("3")));
+    // What was built: the cut walls' windows and door, the walls around them, roof and ground.
+    let counts = semantic_counts(&objects[part]);
+    for t in ["WallSurface", "RoofSurface", "GroundSurface", "Window", "Door"] {
+        assert!(counts.get(t).copied().unwrap_or(0) > 0, "no {t}: {counts:?}");
+    }
+    let windows: BTreeSet<&str> = g["semantics"]["surfaces"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .filter(|s| s["type"] == "Window")
+        .map(|s| s["proxybuild_slot"].as_str().unwrap())
+        .collect();
+    assert_eq!(windows.len(), 24, "one Window surface per window slot: {windows:?}");
+    // In place: every vertex within the input's extent (a window frame may stand 0.3 m proud).
+    let e: Vec<f64> =
+        input["metadata"]["geographicalExtent"].as_array().unwrap().iter().map(|x| x.as_f64().unwrap()).collect();
+    for v in world_vertices(&d) {
+        for k in 0..3 {
+            assert!(v[k] >= e[k] - 0.5 && v[k] <= e[k + 3] + 0.5, "vertex {v:?} outside {e:?}");
+        }
+    }
+    // The same building as a one-feature CityJSONSeq stream.
+    let seq = tmp.path().join("bag.city.jsonl");
+    let o = run(&["build", recipe.to_str().unwrap(), "-o", seq.to_str().unwrap()]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let text = std::fs::read_to_string(&seq).unwrap();
+    assert_eq!(text.lines().count(), 2);
+    assert_eq!(seq_problems(&text), Vec::<String>::new());
+    let f: Value = serde_json::from_str(text.lines().nth(1).unwrap()).unwrap();
+    assert_eq!((f["type"].as_str(), f["id"].as_str()), (Some("CityJSONFeature"), Some(building)));
+}
+
+#[test]
+fn edge_components_are_building_installations_of_their_building() {
+    let tmp = tempfile::tempdir().unwrap();
+    let recipe = Path::new(env!("CARGO_MANIFEST_DIR")).join("examples/timber_house.proxy");
+    let out = tmp.path().join("timber.city.json");
+    let o = run(&["build", recipe.to_str().unwrap(), "-o", out.to_str().unwrap(), "--json"]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let report: Value = serde_json::from_str(&stdout(&o)).unwrap();
+    let text = std::fs::read_to_string(&out).unwrap();
+    assert_eq!(problems(&text), Vec::<String>::new());
+    let d: Value = serde_json::from_str(&text).unwrap();
+    let objects = d["CityObjects"].as_object().unwrap();
+    let (root, building) = objects.iter().find(|(_, o)| o["type"] == "Building").unwrap();
+    let installations: Vec<(&String, &Value)> =
+        objects.iter().filter(|(_, o)| o["type"] == "BuildingInstallation").collect();
+    // One installation per placed edge slot.
+    let placed_edges = report["slots"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .filter(|s| s["kind"] == "edge" && s["state"] != "infeasible")
+        .count();
+    assert_eq!(installations.len(), placed_edges);
+    let children: BTreeSet<&str> =
+        building["children"].as_array().unwrap().iter().map(|c| c.as_str().unwrap()).collect();
+    let functions: BTreeSet<&str> =
+        installations.iter().map(|(_, o)| o["attributes"]["function"].as_str().unwrap()).collect();
+    assert!(functions.contains("beam") && functions.contains("diagonal_brace"), "{functions:?}");
+    for (id, o) in &installations {
+        assert_eq!(o["parents"], serde_json::json!([root]));
+        assert!(children.contains(id.as_str()));
+        assert_eq!(o["geometry"][0]["lod"], "3");
+        assert!(o["attributes"]["proxybuild_slot"].as_str().unwrap().starts_with("edge_"));
+    }
+}
+
+#[test]
+fn batch_writes_one_cityjson_per_input_the_same_whatever_the_jobs_and_resumes() {
+    let tmp = tempfile::tempdir().unwrap();
+    let city = shared_data().join("cityjson/3dbag_v21_workshop_sample.city.json");
+    let stream = shared_data().join("cityjson/3dbag_b2.city.jsonl");
+    let mut runs = Vec::new();
+    for jobs in ["1", "2"] {
+        let out = tmp.path().join(format!("j{jobs}"));
+        let o = run(&[
+            "batch",
+            city.to_str().unwrap(),
+            stream.to_str().unwrap(),
+            "--out",
+            out.to_str().unwrap(),
+            "--style",
+            "a dutch brick house with a slate roof",
+            "--format",
+            "glb,cityjson",
+            "--jobs",
+            jobs,
+        ]);
+        assert!(o.status.success(), "{}", stderr(&o));
+        let doc = std::fs::read(out.join("3dbag_v21_workshop_sample.city.json")).unwrap();
+        let seq = std::fs::read(out.join("3dbag_b2.city.jsonl")).unwrap();
+        runs.push((doc, seq, out));
+    }
+    assert!(runs[0].0 == runs[1].0 && runs[0].1 == runs[1].1, "CityJSON differs between --jobs 1 and 2");
+    let (doc, seq, out) = &runs[0];
+    assert_eq!(problems(std::str::from_utf8(doc).unwrap()), Vec::<String>::new());
+    assert_eq!(seq_problems(std::str::from_utf8(seq).unwrap()), Vec::<String>::new());
+    // Every building the report says was built is in its input's file, under its own id.
+    let d: Value = serde_json::from_slice(doc).unwrap();
+    let input = read_json(&city);
+    let report: Vec<Value> = std::fs::read_to_string(out.join("report.jsonl"))
+        .unwrap()
+        .lines()
+        .map(|l| serde_json::from_str(l).unwrap())
+        .collect();
+    for l in report.iter().filter(|l| l["input"] == city.to_str().unwrap()) {
+        let id = l["id"].as_str().unwrap();
+        assert_eq!(l["state"], "ok");
+        assert_eq!(l["cityjson"], out.join("3dbag_v21_workshop_sample.city.json").to_str().unwrap());
+        assert!(semantic_counts(&d["CityObjects"][id]).contains_key("Window"), "{id}");
+        let parent = input["CityObjects"][id]["parents"][0].as_str().unwrap();
+        assert_eq!(d["CityObjects"][parent]["attributes"], input["CityObjects"][parent]["attributes"]);
+    }
+    assert_eq!(d["transform"]["translate"], input["transform"]["translate"], "the input's frame kept");
+    // The stream: one feature per building, in the input's order.
+    let ids: Vec<String> = std::str::from_utf8(seq)
+        .unwrap()
+        .lines()
+        .skip(1)
+        .map(|l| serde_json::from_str::<Value>(l).unwrap()["id"].as_str().unwrap().to_string())
+        .collect();
+    let want: Vec<String> = std::fs::read_to_string(&stream)
+        .unwrap()
+        .lines()
+        .skip(1)
+        .map(|l| serde_json::from_str::<Value>(l).unwrap()["id"].as_str().unwrap().to_string())
+        .collect();
+    assert_eq!(ids, want);
+    // --resume with everything there skips all and keeps the files; with the stream's output
+    // gone, its buildings are built again and it comes back the same.
+    std::fs::remove_file(out.join("3dbag_b2.city.jsonl")).unwrap();
+    let o = run(&[
+        "batch",
+        city.to_str().unwrap(),
+        stream.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+        "--style",
+        "a dutch brick house with a slate roof",
+        "--format",
+        "glb,cityjson",
+        "--resume",
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert!(stdout(&o).contains("2 ok, 0 failed, 3 skipped"), "{}", stdout(&o));
+    assert_eq!(&std::fs::read(out.join("3dbag_b2.city.jsonl")).unwrap(), seq);
+    assert_eq!(&std::fs::read(out.join("3dbag_v21_workshop_sample.city.json")).unwrap(), doc);
+}
