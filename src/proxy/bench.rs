@@ -23,6 +23,10 @@ pub struct BenchReport {
     /// Median milliseconds: building the graph (features), predicting it, the rule baseline.
     pub graph_ms: f64,
     pub predict_ms: f64,
+    /// The same encoder's logits through burn's forward (what prediction ran before
+    /// `proxy::infer`), and predict_burn_ms / predict_ms.
+    pub predict_burn_ms: f64,
+    pub speedup_over_burn: f64,
     pub baseline_ms: f64,
     /// predict_ms / baseline_ms.
     pub predict_vs_baseline: f64,
@@ -37,7 +41,7 @@ pub struct BenchReport {
 impl BenchReport {
     pub fn human(&self) -> String {
         format!(
-            "single building {} ({} faces, {} edges), median of {} runs on {} thread(s):\n  graph features {:.3} ms\n  predict        {:.3} ms   ({:.1}× the rule baseline, {:.3} ms)\nbatch of {} buildings ({} faces): {:.1} ms median → {:.0} buildings/s, {:.0} faces/s\n",
+            "single building {} ({} faces, {} edges), median of {} runs on {} thread(s):\n  graph features {:.3} ms\n  predict        {:.3} ms   ({:.1}× the rule baseline, {:.3} ms; burn's forward {:.3} ms, {:.2}× slower)\nbatch of {} buildings ({} faces): {:.1} ms median → {:.0} buildings/s, {:.0} faces/s\n",
             self.building,
             self.faces,
             self.edges,
@@ -47,6 +51,8 @@ impl BenchReport {
             self.predict_ms,
             self.predict_vs_baseline,
             self.baseline_ms,
+            self.predict_burn_ms,
+            self.speedup_over_burn,
             self.batch_buildings,
             self.batch_faces,
             self.batch_ms,
@@ -94,6 +100,10 @@ pub fn run(model: &Model, roles: &RoleTable, target_faces: usize, reps: usize) -
     let predict_ms = time_ms(reps, || {
         std::hint::black_box(model.predict(&g));
     });
+    let one = super::batch::Batch::new(&[&g], None);
+    let predict_burn_ms = time_ms(reps, || {
+        std::hint::black_box(model.burn_logits(&one));
+    });
     let baseline_ms = time_ms(reps, || {
         std::hint::black_box(super::baseline::predict(&single, &g, roles));
     });
@@ -111,6 +121,8 @@ pub fn run(model: &Model, roles: &RoleTable, target_faces: usize, reps: usize) -
         edges: g.edges.len(),
         graph_ms,
         predict_ms,
+        predict_burn_ms,
+        speedup_over_burn: predict_burn_ms / predict_ms.max(1e-9),
         baseline_ms,
         predict_vs_baseline: predict_ms / baseline_ms.max(1e-9),
         batch_buildings: batch.len(),

@@ -8,6 +8,7 @@ pub mod batch;
 pub mod bench;
 pub mod data;
 pub mod eval;
+pub mod infer;
 pub mod model;
 pub mod report;
 pub mod segment;
@@ -94,6 +95,9 @@ pub struct Model {
     pub meta: ModelMeta,
     encoder: Encoder,
     device: Device,
+    /// The encoder's weights as plain rows for prediction ([`infer`]); `None` predicts through
+    /// burn on `device` (the NdArray backend, chosen by name).
+    inference: Option<infer::Inference>,
     /// The role table it predicts (its slope ranges rule roles out).
     roles: RoleTable,
     /// Give the network's probabilities as they are, without the slope ranges.
@@ -212,7 +216,8 @@ impl ModelMeta {
 
 impl Model {
     pub fn new(encoder: Encoder, meta: ModelMeta, device: Device, roles: &RoleTable) -> Model {
-        Model { meta, encoder, device, roles: roles.clone(), raw: false }
+        let inference = infer::Inference::of(&encoder, meta.arch.hidden, meta.arch.edge_stream);
+        Model { meta, encoder, device, inference, roles: roles.clone(), raw: false }
     }
 
     /// Load `path` (`.bpk`) and its `.json` description.
@@ -248,7 +253,10 @@ impl Model {
         }))
         .map_err(|_| weights("the weights could not be decoded".into()))?
         .map_err(|e| weights(e.to_string()))?;
-        Ok(Model { meta, encoder, device, roles: roles.clone(), raw: false })
+        let inference = (backend == Backend::Flex)
+            .then(|| infer::Inference::of(&encoder, meta.arch.hidden, meta.arch.edge_stream))
+            .flatten();
+        Ok(Model { meta, encoder, device, inference, roles: roles.clone(), raw: false })
     }
 
     /// Write `path` (`.bpk`) and its `.json` description.
@@ -283,12 +291,31 @@ impl Model {
     /// The network's own probabilities for each graph, without the slope ranges.
     pub fn predict_many_raw(&self, graphs: &[&Graph]) -> Vec<Prediction> {
         let batch = Batch::new(graphs, None);
+        let (logits, le) = match &self.inference {
+            Some(inf) => {
+                let l = inf.forward(&batch);
+                (l.face, l.edge)
+            }
+            None => self.burn_logits(&batch),
+        };
+        self.split(graphs, logits, le)
+    }
+
+    /// Face and edge logits of `batch` through burn's forward on the model's device (training's
+    /// forward; prediction's where no plain forward was made).
+    pub fn burn_logits(&self, batch: &Batch) -> (Vec<f32>, Vec<f32>) {
         let db = batch.to_device(&self.device);
         let (lf, le) = self.encoder.forward(&db, self.meta.arch.edge_stream);
-        let logits = lf.clone().into_data().try_to_vec::<f32>().unwrap_or_default();
-        let pf = burn::tensor::activation::softmax(lf, 1).into_data().try_to_vec::<f32>().unwrap_or_default();
-        let pe = burn::tensor::activation::softmax(le, 1).into_data().try_to_vec::<f32>().unwrap_or_default();
+        let lf = lf.into_data().try_to_vec::<f32>().unwrap_or_default();
+        let le = le.into_data().try_to_vec::<f32>().unwrap_or_default();
+        (lf, le)
+    }
+
+    /// Per-graph probabilities (and face logits) from the batch's logits.
+    fn split(&self, graphs: &[&Graph], logits: Vec<f32>, le: Vec<f32>) -> Vec<Prediction> {
         let (nf, ne) = (self.meta.arch.face_roles, self.meta.arch.edge_roles);
+        let pf = infer::softmax_rows(&logits, nf);
+        let pe = infer::softmax_rows(&le, ne);
         let mut out = Vec::with_capacity(graphs.len());
         let (mut fo, mut eo) = (0, 0);
         for g in graphs {

@@ -17,8 +17,8 @@ use crate::graph::{EDGE_DIM, FACE_DIM};
 /// A two-layer perceptron with a ReLU between.
 #[derive(Module, Debug)]
 pub struct Mlp {
-    l1: Linear,
-    l2: Linear,
+    pub(super) l1: Linear,
+    pub(super) l2: Linear,
 }
 
 impl Mlp {
@@ -33,9 +33,9 @@ impl Mlp {
 
 #[derive(Module, Debug)]
 pub struct Round {
-    edge: Mlp,
-    face: Mlp,
-    global: Mlp,
+    pub(super) edge: Mlp,
+    pub(super) face: Mlp,
+    pub(super) global: Mlp,
 }
 
 /// The encoder's shape, stored beside its weights.
@@ -50,12 +50,12 @@ pub struct Arch {
 
 #[derive(Module, Debug)]
 pub struct Encoder {
-    phi_f: Mlp,
-    phi_e: Mlp,
-    phi_g: Mlp,
-    rounds: Vec<Round>,
-    head_f: Mlp,
-    head_e: Mlp,
+    pub(super) phi_f: Mlp,
+    pub(super) phi_e: Mlp,
+    pub(super) phi_g: Mlp,
+    pub(super) rounds: Vec<Round>,
+    pub(super) head_f: Mlp,
+    pub(super) head_e: Mlp,
 }
 
 /// Mean of `values` (rows) gathered by `src` and scattered to `dst` out of `n` rows.
