@@ -190,3 +190,54 @@ fn style_rules_map_a_buildings_attributes_to_its_style() {
     assert_eq!(o.status.code(), Some(2));
     assert!(stderr(&o).contains("bad.toml: rule 1"), "{}", stderr(&o));
 }
+
+#[test]
+fn bench_batch_builds_a_generated_tile_and_reports_every_stage() {
+    let o = run(&["bench", "--batch", "--buildings", "12", "--reps", "1", "--jobs", "2", "--json"]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let r: Value = serde_json::from_str(&stdout(&o)).unwrap();
+    assert!(r["tile"].as_str().unwrap().contains("12 buildings"), "{r}");
+    for key in ["jobs_2", "jobs_1"] {
+        let run = &r["runs"][key];
+        assert_eq!(run["buildings"], 12, "{run}");
+        assert_eq!(run["ok"], 12, "every generated building builds: {run}");
+        assert!(run["buildings_per_s"].as_f64().unwrap() > 0.0);
+        assert!(run["glb_mb"].as_f64().unwrap() > 0.0 && run["cityjson_mb"].as_f64().unwrap() > 0.0, "{run}");
+        let stages = run["stage_ms_per_building"].as_object().unwrap();
+        for stage in ["read", "partition", "graph", "predict", "attributes", "build", "glb", "write", "cityjson"] {
+            assert!(stages.get(stage).and_then(Value::as_f64).is_some(), "{stage} in {run}");
+        }
+    }
+    assert!(r["speedup"].as_f64().unwrap() > 0.0);
+}
+
+#[test]
+fn style_rules_read_a_citygml_buildings_own_attributes() {
+    // Munich's LoD2 buildings say their function (`bldg:function` 1001, 1002, 1610) and carry
+    // generic attributes such as `HoeheDach` (a number written as text).
+    let tmp = tempfile::tempdir().unwrap();
+    let rules = tmp.path().join("rules.toml");
+    std::fs::write(
+        &rules,
+        "default = \"a plain house\"\n[[rule]]\nattribute = \"function\"\nin = [\"1001\"]\nstyle = \"a dwelling\"\n[[rule]]\nattribute = \"HoeheDach\"\nfrom = 0\nbelow = 10000\nstyle = \"with a measured roof\"\n",
+    )
+    .unwrap();
+    let out = tmp.path().join("out");
+    let gml = shared_data().join("citygml/munich_lod2_4424_5482_citygml1.gml");
+    let o = run(&[
+        "batch",
+        gml.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+        "--style-by",
+        rules.to_str().unwrap(),
+        "--jobs",
+        "2",
+    ]);
+    let lines = report(&out);
+    assert_eq!(lines.len(), 111, "{}", stderr(&o));
+    let with_roof = lines.iter().filter(|l| l["rules"].as_array().unwrap().iter().any(|r| r == 2)).count();
+    assert!(with_roof > 100, "the generic attribute is read for (almost) every building: {with_roof}");
+    let styles: std::collections::BTreeSet<&str> = lines.iter().map(|l| l["style"].as_str().unwrap()).collect();
+    assert!(styles.len() >= 2, "the function tells buildings apart: {styles:?}");
+}

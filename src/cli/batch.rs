@@ -104,6 +104,10 @@ pub struct ReportLine {
     pub ms: f64,
     #[serde(skip_serializing_if = "Option::is_none")]
     pub error: Option<String>,
+    /// Milliseconds per stage (read, load, partition, graph, predict, attributes, build, glb,
+    /// write, cityjson), for the summary (not in the report: times differ run to run).
+    #[serde(skip)]
+    pub stages: Vec<(String, f64)>,
     /// The building as CityJSON, for its input's file (not in the report).
     #[serde(skip)]
     pub feature: Option<Feature>,
@@ -132,9 +136,57 @@ struct Work {
     attributes: serde_json::Map<String, serde_json::Value>,
     /// Its input's CityJSON output (`--format cityjson`).
     sink: Option<Arc<CityJsonOut>>,
+    /// How long the reader took to read it and make its shell.
+    read_ms: f64,
+}
+
+/// What a batch run did.
+pub struct Outcome {
+    pub out: PathBuf,
+    pub report: PathBuf,
+    pub summary: Summary,
+    pub seconds: f64,
 }
 
 pub fn run(a: BatchArgs) -> Result<(), Failure> {
+    let Outcome { out, report: report_path, summary, seconds: secs } = execute(&a)?;
+    let text = format!(
+        "{}: {} buildings: {} ok, {} failed, {} skipped in {:.1} s ({:.1} buildings/s); report {}\n",
+        out.display(),
+        summary.total,
+        summary.ok,
+        summary.failed,
+        summary.skipped,
+        secs,
+        summary.total as f64 / secs.max(1e-9),
+        report_path.display()
+    );
+    if a.json {
+        let v = serde_json::json!({
+            "out": out.display().to_string(), "report": report_path.display().to_string(),
+            "buildings": summary.total, "ok": summary.ok, "failed": summary.failed, "skipped": summary.skipped,
+            "seconds": (secs * 1000.0).round() / 1000.0,
+        });
+        print_out(&(serde_json::to_string_pretty(&v).unwrap_or_default() + "\n"))?;
+    } else {
+        print_out(&text)?;
+    }
+    if summary.failed > 0 {
+        return Err(Failure {
+            code: 1,
+            error: anyhow::anyhow!(
+                "{} of {} buildings failed (see {})",
+                summary.failed,
+                summary.total,
+                report_path.display()
+            ),
+        });
+    }
+    Ok(())
+}
+
+/// Every building of the inputs through the engine, as `batch` does; prints nothing.
+pub fn execute(a: &BatchArgs) -> Result<Outcome, Failure> {
     let usage = |m: String| Failure { code: 2, error: anyhow::anyhow!(m) };
     if a.style.is_none() && a.recipe.is_none() && a.style_by.is_none() {
         return Err(usage(
@@ -194,48 +246,29 @@ pub fn run(a: BatchArgs) -> Result<(), Failure> {
         read_inputs(&inputs, &opts, work_tx, a.format.contains(&OutFormat::Cityjson).then_some(out.as_path()));
         writer.join().map_err(|_| Failure { code: 1, error: anyhow::anyhow!("the report writer stopped") })?
     })?;
-    let secs = start.elapsed().as_secs_f64();
-    let text = format!(
-        "{}: {} buildings: {} ok, {} failed, {} skipped in {:.1} s ({:.1} buildings/s); report {}\n",
-        out.display(),
-        summary.total,
-        summary.ok,
-        summary.failed,
-        summary.skipped,
-        secs,
-        summary.total as f64 / secs.max(1e-9),
-        report_path.display()
-    );
-    if a.json {
-        let v = serde_json::json!({
-            "out": out.display().to_string(), "report": report_path.display().to_string(),
-            "buildings": summary.total, "ok": summary.ok, "failed": summary.failed, "skipped": summary.skipped,
-            "seconds": (secs * 1000.0).round() / 1000.0,
-        });
-        print_out(&(serde_json::to_string_pretty(&v).unwrap_or_default() + "\n"))?;
-    } else {
-        print_out(&text)?;
-    }
-    if summary.failed > 0 {
-        return Err(Failure {
-            code: 1,
-            error: anyhow::anyhow!(
-                "{} of {} buildings failed (see {})",
-                summary.failed,
-                summary.total,
-                report_path.display()
-            ),
-        });
-    }
-    Ok(())
+    Ok(Outcome { out, report: report_path, summary, seconds: start.elapsed().as_secs_f64() })
 }
 
+/// Counts of a run, and the stage times of the buildings built.
 #[derive(Default)]
-struct Summary {
-    total: usize,
-    ok: usize,
-    failed: usize,
-    skipped: usize,
+pub struct Summary {
+    pub total: usize,
+    pub ok: usize,
+    pub failed: usize,
+    pub skipped: usize,
+    /// Per stage: milliseconds summed over the buildings built, in first-seen order.
+    pub stage_ms: Vec<(String, f64)>,
+}
+
+impl Summary {
+    fn add_stages(&mut self, stages: &[(String, f64)]) {
+        for (k, v) in stages {
+            match self.stage_ms.iter_mut().find(|(n, _)| n == k) {
+                Some((_, sum)) => *sum += v,
+                None => self.stage_ms.push((k.clone(), *v)),
+            }
+        }
+    }
 }
 
 /// The template recipe's text with its `shell`, `object` and `output` statements blanked (spaces,
@@ -313,7 +346,7 @@ impl Reader<'_> {
 
     /// Hands a building to the workers; false when they are gone. The first building read from
     /// an input sets its CityJSON output's frame: the file's own `translate`, else its origin.
-    fn send(&mut self, input: &Path, (id, shell, attributes): Built) -> bool {
+    fn send(&mut self, input: &Path, (id, shell, attributes): Built, read_ms: f64) -> bool {
         if let (Some(out), None, Ok(s)) = (self.cityjson, &self.sink, &shell) {
             let stream = is_stream(input);
             let stem = if input.as_os_str() == "-" { "stdin".to_string() } else { input_stem(input) };
@@ -327,8 +360,8 @@ impl Reader<'_> {
             }));
         }
         let name = unique_name(&id, &mut self.names);
-        let w =
-            Work { seq: self.seq, input: input.to_path_buf(), id, name, shell, attributes, sink: self.sink.clone() };
+        let sink = self.sink.clone();
+        let w = Work { seq: self.seq, input: input.to_path_buf(), id, name, shell, attributes, sink, read_ms };
         self.seq += 1;
         self.tx.send(w).is_ok()
     }
@@ -359,6 +392,15 @@ fn read_inputs(inputs: &[PathBuf], opts: &LoadOptions, tx: mpsc::SyncSender<Work
         (id, s, attributes)
     };
     let unread = |id: String, e: String| -> Built { (id, Err(e), Default::default()) };
+    // Each building's read time: its share of the parse, and its own shell.
+    let send_all = |r: &mut Reader<'_>, input: &Path, raws: Vec<shell::RawShell>, parse_ms: f64| {
+        let share = parse_ms / raws.len().max(1) as f64;
+        raws.into_iter().all(|raw| {
+            let t = Instant::now();
+            let built = build(raw, input);
+            r.send(input, built, share + proxybuild::engine::ms(t))
+        })
+    };
     for input in inputs {
         r.start();
         if is_stream(input) {
@@ -368,7 +410,7 @@ fn read_inputs(inputs: &[PathBuf], opts: &LoadOptions, tx: mpsc::SyncSender<Work
                 match std::fs::File::open(input) {
                     Ok(f) => Box::new(std::io::BufReader::with_capacity(1 << 16, f)),
                     Err(e) => {
-                        r.send(input, unread(input.display().to_string(), format!("{}: {e}", input.display())));
+                        r.send(input, unread(input.display().to_string(), format!("{}: {e}", input.display())), 0.0);
                         continue;
                     }
                 }
@@ -376,24 +418,28 @@ fn read_inputs(inputs: &[PathBuf], opts: &LoadOptions, tx: mpsc::SyncSender<Work
             let mut seq = match shell::cityjson::SeqReader::new(input, reader, opts) {
                 Ok(s) => s,
                 Err(e) => {
-                    r.send(input, unread(input.display().to_string(), e.to_string()));
+                    r.send(input, unread(input.display().to_string(), e.to_string()), 0.0);
                     continue;
                 }
             };
+            let mut t = Instant::now();
             while let Some((line, feature)) = seq.next_feature() {
+                let parse_ms = proxybuild::engine::ms(t);
                 let sent = match feature {
-                    Ok(raws) => raws.into_iter().all(|raw| r.send(input, build(raw, input))),
-                    Err(e) => r.send(input, unread(format!("{}:{line}", input.display()), e.to_string())),
+                    Ok(raws) => send_all(&mut r, input, raws, parse_ms),
+                    Err(e) => r.send(input, unread(format!("{}:{line}", input.display()), e.to_string()), parse_ms),
                 };
                 if !sent {
                     return;
                 }
+                t = Instant::now();
             }
             continue;
         }
+        let t = Instant::now();
         let sent = match shell::read_raw(input, opts) {
-            Ok(raws) => raws.into_iter().all(|raw| r.send(input, build(raw, input))),
-            Err(e) => r.send(input, unread(input.display().to_string(), e.to_string())),
+            Ok(raws) => send_all(&mut r, input, raws, proxybuild::engine::ms(t)),
+            Err(e) => r.send(input, unread(input.display().to_string(), e.to_string()), proxybuild::engine::ms(t)),
         };
         if !sent {
             return;
@@ -495,6 +541,12 @@ fn build_one(
     let o = engine.compute(&recipe_path, &text);
     engine.forget(&recipe_path);
     engine.drop_unused_shells();
+    line.stages.push(("read".into(), w.read_ms));
+    for stage in ["load", "partition", "graph", "predict", "attributes", "build", "glb"] {
+        if let Some(v) = o.timings_ms.get(stage) {
+            line.stages.push((stage.into(), *v));
+        }
+    }
     let errors: Vec<String> = o
         .diagnostics
         .iter()
@@ -505,14 +557,18 @@ fn build_one(
         return failed(line, if errors.is_empty() { "nothing was built".into() } else { errors.join("; ") });
     };
     if outputs.glb {
+        let t = Instant::now();
         let mut o = o;
         o.output = Some(glb.clone());
         if let Err(e) = proxybuild::engine::write_output(&o) {
             return failed(line, format!("{}: {e}", glb.display()));
         }
+        line.stages.push(("write".into(), proxybuild::engine::ms(t)));
     }
     if let (Some(sink), Some(p)) = (&w.sink, &provenance) {
+        let t = Instant::now();
         line.feature = Some(cityjson::feature(&b, p, &w.id, sink.frame));
+        line.stages.push(("cityjson".into(), proxybuild::engine::ms(t)));
     }
     let counts = proxybuild::instantiate::summary(&b);
     line.state = "ok";
@@ -564,6 +620,7 @@ fn write_report(path: &Path, rx: mpsc::Receiver<(usize, ReportLine)>) -> Result<
                     c.add(f)?;
                 }
             }
+            s.add_stages(&line.stages);
             match line.state {
                 "ok" => s.ok += 1,
                 "skipped" => s.skipped += 1,

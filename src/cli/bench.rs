@@ -20,9 +20,10 @@ pub struct BenchArgs {
     /// buildings, and a build of the building with about `--slots` active slots, end to end.
     #[arg(long)]
     pub build: bool,
-    /// Generated buildings for the NCR figures (with --build).
-    #[arg(long, default_value_t = 100)]
-    pub buildings: usize,
+    /// Generated buildings for the NCR figures (with --build; default 100), or of the generated
+    /// tile (with --batch; default 900).
+    #[arg(long)]
+    pub buildings: Option<usize>,
     /// Active slots of the timed building (with --build).
     #[arg(long, default_value_t = 150)]
     pub slots: usize,
@@ -40,6 +41,14 @@ pub struct BenchArgs {
     /// city of LoD2 boxes), read streamed for one building, streamed whole, and from memory.
     #[arg(long, value_name = "MB")]
     pub citygml: Option<u64>,
+    /// Measure `batch` instead: these tiles (CityJSON, CityJSONSeq, CityGML; default a generated
+    /// 3D BAG-like LoD 2.2 tile of `--buildings` buildings) built with GLB and CityJSON out on
+    /// `--jobs` threads, against one thread in the same run; stage times per building.
+    #[arg(long, value_name = "TILE", num_args = 0..)]
+    pub batch: Option<Vec<PathBuf>>,
+    /// Worker threads for --batch (default: the cores).
+    #[arg(long)]
+    pub jobs: Option<usize>,
     #[arg(long)]
     pub json: bool,
 }
@@ -83,6 +92,13 @@ pub fn run(a: BenchArgs) -> Result<(), Failure> {
         }
         return print_out(&r.human());
     }
+    if let Some(tiles) = &a.batch {
+        let r = batch_bench(&a, tiles)?;
+        if a.json {
+            return print_out(&(serde_json::to_string_pretty(&r).unwrap_or_default() + "\n"));
+        }
+        return print_out(&batch_human(&r));
+    }
     let roles = proxybuild::roles::RoleTable::shipped();
     let model = a.model.load(&roles)?;
     if a.build {
@@ -98,7 +114,7 @@ pub fn run(a: BenchArgs) -> Result<(), Failure> {
             &lib,
             &book,
             proxybuild::instantiate::bench::Workload {
-                buildings: a.buildings,
+                buildings: a.buildings.unwrap_or(100),
                 target_slots: a.slots,
                 reps: a.reps.max(3),
             },
@@ -206,4 +222,142 @@ fn citygml_bench(mb: u64) -> anyhow::Result<serde_json::Value> {
     let all = phase(Default::default(), false)?;
     let in_memory = phase(Default::default(), true)?;
     Ok(serde_json::json!({"file_mb": size, "buildings": n, "one": one, "all": all, "in_memory": in_memory}))
+}
+
+/// A folder removed when dropped.
+struct TempDir(PathBuf);
+
+impl Drop for TempDir {
+    fn drop(&mut self) {
+        let _ = std::fs::remove_dir_all(&self.0);
+    }
+}
+
+fn median(mut v: Vec<f64>) -> f64 {
+    v.sort_by(f64::total_cmp);
+    v.get(v.len() / 2).copied().unwrap_or(0.0)
+}
+
+/// Bytes of the files in `dir` whose names end with `ext`.
+fn bytes_of(dir: &std::path::Path, ext: &str) -> u64 {
+    std::fs::read_dir(dir)
+        .map(|rd| {
+            rd.flatten()
+                .filter(|e| e.file_name().to_string_lossy().ends_with(ext))
+                .filter_map(|e| e.metadata().ok())
+                .map(|m| m.len())
+                .sum()
+        })
+        .unwrap_or(0)
+}
+
+/// `batch` over `tiles` (or a generated tile), `--reps` times (at most 3) on `--jobs` threads and
+/// on one, GLB and CityJSON written: buildings/s, the ratio, stage times, output sizes.
+fn batch_bench(a: &BenchArgs, tiles: &[PathBuf]) -> Result<serde_json::Value, Failure> {
+    use super::batch::{BatchArgs, OutFormat, execute};
+    let fail = |e: std::io::Error| Failure { code: 1, error: e.into() };
+    let dir = TempDir(std::env::temp_dir().join(format!("proxybuild-bench-batch-{}", std::process::id())));
+    std::fs::create_dir_all(&dir.0).map_err(fail)?;
+    let (inputs, tile) = if tiles.is_empty() {
+        let n = a.buildings.unwrap_or(900);
+        let path = dir.0.join("tile.city.jsonl");
+        std::fs::write(&path, proxybuild::dataset::tile::stream(n, 1)).map_err(fail)?;
+        (vec![path], format!("generated 3D BAG-like LoD 2.2 tile, {n} buildings (seed 1)"))
+    } else {
+        (tiles.to_vec(), tiles.iter().map(|t| t.display().to_string()).collect::<Vec<_>>().join(", "))
+    };
+    let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
+    let jobs = a.jobs.unwrap_or(cores).max(1);
+    let reps = a.reps.clamp(1, 3);
+    let out = dir.0.join("out");
+    let mut runs = serde_json::Map::new();
+    let mut configs = vec![jobs];
+    if jobs > 1 {
+        configs.push(1);
+    }
+    for &j in &configs {
+        let mut secs = Vec::new();
+        let mut last = None;
+        for _ in 0..reps {
+            let _ = std::fs::remove_dir_all(&out);
+            reset_peak();
+            let args = BatchArgs {
+                inputs: inputs.clone(),
+                out: out.clone(),
+                style: Some("a dutch brick house, classical, with slate roof".into()),
+                recipe: None,
+                style_by: None,
+                jobs: Some(j),
+                resume: false,
+                assets: None,
+                styles: None,
+                lod: None,
+                format: vec![OutFormat::Glb, OutFormat::Cityjson],
+                model: a.model.clone(),
+                json: false,
+            };
+            let o = execute(&args)?;
+            secs.push(o.seconds);
+            last = Some(o);
+        }
+        let Some(o) = last else { continue };
+        let s = &o.summary;
+        let built = s.ok.max(1) as f64;
+        let stages: serde_json::Map<String, serde_json::Value> = s
+            .stage_ms
+            .iter()
+            .map(|(k, v)| (k.clone(), serde_json::json!((v / built * 1000.0).round() / 1000.0)))
+            .collect();
+        let med = median(secs.clone());
+        runs.insert(
+            format!("jobs_{j}"),
+            serde_json::json!({
+                "jobs": j,
+                "seconds": secs,
+                "median_s": med,
+                "buildings_per_s": s.total as f64 / med.max(1e-9),
+                "buildings": s.total, "ok": s.ok, "failed": s.failed,
+                "stage_ms_per_building": stages,
+                "glb_mb": bytes_of(&out, ".glb") as f64 / 1e6,
+                "cityjson_mb": bytes_of(&out, ".city.jsonl") as f64 / 1e6 + bytes_of(&out, ".city.json") as f64 / 1e6,
+                "peak_rss_mb": peak_rss_mb(),
+            }),
+        );
+    }
+    let rate = |k: &str| runs.get(k).and_then(|r| r["buildings_per_s"].as_f64()).unwrap_or(0.0);
+    let speedup = if jobs > 1 { rate(&format!("jobs_{jobs}")) / rate("jobs_1").max(1e-9) } else { 1.0 };
+    Ok(
+        serde_json::json!({"tile": tile, "cores": cores, "reps": reps, "format": "glb,cityjson", "runs": runs, "speedup": speedup}),
+    )
+}
+
+fn batch_human(r: &serde_json::Value) -> String {
+    let mut out = format!(
+        "batch on {} (GLB and CityJSON written), median of {} run(s):\n",
+        r["tile"].as_str().unwrap_or(""),
+        r["reps"]
+    );
+    if let Some(runs) = r["runs"].as_object() {
+        for run in runs.values() {
+            out += &format!(
+                "  --jobs {}: {} buildings ({} ok, {} failed) in {:.2} s → {:.1} buildings/s; GLB {:.1} MB, CityJSON {:.1} MB, peak RSS {:.0} MB\n",
+                run["jobs"],
+                run["buildings"],
+                run["ok"],
+                run["failed"],
+                run["median_s"].as_f64().unwrap_or(0.0),
+                run["buildings_per_s"].as_f64().unwrap_or(0.0),
+                run["glb_mb"].as_f64().unwrap_or(0.0),
+                run["cityjson_mb"].as_f64().unwrap_or(0.0),
+                run["peak_rss_mb"].as_f64().unwrap_or(0.0),
+            );
+            if let Some(st) = run["stage_ms_per_building"].as_object() {
+                let parts: Vec<String> =
+                    st.iter().map(|(k, v)| format!("{k} {:.2}", v.as_f64().unwrap_or(0.0))).collect();
+                out += &format!("    ms per building (summed over threads): {}\n", parts.join(", "));
+            }
+        }
+    }
+    out += &format!("  speedup over one thread: {:.2}×\n", r["speedup"].as_f64().unwrap_or(0.0));
+    out
 }

@@ -36,7 +36,7 @@ impl From<proxybuild::LoadError> for Failure {
     }
 }
 
-#[derive(Args)]
+#[derive(Args, Clone)]
 pub struct ModelArgs {
     /// Model file (.bpk with its .json beside it); default the shipped assets/model/encoder.bpk.
     #[arg(long)]

@@ -121,8 +121,8 @@ pub struct Loaded {
     pub partition_sizes: Option<String>,
     /// What `up auto` found, for a file that does not say which axis is up (OBJ).
     pub up: Option<shell::up::UpDetection>,
-    /// How long loading, the graph and the prediction took (ms).
-    pub timings_ms: [(&'static str, f64); 3],
+    /// How long loading, partitioning, the graph and the prediction took (ms).
+    pub timings_ms: [(&'static str, f64); 4],
 }
 
 /// One recipe computed.
@@ -590,14 +590,16 @@ impl Engine {
             return Err(diag("shell-unreadable", format!("{}: no building in the file", file.display())));
         };
         let up = shell.up;
-        let (shell, partition) = header.prepare(shell, base);
         let load_ms = ms(t);
+        let t = Instant::now();
+        let (shell, partition) = header.prepare(shell, base);
+        let partition_ms = ms(t);
         let t = Instant::now();
         let graph = crate::graph::build(&shell);
         let graph_ms = ms(t);
         let t = Instant::now();
         let pred = self.model.predict_shell(&shell, &graph);
-        let timings_ms = [("load", load_ms), ("graph", graph_ms), ("predict", ms(t))];
+        let timings_ms = [("load", load_ms), ("partition", partition_ms), ("graph", graph_ms), ("predict", ms(t))];
         let l = Arc::new(Loaded {
             path: file.to_path_buf(),
             stamp,

@@ -105,6 +105,67 @@ enum Open {
     Polygon,
     Ring,
     Coords,
+    /// A generic attribute (`gen:stringAttribute name=…`, 3.0's `gen:StringAttribute`), its
+    /// 3.0 `gen:name`, its `gen:value`.
+    Generic,
+    AttrName,
+    AttrValue,
+    /// One of a building's own attributes (`bldg:function`, `bldg:yearOfConstruction`, …).
+    Field(&'static str),
+}
+
+/// The longest attribute text kept (bytes); the rest of a longer one is dropped.
+const MAX_ATTRIBUTE: usize = 4096;
+
+/// Generic attribute elements of CityGML 1.0/2.0 (`name` attribute) and 3.0 (`gen:name` child),
+/// and whether their value is a number.
+fn generic_kind(name: &str) -> Option<bool> {
+    match name {
+        "stringAttribute" | "StringAttribute" | "dateAttribute" | "DateAttribute" | "uriAttribute" | "UriAttribute"
+        | "CodeAttribute" => Some(false),
+        "intAttribute" | "IntAttribute" | "doubleAttribute" | "DoubleAttribute" | "measureAttribute"
+        | "MeasureAttribute" => Some(true),
+        _ => None,
+    }
+}
+
+/// A building's own attributes, named as CityJSON names them, and whether they are numbers.
+const FIELDS: [(&str, bool); 12] = [
+    ("function", false),
+    ("usage", false),
+    ("class", false),
+    ("roofType", false),
+    ("yearOfConstruction", true),
+    ("yearOfDemolition", true),
+    ("storeysAboveGround", true),
+    ("storeysBelowGround", true),
+    ("measuredHeight", true),
+    ("storeyHeightsAboveGround", false),
+    ("name", false),
+    // CityGML 3.0 (`con:`): a date; its year is also given as `yearOfConstruction`.
+    ("dateOfConstruction", false),
+];
+
+/// A generic attribute being read.
+struct AttrRead {
+    object: usize,
+    name: Option<String>,
+    numeric: bool,
+    value: Option<String>,
+}
+
+/// An attribute's value: a number where the attribute is numeric and its text is one.
+fn attr_value(text: &str, numeric: bool) -> serde_json::Value {
+    let t = text.trim();
+    if numeric {
+        if let Ok(i) = t.parse::<i64>() {
+            return i.into();
+        }
+        if let Some(n) = t.parse::<f64>().ok().and_then(serde_json::Number::from_f64) {
+            return n.into();
+        }
+    }
+    t.into()
 }
 
 /// A reader that counts the newlines it has handed out, so an event's line is known without
@@ -193,6 +254,12 @@ struct State {
     /// Polygons kept per object, and points kept in all.
     per_object: Vec<usize>,
     points: usize,
+    /// Per object: the depth of its element, and its attributes.
+    object_depths: Vec<usize>,
+    attributes: Vec<serde_json::Map<String, serde_json::Value>>,
+    /// The generic attribute being read, and the text of the element being captured.
+    attr: Option<AttrRead>,
+    text: Option<String>,
 }
 
 impl State {
@@ -207,6 +274,23 @@ impl State {
 
     fn dim(&self) -> usize {
         self.dims.last().map(|d| d.1).unwrap_or(3)
+    }
+
+    /// An attribute element of the innermost object starts; `None` for any other element.
+    fn attribute_start(&mut self, n: &str, e: &BytesStart, depth: usize) -> Option<Open> {
+        let object = *self.object_stack.last()?;
+        if let Some(numeric) = generic_kind(n) {
+            self.attr = Some(AttrRead { object, name: attr(e, b"name"), numeric, value: None });
+            return Some(Open::Generic);
+        }
+        if self.attr.is_some() && (n == "name" || n == "value") {
+            self.text = Some(String::new());
+            return Some(if n == "name" { Open::AttrName } else { Open::AttrValue });
+        }
+        let own = self.object_depths.last().is_some_and(|&d| depth == d + 1);
+        let &(field, _) = FIELDS.iter().find(|(f, _)| own && *f == n)?;
+        self.text = Some(String::new());
+        Some(Open::Field(field))
     }
 
     /// An element starts (`empty`: it ends at once).
@@ -235,6 +319,15 @@ impl State {
             }
             return Ok(Open::Other);
         }
+        // Attributes: the object's own, not those of its surfaces or geometry.
+        if self.in_object()
+            && self.surfaces.is_empty()
+            && self.lods.is_empty()
+            && self.keeping()
+            && let Some(open) = self.attribute_start(&name, e, depth)
+        {
+            return Ok(open);
+        }
         Ok(match name.as_str() {
             "Building" | "BuildingPart" => {
                 let id = attr(e, b"id").unwrap_or_else(|| {
@@ -245,6 +338,8 @@ impl State {
                 self.kinds.push(if name == "Building" { "Building" } else { "BuildingPart" });
                 self.parents.push(self.object_stack.last().copied());
                 self.object_stack.push(self.objects.len() - 1);
+                self.object_depths.push(depth);
+                self.attributes.push(Default::default());
                 Open::Object
             }
             _ if !self.in_object() => Open::Other,
@@ -382,6 +477,38 @@ impl State {
                     self.polys.push(p);
                 }
             }
+            Open::AttrName => {
+                if let Some(a) = self.attr.as_mut() {
+                    a.name = self.text.take().map(|t| t.trim().to_string());
+                }
+            }
+            Open::AttrValue => {
+                if let Some(a) = self.attr.as_mut() {
+                    a.value = self.text.take();
+                }
+            }
+            Open::Generic => {
+                if let Some(AttrRead { object, name: Some(name), numeric, value: Some(v) }) = self.attr.take()
+                    && !name.is_empty()
+                    && let Some(map) = self.attributes.get_mut(object)
+                {
+                    map.insert(name, attr_value(&v, numeric));
+                }
+            }
+            Open::Field(field) => {
+                let numeric = FIELDS.iter().any(|(f, n)| *f == field && *n);
+                if let (Some(t), Some(&o)) = (self.text.take(), self.object_stack.last())
+                    && let Some(map) = self.attributes.get_mut(o)
+                {
+                    // A repeated field (several `bldg:function`s) keeps its first value.
+                    if field == "dateOfConstruction"
+                        && let Some(year) = t.trim().get(..4).and_then(|y| y.parse::<i64>().ok())
+                    {
+                        map.entry("yearOfConstruction").or_insert(year.into());
+                    }
+                    map.entry(field).or_insert_with(|| attr_value(&t, numeric));
+                }
+            }
             Open::Other => {}
         }
         Ok(())
@@ -471,6 +598,9 @@ pub fn parse_reader(path: &Path, input: impl BufRead, opts: &LoadOptions) -> Res
                     let s = t.decode().map_err(|e| here(malformed(format!("text is not UTF-8: {e}"))))?;
                     c.text.push(' ');
                     c.text.push_str(&s);
+                } else if let Some(text) = st.text.as_mut().filter(|t| t.len() < MAX_ATTRIBUTE) {
+                    let s = t.decode().map_err(|e| here(malformed(format!("text is not UTF-8: {e}"))))?;
+                    text.push_str(&s);
                 }
             }
             Event::Eof => break,
@@ -538,10 +668,11 @@ pub fn parse_reader(path: &Path, input: impl BufRead, opts: &LoadOptions) -> Res
             shell.provenance.lineage.push(super::CityObjectInfo {
                 id: st.objects[o].clone(),
                 kind: st.kinds[o].to_string(),
-                attributes: Default::default(),
+                attributes: st.attributes.get(o).cloned().unwrap_or_default(),
             });
             cur = st.parents[o];
         }
+        shell.attributes = super::cityjson::merged_attributes(&shell.provenance.lineage);
         for (k, p) in mine.into_iter().filter(|p| p.lod == lod).enumerate() {
             let mut rings = Vec::with_capacity(p.rings.len());
             for r in &p.rings {
@@ -584,6 +715,38 @@ mod tests {
         format!(
             r#"<gml:Polygon gml:id="{id}"><gml:exterior><gml:LinearRing><gml:posList srsDimension="3">0 0 {z} 1 0 {z} 1 1 {z} 0 1 {z} 0 0 {z}</gml:posList></gml:LinearRing></gml:exterior></gml:Polygon>"#
         )
+    }
+
+    #[test]
+    fn a_buildings_own_and_generic_attributes_are_read_and_its_surfaces_are_not() {
+        let doc = format!(
+            r#"{HEAD}<gml:name>Rathaus</gml:name>
+<gen:stringAttribute name="Gemeinde"><gen:value>09563000</gen:value></gen:stringAttribute>
+<gen:doubleAttribute name="HoeheDach"><gen:value>14.5</gen:value></gen:doubleAttribute>
+<genericAttribute><gen:IntAttribute><gen:name>Geschosse</gen:name><gen:value>3</gen:value></gen:IntAttribute></genericAttribute>
+<bldg:function>1000</bldg:function><bldg:function>2000</bldg:function>
+<bldg:yearOfConstruction>1911</bldg:yearOfConstruction><bldg:measuredHeight uom="m">12.5</bldg:measuredHeight>
+<bldg:boundedBy><bldg:RoofSurface><gen:stringAttribute name="Gemeinde"><gen:value>not mine</gen:value></gen:stringAttribute><bldg:lod2MultiSurface><gml:MultiSurface><gml:surfaceMember>{}</gml:surfaceMember></gml:MultiSurface></bldg:lod2MultiSurface></bldg:RoofSurface></bldg:boundedBy>
+<bldg:consistsOfBuildingPart><bldg:BuildingPart gml:id="P1"><bldg:roofType>1030</bldg:roofType><bldg:lod2MultiSurface><gml:MultiSurface><gml:surfaceMember>{}</gml:surfaceMember></gml:MultiSurface></bldg:lod2MultiSurface></bldg:BuildingPart></bldg:consistsOfBuildingPart>
+{TAIL}"#,
+            square("r", 1.0),
+            square("p", 2.0)
+        );
+        let shells = read(&doc).unwrap();
+        let b = shells.iter().find(|s| s.object.as_deref() == Some("B1")).unwrap();
+        let a = &b.attributes;
+        assert_eq!(a["name"], "Rathaus");
+        assert_eq!(a["Gemeinde"], "09563000", "a string keeps its leading zero; the roof's is not the building's");
+        assert_eq!(a["HoeheDach"], 14.5);
+        assert_eq!(a["Geschosse"], 3);
+        assert_eq!(a["function"], "1000");
+        assert_eq!(a["yearOfConstruction"], 1911);
+        assert_eq!(a["measuredHeight"], 12.5);
+        assert!(!a.contains_key("roofType"), "the part's attribute is the part's");
+        let p = shells.iter().find(|s| s.object.as_deref() == Some("P1")).unwrap();
+        assert_eq!(p.attributes["roofType"], "1030");
+        assert_eq!(p.attributes["yearOfConstruction"], 1911, "a part inherits its building's");
+        assert_eq!(p.provenance.lineage[1].attributes["function"], "1000");
     }
 
     #[test]

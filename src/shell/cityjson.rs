@@ -245,7 +245,7 @@ fn lineage_of(id: &str, objects: &serde_json::Map<String, Value>) -> Vec<super::
 /// An object's attributes with its parents' under them (a 3D BAG `BuildingPart` has none of
 /// its own; its `Building` has the construction year): the farthest ancestor's first, the
 /// object's own last.
-fn merged_attributes(lineage: &[super::CityObjectInfo]) -> serde_json::Map<String, Value> {
+pub(super) fn merged_attributes(lineage: &[super::CityObjectInfo]) -> serde_json::Map<String, Value> {
     let mut out = serde_json::Map::new();
     for o in lineage.iter().rev() {
         out.extend(o.attributes.iter().map(|(k, v)| (k.clone(), v.clone())));
