@@ -75,7 +75,14 @@ fn world_vertices(d: &Value) -> Vec<[f64; 3]> {
 #[test]
 fn a_3dbag_building_comes_back_as_lod3_cityjson_with_its_ids_attributes_and_crs() {
     let tmp = tempfile::tempdir().unwrap();
-    let recipe = Path::new(env!("CARGO_MANIFEST_DIR")).join("examples/bag_raw.proxy");
+    // examples/bag_raw.proxy, its shell found wherever the fixtures are (PROXYBUILD_SHARED_DATA).
+    let example =
+        std::fs::read_to_string(Path::new(env!("CARGO_MANIFEST_DIR")).join("examples/bag_raw.proxy")).unwrap();
+    let shell = shared_data().join("cityjson/3dbag_b2.city.json");
+    let text = example.replace("../../shared/data/cityjson/3dbag_b2.city.json", shell.to_str().unwrap());
+    assert_ne!(text, example, "the example names the 3D BAG fixture");
+    let recipe = tmp.path().join("bag_raw.proxy");
+    std::fs::write(&recipe, text).unwrap();
     let out = tmp.path().join("bag.city.json");
     let o = run(&["build", recipe.to_str().unwrap(), "-o", out.to_str().unwrap()]);
     assert!(o.status.success(), "{}", stderr(&o));
