@@ -151,14 +151,9 @@ fn reset_peak() {
 fn citygml_bench(mb: u64) -> anyhow::Result<serde_json::Value> {
     use std::io::Write as _;
     use std::time::Instant;
-    let path = std::env::temp_dir().join(format!("proxybuild-bench-{}.gml", std::process::id()));
-    struct Remove(PathBuf);
-    impl Drop for Remove {
-        fn drop(&mut self) {
-            let _ = std::fs::remove_file(&self.0);
-        }
-    }
-    let _guard = Remove(path.clone());
+    let dir = TempDir(std::env::temp_dir().join(format!("proxybuild-bench-citygml-{}", std::process::id())));
+    std::fs::create_dir_all(&dir.0)?;
+    let path = dir.0.join("city.gml");
     let mut out = std::io::BufWriter::new(std::fs::File::create(&path)?);
     writeln!(
         out,
@@ -233,11 +228,6 @@ impl Drop for TempDir {
     }
 }
 
-fn median(mut v: Vec<f64>) -> f64 {
-    v.sort_by(f64::total_cmp);
-    v.get(v.len() / 2).copied().unwrap_or(0.0)
-}
-
 /// Bytes of the files in `dir` whose names end with `ext`.
 fn bytes_of(dir: &std::path::Path, ext: &str) -> u64 {
     std::fs::read_dir(dir)
@@ -308,7 +298,7 @@ fn batch_bench(a: &BenchArgs, tiles: &[PathBuf]) -> Result<serde_json::Value, Fa
             .iter()
             .map(|(k, v)| (k.clone(), serde_json::json!((v / built * 1000.0).round() / 1000.0)))
             .collect();
-        let med = median(secs.clone());
+        let med = proxybuild::proxy::bench::median(secs.clone());
         runs.insert(
             format!("jobs_{j}"),
             serde_json::json!({

@@ -67,7 +67,8 @@ pub fn generated_shell(i: usize) -> Option<Shell> {
     generate(1, i).0.read_back()
 }
 
-fn median(mut v: Vec<f64>) -> f64 {
+/// The median of `v` (the upper one of an even count; 0 for none).
+pub fn median(mut v: Vec<f64>) -> f64 {
     v.sort_by(f64::total_cmp);
     v.get(v.len() / 2).copied().unwrap_or(0.0)
 }

@@ -401,6 +401,15 @@ mod tests {
         (lf.into_data().try_to_vec::<f32>().unwrap(), le.into_data().try_to_vec::<f32>().unwrap())
     }
 
+    /// The shipped model and its plain forward.
+    fn shipped() -> (super::super::Model, Inference) {
+        let roles = crate::roles::RoleTable::shipped();
+        let model = super::super::Model::shipped(&roles, super::super::Backend::Flex).unwrap();
+        let arch = model.meta.arch;
+        let inf = Inference::of(model.encoder(), arch.hidden, arch.edge_stream).unwrap();
+        (model, inf)
+    }
+
     fn max_diff(a: &[f32], b: &[f32]) -> f32 {
         assert_eq!(a.len(), b.len());
         a.iter().zip(b).map(|(x, y)| (x - y).abs()).fold(0.0, f32::max)
@@ -408,10 +417,8 @@ mod tests {
 
     #[test]
     fn the_plain_forward_gives_burns_probabilities() {
-        let roles = crate::roles::RoleTable::shipped();
-        let model = super::super::Model::shipped(&roles, super::super::Backend::Flex).unwrap();
+        let (model, inf) = shipped();
         let arch = model.meta.arch;
-        let inf = Inference::of(model.encoder(), arch.hidden, arch.edge_stream).unwrap();
         let b = batch_of(&[0, 3, 7, 89]);
         assert!(b.n_faces > 200, "a real batch");
         let (lf, le) = burn_logits(model.encoder(), &b, arch.edge_stream);
@@ -423,10 +430,7 @@ mod tests {
 
     #[test]
     fn the_same_bits_on_one_thread_and_on_several() {
-        let roles = crate::roles::RoleTable::shipped();
-        let model = super::super::Model::shipped(&roles, super::super::Backend::Flex).unwrap();
-        let arch = model.meta.arch;
-        let inf = Inference::of(model.encoder(), arch.hidden, arch.edge_stream).unwrap();
+        let (_, inf) = shipped();
         let b = batch_of(&(0..16).collect::<Vec<_>>());
         let many = rayon::ThreadPoolBuilder::new().num_threads(2).build().unwrap().install(|| inf.forward(&b));
         let one = rayon::ThreadPoolBuilder::new().num_threads(1).build().unwrap().install(|| inf.forward(&b));
