@@ -11,6 +11,10 @@ use clap::{Parser, Subcommand};
 
 use cli::Failure;
 
+/// mimalloc rather than the system's allocator: see Cargo.toml.
+#[global_allocator]
+static ALLOCATOR: mimalloc::MiMalloc = mimalloc::MiMalloc;
+
 #[derive(Parser)]
 #[command(name = "proxybuild", version, about = "Text-guided structured 3D buildings from polygon shells")]
 struct Cli {

@@ -230,7 +230,7 @@ pub fn execute(a: &BatchArgs) -> Result<Outcome, Failure> {
             let (rx, tx, template, out, rules) = (&work_rx, done_tx.clone(), &template, &out, rules.as_ref());
             let (resume, glb) = (a.resume, a.format.contains(&OutFormat::Glb));
             scope.spawn(move || {
-                loop {
+                let mut work = move || loop {
                     let next = rx.lock().ok().and_then(|r| r.recv().ok());
                     let Some(w) = next else { break };
                     let seq = w.seq;
@@ -238,6 +238,12 @@ pub fn execute(a: &BatchArgs) -> Result<Outcome, Failure> {
                     if tx.send((seq, line)).is_err() {
                         break;
                     }
+                };
+                // The workers already keep the cores busy: each building's prediction runs on
+                // its worker alone (a one-thread pool) rather than cut across the shared pool.
+                match rayon::ThreadPoolBuilder::new().num_threads(1).build() {
+                    Ok(pool) => pool.install(work),
+                    Err(_) => work(),
                 }
             });
         }

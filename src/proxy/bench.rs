@@ -36,6 +36,13 @@ pub struct BenchReport {
     pub batch_ms: f64,
     pub buildings_per_s: f64,
     pub faces_per_s: f64,
+    /// The single building's forward in multiply-adds, and this machine's peak of fused
+    /// multiply-adds (GFLOP/s, 2 a multiply-add; AVX2) on one thread and on every thread at once:
+    /// `floor_ms` is what the forward would take at that peak on every thread.
+    pub forward_macs: usize,
+    pub fma_peak_one: Option<f64>,
+    pub fma_peak_all: Option<f64>,
+    pub floor_ms: Option<f64>,
 }
 
 impl BenchReport {
@@ -58,8 +65,63 @@ impl BenchReport {
             self.batch_ms,
             self.buildings_per_s,
             self.faces_per_s
-        )
+        ) + &match (self.fma_peak_one, self.fma_peak_all, self.floor_ms) {
+            (Some(one), Some(all), Some(floor)) => format!(
+                "the forward's {:.1} M multiply-adds at this machine's FMA peak ({one:.0} GFLOP/s on one thread, {all:.0} on {} together) take {floor:.2} ms at least\n",
+                self.forward_macs as f64 / 1e6,
+                self.threads
+            ),
+            _ => format!("the forward: {:.1} M multiply-adds\n", self.forward_macs as f64 / 1e6),
+        }
     }
+}
+
+/// Fused multiply-adds per second (GFLOP/s) on `threads` threads at once, each on its own
+/// registers (no memory traffic): the most any matrix product gets from this machine. `None`
+/// without AVX2 and FMA.
+pub fn fma_peak_gflops(threads: usize) -> Option<f64> {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") && std::arch::is_x86_feature_detected!("fma") {
+        const ITERS: usize = 4_000_000;
+        let runs: Vec<f64> = (0..3)
+            .map(|_| {
+                let t = Instant::now();
+                std::thread::scope(|s| {
+                    for _ in 0..threads.max(1) {
+                        // SAFETY: the CPU has AVX2 and FMA (checked above).
+                        s.spawn(|| std::hint::black_box(unsafe { fma_loop(ITERS) }));
+                    }
+                });
+                (threads.max(1) * ITERS * 12 * 8 * 2) as f64 / t.elapsed().as_secs_f64() / 1e9
+            })
+            .collect();
+        return Some(median(runs));
+    }
+    let _ = threads;
+    None
+}
+
+/// `iters` rounds of 12 independent 8-wide fused multiply-adds (enough chains to hide the
+/// latency of two FMA ports).
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2,fma")]
+unsafe fn fma_loop(iters: usize) -> f32 {
+    use std::arch::x86_64::*;
+    let mut acc = [_mm256_set1_ps(0.0); 12];
+    let (a, b) = (_mm256_set1_ps(1.000_000_1), _mm256_set1_ps(0.999_999_9));
+    for _ in 0..iters {
+        for v in &mut acc {
+            *v = _mm256_fmadd_ps(*v, a, b);
+        }
+    }
+    let mut lanes = [0f32; 8];
+    let mut sum = 0.0;
+    for v in acc {
+        // SAFETY: `lanes` holds the 8 floats the store writes.
+        unsafe { _mm256_storeu_ps(lanes.as_mut_ptr(), v) };
+        sum += lanes.iter().sum::<f32>();
+    }
+    sum
 }
 
 /// A generated building (seed 1, index `i`) loaded as the loader would load its OBJ.
@@ -114,8 +176,11 @@ pub fn run(model: &Model, roles: &RoleTable, target_faces: usize, reps: usize) -
         std::hint::black_box(model.predict_many(&refs));
     });
     let batch_faces: usize = batch.iter().map(|g| g.faces.len()).sum();
+    let forward_macs = model.inference.as_ref().map_or(0, |inf| inf.macs(&one));
+    let threads = rayon::current_num_threads();
+    let (fma_peak_one, fma_peak_all) = (fma_peak_gflops(1), fma_peak_gflops(threads));
     BenchReport {
-        threads: std::thread::available_parallelism().map_or(1, |n| n.get()),
+        threads,
         reps,
         building: format!("b{bi:05}"),
         faces: g.faces.len(),
@@ -131,5 +196,9 @@ pub fn run(model: &Model, roles: &RoleTable, target_faces: usize, reps: usize) -
         batch_ms,
         buildings_per_s: batch.len() as f64 / (batch_ms / 1e3).max(1e-9),
         faces_per_s: batch_faces as f64 / (batch_ms / 1e3).max(1e-9),
+        forward_macs,
+        fma_peak_one,
+        fma_peak_all,
+        floor_ms: fma_peak_all.map(|p| 2.0 * forward_macs as f64 / p / 1e6),
     }
 }

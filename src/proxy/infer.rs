@@ -63,37 +63,10 @@ impl Dense {
     }
 }
 
-/// `dst (m × n) += a (m × k) · w (k × n)`, all row-major and contiguous. A large product is cut
-/// into blocks of rows, one per thread of the pool: every row is computed as it would be alone
-/// (the same kernel, the same order of additions), so the result does not depend on the threads.
+/// `dst (m × n) += a (m × k) · w (k × n)`, all row-major and contiguous, on the calling thread.
 fn matmul_acc(dst: &mut [f32], a: &[f32], w: &[f32], m: usize, k: usize, n: usize) {
     assert!(dst.len() == m * n && a.len() == m * k && w.len() == k * n, "matmul shapes");
     if m == 0 || n == 0 || k == 0 {
-        return;
-    }
-    let threads = rayon::current_num_threads();
-    if threads < 2 || m * n * k < PARALLEL_MIN || m < 2 * ROW_BLOCK {
-        return matmul_rows(dst, a, w, m, k, n);
-    }
-    use rayon::prelude::*;
-    let rows = m.div_ceil(threads).div_ceil(ROW_BLOCK) * ROW_BLOCK;
-    dst.par_chunks_mut(rows * n).zip(a.par_chunks(rows * k)).for_each(|(d, x)| {
-        matmul_rows(d, x, w, d.len() / n, k, n);
-    });
-}
-
-/// Products of at least this many multiply-adds (a union of a few thousand rows) are shared
-/// among the pool's threads. On a 150-face building (≈ 5 M for its largest product) the split
-/// did not pay on 2 cores (`bench`: 6.5–7.7 ms split against 4.2–6.4 ms on one thread), and a
-/// batch's workers already keep the cores busy.
-const PARALLEL_MIN: usize = 1 << 24;
-/// Row blocks are multiples of this (the kernels' row tile).
-const ROW_BLOCK: usize = 16;
-
-/// [`matmul_acc`] on the calling thread.
-fn matmul_rows(dst: &mut [f32], a: &[f32], w: &[f32], m: usize, k: usize, n: usize) {
-    assert!(dst.len() == m * n && a.len() == m * k && w.len() == k * n, "matmul shapes");
-    if m == 0 {
         return;
     }
     // SAFETY: the three buffers hold exactly the m × n, m × k and k × n row-major matrices the
@@ -123,6 +96,31 @@ fn matmul_rows(dst: &mut [f32], a: &[f32], w: &[f32], m: usize, k: usize, n: usi
     }
 }
 
+/// A stage (every row of one layer's output, or of one block's update) with at least this many
+/// multiply-adds is cut into blocks of rows, one per thread of the pool. On a 150-face building
+/// the edge and face updates of a round (7–23 M) are; a small building's stages run on the
+/// calling thread. Splitting every matrix product instead of every stage (one join per product,
+/// ~40 a building) did not pay (`bench`: 6.5–7.7 ms split against 4.2–6.4 ms on one thread).
+const PARALLEL_MIN: usize = 1 << 22;
+/// Row blocks are multiples of this (the kernels' row tile).
+const ROW_BLOCK: usize = 16;
+
+/// Fills `out` (rows of `width` values) block by block: `f(r0, block)` computes rows `r0..` of
+/// the block. The blocks go to the pool's threads where the stage's work (`macs`) pays for it.
+/// Every row is computed as it would be alone (the same kernels, the same order of additions),
+/// so the result does not depend on the threads. A batch's workers each run in a one-thread pool,
+/// so its buildings are not cut.
+fn row_blocks(out: &mut [f32], width: usize, macs: usize, f: impl Fn(usize, &mut [f32]) + Sync) {
+    let m = out.len() / width.max(1);
+    let threads = rayon::current_num_threads();
+    if threads < 2 || macs < PARALLEL_MIN || m < 2 * ROW_BLOCK {
+        return f(0, out);
+    }
+    use rayon::prelude::*;
+    let rows = m.div_ceil(threads).div_ceil(ROW_BLOCK) * ROW_BLOCK;
+    out.par_chunks_mut(rows * width).enumerate().for_each(|(i, block)| f(i * rows, block));
+}
+
 fn relu(x: &mut [f32]) {
     for v in x {
         *v = v.max(0.0);
@@ -142,10 +140,15 @@ impl Perceptron {
         (l1.d_out == l2.d_in).then_some(Perceptron { l1, l2 })
     }
 
+    /// The perceptron on `m` rows of `x`.
     fn forward(&self, x: &[f32], m: usize) -> Vec<f32> {
-        let mut hidden = self.l1.forward(x, m);
-        relu(&mut hidden);
-        self.l2.forward(&hidden, m)
+        let (d_in, d_out) = (self.l1.d_in, self.l2.d_out);
+        let mut out = vec![0f32; m * d_out];
+        row_blocks(&mut out, d_out, m * (d_in + d_out) * self.l1.d_out, |r0, block| {
+            let rows = block.len() / d_out.max(1);
+            block.copy_from_slice(&self.finish(self.l1.forward(&x[r0 * d_in..(r0 + rows) * d_in], rows), rows));
+        });
+        out
     }
 
     /// Adds input piece `x` (`m × k`, the columns `c0..c0 + k` of the concatenated input) to the
@@ -154,10 +157,14 @@ impl Perceptron {
         matmul_acc(acc, x, self.l1.rows(c0, k), m, k, self.l1.d_out);
     }
 
-    /// The columns `c0..c0 + k` of the first layer applied to `x` alone (no bias).
+    /// The columns `c0..c0 + k` of the first layer applied to the `m` rows of `x` alone (no bias).
     fn piece_alone(&self, x: &[f32], m: usize, c0: usize, k: usize) -> Vec<f32> {
-        let mut out = vec![0.0; m * self.l1.d_out];
-        self.piece(&mut out, x, m, c0, k);
+        let n = self.l1.d_out;
+        let mut out = vec![0.0; m * n];
+        row_blocks(&mut out, n, m * k * n, |r0, block| {
+            let rows = block.len() / n.max(1);
+            self.piece(block, &x[r0 * k..(r0 + rows) * k], rows, c0, k);
+        });
         out
     }
 
@@ -168,49 +175,96 @@ impl Perceptron {
     }
 }
 
-/// Index pairs of one aggregation: `values[src[i]]` goes to row `dst[i]`, each destination row
-/// divided by its number of pairs.
+/// One aggregation: the mean of some source rows per destination row, the sources of every
+/// destination listed together (in the order of the pairs it was made from, so the sums add in
+/// the same order however the destination rows are split).
 #[derive(Debug, Default)]
 struct Gather {
+    /// Destination `d`'s sources are `src[start[d]..start[d + 1]]`.
+    start: Vec<usize>,
     src: Vec<usize>,
-    dst: Vec<usize>,
     inv: Vec<f32>,
 }
 
 impl Gather {
+    /// From pairs `(src[i], dst[i])` into `n` destination rows.
     fn new(src: &[i64], dst: &[i64], n: usize) -> Gather {
-        let src: Vec<usize> = src.iter().map(|&i| i as usize).collect();
-        let dst: Vec<usize> = dst.iter().map(|&i| i as usize).collect();
-        let mut inv = vec![0f32; n];
-        for &d in &dst {
-            inv[d] += 1.0;
+        let mut start = vec![0usize; n + 1];
+        for &d in dst {
+            start[d as usize + 1] += 1;
         }
-        for v in &mut inv {
-            *v = if *v > 0.0 { 1.0 / *v } else { 0.0 };
+        for i in 0..n {
+            start[i + 1] += start[i];
         }
-        Gather { src, dst, inv }
+        let mut fill = start.clone();
+        let mut sorted = vec![0usize; src.len()];
+        for (&s, &d) in src.iter().zip(dst) {
+            let slot = &mut fill[d as usize];
+            sorted[*slot] = s as usize;
+            *slot += 1;
+        }
+        let inv = start
+            .windows(2)
+            .map(|w| {
+                let c = (w[1] - w[0]) as f32;
+                if c > 0.0 { 1.0 / c } else { 0.0 }
+            })
+            .collect();
+        Gather { start, src: sorted, inv }
     }
 
-    /// The mean of `values` (rows of `h`) per destination row.
-    fn mean(&self, values: &[f32], h: usize) -> Vec<f32> {
-        let mut out = vec![0f32; self.inv.len() * h];
-        for (&s, &d) in self.src.iter().zip(&self.dst) {
-            let (from, to) = (&values[s * h..(s + 1) * h], &mut out[d * h..(d + 1) * h]);
-            for (t, f) in to.iter_mut().zip(from) {
-                *t += f;
-            }
+    /// The pooling of rows into the groups `group[i]` says (`n` groups).
+    fn pool(group: &[i64], n: usize) -> Gather {
+        Gather::new(&(0..group.len() as i64).collect::<Vec<_>>(), group, n)
+    }
+
+    /// Writes the mean of `values` (rows of `h`) for destination rows `d0..` into `out`.
+    fn mean_into(&self, out: &mut [f32], values: &[f32], h: usize, d0: usize) {
+        #[cfg(target_arch = "x86_64")]
+        if std::arch::is_x86_feature_detected!("avx2") {
+            // SAFETY: the CPU has AVX2 (checked just above).
+            return unsafe { self.mean_into_avx2(out, values, h, d0) };
         }
-        for (row, &w) in out.chunks_exact_mut(h.max(1)).zip(&self.inv) {
-            for v in row {
+        self.mean_rows(out, values, h, d0)
+    }
+
+    /// [`Gather::mean_into`] compiled for AVX2: the same additions in the same order (no fused
+    /// operations), so the same bits as on a CPU without it, in fewer instructions.
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2")]
+    unsafe fn mean_into_avx2(&self, out: &mut [f32], values: &[f32], h: usize, d0: usize) {
+        self.mean_rows(out, values, h, d0)
+    }
+
+    #[inline(always)]
+    fn mean_rows(&self, out: &mut [f32], values: &[f32], h: usize, d0: usize) {
+        for (i, row) in out.chunks_exact_mut(h.max(1)).enumerate() {
+            let d = d0 + i;
+            row.fill(0.0);
+            for &s in &self.src[self.start[d]..self.start[d + 1]] {
+                for (t, f) in row.iter_mut().zip(&values[s * h..(s + 1) * h]) {
+                    *t += f;
+                }
+            }
+            let w = self.inv[d];
+            for v in row.iter_mut() {
                 *v *= w;
             }
         }
+    }
+
+    /// The mean of `values` for every destination row.
+    fn mean(&self, values: &[f32], h: usize) -> Vec<f32> {
+        let mut out = vec![0f32; self.inv.len() * h];
+        self.mean_into(&mut out, values, h, 0);
         out
     }
 
-    /// `acc += mean(values)`.
-    fn add_mean(&self, acc: &mut [f32], values: &[f32], h: usize) {
-        for (a, m) in acc.iter_mut().zip(self.mean(values, h)) {
+    /// `acc += mean(values)` for destination rows `d0..` (one row of `acc` each).
+    fn add_mean(&self, acc: &mut [f32], values: &[f32], h: usize, d0: usize) {
+        let mut mean = vec![0f32; acc.len()];
+        self.mean_into(&mut mean, values, h, d0);
+        for (a, m) in acc.iter_mut().zip(&mean) {
             *a += m;
         }
     }
@@ -293,15 +347,33 @@ impl Inference {
         shapes_fit.then_some(inf)
     }
 
+    /// The multiply-adds of [`Inference::forward`] on `b`: its matrix products, the floor of its
+    /// time at the machine's peak (`bench` prints both).
+    pub fn macs(&self, b: &Batch) -> usize {
+        let (h, nf, ne, ng) = (self.hidden, b.n_faces, b.n_edges, b.n_graphs);
+        let full = |p: &Perceptron, m: usize| m * (p.l1.d_in * p.l1.d_out + p.l2.d_in * p.l2.d_out);
+        let second = |p: &Perceptron, m: usize| m * p.l2.d_in * p.l2.d_out;
+        let mut macs = full(&self.phi_f, nf) + full(&self.phi_e, ne) + full(&self.phi_g, ng);
+        for r in &self.rounds {
+            if self.edge_stream {
+                macs += ne * (h + EDGE_DIM) * h + nf * h * h + ng * h * h + second(&r.edge, ne);
+            }
+            let own = if self.edge_stream { 3 * h } else { 2 * h };
+            macs += nf * (own + FACE_DIM) * h + ng * h * h + second(&r.face, nf) + full(&r.global, ng);
+        }
+        macs + full(&self.head_f, nf) + (ne + nf) * h * h + second(&self.head_e, ne)
+    }
+
     /// Face and edge role logits for every face and edge of `b` (the forward of
     /// [`Encoder::forward`]).
     pub fn forward(&self, b: &Batch) -> Logits {
         let h = self.hidden;
         let (nf, ne, ng) = (b.n_faces, b.n_edges, b.n_graphs);
+        let (fd, ed) = (FACE_DIM, EDGE_DIM);
         let face_graph: Vec<usize> = b.face_graph.iter().map(|&g| g as usize).collect();
         let edge_graph: Vec<usize> = b.edge_graph.iter().map(|&g| g as usize).collect();
-        let pool_f = Gather::new(&(0..nf as i64).collect::<Vec<_>>(), &b.face_graph, ng);
-        let pool_e = Gather::new(&(0..ne as i64).collect::<Vec<_>>(), &b.edge_graph, ng);
+        let pool_f = Gather::pool(&b.face_graph, ng);
+        let pool_e = Gather::pool(&b.edge_graph, ng);
         let faces_to_edges = Gather::new(&b.inc_f, &b.inc_e, ne);
         let edges_to_faces = Gather::new(&b.inc_e, &b.inc_f, nf);
         let faces_to_faces = Gather::new(&b.adj_b, &b.adj_a, nf);
@@ -318,32 +390,50 @@ impl Inference {
             }
             self.phi_g.forward(&input, ng)
         };
+        let mut next_f = vec![0f32; nf * h];
         for r in &self.rounds {
             if self.edge_stream {
-                // he += edge(he ‖ mean of its faces ‖ x_e ‖ g)
+                // he += edge(he ‖ mean of its faces ‖ x_e ‖ g), the faces' piece multiplied on
+                // the face rows.
                 let p = &r.edge;
-                let mut acc = p.l1.bias_rows(ne);
-                p.piece(&mut acc, &he, ne, 0, h);
-                faces_to_edges.add_mean(&mut acc, &p.piece_alone(&hf, nf, h, h), h);
-                p.piece(&mut acc, &b.x_e, ne, 2 * h, EDGE_DIM);
-                add_per_building(&mut acc, &p.piece_alone(&g, ng, 2 * h + EDGE_DIM, h), &edge_graph, h);
-                for (x, d) in he.iter_mut().zip(p.finish(acc, ne)) {
-                    *x += d;
-                }
+                let from_faces = p.piece_alone(&hf, nf, h, h);
+                let per_building = p.piece_alone(&g, ng, 2 * h + ed, h);
+                row_blocks(&mut he, h, ne * (p.l1.d_in + h) * h, |e0, block| {
+                    let rows = block.len() / h.max(1);
+                    let mut acc = p.l1.bias_rows(rows);
+                    p.piece(&mut acc, block, rows, 0, h);
+                    faces_to_edges.add_mean(&mut acc, &from_faces, h, e0);
+                    p.piece(&mut acc, &b.x_e[e0 * ed..(e0 + rows) * ed], rows, 2 * h, ed);
+                    add_per_building(&mut acc, &per_building, &edge_graph[e0..e0 + rows], h);
+                    for (x, d) in block.iter_mut().zip(p.finish(acc, rows)) {
+                        *x += d;
+                    }
+                });
             }
-            // hf += face(hf ‖ mean of its edges ‖ mean of its neighbours ‖ x_f ‖ g)
+            // hf += face(hf ‖ mean of its edges ‖ mean of its neighbours ‖ x_f ‖ g), into a
+            // second buffer: every face reads its neighbours' rows of this round.
             let p = &r.face;
-            let mut acc = p.l1.bias_rows(nf);
-            p.piece(&mut acc, &hf, nf, 0, h);
-            if self.edge_stream {
-                p.piece(&mut acc, &edges_to_faces.mean(&he, h), nf, h, h);
-            }
-            p.piece(&mut acc, &faces_to_faces.mean(&hf, h), nf, 2 * h, h);
-            p.piece(&mut acc, &b.x_f, nf, 3 * h, FACE_DIM);
-            add_per_building(&mut acc, &p.piece_alone(&g, ng, 3 * h + FACE_DIM, h), &face_graph, h);
-            for (x, d) in hf.iter_mut().zip(p.finish(acc, nf)) {
-                *x += d;
-            }
+            let per_building = p.piece_alone(&g, ng, 3 * h + fd, h);
+            let (hf_now, he_now) = (&hf, &he);
+            row_blocks(&mut next_f, h, nf * (p.l1.d_in + h) * h, |f0, block| {
+                let rows = block.len() / h.max(1);
+                let own = &hf_now[f0 * h..(f0 + rows) * h];
+                let mut acc = p.l1.bias_rows(rows);
+                p.piece(&mut acc, own, rows, 0, h);
+                let mut mean = vec![0f32; rows * h];
+                if self.edge_stream {
+                    edges_to_faces.mean_into(&mut mean, he_now, h, f0);
+                    p.piece(&mut acc, &mean, rows, h, h);
+                }
+                faces_to_faces.mean_into(&mut mean, hf_now, h, f0);
+                p.piece(&mut acc, &mean, rows, 2 * h, h);
+                p.piece(&mut acc, &b.x_f[f0 * fd..(f0 + rows) * fd], rows, 3 * h, fd);
+                add_per_building(&mut acc, &per_building, &face_graph[f0..f0 + rows], h);
+                for ((x, o), d) in block.iter_mut().zip(own).zip(p.finish(acc, rows)) {
+                    *x = o + d;
+                }
+            });
+            std::mem::swap(&mut hf, &mut next_f);
             // g += global(g ‖ mean face ‖ mean edge)
             let (pf, pe) = (pool_f.mean(&hf, h), pool_e.mean(&he, h));
             let mut input = Vec::with_capacity(ng * 3 * h);
@@ -358,10 +448,16 @@ impl Inference {
         }
         let face = self.head_f.forward(&hf, nf);
         let p = &self.head_e;
-        let mut acc = p.l1.bias_rows(ne);
-        p.piece(&mut acc, &he, ne, 0, h);
-        faces_to_edges.add_mean(&mut acc, &p.piece_alone(&hf, nf, h, h), h);
-        let edge = p.finish(acc, ne);
+        let from_faces = p.piece_alone(&hf, nf, h, h);
+        let n_out = p.l2.d_out;
+        let mut edge = vec![0f32; ne * n_out];
+        row_blocks(&mut edge, n_out, ne * (p.l1.d_in + n_out) * h, |e0, block| {
+            let rows = block.len() / n_out.max(1);
+            let mut acc = p.l1.bias_rows(rows);
+            p.piece(&mut acc, &he[e0 * h..(e0 + rows) * h], rows, 0, h);
+            faces_to_edges.add_mean(&mut acc, &from_faces, h, e0);
+            block.copy_from_slice(&p.finish(acc, rows));
+        });
         Logits { face, edge }
     }
 }
@@ -431,11 +527,17 @@ mod tests {
     #[test]
     fn the_same_bits_on_one_thread_and_on_several() {
         let (_, inf) = shipped();
-        let b = batch_of(&(0..16).collect::<Vec<_>>());
-        let many = rayon::ThreadPoolBuilder::new().num_threads(2).build().unwrap().install(|| inf.forward(&b));
-        let one = rayon::ThreadPoolBuilder::new().num_threads(1).build().unwrap().install(|| inf.forward(&b));
-        assert_eq!(many.face, one.face);
-        assert_eq!(many.edge, one.edge);
+        // A batch (its products cut into blocks) and one 153-face building (its round updates
+        // cut in two or three, with a ragged last block).
+        for b in [batch_of(&(0..16).collect::<Vec<_>>()), batch_of(&[89])] {
+            let on = |n| rayon::ThreadPoolBuilder::new().num_threads(n).build().unwrap().install(|| inf.forward(&b));
+            let one = on(1);
+            for n in [2, 3] {
+                let many = on(n);
+                assert_eq!(many.face, one.face, "{n} threads, {} faces", b.n_faces);
+                assert_eq!(many.edge, one.edge, "{n} threads, {} faces", b.n_faces);
+            }
+        }
     }
 
     #[test]
