@@ -3,6 +3,8 @@
 //! plus `NAME.labels.json`. Pure except [`LabelledShell::write`].
 
 use std::collections::HashMap;
+
+use rustc_hash::FxHashMap;
 use std::fmt::Write as _;
 use std::path::Path;
 
@@ -18,7 +20,7 @@ type BuilderFace = (Vec<u32>, Vec<Vec<u32>>, &'static str);
 #[derive(Default)]
 pub struct Builder {
     points: Vec<DVec3>,
-    grid: HashMap<[i64; 3], Vec<u32>>,
+    grid: FxHashMap<[i64; 3], Vec<u32>>,
     faces: Vec<BuilderFace>,
     /// Segments whose edges take a role: (from, to, role).
     segments: Vec<(DVec3, DVec3, &'static str)>,

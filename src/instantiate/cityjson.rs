@@ -13,6 +13,8 @@
 
 use std::collections::HashMap;
 
+use rustc_hash::FxHashMap;
+
 use glam::{DVec3, Vec3};
 use serde::Serialize;
 use serde_json::{Map, Value, json};
@@ -173,14 +175,14 @@ struct Surfaces {
     values: Vec<usize>,
     semantics: Vec<Map<String, Value>>,
     /// (component index, semantic) → its index in `semantics`.
-    index: HashMap<(usize, Semantic), usize>,
+    index: FxHashMap<(usize, Semantic), usize>,
 }
 
 /// Vertices, each once.
 #[derive(Debug, Clone, Default, PartialEq)]
 struct Vertices {
     list: Vec<[i64; 3]>,
-    index: HashMap<[i64; 3], usize>,
+    index: FxHashMap<[i64; 3], usize>,
 }
 
 impl Vertices {

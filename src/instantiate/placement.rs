@@ -15,7 +15,7 @@ use glam::{DVec2, DVec3, Mat3, Quat, Vec3};
 use super::edge_attach::edge_attach;
 use super::inset_attach::inset_attach;
 use super::repeat_along::repeat_along;
-use super::retrieval::{candidates, role_query, score_asset, slot_dims};
+use super::retrieval::{candidates, joint_score, role_query, score_asset, slot_dims};
 use super::score::Scored;
 use super::support_attach::support_attach;
 use super::surface_replace::surface_replace;
@@ -227,7 +227,7 @@ pub(super) fn build_with(
     let wall_theta = attrs.theta_r.get("empty_wall").map(|r| r.procedural_params_theta_r.clone()).unwrap_or_default();
     let wall_asset = lib
         .for_role("empty_wall")
-        .map(|(i, _)| (i, score_asset(cx, "empty_wall", &wall_theta, &[], &wall_query, i).0.score))
+        .map(|(i, _)| (i, joint_score(cx, "empty_wall", &wall_theta, &[], &wall_query, i).score))
         .max_by(|a, b| a.1.total_cmp(&b.1).then(b.0.cmp(&a.0)))
         .map(|(i, _)| i);
     let wall_material = wall_asset.map(|i| lib.assets[i].material("surface")).unwrap_or_else(|| "plaster_lime".into());

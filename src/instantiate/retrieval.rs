@@ -23,13 +23,25 @@ pub(super) fn score_asset(
     query: &Query,
     i: usize,
 ) -> (Scored, BTreeMap<String, ParamValue>) {
+    (joint_score(cx, role, theta_i, d_i, query, i), score::provided(&cx.lib.assets[i], role, theta_i, cx.params))
+}
+
+/// The joint score alone (θ_{i,a} taken parameter by parameter, not kept): what ranking every
+/// asset of a role needs, where only the Top-K keep their θ_{i,a}.
+pub(super) fn joint_score(
+    cx: &Context,
+    role: &str,
+    theta_i: &BTreeMap<String, ParamValue>,
+    d_i: &[f64],
+    query: &Query,
+    i: usize,
+) -> Scored {
     let Context { lib, params, opts, .. } = *cx;
     let w = &opts.weights;
     let a = &lib.assets[i];
-    let theta_ia = score::provided(a, role, theta_i, params);
     let pg = score::phi_geom(d_i, &asset_dims(a, role), w);
-    let pp = score::phi_param(role, theta_i, &theta_ia, params);
-    (score::combine(lib.text.phi(query, i), pg, pp, w), theta_ia)
+    let pp = score::phi_param_provided(a, role, theta_i, params);
+    score::combine(lib.text.phi(query, i), pg, pp, w)
 }
 
 /// The Top-K candidates of a slot, best first (ties by catalog order), each with θ_{i,a}.
@@ -39,19 +51,19 @@ pub(super) fn candidates(
     query: &Query,
 ) -> Vec<(usize, Scored, BTreeMap<String, ParamValue>)> {
     let d_i = slot_dims(ctx, slot);
-    let mut out: Vec<(usize, Scored, BTreeMap<String, ParamValue>)> = ctx
-        .cx
+    let cx = &ctx.cx;
+    let mut ranked: Vec<(usize, Scored)> = cx
         .lib
         .for_role(&slot.role)
         .filter(|(_, a)| slot.asset.as_ref().is_none_or(|pin| &a.id == pin))
-        .map(|(i, _)| {
-            let (sc, theta_ia) = score_asset(&ctx.cx, &slot.role, &slot.theta_i, &d_i, query, i);
-            (i, sc, theta_ia)
-        })
+        .map(|(i, _)| (i, joint_score(cx, &slot.role, &slot.theta_i, &d_i, query, i)))
         .collect();
-    out.sort_by(|a, b| b.1.score.total_cmp(&a.1.score).then(a.0.cmp(&b.0)));
-    out.truncate(ctx.cx.opts.top_k.max(1));
-    out
+    ranked.sort_by(|a, b| b.1.score.total_cmp(&a.1.score).then(a.0.cmp(&b.0)));
+    ranked.truncate(cx.opts.top_k.max(1));
+    ranked
+        .into_iter()
+        .map(|(i, sc)| (i, sc, score::provided(&cx.lib.assets[i], &slot.role, &slot.theta_i, cx.params)))
+        .collect()
 }
 
 /// d_i: the slot's dimensions on the axes its role fixes (see `score`).

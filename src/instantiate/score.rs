@@ -15,7 +15,7 @@ use std::collections::BTreeMap;
 use serde::Serialize;
 
 use crate::library::Asset;
-use crate::params::{ParamKind, ParamTable, ParamValue};
+use crate::params::{Param, ParamKind, ParamTable, ParamValue};
 
 #[derive(Debug, Clone, Copy)]
 pub struct Weights {
@@ -61,15 +61,19 @@ pub fn provided(
     let mut out = theta_i.clone();
     let Some(table) = params.roles.get(role) else { return out };
     for (name, p) in table {
-        let want = theta_i.get(name).cloned().unwrap_or_else(|| p.default.clone());
-        let got = match asset.params.get(name) {
-            Some(s) => s.closest(&want),
-            None if asset.is_procedural() => want,
-            None => p.default.clone(),
-        };
-        out.insert(name.clone(), got);
+        out.insert(name.clone(), provided_value(asset, name, p, theta_i));
     }
     out
+}
+
+/// The value of parameter `name` (of spec `p`) the asset provides closest to θ_i's.
+fn provided_value(asset: &Asset, name: &str, p: &Param, theta_i: &BTreeMap<String, ParamValue>) -> ParamValue {
+    let want = theta_i.get(name).unwrap_or(&p.default);
+    match asset.params.get(name) {
+        Some(s) => s.closest(want),
+        None if asset.is_procedural() => want.clone(),
+        None => p.default.clone(),
+    }
 }
 
 /// Φ_param between θ_i and what the asset provides.
@@ -83,19 +87,41 @@ pub fn phi_param(
     let mut sum = 0.0;
     for (name, p) in table {
         let (Some(a), Some(b)) = (theta_i.get(name), theta_ia.get(name)) else { continue };
-        sum += match (&p.kind, a, b) {
-            (ParamKind::Number { min, max }, _, _) => {
-                let (x, y) = (num(a), num(b));
-                ((x - y) / (max - min).max(1e-9)).powi(2)
-            }
-            (ParamKind::Int { min, max }, _, _) => ((num(a) - num(b)) / ((max - min) as f64).max(1.0)).powi(2),
-            (ParamKind::IntList { min, max, .. }, ParamValue::IntList(x), ParamValue::IntList(y)) => {
-                x.iter().zip(y).map(|(x, y)| ((x - y) as f64 / ((max - min) as f64).max(1.0)).powi(2)).sum()
-            }
-            _ => f64::from(u8::from(a != b)),
-        };
+        sum += param_distance(p, a, b);
     }
     (-sum).exp()
+}
+
+/// [`phi_param`] between θ_i and [`provided`]`(asset, …)`, without making the map: the same sum
+/// in the same order, for ranking every asset of a role when only the Top-K keep their θ_{i,a}.
+pub fn phi_param_provided(
+    asset: &Asset,
+    role: &str,
+    theta_i: &BTreeMap<String, ParamValue>,
+    params: &ParamTable,
+) -> f64 {
+    let Some(table) = params.roles.get(role) else { return 1.0 };
+    let mut sum = 0.0;
+    for (name, p) in table {
+        let Some(a) = theta_i.get(name) else { continue };
+        sum += param_distance(p, a, &provided_value(asset, name, p, theta_i));
+    }
+    (-sum).exp()
+}
+
+/// One parameter's term of Φ_param's exponent.
+fn param_distance(p: &Param, a: &ParamValue, b: &ParamValue) -> f64 {
+    match (&p.kind, a, b) {
+        (ParamKind::Number { min, max }, _, _) => {
+            let (x, y) = (num(a), num(b));
+            ((x - y) / (max - min).max(1e-9)).powi(2)
+        }
+        (ParamKind::Int { min, max }, _, _) => ((num(a) - num(b)) / ((max - min) as f64).max(1.0)).powi(2),
+        (ParamKind::IntList { min, max, .. }, ParamValue::IntList(x), ParamValue::IntList(y)) => {
+            x.iter().zip(y).map(|(x, y)| ((x - y) as f64 / ((max - min) as f64).max(1.0)).powi(2)).sum()
+        }
+        _ => f64::from(u8::from(a != b)),
+    }
 }
 
 fn num(v: &ParamValue) -> f64 {

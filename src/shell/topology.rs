@@ -8,7 +8,7 @@
 //! - edges: in order of first appearance walking the faces by id, each face's outer ring then its
 //!   holes, each ring from its first vertex; wire edges (OBJ `l`) after all face edges, in file order.
 
-use std::collections::HashMap;
+use rustc_hash::FxHashMap;
 
 use glam::DVec3;
 
@@ -174,7 +174,7 @@ pub fn build_shell(raw: RawShell, weld_relative: f64) -> Result<Shell, LoadError
     let renum = |r: &mut Vec<u32>| r.iter_mut().for_each(|i| *i = new_id[*i as usize]);
 
     // Edges, in the documented order.
-    let mut edge_of: HashMap<[u32; 2], u32> = HashMap::new();
+    let mut edge_of: FxHashMap<[u32; 2], u32> = FxHashMap::default();
     let mut edges: Vec<Edge> = Vec::new();
     let mut out_faces = Vec::with_capacity(faces.len());
     let mut incidence = Vec::new();
@@ -296,7 +296,7 @@ pub(crate) fn weld(points: &[DVec3], used: &[bool], tol: f64) -> Vec<u32> {
         let q = (p / tol).floor();
         [q.x as i64, q.y as i64, q.z as i64]
     };
-    let mut grid: HashMap<[i64; 3], Vec<u32>> = HashMap::new();
+    let mut grid: FxHashMap<[i64; 3], Vec<u32>> = FxHashMap::default();
     let tol2 = tol * tol;
     for (i, p) in points.iter().enumerate() {
         if !used[i] {
