@@ -6,7 +6,7 @@
 //! under the constraints, the meshes stored (shared by key). A slot whose key and surroundings
 //! are unchanged since the previous build is taken from it. Then the collision report (NCR).
 
-use std::collections::{BTreeMap, BTreeSet};
+use std::collections::{BTreeMap, BTreeSet, HashMap};
 use std::time::Instant;
 
 use geo::{Coord, LineString};
@@ -15,7 +15,7 @@ use glam::{DVec2, DVec3, Mat3, Quat, Vec3};
 use super::edge_attach::edge_attach;
 use super::inset_attach::inset_attach;
 use super::repeat_along::repeat_along;
-use super::retrieval::{candidates, joint_score, role_query, score_asset, slot_dims};
+use super::retrieval::{Ranked, candidates, joint_score, role_query, score_asset, slot_dims};
 use super::score::Scored;
 use super::support_attach::support_attach;
 use super::surface_replace::surface_replace;
@@ -306,6 +306,7 @@ pub(super) fn build_with(
     let mut order: Vec<usize> = (0..attrs.slots.len()).collect();
     order.sort_by_key(|&i| (rank(&attrs.slots[i]), attrs.slots[i].kind, attrs.slots[i].id));
     let mut built_faces = BTreeSet::new();
+    let mut ranked: HashMap<String, Vec<Ranked>> = HashMap::new();
     // Per placed component, a fingerprint of its name and boxes (for `seen`).
     let mut fps: Vec<u64> = Vec::new();
     for i in order {
@@ -350,7 +351,17 @@ pub(super) fn build_with(
         b.recomputed += 1;
         ctx.probe = None;
         let tr = Instant::now();
-        let cands = candidates(&ctx, s, &queries[&s.role]);
+        // Slots of one role with the same θ_i and dimensions (a facade's equal windows) rank the
+        // catalog alike: ranked once per build.
+        let rank_key = format!("{}\u{1f}{:?}\u{1f}{:?}\u{1f}{:?}", s.role, s.asset, s.theta_i, slot_dims(&ctx, s));
+        let cands = match ranked.get(&rank_key) {
+            Some(c) => c.clone(),
+            None => {
+                let c = candidates(&ctx, s, &queries[&s.role]);
+                ranked.insert(rank_key, c.clone());
+                c
+            }
+        };
         t_retrieve += tr.elapsed().as_secs_f64() * 1e3;
         let mut tried: Vec<(usize, Scored, BTreeMap<String, ParamValue>, bool)> =
             cands.into_iter().map(|(a, sc, t)| (a, sc, t, false)).collect();

@@ -44,12 +44,11 @@ pub(super) fn joint_score(
     score::combine(lib.text.phi(query, i), pg, pp, w)
 }
 
+/// A ranked asset for a slot: its catalog index, joint score and θ_{i,a}.
+pub(super) type Ranked = (usize, Scored, BTreeMap<String, ParamValue>);
+
 /// The Top-K candidates of a slot, best first (ties by catalog order), each with θ_{i,a}.
-pub(super) fn candidates(
-    ctx: &Ctx,
-    slot: &SlotAttributes,
-    query: &Query,
-) -> Vec<(usize, Scored, BTreeMap<String, ParamValue>)> {
+pub(super) fn candidates(ctx: &Ctx, slot: &SlotAttributes, query: &Query) -> Vec<Ranked> {
     let d_i = slot_dims(ctx, slot);
     let cx = &ctx.cx;
     let mut ranked: Vec<(usize, Scored)> = cx
