@@ -15,8 +15,8 @@ use glam::{DVec2, DVec3, Mat3, Quat, Vec3};
 use super::edge_attach::edge_attach;
 use super::inset_attach::inset_attach;
 use super::repeat_along::repeat_along;
-use super::retrieval::{Ranked, candidates, joint_score, role_query, score_asset, slot_dims};
-use super::score::Scored;
+use super::retrieval::{Ranked, candidates, joint_score, role_query, slot_dims};
+use super::score::{self, Scored};
 use super::support_attach::support_attach;
 use super::surface_replace::surface_replace;
 use super::world::{self, Hit, World};
@@ -353,11 +353,12 @@ pub(super) fn build_with(
         let tr = Instant::now();
         // Slots of one role with the same θ_i and dimensions (a facade's equal windows) rank the
         // catalog alike: ranked once per build.
-        let rank_key = format!("{}\u{1f}{:?}\u{1f}{:?}\u{1f}{:?}", s.role, s.asset, s.theta_i, slot_dims(&ctx, s));
+        let d_i = slot_dims(&ctx, s);
+        let rank_key = format!("{}\u{1f}{:?}\u{1f}{:?}\u{1f}{:?}", s.role, s.asset, s.theta_i, d_i);
         let cands = match ranked.get(&rank_key) {
             Some(c) => c.clone(),
             None => {
-                let c = candidates(&ctx, s, &queries[&s.role]);
+                let c = candidates(&ctx.cx, s, &d_i, &queries[&s.role]);
                 ranked.insert(rank_key, c.clone());
                 c
             }
@@ -367,8 +368,8 @@ pub(super) fn build_with(
             cands.into_iter().map(|(a, sc, t)| (a, sc, t, false)).collect();
         if opts.constraints {
             if let Some(d) = lib.default_for(&s.role) {
-                let (sc, ta) = score_asset(cx, &s.role, &s.theta_i, &slot_dims(&ctx, s), &queries[&s.role], d);
-                tried.push((d, sc, ta, true));
+                let sc = joint_score(cx, &s.role, &s.theta_i, &d_i, &queries[&s.role], d);
+                tried.push((d, sc, score::provided(&lib.assets[d], &s.role, &s.theta_i, cx.params), true));
             }
         } else {
             tried.truncate(1);

@@ -14,20 +14,9 @@ use crate::library::{Asset, Library};
 use crate::params::ParamValue;
 use crate::recipe::SlotKind;
 
-/// The joint score of asset `i` for a slot of `role` with θ_i and dimensions d_i, and θ_{i,a}.
-pub(super) fn score_asset(
-    cx: &Context,
-    role: &str,
-    theta_i: &BTreeMap<String, ParamValue>,
-    d_i: &[f64],
-    query: &Query,
-    i: usize,
-) -> (Scored, BTreeMap<String, ParamValue>) {
-    (joint_score(cx, role, theta_i, d_i, query, i), score::provided(&cx.lib.assets[i], role, theta_i, cx.params))
-}
-
-/// The joint score alone (θ_{i,a} taken parameter by parameter, not kept): what ranking every
-/// asset of a role needs, where only the Top-K keep their θ_{i,a}.
+/// The joint score of asset `i` for a slot of `role` with θ_i and dimensions d_i (θ_{i,a} taken
+/// parameter by parameter, not kept: ranking every asset of a role needs the score alone, and
+/// only the Top-K make their θ_{i,a} with [`score::provided`]).
 pub(super) fn joint_score(
     cx: &Context,
     role: &str,
@@ -47,15 +36,14 @@ pub(super) fn joint_score(
 /// A ranked asset for a slot: its catalog index, joint score and θ_{i,a}.
 pub(super) type Ranked = (usize, Scored, BTreeMap<String, ParamValue>);
 
-/// The Top-K candidates of a slot, best first (ties by catalog order), each with θ_{i,a}.
-pub(super) fn candidates(ctx: &Ctx, slot: &SlotAttributes, query: &Query) -> Vec<Ranked> {
-    let d_i = slot_dims(ctx, slot);
-    let cx = &ctx.cx;
+/// The Top-K candidates of a slot with dimensions `d_i` ([`slot_dims`]), best first (ties by
+/// catalog order), each with θ_{i,a}.
+pub(super) fn candidates(cx: &Context, slot: &SlotAttributes, d_i: &[f64], query: &Query) -> Vec<Ranked> {
     let mut ranked: Vec<(usize, Scored)> = cx
         .lib
         .for_role(&slot.role)
         .filter(|(_, a)| slot.asset.as_ref().is_none_or(|pin| &a.id == pin))
-        .map(|(i, _)| (i, joint_score(cx, &slot.role, &slot.theta_i, &d_i, query, i)))
+        .map(|(i, _)| (i, joint_score(cx, &slot.role, &slot.theta_i, d_i, query, i)))
         .collect();
     ranked.sort_by(|a, b| b.1.score.total_cmp(&a.1.score).then(a.0.cmp(&b.0)));
     ranked.truncate(cx.opts.top_k.max(1));

@@ -10,6 +10,7 @@
 //! - Φ_param = exp(−‖D⁻¹(θ_{i,a} − θ_i)‖²) over the role's parameters, D the parameter's range
 //!   (numbers, per entry for lists) or 1 (a differing enum or bool counts 1).
 
+use std::borrow::Cow;
 use std::collections::BTreeMap;
 
 use serde::Serialize;
@@ -83,13 +84,7 @@ pub fn phi_param(
     theta_ia: &BTreeMap<String, ParamValue>,
     params: &ParamTable,
 ) -> f64 {
-    let Some(table) = params.roles.get(role) else { return 1.0 };
-    let mut sum = 0.0;
-    for (name, p) in table {
-        let (Some(a), Some(b)) = (theta_i.get(name), theta_ia.get(name)) else { continue };
-        sum += param_distance(p, a, b);
-    }
-    (-sum).exp()
+    phi_param_of(role, theta_i, params, |name, _| theta_ia.get(name).map(Cow::Borrowed))
 }
 
 /// [`phi_param`] between θ_i and [`provided`]`(asset, …)`, without making the map: the same sum
@@ -100,11 +95,22 @@ pub fn phi_param_provided(
     theta_i: &BTreeMap<String, ParamValue>,
     params: &ParamTable,
 ) -> f64 {
+    phi_param_of(role, theta_i, params, |name, p| Some(Cow::Owned(provided_value(asset, name, p, theta_i))))
+}
+
+/// Φ_param over the role's parameters, θ_{i,a}'s value of each from `theta_ia`.
+fn phi_param_of<'a>(
+    role: &str,
+    theta_i: &BTreeMap<String, ParamValue>,
+    params: &ParamTable,
+    theta_ia: impl Fn(&str, &Param) -> Option<Cow<'a, ParamValue>>,
+) -> f64 {
     let Some(table) = params.roles.get(role) else { return 1.0 };
     let mut sum = 0.0;
     for (name, p) in table {
         let Some(a) = theta_i.get(name) else { continue };
-        sum += param_distance(p, a, &provided_value(asset, name, p, theta_i));
+        let Some(b) = theta_ia(name, p) else { continue };
+        sum += param_distance(p, a, &b);
     }
     (-sum).exp()
 }
