@@ -50,9 +50,17 @@ fn semantic_counts(o: &Value) -> BTreeMap<String, usize> {
     let mut out = BTreeMap::new();
     for g in o["geometry"].as_array().into_iter().flatten() {
         let surfaces = g["semantics"]["surfaces"].as_array().cloned().unwrap_or_default();
-        for v in g["semantics"]["values"].as_array().into_iter().flatten() {
-            let t = surfaces[v.as_u64().unwrap() as usize]["type"].as_str().unwrap().to_string();
-            *out.entry(t).or_default() += 1;
+        // A solid's values are nested one array per shell.
+        let mut stack: Vec<&Value> = vec![&g["semantics"]["values"]];
+        while let Some(v) = stack.pop() {
+            match v {
+                Value::Array(a) => stack.extend(a),
+                Value::Number(n) => {
+                    let t = surfaces[n.as_u64().unwrap() as usize]["type"].as_str().unwrap().to_string();
+                    *out.entry(t).or_default() += 1;
+                }
+                _ => {}
+            }
         }
     }
     out
@@ -70,6 +78,20 @@ fn world_vertices(d: &Value) -> Vec<[f64; 3]> {
             [v[0] * s[0] + t[0], v[1] * s[1] + t[1], v[2] * s[2] + t[2]]
         })
         .collect()
+}
+
+/// Every vertex a geometry's boundaries name, in their order, in world millimetres.
+fn boundary_points(doc: &Value, g: &Value) -> Vec<[i64; 3]> {
+    fn walk(v: &Value, out: &mut Vec<u64>) {
+        match v {
+            Value::Array(a) => a.iter().for_each(|x| walk(x, out)),
+            v => out.push(v.as_u64().expect("a vertex index")),
+        }
+    }
+    let mut idx = Vec::new();
+    walk(&g["boundaries"], &mut idx);
+    let world = world_vertices(doc);
+    idx.iter().map(|&i| world[i as usize].map(|c| (c * 1000.0).round() as i64)).collect()
 }
 
 #[test]
@@ -103,6 +125,14 @@ fn a_3dbag_building_comes_back_as_lod3_cityjson_with_its_ids_attributes_and_crs(
     assert_eq!(objects[building]["children"], serde_json::json!([part]));
     let g = &objects[part]["geometry"][0];
     assert_eq!((g["type"].as_str(), g["lod"].as_str()), (Some("MultiSurface"), Some("3")));
+    // Beside it, the part's own LoD 2.2 solid as the input had it: the same surfaces of the
+    // same points, with its semantics.
+    let had = &input["CityObjects"][part]["geometry"][0];
+    let kept = &objects[part]["geometry"][1];
+    assert_eq!((kept["type"].as_str(), kept["lod"].as_str()), (Some("Solid"), Some("2.2")));
+    assert_eq!(objects[part]["geometry"].as_array().unwrap().len(), 2);
+    assert_eq!(boundary_points(&d, kept), boundary_points(&input, had));
+    assert_eq!(kept["semantics"], had["semantics"]);
     // What was built: the cut walls' windows and door, the walls around them, roof and ground.
     let counts = semantic_counts(&objects[part]);
     for t in ["WallSurface", "RoofSurface", "GroundSurface", "Window", "Door"] {
@@ -218,6 +248,21 @@ fn batch_writes_one_cityjson_per_input_the_same_whatever_the_jobs_and_resumes() 
         assert_eq!(d["CityObjects"][parent]["attributes"], input["CityObjects"][parent]["attributes"]);
     }
     assert_eq!(d["transform"]["translate"], input["transform"]["translate"], "the input's frame kept");
+    // Every object's own geometries below LoD 3 (the buildings' LoD 0 footprints, the parts'
+    // LoD 1.2, 1.3 and 2.2 solids) are there too, on the same points, their LoD as 2.0 text.
+    let mut kept = 0;
+    for (id, o) in input["CityObjects"].as_object().unwrap() {
+        let had = o["geometry"].as_array().cloned().unwrap_or_default();
+        let now: Vec<&Value> =
+            d["CityObjects"][id]["geometry"].as_array().unwrap().iter().filter(|g| g["lod"] != "3").collect();
+        assert_eq!(now.len(), had.len(), "{id}");
+        for (n, h) in now.iter().zip(&had) {
+            assert_eq!(n["lod"].as_str().unwrap().parse::<f64>().unwrap(), h["lod"].as_f64().unwrap(), "{id}");
+            assert_eq!(boundary_points(&d, n), boundary_points(&input, h), "{id}");
+            kept += 1;
+        }
+    }
+    assert!(kept >= 12, "{kept} geometries kept");
     // The stream: one feature per building, in the input's order.
     let ids: Vec<String> = std::str::from_utf8(seq)
         .unwrap()
@@ -251,4 +296,57 @@ fn batch_writes_one_cityjson_per_input_the_same_whatever_the_jobs_and_resumes() 
     assert!(stdout(&o).contains("2 ok, 0 failed, 3 skipped"), "{}", stdout(&o));
     assert_eq!(&std::fs::read(out.join("3dbag_b2.city.jsonl")).unwrap(), seq);
     assert_eq!(&std::fs::read(out.join("3dbag_v21_workshop_sample.city.json")).unwrap(), doc);
+}
+
+/// Every CityJSON fixture (3D BAG 2.0 files and streams, v2.1 workshop, Den Haag, Zürich) and a
+/// CityGML one through `batch --format cityjson`: each file cjval-clean, with its inputs' own
+/// geometries below LoD 3 kept beside the built LoD 3.
+#[test]
+fn every_fixture_comes_out_cjval_clean_with_its_lower_lods() {
+    let tmp = tempfile::tempdir().unwrap();
+    let dir = shared_data().join("cityjson");
+    let mut inputs: Vec<_> = std::fs::read_dir(&dir)
+        .unwrap()
+        .map(|e| e.unwrap().path())
+        .filter(|p| p.to_string_lossy().ends_with(".city.json") || p.to_string_lossy().ends_with(".city.jsonl"))
+        .collect();
+    inputs.sort();
+    assert!(inputs.len() >= 5, "{inputs:?}");
+    inputs.push(shared_data().join("citygml/fzk_haus_lod2_citygml3.gml"));
+    let mut args = vec!["batch".to_string()];
+    args.extend(inputs.iter().map(|p| p.to_string_lossy().into_owned()));
+    let out = tmp.path().join("out");
+    args.extend(["--out", out.to_str().unwrap(), "--style", "a brick house", "--format", "cityjson"].map(String::from));
+    let o = run(&args.iter().map(String::as_str).collect::<Vec<_>>());
+    assert!(o.status.success(), "{}", stderr(&o));
+    let mut lower = 0;
+    for e in std::fs::read_dir(&out).unwrap() {
+        let p = e.unwrap().path();
+        let name = p.file_name().unwrap().to_string_lossy().into_owned();
+        let text = std::fs::read_to_string(&p).unwrap();
+        if name.ends_with(".city.jsonl") {
+            assert_eq!(seq_problems(&text), Vec::<String>::new(), "{name}");
+            for l in text.lines().skip(1) {
+                let f: Value = serde_json::from_str(l).unwrap();
+                lower += f["CityObjects"]
+                    .as_object()
+                    .unwrap()
+                    .values()
+                    .flat_map(|o| o["geometry"].as_array().cloned().unwrap_or_default())
+                    .filter(|g| g["lod"] != "3")
+                    .count();
+            }
+        } else if name.ends_with(".city.json") {
+            assert_eq!(problems(&text), Vec::<String>::new(), "{name}");
+            let d: Value = serde_json::from_str(&text).unwrap();
+            lower += d["CityObjects"]
+                .as_object()
+                .unwrap()
+                .values()
+                .flat_map(|o| o["geometry"].as_array().cloned().unwrap_or_default())
+                .filter(|g| g["lod"] != "3")
+                .count();
+        }
+    }
+    assert!(lower >= 50, "{lower} lower-LoD geometries kept");
 }

@@ -65,7 +65,68 @@ pub struct CityObject {
     #[serde(skip_serializing_if = "Vec::is_empty")]
     pub children: Vec<String>,
     #[serde(skip_serializing_if = "Vec::is_empty")]
-    pub geometry: Vec<Geometry>,
+    pub geometry: Vec<Written>,
+}
+
+/// A geometry as written: the LoD 3 built here, or one of the input's own (LoD 0–2) copied as
+/// its file had it, its boundaries renumbered into this feature's vertices.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+#[serde(untagged)]
+pub enum Written {
+    Built(Geometry),
+    Copied(Value),
+}
+
+impl Written {
+    /// The LoD 3 geometry this writer built, if this is it.
+    pub fn built(&self) -> Option<&Geometry> {
+        match self {
+            Written::Built(g) => Some(g),
+            Written::Copied(_) => None,
+        }
+    }
+
+    /// Calls `f` with every vertex index.
+    fn indices(&self, f: &mut impl FnMut(usize)) {
+        fn walk(v: &Value, f: &mut impl FnMut(usize)) {
+            match v {
+                Value::Array(items) => items.iter().for_each(|x| walk(x, f)),
+                Value::Number(n) => n.as_u64().into_iter().for_each(|i| f(i as usize)),
+                _ => {}
+            }
+        }
+        match self {
+            Written::Built(g) => g.boundaries.iter().flatten().for_each(|&i| f(i)),
+            Written::Copied(g) => g.get("boundaries").into_iter().for_each(|b| walk(b, f)),
+        }
+    }
+
+    /// Every vertex index `i` replaced by `to[i]`.
+    fn renumber(&mut self, to: &[usize]) {
+        fn walk(v: &mut Value, to: &[usize]) {
+            match v {
+                Value::Array(items) => items.iter_mut().for_each(|x| walk(x, to)),
+                Value::Number(n) => {
+                    if let Some(j) = n.as_u64().and_then(|i| to.get(i as usize)) {
+                        *v = Value::from(*j);
+                    }
+                }
+                _ => {}
+            }
+        }
+        match self {
+            Written::Built(g) => {
+                for t in &mut g.boundaries {
+                    *t = t.map(|i| to.get(i).copied().unwrap_or(i));
+                }
+            }
+            Written::Copied(g) => {
+                if let Some(b) = g.get_mut("boundaries") {
+                    walk(b, to);
+                }
+            }
+        }
+    }
 }
 
 /// An LoD 3 `MultiSurface` of triangles, with semantics where they say what each is.
@@ -231,6 +292,24 @@ impl Writer<'_> {
         out
     }
 
+    /// An input object's own geometries (LoD 0–2), their vertices added to this feature's.
+    fn copied(&mut self, o: &CityObjectInfo) -> Vec<Written> {
+        let t = DVec3::from(self.frame.translate);
+        let to: Vec<usize> = o
+            .vertices
+            .iter()
+            .map(|&w| self.vertices.add((((w - t) / SCALE).round()).as_i64vec3().to_array()))
+            .collect();
+        o.geometry
+            .iter()
+            .map(|g| {
+                let mut g = Written::Copied(g.clone());
+                g.renumber(&to);
+                g
+            })
+            .collect()
+    }
+
     fn surround(&self, c: &Component) -> Vec<[Vec3; 3]> {
         c.surround.map(|m| self.b.meshes[m].tris.values().flatten().copied().collect()).unwrap_or_default()
     }
@@ -276,7 +355,7 @@ pub fn feature(b: &Building, provenance: &Provenance, object: &str, frame: Frame
     let mut w = Writer { b, frame, vertices: Vertices::default() };
     let mut lineage = provenance.lineage.clone();
     if lineage.is_empty() {
-        lineage.push(CityObjectInfo { id: object.to_string(), kind: String::new(), attributes: Map::new() });
+        lineage.push(CityObjectInfo { id: object.to_string(), ..Default::default() });
     }
     for o in &mut lineage {
         if o.kind.is_empty() {
@@ -299,7 +378,7 @@ pub fn feature(b: &Building, provenance: &Provenance, object: &str, frame: Frame
                 attributes,
                 parents: vec![me.clone()],
                 children: Vec::new(),
-                geometry: vec![Geometry::new(boundaries, None)],
+                geometry: vec![Written::Built(Geometry::new(boundaries, None))],
             };
             installations.push((format!("{me}-{}", c.name), o));
             continue;
@@ -328,8 +407,9 @@ pub fn feature(b: &Building, provenance: &Provenance, object: &str, frame: Frame
         } else if let Some(s) = surfaces.take() {
             v.children.extend(installations.iter().map(|(id, _)| id.clone()));
             let sem = Semantics { surfaces: s.semantics, values: s.values };
-            v.geometry.push(Geometry::new(s.boundaries, Some(sem)));
+            v.geometry.push(Written::Built(Geometry::new(s.boundaries, Some(sem))));
         }
+        v.geometry.extend(w.copied(o));
         objects.push((o.id.clone(), v));
     }
     objects.extend(installations);
@@ -365,27 +445,42 @@ impl Document {
     /// wall two buildings share has its corners once), its indices renumbered; an object
     /// already here (a shared parent) gets the feature's children.
     pub fn add(&mut self, f: Feature) {
-        let to: Vec<usize> = f.vertices.iter().map(|&q| self.vertices.add(q)).collect();
-        for (id, mut o) in f.objects {
-            for g in &mut o.geometry {
-                for t in &mut g.boundaries {
-                    *t = t.map(|i| to.get(i).copied().unwrap_or(i));
-                }
-            }
-            match self.index.get(&id) {
-                Some(&i) => {
-                    let have = &mut self.objects[i].1;
-                    for c in o.children {
-                        if !have.children.contains(&c) {
-                            have.children.push(c);
-                        }
+        let mut fresh: Vec<(String, CityObject)> = Vec::new();
+        for (id, o) in f.objects {
+            let have = match self.index.get(&id) {
+                Some(&i) => &mut self.objects[i].1,
+                None => match fresh.iter_mut().find(|(k, _)| *k == id) {
+                    Some((_, have)) => have,
+                    None => {
+                        fresh.push((id, o));
+                        continue;
                     }
-                }
-                None => {
-                    self.index.insert(id.clone(), self.objects.len());
-                    self.objects.push((id, o));
+                },
+            };
+            for c in o.children {
+                if !have.children.contains(&c) {
+                    have.children.push(c);
                 }
             }
+        }
+        // Only the vertices of the objects added (an object already here, a parent's footprint
+        // every part of it carries, leaves its vertices out), in the feature's order.
+        let mut used = vec![false; f.vertices.len()];
+        for g in fresh.iter().flat_map(|(_, o)| &o.geometry) {
+            g.indices(&mut |i| {
+                if let Some(u) = used.get_mut(i) {
+                    *u = true;
+                }
+            });
+        }
+        let to: Vec<usize> =
+            f.vertices.iter().zip(&used).map(|(&q, &u)| if u { self.vertices.add(q) } else { usize::MAX }).collect();
+        for (id, mut o) in fresh {
+            for g in &mut o.geometry {
+                g.renumber(&to);
+            }
+            self.index.insert(id.clone(), self.objects.len());
+            self.objects.push((id, o));
         }
     }
 
@@ -503,7 +598,7 @@ mod tests {
 
     /// A building `b` with one part `p` of one triangle.
     fn part(b: &str, p: &str, vertices: Vec<[i64; 3]>) -> Feature {
-        let object = |kind: &str, parents: Vec<String>, children: Vec<String>, geometry: Vec<Geometry>| CityObject {
+        let object = |kind: &str, parents: Vec<String>, children: Vec<String>, geometry: Vec<Written>| CityObject {
             kind: kind.into(),
             attributes: Map::new(),
             parents,
@@ -513,7 +608,15 @@ mod tests {
         Feature {
             id: b.into(),
             objects: vec![
-                (p.into(), object("BuildingPart", vec![b.into()], vec![], vec![Geometry::new(vec![[0, 1, 2]], None)])),
+                (
+                    p.into(),
+                    object(
+                        "BuildingPart",
+                        vec![b.into()],
+                        vec![],
+                        vec![Written::Built(Geometry::new(vec![[0, 1, 2]], None))],
+                    ),
+                ),
                 (b.into(), object("Building", vec![], vec![p.into()], vec![])),
             ],
             vertices,
@@ -526,7 +629,7 @@ mod tests {
         d.add(part("B", "B-0", vec![[0, 0, 0], [1, 0, 0], [0, 1, 0]]));
         d.add(part("B", "B-1", vec![[5, 0, 0], [6, 0, 0], [5, 1, 0]]));
         assert_eq!(d.vertices().len(), 6);
-        let tris = |d: &Document, id: &str| d.object(id).unwrap().geometry[0].boundaries.clone();
+        let tris = |d: &Document, id: &str| d.object(id).unwrap().geometry[0].built().unwrap().boundaries.clone();
         assert_eq!(tris(&d, "B-0"), vec![[0, 1, 2]]);
         assert_eq!(tris(&d, "B-1"), vec![[3, 4, 5]]);
         assert_eq!(d.object("B").unwrap().children, vec!["B-0".to_string(), "B-1".to_string()]);

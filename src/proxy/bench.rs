@@ -37,7 +37,7 @@ pub struct BenchReport {
     pub buildings_per_s: f64,
     pub faces_per_s: f64,
     /// The single building's forward in multiply-adds, and this machine's peak of fused
-    /// multiply-adds (GFLOP/s, 2 a multiply-add; AVX2) on one thread and on every thread at once:
+    /// multiply-adds (GFLOP/s, 2 a multiply-add; AVX-512 where the CPU has it) on one thread and on every thread at once:
     /// `floor_ms` is what the forward would take at that peak on every thread.
     pub forward_macs: usize,
     pub fma_peak_one: Option<f64>,
@@ -77,22 +77,28 @@ impl BenchReport {
 }
 
 /// Fused multiply-adds per second (GFLOP/s) on `threads` threads at once, each on its own
-/// registers (no memory traffic): the most any matrix product gets from this machine. `None`
+/// registers (no memory traffic), at the widest vectors the CPU has (AVX-512, else AVX2, the
+/// kernels gemm picks the same way): the most any matrix product gets from this machine. `None`
 /// without AVX2 and FMA.
 pub fn fma_peak_gflops(threads: usize) -> Option<f64> {
     #[cfg(target_arch = "x86_64")]
     if std::arch::is_x86_feature_detected!("avx2") && std::arch::is_x86_feature_detected!("fma") {
         const ITERS: usize = 4_000_000;
+        let wide = std::arch::is_x86_feature_detected!("avx512f");
+        let lanes = if wide { 16 } else { 8 };
         let runs: Vec<f64> = (0..3)
             .map(|_| {
                 let t = Instant::now();
                 std::thread::scope(|s| {
                     for _ in 0..threads.max(1) {
-                        // SAFETY: the CPU has AVX2 and FMA (checked above).
-                        s.spawn(|| std::hint::black_box(unsafe { fma_loop(ITERS) }));
+                        s.spawn(|| {
+                            // SAFETY: the CPU has the features each loop is compiled for
+                            // (checked above).
+                            std::hint::black_box(unsafe { if wide { fma_loop_512(ITERS) } else { fma_loop(ITERS) } })
+                        });
                     }
                 });
-                (threads.max(1) * ITERS * 12 * 8 * 2) as f64 / t.elapsed().as_secs_f64() / 1e9
+                (threads.max(1) * ITERS * 12 * lanes * 2) as f64 / t.elapsed().as_secs_f64() / 1e9
             })
             .collect();
         return Some(median(runs));
@@ -122,6 +128,21 @@ unsafe fn fma_loop(iters: usize) -> f32 {
         sum += lanes.iter().sum::<f32>();
     }
     sum
+}
+
+/// [`fma_loop`] 16 wide.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx512f")]
+unsafe fn fma_loop_512(iters: usize) -> f32 {
+    use std::arch::x86_64::*;
+    let mut acc = [_mm512_set1_ps(0.0); 12];
+    let (a, b) = (_mm512_set1_ps(1.000_000_1), _mm512_set1_ps(0.999_999_9));
+    for _ in 0..iters {
+        for v in &mut acc {
+            *v = _mm512_fmadd_ps(*v, a, b);
+        }
+    }
+    acc.iter().map(|&v| _mm512_reduce_add_ps(v)).sum()
 }
 
 /// A generated building (seed 1, index `i`) loaded as the loader would load its OBJ.

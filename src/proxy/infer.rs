@@ -168,6 +168,18 @@ impl Perceptron {
         out
     }
 
+    /// `out += ` the rest of the perceptron once its first layer's accumulator `acc` (`m` rows)
+    /// is complete: the second layer's bias first, then its product accumulated in place.
+    fn finish_add(&self, out: &mut [f32], acc: &mut [f32], m: usize) {
+        relu(acc);
+        for row in out.chunks_exact_mut(self.l2.d_out.max(1)) {
+            for (v, b) in row.iter_mut().zip(&self.l2.bias) {
+                *v += b;
+            }
+        }
+        matmul_acc(out, acc, self.l2.rows(0, self.l2.d_in), m, self.l2.d_in, self.l2.d_out);
+    }
+
     /// The rest of the perceptron once its first layer's accumulator is complete.
     fn finish(&self, mut acc: Vec<f32>, m: usize) -> Vec<f32> {
         relu(&mut acc);
@@ -218,55 +230,74 @@ impl Gather {
         Gather::new(&(0..group.len() as i64).collect::<Vec<_>>(), group, n)
     }
 
-    /// Writes the mean of `values` (rows of `h`) for destination rows `d0..` into `out`.
-    fn mean_into(&self, out: &mut [f32], values: &[f32], h: usize, d0: usize) {
+    /// Writes the mean of `values` (rows of `h`) for destination rows `d0..d0 + rows` into
+    /// `out`, row `i` at `out[i * stride..i * stride + h]` (so straight into a column piece of a
+    /// wider input); with `add`, adds the mean to what is there instead.
+    #[allow(clippy::too_many_arguments)]
+    fn mean_into(&self, out: &mut [f32], stride: usize, rows: usize, values: &[f32], h: usize, d0: usize, add: bool) {
         #[cfg(target_arch = "x86_64")]
         if std::arch::is_x86_feature_detected!("avx2") {
             // SAFETY: the CPU has AVX2 (checked just above).
-            return unsafe { self.mean_into_avx2(out, values, h, d0) };
+            return unsafe { self.mean_into_avx2(out, stride, rows, values, h, d0, add) };
         }
-        self.mean_rows(out, values, h, d0)
+        self.mean_rows(out, stride, rows, values, h, d0, add)
     }
 
     /// [`Gather::mean_into`] compiled for AVX2: the same additions in the same order (no fused
     /// operations), so the same bits as on a CPU without it, in fewer instructions.
     #[cfg(target_arch = "x86_64")]
     #[target_feature(enable = "avx2")]
-    unsafe fn mean_into_avx2(&self, out: &mut [f32], values: &[f32], h: usize, d0: usize) {
-        self.mean_rows(out, values, h, d0)
+    #[allow(clippy::too_many_arguments)]
+    unsafe fn mean_into_avx2(
+        &self,
+        out: &mut [f32],
+        stride: usize,
+        rows: usize,
+        values: &[f32],
+        h: usize,
+        d0: usize,
+        add: bool,
+    ) {
+        self.mean_rows(out, stride, rows, values, h, d0, add)
     }
 
     #[inline(always)]
-    fn mean_rows(&self, out: &mut [f32], values: &[f32], h: usize, d0: usize) {
-        for (i, row) in out.chunks_exact_mut(h.max(1)).enumerate() {
+    #[allow(clippy::too_many_arguments)]
+    fn mean_rows(&self, out: &mut [f32], stride: usize, rows: usize, values: &[f32], h: usize, d0: usize, add: bool) {
+        let mut sum = vec![0f32; h];
+        for i in 0..rows {
             let d = d0 + i;
-            row.fill(0.0);
+            sum.fill(0.0);
             for &s in &self.src[self.start[d]..self.start[d + 1]] {
-                for (t, f) in row.iter_mut().zip(&values[s * h..(s + 1) * h]) {
+                for (t, f) in sum.iter_mut().zip(&values[s * h..(s + 1) * h]) {
                     *t += f;
                 }
             }
             let w = self.inv[d];
-            for v in row.iter_mut() {
-                *v *= w;
+            let row = &mut out[i * stride..i * stride + h];
+            if add {
+                for (v, s) in row.iter_mut().zip(&sum) {
+                    *v += s * w;
+                }
+            } else {
+                for (v, s) in row.iter_mut().zip(&sum) {
+                    *v = s * w;
+                }
             }
         }
     }
 
     /// The mean of `values` for every destination row.
     fn mean(&self, values: &[f32], h: usize) -> Vec<f32> {
-        let mut out = vec![0f32; self.inv.len() * h];
-        self.mean_into(&mut out, values, h, 0);
+        let n = self.inv.len();
+        let mut out = vec![0f32; n * h];
+        self.mean_into(&mut out, h, n, values, h, 0, false);
         out
     }
 
-    /// `acc += mean(values)` for destination rows `d0..` (one row of `acc` each).
+    /// `acc += mean(values)` for destination rows `d0..` (one row of `h` in `acc` each).
     fn add_mean(&self, acc: &mut [f32], values: &[f32], h: usize, d0: usize) {
-        let mut mean = vec![0f32; acc.len()];
-        self.mean_into(&mut mean, values, h, d0);
-        for (a, m) in acc.iter_mut().zip(&mean) {
-            *a += m;
-        }
+        self.mean_into(acc, h, acc.len() / h.max(1), values, h, d0, true);
     }
 }
 
@@ -282,6 +313,9 @@ fn add_per_building(acc: &mut [f32], rows: &[f32], owner: &[usize], h: usize) {
 #[derive(Debug, Clone)]
 struct RoundWeights {
     edge: Perceptron,
+    /// The edge block's first-layer rows that read the edge's own columns (`he` and `x_e`), side
+    /// by side: one product for both.
+    edge_own: Vec<f32>,
     face: Perceptron,
     global: Perceptron,
 }
@@ -313,8 +347,15 @@ impl Inference {
             .rounds
             .iter()
             .map(|r| {
+                let edge = Perceptron::of(&r.edge)?;
+                let (h, d_in) = (hidden, edge.l1.d_in);
+                if d_in != 3 * h + EDGE_DIM {
+                    return None;
+                }
+                let edge_own = [edge.l1.rows(0, h), edge.l1.rows(2 * h, EDGE_DIM)].concat();
                 Some(RoundWeights {
-                    edge: Perceptron::of(&r.edge)?,
+                    edge,
+                    edge_own,
                     face: Perceptron::of(&r.face)?,
                     global: Perceptron::of(&r.global)?,
                 })
@@ -393,45 +434,51 @@ impl Inference {
         let mut next_f = vec![0f32; nf * h];
         for r in &self.rounds {
             if self.edge_stream {
-                // he += edge(he ‖ mean of its faces ‖ x_e ‖ g), the faces' piece multiplied on
-                // the face rows.
+                // he += edge(he ‖ mean of its faces ‖ x_e ‖ g): the faces' piece multiplied on
+                // the face rows and gathered, the per-building piece once per building, both
+                // added to the bias; then one product for the edge's own columns (he ‖ x_e).
                 let p = &r.edge;
                 let from_faces = p.piece_alone(&hf, nf, h, h);
                 let per_building = p.piece_alone(&g, ng, 2 * h + ed, h);
+                let k = h + ed;
                 row_blocks(&mut he, h, ne * (p.l1.d_in + h) * h, |e0, block| {
                     let rows = block.len() / h.max(1);
-                    let mut acc = p.l1.bias_rows(rows);
-                    p.piece(&mut acc, block, rows, 0, h);
-                    faces_to_edges.add_mean(&mut acc, &from_faces, h, e0);
-                    p.piece(&mut acc, &b.x_e[e0 * ed..(e0 + rows) * ed], rows, 2 * h, ed);
-                    add_per_building(&mut acc, &per_building, &edge_graph[e0..e0 + rows], h);
-                    for (x, d) in block.iter_mut().zip(p.finish(acc, rows)) {
-                        *x += d;
+                    let mut x = Vec::with_capacity(rows * k);
+                    for (i, own) in block.chunks_exact(h.max(1)).enumerate() {
+                        x.extend_from_slice(own);
+                        x.extend_from_slice(&b.x_e[(e0 + i) * ed..(e0 + i + 1) * ed]);
                     }
+                    let mut acc = p.l1.bias_rows(rows);
+                    faces_to_edges.add_mean(&mut acc, &from_faces, h, e0);
+                    add_per_building(&mut acc, &per_building, &edge_graph[e0..e0 + rows], h);
+                    matmul_acc(&mut acc, &x, &r.edge_own, rows, k, h);
+                    p.finish_add(block, &mut acc, rows);
                 });
             }
             // hf += face(hf ‖ mean of its edges ‖ mean of its neighbours ‖ x_f ‖ g), into a
-            // second buffer: every face reads its neighbours' rows of this round.
+            // second buffer: every face reads its neighbours' rows of this round. The first four
+            // pieces are laid side by side and multiplied at once (the layer's first rows).
             let p = &r.face;
             let per_building = p.piece_alone(&g, ng, 3 * h + fd, h);
             let (hf_now, he_now) = (&hf, &he);
+            let k = 3 * h + fd;
             row_blocks(&mut next_f, h, nf * (p.l1.d_in + h) * h, |f0, block| {
                 let rows = block.len() / h.max(1);
                 let own = &hf_now[f0 * h..(f0 + rows) * h];
-                let mut acc = p.l1.bias_rows(rows);
-                p.piece(&mut acc, own, rows, 0, h);
-                let mut mean = vec![0f32; rows * h];
+                let mut x = vec![0f32; rows * k];
+                for (i, row) in x.chunks_exact_mut(k).enumerate() {
+                    row[..h].copy_from_slice(&own[i * h..(i + 1) * h]);
+                    row[3 * h..].copy_from_slice(&b.x_f[(f0 + i) * fd..(f0 + i + 1) * fd]);
+                }
                 if self.edge_stream {
-                    edges_to_faces.mean_into(&mut mean, he_now, h, f0);
-                    p.piece(&mut acc, &mean, rows, h, h);
+                    edges_to_faces.mean_into(&mut x[h..], k, rows, he_now, h, f0, false);
                 }
-                faces_to_faces.mean_into(&mut mean, hf_now, h, f0);
-                p.piece(&mut acc, &mean, rows, 2 * h, h);
-                p.piece(&mut acc, &b.x_f[f0 * fd..(f0 + rows) * fd], rows, 3 * h, fd);
+                faces_to_faces.mean_into(&mut x[2 * h..], k, rows, hf_now, h, f0, false);
+                let mut acc = p.l1.bias_rows(rows);
                 add_per_building(&mut acc, &per_building, &face_graph[f0..f0 + rows], h);
-                for ((x, o), d) in block.iter_mut().zip(own).zip(p.finish(acc, rows)) {
-                    *x = o + d;
-                }
+                p.piece(&mut acc, &x, rows, 0, k);
+                block.copy_from_slice(own);
+                p.finish_add(block, &mut acc, rows);
             });
             std::mem::swap(&mut hf, &mut next_f);
             // g += global(g ‖ mean face ‖ mean edge)
@@ -558,5 +605,37 @@ mod tests {
         let p = softmax_rows(&[1000.0, 0.0, -1000.0, 1.0, 1.0, 1.0], 3);
         assert!((p[0] - 1.0).abs() < 1e-6 && p[2] == 0.0);
         assert!((p[3] - 1.0 / 3.0).abs() < 1e-6);
+    }
+}
+
+#[cfg(test)]
+mod timing {
+    use super::*;
+
+    /// `cargo test --release --lib forward_timing -- --ignored --nocapture`: the plain forward
+    /// alone on building 89, min and median over 400 runs on 1 and 2 threads (a profiling aid).
+    #[test]
+    #[ignore]
+    fn forward_timing() {
+        let roles = crate::roles::RoleTable::shipped();
+        let model = super::super::Model::shipped(&roles, super::super::Backend::Flex).unwrap();
+        let arch = model.meta.arch;
+        let inf = Inference::of(model.encoder(), arch.hidden, arch.edge_stream).unwrap();
+        let g = crate::graph::build(&crate::proxy::bench::generated_shell(89).unwrap());
+        let b = Batch::new(&[&g], None);
+        for n in [1, 2] {
+            let pool = rayon::ThreadPoolBuilder::new().num_threads(n).build().unwrap();
+            let mut t: Vec<f64> = pool.install(|| {
+                (0..400)
+                    .map(|_| {
+                        let s = std::time::Instant::now();
+                        std::hint::black_box(inf.forward(&b));
+                        s.elapsed().as_secs_f64() * 1e3
+                    })
+                    .collect()
+            });
+            t.sort_by(f64::total_cmp);
+            eprintln!("threads {n}: min {:.3} ms, p25 {:.3}, median {:.3}", t[0], t[100], t[200]);
+        }
     }
 }

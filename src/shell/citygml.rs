@@ -669,6 +669,7 @@ pub fn parse_reader(path: &Path, input: impl BufRead, opts: &LoadOptions) -> Res
                 id: st.objects[o].clone(),
                 kind: st.kinds[o].to_string(),
                 attributes: st.attributes.get(o).cloned().unwrap_or_default(),
+                ..Default::default()
             });
             cur = st.parents[o];
         }

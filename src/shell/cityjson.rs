@@ -108,7 +108,7 @@ pub fn parse(path: &Path, bytes: &[u8], opts: &LoadOptions) -> Result<Vec<RawShe
         if let Some(mut s) = object_shell(id, obj, &vertices, t.quantum, opts)
             .map_err(|k| LoadError::new(path, Some(Location::Object(id.clone())), k))?
         {
-            describe(&mut s, id, objects, &frame);
+            describe(&mut s, id, objects, &vertices, &frame);
             shells.push(s);
         }
     }
@@ -212,7 +212,7 @@ impl<R: std::io::BufRead> SeqReader<R> {
             if let Some(mut s) = object_shell(id, obj, &vertices, self.t.quantum, &self.opts)
                 .map_err(|k| LoadError::new(path, loc(), k))?
             {
-                describe(&mut s, id, objects, &self.frame);
+                describe(&mut s, id, objects, &vertices, &self.frame);
                 super::shell_coordinates(&s, true).map_err(|k| LoadError::new(path, loc(), k))?;
                 shells.push(s);
             }
@@ -223,7 +223,7 @@ impl<R: std::io::BufRead> SeqReader<R> {
 
 /// An object and its ancestors (a 3D BAG `BuildingPart`, then its `Building`), each with its
 /// own type and attributes, up to 8 levels.
-fn lineage_of(id: &str, objects: &serde_json::Map<String, Value>) -> Vec<super::CityObjectInfo> {
+fn lineage_of(id: &str, objects: &serde_json::Map<String, Value>, vertices: &[DVec3]) -> Vec<super::CityObjectInfo> {
     let mut chain: Vec<super::CityObjectInfo> = Vec::new();
     let mut cur = Some(id);
     while let Some(k) = cur.filter(|k| chain.len() < 8 && !chain.iter().any(|c| c.id == *k)) {
@@ -232,7 +232,11 @@ fn lineage_of(id: &str, objects: &serde_json::Map<String, Value>) -> Vec<super::
             id: k.to_string(),
             kind: obj.and_then(|o| o.get("type")).and_then(Value::as_str).unwrap_or_default().to_string(),
             attributes: obj.and_then(|o| o.get("attributes")).and_then(Value::as_object).cloned().unwrap_or_default(),
+            ..Default::default()
         });
+        if let (Some(o), Some(info)) = (obj, chain.last_mut()) {
+            (info.geometry, info.vertices) = below_lod3(k, o, vertices);
+        }
         cur = obj
             .and_then(|o| o.get("parents"))
             .and_then(Value::as_array)
@@ -240,6 +244,62 @@ fn lineage_of(id: &str, objects: &serde_json::Map<String, Value>) -> Vec<super::
             .and_then(Value::as_str);
     }
     chain
+}
+
+/// An object's own geometries below LoD 3 (not templates), without their appearances, their
+/// boundaries renumbered into the vertices they use (world coordinates). A geometry whose
+/// boundaries are not arrays of vertex indices in range is left out (with a warning): the
+/// shell's own geometry is checked where it is read.
+fn below_lod3(id: &str, obj: &Value, vertices: &[DVec3]) -> (Vec<Value>, Vec<DVec3>) {
+    let mut used: Vec<DVec3> = Vec::new();
+    let mut index: rustc_hash::FxHashMap<u64, u64> = Default::default();
+    let mut out = Vec::new();
+    let geoms = obj.get("geometry").and_then(Value::as_array).map(Vec::as_slice).unwrap_or_default();
+    for g in geoms {
+        let Some(lod) = lod_text(g).filter(|l| l.parse::<f64>().is_ok_and(|l| l < 3.0)) else { continue };
+        if g.get("type").and_then(Value::as_str) == Some("GeometryInstance") {
+            continue;
+        }
+        let Some(mut copy) = g.as_object().cloned() else { continue };
+        copy.remove("material");
+        copy.remove("texture");
+        // CityJSON 1.0 wrote the LoD as a number; 2.0 as text.
+        copy.insert("lod".into(), Value::String(lod));
+        let (before, seen) = (used.len(), index.clone());
+        let ok = copy.get_mut("boundaries").is_some_and(|b| renumber(b, vertices, &mut used, &mut index));
+        if ok {
+            out.push(Value::Object(copy));
+        } else {
+            tracing::warn!(
+                "object '{id}': a geometry with boundaries that are not vertex indices in range is not copied"
+            );
+            used.truncate(before);
+            index = seen;
+        }
+    }
+    (out, used)
+}
+
+/// Every vertex index in `b` (nested arrays of them) replaced by its index in `used`.
+fn renumber(
+    b: &mut Value,
+    vertices: &[DVec3],
+    used: &mut Vec<DVec3>,
+    index: &mut rustc_hash::FxHashMap<u64, u64>,
+) -> bool {
+    match b {
+        Value::Array(items) => items.iter_mut().all(|v| renumber(v, vertices, used, index)),
+        Value::Number(n) => {
+            let Some(i) = n.as_u64().filter(|&i| (i as usize) < vertices.len()) else { return false };
+            let j = *index.entry(i).or_insert_with(|| {
+                used.push(vertices[i as usize]);
+                used.len() as u64 - 1
+            });
+            *b = Value::from(j);
+            true
+        }
+        _ => false,
+    }
 }
 
 /// An object's attributes with its parents' under them (a 3D BAG `BuildingPart` has none of
@@ -268,9 +328,10 @@ fn describe(
     s: &mut RawShell,
     id: &str,
     objects: &serde_json::Map<String, Value>,
+    vertices: &[DVec3],
     frame: &(Option<String>, Option<[f64; 3]>),
 ) {
-    let lineage = lineage_of(id, objects);
+    let lineage = lineage_of(id, objects, vertices);
     s.attributes = merged_attributes(&lineage);
     s.provenance = super::Provenance { lineage, crs: frame.0.clone(), translate: frame.1 };
 }

@@ -73,6 +73,12 @@ pub struct CityObjectInfo {
     pub kind: String,
     /// Its own attributes (not its parents').
     pub attributes: serde_json::Map<String, serde_json::Value>,
+    /// Its own geometries below LoD 3 as the file has them (CityJSON: a 3D BAG part's LoD 1.2,
+    /// 1.3 and 2.2 solids, its building's LoD 0 footprint), without appearances, their
+    /// `boundaries` indexing `vertices` (world coordinates): the CityJSON writer writes them
+    /// beside the LoD 3 it builds, so an output file keeps what its input had.
+    pub geometry: Vec<serde_json::Value>,
+    pub vertices: Vec<DVec3>,
 }
 
 /// Where a shell came from beyond its geometry: the object and its ancestors (the object first,
