@@ -40,6 +40,11 @@ pub struct BenchReport {
     /// multiply-adds (GFLOP/s, 2 a multiply-add; AVX-512 where the CPU has it) on one thread and on every thread at once:
     /// `floor_ms` is what the forward would take at that peak on every thread.
     pub forward_macs: usize,
+    /// The plain forward alone (no graph to batch, no softmax or role table) on one thread and
+    /// on every thread: [median, fastest] ms of `reps` runs. The fastest run shows what the code
+    /// can do where a shared machine's neighbours leave it alone.
+    pub forward_one_ms: Option<[f64; 2]>,
+    pub forward_all_ms: Option<[f64; 2]>,
     pub fma_peak_one: Option<f64>,
     pub fma_peak_all: Option<f64>,
     pub floor_ms: Option<f64>,
@@ -65,7 +70,13 @@ impl BenchReport {
             self.batch_ms,
             self.buildings_per_s,
             self.faces_per_s
-        ) + &match (self.fma_peak_one, self.fma_peak_all, self.floor_ms) {
+        ) + &match (self.forward_one_ms, self.forward_all_ms) {
+            (Some([m1, f1]), Some([ma, fa])) => format!(
+                "the forward alone: {m1:.3} ms median ({f1:.3} fastest) on 1 thread, {ma:.3} ms ({fa:.3}) on {}\n",
+                self.threads
+            ),
+            _ => String::new(),
+        } + &match (self.fma_peak_one, self.fma_peak_all, self.floor_ms) {
             (Some(one), Some(all), Some(floor)) => format!(
                 "the forward's {:.1} M multiply-adds at this machine's FMA peak ({one:.0} GFLOP/s on one thread, {all:.0} on {} together) take {floor:.2} ms at least\n",
                 self.forward_macs as f64 / 1e6,
@@ -156,17 +167,33 @@ pub fn median(mut v: Vec<f64>) -> f64 {
     v.get(v.len() / 2).copied().unwrap_or(0.0)
 }
 
-fn time_ms(reps: usize, mut f: impl FnMut()) -> f64 {
+fn time_ms(reps: usize, f: impl FnMut()) -> f64 {
+    median(times_ms(reps, f))
+}
+
+/// `reps` timed runs of `f` after one to warm up (ms).
+fn times_ms(reps: usize, mut f: impl FnMut()) -> Vec<f64> {
     f(); // warm-up
-    median(
-        (0..reps)
-            .map(|_| {
-                let t = Instant::now();
-                f();
-                t.elapsed().as_secs_f64() * 1e3
-            })
-            .collect(),
-    )
+    (0..reps)
+        .map(|_| {
+            let t = Instant::now();
+            f();
+            t.elapsed().as_secs_f64() * 1e3
+        })
+        .collect()
+}
+
+/// [median, fastest] of `reps` runs of the plain forward on `one`, on a pool of `threads`.
+fn forward_ms(model: &Model, one: &super::batch::Batch, threads: usize, reps: usize) -> Option<[f64; 2]> {
+    let inf = model.inference.as_ref()?;
+    let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().ok()?;
+    let t = pool.install(|| {
+        times_ms(reps, || {
+            std::hint::black_box(inf.forward(one));
+        })
+    });
+    let fastest = t.iter().copied().fold(f64::INFINITY, f64::min);
+    Some([median(t), fastest])
 }
 
 pub fn run(model: &Model, roles: &RoleTable, target_faces: usize, reps: usize) -> BenchReport {
@@ -199,6 +226,8 @@ pub fn run(model: &Model, roles: &RoleTable, target_faces: usize, reps: usize) -
     let batch_faces: usize = batch.iter().map(|g| g.faces.len()).sum();
     let forward_macs = model.inference.as_ref().map_or(0, |inf| inf.macs(&one));
     let threads = rayon::current_num_threads();
+    let forward_one_ms = forward_ms(model, &one, 1, reps);
+    let forward_all_ms = forward_ms(model, &one, threads, reps);
     let (fma_peak_one, fma_peak_all) = (fma_peak_gflops(1), fma_peak_gflops(threads));
     BenchReport {
         threads,
@@ -218,6 +247,8 @@ pub fn run(model: &Model, roles: &RoleTable, target_faces: usize, reps: usize) -
         buildings_per_s: batch.len() as f64 / (batch_ms / 1e3).max(1e-9),
         faces_per_s: batch_faces as f64 / (batch_ms / 1e3).max(1e-9),
         forward_macs,
+        forward_one_ms,
+        forward_all_ms,
         fma_peak_one,
         fma_peak_all,
         floor_ms: fma_peak_all.map(|p| 2.0 * forward_macs as f64 / p / 1e6),

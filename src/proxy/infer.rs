@@ -5,12 +5,11 @@
 //! Why not burn's forward: on a 150-face building the tensors are small (a few hundred rows of
 //! 96), and burn's forward spends most of its time outside the arithmetic, copying inputs into
 //! concatenations, cloning states, scattering through `select_assign` one tensor at a time. Here
-//! the first layer of every block takes its input in pieces, one matrix product per piece into
-//! one accumulator (no concatenation), the products go straight to `gemm` (the same kernels burn
-//! uses), and the mean aggregations are plain loops. Because a linear map commutes with a mean, a
-//! piece gathered from the faces to the (more numerous) edges is multiplied first, on the face
-//! rows, and gathered after; a per-building piece (the global state) is multiplied once per
-//! building and added to its rows. The results differ from burn's only by the order of float
+//! the products go straight to `gemm` (the same kernels burn uses) and the mean aggregations are
+//! plain loops. Because a linear map commutes with a mean, a piece gathered from the faces to the
+//! (more numerous) edges is multiplied first, on the face rows, and gathered after; a per-building
+//! piece (the global state) is multiplied once per building and added to its rows; the rest of a
+//! block's input is laid side by side, a row block at a time, and multiplied at once. The results differ from burn's only by the order of float
 //! additions (tested to 1e-5 in the probabilities).
 
 use burn::nn::Linear;
@@ -236,6 +235,11 @@ impl Gather {
     #[allow(clippy::too_many_arguments)]
     fn mean_into(&self, out: &mut [f32], stride: usize, rows: usize, values: &[f32], h: usize, d0: usize, add: bool) {
         #[cfg(target_arch = "x86_64")]
+        if std::arch::is_x86_feature_detected!("avx512f") {
+            // SAFETY: the CPU has AVX-512F (checked just above).
+            return unsafe { self.mean_into_avx512(out, stride, rows, values, h, d0, add) };
+        }
+        #[cfg(target_arch = "x86_64")]
         if std::arch::is_x86_feature_detected!("avx2") {
             // SAFETY: the CPU has AVX2 (checked just above).
             return unsafe { self.mean_into_avx2(out, stride, rows, values, h, d0, add) };
@@ -249,6 +253,23 @@ impl Gather {
     #[target_feature(enable = "avx2")]
     #[allow(clippy::too_many_arguments)]
     unsafe fn mean_into_avx2(
+        &self,
+        out: &mut [f32],
+        stride: usize,
+        rows: usize,
+        values: &[f32],
+        h: usize,
+        d0: usize,
+        add: bool,
+    ) {
+        self.mean_rows(out, stride, rows, values, h, d0, add)
+    }
+
+    /// The same, compiled for AVX-512 (the same additions again).
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx512f")]
+    #[allow(clippy::too_many_arguments)]
+    unsafe fn mean_into_avx512(
         &self,
         out: &mut [f32],
         stride: usize,
@@ -605,37 +626,5 @@ mod tests {
         let p = softmax_rows(&[1000.0, 0.0, -1000.0, 1.0, 1.0, 1.0], 3);
         assert!((p[0] - 1.0).abs() < 1e-6 && p[2] == 0.0);
         assert!((p[3] - 1.0 / 3.0).abs() < 1e-6);
-    }
-}
-
-#[cfg(test)]
-mod timing {
-    use super::*;
-
-    /// `cargo test --release --lib forward_timing -- --ignored --nocapture`: the plain forward
-    /// alone on building 89, min and median over 400 runs on 1 and 2 threads (a profiling aid).
-    #[test]
-    #[ignore]
-    fn forward_timing() {
-        let roles = crate::roles::RoleTable::shipped();
-        let model = super::super::Model::shipped(&roles, super::super::Backend::Flex).unwrap();
-        let arch = model.meta.arch;
-        let inf = Inference::of(model.encoder(), arch.hidden, arch.edge_stream).unwrap();
-        let g = crate::graph::build(&crate::proxy::bench::generated_shell(89).unwrap());
-        let b = Batch::new(&[&g], None);
-        for n in [1, 2] {
-            let pool = rayon::ThreadPoolBuilder::new().num_threads(n).build().unwrap();
-            let mut t: Vec<f64> = pool.install(|| {
-                (0..400)
-                    .map(|_| {
-                        let s = std::time::Instant::now();
-                        std::hint::black_box(inf.forward(&b));
-                        s.elapsed().as_secs_f64() * 1e3
-                    })
-                    .collect()
-            });
-            t.sort_by(f64::total_cmp);
-            eprintln!("threads {n}: min {:.3} ms, p25 {:.3}, median {:.3}", t[0], t[100], t[200]);
-        }
     }
 }

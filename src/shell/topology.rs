@@ -339,17 +339,20 @@ fn clean_ring(ring: impl Iterator<Item = u32>) -> Vec<u32> {
     out
 }
 
-/// Vertex ids sorted along each axis, for range queries along a segment's dominant axis.
+/// Vertex ids sorted along each axis, for range queries along a segment's dominant axis. Each
+/// entry carries its point, so a range is scanned in order through memory and most vertices in
+/// it (a long eave's range holds every vertex of the facade below it) are turned away by the
+/// segment's box in the other two axes before any arithmetic on the line.
 struct AxisIndex {
-    sorted: [Vec<(f64, u32)>; 3],
+    sorted: [Vec<(f64, DVec3, u32)>; 3],
 }
 
 impl AxisIndex {
     fn new(points: &[DVec3], in_use: &[bool]) -> Self {
-        let mut sorted: [Vec<(f64, u32)>; 3] = [Vec::new(), Vec::new(), Vec::new()];
+        let mut sorted: [Vec<(f64, DVec3, u32)>; 3] = [Vec::new(), Vec::new(), Vec::new()];
         for (k, s) in sorted.iter_mut().enumerate() {
-            *s = points.iter().enumerate().filter(|(i, _)| in_use[*i]).map(|(i, p)| (p[k], i as u32)).collect();
-            s.sort_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)));
+            *s = points.iter().enumerate().filter(|(i, _)| in_use[*i]).map(|(i, p)| (p[k], *p, i as u32)).collect();
+            s.sort_by(|a, b| a.0.total_cmp(&b.0).then(a.2.cmp(&b.2)));
         }
         AxisIndex { sorted }
     }
@@ -372,18 +375,18 @@ impl AxisIndex {
         } else {
             2
         };
-        let (lo, hi) = (pa[k].min(pb[k]) - tol, pa[k].max(pb[k]) + tol);
+        let (lo, hi) = (pa.min(pb) - DVec3::splat(tol), pa.max(pb) + DVec3::splat(tol));
         let list = &self.sorted[k];
-        let start = list.partition_point(|(x, _)| *x < lo);
+        let start = list.partition_point(|(x, _, _)| *x < lo[k]);
         let mut hits: Vec<(f64, u32)> = Vec::new();
-        for &(x, c) in &list[start..] {
-            if x > hi {
+        for &(x, pc, c) in &list[start..] {
+            if x > hi[k] {
                 break;
             }
-            if c == a || c == b {
+            // Within tol of the segment means within its box grown by tol (a necessary test).
+            if pc.cmplt(lo).any() || pc.cmpgt(hi).any() || c == a || c == b {
                 continue;
             }
-            let pc = points[c as usize];
             let t = (pc - pa).dot(d) / len2;
             if t * len <= tol || (1.0 - t) * len <= tol {
                 continue;
