@@ -298,6 +298,12 @@ fn batch_writes_one_cityjson_per_input_the_same_whatever_the_jobs_and_resumes() 
     assert_eq!(&std::fs::read(out.join("3dbag_v21_workshop_sample.city.json")).unwrap(), doc);
 }
 
+/// How many geometries below LoD 3 the objects of a CityJSON file or feature have.
+fn lower_lods(d: &Value) -> usize {
+    let objects = d["CityObjects"].as_object().unwrap().values();
+    objects.flat_map(|o| o["geometry"].as_array().cloned().unwrap_or_default()).filter(|g| g["lod"] != "3").count()
+}
+
 /// Every CityJSON fixture (3D BAG 2.0 files and streams, v2.1 workshop, Den Haag, Zürich) and a
 /// CityGML one through `batch --format cityjson`: each file cjval-clean, with its inputs' own
 /// geometries below LoD 3 kept beside the built LoD 3.
@@ -327,25 +333,11 @@ fn every_fixture_comes_out_cjval_clean_with_its_lower_lods() {
         if name.ends_with(".city.jsonl") {
             assert_eq!(seq_problems(&text), Vec::<String>::new(), "{name}");
             for l in text.lines().skip(1) {
-                let f: Value = serde_json::from_str(l).unwrap();
-                lower += f["CityObjects"]
-                    .as_object()
-                    .unwrap()
-                    .values()
-                    .flat_map(|o| o["geometry"].as_array().cloned().unwrap_or_default())
-                    .filter(|g| g["lod"] != "3")
-                    .count();
+                lower += lower_lods(&serde_json::from_str(l).unwrap());
             }
         } else if name.ends_with(".city.json") {
             assert_eq!(problems(&text), Vec::<String>::new(), "{name}");
-            let d: Value = serde_json::from_str(&text).unwrap();
-            lower += d["CityObjects"]
-                .as_object()
-                .unwrap()
-                .values()
-                .flat_map(|o| o["geometry"].as_array().cloned().unwrap_or_default())
-                .filter(|g| g["lod"] != "3")
-                .count();
+            lower += lower_lods(&serde_json::from_str(&text).unwrap());
         }
     }
     assert!(lower >= 50, "{lower} lower-LoD geometries kept");
