@@ -304,9 +304,10 @@ fn lower_lods(d: &Value) -> usize {
     objects.flat_map(|o| o["geometry"].as_array().cloned().unwrap_or_default()).filter(|g| g["lod"] != "3").count()
 }
 
-/// Every CityJSON fixture (3D BAG 2.0 files and streams, v2.1 workshop, Den Haag, Zürich) and a
-/// CityGML one through `batch --format cityjson`: each file cjval-clean, with its inputs' own
-/// geometries below LoD 3 kept beside the built LoD 3.
+/// Every CityJSON fixture (3D BAG 2.0 files and streams, v2.1 workshop, Den Haag, Zürich) and
+/// every CityGML one (1.0–3.0, LoD 2–4) through `batch --format cityjson`: each file
+/// cjval-clean, with its inputs' own geometries below LoD 3 kept beside the built LoD 3 (from
+/// CityGML, a MultiSurface per LoD with the thematic surfaces as semantics).
 #[test]
 fn every_fixture_comes_out_cjval_clean_with_its_lower_lods() {
     let tmp = tempfile::tempdir().unwrap();
@@ -318,7 +319,11 @@ fn every_fixture_comes_out_cjval_clean_with_its_lower_lods() {
         .collect();
     inputs.sort();
     assert!(inputs.len() >= 5, "{inputs:?}");
-    inputs.push(shared_data().join("citygml/fzk_haus_lod2_citygml3.gml"));
+    let mut gml: Vec<_> =
+        std::fs::read_dir(shared_data().join("citygml")).unwrap().map(|e| e.unwrap().path()).collect();
+    gml.sort();
+    assert!(gml.len() >= 5, "{gml:?}");
+    inputs.extend(gml);
     let mut args = vec!["batch".to_string()];
     args.extend(inputs.iter().map(|p| p.to_string_lossy().into_owned()));
     let out = tmp.path().join("out");
@@ -341,4 +346,19 @@ fn every_fixture_comes_out_cjval_clean_with_its_lower_lods() {
         }
     }
     assert!(lower >= 50, "{lower} lower-LoD geometries kept");
+    // The FZK house (CityGML 3.0, LoD 2): its LoD 2 walls and roofs beside the LoD 3.
+    let d: Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("fzk_haus_lod2_citygml3.city.json")).unwrap()).unwrap();
+    let lod2: Vec<&Value> = d["CityObjects"]
+        .as_object()
+        .unwrap()
+        .values()
+        .flat_map(|o| o["geometry"].as_array().into_iter().flatten())
+        .filter(|g| g["lod"] == "2")
+        .collect();
+    assert_eq!(lod2.len(), 1);
+    assert_eq!(lod2[0]["type"], "MultiSurface");
+    let types: BTreeSet<&str> =
+        lod2[0]["semantics"]["surfaces"].as_array().unwrap().iter().map(|s| s["type"].as_str().unwrap()).collect();
+    assert!(types.is_superset(&BTreeSet::from(["WallSurface", "RoofSurface", "GroundSurface"])), "{types:?}");
 }

@@ -16,6 +16,8 @@
 //!   as for CityJSON: the highest of each object (`--lod 3` picks one).
 //! - Every face keeps its object, its index and line in the file and its label, so `eval` can
 //!   score real openings.
+//! - Each object's polygons at LoD 1 and 2 are kept in its provenance as CityJSON geometries (a
+//!   `MultiSurface` per LoD, labels as semantic surfaces) for the CityJSON writer to copy.
 //!
 //! Errors name the line: malformed XML, a ring of fewer than 3 points, a coordinate that is not
 //! a number, an `xlink:href` that no polygon's `gml:id` answers.
@@ -643,6 +645,10 @@ pub fn parse_reader(path: &Path, input: impl BufRead, opts: &LoadOptions) -> Res
             st.polys[i].label = Some(l);
         }
     }
+    let mut lower: Vec<Vec<&Poly>> = (0..st.objects.len()).map(|_| Vec::new()).collect();
+    for p in st.polys.iter().filter(|p| (1..3).contains(&p.lod)) {
+        lower[p.object].push(p);
+    }
     let want: Option<u8> = opts.lod.as_deref().and_then(|l| l.trim().chars().next()?.to_digit(10)).map(|d| d as u8);
     let mut shells = Vec::new();
     let mut by_object: Vec<Vec<&Poly>> = (0..st.objects.len()).map(|_| Vec::new()).collect();
@@ -665,11 +671,13 @@ pub fn parse_reader(path: &Path, input: impl BufRead, opts: &LoadOptions) -> Res
         shell.provenance.crs = st.srs.clone();
         let mut cur = Some(oi);
         while let Some(o) = cur.filter(|_| shell.provenance.lineage.len() < 8) {
+            let (geometry, vertices) = lower_geometry(&lower[o]);
             shell.provenance.lineage.push(super::CityObjectInfo {
                 id: st.objects[o].clone(),
                 kind: st.kinds[o].to_string(),
                 attributes: st.attributes.get(o).cloned().unwrap_or_default(),
-                ..Default::default()
+                geometry,
+                vertices,
             });
             cur = st.parents[o];
         }
@@ -697,6 +705,48 @@ pub fn parse_reader(path: &Path, input: impl BufRead, opts: &LoadOptions) -> Res
         }
     }
     super::cityjson::finish(path, shells, opts, st.objects.iter().map(String::as_str).collect())
+}
+
+/// An object's own polygons at LoD 1 and 2 as CityJSON geometries for the CityJSON writer: a
+/// `MultiSurface` per LoD (holes kept), each polygon's thematic surface as its semantic surface
+/// (one per type), the boundaries indexing the returned vertices (world coordinates).
+fn lower_geometry(polys: &[&Poly]) -> (Vec<serde_json::Value>, Vec<DVec3>) {
+    use serde_json::{Value, json};
+    let mut lods: Vec<u8> = polys.iter().map(|p| p.lod).collect();
+    lods.sort_unstable();
+    lods.dedup();
+    let mut vertices = Vec::new();
+    let mut out = Vec::new();
+    for lod in lods {
+        let (mut boundaries, mut values, mut types) = (Vec::new(), Vec::new(), Vec::<&str>::new());
+        for p in polys.iter().filter(|p| p.lod == lod) {
+            let rings: Vec<Vec<usize>> = p
+                .rings
+                .iter()
+                .map(|r| {
+                    let base = vertices.len();
+                    vertices.extend_from_slice(r);
+                    (base..vertices.len()).collect()
+                })
+                .collect();
+            boundaries.push(rings);
+            let sem = p.label.filter(|l| *l != "BuildingInstallation");
+            values.push(sem.map(|l| match types.iter().position(|t| *t == l) {
+                Some(i) => i,
+                None => {
+                    types.push(l);
+                    types.len() - 1
+                }
+            }));
+        }
+        let mut g = json!({"type": "MultiSurface", "lod": lod.to_string(), "boundaries": boundaries});
+        if !types.is_empty() {
+            let surfaces: Vec<Value> = types.iter().map(|t| json!({"type": t})).collect();
+            g["semantics"] = json!({"surfaces": surfaces, "values": values});
+        }
+        out.push(g);
+    }
+    (out, vertices)
 }
 
 #[cfg(test)]
