@@ -39,6 +39,11 @@ impl Frame {
         Frame { translate: provenance.translate.unwrap_or_else(|| origin.floor().to_array()) }
     }
 
+    /// A world point on the integer grid.
+    fn quantise(&self, w: DVec3) -> [i64; 3] {
+        (((w - DVec3::from(self.translate)) / SCALE).round()).as_i64vec3().to_array()
+    }
+
     fn transform(&self) -> Value {
         json!({"scale": [SCALE, SCALE, SCALE], "translate": self.translate})
     }
@@ -86,46 +91,28 @@ impl Written {
         }
     }
 
-    /// Calls `f` with every vertex index.
-    fn indices(&self, f: &mut impl FnMut(usize)) {
-        fn walk(v: &Value, f: &mut impl FnMut(usize)) {
+    /// Every vertex index `i` replaced by `f(i)`.
+    fn map_indices(&mut self, f: &mut impl FnMut(usize) -> usize) {
+        fn walk(v: &mut Value, f: &mut impl FnMut(usize) -> usize) {
             match v {
-                Value::Array(items) => items.iter().for_each(|x| walk(x, f)),
-                Value::Number(n) => n.as_u64().into_iter().for_each(|i| f(i as usize)),
-                _ => {}
-            }
-        }
-        match self {
-            Written::Built(g) => g.boundaries.iter().flatten().for_each(|&i| f(i)),
-            Written::Copied(g) => g.get("boundaries").into_iter().for_each(|b| walk(b, f)),
-        }
-    }
-
-    /// Every vertex index `i` replaced by `to[i]`.
-    fn renumber(&mut self, to: &[usize]) {
-        fn walk(v: &mut Value, to: &[usize]) {
-            match v {
-                Value::Array(items) => items.iter_mut().for_each(|x| walk(x, to)),
+                Value::Array(items) => items.iter_mut().for_each(|x| walk(x, f)),
                 Value::Number(n) => {
-                    if let Some(j) = n.as_u64().and_then(|i| to.get(i as usize)) {
-                        *v = Value::from(*j);
+                    if let Some(i) = n.as_u64() {
+                        *v = Value::from(f(i as usize));
                     }
                 }
                 _ => {}
             }
         }
         match self {
-            Written::Built(g) => {
-                for t in &mut g.boundaries {
-                    *t = t.map(|i| to.get(i).copied().unwrap_or(i));
-                }
-            }
-            Written::Copied(g) => {
-                if let Some(b) = g.get_mut("boundaries") {
-                    walk(b, to);
-                }
-            }
+            Written::Built(g) => g.boundaries.iter_mut().for_each(|t| *t = t.map(&mut *f)),
+            Written::Copied(g) => g.get_mut("boundaries").into_iter().for_each(|b| walk(b, f)),
         }
+    }
+
+    /// Every vertex index `i` replaced by `to[i]`.
+    fn renumber(&mut self, to: &[usize]) {
+        self.map_indices(&mut |i| to.get(i).copied().unwrap_or(i));
     }
 }
 
@@ -262,10 +249,9 @@ struct Writer<'a> {
 }
 
 impl Writer<'_> {
+    /// A point of the building frame on the integer grid.
     fn quantise(&self, p: Vec3) -> [i64; 3] {
-        let w = self.b.origin + p.as_dvec3();
-        let t = DVec3::from(self.frame.translate);
-        (((w - t) / SCALE).round()).as_i64vec3().to_array()
+        self.frame.quantise(self.b.origin + p.as_dvec3())
     }
 
     /// A triangle's vertex indices, or `None` when the grid collapses it to a line or a point.
@@ -294,12 +280,7 @@ impl Writer<'_> {
 
     /// An input object's own geometries (LoD 0–2), their vertices added to this feature's.
     fn copied(&mut self, o: &CityObjectInfo) -> Vec<Written> {
-        let t = DVec3::from(self.frame.translate);
-        let to: Vec<usize> = o
-            .vertices
-            .iter()
-            .map(|&w| self.vertices.add((((w - t) / SCALE).round()).as_i64vec3().to_array()))
-            .collect();
+        let to: Vec<usize> = o.vertices.iter().map(|&w| self.vertices.add(self.frame.quantise(w))).collect();
         o.geometry
             .iter()
             .map(|g| {
@@ -466,11 +447,12 @@ impl Document {
         // Only the vertices of the objects added (an object already here, a parent's footprint
         // every part of it carries, leaves its vertices out), in the feature's order.
         let mut used = vec![false; f.vertices.len()];
-        for g in fresh.iter().flat_map(|(_, o)| &o.geometry) {
-            g.indices(&mut |i| {
+        for g in fresh.iter_mut().flat_map(|(_, o)| &mut o.geometry) {
+            g.map_indices(&mut |i| {
                 if let Some(u) = used.get_mut(i) {
                     *u = true;
                 }
+                i
             });
         }
         let to: Vec<usize> =

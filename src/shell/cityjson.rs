@@ -265,40 +265,38 @@ fn below_lod3(id: &str, obj: &Value, vertices: &[DVec3]) -> (Vec<Value>, Vec<DVe
         copy.remove("texture");
         // CityJSON 1.0 wrote the LoD as a number; 2.0 as text.
         copy.insert("lod".into(), Value::String(lod));
-        let (before, seen) = (used.len(), index.clone());
-        let ok = copy.get_mut("boundaries").is_some_and(|b| renumber(b, vertices, &mut used, &mut index));
-        if ok {
-            out.push(Value::Object(copy));
-        } else {
+        let Some(b) = copy.get_mut("boundaries").filter(|b| indices_in_range(b, vertices.len())) else {
             tracing::warn!(
                 "object '{id}': a geometry with boundaries that are not vertex indices in range is not copied"
             );
-            used.truncate(before);
-            index = seen;
-        }
+            continue;
+        };
+        renumber(b, vertices, &mut used, &mut index);
+        out.push(Value::Object(copy));
     }
     (out, used)
 }
 
-/// Every vertex index in `b` (nested arrays of them) replaced by its index in `used`.
-fn renumber(
-    b: &mut Value,
-    vertices: &[DVec3],
-    used: &mut Vec<DVec3>,
-    index: &mut rustc_hash::FxHashMap<u64, u64>,
-) -> bool {
+/// Whether `b` is an array of vertex indices below `n` and of such arrays.
+fn indices_in_range(b: &Value, n: usize) -> bool {
+    let fits = |v: &Value| v.as_u64().map_or_else(|| indices_in_range(v, n), |i| (i as usize) < n);
+    b.as_array().is_some_and(|items| items.iter().all(fits))
+}
+
+/// Every vertex index in `b` (checked by [`indices_in_range`]) replaced by its index in `used`.
+fn renumber(b: &mut Value, vertices: &[DVec3], used: &mut Vec<DVec3>, index: &mut rustc_hash::FxHashMap<u64, u64>) {
     match b {
-        Value::Array(items) => items.iter_mut().all(|v| renumber(v, vertices, used, index)),
+        Value::Array(items) => items.iter_mut().for_each(|v| renumber(v, vertices, used, index)),
         Value::Number(n) => {
-            let Some(i) = n.as_u64().filter(|&i| (i as usize) < vertices.len()) else { return false };
-            let j = *index.entry(i).or_insert_with(|| {
-                used.push(vertices[i as usize]);
-                used.len() as u64 - 1
-            });
-            *b = Value::from(j);
-            true
+            if let Some(i) = n.as_u64() {
+                let j = *index.entry(i).or_insert_with(|| {
+                    used.push(vertices[i as usize]);
+                    used.len() as u64 - 1
+                });
+                *b = Value::from(j);
+            }
         }
-        _ => false,
+        _ => {}
     }
 }
 
