@@ -7,20 +7,70 @@
 use std::io::Write;
 use std::path::{Component, Path, PathBuf};
 
+/// Writes `bytes` to `path` through a temporary file that is flushed to disk (`fsync`) before
+/// it is renamed over the target: after a kill or a power cut the target is the old file or the
+/// whole new one.
 pub fn write_atomic(path: &Path, bytes: &[u8]) -> std::io::Result<()> {
+    write_renamed(path, bytes, Durability::Now)
+}
+
+/// When a renamed-into-place file reaches the disk.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Durability {
+    /// Flushed (`fsync`) before the rename.
+    Now,
+    /// Left to the kernel: a killed process still leaves the old file or the whole new one (the
+    /// rename is atomic and the data is in the page cache), but a power cut before the caller's
+    /// [`sync_filesystem`] may leave an empty or short file, so whoever trusts the file later
+    /// checks that it is complete (`batch --resume` reads a GLB's length from its header). One
+    /// `fsync` per building cost `batch` more than a millisecond a building.
+    Deferred,
+}
+
+/// [`write_atomic`] with the flush chosen by `durability`.
+pub fn write_renamed(path: &Path, bytes: &[u8], durability: Durability) -> std::io::Result<()> {
     let dir = path.parent().filter(|p| !p.as_os_str().is_empty()).unwrap_or(Path::new("."));
     let name = path.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_default();
     let tmp = dir.join(format!(".{name}.{}.tmp", std::process::id()));
     let result = (|| {
         let mut f = std::fs::File::create(&tmp)?;
         f.write_all(bytes)?;
-        f.sync_all()?;
+        if durability == Durability::Now {
+            f.sync_all()?;
+        }
         std::fs::rename(&tmp, path)
     })();
     if result.is_err() {
         let _ = std::fs::remove_file(&tmp);
     }
     result
+}
+
+/// Flushes everything written to the filesystem that holds `dir` (`syncfs`; elsewhere than
+/// Linux, `sync`): what [`Durability::Deferred`] writes leave to the end of a batch.
+pub fn sync_filesystem(dir: &Path) -> std::io::Result<()> {
+    #[cfg(target_os = "linux")]
+    {
+        use std::os::fd::AsRawFd;
+        let d = std::fs::File::open(dir)?;
+        // SAFETY: `syncfs` takes an open descriptor, which `d` holds until after the call.
+        if unsafe { libc::syncfs(d.as_raw_fd()) } != 0 {
+            return Err(std::io::Error::last_os_error());
+        }
+        Ok(())
+    }
+    #[cfg(all(unix, not(target_os = "linux")))]
+    {
+        let _ = dir;
+        // SAFETY: `sync` takes nothing and cannot fail.
+        unsafe { libc::sync() };
+        Ok(())
+    }
+    #[cfg(not(unix))]
+    {
+        let _ = dir;
+        Ok(())
+    }
 }
 
 /// An absolute path with `.` and `..` resolved lexically (no file access), so paths from the

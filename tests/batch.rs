@@ -124,16 +124,22 @@ fn a_bad_feature_is_reported_and_the_stream_goes_on_then_resume_skips_what_exist
     assert!(ok.len() >= 5, "the buildings after the bad lines are built too: {r:?}");
     assert!(stderr(&o).contains("out of range"), "the failure is logged: {}", stderr(&o));
 
-    // Resume: the outputs that exist are skipped, a removed one is built again.
+    // Resume: the outputs that exist are skipped; a removed one is built again, and so is one
+    // cut short (a power cut before the batch's final flush leaves a renamed GLB short).
     let again = ok[0]["output"].as_str().unwrap().to_string();
     std::fs::remove_file(&again).unwrap();
+    let short = ok[1]["output"].as_str().unwrap().to_string();
+    let whole = std::fs::read(&short).unwrap();
+    std::fs::write(&short, &whole[..whole.len() / 2]).unwrap();
     let o = batch(&["--resume"]);
     assert_eq!(o.status.code(), Some(1));
     let r = report(&out);
     let state = |p: &str| r.iter().find(|l| l["output"].as_str() == Some(p)).map(|l| l["state"].clone());
     assert_eq!(state(&again), Some("ok".into()));
-    assert_eq!(r.iter().filter(|l| l["state"] == "skipped").count(), ok.len() - 1);
+    assert_eq!(state(&short), Some("ok".into()), "a short GLB is built again");
+    assert_eq!(r.iter().filter(|l| l["state"] == "skipped").count(), ok.len() - 2);
     assert!(Path::new(&again).is_file());
+    assert_eq!(std::fs::read(&short).unwrap(), whole, "the rebuilt GLB is the whole one");
 }
 
 #[test]

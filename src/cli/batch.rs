@@ -6,7 +6,8 @@
 //! channel, so the memory is that of the buildings in flight (a CityJSONSeq stream is read one
 //! feature at a time; other formats a file at a time). The report is written in input order,
 //! whatever the thread count, and every output goes to a temporary file renamed into place, so a
-//! file that exists is complete (what `--resume` relies on).
+//! kill never leaves a half file. The GLBs are flushed to disk once, at the end, not one `fsync`
+//! each; `--resume` trusts a GLB whose header gives its length (a power cut can leave one short).
 
 use std::collections::{BTreeMap, HashSet};
 use std::io::{BufRead, IsTerminal, Write};
@@ -484,7 +485,8 @@ struct Outputs {
 
 /// One building through the engine: the recipe is the template with the building's shell,
 /// object and output; the GLB written atomically, the CityJSON feature handed to the report
-/// writer. With `--resume` a building is skipped when every output it goes to exists (its GLB;
+/// writer. With `--resume` a building is skipped when every output it goes to exists (its GLB,
+/// whole;
 /// its input's CityJSON file, renamed into place only once the input is done).
 fn build_one(
     engine: &mut proxybuild::engine::Engine,
@@ -512,7 +514,7 @@ fn build_one(
         line.ms = ms(t);
         line
     };
-    if outputs.resume && (!outputs.glb || glb.is_file()) && w.sink.as_ref().is_none_or(|s| s.path.is_file()) {
+    if outputs.resume && (!outputs.glb || glb_complete(&glb)) && w.sink.as_ref().is_none_or(|s| s.path.is_file()) {
         line.state = "skipped";
         return line;
     }
@@ -566,7 +568,7 @@ fn build_one(
         let t = Instant::now();
         let mut o = o;
         o.output = Some(glb.clone());
-        if let Err(e) = proxybuild::engine::write_output(&o) {
+        if let Err(e) = proxybuild::engine::write_output_with(&o, proxybuild::io::Durability::Deferred) {
             return failed(line, format!("{}: {e}", glb.display()));
         }
         line.stages.push(("write".into(), proxybuild::engine::ms(t)));
@@ -585,6 +587,19 @@ fn build_one(
     line.ncr = proxybuild::geom::round6(b.ncr);
     line.ms = ms(t);
     line
+}
+
+/// Whether `p` is a whole GLB: its header's magic and total length are those of the file. A GLB
+/// is renamed into place only when written, but is flushed to disk only at the end of the batch,
+/// so after a power cut one can exist empty or short; `--resume` builds such a one again.
+fn glb_complete(p: &Path) -> bool {
+    use std::io::Read;
+    let Ok(mut f) = std::fs::File::open(p) else { return false };
+    let mut h = [0u8; 12];
+    let Ok(meta) = f.metadata() else { return false };
+    f.read_exact(&mut h).is_ok()
+        && &h[..4] == b"glTF"
+        && u64::from(u32::from_le_bytes([h[8], h[9], h[10], h[11]])) == meta.len()
 }
 
 /// Milliseconds since `t`, to 0.1 ms (the report's precision).
@@ -664,6 +679,9 @@ fn write_report(path: &Path, rx: mpsc::Receiver<(usize, ReportLine)>) -> Result<
     }
     f.flush().map_err(fail)?;
     drop(f);
+    // The GLBs were left to the kernel (`Durability::Deferred`): one flush for all of them,
+    // before the report that lists them is renamed into place.
+    proxybuild::io::sync_filesystem(path.parent().unwrap_or(Path::new("."))).map_err(fail)?;
     std::fs::rename(&tmp, path).map_err(fail)?;
     Ok(s)
 }

@@ -715,9 +715,15 @@ fn dir_of(p: &Path) -> &Path {
 /// Writes the outcome's GLB atomically (creating its folder). Nothing is written when the recipe
 /// had errors, so the last good file stays.
 pub fn write_output(o: &Outcome) -> std::io::Result<Option<PathBuf>> {
+    write_output_with(o, crate::io::Durability::Now)
+}
+
+/// [`write_output`] with the flush chosen by `durability` (`batch` defers it to one flush at
+/// the end, checking a GLB's completeness on `--resume`).
+pub fn write_output_with(o: &Outcome, durability: crate::io::Durability) -> std::io::Result<Option<PathBuf>> {
     let (Some(out), Some(glb)) = (&o.output, &o.glb) else { return Ok(None) };
-    let bytes = match (OutputFormat::of(out), &o.building, &o.loaded) {
-        (OutputFormat::Glb, ..) => glb.clone(),
+    let bytes: std::borrow::Cow<[u8]> = match (OutputFormat::of(out), &o.building, &o.loaded) {
+        (OutputFormat::Glb, ..) => glb.into(),
         (f, Some(b), Some(l)) => {
             let object = l.shell.object.clone().unwrap_or_else(|| "building".into());
             let prov = &l.shell.provenance;
@@ -727,9 +733,9 @@ pub fn write_output(o: &Outcome) -> std::io::Result<Option<PathBuf>> {
                     let head = instantiate::cityjson::Document::new(frame, prov.crs.clone()).seq_header();
                     let line =
                         instantiate::cityjson::feature_line(&instantiate::cityjson::feature(b, prov, &object, frame));
-                    [head, line].concat()
+                    [head, line].concat().into()
                 }
-                _ => instantiate::cityjson::document(b, prov, &object),
+                _ => instantiate::cityjson::document(b, prov, &object).into(),
             }
         }
         _ => return Ok(None),
@@ -737,7 +743,7 @@ pub fn write_output(o: &Outcome) -> std::io::Result<Option<PathBuf>> {
     if let Some(parent) = out.parent().filter(|p| !p.as_os_str().is_empty()) {
         std::fs::create_dir_all(parent)?;
     }
-    crate::io::write_atomic(out, &bytes)?;
+    crate::io::write_renamed(out, &bytes, durability)?;
     Ok(Some(out.clone()))
 }
 

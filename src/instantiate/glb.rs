@@ -22,43 +22,42 @@ struct Writer {
     materials: BTreeMap<String, Index<json::Material>>,
 }
 
-fn extras(v: serde_json::Value) -> json::Extras {
-    serde_json::value::RawValue::from_string(v.to_string()).ok()
+/// Extras as written, without a parse back (`RawValue::from_string` checks what we just wrote).
+fn extras<T: serde::Serialize>(v: &T) -> json::Extras {
+    serde_json::value::to_raw_value(v).ok()
 }
 
 impl Writer {
-    fn view(&mut self, bytes: &[u8], target: buffer::Target) -> Index<buffer::View> {
+    /// A VEC3 float accessor over `data`, written straight into the binary chunk.
+    fn vec3_accessor(&mut self, data: impl Iterator<Item = [f32; 3]>, bounds: bool) -> Index<json::Accessor> {
         while !self.bin.len().is_multiple_of(4) {
             self.bin.push(0);
         }
         let off = self.bin.len();
-        self.bin.extend_from_slice(bytes);
-        self.root.push(buffer::View {
-            buffer: Index::new(0),
-            byte_length: USize64::from(bytes.len()),
-            byte_offset: Some(USize64::from(off)),
-            byte_stride: None,
-            name: None,
-            target: Some(Valid(target)),
-            extensions: None,
-            extras: None,
-        })
-    }
-
-    fn vec3_accessor(&mut self, data: &[[f32; 3]], bounds: bool) -> Index<json::Accessor> {
-        let bytes: Vec<u8> = data.iter().flatten().flat_map(|x| x.to_le_bytes()).collect();
-        let view = self.view(&bytes, buffer::Target::ArrayBuffer);
         let (mut lo, mut hi) = ([f32::MAX; 3], [f32::MIN; 3]);
+        let mut count = 0usize;
         for p in data {
             for k in 0..3 {
                 lo[k] = lo[k].min(p[k]);
                 hi[k] = hi[k].max(p[k]);
+                self.bin.extend_from_slice(&p[k].to_le_bytes());
             }
+            count += 1;
         }
+        let view = self.root.push(buffer::View {
+            buffer: Index::new(0),
+            byte_length: USize64::from(self.bin.len() - off),
+            byte_offset: Some(USize64::from(off)),
+            byte_stride: None,
+            name: None,
+            target: Some(Valid(buffer::Target::ArrayBuffer)),
+            extensions: None,
+            extras: None,
+        });
         self.root.push(json::Accessor {
             buffer_view: Some(view),
             byte_offset: None,
-            count: USize64::from(data.len()),
+            count: USize64::from(count),
             component_type: Valid(accessor::GenericComponentType(accessor::ComponentType::F32)),
             extensions: None,
             extras: None,
@@ -106,16 +105,12 @@ impl Writer {
             if tris.is_empty() {
                 continue;
             }
-            let pos: Vec<[f32; 3]> = tris.iter().flatten().map(|p| p.to_array()).collect();
-            let nor: Vec<[f32; 3]> = tris
-                .iter()
-                .flat_map(|t| {
-                    let n = (t[1] - t[0]).cross(t[2] - t[0]).normalize_or(glam::Vec3::Z).to_array();
-                    [n, n, n]
-                })
-                .collect();
-            let pa = self.vec3_accessor(&pos, true);
-            let na = self.vec3_accessor(&nor, false);
+            let pa = self.vec3_accessor(tris.iter().flatten().map(|p| p.to_array()), true);
+            let normals = tris.iter().flat_map(|t| {
+                let n = (t[1] - t[0]).cross(t[2] - t[0]).normalize_or(glam::Vec3::Z).to_array();
+                [n, n, n]
+            });
+            let na = self.vec3_accessor(normals, false);
             let material = self.material(mat, lib);
             prims.push(jmesh::Primitive {
                 attributes: BTreeMap::from([
@@ -165,21 +160,38 @@ impl Writer {
 /// A node's rotation (unit quaternion, x y z w) and translation, each left out when identity.
 type Pose = (Option<[f32; 4]>, Option<[f32; 3]>);
 
-fn component_extras(c: &Component, state: &str) -> serde_json::Value {
-    j!({
-        "slot": c.slot,
-        "kind": c.kind,
-        "role": c.role,
-        "role_prob": round6(c.prob),
-        "asset": c.asset,
-        "score": round6(c.scored.score),
-        "phi_text": round6(c.scored.phi_text),
-        "phi_geom": round6(c.scored.phi_geom),
-        "phi_param": round6(c.scored.phi_param),
-        "theta_i": c.theta,
-        "fallback": c.fallback,
-        "state": state,
-    })
+/// What made a component, in its node's extras (serialised straight, in this field order).
+#[derive(serde::Serialize)]
+struct ComponentExtras<'a> {
+    slot: usize,
+    kind: crate::recipe::SlotKind,
+    role: &'a str,
+    role_prob: f64,
+    asset: &'a str,
+    score: f64,
+    phi_text: f64,
+    phi_geom: f64,
+    phi_param: f64,
+    theta_i: &'a BTreeMap<String, crate::params::ParamValue>,
+    fallback: bool,
+    state: &'a str,
+}
+
+fn component_extras<'a>(c: &'a Component, state: &'a str) -> ComponentExtras<'a> {
+    ComponentExtras {
+        slot: c.slot,
+        kind: c.kind,
+        role: &c.role,
+        role_prob: round6(c.prob),
+        asset: &c.asset,
+        score: round6(c.scored.score),
+        phi_text: round6(c.scored.phi_text),
+        phi_geom: round6(c.scored.phi_geom),
+        phi_param: round6(c.scored.phi_param),
+        theta_i: &c.theta,
+        fallback: c.fallback,
+        state,
+    }
 }
 
 fn trs(rot: glam::Quat, t: glam::Vec3) -> Pose {
@@ -190,7 +202,10 @@ fn trs(rot: glam::Quat, t: glam::Vec3) -> Pose {
 
 /// The GLB bytes of a building.
 pub fn write(b: &Building, lib: &Library, name: &str) -> Vec<u8> {
-    let mut w = Writer { root: json::Root::default(), bin: Vec::new(), materials: BTreeMap::new() };
+    // Positions and normals, 24 bytes a triangle corner each (one allocation, not a doubling).
+    let corners: usize = b.meshes.iter().flat_map(|m| m.tris.values().map(|t| 3 * t.len())).sum();
+    let bin = Vec::with_capacity(24 * corners + 8 * b.meshes.len());
+    let mut w = Writer { root: json::Root::default(), bin, materials: BTreeMap::new() };
     w.root.asset.generator = Some(format!("proxybuild {}", env!("CARGO_PKG_VERSION")));
     let mut gl_mesh: BTreeMap<usize, Option<Index<json::Mesh>>> = BTreeMap::new();
     let mut groups: BTreeMap<String, Vec<Index<scene::Node>>> = BTreeMap::new();
@@ -230,7 +245,7 @@ pub fn write(b: &Building, lib: &Library, name: &str) -> Vec<u8> {
                 format!("{}_wall", c.name),
                 gm,
                 trs(inv, tt),
-                extras(j!({"role": "empty_wall", "cut_for": c.name})),
+                extras(&j!({"role": "empty_wall", "cut_for": c.name})),
                 vec![],
             ));
         }
@@ -241,22 +256,22 @@ pub fn write(b: &Building, lib: &Library, name: &str) -> Vec<u8> {
             _ => "placed",
         };
         let ex = if c.role == "shell" {
-            extras(j!({"slot": c.slot, "kind": c.kind, "role": "shell", "state": state}))
+            extras(&j!({"slot": c.slot, "kind": c.kind, "role": "shell", "state": state}))
         } else {
-            extras(component_extras(c, state))
+            extras(&component_extras(c, state))
         };
         let n = w.node(c.name.clone(), own_mesh, (rot, t), ex, children);
         groups.entry(c.role.clone()).or_default().push(n);
     }
     let mut top = Vec::new();
     for (role, nodes) in groups {
-        top.push(w.node(role.clone(), None, (None, None), extras(j!({"role": role, "count": nodes.len()})), nodes));
+        top.push(w.node(role.clone(), None, (None, None), extras(&j!({"role": role, "count": nodes.len()})), nodes));
     }
     // Z-up → Y-up: −90° about X; then back to the input's place (glTF is Y-up: (x, z, −y)).
     let s = std::f32::consts::FRAC_1_SQRT_2;
     let o = b.origin;
     let t = [o.x as f32, o.z as f32, -o.y as f32];
-    let root_extras = extras(j!({
+    let root_extras = extras(&j!({
         "generator": "proxybuild",
         "origin": [o.x, o.y, o.z],
         "up": "the building is modelled Z-up in metres; this node turns it Y-up",

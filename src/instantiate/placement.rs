@@ -53,6 +53,8 @@ pub(super) struct Ctx<'a> {
     pub(super) probe: Option<(Vec3, Vec3)>,
     /// Active edges at each vertex with their roles (for slot keys).
     pub(super) edges_at: BTreeMap<u32, Vec<usize>>,
+    /// The build options as text, part of every slot key (written once per build).
+    pub(super) opts_key: String,
 }
 
 impl Ctx<'_> {
@@ -102,7 +104,7 @@ impl Ctx<'_> {
             s.prob.to_bits(),
             s.asset,
             serde_json::to_string(&s.theta_i).unwrap_or_default(),
-            self.cx.opts
+            self.opts_key
         );
         let member = |k: &mut String, e: usize| {
             let _ = write!(k, "[{e} {:?} {:?}]", self.edge_role.get(&e), self.member_half.get(&e).map(|h| h.to_bits()));
@@ -245,6 +247,7 @@ pub(super) fn build_with(
         mesh_keys: BTreeMap::new(),
         probe: None,
         edges_at,
+        opts_key: format!("{opts:?}"),
     };
     let mut queries: BTreeMap<String, Query> = BTreeMap::new();
     for s in &attrs.slots {
@@ -258,7 +261,7 @@ pub(super) fn build_with(
     let t1 = Instant::now();
     let mut t_retrieve = 0.0;
     let tris = shell_triangles(shell, g);
-    let mut world = World::new(tris.clone());
+    let mut world = World::new(tris);
     let mut pin_diags = Vec::new();
     for s in &attrs.slots {
         if let (Some(pin), false) = (&s.asset, lib.for_role(&s.role).any(|(_, a)| s.asset.as_ref() == Some(&a.id))) {
@@ -482,11 +485,15 @@ pub(super) fn build_with(
     }
     timings.insert("place".to_string(), t1.elapsed().as_secs_f64() * 1e3);
 
-    // The collision report: every placed component against the shell and every other one.
+    // The collision report: every placed component against the shell and every other one. Under
+    // the constraints the placement world already holds every placed component's boxes, each
+    // under its index (the shell's surfaces have none); without them it holds none yet.
     let t2 = Instant::now();
-    let mut check = World::new(tris);
-    for (i, c) in b.components.iter().enumerate() {
-        check.occupy(&c.boxes, i);
+    let mut check = world;
+    if !opts.constraints {
+        for (i, c) in b.components.iter().enumerate() {
+            check.occupy(&c.boxes, i);
+        }
     }
     let mut placed = 0usize;
     let mut colliding = Vec::new();
