@@ -177,17 +177,20 @@ impl RuleBook {
 
     /// The shipped rules plus every `*.toml` style in `dir` (a file with a shipped name replaces it).
     pub fn with_dir(dir: &Path, params: &ParamTable) -> Result<RuleBook, RulesError> {
-        let mut styles: BTreeMap<String, String> =
+        // The shipped files first, then the folder's in name order: a later file with the same
+        // style name replaces an earlier one, so the user's wins (a map keyed by path sorted an
+        // absolute path before `brutalist.toml`, and the shipped style won).
+        let mut styles: Vec<(String, String)> =
             SHIPPED_STYLES.iter().map(|(f, t)| (f.to_string(), t.to_string())).collect();
         let rd = std::fs::read_dir(dir).map_err(|e| RulesError::Io(dir.display().to_string(), e))?;
-        for e in rd.flatten() {
-            let p = e.path();
-            if p.extension().is_some_and(|x| x == "toml") {
-                let t = std::fs::read_to_string(&p).map_err(|e| RulesError::Io(p.display().to_string(), e))?;
-                styles.insert(p.display().to_string(), t);
-            }
+        let mut paths: Vec<std::path::PathBuf> =
+            rd.flatten().map(|e| e.path()).filter(|p| p.extension().is_some_and(|x| x == "toml")).collect();
+        paths.sort();
+        for p in paths {
+            let t = std::fs::read_to_string(&p).map_err(|e| RulesError::Io(p.display().to_string(), e))?;
+            styles.push((p.display().to_string(), t));
         }
-        RuleBook::from_texts(styles.into_iter().collect(), include_str!("../../rules/modifiers.toml"), params)
+        RuleBook::from_texts(styles, include_str!("../../rules/modifiers.toml"), params)
     }
 
     pub fn from_texts(
@@ -355,4 +358,24 @@ fn check_key(params: &ParamTable, role: &str, param: &str, v: &toml::Value) -> R
     p.check(&val).map(|_| ()).map_err(|e| match e {
         crate::params::ValueError::Bad(m) | crate::params::ValueError::OutOfRange(m) => format!("{role}.{param}: {m}"),
     })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_folder_style_with_a_shipped_name_replaces_the_shipped_one() {
+        let params = ParamTable::shipped();
+        let dir = tempfile::tempdir().unwrap();
+        // The shipped "medieval half-timbered" answers to "tudor"; this one only to "wattle".
+        std::fs::write(dir.path().join("medieval.toml"), "name = \"medieval half-timbered\"\nphrases = [\"wattle\"]\n")
+            .unwrap();
+        std::fs::write(dir.path().join("zz.toml"), "name = \"tudor\"\nphrases = [\"tudor\"]\n").unwrap();
+        let book = RuleBook::with_dir(dir.path(), &params).unwrap();
+        assert_eq!(book.choose("a tudor inn").0.name, "tudor", "the shipped 'tudor' phrase is gone");
+        assert_eq!(book.choose("wattle and daub").0.name, "medieval half-timbered");
+        let shipped = RuleBook::shipped(&params).unwrap();
+        assert_eq!(shipped.choose("a tudor inn").0.name, "medieval half-timbered");
+    }
 }
