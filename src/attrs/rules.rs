@@ -403,14 +403,14 @@ mod tests {
     fn a_folder_style_with_a_shipped_name_replaces_the_shipped_one() {
         let params = ParamTable::shipped();
         let dir = tempfile::tempdir().unwrap();
-        // The shipped "medieval half-timbered" answers to "tudor"; this one only to "wattle".
+        // The shipped "medieval half-timbered" answers to "fachwerk"; this one only to "wattle".
         std::fs::write(dir.path().join("medieval.toml"), "name = \"medieval half-timbered\"\nphrases = [\"wattle\"]\n")
             .unwrap();
-        std::fs::write(dir.path().join("zz.toml"), "name = \"tudor\"\nphrases = [\"tudor\"]\n").unwrap();
+        std::fs::write(dir.path().join("zz.toml"), "name = \"zz\"\nphrases = [\"fachwerk\"]\n").unwrap();
         let book = RuleBook::with_dir(dir.path(), &params).unwrap();
-        assert_eq!(book.choose("a tudor inn").0.name, "tudor", "the shipped 'tudor' phrase is gone");
+        assert_eq!(book.choose("a fachwerk inn").0.name, "zz", "the shipped 'fachwerk' phrase is gone");
         assert_eq!(book.choose("wattle and daub").0.name, "medieval half-timbered");
         let shipped = RuleBook::shipped(&params).unwrap();
-        assert_eq!(shipped.choose("a tudor inn").0.name, "medieval half-timbered");
+        assert_eq!(shipped.choose("a fachwerk inn").0.name, "medieval half-timbered");
     }
 }
