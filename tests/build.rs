@@ -293,7 +293,8 @@ fn a_raw_3dbag_building_builds_with_windows_and_partition_controls_the_cut() {
         "-o",
         out.to_str().unwrap(),
     ]);
-    assert_eq!((count(&off, "window"), off["slots"].as_array().unwrap().len()), (0, 39), "the shell's own 39 faces");
+    let faces = off["slots"].as_array().unwrap().iter().filter(|s| s["kind"] == "face").count();
+    assert_eq!((count(&off, "window"), faces), (0, 39), "the shell's own 39 faces");
     let sized = build_json(&[
         recipe(dir.path(), &city, &format!("{head}partition storey 4.5 bay 6\n")).to_str().unwrap(),
         "-o",
