@@ -5,18 +5,43 @@
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
 
-/// `../shared/data` beside the project (or `PROXYBUILD_SHARED_DATA`). The fixtures are required:
-/// a missing folder fails the test rather than skipping it.
+/// The real fixtures (`cityjson/`, `citygml/`, `obj/`): `PROXYBUILD_SHARED_DATA`, else
+/// `../shared/data` beside the project, else the cache `tools/fetch-fixtures` fills. They are
+/// required: when none has them the test fails, naming the fetch command, rather than skipping.
 pub fn shared_data() -> PathBuf {
-    let dir = std::env::var_os("PROXYBUILD_SHARED_DATA")
+    let env = std::env::var_os("PROXYBUILD_SHARED_DATA").map(PathBuf::from);
+    let beside = Path::new(env!("CARGO_MANIFEST_DIR")).join("../shared/data");
+    let places = fixture_places(env, beside, fixture_cache());
+    match find_fixtures(&places) {
+        Some(dir) => dir,
+        None => panic!(
+            "shared fixtures not found in {}: run `python3 tools/fetch-fixtures` (it downloads them into the cache), \
+             or set PROXYBUILD_SHARED_DATA to a folder that has them",
+            places.iter().map(|p| p.display().to_string()).collect::<Vec<_>>().join(", ")
+        ),
+    }
+}
+
+/// Where `tools/fetch-fixtures` puts the fixtures: `PROXYBUILD_FIXTURE_CACHE`, else
+/// `$XDG_CACHE_HOME/proxybuild/fixtures`, else `~/.cache/proxybuild/fixtures`.
+pub fn fixture_cache() -> Option<PathBuf> {
+    if let Some(dir) = std::env::var_os("PROXYBUILD_FIXTURE_CACHE") {
+        return Some(PathBuf::from(dir));
+    }
+    let cache = std::env::var_os("XDG_CACHE_HOME")
         .map(PathBuf::from)
-        .unwrap_or_else(|| Path::new(env!("CARGO_MANIFEST_DIR")).join("../shared/data"));
-    assert!(
-        dir.join("cityjson").is_dir(),
-        "shared fixtures not found at {} (set PROXYBUILD_SHARED_DATA)",
-        dir.display()
-    );
-    dir
+        .or_else(|| std::env::var_os("HOME").map(|h| PathBuf::from(h).join(".cache")))?;
+    Some(cache.join("proxybuild/fixtures"))
+}
+
+/// The places to look, in order: the variable, beside the project, the cache.
+pub fn fixture_places(env: Option<PathBuf>, beside: PathBuf, cache: Option<PathBuf>) -> Vec<PathBuf> {
+    env.into_iter().chain([beside]).chain(cache).collect()
+}
+
+/// The first place that holds the fixtures.
+pub fn find_fixtures(places: &[PathBuf]) -> Option<PathBuf> {
+    places.iter().find(|p| p.join("cityjson").is_dir()).cloned()
 }
 
 pub fn run(args: &[&str]) -> Output {
