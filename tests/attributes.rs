@@ -75,3 +75,24 @@ fn a_recipe_with_errors_builds_no_attributes() {
     assert!(stderr(&o).contains(":3:6: error[unknown-slot]"), "{}", stderr(&o));
     assert!(o.stdout.is_empty());
 }
+
+#[test]
+fn the_styles_page_lists_every_shipped_style_as_the_rule_files_say() {
+    // docs/styles.md is written by tools/styles_doc.py from rules/; a rule change without
+    // rerunning it fails here.
+    let o = std::process::Command::new("python3")
+        .arg(Path::new(env!("CARGO_MANIFEST_DIR")).join("tools/styles_doc.py"))
+        .arg("--check")
+        .output()
+        .expect("run python3 tools/styles_doc.py --check");
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let page = std::fs::read_to_string(Path::new(env!("CARGO_MANIFEST_DIR")).join("docs/styles.md")).unwrap();
+    let files = std::fs::read_dir(Path::new(env!("CARGO_MANIFEST_DIR")).join("rules/styles")).unwrap();
+    let mut n = 0;
+    for f in files {
+        let name = f.unwrap().file_name().to_string_lossy().into_owned();
+        assert!(page.contains(&format!("`{name}`")), "{name} missing from docs/styles.md");
+        n += 1;
+    }
+    assert!(n >= 40, "{n} style files");
+}

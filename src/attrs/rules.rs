@@ -283,7 +283,10 @@ impl RuleBook {
         for s in &self.styles {
             let hits: Vec<String> =
                 s.phrases.iter().filter(|p| occurrences(&w, p).iter().any(|(_, neg)| !neg)).cloned().collect();
-            if !hits.is_empty() && best.as_ref().is_none_or(|(_, b)| hits.len() > b.len()) {
+            // More phrases win; between as many, longer ones (more specific: "gothic revival"
+            // over "gothic"); then the first in file order.
+            let score = |h: &[String]| (h.len(), h.iter().map(|p| p.split_whitespace().count()).sum::<usize>());
+            if !hits.is_empty() && best.as_ref().is_none_or(|(_, b)| score(&hits) > score(b)) {
                 best = Some((s, hits));
             }
         }
@@ -398,6 +401,33 @@ fn check_key(params: &ParamTable, role: &str, param: &str, v: &toml::Value) -> R
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn descriptions_people_write_pick_their_style() {
+        let params = ParamTable::shipped();
+        let book = RuleBook::shipped(&params).unwrap();
+        assert!(book.styles.len() >= 40, "{} styles", book.styles.len());
+        for (text, want) in [
+            ("an art deco cinema with a stepped facade", "art deco"),
+            ("a victorian townhouse with bay windows", "victorian"),
+            ("a cosy english cottage", "thatched cottage"),
+            ("a victorian gothic revival church", "gothic revival"),
+            ("a gothic cathedral", "gothic"),
+            ("a tudor inn", "tudor"),
+            ("a bauhaus school in white render", "bauhaus"),
+            ("a georgian terrace with a fanlight", "georgian"),
+            ("a neoclassical bank with a portico", "neoclassical"),
+            ("a swiss chalet", "alpine chalet"),
+            ("a haussmann apartment block in paris", "haussmann"),
+            ("an adobe pueblo house", "adobe pueblo"),
+            ("a dutch canal house", "dutch canal house"),
+            ("a moorish riad", "moorish"),
+            ("a korean hanok", "hanok"),
+            ("a plain shed", "default"),
+        ] {
+            assert_eq!(book.choose(text).0.name, want, "{text}");
+        }
+    }
 
     #[test]
     fn a_folder_style_with_a_shipped_name_replaces_the_shipped_one() {
