@@ -153,3 +153,61 @@ fn bad_usage_exits_2() {
     let o = run(&["frobnicate"]);
     assert_eq!(o.status.code(), Some(2));
 }
+
+/// A one-triangle glTF whose primitive says `prim` and whose accessors are `accessors` (JSON),
+/// its buffer a `data:` URI of three float positions and three u16 indices.
+fn gltf_with(prim: &str, accessors: &str) -> String {
+    format!(
+        r#"{{"asset":{{"version":"2.0"}},"scene":0,"scenes":[{{"nodes":[0]}}],"nodes":[{{"mesh":0}}],
+"meshes":[{{"primitives":[{prim}]}}],
+"buffers":[{{"byteLength":44,"uri":"data:application/octet-stream;base64,AAAAAAAAAAAAAAAAAACAPwAAAAAAAAAAAAAAAAAAgD8AAAAAAAABAAIAAAA="}}],
+"bufferViews":[{{"buffer":0,"byteLength":36}},{{"buffer":0,"byteOffset":36,"byteLength":6}}],
+"accessors":{accessors}}}"#
+    )
+}
+
+/// The same document as a GLB (JSON chunk only; its buffer stays a `data:` URI).
+fn glb_of(json: &str) -> Vec<u8> {
+    let mut js = json.as_bytes().to_vec();
+    js.resize(js.len().div_ceil(4) * 4, b' ');
+    let mut out = b"glTF".to_vec();
+    out.extend(2u32.to_le_bytes());
+    out.extend((12 + 8 + js.len() as u32).to_le_bytes());
+    out.extend((js.len() as u32).to_le_bytes());
+    out.extend(b"JSON");
+    out.extend(js);
+    out
+}
+
+#[test]
+fn gltf_primitives_that_name_missing_or_wrong_accessors() {
+    // Both made the `gltf` crate panic (found by the `shell` fuzz target, docs/limits.md).
+    const POS: &str = r#"{"bufferView":0,"componentType":5126,"count":3,"type":"VEC3","min":[0,0,0],"max":[1,1,0]}"#;
+    const IDX: &str = r#"{"bufferView":1,"componentType":5123,"count":3,"type":"SCALAR"}"#;
+    let good = gltf_with(r#"{"attributes":{"POSITION":0},"indices":1}"#, &format!("[{POS},{IDX}]"));
+    let dir = tempfile::tempdir().unwrap();
+    std::fs::write(dir.path().join("good.gltf"), &good).unwrap();
+    let o = run(&["inspect", dir.path().join("good.gltf").to_str().unwrap()]);
+    assert!(o.status.success(), "the well-formed triangle reads: {}", stderr(&o));
+    // POSITION names an accessor the file does not have (the validation indexed it unchecked).
+    let missing = gltf_with(r#"{"attributes":{"POSITION":0},"indices":1}"#, "[]");
+    expect_error("missing.gltf", missing.as_bytes(), &["malformed glTF", "POSITION", "accessor 0 of 0"]);
+    expect_error("missing.glb", &glb_of(&missing), &["malformed glTF", "accessor 0 of 0"]);
+    // The indices name the float position accessor (the index reader hit `unreachable!`).
+    let floats = gltf_with(r#"{"attributes":{"POSITION":0},"indices":0}"#, &format!("[{POS},{IDX}]"));
+    expect_error("floats.gltf", floats.as_bytes(), &["malformed glTF", "not of unsigned integer scalars"]);
+    expect_error("floats.glb", &glb_of(&floats), &["malformed glTF", "not of unsigned integer scalars"]);
+    // Positions of another type, none at all, or a stride shorter than a position (the crate's
+    // element reader asserted the size and sliced short elements).
+    let prim = r#"{"attributes":{"POSITION":0},"indices":1}"#;
+    let shorts = gltf_with(prim, &format!("[{},{IDX}]", POS.replace("5126", "5123")));
+    expect_error("shorts.gltf", shorts.as_bytes(), &["malformed glTF", "POSITION accessor 0 is not of float VEC3"]);
+    let empty = gltf_with(prim, &format!("[{},{IDX}]", POS.replace(r#""count":3"#, r#""count":0"#)));
+    expect_error("empty.gltf", empty.as_bytes(), &["malformed glTF", "has no elements"]);
+    let strided = good.replace(r#"{"buffer":0,"byteLength":36}"#, r#"{"buffer":0,"byteLength":36,"byteStride":4}"#);
+    expect_error("strided.gltf", strided.as_bytes(), &["malformed glTF", "byte stride of 4 < 12"]);
+    // A GLB header whose length is shorter than the header itself (the crate subtracted).
+    let mut short = glb_of(&good);
+    short[8..12].copy_from_slice(&4u32.to_le_bytes());
+    expect_error("short.glb", &short, &["malformed glTF", "shorter than the 12-byte header"]);
+}

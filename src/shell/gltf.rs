@@ -41,7 +41,7 @@ struct Soup {
 
 pub fn parse(path: &Path, bytes: &[u8], opts: &LoadOptions) -> Result<Vec<RawShell>, LoadError> {
     let err = |k| LoadError::new(path, None, k);
-    let doc = gltf::Gltf::from_slice(bytes).map_err(|e| err(malformed(e.to_string())))?;
+    let doc = read_document(bytes).map_err(|e| err(malformed(e)))?;
     let base = path.parent().map(Path::to_path_buf).unwrap_or_default();
     let root = opts.root.clone().unwrap_or_else(|| base.clone());
     let buffers = load_buffers(&doc, path, &base, &root)?;
@@ -306,6 +306,91 @@ struct Walk<'a> {
     soup: &'a mut Soup,
     /// The top-level object being walked.
     unit: u32,
+}
+
+/// The document, validated. The `gltf` crate panics on some malformed files (found by the
+/// `shell` fuzz target; regression tests in `tests/bad_input.rs`), so these are checked here
+/// first, then the crate validates the rest:
+/// - a GLB header whose length is shorter than the header (the crate subtracts unchecked);
+/// - a primitive attribute naming an accessor the file lacks (its validation indexes `POSITION`
+///   unchecked);
+/// - the accessors we read: `POSITION` must be float VEC3 and the indices unsigned integer
+///   scalars, at least one element, a byte stride no smaller than an element, not sparse (its
+///   reader slices elements by the stride and asserts their size).
+fn read_document(bytes: &[u8]) -> Result<gltf::Gltf, String> {
+    use gltf::json::accessor::{ComponentType, GenericComponentType, Type};
+    use gltf::json::validation::Checked;
+    if bytes.starts_with(b"glTF")
+        && let Some(len) = bytes.get(8..12)
+    {
+        let len = u32::from_le_bytes([len[0], len[1], len[2], len[3]]);
+        if len < 12 {
+            return Err(format!("GLB header says {len} bytes, shorter than the 12-byte header"));
+        }
+    }
+    let gltf::Gltf { document, blob } = gltf::Gltf::from_slice_without_validation(bytes).map_err(|e| e.to_string())?;
+    let json = document.into_json();
+    let n = json.accessors.len();
+    for (m, mesh) in json.meshes.iter().enumerate() {
+        for (p, prim) in mesh.primitives.iter().enumerate() {
+            let at = || format!("meshes[{m}].primitives[{p}]");
+            for (semantic, a) in &prim.attributes {
+                if a.value() >= n {
+                    let name = match semantic {
+                        Checked::Valid(s) => s.to_string(),
+                        Checked::Invalid => "(unknown)".into(),
+                    };
+                    return Err(format!("{}: attribute {name} names accessor {} of {n}", at(), a.value()));
+                }
+            }
+            // The accessors the reader reads, with the element type it reads them as.
+            let position = prim.attributes.get(&Checked::Valid(gltf::Semantic::Positions));
+            let read = position
+                .map(|a| (a.value(), "POSITION", "float VEC3"))
+                .into_iter()
+                .chain(prim.indices.map(|i| (i.value(), "indices", "unsigned integer scalars")));
+            for (i, what, want) in read {
+                let Some(acc) = json.accessors.get(i) else {
+                    return Err(format!("{}: {what} names accessor {i} of {n}", at()));
+                };
+                let size = match (what, acc.component_type, acc.type_) {
+                    (
+                        "POSITION",
+                        Checked::Valid(GenericComponentType(ComponentType::F32)),
+                        Checked::Valid(Type::Vec3),
+                    ) => 12,
+                    ("indices", Checked::Valid(GenericComponentType(c)), Checked::Valid(Type::Scalar)) => match c {
+                        ComponentType::U8 => 1,
+                        ComponentType::U16 => 2,
+                        ComponentType::U32 => 4,
+                        _ => 0,
+                    },
+                    _ => 0,
+                };
+                if size == 0 {
+                    return Err(format!("{}: {what} accessor {i} is not of {want}", at()));
+                }
+                if acc.count.0 == 0 {
+                    return Err(format!("{}: {what} accessor {i} has no elements", at()));
+                }
+                if acc.sparse.is_some() {
+                    return Err(format!("{}: {what} accessor {i} is sparse, which is not read", at()));
+                }
+                let view = acc.buffer_view.and_then(|v| json.buffer_views.get(v.value()));
+                if let Some(stride) = view.and_then(|v| v.byte_stride)
+                    && stride.0 < size
+                {
+                    return Err(format!(
+                        "{}: {what} accessor {i}'s buffer view has a byte stride of {} < {size}",
+                        at(),
+                        stride.0
+                    ));
+                }
+            }
+        }
+    }
+    let document = gltf::Document::from_json(json).map_err(|e| e.to_string())?;
+    Ok(gltf::Gltf { document, blob })
 }
 
 /// Adds `node` (under the transform `parent`) and its children to the walk's soup.
