@@ -420,7 +420,7 @@ mod tests {
             ("a swiss chalet", "alpine chalet"),
             ("a haussmann apartment block in paris", "haussmann"),
             ("an adobe pueblo house", "adobe pueblo"),
-            ("a dutch canal house", "dutch canal house"),
+            ("a dutch canal house", "dutch gabled canal house"),
             ("a moorish riad", "moorish"),
             ("a korean hanok", "hanok"),
             ("a plain shed", "default"),
