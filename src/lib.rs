@@ -5,6 +5,7 @@
 //! attributes ([`attrs`]), the asset library ([`library`]) and instantiation ([`instantiate`]).
 
 pub mod attrs;
+pub mod colour;
 pub mod daemon;
 pub mod dataset;
 pub mod engine;

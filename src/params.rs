@@ -35,10 +35,22 @@ impl Value {
 #[derive(Debug, Clone, PartialEq)]
 pub enum ParamKind {
     Enum(Vec<String>),
-    Number { min: f64, max: f64 },
-    Int { min: i64, max: i64 },
-    IntList { len: usize, min: i64, max: i64 },
+    Number {
+        min: f64,
+        max: f64,
+    },
+    Int {
+        min: i64,
+        max: i64,
+    },
+    IntList {
+        len: usize,
+        min: i64,
+        max: i64,
+    },
     Bool,
+    /// A colour: `"#rrggbb"` or `none` (the material's own), given as a name or hex.
+    Colour,
 }
 
 /// A parameter's value, as θ carries it.
@@ -57,6 +69,8 @@ pub struct Param {
     pub kind: ParamKind,
     pub default: ParamValue,
     pub description: String,
+    /// For an enum, the material each value means (`thatch` → "reed thatch").
+    pub materials: BTreeMap<String, String>,
 }
 
 /// Parameters per role, in name order.
@@ -93,6 +107,8 @@ struct RawParam {
     default: toml::Value,
     #[serde(default)]
     description: String,
+    #[serde(default)]
+    materials: BTreeMap<String, String>,
 }
 
 fn fmt_num(x: f64) -> String {
@@ -141,10 +157,20 @@ impl ParamTable {
                         }
                     }
                     "bool" => ParamKind::Bool,
+                    "colour" => ParamKind::Colour,
                     other => return Err(bad(format!("unknown type '{other}'"))),
                 };
                 let default = toml_to_value(&p.default).ok_or_else(|| bad("default is not a plain value".into()))?;
-                let param = Param { kind, default: ParamValue::Bool(false), description: p.description };
+                let values: &[String] = if let ParamKind::Enum(vs) = &kind { vs } else { &[] };
+                if let Some(k) = p.materials.keys().find(|k| !values.contains(k)) {
+                    return Err(bad(format!("materials names '{k}', which is not one of the values")));
+                }
+                let param = Param {
+                    kind,
+                    default: ParamValue::Bool(false),
+                    description: p.description,
+                    materials: p.materials,
+                };
                 let default = param.check(&default).map_err(|e| {
                     bad(format!(
                         "default: {}",
@@ -260,6 +286,12 @@ impl Param {
             (ParamKind::IntList { len, .. }, _) => Err(wrong(&format!("a list of {len} whole numbers"))),
             (ParamKind::Bool, Value::Bool(b)) => Ok(ParamValue::Bool(*b)),
             (ParamKind::Bool, _) => Err(wrong("true or false")),
+            (ParamKind::Colour, Value::Ident(s) | Value::Str(s)) => {
+                crate::colour::Lexicon::shipped().value(s).map(ParamValue::Text).ok_or_else(|| {
+                    ValueError::Bad(format!("'{s}' is not a colour (a name such as navy_blue, \"#rrggbb\" or none)"))
+                })
+            }
+            (ParamKind::Colour, _) => Err(wrong("a colour (a name, \"#rrggbb\" or none)")),
         }
     }
 
@@ -271,6 +303,7 @@ impl Param {
             ParamKind::Int { min, max } => format!("whole number {min}..{max}"),
             ParamKind::IntList { len, min, max } => format!("{len} whole numbers, each {min}..{max}"),
             ParamKind::Bool => "true | false".into(),
+            ParamKind::Colour => "a colour name, \"#rrggbb\" or none".into(),
         }
     }
 }

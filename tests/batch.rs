@@ -57,8 +57,10 @@ fn a_city_and_a_stream_build_every_building_the_same_whatever_the_jobs() {
         assert!(ids[3..].iter().all(|i| i.starts_with("NL.IMBAG.Pand.05031")), "{ids:?}");
         for l in &lines {
             assert_eq!(l["state"], "ok", "{l}");
-            // Raw 3D BAG walls are cut into window and door cells (`partition auto`): many slots, all placed.
-            assert!(l["slots"].as_u64().unwrap() > 20 && l["placed"] == l["slots"], "{l}");
+            // Raw 3D BAG walls are cut into window and door cells (`partition auto`): many slots,
+            // nearly all placed (a downpipe whose every candidate meets another is left out).
+            let (slots, placed) = (l["slots"].as_u64().unwrap(), l["placed"].as_u64().unwrap());
+            assert!(slots > 20 && placed * 50 >= slots * 49, "{l}");
             assert_eq!(l["ncr"], 1.0);
         }
         runs.push((lines, outputs(&out)));

@@ -315,3 +315,92 @@ fn a_raw_3dbag_building_builds_with_windows_and_partition_controls_the_cut() {
         stdout(&o)
     );
 }
+
+/// The GLB's JSON chunk.
+fn glb_json(path: &Path) -> Value {
+    let b = std::fs::read(path).unwrap();
+    let n = u32::from_le_bytes(b[12..16].try_into().unwrap()) as usize;
+    serde_json::from_slice(&b[20..20 + n]).unwrap()
+}
+
+/// Per role, the base colours (linear RGB) and names of the materials its components are drawn in.
+fn role_materials(j: &Value) -> std::collections::BTreeMap<String, Vec<(String, [f64; 3])>> {
+    let mut out: std::collections::BTreeMap<String, Vec<(String, [f64; 3])>> = Default::default();
+    let nodes = j["nodes"].as_array().unwrap();
+    fn walk(j: &Value, nodes: &[Value], n: usize, acc: &mut Vec<(String, [f64; 3])>) {
+        let node = &nodes[n];
+        if let Some(m) = node["mesh"].as_u64() {
+            for p in j["meshes"][m as usize]["primitives"].as_array().unwrap() {
+                let mat = &j["materials"][p["material"].as_u64().unwrap() as usize];
+                let c = &mat["pbrMetallicRoughness"]["baseColorFactor"];
+                let rgb = [0, 1, 2].map(|i| c[i].as_f64().unwrap());
+                acc.push((mat["name"].as_str().unwrap().to_string(), rgb));
+            }
+        }
+        for c in node["children"].as_array().into_iter().flatten() {
+            walk(j, nodes, c.as_u64().unwrap() as usize, acc);
+        }
+    }
+    for (i, n) in nodes.iter().enumerate() {
+        if let Some(role) = n["extras"]["role"].as_str() {
+            walk(j, nodes, i, out.entry(role.to_string()).or_default());
+        }
+    }
+    out
+}
+
+/// sRGB hex as glTF's linear factors.
+fn linear(hex: &str) -> [f64; 3] {
+    let c = |i: usize| {
+        let s = f64::from(u8::from_str_radix(&hex[1 + 2 * i..3 + 2 * i], 16).unwrap()) / 255.0;
+        if s <= 0.04045 { s / 12.92 } else { ((s + 0.055) / 1.055).powf(2.4) }
+    };
+    [c(0), c(1), c(2)]
+}
+
+fn has_colour(mats: &[(String, [f64; 3])], hex: &str) -> bool {
+    let want = linear(hex);
+    mats.iter().any(|(_, c)| c.iter().zip(want).all(|(a, b)| (a - b).abs() < 2e-3))
+}
+
+/// Colours the style text gives parts reach the GLB's materials: blue shutters, a red door,
+/// white walls; the glass stays clear; a thatched roof is drawn in thatch. Recipe pins take
+/// names and hex; a value that is no colour is an error on its line.
+#[test]
+fn colours_in_the_text_and_pins_reach_the_glb_materials() {
+    let dir = tempfile::tempdir().unwrap();
+    let shell = root().join("examples/house.obj");
+    let out = dir.path().join("c.glb");
+    let r = recipe(
+        dir.path(),
+        &shell,
+        "style \"a victorian townhouse with blue shutters, a red door, white walls and a thatched roof\"\n",
+    );
+    let o = run(&["build", r.to_str().unwrap(), "-o", out.to_str().unwrap()]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let m = role_materials(&glb_json(&out));
+    assert!(has_colour(&m["window"], "#2f5d8a"), "blue shutters: {:?}", m["window"]);
+    assert!(has_colour(&m["opening"], "#a8322c"), "red door: {:?}", m["opening"]);
+    assert!(has_colour(&m["empty_wall"], "#f4f3ee"), "white walls: {:?}", m["empty_wall"]);
+    assert!(m["window"].iter().any(|(n, _)| n == "glass"), "the glass keeps its own colour: {:?}", m["window"]);
+    assert!(m["sloped_roof"].iter().all(|(n, _)| n.starts_with("thatch")), "thatch: {:?}", m["sloped_roof"]);
+    let report = &validate(&[&out])[0];
+    assert_eq!(report["errors"], 0, "{report}");
+
+    let r = recipe(
+        dir.path(),
+        &shell,
+        "style \"a victorian townhouse with shutters\"\nopening.colour = \"#00FF00\"\nwindow.shutter_colour = navy_blue\n",
+    );
+    let o = run(&["build", r.to_str().unwrap(), "-o", out.to_str().unwrap()]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let m = role_materials(&glb_json(&out));
+    assert!(has_colour(&m["opening"], "#00ff00"), "{:?}", m["opening"]);
+    assert!(has_colour(&m["window"], "#1f2f4f"), "{:?}", m["window"]);
+
+    let r = recipe(dir.path(), &shell, "style \"x\"\nopening.colour = blurple\n");
+    let o = run(&["build", r.to_str().unwrap(), "-o", out.to_str().unwrap()]);
+    assert_eq!(o.status.code(), Some(1));
+    let e = stderr(&o);
+    assert!(e.contains("r.proxy:3:") && e.contains("bad-value") && e.contains("not a colour"), "{e}");
+}

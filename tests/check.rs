@@ -158,3 +158,36 @@ fn includes_bring_statements_and_report_on_their_line() {
     );
     assert!(out.contains("r.proxy:3:1: error[include-not-found]: styles/none.proxy"), "{out}");
 }
+
+/// `check` reports what `build` would before it predicts: `asset` statements against the
+/// library (the user's `--assets` folder too) and the style words that matched nothing.
+#[test]
+fn assets_and_style_words_are_checked_as_build_does() {
+    let dir = tempfile::tempdir().unwrap();
+    let lib = dir.path().join("lib");
+    std::fs::create_dir(&lib).unwrap();
+    std::fs::write(
+        lib.join("mine.toml"),
+        "[[asset]]\nid = \"my_window\"\nroles = [\"window\"]\nfamily = \"my window\"\ndescription = \"mine\"\nstyle_tags = []\nmaterials = { frame = \"oak\" }\nsize = [1.0, 1.5, 0.1]\ngenerator = \"window\"\n",
+    )
+    .unwrap();
+    let r = write(
+        dir.path(),
+        "r.proxy",
+        &format!(
+            "shell \"{}\"\nstyle \"a cosy victorian house\"\nface 3 asset = \"my_window\"\nface 4 asset = \"win_shopfrnt\"\nedge 3 asset = \"win_plain\"\n",
+            house()
+        ),
+    );
+    let o = run(&["check", &r]);
+    let out = stdout(&o);
+    assert_eq!(o.status.code(), Some(1), "{out}");
+    assert!(out.contains("r.proxy:2:7: info[style-unmatched]: 'cosy' matched nothing"), "{out}");
+    assert!(out.contains("r.proxy:3:") && out.contains("no asset 'my_window'"), "without --assets: {out}");
+    assert!(out.contains("r.proxy:4:") && out.contains("did you mean 'win_shopfront'"), "{out}");
+    assert!(out.contains("r.proxy:5:") && out.contains("asset-role-mismatch"), "{out}");
+    let o = run(&["check", &r, "--assets", lib.to_str().unwrap()]);
+    let out = stdout(&o);
+    assert!(!out.contains("my_window"), "the user's asset is known with --assets: {out}");
+    assert!(out.contains("win_shopfrnt") && out.contains("asset-role-mismatch"), "{out}");
+}

@@ -67,6 +67,11 @@ fn edit(
             ][rng.random_range(0..3)]
         ),
         8 => "fase 3 = window".to_string(), // a typo: no build (taken out again by the caller)
+        9 if rng.random_bool(0.5) => format!(
+            "{} = {}",
+            ["window.colour", "opening.colour", "empty_wall.colour", "window.shutter_colour"][rng.random_range(0..4)],
+            ["red", "\"#2a4b8d\"", "none", "navy_blue"][rng.random_range(0..4)]
+        ),
         _ => {
             // Remove a body line.
             if lines.len() > 4 {
@@ -484,4 +489,25 @@ fn the_style_text_sets_where_coarse_walls_are_cut() {
     let (pinned, _, msg) = cut("a house with many small windows", "partition storey 3 bay 3\n");
     assert!(pinned < small, "{msg}");
     assert!(msg.contains("bays of 3.0 m") && msg.contains("the recipe's sizes"), "{msg}");
+}
+
+/// What the rules did not understand is said on the style line (an `info`), and the style's
+/// hover lists the words that set each role's values and those that matched nothing.
+#[test]
+fn the_style_line_says_which_words_matched_nothing() {
+    let mut e = engine();
+    let path = example("house.proxy");
+    let text = "shell \"house.obj\"\nstyle \"a cosy victorian house with blue shutters\"\n";
+    let o = e.compute(&path, text);
+    let d: Vec<_> = o.diagnostics.iter().filter(|d| d.code == "style-unmatched").collect();
+    assert_eq!(d.len(), 1, "{:?}", o.diagnostics);
+    assert_eq!(d[0].span.line, 2);
+    assert!(d[0].message.starts_with("'cosy' matched nothing"), "{}", d[0].message);
+    assert_eq!(o.attrs.as_ref().unwrap().unmatched, vec!["cosy".to_string()]);
+    let (_, hover) = proxybuild::daemon::ide::hover(&e, &o, 2, 8).expect("a hover on the style");
+    assert!(hover.contains("window.shutter_colour = #2f5d8a from \"blue shutters\""), "{hover}");
+    assert!(hover.contains("Matched nothing: 'cosy'"), "{hover}");
+    // Every word understood: no diagnostic.
+    let o = e.compute(&path, "shell \"house.obj\"\nstyle \"a victorian house with blue shutters\"\n");
+    assert!(o.diagnostics.iter().all(|d| d.code != "style-unmatched"), "{:?}", o.diagnostics);
 }

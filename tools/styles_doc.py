@@ -1,7 +1,7 @@
 #!/usr/bin/env python3
 """Writes docs/styles.md from the rule files: every shipped style (rules/styles/*.toml) with the
-phrases that choose it, its materials and its facade rhythm, and every modifier phrase
-(rules/modifiers.toml) with what it sets. Run from the repository root after changing a rule
+phrases that choose it, its materials, colours and facade rhythm, every modifier phrase
+(rules/modifiers.toml) with what it sets, and the colour words (rules/colours.toml). Run from the repository root after changing a rule
 file; tests/attributes.rs checks that the page is the one this script writes."""
 import os, sys, tomllib
 
@@ -26,18 +26,22 @@ def main():
         "",
         "Written by `python3 tools/styles_doc.py` from `rules/styles/*.toml` and",
         "`rules/modifiers.toml`; do not edit by hand. How the text is read (whole words, negation,",
-        "later phrases winning) is in `docs/recipes.md`; `proxybuild attributes TEXT` shows what a",
-        "text gives and why.",
+        "later phrases winning) is in `docs/recipes.md`; `proxybuild attributes RECIPE` shows what",
+        "its style text gives and why, and says which words matched nothing (`style-unmatched`).",
         "",
         f"## {len(styles)} styles",
         "",
         "A style is chosen by the phrases below: the style with the most of its phrases in the",
-        "text wins; between as many, the one whose phrases have more words (\"gothic revival\" over",
-        "\"gothic\"); then the first file. `default` applies when none appears. `--styles DIR` adds",
-        "styles from a folder, and a file with a shipped style's name replaces it.",
+        "text wins, a phrase that is also a modifier's (`thatched`) counting only after the others",
+        "(\"a victorian terrace with a thatched roof\" is victorian, with thatch); between as many,",
+        "the one whose phrases have more words (\"gothic revival\" over \"gothic\"); then the first",
+        "file. `default` applies when none appears. `--styles DIR` adds styles from a folder, and a",
+        "file with a shipped style's name replaces it. The colours are the style's defaults (walls,",
+        "roof, windows); a colour in the text replaces them, and a style colour is dropped when the",
+        "text or a pin changes the material it was chosen for.",
         "",
-        "| style | file | chosen by | walls | roof | windows | storey / bay (m) |",
-        "|---|---|---|---|---|---|---|",
+        "| style | file | chosen by | walls | roof | windows | colours | storey / bay (m) |",
+        "|---|---|---|---|---|---|---|---|",
     ]
     for f, s in styles:
         roles = s.get("roles", {})
@@ -50,8 +54,11 @@ def main():
         win = f"{win.get('head_profile', '—')} head, {mats('window')}" if win else "—"
         fac = s.get("facade", {})
         rhythm = f"{fac['storey_m']} / {fac['bay_m']}" if "storey_m" in fac and "bay_m" in fac else "—"
+        cols = s.get("colours", {})
+        roofc = cols.get("sloped_roof", cols.get("flat_roof"))
+        colours = " ".join(f"`{c}`" for c in [cols.get("empty_wall"), roofc, cols.get("window")] if c) or "—"
         out.append(
-            f"| {s['name']} | `{f}` | {code(s.get('phrases', []))} | {mats('empty_wall')} | {roof} | {win} | {rhythm} |"
+            f"| {s['name']} | `{f}` | {code(s.get('phrases', []))} | {mats('empty_wall')} | {roof} | {win} | {colours} | {rhythm} |"
         )
     out += [
         "",
@@ -67,6 +74,48 @@ def main():
         sets = ", ".join(f"`{k} = {v}`".replace("True", "true").replace("False", "false") for k, v in m.get("set", {}).items())
         neg = ", ".join(f"`{k} = {v}`".replace("True", "true").replace("False", "false") for k, v in m.get("negated", {}).items())
         out.append(f"| {code(m.get('phrases', []))} | {sets or '—'} | {neg or '—'} |")
+    lex = load("rules/colours.toml")
+    out += [
+        "",
+        "## Colours",
+        "",
+        "A colour goes to the part it names: the part after it, up to two words on (\"blue",
+        "shutters\", \"a red painted door\", \"red brick walls\"), or the part before it joined by",
+        "`in`, `painted`, `is`, `are`, `of`, `coloured` (\"walls painted white\", \"shutters in sage",
+        "green\"). \"blue and white shutters\" gives both to the shutters (the later wins). `#rrggbb`",
+        "or `#rgb` works anywhere a name does; negation works as for modifiers (\"no red door\"). A",
+        "colour that names no part sets nothing and is reported. The GLB's materials take the",
+        "colour (glass keeps its own); recipes pin it as `window.shutter_colour = navy_blue` or",
+        "`opening.colour = \"#2a4b8d\"` (`none`: the material's own colour).",
+        "",
+        f"**{len(lex['names'])} names:** " + ", ".join(f"{k} `{v}`" for k, v in lex["names"].items()),
+        "",
+        "**Shades** (before a name): " + ", ".join(
+            f"{k} ({'darker' if v['towards'] == '#000000' else 'lighter'} by {v['amount']})" for k, v in lex["shades"].items()
+        ),
+        "",
+        "| part words | colour parameters |",
+        "|---|---|",
+    ]
+    by_params = {}
+    for k, v in lex["parts"].items():
+        by_params.setdefault(", ".join(f"`{p}`" for p in v), []).append(k)
+    for params, words in by_params.items():
+        out.append(f"| {code(words)} | {params} |")
+    out += [
+        "",
+        "## Adding a style",
+        "",
+        "Write `rules/styles/NAME.toml` (shipped: add it to `SHIPPED_STYLES` in",
+        "`src/attrs/rules.rs`; your own: a folder passed with `--styles DIR`) with `name`,",
+        "`description`, `phrases` (lower case, whole words; prefer phrases no other style has),",
+        "`[roles.ROLE]` tables (`family`, `materials`, `style_tags`, `params` checked against",
+        "`rules/params.toml`, `active = false` to leave a role out), an optional `[facade]`",
+        "(`storey_m`, `bay_m`, `window_share`, `window_height_m`) and an optional `[colours]` (a role",
+        "or `shutters` → a colour name or `#rrggbb`). Every value is checked when the rules are read",
+        "and an error names the file. Then run `python3 tools/styles_doc.py` and",
+        "`cargo test --test attributes`.",
+    ]
     text = "\n".join(out) + "\n"
     target = os.path.join(ROOT, "docs/styles.md")
     if "--check" in sys.argv:

@@ -117,6 +117,7 @@ fn keys_doc(role: &str, params: &ParamTable) -> String {
                 ParamKind::Int { min, max } => format!("int, {min}-{max}"),
                 ParamKind::IntList { len, min, max } => format!("list of {len} ints, {min}-{max}"),
                 ParamKind::Bool => "true/false".into(),
+                ParamKind::Colour => "\"#rrggbb\" or \"none\"".into(),
             };
             format!("\"{k}\" ({t})")
         })
@@ -167,6 +168,7 @@ pub fn schema(role: &str, params: &ParamTable) -> Json {
                 json!({"type": "array", "items": {"type": "integer", "minimum": min, "maximum": max}, "minItems": len, "maxItems": len})
             }
             ParamKind::Bool => json!({"type": "boolean"}),
+            ParamKind::Colour => json!({"type": "string", "pattern": "^(#[0-9a-fA-F]{6}|none)$"}),
         };
         props.insert(k.clone(), s);
     }
@@ -521,15 +523,19 @@ mod tests {
             procedural_params_theta_r: params.defaults("window"),
             active: true,
             evidence: vec![],
+            style_colours: Default::default(),
         }
     }
 
     #[test]
     fn a_good_answer_is_taken_whole() {
         let p = ParamTable::shipped();
-        let a = r#"{"slot_id":"face_042","role_label_r":"window","semantic_attributes":{"family":"timber_mullioned_casement","materials":["aged wood","glass"],"style_tags":["medieval","timbered"]},"procedural_params_theta_r":{"head_profile":"arched","recess_depth_m":0.15,"frame_thickness_m":0.08,"mullion_grid":[2,3],"shutters":false}}"#;
+        let a = r##"{"slot_id":"face_042","role_label_r":"window","semantic_attributes":{"family":"timber_mullioned_casement","materials":["aged wood","glass"],"style_tags":["medieval","timbered"]},"procedural_params_theta_r":{"head_profile":"arched","recess_depth_m":0.15,"frame_thickness_m":0.08,"mullion_grid":[2,3],"shutters":false,"colour":"dark green","shutter_colour":"#2F5D8A"}}"##;
         let (ra, notes) = validate(a, "window", &rules_window(), &p);
         assert_eq!(notes, Vec::<String>::new());
+        // Colours as the rules give them: a name or hex, stored as #rrggbb.
+        assert_eq!(ra.procedural_params_theta_r["colour"], ParamValue::Text("#23402a".into()));
+        assert_eq!(ra.procedural_params_theta_r["shutter_colour"], ParamValue::Text("#2f5d8a".into()));
         assert_eq!(ra.semantic_attributes.family, "timber_mullioned_casement");
         assert_eq!(ra.procedural_params_theta_r["head_profile"], ParamValue::Text("arched".into()));
         assert_eq!(ra.procedural_params_theta_r["mullion_grid"], ParamValue::IntList(vec![2, 3]));
@@ -539,7 +545,7 @@ mod tests {
     fn bad_fields_fall_back_or_are_clamped_and_say_so() {
         let p = ParamTable::shipped();
         let r = rules_window();
-        let a = "Sure! Here is the JSON:\n```json\n{\"semantic_attributes\":{\"family\":7,\"materials\":[\"oak\",\"glass\",\"lead\",\"iron\"]},\"procedural_params_theta_r\":{\"head_profile\":\"gothic\",\"recess_depth_m\":2.5,\"mullion_grid\":\"2x3\",\"colour\":\"red\"}}\n```";
+        let a = "Sure! Here is the JSON:\n```json\n{\"semantic_attributes\":{\"family\":7,\"materials\":[\"oak\",\"glass\",\"lead\",\"iron\"]},\"procedural_params_theta_r\":{\"head_profile\":\"gothic\",\"recess_depth_m\":2.5,\"mullion_grid\":\"2x3\",\"glow\":\"red\",\"colour\":\"blurple\"}}\n```";
         let (ra, notes) = validate(a, "window", &r, &p);
         let all = notes.join("\n");
         for want in [
@@ -552,7 +558,8 @@ mod tests {
             "clamped",
             "mullion_grid",
             "frame_thickness_m: missing",
-            "colour: not a parameter",
+            "glow: not a parameter",
+            "'blurple' is not a colour",
         ] {
             assert!(all.contains(want), "no note with {want:?}:\n{all}");
         }

@@ -37,6 +37,32 @@ pub struct RoleAttributes {
     pub active: bool,
     /// What set what: the style's phrases, modifiers, pins.
     pub evidence: Vec<String>,
+    /// The colour parameters whose value is the style file's default (not asked for): they go
+    /// back to `none` when the material they were chosen for changes.
+    #[serde(skip)]
+    pub style_colours: std::collections::BTreeSet<String>,
+}
+
+impl RoleAttributes {
+    /// After the parameters changed from `before` (by phrases or pins): an enum parameter whose
+    /// values mean materials (`sloped_roof.covering = thatch`) sets the role's materials and
+    /// family to its new value's, and a style colour chosen for the old material is dropped.
+    pub fn materials_follow(&mut self, before: &BTreeMap<String, ParamValue>, params: &ParamTable) {
+        for (name, p) in params.roles.get(&self.role).into_iter().flatten() {
+            let now = self.procedural_params_theta_r.get(name);
+            let (Some(ParamValue::Text(v)), false) = (now, now == before.get(name)) else { continue };
+            let Some(material) = p.materials.get(v) else { continue };
+            if self.semantic_attributes.materials.first() != Some(material) {
+                self.semantic_attributes.materials = vec![material.clone()];
+                self.semantic_attributes.family = material.clone();
+                self.evidence.push(format!("materials '{material}' follow {}.{name} = {v}", self.role));
+            }
+            for c in std::mem::take(&mut self.style_colours) {
+                self.procedural_params_theta_r.insert(c.clone(), ParamValue::Text(crate::colour::NONE.into()));
+                self.evidence.push(format!("{}.{c}: the style's colour left to the new material", self.role));
+            }
+        }
+    }
 }
 
 /// θ_i of one active slot.
@@ -58,6 +84,8 @@ pub struct Attributes {
     pub style_text: String,
     pub theta_r: BTreeMap<String, RoleAttributes>,
     pub slots: Vec<SlotAttributes>,
+    /// The style text's words the offline rules did not understand (empty with a language model).
+    pub unmatched: Vec<String>,
 }
 
 /// Where θ_r comes from: the offline rules, or (opt-in) a language model.
@@ -148,6 +176,8 @@ pub fn resolve(
     style_text: &str,
 ) -> Attributes {
     let Proxied { shell, graph: g, pred } = proxied;
+    let before: BTreeMap<String, BTreeMap<String, ParamValue>> =
+        theta_r.iter().map(|(r, a)| (r.clone(), a.procedural_params_theta_r.clone())).collect();
     // Slot roles: the proxy's argmax, then the recipe's overrides in order.
     let mut face_role: Vec<(usize, f64, bool)> = pred
         .face
@@ -186,6 +216,7 @@ pub fn resolve(
                     continue;
                 };
                 if let Some(ra) = theta_r.get_mut(&role.node) {
+                    ra.style_colours.remove(&param.node);
                     ra.procedural_params_theta_r.insert(param.node.clone(), v);
                     ra.evidence.push(format!("{}.{} pinned on line {}", role.node, param.node, st.span.line));
                 }
@@ -204,6 +235,11 @@ pub fn resolve(
                 }
             }
             _ => {}
+        }
+    }
+    for (role, ra) in theta_r.iter_mut() {
+        if let Some(b) = before.get(role) {
+            ra.materials_follow(b, params);
         }
     }
     let mut slots = Vec::new();
@@ -234,7 +270,7 @@ pub fn resolve(
             });
         }
     }
-    Attributes { style_text: style_text.to_string(), theta_r, slots }
+    Attributes { style_text: style_text.to_string(), theta_r, slots, unmatched: Vec::new() }
 }
 
 use crate::geom::round6;

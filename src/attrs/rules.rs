@@ -8,7 +8,8 @@ use std::path::Path;
 use serde::Deserialize;
 
 use super::{RoleAttributes, SemanticAttributes};
-use crate::params::{ParamTable, toml_to_value};
+use crate::colour::{Lexicon, to_hex};
+use crate::params::{ParamTable, ParamValue, toml_to_value};
 
 #[derive(Debug, Clone, Deserialize)]
 pub struct StyleFile {
@@ -22,6 +23,17 @@ pub struct StyleFile {
     /// The style's facade rhythm, for the facade subdivision of coarse walls.
     #[serde(default)]
     pub facade: Rhythm,
+    /// The style's colours: role (or `shutters`) → a colour name or `#rrggbb`.
+    #[serde(default)]
+    pub colours: BTreeMap<String, String>,
+}
+
+/// The colour parameter a style file's `[colours]` key sets.
+fn colour_param(key: &str) -> (&str, &str) {
+    match key {
+        "shutters" => ("window", "shutter_colour"),
+        role => (role, "colour"),
+    }
 }
 
 /// Storey height, bay width and window proportions (metres, share of the bay) a style or a
@@ -179,11 +191,77 @@ pub fn words(text: &str) -> Vec<String> {
             out.push("|".to_string());
         }
         out.extend(
-            clause.split(|c: char| !c.is_alphanumeric() && c != '\'').filter(|w| !w.is_empty()).map(str::to_string),
+            clause
+                .split(|c: char| !c.is_alphanumeric() && c != '\'' && c != '#')
+                .filter(|w| !w.is_empty())
+                .map(str::to_string),
         );
     }
     out
 }
+
+/// Words that say nothing about a style: articles, prepositions, and what the building is (its
+/// shape comes from the shell).
+const SMALL_WORDS: &[&str] = &[
+    "a",
+    "an",
+    "the",
+    "of",
+    "in",
+    "on",
+    "at",
+    "for",
+    "to",
+    "by",
+    "from",
+    "into",
+    "onto",
+    "as",
+    "or",
+    "its",
+    "their",
+    "his",
+    "her",
+    "our",
+    "my",
+    "it",
+    "is",
+    "are",
+    "be",
+    "has",
+    "have",
+    "that",
+    "this",
+    "which",
+    "very",
+    "some",
+    "all",
+    "each",
+    "every",
+    "one",
+    "style",
+    "styled",
+    "like",
+    "kind",
+    "type",
+    "sort",
+    "inspired",
+    "look",
+    "looking",
+    "house",
+    "houses",
+    "building",
+    "buildings",
+    "home",
+    "homes",
+    "block",
+    "tower",
+    "hall",
+    "structure",
+    "place",
+    "dwelling",
+    "property",
+];
 
 /// Words after which a negation no longer reaches ("without balconies, with shutters").
 const BREAKS: &[&str] = &["|", "with", "and", "but", "yet"];
@@ -238,6 +316,13 @@ impl RuleBook {
             let s: StyleFile =
                 toml::from_str(&text).map_err(|e| RulesError::Bad { file: file.clone(), message: e.to_string() })?;
             s.facade.check().map_err(|message| RulesError::Bad { file: file.clone(), message })?;
+            for (key, c) in &s.colours {
+                let (role, param) = colour_param(key);
+                check_key(params, role, param, &toml::Value::String(c.clone())).map_err(|message| RulesError::Bad {
+                    file: file.clone(),
+                    message: format!("[colours] {message}"),
+                })?;
+            }
             for (role, r) in &s.roles {
                 for (k, v) in &r.params {
                     check_key(params, role, k, v).map_err(|message| RulesError::Bad { file: file.clone(), message })?;
@@ -283,14 +368,53 @@ impl RuleBook {
         for s in &self.styles {
             let hits: Vec<String> =
                 s.phrases.iter().filter(|p| occurrences(&w, p).iter().any(|(_, neg)| !neg)).cloned().collect();
-            // More phrases win; between as many, longer ones (more specific: "gothic revival"
-            // over "gothic"); then the first in file order.
-            let score = |h: &[String]| (h.len(), h.iter().map(|p| p.split_whitespace().count()).sum::<usize>());
+            // More phrases win, a phrase that is also a part's modifier ("thatched", "flat roof")
+            // counting only after the others ("a victorian terrace with a thatched roof" is
+            // victorian); between as many, longer ones (more specific: "gothic revival" over
+            // "gothic"); then the first in file order.
+            let part = |p: &String| self.modifiers.iter().any(|m| m.phrases.contains(p));
+            let score = |h: &[String]| {
+                (
+                    h.iter().filter(|p| !part(p)).count(),
+                    h.len(),
+                    h.iter().map(|p| p.split_whitespace().count()).sum::<usize>(),
+                )
+            };
             if !hits.is_empty() && best.as_ref().is_none_or(|(_, b)| score(&hits) > score(b)) {
                 best = Some((s, hits));
             }
         }
         best.unwrap_or_else(|| (self.styles.iter().find(|s| s.name == "default").unwrap_or(&self.styles[0]), vec![]))
+    }
+
+    /// The words of the text that no style, modifier or colour phrase took (and that are not
+    /// small words or the building's own name, such as "a", "with", "house"), in text order,
+    /// each once: what the rules did not understand ("cosy").
+    pub fn unmatched(&self, text: &str) -> Vec<String> {
+        let w = words(text);
+        let mut used = vec![false; w.len()];
+        let mut mark = |at: usize, len: usize| used[at..(at + len).min(w.len())].iter_mut().for_each(|u| *u = true);
+        let phrases = self.styles.iter().flat_map(|s| &s.phrases).chain(self.modifiers.iter().flat_map(|m| &m.phrases));
+        for p in phrases {
+            let n = words(p).len();
+            for (at, _) in occurrences(&w, p) {
+                mark(at, n);
+            }
+        }
+        for h in colour_phrases(&w) {
+            mark(h.start, h.end - h.start);
+        }
+        let mut out: Vec<String> = Vec::new();
+        for (i, x) in w.iter().enumerate() {
+            let small = SMALL_WORDS.contains(&x.as_str())
+                || NEGATIONS.contains(&x.as_str())
+                || BREAKS.contains(&x.as_str())
+                || x.chars().all(|c| c.is_ascii_digit());
+            if !used[i] && !small && !out.contains(x) {
+                out.push(x.clone());
+            }
+        }
+        out
     }
 
     /// The facade rhythm the style text asks for: the chosen style's, under the phrases' (later
@@ -333,7 +457,21 @@ impl RuleBook {
                     theta.insert(k.clone(), pv);
                 }
             }
-            let evidence = hits.iter().map(|h| format!("style '{}' from \"{h}\"", style.name)).collect();
+            let mut evidence: Vec<String> =
+                hits.iter().map(|h| format!("style '{}' from \"{h}\"", style.name)).collect();
+            let mut style_colours = std::collections::BTreeSet::new();
+            for (key, c) in &style.colours {
+                let (r, param) = colour_param(key);
+                if r != role {
+                    continue;
+                }
+                if let Some(v) = params.get(r, param).and_then(|p| p.check(&crate::params::Value::Str(c.clone())).ok())
+                {
+                    theta.insert(param.to_string(), v);
+                    style_colours.insert(param.to_string());
+                    evidence.push(format!("{r}.{param} from style '{}'", style.name));
+                }
+            }
             out.insert(
                 role.clone(),
                 RoleAttributes {
@@ -347,9 +485,12 @@ impl RuleBook {
                     procedural_params_theta_r: theta,
                     active: sr.active.unwrap_or(true),
                     evidence,
+                    style_colours,
                 },
             );
         }
+        let before: BTreeMap<String, BTreeMap<String, ParamValue>> =
+            out.iter().map(|(r, a)| (r.clone(), a.procedural_params_theta_r.clone())).collect();
         // Modifiers, in the order their phrases appear in the text (later wins).
         let w = words(text);
         let mut applied: Vec<(usize, bool, &Modifier, &str)> = Vec::new();
@@ -379,8 +520,110 @@ impl RuleBook {
                 ra.evidence.push(format!("{k} from {verb}\"{phrase}\""));
             }
         }
+        for (role, ra) in out.iter_mut() {
+            ra.materials_follow(&before[role], params);
+        }
+        // Colours the text gives parts ("blue shutters", "walls painted white"), over the style's.
+        for hit in colour_phrases(&w) {
+            if hit.negated {
+                continue;
+            }
+            for k in &hit.params {
+                let Some((role, param)) = k.split_once('.') else { continue };
+                let (Some(ra), Some(_)) = (out.get_mut(role), params.get(role, param)) else { continue };
+                ra.procedural_params_theta_r.insert(param.to_string(), ParamValue::Text(hit.hex.clone()));
+                ra.style_colours.remove(param);
+                ra.evidence.push(format!("{k} = {} from \"{}\"", hit.hex, hit.phrase));
+            }
+        }
         out
     }
+}
+
+/// A colour the text gives a part: where it is (word positions `start..end`, colour and part),
+/// the parameters it sets, the colour and the words.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ColourHit {
+    pub start: usize,
+    pub end: usize,
+    pub params: Vec<String>,
+    pub hex: String,
+    pub phrase: String,
+    pub negated: bool,
+}
+
+/// Words that may stand between a part and its colour after it ("walls painted white").
+const COLOUR_LINKS: &[&str] = &["in", "painted", "are", "is", "of", "coloured", "colored", "were", "a", "an", "all"];
+
+/// Whether a phrase starting at word `i` is negated (a negation within three words before it,
+/// with no break between).
+fn negated_at(w: &[String], i: usize) -> bool {
+    let before = &w[i.saturating_sub(3)..i];
+    let reach = before.iter().rposition(|x| BREAKS.contains(&x.as_str())).map_or(before, |k| &before[k + 1..]);
+    reach.iter().any(|x| NEGATIONS.contains(&x.as_str()))
+}
+
+/// Every colour in `w` with the part it is for: the part after it (up to two words between,
+/// "red painted door", "red brick walls"), else the part before it joined by linking words
+/// ("shutters painted in blue"); "blue and white shutters" gives both colours to the shutters.
+/// A colour with no part is left out (and reported as unmatched).
+pub fn colour_phrases(w: &[String]) -> Vec<ColourHit> {
+    let lex = Lexicon::shipped();
+    let mut out: Vec<ColourHit> = Vec::new();
+    // Colours waiting for the part of a later colour they are joined to by "and"/"or".
+    let mut pending: Vec<(usize, usize, [u8; 3])> = Vec::new();
+    let mut i = 0;
+    while i < w.len() {
+        let Some((c, n)) = lex.colour_at(w, i) else {
+            i += 1;
+            continue;
+        };
+        let after = i + n;
+        let forward = (0..=2).find_map(|gap| {
+            let k = after + gap;
+            let skipped = &w[after..k.min(w.len())];
+            if skipped.iter().any(|x| BREAKS.contains(&x.as_str()) || x == "or") {
+                return None;
+            }
+            lex.part_at(w, k).map(|(p, m)| (p.to_vec(), k + m))
+        });
+        let backward = || {
+            (i.saturating_sub(5)..i).rev().find_map(|p| {
+                let (parts, m) = lex.part_at(w, p)?;
+                let links = &w[(p + m).min(i)..i];
+                (p + m <= i && links.iter().all(|x| COLOUR_LINKS.contains(&x.as_str()))).then(|| (parts.to_vec(), p))
+            })
+        };
+        let hit = |start: usize, end: usize, params: Vec<String>, c: [u8; 3]| ColourHit {
+            start,
+            end,
+            params,
+            hex: to_hex(c),
+            phrase: w[start..end].join(" "),
+            negated: negated_at(w, start),
+        };
+        if let Some((params, end)) = forward {
+            for (s, e, pc) in pending.drain(..) {
+                out.push(ColourHit {
+                    phrase: format!("{} {}", w[s..e].join(" "), w[after..end].join(" ")),
+                    ..hit(s, end, params.clone(), pc)
+                });
+            }
+            out.push(hit(i, end, params, c));
+            i = end;
+            continue;
+        }
+        if matches!(w.get(after).map(String::as_str), Some("and" | "or")) && lex.colour_at(w, after + 1).is_some() {
+            pending.push((i, after, c));
+        } else if let Some((params, start)) = backward() {
+            pending.clear();
+            out.push(hit(start, after, params, c));
+        } else {
+            pending.clear();
+        }
+        i = after;
+    }
+    out
 }
 
 fn check_key(params: &ParamTable, role: &str, param: &str, v: &toml::Value) -> Result<(), String> {
@@ -427,6 +670,70 @@ mod tests {
         ] {
             assert_eq!(book.choose(text).0.name, want, "{text}");
         }
+    }
+
+    fn colour_of(a: &BTreeMap<String, RoleAttributes>, role: &str, param: &str) -> String {
+        match &a[role].procedural_params_theta_r[param] {
+            ParamValue::Text(t) => t.clone(),
+            other => panic!("{role}.{param} is {other:?}"),
+        }
+    }
+
+    #[test]
+    fn colours_go_to_the_parts_they_name() {
+        let params = ParamTable::shipped();
+        let book = RuleBook::shipped(&params).unwrap();
+        let a = book.attributes("a house with blue shutters, a red door and dark grey window frames", &params);
+        assert_eq!(colour_of(&a, "window", "shutter_colour"), "#2f5d8a");
+        assert_eq!(colour_of(&a, "opening", "colour"), "#a8322c");
+        assert_eq!(colour_of(&a, "window", "colour"), "#4a4d50");
+        assert_eq!(colour_of(&a, "empty_wall", "colour"), "none", "no colour was asked of the walls");
+        assert!(a["window"].evidence.iter().any(|e| e.contains("\"blue shutters\"")), "{:?}", a["window"].evidence);
+        // After the part, joined by linking words; hex; roofs take both roof roles.
+        let b = book.attributes("walls painted in #2A4B8D, shutters in sage green, a black roof", &params);
+        assert_eq!(colour_of(&b, "empty_wall", "colour"), "#2a4b8d");
+        assert_eq!(colour_of(&b, "sloped_roof", "colour"), "#1c1c1c");
+        assert_eq!(colour_of(&b, "flat_roof", "colour"), "#1c1c1c");
+        assert_eq!(colour_of(&b, "window", "shutter_colour"), "#9aa88a", "sage green");
+        // Negated colours are not applied; a colour naming no part sets nothing.
+        let c = book.attributes("no red door, a teal mood", &params);
+        assert_eq!(colour_of(&c, "opening", "colour"), "none");
+        assert!(params.roles.keys().all(|r| colour_of(&c, r, "colour") == "none"));
+        // A shade makes its own colour; the later phrase for a part wins.
+        let d = book.attributes("pale blue shutters", &params);
+        let pale = crate::colour::parse_hex(&colour_of(&d, "window", "shutter_colour")).unwrap();
+        assert!(pale.iter().zip([0x2f, 0x5d, 0x8a]).all(|(p, b)| *p > b), "{pale:?} is lighter than blue");
+    }
+
+    #[test]
+    fn style_colours_hold_until_the_material_changes() {
+        let params = ParamTable::shipped();
+        let book = RuleBook::shipped(&params).unwrap();
+        // Victorian red brick has its brick colour; asked for plaster, the walls lose it.
+        let a = book.attributes("a victorian terrace", &params);
+        assert_eq!(colour_of(&a, "empty_wall", "colour"), "#8b3a2e");
+        assert_eq!(colour_of(&a, "sloped_roof", "colour"), "#3e4550");
+        let b = book.attributes("a victorian terrace with a thatched roof", &params);
+        assert_eq!(b["sloped_roof"].procedural_params_theta_r["covering"], ParamValue::Text("thatch".into()));
+        assert_eq!(b["sloped_roof"].semantic_attributes.materials, vec!["reed thatch".to_string()]);
+        assert_eq!(colour_of(&b, "sloped_roof", "colour"), "none", "slate grey is not a thatch colour");
+        // A colour the text asks for stays, whatever the material.
+        let c = book.attributes("a victorian terrace with a thatched roof, a brown roof", &params);
+        assert_eq!(colour_of(&c, "sloped_roof", "colour"), "#6b4a32");
+        // Every shipped style's colours are valid colours of real roles (checked when read).
+        assert!(book.styles.iter().filter(|s| !s.colours.is_empty()).count() >= 30);
+        let bad = vec![("x.toml".to_string(), "name = \"x\"\n[colours]\nwindow = \"blurple\"\n".to_string())];
+        let e = RuleBook::from_texts(bad, "", &params).unwrap_err().to_string();
+        assert!(e.contains("x.toml") && e.contains("blurple"), "{e}");
+    }
+
+    #[test]
+    fn words_that_matched_nothing_are_reported() {
+        let params = ParamTable::shipped();
+        let book = RuleBook::shipped(&params).unwrap();
+        assert_eq!(book.unmatched("a cosy english cottage"), vec!["cosy".to_string()]);
+        assert_eq!(book.unmatched("a victorian house with blue shutters and no balconies"), Vec::<String>::new());
+        assert_eq!(book.unmatched("a wibbly house, teal, wibbly"), vec!["wibbly".to_string(), "teal".to_string()]);
     }
 
     #[test]

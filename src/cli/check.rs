@@ -22,12 +22,21 @@ pub struct CheckArgs {
     /// a style's facade rhythm decides where coarse walls are cut, so the slot ids agree.
     #[arg(long)]
     pub styles: Option<PathBuf>,
+    /// A folder of extra assets (catalog `*.toml` with their glTF meshes), as `build --assets`
+    /// takes: `asset` statements are checked against the same library.
+    #[arg(long)]
+    pub assets: Option<PathBuf>,
 }
 
 pub fn run(a: CheckArgs) -> Result<(), Failure> {
     let (mut text, mut all, mut errors) = (String::new(), Vec::new(), 0);
+    let roles = proxybuild::roles::RoleTable::shipped();
+    let params = proxybuild::params::ParamTable::shipped();
+    let book = super::load_book(&params, a.styles.as_deref())?;
+    let lib = super::load_library(&roles, &params, a.assets.as_deref())?;
+    let tables = Tables { roles: &roles, params: &params, book: &book, lib: &lib };
     for path in &a.recipes {
-        let diagnostics = check_one(path, a.workspace.as_deref(), a.styles.as_deref())?;
+        let diagnostics = check_one(path, a.workspace.as_deref(), &tables)?;
         let name = path.display().to_string();
         for d in &diagnostics {
             errors += usize::from(d.severity == proxybuild::recipe::check::Severity::Error);
@@ -44,16 +53,24 @@ pub fn run(a: CheckArgs) -> Result<(), Failure> {
     Ok(())
 }
 
-/// Parse and check one recipe (loading its shell for the slot ids, without the model).
+/// What every recipe is checked against: the tables, the style rules and the asset library.
+struct Tables<'a> {
+    roles: &'a proxybuild::roles::RoleTable,
+    params: &'a proxybuild::params::ParamTable,
+    book: &'a proxybuild::attrs::rules::RuleBook,
+    lib: &'a proxybuild::library::Library,
+}
+
+/// Parse and check one recipe (loading its shell for the slot ids, without the model): every
+/// diagnostic `build` gives before it predicts — the recipe's, the assets', the style text's,
+/// the shell's and its slot ids'.
 fn check_one(
     path: &std::path::Path,
     workspace: Option<&std::path::Path>,
-    styles: Option<&std::path::Path>,
+    t: &Tables,
 ) -> Result<Vec<proxybuild::recipe::check::Diagnostic>, Failure> {
     use proxybuild::recipe::{self, check};
-    let roles = proxybuild::roles::RoleTable::shipped();
-    let params = proxybuild::params::ParamTable::shipped();
-    let book = super::load_book(&params, styles)?;
+    let Tables { roles, params, book, lib } = *t;
     let src = std::fs::read_to_string(path)
         .map_err(|e| Failure { code: 2, error: anyhow::anyhow!("{}: cannot read recipe: {e}", path.display()) })?;
     let dir = path.parent().filter(|d| !d.as_os_str().is_empty()).unwrap_or(std::path::Path::new("."));
@@ -64,8 +81,12 @@ fn check_one(
         |p: &std::path::Path| check::inside(&proxybuild::io::normalize(&workspace), &proxybuild::io::normalize(p));
     let expanded = recipe::include::expand(recipe, path, &recipe::include::Files { read: &read, allowed: &allowed });
     let recipe = expanded.recipe;
-    let (header, mut diags) = check::check_recipe(&recipe, &parse_errors, &roles, &params, dir, &workspace);
+    let (header, mut diags) = check::check_recipe(&recipe, &parse_errors, roles, params, dir, &workspace);
     diags.extend(expanded.diagnostics);
+    diags.extend(check::check_assets(&recipe, lib, roles));
+    if let Some(st) = &header.style {
+        diags.extend(check::style_unmatched(st, &book.unmatched(&st.node)));
+    }
     if let Some(sh) = &header.shell {
         let up = header.up.as_ref().map_or(shell::UpAxis::Auto, |u| u.node);
         let opts = LoadOptions {

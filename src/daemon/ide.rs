@@ -126,6 +126,7 @@ fn kind_doc(k: &ParamKind) -> String {
         ParamKind::Int { min, max } => format!("an integer in [{min}, {max}]"),
         ParamKind::IntList { len, min, max } => format!("a list of {len} integers in [{min}, {max}]"),
         ParamKind::Bool => "true or false".into(),
+        ParamKind::Colour => "a colour: a name (navy_blue), \"#rrggbb\" or none".into(),
     }
 }
 
@@ -318,13 +319,21 @@ pub fn hover(e: &Engine, o: &Outcome, line: usize, col: usize) -> Option<(Span, 
             let a = o.attrs.as_ref()?;
             let mut t = String::from("**style** → per role:\n");
             for (role, ra) in &a.theta_r {
+                // The words that set something (style phrases, modifiers, colours), not the
+                // style file's own defaults.
+                let words: Vec<&str> = ra.evidence.iter().filter(|e| e.contains('"')).map(String::as_str).collect();
                 let _ = write!(
                     t,
-                    "\n- {role}: {} ({}){}",
+                    "\n- {role}: {} ({}){}{}",
                     ra.semantic_attributes.family,
                     ra.style,
-                    if ra.active { "" } else { ", off" }
+                    if ra.active { "" } else { ", off" },
+                    if words.is_empty() { String::new() } else { format!(" — {}", words.join("; ")) }
                 );
+            }
+            if !a.unmatched.is_empty() {
+                let list: Vec<String> = a.unmatched.iter().map(|w| format!("'{w}'")).collect();
+                let _ = write!(t, "\n\nMatched nothing: {}", list.join(", "));
             }
             Some((s.span, t))
         }

@@ -363,6 +363,7 @@ impl Engine {
             };
             // The project's LLM configuration, with the host the user allows (the user's own, else
             // the file's when it is loopback).
+            let mut by_model = false;
             let config = match attrs::llm::find_config(&dir, &workspace) {
                 Err(e) => {
                     diags.push(warn("llm-fallback", format!("{e}; the rules' attributes are used")));
@@ -390,6 +391,7 @@ impl Engine {
                         };
                         diags.extend(notes.into_iter().map(|n| warn("llm-fallback", n)));
                         theta_r = llm_theta;
+                        by_model = true;
                         at = attrs::resolve(
                             &out.recipe,
                             attrs::Proxied { shell: &loaded.shell, graph: &loaded.graph, pred: &loaded.pred },
@@ -401,6 +403,11 @@ impl Engine {
                         timings.insert("llm".into(), ms(t));
                     }
                 }
+            }
+            // What the rules did not understand, on the style line (a model reads every word).
+            if !by_model && let Some(st) = out.header.style.as_ref() {
+                at.unmatched = self.book.unmatched(&style);
+                diags.extend(check::style_unmatched(st, &at.unmatched).map(Diag::from_check));
             }
             timings.insert("attributes".into(), ms(t));
             // Φ_text from a dense embedding model, when the project's file names one.

@@ -74,12 +74,18 @@ impl Writer {
         if let Some(i) = self.materials.get(name) {
             return *i;
         }
-        let m = lib.materials.get(name).copied().unwrap_or(crate::library::Material {
+        // A tinted name (`brick_red~8b3a2e`): the library material in the colour asked for
+        // (sRGB hex → glTF's linear factors).
+        let (base, tint) = crate::colour::split_tint(name);
+        let mut m = lib.materials.get(base).copied().unwrap_or(crate::library::Material {
             color: [0.7; 3],
             alpha: 1.0,
             metallic: 0.0,
             roughness: 0.8,
         });
+        if let Some(t) = tint {
+            m.color = crate::colour::linear(t);
+        }
         let c = m.color.map(|x| x as f32);
         let blend = m.alpha < 1.0;
         let idx = self.root.push(json::Material {

@@ -11,7 +11,7 @@ use geo::{Contains, Coord, LineString, Polygon};
 use glam::{DVec2, DVec3, Vec3};
 
 use super::Component;
-use super::placement::{Candidate, Ctx, Failure, commit, frame, key, ring_mesh, to_geo, v3};
+use super::placement::{Candidate, Ctx, Failure, colour, commit, frame, key, ring_mesh, to_geo, v3};
 use super::world::World;
 use crate::attrs::SlotAttributes;
 use crate::library::mesh;
@@ -105,11 +105,9 @@ pub(super) fn inset_attach(
         for &with in tries {
             let mut parts = vec![(Some(k.clone()), local.clone(), t)];
             if with {
-                parts.push((
-                    Some(key(asset, theta, &[w as f32, hj]) + "|shutters"),
-                    mesh::shutters(asset, w as f32, hj),
-                    t,
-                ));
+                let mut m = mesh::shutters(asset, w as f32, hj);
+                m.tint(colour(theta, "shutter_colour"), |_| false);
+                parts.push((Some(key(asset, theta, &[w as f32, hj]) + "|shutters"), m, t));
             }
             match commit(ctx, world, s, theta, Candidate { parts, rot, hosts: BTreeSet::from([s.id]) }) {
                 Ok(mut c) => {

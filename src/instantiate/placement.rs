@@ -233,6 +233,7 @@ pub(super) fn build_with(
         .max_by(|a, b| a.1.total_cmp(&b.1).then(b.0.cmp(&a.0)))
         .map(|(i, _)| i);
     let wall_material = wall_asset.map(|i| lib.assets[i].material("surface")).unwrap_or_else(|| "plaster_lime".into());
+    let wall_material = crate::colour::tinted(&wall_material, colour(&wall_theta, "colour"));
     let mut ctx = Ctx {
         shell,
         g,
@@ -594,6 +595,14 @@ fn blank(kind: SlotKind, slot: usize, role: &str, theta: &BTreeMap<String, Param
     }
 }
 
+/// A colour parameter's value in θ (`none` when θ has none).
+pub(super) fn colour<'t>(theta: &'t BTreeMap<String, ParamValue>, name: &str) -> &'t str {
+    match theta.get(name) {
+        Some(ParamValue::Text(c)) => c,
+        _ => crate::colour::NONE,
+    }
+}
+
 /// A mesh's sharing key: everything its generator reads (sizes by their exact bits).
 pub(super) fn key(asset: &Asset, theta: &BTreeMap<String, ParamValue>, dims: &[f32]) -> String {
     let d: Vec<String> = dims.iter().map(|x| format!("{:x}", x.to_bits())).collect();
@@ -637,7 +646,12 @@ pub(super) fn commit(
         }
     }
     let mut c = blank(s.kind, s.id, &s.role, theta);
-    for (k, m, t) in parts {
+    let paint = colour(theta, "colour");
+    for (k, mut m, t) in parts {
+        // The role's colour on every part but glass and the wall's own reveals (the key holds θ).
+        let lib = ctx.cx.lib;
+        let wall = ctx.wall_material.as_str();
+        m.tint(paint, |name| name == wall || lib.materials.get(name).is_some_and(|x| x.alpha < 1.0));
         let mesh = ctx.store(k, m);
         c.instances.push(Instance { mesh, rot, t });
     }

@@ -70,6 +70,10 @@ pub fn provided(
 /// The value of parameter `name` (of spec `p`) the asset provides closest to θ_i's.
 fn provided_value(asset: &Asset, name: &str, p: &Param, theta_i: &BTreeMap<String, ParamValue>) -> ParamValue {
     let want = theta_i.get(name).unwrap_or(&p.default);
+    // A colour is paint on whatever the asset is made of: every asset provides it.
+    if p.kind == ParamKind::Colour {
+        return want.clone();
+    }
     match asset.params.get(name) {
         Some(s) => s.closest(want),
         None if asset.is_procedural() => want.clone(),

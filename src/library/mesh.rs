@@ -48,6 +48,21 @@ pub struct Mesh {
 }
 
 impl Mesh {
+    /// Paints the mesh `colour` (a colour parameter's value): every material not yet tinted and
+    /// not `keep` (glass, the wall's own reveals) takes the tint; `none` leaves it as it is.
+    pub fn tint(&mut self, colour: &str, keep: impl Fn(&str) -> bool) {
+        if crate::colour::parse_hex(colour).is_none() {
+            return;
+        }
+        let names: Vec<String> =
+            self.tris.keys().filter(|m| !m.contains(crate::colour::TINT_MARK) && !keep(m)).cloned().collect();
+        for m in names {
+            if let Some(t) = self.tris.remove(&m) {
+                self.tris.entry(crate::colour::tinted(&m, colour)).or_default().extend(t);
+            }
+        }
+    }
+
     pub fn triangle_count(&self) -> usize {
         self.tris.values().map(Vec::len).sum()
     }

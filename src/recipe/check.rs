@@ -73,6 +73,7 @@ pub const CODES: &[&str] = &[
     "output-outside-workspace",
     "unknown-asset",
     "asset-role-mismatch",
+    "style-unmatched",
     "include-not-found",
     "include-cycle",
     "include-outside-workspace",
@@ -495,6 +496,23 @@ pub fn inside(root: &Path, p: &Path) -> bool {
         (Some(r), Some(q)) => q.starts_with(&r),
         _ => false,
     }
+}
+
+/// The style text's words the rules did not understand (`unmatched`), on the `style` line.
+pub fn style_unmatched(style: &Spanned<String>, unmatched: &[String]) -> Option<Diagnostic> {
+    if unmatched.is_empty() {
+        return None;
+    }
+    let list: Vec<String> = unmatched.iter().map(|w| format!("'{w}'")).collect();
+    Some(Diagnostic {
+        code: "style-unmatched",
+        severity: Severity::Info,
+        span: style.span,
+        message: format!(
+            "{} matched nothing in the style rules (docs/styles.md lists the styles and words they know)",
+            list.join(", ")
+        ),
+    })
 }
 
 /// `asset` statements against the asset library: the id exists (with a suggestion when it is a
