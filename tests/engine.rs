@@ -489,6 +489,15 @@ fn the_style_text_sets_where_coarse_walls_are_cut() {
     let (pinned, _, msg) = cut("a house with many small windows", "partition storey 3 bay 3\n");
     assert!(pinned < small, "{msg}");
     assert!(msg.contains("bays of 3.0 m") && msg.contains("the recipe's sizes"), "{msg}");
+    // A storey count: the eaves height over it; proportions scale the style's rhythm.
+    let (one, _, msg) = cut("a single-storey house", "");
+    assert!(msg.contains("1 storeys") && msg.contains("\"single storey\""), "{msg}");
+    let (three, _, msg) = cut("a three-storey house", "");
+    assert!(msg.contains("3 storeys"), "{msg}");
+    assert!(three > one, "three storeys have more windows than one: {three} against {one}");
+    let (_, wide_w, msg) = cut("a house with broad arched windows", "");
+    assert!(wide_w > plain_w * 1.2, "broad windows: {wide_w:.2} m against {plain_w:.2} m ({msg})");
+    assert!(msg.contains("\"broad arched windows\""), "{msg}");
 }
 
 /// What the rules did not understand is said on the style line (an `info`), and the style's

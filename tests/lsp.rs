@@ -226,7 +226,8 @@ async fn model_problems_land_on_their_lines_and_have_fixes() {
         .filter(|d| d["message"].as_str().unwrap().starts_with(&format!("{slot} ")))
         .collect();
     assert!(still.is_empty(), "{still:?}");
-    assert!(p2["diagnostics"].as_array().unwrap().iter().all(|d| d["severity"] == 2), "{p2}");
+    // Nothing became an error (warnings, and the style text's info, stay).
+    assert!(p2["diagnostics"].as_array().unwrap().iter().all(|d| d["severity"] != 1), "{p2}");
 }
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]

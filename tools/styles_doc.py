@@ -102,6 +102,29 @@ def main():
         by_params.setdefault(", ".join(f"`{p}`" for p in v), []).append(k)
     for params, words in by_params.items():
         out.append(f"| {code(words)} | {params} |")
+    props = load("rules/proportions.toml")
+    out += [
+        "",
+        "## Proportions and counts",
+        "",
+        "An adjective up to two words before a part (\"large arched windows\", \"slender",
+        "columns\") multiplies the style's values (kept inside each parameter's range) or the",
+        "facade rhythm coarse walls are cut to; where a modifier's phrase already holds the",
+        "adjective (\"tall windows\"), the modifier's values are used instead. A number before a",
+        "noun sets a count (\"three-storey\": the eaves height over three; \"two mullions\": three",
+        "panes across). Negated ones do nothing. From `rules/proportions.toml`.",
+        "",
+        "| adjectives | parts | multiplies |",
+        "|---|---|---|",
+    ]
+    for p in props.get("proportion", []):
+        eff = [f"`{k}` ×{v}" for k, v in p.get("scale", {}).items()]
+        eff += [f"facade `{k}` ×{v}" for k, v in p.get("facade", {}).items()]
+        out.append(f"| {code(p['adjectives'])} | {code(p['parts'])} | {', '.join(eff)} |")
+    out += ["", "| a number before | sets |", "|---|---|"]
+    for c in props.get("count", []):
+        off = c.get("offset", 0)
+        out.append(f"| {code(c['words'])} | `{c['sets']}`{f' (the number + {off})' if off else ''} |")
     out += [
         "",
         "## Adding a style",

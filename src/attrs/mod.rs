@@ -3,6 +3,7 @@
 //! slot's measured geometry and the recipe's overrides and pins. Pure.
 
 pub mod llm;
+pub mod proportions;
 pub mod rules;
 pub mod style_by;
 

@@ -7,6 +7,7 @@ use std::path::Path;
 
 use serde::Deserialize;
 
+use super::proportions::Ask;
 use super::{RoleAttributes, SemanticAttributes};
 use crate::colour::{Lexicon, to_hex};
 use crate::params::{ParamTable, ParamValue, toml_to_value};
@@ -45,6 +46,8 @@ pub struct Rhythm {
     pub bay_m: Option<f64>,
     pub window_share: Option<f64>,
     pub window_height_m: Option<f64>,
+    /// A number of storeys ("three-storey"): the storey height follows from the eaves height.
+    pub storeys: Option<u32>,
 }
 
 impl Rhythm {
@@ -55,6 +58,26 @@ impl Rhythm {
             bay_m: other.bay_m.or(self.bay_m),
             window_share: other.window_share.or(self.window_share),
             window_height_m: other.window_height_m.or(self.window_height_m),
+            storeys: other.storeys.or(self.storeys),
+        }
+    }
+
+    /// These values times the factors (a value not given is the partitioner's default first),
+    /// kept inside the ranges [`Rhythm::check`] allows.
+    fn scaled(self, f: super::proportions::FacadeScale) -> Rhythm {
+        let d = crate::dataset::partition::PartitionOptions::default();
+        let storey = self.storey_m.unwrap_or(d.storey);
+        let default_window = crate::dataset::partition::PartitionOptions { storey, ..d }.window_height();
+        let by = |v: Option<f64>, base: f64, f: Option<f64>, (lo, hi): (f64, f64)| match f {
+            Some(f) => Some(crate::geom::round6((v.unwrap_or(base) * f).clamp(lo, hi))),
+            None => v,
+        };
+        Rhythm {
+            storey_m: by(self.storey_m, d.storey, f.storey_m, (2.0, 10.0)),
+            bay_m: by(self.bay_m, d.bay, f.bay_m, (1.0, 20.0)),
+            window_share: by(self.window_share, d.window_share, f.window_share, (0.15, 0.95)),
+            window_height_m: by(self.window_height_m, default_window, f.window_height_m, (0.6, 8.0)),
+            storeys: self.storeys,
         }
     }
 
@@ -67,7 +90,11 @@ impl Rhythm {
         within(self.storey_m, (2.0, 10.0), "storey_m")?;
         within(self.bay_m, (1.0, 20.0), "bay_m")?;
         within(self.window_share, (0.15, 0.95), "window_share")?;
-        within(self.window_height_m, (0.6, 8.0), "window_height_m")
+        within(self.window_height_m, (0.6, 8.0), "window_height_m")?;
+        match self.storeys {
+            Some(n) if !(1..=60).contains(&n) => Err(format!("facade storeys {n} is outside 1..60")),
+            _ => Ok(()),
+        }
     }
 
     /// The partition options with these values over `base`.
@@ -80,6 +107,7 @@ impl Rhythm {
             bay: self.bay_m.unwrap_or(base.bay),
             window_share: self.window_share.unwrap_or(base.window_share),
             window_height: self.window_height_m.or(base.window_height),
+            storeys: self.storeys.or(base.storeys),
             ..base
         }
     }
@@ -130,6 +158,8 @@ pub struct RuleBook {
     /// In name order; `default` is used when no phrase matches.
     pub styles: Vec<StyleFile>,
     pub modifiers: Vec<Modifier>,
+    /// Adjectives on parts and counts (`rules/proportions.toml`).
+    pub proportions: super::proportions::Proportions,
 }
 
 const SHIPPED_STYLES: &[(&str, &str)] = &[
@@ -264,7 +294,7 @@ const SMALL_WORDS: &[&str] = &[
 ];
 
 /// Words after which a negation no longer reaches ("without balconies, with shutters").
-const BREAKS: &[&str] = &["|", "with", "and", "but", "yet"];
+pub(super) const BREAKS: &[&str] = &["|", "with", "and", "but", "yet"];
 
 /// Every occurrence of `phrase` in `w` (word positions) with whether it is negated.
 fn occurrences(w: &[String], phrase: &str) -> Vec<(usize, bool)> {
@@ -357,7 +387,9 @@ impl RuleBook {
                     .map_err(|message| RulesError::Bad { file: "rules/modifiers.toml".into(), message })?;
             }
         }
-        Ok(RuleBook { styles: by_name.into_values().collect(), modifiers: m.modifier })
+        let proportions = super::proportions::Proportions::shipped(params)
+            .map_err(|message| RulesError::Bad { file: "rules/proportions.toml".into(), message })?;
+        Ok(RuleBook { styles: by_name.into_values().collect(), modifiers: m.modifier, proportions })
     }
 
     /// The style the text selects: most phrase matches (not negated), ties by name; `default`
@@ -387,6 +419,27 @@ impl RuleBook {
         best.unwrap_or_else(|| (self.styles.iter().find(|s| s.name == "default").unwrap_or(&self.styles[0]), vec![]))
     }
 
+    /// The proportions and counts of the text whose adjective no modifier phrase already holds
+    /// ("tall windows" is a modifier's; "large arched windows" a proportion's).
+    fn proportion_hits(&self, w: &[String]) -> Vec<super::proportions::Hit> {
+        let spans: Vec<(usize, usize)> = self
+            .modifiers
+            .iter()
+            .flat_map(|m| &m.phrases)
+            .flat_map(|p| {
+                let n = words(p).len();
+                occurrences(w, p).into_iter().map(move |(at, _)| (at, at + n))
+            })
+            .collect();
+        // The adjective inside a modifier's phrase: that phrase says it ("tall windows"); a
+        // modifier on the part alone ("columns") does not.
+        self.proportions
+            .hits(w)
+            .into_iter()
+            .filter(|h| spans.iter().all(|&(a, b)| !(a..b).contains(&h.start)))
+            .collect()
+    }
+
     /// The words of the text that no style, modifier or colour phrase took (and that are not
     /// small words or the building's own name, such as "a", "with", "house"), in text order,
     /// each once: what the rules did not understand ("cosy").
@@ -402,6 +455,9 @@ impl RuleBook {
             }
         }
         for h in colour_phrases(&w) {
+            mark(h.start, h.end - h.start);
+        }
+        for h in self.proportions.hits(&w) {
             mark(h.start, h.end - h.start);
         }
         let mut out: Vec<String> = Vec::new();
@@ -441,6 +497,23 @@ impl RuleBook {
         for (_, m, phrase) in applied {
             r = r.over(m.facade);
             evidence.push(format!("\"{phrase}\""));
+        }
+        // Proportions ("tall windows", "wide bays") scale the result; counts set the storeys.
+        for h in self.proportion_hits(&w) {
+            match h.ask {
+                Ask::Scale { rule } => {
+                    let f = self.proportions.proportions[rule].facade;
+                    if f != Default::default() {
+                        r = r.scaled(f);
+                        evidence.push(format!("\"{}\"", h.phrase));
+                    }
+                }
+                Ask::Count { count, value } if self.proportions.counts[count].sets == "facade.storeys" => {
+                    r.storeys = Some(value.clamp(1, 60) as u32);
+                    evidence.push(format!("\"{}\"", h.phrase));
+                }
+                Ask::Count { .. } => {}
+            }
         }
         (r, evidence)
     }
@@ -523,6 +596,57 @@ impl RuleBook {
         for (role, ra) in out.iter_mut() {
             ra.materials_follow(&before[role], params);
         }
+        // Proportions scale the values so far ("deep reveals"); counts set list entries ("two
+        // mullions"); both within the parameter's range.
+        for h in self.proportion_hits(&w) {
+            let sets: Vec<(String, Change)> = match &h.ask {
+                Ask::Scale { rule } => self.proportions.proportions[*rule]
+                    .scale
+                    .iter()
+                    .map(|(k, f)| (k.clone(), Change::Times(*f)))
+                    .collect(),
+                Ask::Count { count, value } => {
+                    let c = &self.proportions.counts[*count];
+                    match c.sets.rsplit_once('.') {
+                        Some((k, i)) if c.sets != "facade.storeys" => {
+                            vec![(k.to_string(), Change::Entry(i.parse().unwrap_or(0), *value))]
+                        }
+                        _ => vec![],
+                    }
+                }
+            };
+            for (k, change) in sets {
+                let Some((role, param)) = k.split_once('.') else { continue };
+                let (Some(ra), Some(p)) = (out.get_mut(role), params.get(role, param)) else { continue };
+                let theta = &mut ra.procedural_params_theta_r;
+                let new = match (change, &p.kind, theta.get(param)) {
+                    (Change::Times(f), crate::params::ParamKind::Number { min, max }, Some(v)) => {
+                        crate::params::num(Some(v))
+                            .map(|x| ParamValue::Number(crate::geom::round6((x * f).clamp(*min, *max))))
+                    }
+                    (
+                        Change::Entry(i, n),
+                        crate::params::ParamKind::IntList { min, max, .. },
+                        Some(ParamValue::IntList(xs)),
+                    ) => {
+                        let mut xs = xs.clone();
+                        if let Some(x) = xs.get_mut(i) {
+                            *x = n.clamp(*min, *max);
+                        }
+                        Some(ParamValue::IntList(xs))
+                    }
+                    _ => None,
+                };
+                if let Some(v) = new {
+                    theta.insert(param.to_string(), v);
+                    let how = match change {
+                        Change::Times(f) => format!("×{f}"),
+                        Change::Entry(i, n) => format!("[{i}] = {n}"),
+                    };
+                    ra.evidence.push(format!("{k} {how} from \"{}\"", h.phrase));
+                }
+            }
+        }
         // Colours the text gives parts ("blue shutters", "walls painted white"), over the style's.
         for hit in colour_phrases(&w) {
             if hit.negated {
@@ -538,6 +662,13 @@ impl RuleBook {
         }
         out
     }
+}
+
+/// How a proportion or count changes a parameter.
+#[derive(Debug, Clone, Copy)]
+enum Change {
+    Times(f64),
+    Entry(usize, i64),
 }
 
 /// A colour the text gives a part: where it is (word positions `start..end`, colour and part),
@@ -557,7 +688,7 @@ const COLOUR_LINKS: &[&str] = &["in", "painted", "are", "is", "of", "coloured", 
 
 /// Whether a phrase starting at word `i` is negated (a negation within three words before it,
 /// with no break between).
-fn negated_at(w: &[String], i: usize) -> bool {
+pub(super) fn negated_at(w: &[String], i: usize) -> bool {
     let before = &w[i.saturating_sub(3)..i];
     let reach = before.iter().rposition(|x| BREAKS.contains(&x.as_str())).map_or(before, |k| &before[k + 1..]);
     reach.iter().any(|x| NEGATIONS.contains(&x.as_str()))
@@ -725,6 +856,38 @@ mod tests {
         let bad = vec![("x.toml".to_string(), "name = \"x\"\n[colours]\nwindow = \"blurple\"\n".to_string())];
         let e = RuleBook::from_texts(bad, "", &params).unwrap_err().to_string();
         assert!(e.contains("x.toml") && e.contains("blurple"), "{e}");
+    }
+
+    #[test]
+    fn proportions_scale_the_styles_values_within_their_ranges() {
+        let params = ParamTable::shipped();
+        let book = RuleBook::shipped(&params).unwrap();
+        let num = |a: &BTreeMap<String, RoleAttributes>, r: &str, p: &str| {
+            crate::params::num(a[r].procedural_params_theta_r.get(p)).unwrap()
+        };
+        let plain = book.attributes("a victorian townhouse", &params);
+        let a = book.attributes("a victorian townhouse with slender columns, thick walls and heavy beams", &params);
+        let (slim, was) = (num(&a, "pillar", "radius_or_width_m"), num(&plain, "pillar", "radius_or_width_m"));
+        assert!((slim - was * 0.7).abs() < 1e-6, "{slim} against {was}: {:?}", a["pillar"].evidence);
+        assert!(num(&a, "empty_wall", "thickness_m") > num(&plain, "empty_wall", "thickness_m"));
+        assert!(num(&a, "beam", "depth_m") > num(&plain, "beam", "depth_m"));
+        // Kept inside the range: 0.35 m walls × 1.6 × 1.6 stop at the 0.8 m maximum.
+        let b = book.attributes("thick walls, massive walls", &params);
+        assert!(num(&b, "empty_wall", "thickness_m") <= 0.8);
+        // Counts set list entries; a negated proportion does nothing.
+        let c = book.attributes("a house with two mullions and one transom", &params);
+        assert_eq!(c["window"].procedural_params_theta_r["mullion_grid"], ParamValue::IntList(vec![3, 2]));
+        let d = book.attributes("a victorian townhouse without slender columns", &params);
+        assert_eq!(num(&d, "pillar", "radius_or_width_m"), num(&plain, "pillar", "radius_or_width_m"));
+        // The facade: a storey count, and window sizes scaled from the style's.
+        let (r, ev) = book.facade("a three-storey victorian townhouse with large arched windows");
+        let (v, _) = book.facade("a victorian townhouse");
+        assert_eq!(r.storeys, Some(3));
+        assert!(r.window_share.unwrap() > v.window_share.unwrap(), "{r:?} {v:?}");
+        assert!(ev.iter().any(|e| e.contains("large arched windows")), "{ev:?}");
+        // A phrase a modifier already says is the modifier's alone (not scaled again).
+        let (t, _) = book.facade("a house with tall windows");
+        assert_eq!(t.window_height_m, Some(2.2));
     }
 
     #[test]

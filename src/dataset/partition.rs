@@ -24,11 +24,21 @@ pub struct PartitionOptions {
     pub window_share: f64,
     /// Window height, metres; `None`: the storey height less 1.5 m (0.6–1.6 m).
     pub window_height: Option<f64>,
+    /// A number of storeys ("three-storey"): the storey height becomes the eaves height over
+    /// it (2–10 m), in place of `storey`.
+    pub storeys: Option<u32>,
 }
 
 impl Default for PartitionOptions {
     fn default() -> Self {
-        PartitionOptions { storey: 3.0, bay: 3.0, min_wall: 2.0, window_share: 0.45, window_height: None }
+        PartitionOptions {
+            storey: 3.0,
+            bay: 3.0,
+            min_wall: 2.0,
+            window_share: 0.45,
+            window_height: None,
+            storeys: None,
+        }
     }
 }
 
@@ -48,13 +58,14 @@ impl PartitionOptions {
     }
 
     /// The cache key's bits: equal options, equal cut.
-    pub fn key(&self) -> [u64; 5] {
+    pub fn key(&self) -> [u64; 6] {
         [
             self.storey.to_bits(),
             self.bay.to_bits(),
             self.min_wall.to_bits(),
             self.window_share.to_bits(),
             self.window_height.map_or(u64::MAX, f64::to_bits),
+            self.storeys.map_or(u64::MAX, u64::from),
         ]
     }
 }
@@ -130,8 +141,11 @@ pub const MAX_CELLS: usize = 20_000;
 /// The shell `partition` gives the proxy: with `opts` (`None`: off), a coarse shell's walls cut
 /// into storeys and bays (in the same world place, renumbered), any other shell as it is.
 pub fn subdivide(shell: Shell, opts: Option<PartitionOptions>) -> (Shell, Partitioned) {
-    let Some(opts) = opts else { return (shell, Partitioned::Off) };
+    let Some(mut opts) = opts else { return (shell, Partitioned::Off) };
     let g = graph::build(&shell);
+    if let Some(n) = opts.storeys.filter(|n| *n > 0) {
+        opts.storey = (eaves_height(&shell, &g) / f64::from(n)).clamp(2.0, 10.0);
+    }
     if !is_coarse(&shell, &g, opts) {
         return (shell, Partitioned::Detailed);
     }
@@ -158,6 +172,25 @@ pub fn subdivide(shell: Shell, opts: Option<PartitionOptions>) -> (Shell, Partit
         }
         _ => (shell, Partitioned::Failed),
     }
+}
+
+/// The height of the eaves above the shell's ground: the lower median of the tops of the walls
+/// that stand on the ground (long walls end at the eaves, gables at the ridge).
+fn eaves_height(shell: &Shell, g: &graph::Graph) -> f64 {
+    let ground = shell.vertices.iter().map(|v| v.z).fold(f64::INFINITY, f64::min);
+    let mut tops: Vec<f64> = shell
+        .faces
+        .iter()
+        .enumerate()
+        .filter(|(i, _)| is_wall(g.faces[*i].normal))
+        .filter_map(|(_, f)| {
+            let zs = f.rings.first()?.iter().map(|&v| shell.vertices[v as usize].z);
+            let (lo, hi) = zs.fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), z| (a.min(z), b.max(z)));
+            (lo - ground < 0.3).then_some(hi - ground)
+        })
+        .collect();
+    tops.sort_by(f64::total_cmp);
+    tops.get(tops.len().saturating_sub(1) / 2).copied().unwrap_or(3.0)
 }
 
 /// A wall is a face within 10° of vertical.

@@ -535,12 +535,11 @@ impl Engine {
             } else {
                 evidence.join(", ")
             };
-            format!(
-                "storeys of {:.1} m, bays of {:.1} m, windows {:.0}% of a bay ({from})",
-                o.storey,
-                o.bay,
-                100.0 * o.window_share
-            )
+            let storeys = match o.storeys {
+                Some(n) => format!("{n} storeys"),
+                None => format!("storeys of {:.1} m", o.storey),
+            };
+            format!("{storeys}, bays of {:.1} m, windows {:.0}% of a bay ({from})", o.bay, 100.0 * o.window_share)
         });
         let k = ShellKey {
             path: file.to_path_buf(),
@@ -820,7 +819,7 @@ struct ShellKey {
     path: PathBuf,
     object: Option<String>,
     /// The facade subdivision's storey and bay; none for `partition off`.
-    partition: Option<[u64; 5]>,
+    partition: Option<[u64; 6]>,
     up: Option<UpAxis>,
     /// `scale` and `height`.
     scale: (Option<u64>, Option<u64>),

@@ -136,7 +136,11 @@ impl Header {
                 let within = |v: &Option<Spanned<f64>>, (lo, hi): (f64, f64)| {
                     v.as_ref().map(|v| v.node).filter(|x| (lo..=hi).contains(x))
                 };
-                o.storey = within(storey, STOREY_RANGE_M).unwrap_or(o.storey);
+                if let Some(h) = within(storey, STOREY_RANGE_M) {
+                    // The recipe's storey height wins over a storey count from the style text.
+                    o.storey = h;
+                    o.storeys = None;
+                }
                 o.bay = within(bay, BAY_RANGE_M).unwrap_or(o.bay);
             }
         }
