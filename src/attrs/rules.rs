@@ -293,6 +293,41 @@ const SMALL_WORDS: &[&str] = &[
     "property",
 ];
 
+/// Kinds of building that some styles answer to but that name no style of their own: when the
+/// text also names a style ("a moorish palace"), the style's name decides.
+const BUILDING_TYPES: &[&str] = &[
+    "church",
+    "chapel",
+    "cathedral",
+    "temple",
+    "palace",
+    "abbey",
+    "monastery",
+    "basilica",
+    "townhouse",
+    "cottage",
+    "villa",
+    "bungalow",
+    "cabin",
+    "barn",
+    "warehouse",
+    "loft",
+    "office",
+    "shop",
+    "inn",
+    "pub",
+    "castle",
+    "manor",
+    "mansion",
+    "terrace",
+    "terraced house",
+    "row house",
+    "apartment",
+    "apartments",
+    "factory",
+    "school",
+];
+
 /// Words after which a negation no longer reaches ("without balconies, with shutters").
 pub(super) const BREAKS: &[&str] = &["|", "with", "and", "but", "yet"];
 
@@ -401,15 +436,20 @@ impl RuleBook {
             let hits: Vec<String> =
                 s.phrases.iter().filter(|p| occurrences(&w, p).iter().any(|(_, neg)| !neg)).cloned().collect();
             // More phrases win, a phrase that is also a part's modifier ("thatched", "flat roof")
-            // counting only after the others ("a victorian terrace with a thatched roof" is
-            // victorian); between as many, longer ones (more specific: "gothic revival" over
+            // or a kind of building ("church", "palace") counting only after the others ("a
+            // victorian terrace with a thatched roof" is victorian, "a romanesque church"
+            // romanesque); between as many, longer ones (more specific: "gothic revival" over
             // "gothic"); then the first in file order.
-            let part = |p: &String| self.modifiers.iter().any(|m| m.phrases.contains(p));
+            let part = |p: &String| {
+                BUILDING_TYPES.contains(&p.as_str()) || self.modifiers.iter().any(|m| m.phrases.contains(p))
+            };
+            let words = |h: &mut dyn Iterator<Item = &String>| h.map(|p| p.split_whitespace().count()).sum::<usize>();
             let score = |h: &[String]| {
                 (
                     h.iter().filter(|p| !part(p)).count(),
+                    words(&mut h.iter().filter(|p| !part(p))),
                     h.len(),
-                    h.iter().map(|p| p.split_whitespace().count()).sum::<usize>(),
+                    words(&mut h.iter()),
                 )
             };
             if !hits.is_empty() && best.as_ref().is_none_or(|(_, b)| score(&hits) > score(b)) {
@@ -621,8 +661,11 @@ impl RuleBook {
                 let theta = &mut ra.procedural_params_theta_r;
                 let new = match (change, &p.kind, theta.get(param)) {
                     (Change::Times(f), crate::params::ParamKind::Number { min, max }, Some(v)) => {
-                        crate::params::num(Some(v))
-                            .map(|x| ParamValue::Number(crate::geom::round6((x * f).clamp(*min, *max))))
+                        // Growing nothing ("wide eaves" on a style without eaves) starts from a
+                        // tenth of the range.
+                        let x = crate::params::num(Some(v))
+                            .map(|x| if x <= *min && f > 1.0 { min + (max - min) / 10.0 } else { x });
+                        x.map(|x| ParamValue::Number(crate::geom::round6((x * f).clamp(*min, *max))))
                     }
                     (
                         Change::Entry(i, n),
