@@ -23,8 +23,11 @@ pub struct FacadeScale {
 #[derive(Debug, Clone, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct Proportion {
-    pub adjectives: Vec<String>,
-    pub parts: Vec<String>,
+    /// Each phrase as its words (tokenised once, when the file is read).
+    #[serde(deserialize_with = "phrases")]
+    pub adjectives: Vec<Vec<String>>,
+    #[serde(deserialize_with = "phrases")]
+    pub parts: Vec<Vec<String>>,
     /// `ROLE.PARAM` → factor on the number parameter.
     #[serde(default)]
     pub scale: BTreeMap<String, f64>,
@@ -32,19 +35,26 @@ pub struct Proportion {
     pub facade: FacadeScale,
 }
 
-/// What a count sets.
-#[derive(Debug, Clone, Copy, PartialEq)]
+/// Phrases as their words, empty ones left out.
+fn phrases<'de, D: serde::Deserializer<'de>>(d: D) -> Result<Vec<Vec<String>>, D::Error> {
+    let v: Vec<String> = Deserialize::deserialize(d)?;
+    Ok(v.iter().map(|p| words(p)).filter(|p| !p.is_empty()).collect())
+}
+
+/// What a count sets (`sets` in the file: `facade.storeys` or `ROLE.PARAM.INDEX`).
+#[derive(Debug, Clone, PartialEq)]
 pub enum CountTarget {
     /// The number of storeys coarse walls are cut into.
     Storeys,
     /// Entry `index` of an int-list parameter (`window.mullion_grid.0`).
-    ListEntry { role_param: (usize, usize) },
+    ListEntry { role: String, param: String, index: usize },
 }
 
 #[derive(Debug, Clone, Deserialize)]
 #[serde(deny_unknown_fields)]
 struct RawCount {
-    words: Vec<String>,
+    #[serde(deserialize_with = "phrases")]
+    words: Vec<Vec<String>>,
     sets: String,
     #[serde(default)]
     offset: i64,
@@ -52,9 +62,8 @@ struct RawCount {
 
 #[derive(Debug, Clone)]
 pub struct Count {
-    pub words: Vec<String>,
-    /// `facade.storeys` or `ROLE.PARAM.INDEX`.
-    pub sets: String,
+    pub words: Vec<Vec<String>>,
+    pub target: CountTarget,
     pub offset: i64,
 }
 
@@ -127,13 +136,8 @@ fn number(w: &str) -> Option<i64> {
 }
 
 /// The longest of `phrases` (each as words) at `w[i..]`: its length.
-fn phrase_at(w: &[String], i: usize, phrases: &[String]) -> Option<usize> {
-    phrases
-        .iter()
-        .map(|p| words(p))
-        .filter(|p| !p.is_empty() && w.get(i..i + p.len()) == Some(&p[..]))
-        .map(|p| p.len())
-        .max()
+fn phrase_at(w: &[String], i: usize, phrases: &[Vec<String>]) -> Option<usize> {
+    phrases.iter().filter(|p| w.get(i..i + p.len()) == Some(&p[..])).map(Vec::len).max()
 }
 
 impl Proportions {
@@ -169,23 +173,24 @@ impl Proportions {
         }
         let mut counts = Vec::new();
         for c in raw.count {
-            if c.sets != "facade.storeys" {
-                let mut it = c.sets.split('.');
-                let (role, param, index) = (it.next(), it.next(), it.next().and_then(|i| i.parse::<usize>().ok()));
-                let ok = match (role, param, index) {
-                    (Some(r), Some(p), Some(i)) => {
-                        matches!(params.get(r, p).map(|p| &p.kind), Some(ParamKind::IntList { len, .. }) if i < *len)
+            let target = match c.sets.as_str() {
+                "facade.storeys" => CountTarget::Storeys,
+                sets => {
+                    let mut it = sets.split('.');
+                    let (role, param, index) = (it.next(), it.next(), it.next().and_then(|i| i.parse::<usize>().ok()));
+                    match (role, param, index) {
+                        (Some(r), Some(p), Some(i)) if matches!(params.get(r, p).map(|p| &p.kind), Some(ParamKind::IntList { len, .. }) if i < *len) => {
+                            CountTarget::ListEntry { role: r.to_string(), param: p.to_string(), index: i }
+                        }
+                        _ => {
+                            return Err(format!(
+                                "rules/proportions.toml: count sets '{sets}', not facade.storeys or ROLE.PARAM.INDEX of an int list"
+                            ));
+                        }
                     }
-                    _ => false,
-                };
-                if !ok {
-                    return Err(format!(
-                        "rules/proportions.toml: count sets '{}', not facade.storeys or ROLE.PARAM.INDEX of an int list",
-                        c.sets
-                    ));
                 }
-            }
-            counts.push(Count { words: c.words, sets: c.sets, offset: c.offset });
+            };
+            counts.push(Count { words: c.words, target, offset: c.offset });
         }
         Ok(Proportions { proportions: raw.proportion, counts })
     }

@@ -7,7 +7,7 @@ use std::path::Path;
 
 use serde::Deserialize;
 
-use super::proportions::Ask;
+use super::proportions::{Ask, CountTarget};
 use super::{RoleAttributes, SemanticAttributes};
 use crate::colour::{Lexicon, to_hex};
 use crate::params::{ParamTable, ParamValue, toml_to_value};
@@ -337,14 +337,7 @@ fn occurrences(w: &[String], phrase: &str) -> Vec<(usize, bool)> {
     if p.is_empty() || p.len() > w.len() {
         return vec![];
     }
-    (0..=w.len() - p.len())
-        .filter(|&i| w[i..i + p.len()] == p[..])
-        .map(|i| {
-            let before = &w[i.saturating_sub(3)..i];
-            let reach = before.iter().rposition(|x| BREAKS.contains(&x.as_str())).map_or(before, |k| &before[k + 1..]);
-            (i, reach.iter().any(|x| NEGATIONS.contains(&x.as_str())))
-        })
-        .collect()
+    (0..=w.len() - p.len()).filter(|&i| w[i..i + p.len()] == p[..]).map(|i| (i, negated_at(w, i))).collect()
 }
 
 impl RuleBook {
@@ -548,7 +541,7 @@ impl RuleBook {
                         evidence.push(format!("\"{}\"", h.phrase));
                     }
                 }
-                Ask::Count { count, value } if self.proportions.counts[count].sets == "facade.storeys" => {
+                Ask::Count { count, value } if self.proportions.counts[count].target == CountTarget::Storeys => {
                     r.storeys = Some(value.clamp(1, 60) as u32);
                     evidence.push(format!("\"{}\"", h.phrase));
                 }
@@ -645,15 +638,12 @@ impl RuleBook {
                     .iter()
                     .map(|(k, f)| (k.clone(), Change::Times(*f)))
                     .collect(),
-                Ask::Count { count, value } => {
-                    let c = &self.proportions.counts[*count];
-                    match c.sets.rsplit_once('.') {
-                        Some((k, i)) if c.sets != "facade.storeys" => {
-                            vec![(k.to_string(), Change::Entry(i.parse().unwrap_or(0), *value))]
-                        }
-                        _ => vec![],
+                Ask::Count { count, value } => match &self.proportions.counts[*count].target {
+                    CountTarget::ListEntry { role, param, index } => {
+                        vec![(format!("{role}.{param}"), Change::Entry(*index, *value))]
                     }
-                }
+                    CountTarget::Storeys => vec![],
+                },
             };
             for (k, change) in sets {
                 let Some((role, param)) = k.split_once('.') else { continue };
