@@ -5,6 +5,7 @@
 pub mod llm;
 pub mod proportions;
 pub mod rules;
+pub mod semantic;
 pub mod style_by;
 
 use std::collections::BTreeMap;

@@ -4,10 +4,12 @@
 
 use std::collections::BTreeMap;
 use std::path::Path;
+use std::sync::OnceLock;
 
 use serde::Deserialize;
 
 use super::proportions::{Ask, CountTarget};
+use super::semantic::{Anchors, Nearest, Target};
 use super::{RoleAttributes, SemanticAttributes};
 use crate::colour::{Lexicon, to_hex};
 use crate::params::{ParamTable, ParamValue, toml_to_value};
@@ -160,6 +162,8 @@ pub struct RuleBook {
     pub modifiers: Vec<Modifier>,
     /// Adjectives on parts and counts (`rules/proportions.toml`).
     pub proportions: super::proportions::Proportions,
+    /// The styles' and modifiers' phrases embedded for the semantic fallback, on first use.
+    anchors: OnceLock<Anchors>,
 }
 
 const SHIPPED_STYLES: &[(&str, &str)] = &[
@@ -328,6 +332,11 @@ const BUILDING_TYPES: &[&str] = &[
     "school",
 ];
 
+/// A word that says nothing by itself: a small word, a negation, a clause break or a number.
+fn small_word(x: &str) -> bool {
+    SMALL_WORDS.contains(&x) || NEGATIONS.contains(&x) || BREAKS.contains(&x) || x.chars().all(|c| c.is_ascii_digit())
+}
+
 /// Words after which a negation no longer reaches ("without balconies, with shutters").
 pub(super) const BREAKS: &[&str] = &["|", "with", "and", "but", "yet"];
 
@@ -417,17 +426,44 @@ impl RuleBook {
         }
         let proportions = super::proportions::Proportions::shipped(params)
             .map_err(|message| RulesError::Bad { file: "rules/proportions.toml".into(), message })?;
-        Ok(RuleBook { styles: by_name.into_values().collect(), modifiers: m.modifier, proportions })
+        Ok(RuleBook {
+            styles: by_name.into_values().collect(),
+            modifiers: m.modifier,
+            proportions,
+            anchors: OnceLock::new(),
+        })
     }
 
-    /// The style the text selects: most phrase matches (not negated), ties by name; `default`
-    /// when none matches. Returns it with the phrases that matched.
+    /// The style the text selects: most phrase matches (not negated), ties by name; else the
+    /// style a word of the text is nearest to (the semantic fallback); else `default`. Returns
+    /// it with the evidence: the phrases that matched, quoted, or the word and its nearest
+    /// phrase.
     pub fn choose(&self, text: &str) -> (&StyleFile, Vec<String>) {
         let w = words(text);
+        if let Some((s, hits)) = self.choose_by_phrases(&w) {
+            return (s, hits.iter().map(|h| format!("\"{h}\"")).collect());
+        }
+        let nearest = self.nearest(&w);
+        let by_meaning = nearest
+            .iter()
+            .filter(|n| !negated_at(&w, n.start))
+            .filter_map(|n| match n.target {
+                Target::Style(i) => self.styles.get(i).map(|s| (s, n)),
+                Target::Modifier(_) => None,
+            })
+            .max_by(|a, b| a.1.score.total_cmp(&b.1.score).then(b.1.start.cmp(&a.1.start)));
+        if let Some((s, n)) = by_meaning {
+            return (s, vec![n.evidence()]);
+        }
+        (self.styles.iter().find(|s| s.name == "default").unwrap_or(&self.styles[0]), vec![])
+    }
+
+    /// The style with the most phrase matches (see [`RuleBook::choose`]), with those phrases.
+    fn choose_by_phrases(&self, w: &[String]) -> Option<(&StyleFile, Vec<String>)> {
         let mut best: Option<(&StyleFile, Vec<String>)> = None;
         for s in &self.styles {
             let hits: Vec<String> =
-                s.phrases.iter().filter(|p| occurrences(&w, p).iter().any(|(_, neg)| !neg)).cloned().collect();
+                s.phrases.iter().filter(|p| occurrences(w, p).iter().any(|(_, neg)| !neg)).cloned().collect();
             // More phrases win, a phrase that is also a part's modifier ("thatched", "flat roof")
             // or a kind of building ("church", "palace") counting only after the others ("a
             // victorian terrace with a thatched roof" is victorian, "a romanesque church"
@@ -449,7 +485,15 @@ impl RuleBook {
                 best = Some((s, hits));
             }
         }
-        best.unwrap_or_else(|| (self.styles.iter().find(|s| s.name == "default").unwrap_or(&self.styles[0]), vec![]))
+        best
+    }
+
+    /// The semantic fallback's modifier hits, with their modifiers.
+    fn nearest_modifiers(&self, w: &[String]) -> impl Iterator<Item = (Nearest, &Modifier)> {
+        self.nearest(w).into_iter().filter_map(|n| match n.target {
+            Target::Modifier(i) => self.modifiers.get(i).map(|m| (n, m)),
+            Target::Style(_) => None,
+        })
     }
 
     /// The proportions and counts of the text whose adjective no modifier phrase already holds
@@ -478,32 +522,71 @@ impl RuleBook {
     /// each once: what the rules did not understand ("cosy").
     pub fn unmatched(&self, text: &str) -> Vec<String> {
         let w = words(text);
+        let mut used = self.taken(&w);
+        for n in self.nearest(&w) {
+            used[n.start..n.end].iter_mut().for_each(|u| *u = true);
+        }
+        let mut out: Vec<String> = Vec::new();
+        for (i, x) in w.iter().enumerate() {
+            if !used[i] && !small_word(x) && !out.contains(x) {
+                out.push(x.clone());
+            }
+        }
+        out
+    }
+
+    /// Which words of `w` a style, modifier, colour or proportion phrase takes.
+    fn taken(&self, w: &[String]) -> Vec<bool> {
         let mut used = vec![false; w.len()];
         let mut mark = |at: usize, len: usize| used[at..(at + len).min(w.len())].iter_mut().for_each(|u| *u = true);
         let phrases = self.styles.iter().flat_map(|s| &s.phrases).chain(self.modifiers.iter().flat_map(|m| &m.phrases));
         for p in phrases {
             let n = words(p).len();
-            for (at, _) in occurrences(&w, p) {
+            for (at, _) in occurrences(w, p) {
                 mark(at, n);
             }
         }
-        for h in colour_phrases(&w) {
+        for h in colour_phrases(w) {
             mark(h.start, h.end - h.start);
         }
-        for h in self.proportions.hits(&w) {
+        for h in self.proportions.hits(w) {
             mark(h.start, h.end - h.start);
         }
-        let mut out: Vec<String> = Vec::new();
-        for (i, x) in w.iter().enumerate() {
-            let small = SMALL_WORDS.contains(&x.as_str())
-                || NEGATIONS.contains(&x.as_str())
-                || BREAKS.contains(&x.as_str())
-                || x.chars().all(|c| c.is_ascii_digit());
-            if !used[i] && !small && !out.contains(x) {
-                out.push(x.clone());
-            }
+        used
+    }
+
+    /// The semantic fallback's hits: the words no phrase took, other than small words and the
+    /// parts' own names ("walls"), nearest a style or modifier phrase (see [`super::semantic`]).
+    pub fn nearest(&self, w: &[String]) -> Vec<Nearest> {
+        let used = self.taken(w);
+        let lex = Lexicon::shipped();
+        let candidate: Vec<bool> = (0..w.len())
+            .map(|i| !used[i] && !small_word(&w[i]) && lex.part_at(w, i).is_none_or(|(_, n)| n != 1))
+            .collect();
+        if !candidate.contains(&true) {
+            return vec![];
         }
-        out
+        self.anchors
+            .get_or_init(|| {
+                let styles =
+                    self.styles.iter().enumerate().flat_map(|(i, s)| {
+                        std::iter::once(&s.name).chain(&s.phrases).map(move |p| (Target::Style(i), p))
+                    });
+                let modifiers = self
+                    .modifiers
+                    .iter()
+                    .enumerate()
+                    .flat_map(|(i, m)| m.phrases.iter().map(move |p| (Target::Modifier(i), p)));
+                let mut seen = std::collections::BTreeSet::new();
+                Anchors::new(
+                    styles
+                        .chain(modifiers)
+                        .filter(|(t, p)| seen.insert((*t, p.to_lowercase())))
+                        .map(|(t, p)| (t, p.to_lowercase(), words(p)))
+                        .collect(),
+                )
+            })
+            .hits(w, &candidate)
     }
 
     /// The facade rhythm the style text asks for: the chosen style's, under the phrases' (later
@@ -516,20 +599,25 @@ impl RuleBook {
             evidence.push(format!("style '{}'", style.name));
         }
         let w = words(text);
-        let mut applied: Vec<(usize, &Modifier, &str)> = Vec::new();
+        let mut applied: Vec<(usize, &Modifier, String)> = Vec::new();
         for m in self.modifiers.iter().filter(|m| m.facade != Rhythm::default()) {
             for p in &m.phrases {
                 for (at, neg) in occurrences(&w, p) {
                     if !neg {
-                        applied.push((at, m, p.as_str()));
+                        applied.push((at, m, format!("\"{p}\"")));
                     }
                 }
             }
         }
+        applied.extend(
+            self.nearest_modifiers(&w)
+                .filter(|(n, m)| m.facade != Rhythm::default() && !negated_at(&w, n.start))
+                .map(|(n, m)| (n.start, m, n.evidence())),
+        );
         applied.sort_by_key(|(at, ..)| *at);
         for (_, m, phrase) in applied {
             r = r.over(m.facade);
-            evidence.push(format!("\"{phrase}\""));
+            evidence.push(phrase);
         }
         // Proportions ("tall windows", "wide bays") scale the result; counts set the storeys.
         for h in self.proportion_hits(&w) {
@@ -563,8 +651,7 @@ impl RuleBook {
                     theta.insert(k.clone(), pv);
                 }
             }
-            let mut evidence: Vec<String> =
-                hits.iter().map(|h| format!("style '{}' from \"{h}\"", style.name)).collect();
+            let mut evidence: Vec<String> = hits.iter().map(|h| format!("style '{}' from {h}", style.name)).collect();
             let mut style_colours = std::collections::BTreeSet::new();
             for (key, c) in &style.colours {
                 let (r, param) = colour_param(key);
@@ -599,14 +686,15 @@ impl RuleBook {
             out.iter().map(|(r, a)| (r.clone(), a.procedural_params_theta_r.clone())).collect();
         // Modifiers, in the order their phrases appear in the text (later wins).
         let w = words(text);
-        let mut applied: Vec<(usize, bool, &Modifier, &str)> = Vec::new();
+        let mut applied: Vec<(usize, bool, &Modifier, String)> = Vec::new();
         for m in &self.modifiers {
             for p in &m.phrases {
                 for (at, neg) in occurrences(&w, p) {
-                    applied.push((at, neg, m, p.as_str()));
+                    applied.push((at, neg, m, format!("\"{p}\"")));
                 }
             }
         }
+        applied.extend(self.nearest_modifiers(&w).map(|(n, m)| (n.start, negated_at(&w, n.start), m, n.evidence())));
         applied.sort_by_key(|(at, ..)| *at);
         for (_, neg, m, phrase) in applied {
             let set = if neg { &m.negated } else { &m.set };
@@ -623,7 +711,7 @@ impl RuleBook {
                     ra.procedural_params_theta_r.insert(param.to_string(), pv);
                 }
                 let verb = if neg { "negated " } else { "" };
-                ra.evidence.push(format!("{k} from {verb}\"{phrase}\""));
+                ra.evidence.push(format!("{k} from {verb}{phrase}"));
             }
         }
         for (role, ra) in out.iter_mut() {
@@ -808,6 +896,165 @@ fn check_key(params: &ParamTable, role: &str, param: &str, v: &toml::Value) -> R
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// 107 words no rule holds, with what would be right for each ("" = nothing: the fallback must
+    /// stay silent), nearest a style or modifier by the semantic table.
+    #[test]
+    fn the_semantic_fallback_is_right_where_it_answers() {
+        let params = ParamTable::shipped();
+        let book = RuleBook::shipped(&params).unwrap();
+        let cases = [
+            ("skyscraper", "high|modern|glass"),
+            ("mosque", "moorish"),
+            ("minaret", "moorish"),
+            ("pagodas", "chinese|japanese"),
+            ("hacienda", "adobe|colonial|mediterranean"),
+            ("villa", "mediterranean"),
+            ("shrine", "japanese"),
+            ("manor", "tudor|georgian"),
+            ("brownstone", "victorian"),
+            ("chateau", "renaissance|baroque"),
+            ("fortress", "medieval|baronial"),
+            ("turret", "baronial"),
+            ("turrets", "baronial"),
+            ("spires", "gothic"),
+            ("spire", "gothic"),
+            ("dome", "byzantine|moorish"),
+            ("domes", "byzantine|moorish"),
+            ("timberframe", "beam|timber"),
+            ("halftimbered", "medieval|tudor"),
+            ("ornate", "baroque|ornate"),
+            ("opulent", "baroque"),
+            ("futurist", "deconstructivist|high"),
+            ("minimalistic", "minimalist"),
+            ("glasshouse", "glass"),
+            ("stonework", "stone"),
+            ("masonry", "stone|brick"),
+            ("plastered", "plaster"),
+            ("whitewash", "plaster"),
+            ("terracota", "tile|terracotta"),
+            ("thatching", "thatch"),
+            ("colonnaded", "pillar"),
+            ("porticoed", "pillar"),
+            ("verandah", "tropical|railing|pillar"),
+            ("ironwork", "railing"),
+            ("gables", "gable|dutch"),
+            ("artdeco", "art deco"),
+            ("nouveau", "art nouveau"),
+            ("chalets", "chalet"),
+            ("igloo", ""),
+            ("bank", ""),
+            ("library", ""),
+            ("cinema", ""),
+            ("office", ""),
+            ("shop", ""),
+            ("inn", ""),
+            ("tea", ""),
+            ("cedar", "timber"),
+            ("carved", ""),
+            ("front", ""),
+            ("dark", ""),
+            ("lovely", ""),
+            ("little", ""),
+            ("grandmother", ""),
+            ("cosy", "cottage"),
+            ("quaint", ""),
+            ("grand", ""),
+            ("modest", ""),
+            ("tiny", ""),
+            ("huge", ""),
+            ("beautiful", ""),
+            ("nice", ""),
+            ("old", ""),
+            ("new", ""),
+            ("city", ""),
+            ("street", ""),
+            ("corner", ""),
+            ("sunny", ""),
+            ("expensive", ""),
+            ("cheap", ""),
+            ("family", ""),
+            ("school", ""),
+            ("hospital", ""),
+            ("hotel", ""),
+            ("museum", ""),
+            ("station", ""),
+            ("garage", ""),
+            ("kitchen", ""),
+            ("garden", ""),
+            ("river", ""),
+            ("hill", ""),
+            ("seaside", "mediterranean|coastal|cape"),
+            ("beach", "tropical|cape|mediterranean"),
+            ("mountain", "chalet|alpine"),
+            ("forest", "log|chalet"),
+            ("desert", "adobe"),
+            ("tropics", "tropical"),
+            ("countryside", "farmhouse|cottage"),
+            ("paris", "haussmann"),
+            ("tokyo", "japanese"),
+            ("beijing", "chinese"),
+            ("seoul", "hanok"),
+            ("marrakech", "moorish"),
+            ("istanbul", "byzantine|moorish"),
+            ("venice", "gothic|renaissance"),
+            ("florence", "renaissance"),
+            ("london", "georgian|victorian"),
+            ("edinburgh", "baronial|georgian"),
+            ("kyoto", "japanese"),
+            ("santorini", "mediterranean"),
+            ("bavaria", "chalet"),
+            ("norway", "scandinavian"),
+            ("sweden", "scandinavian"),
+            ("mexico", "adobe|colonial"),
+            ("apartment", ""),
+            ("terrace", "victorian|georgian"),
+            ("siding", "timber"),
+            ("palazzo", "renaissance"),
+        ];
+        let (mut fired, mut wrong, mut held) = (0, Vec::new(), Vec::new());
+        for (word, want) in cases {
+            let w = words(word);
+            if book.unmatched(word).len() + book.nearest(&w).len() != 1 {
+                held.push(word);
+                continue;
+            }
+            for n in book.nearest(&w) {
+                let label = match n.target {
+                    Target::Style(i) => format!("style:{} {}", book.styles[i].name, n.phrase),
+                    Target::Modifier(i) => {
+                        let keys: Vec<&String> = book.modifiers[i].set.keys().collect();
+                        format!("modifier:{keys:?} {}", n.phrase)
+                    }
+                }
+                .to_lowercase();
+                fired += 1;
+                eprintln!("{word} -> {label} ({:.2})", n.score);
+                if want.is_empty() || !want.split('|').any(|t| label.contains(t)) {
+                    wrong.push(format!("{word} -> {label} ({:.2})", n.score));
+                }
+            }
+        }
+        eprintln!("{fired} of {} words answered, wrong: {wrong:?}", cases.len());
+        assert!(held.is_empty(), "held by a rule, not a test of the fallback: {held:?}");
+        assert!(fired >= 10, "only {fired} answered");
+        assert!(wrong.len() * 10 <= fired, "{wrong:?}");
+        // What the fallback says, and that it keeps what the text negates.
+        let (s, ev) = book.choose("a minimalistic house");
+        assert_eq!(s.name, "modern minimalist");
+        assert_eq!(ev, ["\"minimalistic\" (nearest: \"minimalist\", 0.79)"]);
+        assert_eq!(book.choose("not minimalistic").0.name, "default");
+        assert!(book.unmatched("a minimalistic house").is_empty());
+        let a = book.attributes("an inn with timberframe walls", &params);
+        assert!(!a["beam"].active || a["beam"].evidence.iter().any(|e| e.contains("nearest: \"timber frame\"")));
+        assert!(
+            a["beam"].evidence.iter().any(|e| e.starts_with("beam.active from \"timberframe\" (nearest")),
+            "{:?}",
+            a["beam"].evidence
+        );
+        let b = book.attributes("an inn without timberframe", &params);
+        assert!(b["beam"].evidence.iter().any(|e| e.contains("negated \"timberframe\"")), "{:?}", b["beam"].evidence);
+    }
 
     #[test]
     fn descriptions_people_write_pick_their_style() {
