@@ -31,6 +31,11 @@ fn a_clean_recipe_passes() {
     );
     let o = run(&["check", &r]);
     assert_eq!(o.status.code(), Some(0), "{}{}", stdout(&o), stderr(&o));
+    // Clean: no error or warning (the build's information, such as where walls were cut, may
+    // be there).
+    assert!(stdout(&o).lines().all(|l| l.contains(": info[")), "{}", stdout(&o));
+    let o = run(&["check", &r, "--no-build"]);
+    assert_eq!(o.status.code(), Some(0), "{}{}", stdout(&o), stderr(&o));
     assert_eq!(stdout(&o), "");
 }
 
@@ -159,7 +164,7 @@ fn includes_bring_statements_and_report_on_their_line() {
     assert!(out.contains("r.proxy:3:1: error[include-not-found]: styles/none.proxy"), "{out}");
 }
 
-/// `check` reports what `build` would before it predicts: `asset` statements against the
+/// `check` reports what `build` would, `--no-build` too: `asset` statements against the
 /// library (the user's `--assets` folder too) and the style words that matched nothing.
 #[test]
 fn assets_and_style_words_are_checked_as_build_does() {
@@ -186,8 +191,56 @@ fn assets_and_style_words_are_checked_as_build_does() {
     assert!(out.contains("r.proxy:3:") && out.contains("no asset 'my_window'"), "without --assets: {out}");
     assert!(out.contains("r.proxy:4:") && out.contains("did you mean 'win_shopfront'"), "{out}");
     assert!(out.contains("r.proxy:5:") && out.contains("asset-role-mismatch"), "{out}");
+    let quick = stdout(&run(&["check", &r, "--no-build"]));
+    assert!(quick.lines().count() >= 4 && quick.lines().all(|l| out.contains(l)), "{quick}\nin\n{out}");
     let o = run(&["check", &r, "--assets", lib.to_str().unwrap()]);
     let out = stdout(&o);
     assert!(!out.contains("my_window"), "the user's asset is known with --assets: {out}");
     assert!(out.contains("win_shopfrnt") && out.contains("asset-role-mismatch"), "{out}");
+}
+
+/// `check` builds as `build` does (writing nothing) and reports every diagnostic `build` gives:
+/// the slots' (collisions, infeasible slots) and the recipe's; `--no-build` only those known
+/// before the proxy is predicted.
+#[test]
+fn check_reports_every_diagnostic_build_does() {
+    let dir = tempfile::tempdir().unwrap();
+    let example = Path::new(env!("CARGO_MANIFEST_DIR")).join("examples");
+    let text = std::fs::read_to_string(example.join("arcade_hall.proxy"))
+        .unwrap()
+        .replace("shell \"arcade_hall.obj\"", &format!("shell \"{}\"", example.join("arcade_hall.obj").display()));
+    let r = write(dir.path(), "hall.proxy", &text);
+    let glb = dir.path().join("hall.glb");
+    let b = run(&["build", &r, "-o", glb.to_str().unwrap(), "--json"]);
+    assert!(b.status.success(), "{}", stderr(&b));
+    let built: Value = serde_json::from_slice(&b.stdout).unwrap();
+    let mut want: Vec<String> =
+        built["diagnostics"].as_array().unwrap().iter().map(|d| d["message"].as_str().unwrap().to_string()).collect();
+    assert!(want.iter().any(|m| m.contains("collides")), "the example has collisions to report: {want:?}");
+    // build prints the recipe's own diagnostics on stderr.
+    let recipe_lines: Vec<String> = stderr(&b).lines().filter(|l| l.starts_with(&r)).map(str::to_string).collect();
+    assert!(!recipe_lines.is_empty(), "{}", stderr(&b));
+    std::fs::remove_file(&glb).unwrap();
+
+    let o = run(&["check", &r, "--json"]);
+    assert_eq!(o.status.code(), Some(0), "warnings only: {}", stderr(&o));
+    let v: Value = serde_json::from_slice(&o.stdout).unwrap();
+    let d = v[0]["diagnostics"].as_array().unwrap();
+    let mut got: Vec<String> =
+        d.iter().filter(|d| d.get("slots").is_some()).map(|d| d["message"].as_str().unwrap().to_string()).collect();
+    want.sort();
+    got.sort();
+    assert_eq!(got, want, "the slots' diagnostics are build's");
+    let text_out = stdout(&run(&["check", &r]));
+    for l in &recipe_lines {
+        assert!(text_out.contains(l.as_str()), "{l} in {text_out}");
+    }
+    assert!(!glb.exists() && !dir.path().join("out").exists(), "check writes nothing");
+
+    let quick = stdout(&run(&["check", &r, "--no-build"]));
+    assert!(!quick.contains("collision"), "{quick}");
+    assert!(
+        quick.contains("style-unmatched") || recipe_lines.iter().all(|l| !l.contains("style-unmatched")),
+        "{quick}"
+    );
 }

@@ -175,7 +175,10 @@ async fn diagnostics_follow_the_newest_text() {
     )
     .await;
     let p = l.publish(&uri(&doc)).await;
-    assert_eq!(p["diagnostics"][0]["range"]["start"], json!({"line": 2, "character": 5}));
+    let slot = p["diagnostics"].as_array().unwrap().iter().find(|d| d["code"] == "unknown-slot").expect("unknown-slot");
+    assert_eq!(slot["range"]["start"], json!({"line": 2, "character": 5}));
+    // The style's words that matched nothing are reported even when the recipe has errors.
+    assert!(codes(&p).contains(&("style-unmatched".to_string(), 1)), "{p}");
 }
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]

@@ -4,7 +4,8 @@ use std::path::PathBuf;
 
 use clap::Args;
 
-use super::{Failure, print_out};
+use super::{Failure, ModelArgs, print_out};
+use proxybuild::engine::Diag;
 use proxybuild::shell::{self, LoadOptions};
 
 #[derive(Args)]
@@ -26,6 +27,17 @@ pub struct CheckArgs {
     /// takes: `asset` statements are checked against the same library.
     #[arg(long)]
     pub assets: Option<PathBuf>,
+    /// Only what can be known before the proxy is predicted (the recipe, its includes, assets,
+    /// style words, shell and slot ids): no model, no placement, so no collision, infeasible or
+    /// fallback diagnostics. Without it, `check` builds each recipe as `build` does (writing
+    /// nothing) and reports every diagnostic `build` would.
+    #[arg(long)]
+    pub no_build: bool,
+    #[command(flatten)]
+    pub model: ModelArgs,
+    /// Your own Ollama host for the LLM attribute source, as `build --llm-host` takes.
+    #[arg(long)]
+    pub llm_host: Option<String>,
 }
 
 pub fn run(a: CheckArgs) -> Result<(), Failure> {
@@ -35,8 +47,27 @@ pub fn run(a: CheckArgs) -> Result<(), Failure> {
     let book = super::load_book(&params, a.styles.as_deref())?;
     let lib = super::load_library(&roles, &params, a.assets.as_deref())?;
     let tables = Tables { roles: &roles, params: &params, book: &book, lib: &lib };
+    // As `build` runs: the user named these recipes, so their shells may be anywhere; outputs
+    // (not written here) must stay in the workspace.
+    let mut engine = match a.no_build {
+        true => None,
+        false => Some(super::engine(
+            a.assets.as_deref(),
+            a.styles.as_deref(),
+            &a.model,
+            proxybuild::engine::Settings {
+                workspace: a.workspace.clone(),
+                allow_outside_shells: true,
+                llm_host: a.llm_host.clone(),
+                ..Default::default()
+            },
+        )?),
+    };
     for path in &a.recipes {
-        let diagnostics = check_one(path, a.workspace.as_deref(), &tables)?;
+        let diagnostics = match engine.as_mut() {
+            Some(e) => build_one(e, path)?,
+            None => check_one(path, a.workspace.as_deref(), &tables)?.into_iter().map(Diag::from_check).collect(),
+        };
         let name = path.display().to_string();
         for d in &diagnostics {
             errors += usize::from(d.severity == proxybuild::recipe::check::Severity::Error);
@@ -51,6 +82,14 @@ pub fn run(a: CheckArgs) -> Result<(), Failure> {
         return Err(Failure { code: 1, error: anyhow::anyhow!("{errors} error(s) in {} recipe(s)", a.recipes.len()) });
     }
     Ok(())
+}
+
+/// Build one recipe as `build` does, writing nothing: every diagnostic `build` gives.
+fn build_one(engine: &mut proxybuild::engine::Engine, path: &std::path::Path) -> Result<Vec<Diag>, Failure> {
+    let text = std::fs::read_to_string(path)
+        .map_err(|e| Failure { code: 2, error: anyhow::anyhow!("{}: cannot read recipe: {e}", path.display()) })?;
+    let o = engine.compute(path, &text);
+    Ok(o.diagnostics)
 }
 
 /// What every recipe is checked against: the tables, the style rules and the asset library.

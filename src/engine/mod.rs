@@ -90,7 +90,8 @@ pub struct Diag {
 }
 
 impl Diag {
-    fn from_check(d: check::Diagnostic) -> Diag {
+    /// A checker's diagnostic, with no slots and nothing related.
+    pub fn from_check(d: check::Diagnostic) -> Diag {
         Diag {
             code: d.code,
             severity: d.severity,
@@ -339,6 +340,12 @@ impl Engine {
         out.recipe = recipe;
         out.header = header;
         let errors = diags.iter().any(|d| d.severity == Severity::Error);
+        // A recipe that stops here still hears what its style words said (`check` reports it).
+        if (errors || out.loaded.is_none())
+            && let Some(st) = out.header.style.as_ref()
+        {
+            diags.extend(check::style_unmatched(st, &self.book.unmatched(&st.node)).map(Diag::from_check));
+        }
         if let (Some(loaded), false) = (out.loaded.clone(), errors) {
             let t = Instant::now();
             let style = out.header.style.as_ref().map(|s| s.node.clone()).unwrap_or_default();
