@@ -519,4 +519,14 @@ fn the_style_line_says_which_words_matched_nothing() {
     // Every word understood: no diagnostic.
     let o = e.compute(&path, "shell \"house.obj\"\nstyle \"a victorian house with blue shutters\"\n");
     assert!(o.diagnostics.iter().all(|d| d.code != "style-unmatched"), "{:?}", o.diagnostics);
+    // A word the lexicon lacks, answered by the semantic fallback: the style and the modifier it
+    // is nearest to, said in the hover, and not reported as matched nothing.
+    let o = e.compute(&path, "shell \"house.obj\"\nstyle \"a timberframe house in bavaria\"\n");
+    assert!(o.diagnostics.iter().all(|d| d.code != "style-unmatched"), "{:?}", o.diagnostics);
+    let a = o.attrs.as_ref().unwrap();
+    assert_eq!(a.theta_r["window"].style, "alpine chalet");
+    assert!(a.theta_r["beam"].active && a.theta_r["diagonal_brace"].active);
+    let (_, hover) = proxybuild::daemon::ide::hover(&e, &o, 2, 8).expect("a hover on the style");
+    assert!(hover.contains("from \"bavaria\" (nearest: \"bavarian\", 0.81)"), "{hover}");
+    assert!(hover.contains("from \"timberframe\" (nearest: \"timber frame\", 0.92)"), "{hover}");
 }
