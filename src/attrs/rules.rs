@@ -295,6 +295,14 @@ const SMALL_WORDS: &[&str] = &[
     "place",
     "dwelling",
     "property",
+    // How a material is put on, which says nothing without the material ("clad in slate").
+    "clad",
+    "covered",
+    "faced",
+    "finished",
+    "built",
+    "made",
+    "constructed",
 ];
 
 /// Kinds of building that some styles answer to but that name no style of their own: when the
@@ -896,6 +904,28 @@ fn check_key(params: &ParamTable, role: &str, param: &str, v: &toml::Value) -> R
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// Materials said the way people say them: "a wooden house", "clad in corrugated metal"; a
+    /// word of how a material is put on ("clad") says nothing by itself.
+    #[test]
+    fn wall_materials_in_plain_words() {
+        let params = ParamTable::shipped();
+        let book = RuleBook::shipped(&params).unwrap();
+        let finish = |text: &str| {
+            let a = book.attributes(text, &params);
+            (
+                a["empty_wall"].procedural_params_theta_r["finish"].clone(),
+                a["empty_wall"].semantic_attributes.materials.clone(),
+            )
+        };
+        assert_eq!(finish("a wooden house").0, ParamValue::Text("timber".into()));
+        assert_eq!(finish("a garage of precast concrete").0, ParamValue::Text("concrete".into()));
+        let (f, m) = finish("a shed clad in corrugated metal");
+        assert_eq!(f, ParamValue::Text("metal".into()));
+        assert_eq!(m, ["metal cladding"]);
+        assert_eq!(book.unmatched("a shed clad in corrugated metal"), ["shed"]);
+        assert_ne!(finish("a house clad in slate").0, ParamValue::Text("metal".into()));
+    }
 
     /// 107 words no rule holds, with what would be right for each ("" = nothing: the fallback must
     /// stay silent), nearest a style or modifier by the semantic table.
