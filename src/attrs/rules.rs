@@ -154,6 +154,18 @@ pub enum RulesError {
     Io(String, std::io::Error),
 }
 
+/// One style text as the rules read it ([`RuleBook::read`]): computed once per text and shared
+/// by choosing the style, the attributes, the facade rhythm and the unmatched words.
+#[derive(Debug, Clone)]
+pub struct Reading {
+    /// The text's words ([`words`]).
+    pub w: Vec<String>,
+    /// Which words a style, modifier, colour or proportion phrase takes.
+    pub taken: Vec<bool>,
+    /// The semantic fallback's hits among the other words.
+    pub nearest: Vec<Nearest>,
+}
+
 /// The styles and modifiers, validated against the role and parameter tables.
 #[derive(Debug, Clone)]
 pub struct RuleBook {
@@ -447,14 +459,28 @@ impl RuleBook {
     /// it with the evidence: the phrases that matched, quoted, or the word and its nearest
     /// phrase.
     pub fn choose(&self, text: &str) -> (&StyleFile, Vec<String>) {
+        self.choose_in(&self.read(text))
+    }
+
+    /// Read a style text once: its words, which of them the phrases take, and the semantic
+    /// fallback's hits among the rest. [`RuleBook::choose`], [`RuleBook::facade`],
+    /// [`RuleBook::attributes`] and [`RuleBook::unmatched`] all start from it.
+    pub fn read(&self, text: &str) -> Reading {
         let w = words(text);
-        if let Some((s, hits)) = self.choose_by_phrases(&w) {
+        let taken = self.taken(&w);
+        let nearest = self.nearest_given(&w, &taken);
+        Reading { w, taken, nearest }
+    }
+
+    fn choose_in(&self, r: &Reading) -> (&StyleFile, Vec<String>) {
+        let w = &r.w;
+        if let Some((s, hits)) = self.choose_by_phrases(w) {
             return (s, hits.iter().map(|h| format!("\"{h}\"")).collect());
         }
-        let nearest = self.nearest(&w);
-        let by_meaning = nearest
+        let by_meaning = r
+            .nearest
             .iter()
-            .filter(|n| !negated_at(&w, n.start))
+            .filter(|n| !negated_at(w, n.start))
             .filter_map(|n| match n.target {
                 Target::Style(i) => self.styles.get(i).map(|s| (s, n)),
                 Target::Modifier(_) => None,
@@ -497,8 +523,8 @@ impl RuleBook {
     }
 
     /// The semantic fallback's modifier hits, with their modifiers.
-    fn nearest_modifiers(&self, w: &[String]) -> impl Iterator<Item = (Nearest, &Modifier)> {
-        self.nearest(w).into_iter().filter_map(|n| match n.target {
+    fn nearest_modifiers<'a>(&'a self, r: &'a Reading) -> impl Iterator<Item = (&'a Nearest, &'a Modifier)> {
+        r.nearest.iter().filter_map(|n| match n.target {
             Target::Modifier(i) => self.modifiers.get(i).map(|m| (n, m)),
             Target::Style(_) => None,
         })
@@ -529,9 +555,8 @@ impl RuleBook {
     /// small words or the building's own name, such as "a", "with", "house"), in text order,
     /// each once: what the rules did not understand ("cosy").
     pub fn unmatched(&self, text: &str) -> Vec<String> {
-        let w = words(text);
-        let mut used = self.taken(&w);
-        for n in self.nearest(&w) {
+        let Reading { w, taken: mut used, nearest } = self.read(text);
+        for n in &nearest {
             used[n.start..n.end].iter_mut().for_each(|u| *u = true);
         }
         let mut out: Vec<String> = Vec::new();
@@ -566,7 +591,11 @@ impl RuleBook {
     /// The semantic fallback's hits: the words no phrase took, other than small words and the
     /// parts' own names ("walls"), nearest a style or modifier phrase (see [`super::semantic`]).
     pub fn nearest(&self, w: &[String]) -> Vec<Nearest> {
-        let used = self.taken(w);
+        self.nearest_given(w, &self.taken(w))
+    }
+
+    /// [`RuleBook::nearest`], with the words the phrases take already known.
+    fn nearest_given(&self, w: &[String], used: &[bool]) -> Vec<Nearest> {
         let lex = Lexicon::shipped();
         let candidate: Vec<bool> = (0..w.len())
             .map(|i| !used[i] && !small_word(&w[i]) && lex.part_at(w, i).is_none_or(|(_, n)| n != 1))
@@ -600,17 +629,18 @@ impl RuleBook {
     /// The facade rhythm the style text asks for: the chosen style's, under the phrases' (later
     /// phrases win; a negated phrase gives none), with the evidence for each.
     pub fn facade(&self, text: &str) -> (Rhythm, Vec<String>) {
-        let (style, _) = self.choose(text);
+        let reading = self.read(text);
+        let (style, _) = self.choose_in(&reading);
         let mut r = style.facade;
         let mut evidence = Vec::new();
         if r != Rhythm::default() {
             evidence.push(format!("style '{}'", style.name));
         }
-        let w = words(text);
+        let w = &reading.w;
         let mut applied: Vec<(usize, &Modifier, String)> = Vec::new();
         for m in self.modifiers.iter().filter(|m| m.facade != Rhythm::default()) {
             for p in &m.phrases {
-                for (at, neg) in occurrences(&w, p) {
+                for (at, neg) in occurrences(w, p) {
                     if !neg {
                         applied.push((at, m, format!("\"{p}\"")));
                     }
@@ -618,8 +648,8 @@ impl RuleBook {
             }
         }
         applied.extend(
-            self.nearest_modifiers(&w)
-                .filter(|(n, m)| m.facade != Rhythm::default() && !negated_at(&w, n.start))
+            self.nearest_modifiers(&reading)
+                .filter(|(n, m)| m.facade != Rhythm::default() && !negated_at(w, n.start))
                 .map(|(n, m)| (n.start, m, n.evidence())),
         );
         applied.sort_by_key(|(at, ..)| *at);
@@ -628,7 +658,7 @@ impl RuleBook {
             evidence.push(phrase);
         }
         // Proportions ("tall windows", "wide bays") scale the result; counts set the storeys.
-        for h in self.proportion_hits(&w) {
+        for h in self.proportion_hits(w) {
             match h.ask {
                 Ask::Scale { rule } => {
                     let f = self.proportions.proportions[rule].facade;
@@ -649,7 +679,8 @@ impl RuleBook {
 
     /// θ_r of every role with parameters, from the style text.
     pub fn attributes(&self, text: &str, params: &ParamTable) -> BTreeMap<String, RoleAttributes> {
-        let (style, hits) = self.choose(text);
+        let reading = self.read(text);
+        let (style, hits) = self.choose_in(&reading);
         let mut out = BTreeMap::new();
         for role in params.roles.keys() {
             let sr = style.roles.get(role).cloned().unwrap_or_default();
@@ -693,16 +724,17 @@ impl RuleBook {
         let before: BTreeMap<String, BTreeMap<String, ParamValue>> =
             out.iter().map(|(r, a)| (r.clone(), a.procedural_params_theta_r.clone())).collect();
         // Modifiers, in the order their phrases appear in the text (later wins).
-        let w = words(text);
+        let w = &reading.w;
         let mut applied: Vec<(usize, bool, &Modifier, String)> = Vec::new();
         for m in &self.modifiers {
             for p in &m.phrases {
-                for (at, neg) in occurrences(&w, p) {
+                for (at, neg) in occurrences(w, p) {
                     applied.push((at, neg, m, format!("\"{p}\"")));
                 }
             }
         }
-        applied.extend(self.nearest_modifiers(&w).map(|(n, m)| (n.start, negated_at(&w, n.start), m, n.evidence())));
+        applied
+            .extend(self.nearest_modifiers(&reading).map(|(n, m)| (n.start, negated_at(w, n.start), m, n.evidence())));
         applied.sort_by_key(|(at, ..)| *at);
         for (_, neg, m, phrase) in applied {
             let set = if neg { &m.negated } else { &m.set };
@@ -727,7 +759,7 @@ impl RuleBook {
         }
         // Proportions scale the values so far ("deep reveals"); counts set list entries ("two
         // mullions"); both within the parameter's range.
-        for h in self.proportion_hits(&w) {
+        for h in self.proportion_hits(w) {
             let sets: Vec<(String, Change)> = match &h.ask {
                 Ask::Scale { rule } => self.proportions.proportions[*rule]
                     .scale
@@ -777,7 +809,7 @@ impl RuleBook {
             }
         }
         // Colours the text gives parts ("blue shutters", "walls painted white"), over the style's.
-        for hit in colour_phrases(&w) {
+        for hit in colour_phrases(w) {
             if hit.negated {
                 continue;
             }
@@ -1076,7 +1108,7 @@ mod tests {
         assert_eq!(book.choose("not minimalistic").0.name, "default");
         assert!(book.unmatched("a minimalistic house").is_empty());
         let a = book.attributes("an inn with timberframe walls", &params);
-        assert!(!a["beam"].active || a["beam"].evidence.iter().any(|e| e.contains("nearest: \"timber frame\"")));
+        assert!(a["beam"].active, "timberframe turns the beams on");
         assert!(
             a["beam"].evidence.iter().any(|e| e.starts_with("beam.active from \"timberframe\" (nearest")),
             "{:?}",
