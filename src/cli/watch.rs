@@ -26,6 +26,10 @@ pub struct WatchArgs {
     /// A folder of extra style files (watched).
     #[arg(long)]
     pub styles: Option<PathBuf>,
+    /// Serve a live 3D preview of the recipes at this address (default 127.0.0.1:8765; port 0
+    /// picks a free one): open the printed URL in a browser.
+    #[arg(long, value_name = "ADDR", num_args = 0..=1, default_missing_value = "127.0.0.1:8765")]
+    pub serve: Option<String>,
     #[command(flatten)]
     pub model: ModelArgs,
 }
@@ -40,6 +44,20 @@ pub fn run(a: WatchArgs) -> Result<(), Failure> {
     };
     let mut engine = engine(a.assets.as_deref(), a.styles.as_deref(), &a.model, settings)?;
     let stop = std::sync::atomic::AtomicBool::new(false);
-    proxybuild::daemon::watch::run(&mut engine, &a.recipes, &sources, &mut std::io::stdout(), &stop)
+    let hub = match &a.serve {
+        Some(addr) => {
+            let names: Vec<String> = a.recipes.iter().map(|r| r.display().to_string()).collect();
+            let hub = proxybuild::daemon::preview::Hub::new(&names);
+            let server = proxybuild::daemon::preview::serve(addr, hub.clone())
+                .map_err(|e| Failure { code: 2, error: anyhow::anyhow!("cannot serve the preview at {addr}: {e}") })?;
+            if !server.addr.ip().is_loopback() {
+                eprintln!("warning: the preview is served beyond this machine, at {}", server.addr);
+            }
+            eprintln!("preview: http://{}/", server.addr);
+            Some(hub)
+        }
+        None => None,
+    };
+    proxybuild::daemon::watch::run(&mut engine, &a.recipes, &sources, &mut std::io::stdout(), &stop, hub.as_deref())
         .map_err(|e| Failure { code: 1, error: anyhow::anyhow!(e) })
 }

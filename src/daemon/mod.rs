@@ -3,6 +3,7 @@
 //! know nothing of the protocol.
 
 pub mod ide;
+pub mod preview;
 pub mod watch;
 
 use std::collections::BTreeSet;

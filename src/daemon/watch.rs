@@ -9,6 +9,7 @@ use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::mpsc;
 use std::time::{Duration, Instant};
 
+use super::preview::Hub;
 use super::{FileWatcher, dependencies};
 use crate::engine::Engine;
 use crate::io::normalize;
@@ -54,6 +55,11 @@ impl Sources {
 
 /// One recipe rebuilt: the diagnostics and the summary line, as printed.
 pub fn rebuild(engine: &mut Engine, recipe: &Path) -> (String, Vec<PathBuf>) {
+    rebuild_to(engine, recipe, None)
+}
+
+/// [`rebuild`], publishing the outcome to the preview's hub as recipe `index`.
+fn rebuild_to(engine: &mut Engine, recipe: &Path, preview: Option<(&Hub, usize)>) -> (String, Vec<PathBuf>) {
     let name = recipe.display().to_string();
     let start = Instant::now();
     let text = match std::fs::read_to_string(recipe) {
@@ -82,16 +88,21 @@ pub fn rebuild(engine: &mut Engine, recipe: &Path) -> (String, Vec<PathBuf>) {
         (Some(_), Err(e)) => s += &format!("{name}: error[write-failed]: {out}: {e}\n"),
         (None, _) => s += &format!("{name}: not built: {} error(s); {out} keeps the last good build\n", o.errors()),
     }
+    if let Some((hub, i)) = preview {
+        hub.publish(i, &o);
+    }
     (s, dependencies(&o))
 }
 
-/// Builds every recipe, then rebuilds on changes until `stop` is set.
+/// Builds every recipe, then rebuilds on changes until `stop` is set; with a `preview` hub, every
+/// outcome is published to it (the page of `watch --serve`).
 pub fn run(
     engine: &mut Engine,
     recipes: &[PathBuf],
     sources: &Sources,
     out: &mut dyn Write,
     stop: &AtomicBool,
+    preview: Option<&Hub>,
 ) -> Result<(), String> {
     let (tx, rx) = mpsc::channel();
     let mut watcher = FileWatcher::new(move |p| {
@@ -105,7 +116,7 @@ pub fn run(
         let _ = out.flush();
     };
     for (i, r) in recipes.iter().enumerate() {
-        let (text, d) = rebuild(engine, r);
+        let (text, d) = rebuild_to(engine, r, preview.map(|h| (h, i)));
         print(&text);
         deps[i] = d;
     }
@@ -129,7 +140,7 @@ pub fn run(
         let mut report = String::new();
         for (i, r) in recipes.iter().enumerate() {
             if all || changed.contains(&abs[i]) || deps[i].iter().any(|d| changed.contains(d)) {
-                let (text, d) = rebuild(engine, r);
+                let (text, d) = rebuild_to(engine, r, preview.map(|h| (h, i)));
                 report += &text;
                 deps[i] = d;
             }
