@@ -589,3 +589,56 @@ fn neovim_attaches_with_the_plugin() {
     assert!(o.status.success(), "nvim failed: {out}{}", String::from_utf8_lossy(&o.stderr));
     assert!(out.contains("r.proxy:3:6: unknown-slot") && out.contains("r.proxy:5:1: unknown-role"), "{out}");
 }
+
+/// A raw HTTP GET on loopback; the body.
+fn http_get(addr: &str, path: &str) -> Vec<u8> {
+    use std::io::{Read, Write};
+    let mut s = std::net::TcpStream::connect(addr).unwrap();
+    write!(s, "GET {path} HTTP/1.1\r\nHost: {addr}\r\nConnection: close\r\n\r\n").unwrap();
+    let mut buf = Vec::new();
+    s.read_to_end(&mut buf).unwrap();
+    let at = buf.windows(4).position(|w| w == b"\r\n\r\n").map_or(buf.len(), |p| p + 4);
+    buf[at..].to_vec()
+}
+
+/// `workspace/executeCommand proxybuild.preview URI` (the VS Code extension's "Open Preview to
+/// the Side") serves the document's live preview, and every later computation of it reaches the
+/// page's state: a broken edit is shown as not built (keeping the last good model), a fixed one
+/// as a new model.
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn the_preview_command_serves_the_document_and_follows_its_edits() {
+    let (_d, ws) = workspace();
+    let mut l = Lsp::start(&ws, json!({})).await;
+    let doc = ws.join("r.proxy");
+    let good = "shell \"house.obj\"\nstyle \"a modern house\"\noutput \"out/house.glb\"\n";
+    l.open(&doc, good).await;
+    let r =
+        l.request("workspace/executeCommand", json!({"command": "proxybuild.preview", "arguments": [uri(&doc)]})).await;
+    let url = r["url"].as_str().unwrap_or_else(|| panic!("{r}")).to_string();
+    let addr = url.trim_start_matches("http://").split('/').next().unwrap().to_string();
+    assert!(url.ends_with("/?recipe=0"), "{url}");
+    let state = |addr: &str| -> Value { serde_json::from_slice(&http_get(addr, "/api/state")).unwrap() };
+    let s0 = tokio::task::block_in_place(|| state(&addr));
+    assert_eq!(s0["recipes"][0]["built"], true, "{s0}");
+    let v0 = s0["recipes"][0]["model_version"].as_u64().unwrap();
+    let glb = tokio::task::block_in_place(|| http_get(&addr, "/model/0.glb"));
+    assert_eq!(&glb[..4], b"glTF");
+    // A broken edit: not built, the last good model kept.
+    l.change(&doc, 2, &format!("{good}face 99999 = window\n")).await;
+    l.publish(&uri(&doc)).await;
+    let s1 = tokio::task::block_in_place(|| state(&addr));
+    assert_eq!(s1["recipes"][0]["built"], false, "{s1}");
+    assert_eq!(s1["recipes"][0]["model_version"].as_u64().unwrap(), v0);
+    assert!(s1["recipes"][0]["diagnostics"].to_string().contains("unknown-slot"), "{s1}");
+    // Fixed with another style: a new model.
+    l.change(&doc, 3, "shell \"house.obj\"\nstyle \"a victorian townhouse\"\noutput \"out/house.glb\"\n").await;
+    l.publish(&uri(&doc)).await;
+    let s2 = tokio::task::block_in_place(|| state(&addr));
+    assert_eq!(s2["recipes"][0]["built"], true, "{s2}");
+    assert!(s2["recipes"][0]["model_version"].as_u64().unwrap() > v0, "{s2}");
+    assert_ne!(tokio::task::block_in_place(|| http_get(&addr, "/model/0.glb")), glb);
+    // Asking again gives the same page.
+    let again =
+        l.request("workspace/executeCommand", json!({"command": "proxybuild.preview", "arguments": [uri(&doc)]})).await;
+    assert_eq!(again["url"], url.as_str());
+}

@@ -94,6 +94,13 @@ impl Hub {
         })
     }
 
+    /// Add a recipe (the language server's, as the editor asks); its index.
+    pub fn add(&self, name: String) -> usize {
+        let mut st = self.lock();
+        st.views.push(View::new(name));
+        st.views.len() - 1
+    }
+
     fn lock(&self) -> MutexGuard<'_, State> {
         self.state.lock().unwrap_or_else(|e| e.into_inner())
     }

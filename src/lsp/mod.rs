@@ -64,6 +64,8 @@ enum Query {
     Symbols(Reply<Vec<DocumentSymbol>>),
     Format(Reply<Option<Vec<TextEdit>>>),
     Definition(Position, Reply<Option<Location>>),
+    /// Serve the document's live preview (`proxybuild.preview`): `{"url"}` or `{"error"}`.
+    Preview(Reply<serde_json::Value>),
 }
 
 enum Job {
@@ -92,6 +94,9 @@ enum Job {
 }
 
 type Publish = (Uri, Vec<Diagnostic>, Option<i32>);
+
+/// The command that serves a recipe's live preview.
+const PREVIEW_COMMAND: &str = "proxybuild.preview";
 
 pub struct Backend {
     client: Client,
@@ -192,6 +197,10 @@ impl LanguageServer for Backend {
                 })),
                 document_symbol_provider: Some(OneOf::Left(true)),
                 document_formatting_provider: Some(OneOf::Left(true)),
+                execute_command_provider: Some(ExecuteCommandOptions {
+                    commands: vec![PREVIEW_COMMAND.into()],
+                    ..Default::default()
+                }),
                 definition_provider: Some(OneOf::Left(true)),
                 ..Default::default()
             },
@@ -280,6 +289,19 @@ impl LanguageServer for Backend {
         Ok(self.ask(p.text_document.uri, Query::Format).await)
     }
 
+    /// `proxybuild.preview [URI]`: serve the recipe's live preview (`daemon::preview`), answering
+    /// `{"url": "http://127.0.0.1:PORT/?recipe=N"}`; later computations of it are published there.
+    async fn execute_command(&self, p: ExecuteCommandParams) -> RpcResult<Option<LSPAny>> {
+        if p.command != PREVIEW_COMMAND {
+            return Err(tower_lsp_server::jsonrpc::Error::method_not_found());
+        }
+        let uri = p.arguments.first().and_then(|a| a.as_str()).and_then(|s| s.parse::<Uri>().ok());
+        let Some(uri) = uri else {
+            return Err(tower_lsp_server::jsonrpc::Error::invalid_params("proxybuild.preview takes the recipe's URI"));
+        };
+        Ok(Some(self.ask(uri, Query::Preview).await))
+    }
+
     async fn goto_definition(&self, p: GotoDefinitionParams) -> RpcResult<Option<GotoDefinitionResponse>> {
         let pos = p.text_document_position_params.position;
         Ok(self
@@ -309,6 +331,10 @@ struct Worker {
     publish: tokio::sync::mpsc::UnboundedSender<Publish>,
     gens: Arc<Mutex<BTreeMap<Uri, u64>>>,
     watcher: Option<FileWatcher>,
+    /// The live preview, once an editor asked for one: its hub and address, and each previewed
+    /// document's recipe index there.
+    preview: Option<(Arc<crate::daemon::preview::Hub>, std::net::SocketAddr)>,
+    previewed: BTreeMap<Uri, usize>,
 }
 
 impl Worker {
@@ -333,6 +359,8 @@ impl Worker {
             publish,
             gens,
             watcher,
+            preview: None,
+            previewed: BTreeMap::new(),
         };
         while let Ok(first) = rx.recv() {
             let mut batch = vec![first];
@@ -469,7 +497,12 @@ impl Worker {
             let _ = self.publish.send(p);
         }
         for (uri, q) in queries {
-            self.answer(&uri, q);
+            match q {
+                Query::Preview(r) => {
+                    let _ = r.send(self.start_preview(&uri));
+                }
+                q => self.answer(&uri, q),
+            }
         }
     }
 
@@ -514,6 +547,9 @@ impl Worker {
             });
         }
         tracing::info!("{}: computed in {:.1} ms", path.display(), t.elapsed().as_secs_f64() * 1e3);
+        if let (Some((hub, _)), Some(i)) = (&self.preview, self.previewed.get(uri)) {
+            hub.publish(*i, &outcome);
+        }
         let doc = self.docs.get_mut(uri)?;
         // Publish only if no newer text has arrived meanwhile.
         let current = self.gens.lock().map(|g| g.get(uri).copied().unwrap_or(0)).unwrap_or(0);
@@ -522,6 +558,25 @@ impl Worker {
         });
         doc.outcome = Some(outcome);
         publish
+    }
+
+    /// Serve the live preview (started on the first request, on a free loopback port) with this
+    /// document in it, published from its last computation on.
+    fn start_preview(&mut self, uri: &Uri) -> serde_json::Value {
+        if self.preview.is_none() {
+            let hub = crate::daemon::preview::Hub::new(&[]);
+            match crate::daemon::preview::serve("127.0.0.1:0", hub.clone()) {
+                Ok(server) => self.preview = Some((hub, server.addr)),
+                Err(e) => return serde_json::json!({ "error": format!("cannot serve the preview: {e}") }),
+            }
+        }
+        let Some((hub, addr)) = self.preview.clone() else { return serde_json::Value::Null };
+        let name = self.docs.get(uri).map(|d| d.path.display().to_string()).unwrap_or_else(|| uri.as_str().to_string());
+        let i = *self.previewed.entry(uri.clone()).or_insert_with(|| hub.add(name));
+        if let Some(o) = self.docs.get(uri).and_then(|d| d.outcome.as_ref()) {
+            hub.publish(i, o);
+        }
+        serde_json::json!({ "url": format!("http://{addr}/?recipe={i}") })
     }
 
     fn rewatch(&mut self) {
@@ -643,6 +698,10 @@ impl Worker {
                         .and_then(Uri::from_file_path)
                         .map(|uri| Location { uri, range: Range::default() }),
                 );
+            }
+            // Answered by the job loop, which may start the server.
+            Query::Preview(r) => {
+                let _ = r.send(serde_json::Value::Null);
             }
         }));
     }

@@ -4,6 +4,7 @@ import * as fs from "fs";
 import * as vscode from "vscode";
 import { LanguageClient, LanguageClientOptions, ServerOptions, TransportKind } from "vscode-languageclient/node";
 import { findServer, serverSettings } from "./server";
+import { actionFor, appendText, panelHtml, slotAtLine } from "./preview";
 
 let client: LanguageClient | undefined;
 
@@ -39,6 +40,80 @@ export async function activate(context: vscode.ExtensionContext): Promise<void> 
   client = new LanguageClient("proxybuild", "proxybuild", serverOptions, clientOptions);
   await client.start();
   context.subscriptions.push({ dispose: () => void client?.stop() });
+  context.subscriptions.push(vscode.commands.registerCommand("proxybuild.openPreview", () => openPreview(context)));
+  // The cursor on a `face N` / `edge N` line highlights that slot in the preview.
+  context.subscriptions.push(
+    vscode.window.onDidChangeTextEditorSelection((e) => {
+      const p = panels.get(e.textEditor.document.uri.toString());
+      if (!p) return;
+      const slot = slotAtLine(e.textEditor.document.lineAt(e.selections[0].active.line).text);
+      void p.webview.postMessage({ type: "proxybuild.highlight", slot });
+    }),
+  );
+}
+
+/** The open preview panels, by recipe URI. */
+const panels = new Map<string, vscode.WebviewPanel>();
+
+function nonce(): string {
+  let s = "";
+  for (let i = 0; i < 32; i++) s += "abcdefghijklmnopqrstuvwxyz0123456789"[Math.floor(Math.random() * 36)];
+  return s;
+}
+
+/** "proxybuild: Open Preview to the Side": the language server's live preview of the recipe. */
+async function openPreview(context: vscode.ExtensionContext): Promise<void> {
+  const editor = vscode.window.activeTextEditor;
+  if (!editor || editor.document.languageId !== "proxy" || !client) {
+    void vscode.window.showWarningMessage("proxybuild: open a .proxy recipe first");
+    return;
+  }
+  const doc = editor.document;
+  const key = doc.uri.toString();
+  const open = panels.get(key);
+  if (open) {
+    open.reveal(vscode.ViewColumn.Beside, true);
+    return;
+  }
+  const answer = (await client.sendRequest("workspace/executeCommand", {
+    command: "proxybuild.preview",
+    arguments: [key],
+  })) as { url?: string; error?: string } | null;
+  if (!answer || !answer.url) {
+    void vscode.window.showErrorMessage(`proxybuild: no preview: ${answer?.error ?? "the server did not answer"}`);
+    return;
+  }
+  const external = (await vscode.env.asExternalUri(vscode.Uri.parse(answer.url))).toString(true);
+  const panel = vscode.window.createWebviewPanel(
+    "proxybuild.preview",
+    `Preview ${doc.uri.path.split("/").pop()}`,
+    { viewColumn: vscode.ViewColumn.Beside, preserveFocus: true },
+    { enableScripts: true, retainContextWhenHidden: true },
+  );
+  panel.webview.html = panelHtml(external, nonce(), panel.webview.cspSource);
+  panels.set(key, panel);
+  panel.onDidDispose(() => panels.delete(key), null, context.subscriptions);
+  panel.webview.onDidReceiveMessage(async (msg) => {
+    const action = actionFor(msg);
+    if (action.kind === "reveal") {
+      const ed = await vscode.window.showTextDocument(doc, { viewColumn: editor.viewColumn, preserveFocus: false });
+      const pos = new vscode.Position(action.line - 1, 0);
+      ed.selection = new vscode.Selection(pos, pos);
+      ed.revealRange(new vscode.Range(pos, pos), vscode.TextEditorRevealType.InCenterIfOutsideViewport);
+    } else if (action.kind === "offer-insert") {
+      const pick = await vscode.window.showQuickPick(action.choices, {
+        placeHolder: `${action.slot} (${action.role}): no line sets it; insert at the end of the recipe`,
+      });
+      if (!pick) return;
+      const edit = new vscode.WorkspaceEdit();
+      const end = doc.lineAt(doc.lineCount - 1).range.end;
+      edit.insert(doc.uri, end, appendText(doc.getText(), pick));
+      await vscode.workspace.applyEdit(edit);
+      const ed = await vscode.window.showTextDocument(doc, { viewColumn: editor.viewColumn });
+      const last = new vscode.Position(Math.max(doc.lineCount - 2, 0), pick.length);
+      ed.selection = new vscode.Selection(last, last);
+    }
+  });
 }
 
 export async function deactivate(): Promise<void> {
