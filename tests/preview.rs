@@ -105,7 +105,7 @@ fn the_preview_server_serves_its_routes_and_nothing_else() {
     let host = s.addr.clone();
     let (code, page) = s.get("/", &host);
     assert_eq!(code, 200);
-    assert!(String::from_utf8_lossy(&page).contains("/viewer.js"));
+    assert!(String::from_utf8_lossy(&page).contains("src=\"viewer.js\""));
     let (code, js) = s.get("/viewer.js", &host);
     assert!(code == 200 && js.len() > 100_000, "{code} {}", js.len());
     let (code, glb) = s.get("/model/0.glb", &host);

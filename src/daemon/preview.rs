@@ -148,7 +148,7 @@ impl Hub {
                 "name": v.name,
                 "output": v.output,
                 "built": v.built,
-                "model": v.glb.as_ref().map(|_| format!("/model/{i}.glb?v={}", v.model_version)),
+                "model": v.glb.as_ref().map(|_| format!("model/{i}.glb?v={}", v.model_version)),
                 "model_version": v.model_version,
                 "slots": v.slots,
                 "diagnostics": v.diagnostics,

@@ -2,7 +2,8 @@
 // every rebuild (server-sent events from /events) keeping the camera, colours the components by
 // role on request, highlights the slots of diagnostics, and says what made a clicked component
 // (/api/slot/...). Embedded in an editor's webview it posts the clicked slot and its lines to the
-// parent, and highlights a slot the parent names.
+// parent, and highlights a slot the parent names. Its URLs are relative, so the page also works
+// behind a path prefix (code-server's port proxy, /proxy/PORT/).
 import * as THREE from 'three';
 import { OrbitControls } from 'three/examples/jsm/controls/OrbitControls.js';
 import { GLTFLoader } from 'three/examples/jsm/loaders/GLTFLoader.js';
@@ -187,7 +188,7 @@ function showState() {
 
 async function refresh() {
   try {
-    state = await (await fetch('/api/state')).json();
+    state = await (await fetch('api/state')).json();
     hooks.version = state.version;
     showState();
     const r = state.recipes[recipe];
@@ -210,7 +211,7 @@ async function showSlot(ud) {
   const el = document.getElementById('slot');
   let info = null;
   try {
-    const res = await fetch(`/api/slot/${recipe}/${ud.kind}/${ud.slot}`);
+    const res = await fetch(`api/slot/${recipe}/${ud.kind}/${ud.slot}`);
     if (res.ok) info = await res.json();
   } catch (e) { /* shown below without it */ }
   const theta = ud.theta_i ? Object.entries(ud.theta_i).map(([k, v]) => `  ${k} = ${JSON.stringify(v)}`).join('\n') : '';
@@ -285,7 +286,7 @@ hooks.centre = () => {
   return { x: rect.left + (c.x + 1) / 2 * rect.width, y: rect.top + (1 - c.y) / 2 * rect.height };
 };
 
-const events = new EventSource('/events');
+const events = new EventSource('events');
 events.onmessage = () => refresh();
 events.onerror = () => { document.getElementById('status').textContent = 'reconnecting to proxybuild…'; };
 render();
