@@ -288,5 +288,6 @@ hooks.centre = () => {
 
 const events = new EventSource('events');
 events.onmessage = () => refresh();
+refresh();
 events.onerror = () => { document.getElementById('status').textContent = 'reconnecting to proxybuild…'; };
 render();
