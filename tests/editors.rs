@@ -22,7 +22,19 @@ fn the_vscode_extension_type_checks_tests_and_packages() {
     let o = Command::new("npm").arg("test").current_dir(&dir).output().expect("npm runs");
     let log = format!("{}{}", String::from_utf8_lossy(&o.stdout), String::from_utf8_lossy(&o.stderr));
     assert!(o.status.success(), "npm test failed:\n{log}");
-    assert!(log.contains("# pass 6") && log.contains("# fail 0"), "the unit tests ran:\n{log}");
+    // Every unit test of test/*.test.ts ran and passed.
+    let mut tests = 0;
+    for e in std::fs::read_dir(dir.join("test")).unwrap() {
+        let p = e.unwrap().path();
+        if p.to_string_lossy().ends_with(".test.ts") {
+            tests += std::fs::read_to_string(&p).unwrap().matches("\ntest(").count();
+        }
+    }
+    assert!(tests >= 13, "{tests} unit tests found");
+    assert!(
+        log.contains(&format!("# pass {tests}\n")) && log.contains("# fail 0"),
+        "the {tests} unit tests ran:\n{log}"
+    );
     assert!(!log.contains("failed"), "{log}");
     let bytes = std::fs::read(&vsix).expect("vsce wrote the .vsix");
     assert_eq!(&bytes[..2], b"PK", "a .vsix is a zip");
