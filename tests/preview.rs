@@ -123,6 +123,10 @@ fn the_preview_server_serves_its_routes_and_nothing_else() {
     let slot: serde_json::Value = serde_json::from_slice(&slot).unwrap();
     assert_eq!(slot["slot"], "face 0");
     assert!(slot["role"].is_string() && slot["prob"].is_number(), "{slot}");
+    // The parameters a recipe may pin on it: its role's, not θ_i's measurements (area_m2).
+    let params: Vec<&str> = slot["params"].as_array().unwrap().iter().filter_map(|p| p.as_str()).collect();
+    assert!(params.contains(&"colour") && !params.contains(&"area_m2"), "{slot}");
+    assert!(slot["theta_i"]["area_m2"].is_number(), "{slot}");
     // Outside the routes: nothing, whatever the path says.
     for target in [
         "/../../etc/passwd",

@@ -45,7 +45,7 @@ pub fn run(a: AttributesArgs) -> Result<(), Failure> {
         return Err(Failure { code: 1, error: anyhow::anyhow!("{}", errors.join("\n")) });
     };
     if a.json {
-        return print_out(&(serde_json::to_string_pretty(&out).unwrap_or_default() + "\n"));
+        return print_out(&(serde_json::to_string_pretty(&**out).unwrap_or_default() + "\n"));
     }
     let mut text = format!("style \"{}\"\n", out.style_text);
     for (role, ra) in &out.theta_r {

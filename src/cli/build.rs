@@ -92,7 +92,7 @@ pub fn run(a: BuildArgs) -> Result<(), Failure> {
     timings.insert("total".into(), start.elapsed().as_secs_f64() * 1e3);
     let timings: std::collections::BTreeMap<&String, f64> =
         timings.iter().map(|(k, v)| (k, (v * 1000.0).round() / 1000.0)).collect();
-    let bytes = o.glb.as_ref().map_or(0, Vec::len);
+    let bytes = o.glb.as_ref().map_or(0, |g| g.len());
     if a.json {
         let report = serde_json::json!({
             "output": out.display().to_string(),

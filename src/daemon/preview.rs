@@ -6,7 +6,6 @@
 //!
 //! The watch loop publishes each computed [`Outcome`] to the [`Hub`]; the server only reads it.
 
-use std::collections::BTreeMap;
 use std::convert::Infallible;
 use std::net::SocketAddr;
 use std::pin::Pin;
@@ -19,6 +18,7 @@ use hyper::body::{Body, Frame};
 use hyper::{Method, Request, Response, StatusCode};
 use serde::Serialize;
 
+use crate::attrs::Attributes;
 use crate::engine::{Loaded, Outcome, statements_for};
 use crate::recipe::{Recipe, SlotKind};
 
@@ -47,10 +47,11 @@ struct View {
     built: bool,
     slots: usize,
     diagnostics: Vec<DiagView>,
-    lines: Vec<String>,
+    /// The text the model was built from (the recipe lines a slot's panel quotes).
+    text: String,
     recipe: Recipe,
     loaded: Option<Arc<Loaded>>,
-    attrs: BTreeMap<(SlotKind, usize), crate::attrs::SlotAttributes>,
+    attrs: Option<Arc<Attributes>>,
 }
 
 impl View {
@@ -63,10 +64,10 @@ impl View {
             built: false,
             slots: 0,
             diagnostics: Vec::new(),
-            lines: Vec::new(),
+            text: String::new(),
             recipe: Recipe::default(),
             loaded: None,
-            attrs: BTreeMap::new(),
+            attrs: None,
         }
     }
 }
@@ -126,13 +127,14 @@ impl Hub {
             .collect();
         v.built = o.glb.is_some();
         if let (Some(glb), Some(b)) = (&o.glb, &o.building) {
-            v.glb = Some(Bytes::copy_from_slice(glb));
+            // Shared with the outcome (reference-counted): nothing large is copied here.
+            v.glb = Some(glb.clone());
             v.model_version = version;
             v.slots = b.slots.len();
-            v.lines = o.text.split('\n').map(|l| l.strip_suffix('\r').unwrap_or(l).to_string()).collect();
+            v.text.clone_from(&o.text);
             v.recipe = o.recipe.clone();
             v.loaded = o.loaded.clone();
-            v.attrs = o.attrs.iter().flat_map(|a| &a.slots).map(|s| ((s.kind, s.id), s.clone())).collect();
+            v.attrs = o.attrs.clone();
         }
         let msg = Bytes::from(format!("data: {{\"version\":{version},\"recipe\":{index}}}\n\n"));
         st.listeners
@@ -161,7 +163,8 @@ impl Hub {
     fn slot_json(&self, index: usize, kind: SlotKind, id: usize) -> Option<serde_json::Value> {
         let st = self.lock();
         let v = st.views.get(index)?;
-        let a = v.attrs.get(&(kind, id))?;
+        let attrs = v.attrs.as_ref()?;
+        let a = attrs.slots.iter().find(|s| s.kind == kind && s.id == id)?;
         let loaded = v.loaded.as_ref()?;
         let (own, pins) = statements_for(&v.recipe, kind, id, &a.role, loaded);
         // The style line sets every slot's θ_r under the pins.
@@ -170,7 +173,7 @@ impl Hub {
         let line = |s: &crate::span::Span, own: bool| {
             serde_json::json!({
                 "line": s.line,
-                "text": v.lines.get(s.line.wrapping_sub(1)).cloned().unwrap_or_default(),
+                "text": v.text.split('\n').nth(s.line.wrapping_sub(1)).map(|l| l.trim_end_matches('\r')).unwrap_or_default(),
                 "own": own,
             })
         };
@@ -182,6 +185,8 @@ impl Hub {
             "overridden": a.overridden,
             "asset": a.asset,
             "theta_i": a.theta_i,
+            // What a recipe may pin on it (θ_i also holds measurements, such as area_m2).
+            "params": attrs.theta_r.get(&a.role).map(|r| r.procedural_params_theta_r.keys().collect::<Vec<_>>()).unwrap_or_default(),
             "lines": own
                 .iter()
                 .map(|s| line(s, true))

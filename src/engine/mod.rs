@@ -135,11 +135,12 @@ pub struct Outcome {
     /// Sorted by line and column.
     pub diagnostics: Vec<Diag>,
     pub loaded: Option<Arc<Loaded>>,
-    pub attrs: Option<Attributes>,
+    /// Shared, so the preview keeps it without a copy.
+    pub attrs: Option<Arc<Attributes>>,
     pub building: Option<Arc<Building>>,
     /// Where the GLB goes, and its bytes (when the recipe had no error).
     pub output: Option<PathBuf>,
-    pub glb: Option<Vec<u8>>,
+    pub glb: Option<bytes::Bytes>,
     /// Whether the encoder ran for this computation (the shell was new or changed).
     pub encoder_ran: bool,
     /// The files its `include` statements read.
@@ -478,12 +479,12 @@ impl Engine {
             }
             let t = Instant::now();
             let stem = path.file_stem().map(|s| s.to_string_lossy().to_string()).unwrap_or_else(|| "building".into());
-            out.glb = Some(instantiate::glb::write(&b, &self.lib, &stem));
+            out.glb = Some(instantiate::glb::write(&b, &self.lib, &stem).into());
             timings.insert("glb".into(), ms(t));
             let b = Arc::new(b);
             self.last.insert(path.to_path_buf(), (loaded, b.clone()));
             out.building = Some(b);
-            out.attrs = Some(at);
+            out.attrs = Some(Arc::new(at));
         }
         diags.sort_by(|a, b| (a.span.line, a.span.col, a.code).cmp(&(b.span.line, b.span.col, b.code)));
         out.diagnostics = diags;
@@ -736,7 +737,7 @@ pub fn write_output(o: &Outcome) -> std::io::Result<Option<PathBuf>> {
 pub fn write_output_with(o: &Outcome, durability: crate::io::Durability) -> std::io::Result<Option<PathBuf>> {
     let (Some(out), Some(glb)) = (&o.output, &o.glb) else { return Ok(None) };
     let bytes: std::borrow::Cow<[u8]> = match (OutputFormat::of(out), &o.building, &o.loaded) {
-        (OutputFormat::Glb, ..) => glb.into(),
+        (OutputFormat::Glb, ..) => (&glb[..]).into(),
         (f, Some(b), Some(l)) => {
             let object = l.shell.object.clone().unwrap_or_else(|| "building".into());
             let prov = &l.shell.provenance;

@@ -223,7 +223,7 @@ async function showSlot(ud) {
       : 'no recipe line sets it')
     + (info && info.diagnostics.length ? '\n' + info.diagnostics.map((d) => `${d.severity}[${escapeHtml(d.code)}] ${escapeHtml(d.message)}`).join('\n') : '');
   hooks.slot = { name, info };
-  post({ type: 'proxybuild.slot', recipe: state && state.recipes[recipe] ? state.recipes[recipe].name : null, slot: name, role: ud.role, lines, params: Object.keys(ud.theta_i || {}) });
+  post({ type: 'proxybuild.slot', recipe: state && state.recipes[recipe] ? state.recipes[recipe].name : null, slot: name, role: ud.role, lines, params: info && Array.isArray(info.params) ? info.params : [] });
 }
 
 // A click (not a drag) picks the component under the pointer.

@@ -84,8 +84,12 @@ try {
     await page.waitForTimeout(3000);
     await page.mouse.click(box.x + at.x, box.y + at.y);
     await page.waitForTimeout(3000);
-    result.cursor_after_insert = await page.evaluate(() => [...document.querySelectorAll('[aria-label]')]
-      .map((e) => e.getAttribute('aria-label')).find((l) => /^Ln \d+, Col \d+/.test(l)) || null);
+    // The editor's cursor line: its highlighted line number (the status bar's `Ln N, Col M` is
+    // hidden while the webview has the focus).
+    result.cursor_line_after_insert = await page.evaluate(() => {
+      const n = document.querySelector('.editor-instance .line-numbers.active-line-number');
+      return n ? Number(n.textContent.trim()) : null;
+    });
     result.editor_text = await page.evaluate(() => document.querySelector('.view-lines')?.innerText ?? null);
     await page.screenshot({ path: join(out, 'vscode-after-insert.png') });
   }
