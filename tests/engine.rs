@@ -530,3 +530,35 @@ fn the_style_line_says_which_words_matched_nothing() {
     assert!(hover.contains("from \"bavaria\" (nearest: \"bavarian\", 0.81)"), "{hover}");
     assert!(hover.contains("from \"timberframe\" (nearest: \"timber frame\", 0.92)"), "{hover}");
 }
+
+#[test]
+fn a_large_partitioned_block_rebuilds_a_pin_incrementally_and_equal_to_fresh() {
+    // The 3,471-slot block of `bench --lsp` (examples/zurich_block.proxy), on the shared fixture.
+    let dir = tempfile::tempdir().unwrap();
+    std::fs::copy(shared_data().join("cityjson/zurich_subset_lod2.city.json"), dir.path().join("z.city.json")).unwrap();
+    let example = std::fs::read_to_string(example("zurich_block.proxy")).unwrap();
+    let body: String = example
+        .lines()
+        .filter(|l| !l.starts_with("shell ") && !l.starts_with("output "))
+        .map(|l| format!("{l}\n"))
+        .collect();
+    let base = format!("shell \"z.city.json\"\noutput \"out/z.glb\"\n{body}");
+    let path = dir.path().join("z.proxy");
+    let mut e = engine();
+    let first = e.compute(&path, &base);
+    let b0 = first.building.clone().unwrap_or_else(|| panic!("{:?}", first.diagnostics));
+    assert!(b0.slots.len() > 3000, "{} slots", b0.slots.len());
+    let windows: Vec<usize> =
+        b0.slots.iter().filter(|s| s.role == "window" && s.asset.is_some()).map(|s| s.id).collect();
+    assert!(windows.len() > 100, "{} windows", windows.len());
+    let mut text = base.clone();
+    for (k, w) in windows.iter().step_by(windows.len() / 3).take(3).enumerate() {
+        text += &format!("face {w} window.recess_depth_m = {:.2}\n", 0.1 + 0.05 * k as f64);
+        let mut o = e.compute_staged(&path, &text);
+        let b = o.building.clone().unwrap();
+        assert!(b.recomputed >= 1 && b.recomputed * 100 < b.slots.len(), "pin {k} recomputed {}", b.recomputed);
+        assert!(o.glb.is_none() && o.glb_pending, "staged: the GLB comes after the diagnostics");
+        e.assemble(&mut o);
+        same(&o, &fresh(&mut engine(), &path, &text), &format!("pin {k} on the block"));
+    }
+}

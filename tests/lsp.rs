@@ -56,19 +56,29 @@ impl Lsp {
         assert!(r.is_none());
     }
 
-    /// The next publishDiagnostics for a document (other messages are skipped).
-    async fn publish(&mut self, doc: &str) -> Value {
+    /// The params of the next notification `method` about a document (other messages skipped).
+    async fn next(&mut self, method: &str, doc: &str) -> Value {
         let deadline = tokio::time::Instant::now() + Duration::from_secs(60);
         loop {
             let msg = tokio::time::timeout_at(deadline, self.socket.next())
                 .await
-                .expect("diagnostics within 60 s")
+                .unwrap_or_else(|_| panic!("{method} within 60 s"))
                 .expect("the server is running");
             let v = serde_json::to_value(&msg).unwrap();
-            if v["method"] == "textDocument/publishDiagnostics" && v["params"]["uri"] == doc {
+            if v["method"] == method && v["params"]["uri"] == doc {
                 return v["params"].clone();
             }
         }
+    }
+
+    /// The next publishDiagnostics for a document.
+    async fn publish(&mut self, doc: &str) -> Value {
+        self.next("textDocument/publishDiagnostics", doc).await
+    }
+
+    /// The next `proxybuild/built` of a document: its model assembled (and written, on a save).
+    async fn built(&mut self, doc: &str) -> Value {
+        self.next("proxybuild/built", doc).await
     }
 
     async fn open(&mut self, p: &Path, text: &str) -> Value {
@@ -88,9 +98,12 @@ impl Lsp {
         .await;
     }
 
+    /// Saved: its diagnostics, once its model is also written (`proxybuild/built` follows them).
     async fn save(&mut self, p: &Path, text: &str) -> Value {
         self.notify("textDocument/didSave", json!({"textDocument": {"uri": uri(p)}, "text": text})).await;
-        self.publish(&uri(p)).await
+        let diagnostics = self.publish(&uri(p)).await;
+        self.built(&uri(p)).await;
+        diagnostics
     }
 
     async fn at(&mut self, method: &'static str, p: &Path, line: u32, character: u32) -> Value {
@@ -358,7 +371,12 @@ async fn save_writes_the_glb_and_a_failed_build_keeps_it() {
     let good = "shell \"house.obj\"\nstyle \"a modern house\"\noutput \"out/house.glb\"\n";
     l.open(&doc, good).await;
     assert!(!out.exists(), "nothing is written before a save");
-    let p = l.save(&doc, good).await;
+    l.notify("textDocument/didSave", json!({"textDocument": {"uri": uri(&doc)}, "text": good})).await;
+    let p = l.publish(&uri(&doc)).await;
+    // The diagnostics come first; then the model, written, is announced.
+    let b = l.built(&uri(&doc)).await;
+    assert_eq!(b["built"], true, "{b}");
+    assert!(b["written"].as_str().is_some_and(|w| w.ends_with("out/house.glb")), "{b}");
     // The house's coarse walls are cut (`partition auto`), and the editor is told so.
     assert_eq!(codes(&p), vec![("partitioned".to_string(), 0)]);
     assert_eq!(p["diagnostics"][0]["severity"], 3, "information: {p}");
@@ -626,6 +644,7 @@ async fn the_preview_command_serves_the_document_and_follows_its_edits() {
     // A broken edit: not built, the last good model kept.
     l.change(&doc, 2, &format!("{good}face 99999 = window\n")).await;
     l.publish(&uri(&doc)).await;
+    assert_eq!(l.built(&uri(&doc)).await["built"], false);
     let s1 = tokio::task::block_in_place(|| state(&addr));
     assert_eq!(s1["recipes"][0]["built"], false, "{s1}");
     assert_eq!(s1["recipes"][0]["model_version"].as_u64().unwrap(), v0);
@@ -633,6 +652,12 @@ async fn the_preview_command_serves_the_document_and_follows_its_edits() {
     // Fixed with another style: a new model.
     l.change(&doc, 3, "shell \"house.obj\"\nstyle \"a victorian townhouse\"\noutput \"out/house.glb\"\n").await;
     l.publish(&uri(&doc)).await;
+    let b = l.built(&uri(&doc)).await;
+    assert_eq!(
+        (b["built"].as_bool(), b["version"].as_i64(), b["written"].as_str()),
+        (Some(true), Some(3), None),
+        "{b}"
+    );
     let s2 = tokio::task::block_in_place(|| state(&addr));
     assert_eq!(s2["recipes"][0]["built"], true, "{s2}");
     assert!(s2["recipes"][0]["model_version"].as_u64().unwrap() > v0, "{s2}");

@@ -31,7 +31,8 @@ pub struct BenchArgs {
     /// `proxybuild lsp` process, full and after one-pin edits.
     #[arg(long)]
     pub lsp: bool,
-    /// Recipes for --lsp (default: examples/timber_house.proxy and examples/round_tower.proxy).
+    /// Recipes for --lsp (default: examples/timber_house.proxy, examples/round_tower.proxy and,
+    /// with the shared fixtures beside the clone, the 3,471-slot examples/zurich_block.proxy).
     #[arg(long)]
     pub recipe: Vec<PathBuf>,
     /// One-pin saves per server (with --lsp).
@@ -81,7 +82,13 @@ pub fn run(a: BenchArgs) -> Result<(), Failure> {
     if a.lsp {
         let exe = std::env::current_exe().map_err(|e| Failure { code: 1, error: e.into() })?;
         let recipes = if a.recipe.is_empty() {
-            vec![PathBuf::from("examples/timber_house.proxy"), PathBuf::from("examples/round_tower.proxy")]
+            // The large block reads the shared fixtures beside the clone; left out without them.
+            let block = PathBuf::from("examples/zurich_block.proxy");
+            let mut r = vec![PathBuf::from("examples/timber_house.proxy"), PathBuf::from("examples/round_tower.proxy")];
+            if std::path::Path::new("../shared/data/cityjson/zurich_subset_lod2.city.json").is_file() {
+                r.push(block);
+            }
+            r
         } else {
             a.recipe.clone()
         };

@@ -141,6 +141,9 @@ pub struct Outcome {
     /// Where the GLB goes, and its bytes (when the recipe had no error).
     pub output: Option<PathBuf>,
     pub glb: Option<bytes::Bytes>,
+    /// Built, but its GLB not yet assembled ([`Engine::compute_staged`]; [`Engine::assemble`]
+    /// fills `glb`).
+    pub glb_pending: bool,
     /// Whether the encoder ran for this computation (the shell was new or changed).
     pub encoder_ran: bool,
     /// The files its `include` statements read.
@@ -162,6 +165,7 @@ impl Outcome {
             building: None,
             output: None,
             glb: None,
+            glb_pending: false,
             encoder_ran: false,
             included: Vec::new(),
             timings_ms: BTreeMap::new(),
@@ -270,6 +274,14 @@ impl Engine {
     /// Computes a recipe from its text (which may differ from the file on disk: an editor's
     /// buffer). `path` says where it lives, for relative paths and the workspace.
     pub fn compute(&mut self, path: &Path, text: &str) -> Outcome {
+        let mut o = self.compute_staged(path, text);
+        self.assemble(&mut o);
+        o
+    }
+
+    /// [`Engine::compute`] up to the built building and every diagnostic, without the GLB: the
+    /// language server publishes the diagnostics first, then calls [`Engine::assemble`].
+    pub fn compute_staged(&mut self, path: &Path, text: &str) -> Outcome {
         let start = Instant::now();
         let mut timings = BTreeMap::new();
         let mut out = Outcome::empty(path, text);
@@ -477,10 +489,7 @@ impl Engine {
             for d in &b.diagnostics {
                 diags.push(place_model_diag(d, &out.recipe, &out.header, &loaded, &at));
             }
-            let t = Instant::now();
-            let stem = path.file_stem().map(|s| s.to_string_lossy().to_string()).unwrap_or_else(|| "building".into());
-            out.glb = Some(instantiate::glb::write(&b, &self.lib, &stem).into());
-            timings.insert("glb".into(), ms(t));
+            out.glb_pending = true;
             let b = Arc::new(b);
             self.last.insert(path.to_path_buf(), (loaded, b.clone()));
             out.building = Some(b);
@@ -491,6 +500,20 @@ impl Engine {
         timings.insert("total".into(), ms(start));
         out.timings_ms = timings;
         out
+    }
+
+    /// The GLB of a staged outcome's building (nothing for one that did not build).
+    pub fn assemble(&self, o: &mut Outcome) {
+        let Some(b) = o.building.as_ref().filter(|_| o.glb_pending) else { return };
+        let t = Instant::now();
+        let stem = o.path.file_stem().map(|s| s.to_string_lossy().to_string()).unwrap_or_else(|| "building".into());
+        o.glb = Some(instantiate::glb::write(b, &self.lib, &stem).into());
+        o.glb_pending = false;
+        let glb_ms = ms(t);
+        o.timings_ms.insert("glb".into(), glb_ms);
+        if let Some(total) = o.timings_ms.get_mut("total") {
+            *total += glb_ms;
+        }
     }
 
     fn load_shell(&mut self, file: &Path, header: &Header, workspace: &Path) -> Result<(Arc<Loaded>, bool), Box<Diag>> {

@@ -118,7 +118,8 @@ pub struct Diagnostic {
 /// The built building.
 #[derive(Debug, Clone)]
 pub struct Building {
-    pub meshes: Vec<Mesh>,
+    /// Shared with the next incremental build, which keeps the meshes it reuses without a copy.
+    pub meshes: Vec<std::sync::Arc<Mesh>>,
     pub components: Vec<Component>,
     pub slots: Vec<SlotReport>,
     pub diagnostics: Vec<Diagnostic>,
@@ -132,6 +133,8 @@ pub struct Building {
     /// Per slot, what its placement depended on and how it ended: the next build of the same
     /// shell reuses it when nothing it depends on changed (see [`build_with`]).
     pub records: BTreeMap<(SlotKind, usize), SlotRecord>,
+    /// The shell's triangles behind their BVH, shared with the next build of the same shell.
+    pub shell_world: Option<std::sync::Arc<world::ShellPart>>,
     /// Slots placed afresh in this build and slots whose record was reused.
     pub recomputed: usize,
     pub reused: usize,
@@ -142,7 +145,7 @@ pub struct Building {
 pub struct SlotRecord {
     /// Everything the slot's retrieval and operators read besides the occupancy: its role, θ_i,
     /// pin, the role's text, the options, the wall finish and the active members at its vertices.
-    key: String,
+    key: u128,
     /// The union of the boxes of every candidate tested against the occupancy.
     probe: Option<(Vec3, Vec3)>,
     /// The components placed before it whose boxes reach into `probe`: fingerprints of their

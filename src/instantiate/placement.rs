@@ -45,10 +45,14 @@ pub(super) struct Ctx<'a> {
     /// The half width of the active linear member on an edge.
     pub(super) member_half: BTreeMap<usize, f32>,
     pub(super) edge_role: BTreeMap<usize, String>,
+    /// The active edges (role not `null`) with their two ends, in edge order (`plane_members`).
+    pub(super) active_edges: Vec<(usize, [DVec3; 2])>,
     pub(super) wall_material: String,
-    pub(super) meshes: Vec<Mesh>,
+    pub(super) meshes: Vec<std::sync::Arc<Mesh>>,
     pub(super) keys: Vec<Option<String>>,
     pub(super) mesh_keys: BTreeMap<String, usize>,
+    /// For [`Ctx::store_from`]: the earlier build's keyed meshes already stored in this one.
+    reused: Vec<Option<usize>>,
     /// Union of the boxes tested for the slot being placed.
     pub(super) probe: Option<(Vec3, Vec3)>,
     /// Active edges at each vertex with their roles (for slot keys).
@@ -59,6 +63,10 @@ pub(super) struct Ctx<'a> {
 
 impl Ctx<'_> {
     pub(super) fn store(&mut self, key: Option<String>, m: Mesh) -> usize {
+        self.store_shared(key, std::sync::Arc::new(m))
+    }
+
+    fn store_shared(&mut self, key: Option<String>, m: std::sync::Arc<Mesh>) -> usize {
         if let Some(k) = &key
             && let Some(&i) = self.mesh_keys.get(k)
         {
@@ -76,63 +84,103 @@ impl Ctx<'_> {
     /// The active edges (not `null`) lying on face `f`'s plane (both ends within 0.3 m of it).
     pub(super) fn plane_members(&self, f: usize) -> Vec<usize> {
         let fm = &self.g.faces[f];
-        let near = |v: u32| (self.shell.vertices[v as usize] - fm.origin).dot(fm.normal).abs() <= 0.3;
-        self.edge_role
-            .iter()
-            .filter(|(e, r)| r.as_str() != "null" && self.shell.edges[**e].v.iter().all(|&v| near(v)))
-            .map(|(e, _)| *e)
-            .collect()
+        let near = |p: DVec3| (p - fm.origin).dot(fm.normal).abs() <= 0.3;
+        self.active_edges.iter().filter(|(_, [a, b])| near(*a) && near(*b)).map(|(e, _)| *e).collect()
     }
 
-    /// A mesh of an earlier build, stored as a fresh build would store it.
+    /// A mesh of an earlier build, stored as a fresh build would store it (each keyed mesh
+    /// looked up once: `reused` maps the earlier build's index to this one's).
     fn store_from(&mut self, prev: &Building, m: usize) -> usize {
-        let key = prev.mesh_keys.get(m).cloned().flatten();
-        if let Some(&i) = key.as_ref().and_then(|k| self.mesh_keys.get(k)) {
+        if let Some(&Some(i)) = self.reused.get(m) {
             return i;
         }
-        self.store(key, prev.meshes[m].clone())
+        let key = prev.mesh_keys.get(m).cloned().flatten();
+        let keyed = key.is_some();
+        let i = match key.as_ref().and_then(|k| self.mesh_keys.get(k)) {
+            Some(&i) => i,
+            None => self.store_shared(key, prev.meshes[m].clone()),
+        };
+        if keyed {
+            if self.reused.len() < prev.meshes.len() {
+                self.reused.resize(prev.meshes.len(), None);
+            }
+            self.reused[m] = Some(i);
+        }
+        i
     }
 
-    /// Everything slot `s`'s placement reads besides the occupancy, as text.
-    fn slot_key(&self, s: &SlotAttributes, query_key: &str) -> String {
-        use std::fmt::Write;
-        let mut k = format!(
-            "{:?}|{}|{}|{:x}|{:?}|{}|{:?}|{query_key}",
-            s.kind,
-            s.id,
-            s.role,
-            s.prob.to_bits(),
-            s.asset,
-            serde_json::to_string(&s.theta_i).unwrap_or_default(),
-            self.opts_key
-        );
-        let member = |k: &mut String, e: usize| {
-            let _ = write!(k, "[{e} {:?} {:?}]", self.edge_role.get(&e), self.member_half.get(&e).map(|h| h.to_bits()));
+    /// Everything slot `s`'s placement reads besides the occupancy, as a 128-bit hash
+    /// ([`KeyHash`], fed field by field: at 3,500 slots, building the same as text was a fifth
+    /// of an incremental rebuild).
+    fn slot_key(&self, s: &SlotAttributes, query_key: u128) -> u128 {
+        let mut k = KeyHash::new();
+        k.u64(s.kind as u64);
+        k.u64(s.id as u64);
+        k.str(&s.role);
+        k.u64(s.prob.to_bits());
+        match &s.asset {
+            Some(a) => {
+                k.u64(1);
+                k.str(a);
+            }
+            None => k.u64(0),
+        }
+        k.u64(s.theta_i.len() as u64);
+        for (name, v) in &s.theta_i {
+            k.str(name);
+            match v {
+                ParamValue::Bool(b) => k.u64(u64::from(*b)),
+                ParamValue::Int(i) => k.u64(0x100 ^ *i as u64),
+                ParamValue::Number(x) => {
+                    k.u64(0x200);
+                    k.u64(x.to_bits());
+                }
+                ParamValue::IntList(l) => {
+                    k.u64(0x300 ^ l.len() as u64);
+                    l.iter().for_each(|i| k.u64(*i as u64));
+                }
+                ParamValue::Text(t) => {
+                    k.u64(0x400);
+                    k.str(t);
+                }
+            }
+        }
+        k.str(&self.opts_key);
+        k.u64((query_key >> 64) as u64);
+        k.u64(query_key as u64);
+        let member = |k: &mut KeyHash, e: usize| {
+            k.u64(e as u64);
+            match self.edge_role.get(&e) {
+                Some(r) => k.str(r),
+                None => k.u64(u64::MAX),
+            }
+            k.u64(self.member_half.get(&e).map_or(u64::MAX, |h| u64::from(h.to_bits())));
         };
         match s.kind {
             SlotKind::Face => {
                 if matches!(s.role.as_str(), "window" | "opening") {
-                    k += &self.wall_material;
+                    k.str(&self.wall_material);
                     // Shutters keep clear of the members on the wall's plane.
-                    k += "|plane";
+                    k.u64(u64::MAX - 1);
                     for e in self.plane_members(s.id) {
                         member(&mut k, e);
                     }
                 }
+                k.u64(u64::MAX - 2);
                 for &e in &self.shell.faces[s.id].edges {
                     member(&mut k, e as usize);
                 }
             }
             SlotKind::Edge => {
                 for v in self.shell.edges[s.id].v {
-                    k += "|";
+                    k.u64(u64::MAX - 3);
                     for &e in self.edges_at.get(&v).into_iter().flatten() {
                         member(&mut k, e);
                     }
                 }
             }
         }
-        k
+        k.finish()
     }
 
     /// A face's polygon as a mesh in the building frame.
@@ -241,11 +289,17 @@ pub(super) fn build_with(
         vertex_faces,
         members_at,
         member_half,
+        active_edges: edge_role
+            .iter()
+            .filter(|(_, r)| r.as_str() != "null")
+            .map(|(&e, _)| (e, shell.edges[e].v.map(|v| shell.vertices[v as usize])))
+            .collect(),
         edge_role,
         wall_material,
         meshes: Vec::new(),
         keys: Vec::new(),
         mesh_keys: BTreeMap::new(),
+        reused: Vec::new(),
         probe: None,
         edges_at,
         opts_key: format!("{opts:?}"),
@@ -255,14 +309,24 @@ pub(super) fn build_with(
         queries.entry(s.role.clone()).or_insert_with(|| role_query(lib, attrs, &s.role));
     }
     // The role's text as part of each slot's key (exact bits).
-    let query_keys: BTreeMap<&String, String> = queries.iter().map(|(r, q)| (r, q.key())).collect();
+    let query_keys: BTreeMap<&String, u128> = queries
+        .iter()
+        .map(|(r, q)| {
+            let mut h = KeyHash::new();
+            h.str(&q.key());
+            (r, h.finish())
+        })
+        .collect();
     timings.insert("prepare".to_string(), t0.elapsed().as_secs_f64() * 1e3);
 
     // Retrieval and placement, in the paper's order.
     let t1 = Instant::now();
     let mut t_retrieve = 0.0;
-    let tris = shell_triangles(shell, g);
-    let mut world = World::new(tris);
+    // The shell's triangles and their BVH: the earlier build's (it was built on this shell).
+    let mut world = match prev.and_then(|p| p.shell_world.clone()) {
+        Some(part) => World::on(part),
+        None => World::new(shell_triangles(shell, g)),
+    };
     let mut pin_diags = Vec::new();
     for s in &attrs.slots {
         if let (Some(pin), false) = (&s.asset, lib.for_role(&s.role).any(|(_, a)| s.asset.as_ref() == Some(&a.id))) {
@@ -290,6 +354,7 @@ pub(super) fn build_with(
         origin: shell.origin,
         mesh_keys: Vec::new(),
         records: BTreeMap::new(),
+        shell_world: Some(world.shell_part()),
         recomputed: 0,
         reused: 0,
     };
@@ -318,7 +383,7 @@ pub(super) fn build_with(
         if rank(s) == 5 {
             continue;
         }
-        let slot_key = ctx.slot_key(s, &query_keys[&s.role]);
+        let slot_key = ctx.slot_key(s, query_keys[&s.role]);
         // Reuse: same key, and the same components around the region its candidates were tested in.
         if let Some(rec) = prev.and_then(|p| p.records.get(&(s.kind, s.id)))
             && rec.key == slot_key
@@ -405,7 +470,7 @@ pub(super) fn build_with(
                     b.records.insert(
                         (s.kind, s.id),
                         SlotRecord {
-                            key: slot_key.clone(),
+                            key: slot_key,
                             probe: ctx.probe,
                             seen: seen_now,
                             report: report.clone(),
@@ -696,5 +761,30 @@ fn slot_label(kind: SlotKind, id: usize) -> String {
     match kind {
         SlotKind::Face => format!("face {id}"),
         SlotKind::Edge => format!("edge {id}"),
+    }
+}
+
+/// A 128-bit key: the fields' bytes gathered, then one XXH3-128 (deterministic, no seed from
+/// the run; the records it keys live only in memory): equal inputs, equal keys; different inputs
+/// collide with odds of about 2⁻¹²⁸ per pair. Strings carry their length, so no two sequences of
+/// fields give the same bytes.
+pub(super) struct KeyHash(Vec<u8>);
+
+impl KeyHash {
+    pub(super) fn new() -> KeyHash {
+        KeyHash(Vec::with_capacity(512))
+    }
+
+    pub(super) fn u64(&mut self, x: u64) {
+        self.0.extend_from_slice(&x.to_le_bytes());
+    }
+
+    pub(super) fn str(&mut self, s: &str) {
+        self.u64(s.len() as u64);
+        self.0.extend_from_slice(s.as_bytes());
+    }
+
+    pub(super) fn finish(&self) -> u128 {
+        xxhash_rust::xxh3::xxh3_128(&self.0)
     }
 }

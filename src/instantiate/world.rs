@@ -4,6 +4,7 @@
 //! (a post on its slab, a beam against a pillar) are not collisions; overlapping volumes are.
 
 use std::collections::BTreeSet;
+use std::sync::Arc;
 
 use glam::Vec3;
 use parry3d::bounding_volume::Aabb;
@@ -25,10 +26,17 @@ pub enum Hit {
 }
 
 pub struct World {
-    tris: Vec<(Triangle, usize)>,
-    tri_bvh: Bvh,
+    shell: Arc<ShellPart>,
     boxes: Vec<(Obb, usize)>,
     box_bvh: Bvh,
+}
+
+/// The static part: the shell's triangles behind their BVH. It depends on the shell alone, so an
+/// incremental build on the same shell shares its predecessor's instead of building it again.
+#[derive(Debug)]
+pub struct ShellPart {
+    tris: Vec<(Triangle, usize)>,
+    tri_bvh: Bvh,
 }
 
 fn aabb_of(o: &Obb) -> Aabb {
@@ -53,7 +61,17 @@ impl World {
             tris.into_iter().map(|(t, f)| (Triangle::new(t[0], t[1], t[2]), f)).collect();
         let leaves: Vec<Aabb> = tris.iter().map(|(t, _)| t.local_aabb()).collect();
         let tri_bvh = Bvh::from_leaves(BvhBuildStrategy::Binned, &leaves);
-        World { tris, tri_bvh, boxes: Vec::new(), box_bvh: Bvh::new() }
+        World::on(Arc::new(ShellPart { tris, tri_bvh }))
+    }
+
+    /// An empty occupancy over a shell part built before.
+    pub fn on(shell: Arc<ShellPart>) -> World {
+        World { shell, boxes: Vec::new(), box_bvh: Bvh::new() }
+    }
+
+    /// Its shell part, to share with a later build on the same shell.
+    pub fn shell_part(&self) -> Arc<ShellPart> {
+        self.shell.clone()
     }
 
     /// Everything `boxes` would hit, except the faces in `hosts` and the component `me`.
@@ -63,8 +81,8 @@ impl World {
             let Some((cub, pose)) = shrunk(o) else { continue };
             let aabb = aabb_of(o);
             let inv = pose.inverse();
-            for leaf in self.tri_bvh.intersect_aabb(&aabb) {
-                let (tri, face) = &self.tris[leaf as usize];
+            for leaf in self.shell.tri_bvh.intersect_aabb(&aabb) {
+                let (tri, face) = &self.shell.tris[leaf as usize];
                 if hosts.contains(face) || out.contains(&Hit::Face(*face)) {
                     continue;
                 }

@@ -2,7 +2,9 @@
 //! process (`proxybuild lsp`) is driven over its stdin/stdout; per recipe and repetition a fresh
 //! server opens the recipe (a full computation: shell, graph, encoder, every slot placed — timed
 //! from `didOpen` to its `publishDiagnostics`), then saves it with one pin changed, several times
-//! (timed from `didSave` to `publishDiagnostics`; each writes the GLB). Medians, and the
+//! (timed from `didSave` to `publishDiagnostics`, to `proxybuild/built` once the GLB is written,
+//! and to the live preview's server-sent event, the preview having been started with the
+//! `proxybuild.preview` command and its `/events` followed over a socket). Medians, and the
 //! incremental speed-up against the full computation of the same run.
 
 use std::io::{BufRead, BufReader, Read, Write};
@@ -18,8 +20,16 @@ use serde_json::{Value, json};
 pub struct RecipeFigures {
     pub recipe: String,
     pub slots: usize,
+    /// didOpen → publishDiagnostics.
     pub full_open_ms: f64,
+    /// didOpen → proxybuild/built (the model assembled).
+    pub full_model_ms: f64,
+    /// didSave → publishDiagnostics.
     pub pin_save_ms: f64,
+    /// didSave → proxybuild/built (the GLB written).
+    pub pin_written_ms: f64,
+    /// didSave → the preview's event (the page is told to load the new model).
+    pub pin_preview_ms: f64,
     pub speedup: f64,
     pub full_runs: usize,
     pub pin_runs: usize,
@@ -37,8 +47,17 @@ impl Report {
         );
         for r in &self.recipes {
             s += &format!(
-                "{:<28} {:>4} slots  full (first open) {:>7.1} ms   one-pin save {:>6.1} ms   speed-up {:>5.1}×   ({} and {} runs)\n",
-                r.recipe, r.slots, r.full_open_ms, r.pin_save_ms, r.speedup, r.full_runs, r.pin_runs
+                "{:<28} {:>4} slots  first open: diagnostics {:>7.1} ms, model {:>7.1} ms   one-pin save: diagnostics {:>6.1} ms, GLB written {:>6.1} ms, preview {:>6.1} ms   speed-up {:>5.1}×   ({} and {} runs)\n",
+                r.recipe,
+                r.slots,
+                r.full_open_ms,
+                r.full_model_ms,
+                r.pin_save_ms,
+                r.pin_written_ms,
+                r.pin_preview_ms,
+                r.speedup,
+                r.full_runs,
+                r.pin_runs
             );
         }
         s
@@ -124,6 +143,32 @@ impl Server {
         self.wait(|v| v["method"] == "textDocument/publishDiagnostics")
     }
 
+    fn built(&mut self) -> Result<Value, String> {
+        self.wait(|v| v["method"] == "proxybuild/built")
+    }
+
+    /// Starts the live preview of `uri`; its server-sent events, each as the instant it arrived.
+    fn preview(&mut self, uri: &str) -> Result<mpsc::Receiver<Instant>, String> {
+        self.id += 1;
+        let id = self.id;
+        self.send(json!({"jsonrpc": "2.0", "id": id, "method": "workspace/executeCommand", "params": {"command": "proxybuild.preview", "arguments": [uri]}}))?;
+        let r = self.wait(|v| v.get("id") == Some(&json!(id)))?;
+        let url = r["result"]["url"].as_str().ok_or_else(|| format!("no preview: {r}"))?;
+        let addr = url.trim_start_matches("http://").split('/').next().unwrap_or_default().to_string();
+        let mut sock = std::net::TcpStream::connect(&addr).map_err(|e| format!("{addr}: {e}"))?;
+        write!(sock, "GET /events HTTP/1.1\r\nHost: {addr}\r\nAccept: text/event-stream\r\n\r\n")
+            .map_err(|e| e.to_string())?;
+        let (tx, rx) = mpsc::channel();
+        std::thread::spawn(move || {
+            for line in BufReader::new(sock).lines().map_while(Result::ok) {
+                if line.starts_with("data:") && tx.send(Instant::now()).is_err() {
+                    return;
+                }
+            }
+        });
+        Ok(rx)
+    }
+
     fn stop(mut self) {
         let _ = self.send(json!({"jsonrpc": "2.0", "id": 999_999, "method": "shutdown"}));
         let _ = self.wait(|v| v.get("id") == Some(&json!(999_999)));
@@ -164,7 +209,8 @@ pub fn run(exe: &Path, recipes: &[PathBuf], reps: usize, pins: usize) -> Result<
         let doc = dir.join("bench.proxy");
         let uri =
             tower_lsp_server::ls_types::Uri::from_file_path(&doc).map(|u| u.as_str().to_string()).unwrap_or_default();
-        let (mut full, mut pin) = (Vec::new(), Vec::new());
+        let (mut full, mut full_model, mut pin, mut written, mut previewed) =
+            (Vec::new(), Vec::new(), Vec::new(), Vec::new(), Vec::new());
         // The slot count, and the windows whose pins the edits change, from one computation here.
         let mut engine = crate::engine::Engine::shipped(crate::engine::Settings::default())?;
         let o = engine.compute(&doc, &base);
@@ -181,6 +227,11 @@ pub fn run(exe: &Path, recipes: &[PathBuf], reps: usize, pins: usize) -> Result<
             s.send(json!({"jsonrpc": "2.0", "method": "textDocument/didOpen", "params": {"textDocument": {"uri": uri, "languageId": "proxy", "version": 1, "text": base}}}))?;
             s.publish()?;
             full.push(t.elapsed().as_secs_f64() * 1e3);
+            s.built()?;
+            full_model.push(t.elapsed().as_secs_f64() * 1e3);
+            let events = s.preview(&uri)?;
+            // The preview's first event (the document published to it), not a save's.
+            let _ = events.recv_timeout(Duration::from_secs(5));
             for k in 0..pins {
                 // Saved with the edit in it (the text rides on didSave): one slot's pin changed.
                 let text = format!(
@@ -192,6 +243,10 @@ pub fn run(exe: &Path, recipes: &[PathBuf], reps: usize, pins: usize) -> Result<
                 s.send(json!({"jsonrpc": "2.0", "method": "textDocument/didSave", "params": {"textDocument": {"uri": uri}, "text": text}}))?;
                 s.publish()?;
                 pin.push(t.elapsed().as_secs_f64() * 1e3);
+                s.built()?;
+                written.push(t.elapsed().as_secs_f64() * 1e3);
+                let at = events.recv_timeout(Duration::from_secs(120)).map_err(|_| "no preview event within 120 s")?;
+                previewed.push(at.duration_since(t).as_secs_f64() * 1e3);
             }
             s.stop();
         }
@@ -200,7 +255,10 @@ pub fn run(exe: &Path, recipes: &[PathBuf], reps: usize, pins: usize) -> Result<
             recipe: recipe.display().to_string(),
             slots,
             full_open_ms: crate::geom::round6(f),
+            full_model_ms: crate::geom::round6(median(full_model)),
             pin_save_ms: crate::geom::round6(p),
+            pin_written_ms: crate::geom::round6(median(written)),
+            pin_preview_ms: crate::geom::round6(median(previewed)),
             speedup: crate::geom::round6(if p > 0.0 { f / p } else { 0.0 }),
             full_runs: full.len(),
             pin_runs: pin.len(),

@@ -95,6 +95,31 @@ enum Job {
 
 type Publish = (Uri, Vec<Diagnostic>, Option<i32>);
 
+/// What the worker sends the client, in order.
+enum Out {
+    Diagnostics(Publish),
+    Built(BuiltParams),
+}
+
+/// `proxybuild/built`: a computed document's model is assembled (and written, on a save) — sent
+/// after its `publishDiagnostics`, which do not wait for the GLB.
+enum Built {}
+
+#[derive(Debug, serde::Serialize, serde::Deserialize)]
+struct BuiltParams {
+    uri: Uri,
+    version: Option<i32>,
+    /// The recipe built (no error): the model is in the preview, and written if `written`.
+    built: bool,
+    /// The file written, on a save that wrote one.
+    written: Option<String>,
+}
+
+impl notification::Notification for Built {
+    type Params = BuiltParams;
+    const METHOD: &'static str = "proxybuild/built";
+}
+
 /// The command that serves a recipe's live preview.
 const PREVIEW_COMMAND: &str = "proxybuild.preview";
 
@@ -102,7 +127,7 @@ pub struct Backend {
     client: Client,
     jobs: mpsc::Sender<Job>,
     gens: Arc<Mutex<BTreeMap<Uri, u64>>>,
-    publish_rx: Mutex<Option<tokio::sync::mpsc::UnboundedReceiver<Publish>>>,
+    publish_rx: Mutex<Option<tokio::sync::mpsc::UnboundedReceiver<Out>>>,
 }
 
 /// The service (for tests: drive it in-process through the returned socket).
@@ -214,8 +239,13 @@ impl LanguageServer for Backend {
         if let Some(mut rx) = rx {
             let client = self.client.clone();
             tokio::spawn(async move {
-                while let Some((uri, diags, version)) = rx.recv().await {
-                    client.publish_diagnostics(uri, diags, version).await;
+                while let Some(out) = rx.recv().await {
+                    match out {
+                        Out::Diagnostics((uri, diags, version)) => {
+                            client.publish_diagnostics(uri, diags, version).await
+                        }
+                        Out::Built(b) => client.send_notification::<Built>(b).await,
+                    }
                 }
             });
         }
@@ -328,20 +358,22 @@ struct Worker {
     client_settings: ClientSettings,
     root: Option<PathBuf>,
     docs: BTreeMap<Uri, Doc>,
-    publish: tokio::sync::mpsc::UnboundedSender<Publish>,
+    publish: tokio::sync::mpsc::UnboundedSender<Out>,
     gens: Arc<Mutex<BTreeMap<Uri, u64>>>,
     watcher: Option<FileWatcher>,
     /// The live preview, once an editor asked for one: its hub and address, and each previewed
     /// document's recipe index there.
     preview: Option<(Arc<crate::daemon::preview::Hub>, std::net::SocketAddr)>,
     previewed: BTreeMap<Uri, usize>,
+    /// Outcomes replaced by this round's computations, dropped once its results are sent.
+    retired: Vec<Outcome>,
 }
 
 impl Worker {
     fn run(
         rx: mpsc::Receiver<Job>,
         files_tx: mpsc::Sender<Job>,
-        publish: tokio::sync::mpsc::UnboundedSender<Publish>,
+        publish: tokio::sync::mpsc::UnboundedSender<Out>,
         gens: Arc<Mutex<BTreeMap<Uri, u64>>>,
         opts: Options,
     ) {
@@ -357,6 +389,7 @@ impl Worker {
             root: None,
             docs: BTreeMap::new(),
             publish,
+            retired: Vec::new(),
             gens,
             watcher,
             preview: None,
@@ -463,7 +496,7 @@ impl Worker {
                         if let Some(e) = self.engine.as_mut() {
                             e.forget(&doc.path);
                         }
-                        let _ = self.publish.send((uri.clone(), Vec::new(), None));
+                        let _ = self.publish.send(Out::Diagnostics((uri.clone(), Vec::new(), None)));
                     }
                     todo.remove(&uri);
                 }
@@ -487,15 +520,20 @@ impl Worker {
             }
         }
         let mut publish = Vec::new();
-        for (uri, write) in todo {
-            publish.extend(self.compute(&uri, write));
+        for uri in todo.keys() {
+            publish.extend(self.compute(uri));
         }
         // Watch the new dependencies before anyone hears of the results, so a change made right
         // after a publish is not missed.
         self.rewatch();
         for p in publish {
-            let _ = self.publish.send(p);
+            let _ = self.publish.send(Out::Diagnostics(p));
         }
+        // The diagnostics are out; now the models (GLB assembled, written on a save, previewed).
+        for (uri, write) in todo {
+            self.finish(&uri, write);
+        }
+        self.retired.clear();
         for (uri, q) in queries {
             match q {
                 Query::Preview(r) => {
@@ -507,12 +545,12 @@ impl Worker {
     }
 
     /// Computes a document; what to publish, unless a newer text has arrived meanwhile.
-    fn compute(&mut self, uri: &Uri, write: bool) -> Option<Publish> {
+    fn compute(&mut self, uri: &Uri) -> Option<Publish> {
         let (path, text) = self.docs.get(uri).map(|d| (d.path.clone(), d.text.clone()))?;
         let engine = self.engine()?;
         let t = Instant::now();
-        let result = std::panic::catch_unwind(AssertUnwindSafe(|| engine.compute(&path, &text)));
-        let mut outcome = match result {
+        let result = std::panic::catch_unwind(AssertUnwindSafe(|| engine.compute_staged(&path, &text)));
+        let outcome = match result {
             Ok(o) => o,
             Err(panic) => {
                 // A defect, not the file's fault: report it on the document and keep serving.
@@ -524,40 +562,75 @@ impl Worker {
                     .unwrap_or_default();
                 tracing::error!("internal error on {}: {what}", path.display());
                 let mut o = Outcome::empty(&path, &text);
-                o.diagnostics = vec![Diag {
-                    code: "internal-error",
-                    severity: Severity::Error,
-                    span: Span { line: 1, col: 1, end_col: 1, ..Span::default() },
-                    message: format!("proxybuild failed on this recipe: {what}; please report it"),
-                    slots: Vec::new(),
-                    related: Vec::new(),
-                }];
+                o.diagnostics = vec![first_line_error(
+                    "internal-error",
+                    format!("proxybuild failed on this recipe: {what}; please report it"),
+                )];
                 o
             }
         };
-        if write && let Err(e) = crate::engine::write_output(&outcome) {
-            let out = outcome.output.as_ref().map(|p| p.display().to_string()).unwrap_or_default();
-            outcome.diagnostics.push(Diag {
-                code: "write-failed",
-                severity: Severity::Error,
-                span: Span { line: 1, col: 1, end_col: 1, ..Span::default() },
-                message: format!("{out}: {e} (the last good file is kept)"),
-                slots: Vec::new(),
-                related: Vec::new(),
-            });
-        }
         tracing::info!("{}: computed in {:.1} ms", path.display(), t.elapsed().as_secs_f64() * 1e3);
+        let publish = self.current(uri).then(|| self.diagnostics_of(uri, &outcome)).flatten();
+        // The previous outcome (a whole building) is freed after the diagnostics are out.
+        self.retired.extend(self.docs.get_mut(uri)?.outcome.replace(outcome));
+        publish
+    }
+
+    /// No newer text of the document has arrived since its last computation started.
+    fn current(&self, uri: &Uri) -> bool {
+        let current = self.gens.lock().map(|g| g.get(uri).copied().unwrap_or(0)).unwrap_or(0);
+        self.docs.get(uri).is_some_and(|d| d.generation == current)
+    }
+
+    fn diagnostics_of(&self, uri: &Uri, o: &Outcome) -> Option<Publish> {
+        let doc = self.docs.get(uri)?;
+        Some((uri.clone(), o.diagnostics.iter().map(|d| to_lsp(d, &o.text, uri)).collect(), doc.version))
+    }
+
+    /// After the diagnostics: the computed document's GLB assembled, put in the preview, written
+    /// on a save (a failed write is published as `write-failed`, the last good file kept), and
+    /// `proxybuild/built` sent.
+    fn finish(&mut self, uri: &Uri, write: bool) {
+        let Some(mut outcome) = self.docs.get_mut(uri).and_then(|d| d.outcome.take()) else { return };
+        if let Some(e) = self.engine.as_ref() {
+            let assembled = std::panic::catch_unwind(AssertUnwindSafe(|| e.assemble(&mut outcome)));
+            if assembled.is_err() {
+                outcome.glb_pending = false;
+                tracing::error!("internal error assembling the GLB of {}", outcome.path.display());
+            }
+        }
+        // The preview first: it serves the model from memory, so it need not wait for the file.
         if let (Some((hub, _)), Some(i)) = (&self.preview, self.previewed.get(uri)) {
             hub.publish(*i, &outcome);
         }
-        let doc = self.docs.get_mut(uri)?;
-        // Publish only if no newer text has arrived meanwhile.
-        let current = self.gens.lock().map(|g| g.get(uri).copied().unwrap_or(0)).unwrap_or(0);
-        let publish = (current == doc.generation).then(|| {
-            (uri.clone(), outcome.diagnostics.iter().map(|d| to_lsp(d, &outcome.text, uri)).collect(), doc.version)
-        });
+        let mut written = None;
+        if write {
+            match crate::engine::write_output(&outcome) {
+                Ok(p) => written = p.map(|p| p.display().to_string()),
+                Err(e) => {
+                    let out = outcome.output.as_ref().map(|p| p.display().to_string()).unwrap_or_default();
+                    outcome
+                        .diagnostics
+                        .push(first_line_error("write-failed", format!("{out}: {e} (the last good file is kept)")));
+                    if self.current(uri)
+                        && let Some(p) = self.diagnostics_of(uri, &outcome)
+                    {
+                        let _ = self.publish.send(Out::Diagnostics(p));
+                    }
+                }
+            }
+        }
+        let current = self.current(uri);
+        let Some(doc) = self.docs.get_mut(uri) else { return };
+        if current {
+            let _ = self.publish.send(Out::Built(BuiltParams {
+                uri: uri.clone(),
+                version: doc.version,
+                built: outcome.glb.is_some(),
+                written,
+            }));
+        }
         doc.outcome = Some(outcome);
-        publish
     }
 
     /// Serve the live preview (started on the first request, on a free loopback port) with this
@@ -754,5 +827,17 @@ fn to_lsp(d: &Diag, text: &str, uri: &Uri) -> Diagnostic {
         message: d.message.clone(),
         related_information: (!related.is_empty()).then_some(related),
         ..Default::default()
+    }
+}
+
+/// An error about the whole recipe, on its first line.
+fn first_line_error(code: &'static str, message: String) -> Diag {
+    Diag {
+        code,
+        severity: Severity::Error,
+        span: Span { line: 1, col: 1, end_col: 1, ..Span::default() },
+        message,
+        slots: Vec::new(),
+        related: Vec::new(),
     }
 }

@@ -339,22 +339,23 @@ fn clean_ring(ring: impl Iterator<Item = u32>) -> Vec<u32> {
     out
 }
 
-/// Vertex ids sorted along each axis, for range queries along a segment's dominant axis. Each
-/// entry carries its point, so a range is scanned in order through memory and most vertices in
-/// it (a long eave's range holds every vertex of the facade below it) are turned away by the
-/// segment's box in the other two axes before any arithmetic on the line.
-struct AxisIndex {
-    sorted: [Vec<(f64, DVec3, u32)>; 3],
+/// The used vertices in an R-tree (rstar, geo's own): a segment's box grown by `tol` holds the
+/// few that can lie on it, whatever its direction. (Lists sorted along each axis, as before,
+/// scanned every vertex in a slab across the whole building along the segment's main axis: the
+/// 14,000 segments of a partitioned block took 40 ms.)
+struct PointIndex {
+    tree: rstar::RTree<rstar::primitives::GeomWithData<[f64; 3], u32>>,
 }
 
-impl AxisIndex {
+impl PointIndex {
     fn new(points: &[DVec3], in_use: &[bool]) -> Self {
-        let mut sorted: [Vec<(f64, DVec3, u32)>; 3] = [Vec::new(), Vec::new(), Vec::new()];
-        for (k, s) in sorted.iter_mut().enumerate() {
-            *s = points.iter().enumerate().filter(|(i, _)| in_use[*i]).map(|(i, p)| (p[k], *p, i as u32)).collect();
-            s.sort_by(|a, b| a.0.total_cmp(&b.0).then(a.2.cmp(&b.2)));
-        }
-        AxisIndex { sorted }
+        let items = points
+            .iter()
+            .enumerate()
+            .filter(|(i, _)| in_use[*i])
+            .map(|(i, p)| rstar::primitives::GeomWithData::new(p.to_array(), i as u32))
+            .collect();
+        PointIndex { tree: rstar::RTree::bulk_load(items) }
     }
 
     /// Used vertices strictly inside segment a–b (farther than `tol` from both ends, within `tol`
@@ -367,24 +368,11 @@ impl AxisIndex {
             return Vec::new();
         }
         let len = len2.sqrt();
-        let abs = d.abs();
-        let k = if abs.x >= abs.y && abs.x >= abs.z {
-            0
-        } else if abs.y >= abs.z {
-            1
-        } else {
-            2
-        };
         let (lo, hi) = (pa.min(pb) - DVec3::splat(tol), pa.max(pb) + DVec3::splat(tol));
-        let list = &self.sorted[k];
-        let start = list.partition_point(|(x, _, _)| *x < lo[k]);
         let mut hits: Vec<(f64, u32)> = Vec::new();
-        for &(x, pc, c) in &list[start..] {
-            if x > hi[k] {
-                break;
-            }
-            // Within tol of the segment means within its box grown by tol (a necessary test).
-            if pc.cmplt(lo).any() || pc.cmpgt(hi).any() || c == a || c == b {
+        for item in self.tree.locate_in_envelope(rstar::AABB::from_corners(lo.to_array(), hi.to_array())) {
+            let (pc, c) = (DVec3::from_array(*item.geom()), item.data);
+            if c == a || c == b {
                 continue;
             }
             let t = (pc - pa).dot(d) / len2;
@@ -411,7 +399,7 @@ pub fn split_tjunctions(
     lines: &mut [Vec<u32>],
     tol: f64,
 ) -> usize {
-    let index = AxisIndex::new(points, in_use);
+    let index = PointIndex::new(points, in_use);
     let mut splits = 0;
     for ring in rings.iter_mut() {
         splits += split_ring(ring, points, &index, tol, true);
@@ -424,7 +412,7 @@ pub fn split_tjunctions(
 
 /// Insert T-junction vertices into every segment of a ring (closed) or polyline (open).
 /// Returns the number of vertices inserted.
-fn split_ring(ring: &mut Vec<u32>, points: &[DVec3], index: &AxisIndex, tol: f64, closed: bool) -> usize {
+fn split_ring(ring: &mut Vec<u32>, points: &[DVec3], index: &PointIndex, tol: f64, closed: bool) -> usize {
     let n = ring.len();
     let segs = if closed { n } else { n.saturating_sub(1) };
     let mut out = Vec::with_capacity(n);

@@ -51,13 +51,16 @@ let grid = null;
 
 function render() { renderer.render(scene, camera); }
 
-// The building is centred in the part of the window the panel leaves free.
+// The building is centred in the part of the window the panel leaves free: right of it in a wide
+// window, below it in a narrow one (an editor's side panel), where the panel runs across the top.
 function layout() {
   const w = container.clientWidth, h = container.clientHeight;
   const panel = document.getElementById('panel');
-  const off = w >= 640 ? Math.min(panel.offsetWidth + 16, w / 2) / 2 : 0;
+  const wide = w > 640;
+  const off = wide ? Math.min(panel.offsetWidth + 16, w / 2) / 2 : 0;
+  const offY = wide ? 0 : Math.min(panel.offsetHeight + 16, h / 2) / 2;
   camera.aspect = w / h;
-  camera.setViewOffset(w, h, -off, 0, w, h);
+  camera.setViewOffset(w, h, -off, -offY, w, h);
   camera.updateProjectionMatrix();
   renderer.setSize(w, h);
 }
@@ -135,8 +138,11 @@ function fit(root) {
   const size = box.getSize(new THREE.Vector3());
   const centre = box.getCenter(new THREE.Vector3());
   const r = Math.max(size.x, size.y, size.z, 1);
+  // A tall, narrow window sees less across: step back so the building still fits its width.
+  const aspect = container.clientWidth / Math.max(container.clientHeight, 1);
+  const k = aspect < 1 ? Math.min(1 / aspect, 2.5) : 1;
   controls.target.copy(centre);
-  camera.position.set(centre.x + r * 1.2, centre.y + r * 0.8, centre.z + r * 1.4);
+  camera.position.set(centre.x + r * 1.2 * k, centre.y + r * 0.8 * k, centre.z + r * 1.4 * k);
   camera.near = r / 500; camera.far = r * 50; layout();
   controls.update();
 }
