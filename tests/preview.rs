@@ -89,12 +89,55 @@ impl Drop for Served {
     }
 }
 
-/// The timber house example in a folder of its own (the test edits its recipe).
-fn timber_house(dir: &Path) -> PathBuf {
-    for f in ["timber_house.proxy", "timber_house.obj"] {
-        std::fs::copy(root().join("examples").join(f), dir.join(f)).unwrap();
+/// An example (recipe and shell) in a folder of its own (the test edits its recipe).
+fn example(dir: &Path, name: &str) -> PathBuf {
+    for f in [format!("{name}.proxy"), format!("{name}.obj")] {
+        std::fs::copy(root().join("examples").join(&f), dir.join(&f)).unwrap();
     }
-    dir.join("timber_house.proxy")
+    dir.join(format!("{name}.proxy"))
+}
+
+fn timber_house(dir: &Path) -> PathBuf {
+    example(dir, "timber_house")
+}
+
+fn floats(v: &serde_json::Value) -> Vec<f64> {
+    v.as_array().map(|a| a.iter().filter_map(|x| x.as_f64()).collect()).unwrap_or_default()
+}
+
+/// A slot a diagnostic names may have nothing in the model to tint (an infeasible edge has no
+/// component): the state carries the outline of every such slot, and /api/slot any slot's.
+#[test]
+fn the_state_outlines_the_slots_of_its_diagnostics() {
+    let dir = tempfile::tempdir().unwrap();
+    let recipe = example(dir.path(), "arcade_hall");
+    let s = Served::start(&recipe);
+    let host = s.addr.clone();
+    let (code, state) = s.get("/api/state", &host);
+    assert_eq!(code, 200);
+    let state: serde_json::Value = serde_json::from_slice(&state).unwrap();
+    let r = &state["recipes"][0];
+    let named: std::collections::BTreeSet<&str> = r["diagnostics"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .flat_map(|d| d["slots"].as_array().unwrap().iter().filter_map(|x| x.as_str()))
+        .collect();
+    assert!(named.iter().any(|n| n.starts_with("edge ")), "arcade_hall has diagnosed edge slots: {named:?}");
+    for name in &named {
+        let line = floats(&r["marks"][name]);
+        assert!(!line.is_empty() && line.len().is_multiple_of(6), "{name}: {line:?}");
+        // In metres about the building (the hall is some 30 m long), not the file's coordinates.
+        assert!(line.iter().all(|x| x.is_finite() && x.abs() < 200.0), "{name}: {line:?}");
+        let (kind, id) = name.split_once(' ').unwrap();
+        if kind == "edge" {
+            assert_eq!(line.len(), 6, "an edge is one segment: {name}");
+        }
+        let (code, slot) = s.get(&format!("/api/slot/0/{kind}/{id}"), &host);
+        assert_eq!(code, 200, "{name}");
+        let slot: serde_json::Value = serde_json::from_slice(&slot).unwrap();
+        assert_eq!(floats(&slot["outline"]), line, "{name}: /api/slot says the same outline");
+    }
 }
 
 #[test]
@@ -186,6 +229,12 @@ fn a_browser_sees_the_building_and_its_rebuild_after_a_save() {
     assert!(slot.starts_with("face ") || slot.starts_with("edge "), "the click found no slot: {}", r["slot"]);
     assert!(r["slot"]["info"]["role"].is_string(), "the slot's information: {}", r["slot"]);
     assert!(r["slot_panel"].as_str().unwrap().contains(&slot), "{}", r["slot_panel"]);
+    let unbuilt = r["unbuilt"].as_str().unwrap_or_default();
+    assert!(
+        r["marks"].as_array().unwrap().iter().any(|m| m == unbuilt),
+        "the highlighted slot {unbuilt} has no component, so the page outlines it: marks {}",
+        r["marks"]
+    );
     assert_eq!(r["edit_differs"], true, "the picture did not change after the save");
     let ms = r["reload_ms"].as_f64().unwrap();
     assert!(ms < 2000.0, "the rebuilt building was shown {ms} ms after the save");

@@ -6,6 +6,7 @@
 //!
 //! The watch loop publishes each computed [`Outcome`] to the [`Hub`]; the server only reads it.
 
+use std::collections::BTreeMap;
 use std::convert::Infallible;
 use std::net::SocketAddr;
 use std::pin::Pin;
@@ -19,8 +20,40 @@ use hyper::{Method, Request, Response, StatusCode};
 use serde::Serialize;
 
 use crate::attrs::Attributes;
+use crate::engine::parse_slot;
 use crate::engine::{Loaded, Outcome, statements_for};
 use crate::recipe::{Recipe, SlotKind};
+use crate::shell::Shell;
+
+/// The most slots whose outlines the state carries (a recipe with thousands of infeasible slots
+/// still answers quickly; the page marks the first ones).
+const MAX_MARKS: usize = 2000;
+
+/// A slot's outline in the building frame (Z up, metres, the frame of the GLB's root node's
+/// children): line segments, six coordinates each. A face gives its rings, an edge itself.
+pub fn slot_outline(shell: &Shell, kind: SlotKind, id: usize) -> Option<Vec<f32>> {
+    let mut out = Vec::new();
+    let mut seg = |a: u32, b: u32| {
+        for v in [a, b] {
+            let p = shell.vertices.get(v as usize).copied().unwrap_or_default();
+            out.extend([p.x as f32, p.y as f32, p.z as f32]);
+        }
+    };
+    match kind {
+        SlotKind::Edge => {
+            let e = shell.edges.get(id)?;
+            seg(e.v[0], e.v[1]);
+        }
+        SlotKind::Face => {
+            for ring in &shell.faces.get(id)?.rings {
+                for (k, &a) in ring.iter().enumerate() {
+                    seg(a, ring[(k + 1) % ring.len()]);
+                }
+            }
+        }
+    }
+    Some(out)
+}
 
 /// The viewer page and its bundle (`viewer/`: `npm run build` writes `dist/viewer.js`).
 const INDEX_HTML: &str = include_str!("../../viewer/index.html");
@@ -47,6 +80,9 @@ struct View {
     built: bool,
     slots: usize,
     diagnostics: Vec<DiagView>,
+    /// The outline of every slot the diagnostics name, so the page can mark a slot that has no
+    /// component to tint (an infeasible edge; a slot the last good build does not have).
+    marks: BTreeMap<String, Vec<f32>>,
     /// The text the model was built from (the recipe lines a slot's panel quotes).
     text: String,
     recipe: Recipe,
@@ -64,6 +100,7 @@ impl View {
             built: false,
             slots: 0,
             diagnostics: Vec::new(),
+            marks: BTreeMap::new(),
             text: String::new(),
             recipe: Recipe::default(),
             loaded: None,
@@ -136,6 +173,22 @@ impl Hub {
             v.loaded = o.loaded.clone();
             v.attrs = o.attrs.clone();
         }
+        // Only on the shell of the model the page shows (a failed rebuild on another shell names
+        // slots the page does not have).
+        v.marks.clear();
+        if let Some(loaded) = v.loaded.as_ref().filter(|l| o.loaded.as_ref().is_some_and(|n| Arc::ptr_eq(l, n))) {
+            for name in v.diagnostics.iter().flat_map(|d| d.slots.iter()) {
+                if v.marks.len() >= MAX_MARKS {
+                    break;
+                }
+                if v.marks.contains_key(name) {
+                    continue;
+                }
+                if let Some(line) = parse_slot(name).and_then(|(k, id)| slot_outline(&loaded.shell, k, id)) {
+                    v.marks.insert(name.clone(), line);
+                }
+            }
+        }
         let msg = Bytes::from(format!("data: {{\"version\":{version},\"recipe\":{index}}}\n\n"));
         st.listeners
             .retain(|tx| !matches!(tx.try_send(msg.clone()), Err(tokio::sync::mpsc::error::TrySendError::Closed(_))));
@@ -154,6 +207,7 @@ impl Hub {
                 "model_version": v.model_version,
                 "slots": v.slots,
                 "diagnostics": v.diagnostics,
+                "marks": v.marks,
             })).collect::<Vec<_>>(),
         })
     }
@@ -164,8 +218,15 @@ impl Hub {
         let st = self.lock();
         let v = st.views.get(index)?;
         let attrs = v.attrs.as_ref()?;
-        let a = attrs.slots.iter().find(|s| s.kind == kind && s.id == id)?;
         let loaded = v.loaded.as_ref()?;
+        let name = format!("{} {id}", kind.name());
+        let Some(a) = attrs.slots.iter().find(|s| s.kind == kind && s.id == id) else {
+            // A slot of the shell that no role took (an edge the network left `null`): where it is.
+            let outline = slot_outline(&loaded.shell, kind, id)?;
+            return Some(
+                serde_json::json!({ "slot": name, "role": "null", "outline": outline, "lines": [], "params": [], "diagnostics": [] }),
+            );
+        };
         let (own, pins) = statements_for(&v.recipe, kind, id, &a.role, loaded);
         // The style line sets every slot's θ_r under the pins.
         let style =
@@ -177,7 +238,6 @@ impl Hub {
                 "own": own,
             })
         };
-        let name = format!("{} {id}", kind.name());
         Some(serde_json::json!({
             "slot": name,
             "role": a.role,
@@ -193,6 +253,7 @@ impl Hub {
                 .chain(pins.iter().chain(style.collect::<Vec<_>>().iter()).map(|s| line(s, false)))
                 .collect::<Vec<_>>(),
             "diagnostics": v.diagnostics.iter().filter(|d| d.slots.contains(&name)).collect::<Vec<_>>(),
+            "outline": slot_outline(&loaded.shell, kind, id),
         }))
     }
 

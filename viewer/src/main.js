@@ -25,6 +25,8 @@ let view = 'materials';
 let state = null;
 let model = null;
 let outlines = null;
+let marks = null;
+const outlineOf = new Map(); // slot name → its outline from /api/slot, for a highlight with no component
 let fitted = false;
 let highlighted = params.get('slot') || null;
 
@@ -107,6 +109,7 @@ function applyView() {
     m.material = mat;
   }
   if (outlines) outlines.visible = view === 'roles';
+  drawMarks(diagSlots);
   const legend = document.getElementById('legend');
   legend.hidden = view !== 'roles';
   if (view === 'roles') {
@@ -116,6 +119,46 @@ function applyView() {
       `<span><i style="background:#${(ROLE_COLOURS[r] ?? 0xff00ff).toString(16).padStart(6, '0')}"></i>${r}</span>`).join('');
   }
   render();
+}
+
+// Slots with no component to tint (an infeasible edge, a slot the shown build lacks) are drawn
+// as their outline, over everything, in the diagnostic's colour (the highlighted one in cyan).
+function drawMarks(diagSlots) {
+  if (marks) { marks.parent.remove(marks); marks.traverse((o) => o.geometry && o.geometry.dispose()); marks = null; }
+  const root = model.children[0];
+  if (!root) return;
+  const present = new Set();
+  model.traverse((o) => { if (o.userData && o.userData.slot !== undefined) present.add(slotName(o.userData)); });
+  const known = (state && state.recipes[recipe] && state.recipes[recipe].marks) || {};
+  const want = new Map([...diagSlots].filter(([name]) => !present.has(name)));
+  if (highlighted && !present.has(highlighted)) {
+    want.set(highlighted, 0x00c8ff);
+    if (!known[highlighted] && !outlineOf.has(highlighted)) fetchOutline(highlighted);
+  }
+  marks = new THREE.Group();
+  marks.name = 'proxybuild-marks';
+  for (const [name, colour] of want) {
+    const line = known[name] ?? outlineOf.get(name);
+    if (!line || !line.length) continue;
+    const g = new THREE.BufferGeometry();
+    g.setAttribute('position', new THREE.Float32BufferAttribute(line, 3));
+    const m = new THREE.LineSegments(g, new THREE.LineBasicMaterial({ color: colour, depthTest: false, transparent: true }));
+    m.renderOrder = 10;
+    m.userData.mark = name;
+    marks.add(m);
+  }
+  root.add(marks);
+  hooks.marks = marks.children.map((m) => m.userData.mark);
+}
+
+async function fetchOutline(name) {
+  const [kind, id] = name.split(' ');
+  outlineOf.set(name, null);
+  try {
+    const res = await fetch(`api/slot/${recipe}/${kind}/${id}`);
+    if (res.ok) { const j = await res.json(); if (Array.isArray(j.outline)) outlineOf.set(name, j.outline); }
+  } catch (e) { /* no outline: nothing marked */ }
+  if (highlighted === name) applyView();
 }
 
 // The face slots' outlines (the shell's surfaces as the proxy cut them), shown in the role view.
@@ -164,6 +207,8 @@ async function loadModel(url, version) {
   if (model) { scene.remove(model); }
   if (outlines) { scene.remove(outlines); }
   model = gltf.scene;
+  marks = null; // went with the old model
+  outlineOf.clear(); // the new build may be on another shell
   for (const m of meshes(model)) m.userData.original = m.material;
   scene.add(model);
   outlines = buildOutlines(model);
@@ -262,7 +307,7 @@ for (const v of ['materials', 'roles']) {
   });
 }
 document.getElementById('recipe').addEventListener('change', (e) => {
-  recipe = Number(e.target.value); fitted = false; hooks.modelVersion = -1; refresh();
+  recipe = Number(e.target.value); outlineOf.clear(); fitted = false; hooks.modelVersion = -1; refresh();
 });
 // The editor names a slot to highlight (the cursor on a `face 42` line).
 window.addEventListener('message', (e) => {
@@ -283,6 +328,13 @@ hooks.coverage = () => {
     if (Math.abs(px[i] - sky[0]) + Math.abs(px[i + 1] - sky[1]) + Math.abs(px[i + 2] - sky[2]) > 24) other++;
   }
   return other / (c.width * c.height);
+};
+// The first edge slot the model has no component for.
+hooks.unbuiltEdge = () => {
+  const present = new Set();
+  model.traverse((o) => { if (o.userData && o.userData.slot !== undefined) present.add(slotName(o.userData)); });
+  for (let i = 0; i < 100000; i++) if (!present.has(`edge ${i}`)) return `edge ${i}`;
+  return null;
 };
 hooks.setView = (v) => document.getElementById(v).click();
 // Where the middle of the building is on the page (CSS pixels), to click it.

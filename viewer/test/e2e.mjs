@@ -35,6 +35,12 @@ try {
   await page.waitForFunction(() => window.__proxybuild.slot, null, { timeout: 10000 }).catch(() => {});
   result.slot = await page.evaluate(() => window.__proxybuild.slot || null);
   result.slot_panel = await page.evaluate(() => document.getElementById('slot').textContent);
+  // The editor names a slot that has no component (an edge no role built): the page outlines it.
+  result.unbuilt = await page.evaluate(() => window.__proxybuild.unbuiltEdge());
+  await page.evaluate((slot) => window.postMessage({ type: 'proxybuild.highlight', slot }, '*'), result.unbuilt);
+  await page.waitForFunction((slot) => (window.__proxybuild.marks || []).includes(slot), result.unbuilt, { timeout: 10000 }).catch(() => {});
+  result.marks = await page.evaluate(() => window.__proxybuild.marks || []);
+  await page.evaluate(() => window.postMessage({ type: 'proxybuild.highlight', slot: null }, '*'));
   await page.evaluate(() => window.__proxybuild.setView('materials'));
   const before = await page.screenshot();
 
