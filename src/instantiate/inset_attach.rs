@@ -112,7 +112,7 @@ pub(super) fn inset_attach(
             match commit(ctx, world, s, theta, Candidate { parts, rot, hosts: BTreeSet::from([s.id]) }) {
                 Ok(mut c) => {
                     if want && !with {
-                        c.theta.insert("shutters".into(), ParamValue::Bool(false));
+                        std::sync::Arc::make_mut(&mut c.theta).insert("shutters".into(), ParamValue::Bool(false));
                     }
                     placed = Some(c);
                     break;

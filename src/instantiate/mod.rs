@@ -21,6 +21,7 @@ mod surface_replace;
 pub mod world;
 
 use std::collections::{BTreeMap, BTreeSet};
+use std::sync::Arc;
 
 use glam::{DVec3, Quat, Vec3};
 use serde::Serialize;
@@ -83,7 +84,8 @@ pub struct Component {
     pub prob: f64,
     pub asset: String,
     pub scored: Scored,
-    pub theta: BTreeMap<String, ParamValue>,
+    /// Shared (with the next incremental build's copy of the component, among others).
+    pub theta: Arc<BTreeMap<String, ParamValue>>,
     pub fallback: bool,
     /// The component's own geometry (one instance, or one per railing unit).
     pub instances: Vec<Instance>,
@@ -91,9 +93,9 @@ pub struct Component {
     /// inset window).
     pub surround: Option<usize>,
     /// The part boxes in the building frame (for the collision report).
-    pub boxes: Vec<Obb>,
+    pub boxes: Arc<[Obb]>,
     /// Faces it may touch: its host, the faces at its ends.
-    pub hosts: BTreeSet<usize>,
+    pub hosts: Arc<BTreeSet<usize>>,
 }
 
 #[derive(Debug, Clone, Serialize)]
@@ -128,8 +130,9 @@ pub struct Building {
     pub colliding: Vec<String>,
     pub timings_ms: BTreeMap<String, f64>,
     pub origin: DVec3,
-    /// Each mesh's sharing key (a mesh with a key is fully determined by it).
-    pub mesh_keys: Vec<Option<String>>,
+    /// Each mesh's sharing key, a 128-bit hash of its operator's text key (a mesh with a key is
+    /// fully determined by it).
+    pub mesh_keys: Vec<Option<u128>>,
     /// Per slot, what its placement depended on and how it ended: the next build of the same
     /// shell reuses it when nothing it depends on changed (see [`build_with`]).
     pub records: BTreeMap<(SlotKind, usize), SlotRecord>,
@@ -140,9 +143,17 @@ pub struct Building {
     pub reused: usize,
 }
 
-/// What one slot's placement read, and its outcome.
+/// What one slot's placement read, and its outcome: shared with the next build that reuses it
+/// (only the component's index is the build's own).
 #[derive(Debug, Clone)]
 pub struct SlotRecord {
+    recorded: Arc<Recorded>,
+    /// Its component's index in the building (none when `recorded.failure` says why).
+    component: Option<usize>,
+}
+
+#[derive(Debug)]
+struct Recorded {
     /// Everything the slot's retrieval and operators read besides the occupancy: its role, θ_i,
     /// pin, the role's text, the options, the wall finish and the active members at its vertices.
     key: u128,
@@ -152,8 +163,8 @@ pub struct SlotRecord {
     /// names and boxes.
     seen: Vec<u64>,
     report: SlotReport,
-    /// Its component's index in the building, or the diagnostic that says why there is none.
-    outcome: Result<usize, Diagnostic>,
+    /// The fingerprint of its component, or the diagnostic that says why there is none.
+    outcome: Result<u64, Diagnostic>,
 }
 
 impl Building {

@@ -7,6 +7,7 @@
 //! are unchanged since the previous build is taken from it. Then the collision report (NCR).
 
 use std::collections::{BTreeMap, BTreeSet, HashMap};
+use std::sync::Arc;
 use std::time::Instant;
 
 use geo::{Coord, LineString};
@@ -20,7 +21,7 @@ use super::score::{self, Scored};
 use super::support_attach::support_attach;
 use super::surface_replace::surface_replace;
 use super::world::{self, Hit, World};
-use super::{Building, Component, Context, Diagnostic, Instance, SlotRecord, SlotReport, State};
+use super::{Building, Component, Context, Diagnostic, Instance, Recorded, SlotRecord, SlotReport, State};
 use crate::attrs::{Attributes, SlotAttributes};
 use crate::graph::Graph;
 use crate::library::Asset;
@@ -49,8 +50,10 @@ pub(super) struct Ctx<'a> {
     pub(super) active_edges: Vec<(usize, [DVec3; 2])>,
     pub(super) wall_material: String,
     pub(super) meshes: Vec<std::sync::Arc<Mesh>>,
-    pub(super) keys: Vec<Option<String>>,
-    pub(super) mesh_keys: BTreeMap<String, usize>,
+    /// Each stored mesh's sharing key (a 128-bit hash of the operator's text key), and the mesh
+    /// stored under each key.
+    pub(super) keys: Vec<Option<u128>>,
+    pub(super) mesh_keys: HashMap<u128, usize>,
     /// For [`Ctx::store_from`]: the earlier build's keyed meshes already stored in this one.
     reused: Vec<Option<usize>>,
     /// Union of the boxes tested for the slot being placed.
@@ -63,19 +66,24 @@ pub(super) struct Ctx<'a> {
 
 impl Ctx<'_> {
     pub(super) fn store(&mut self, key: Option<String>, m: Mesh) -> usize {
-        self.store_shared(key, std::sync::Arc::new(m))
+        let key = key.map(|k| {
+            let mut h = KeyHash::new();
+            h.str(&k);
+            h.finish()
+        });
+        self.store_shared(key, Arc::new(m))
     }
 
-    fn store_shared(&mut self, key: Option<String>, m: std::sync::Arc<Mesh>) -> usize {
-        if let Some(k) = &key
-            && let Some(&i) = self.mesh_keys.get(k)
+    fn store_shared(&mut self, key: Option<u128>, m: Arc<Mesh>) -> usize {
+        if let Some(k) = key
+            && let Some(&i) = self.mesh_keys.get(&k)
         {
             return i;
         }
         self.meshes.push(m);
         let i = self.meshes.len() - 1;
-        if let Some(k) = &key {
-            self.mesh_keys.insert(k.clone(), i);
+        if let Some(k) = key {
+            self.mesh_keys.insert(k, i);
         }
         self.keys.push(key);
         i
@@ -94,9 +102,9 @@ impl Ctx<'_> {
         if let Some(&Some(i)) = self.reused.get(m) {
             return i;
         }
-        let key = prev.mesh_keys.get(m).cloned().flatten();
+        let key = prev.mesh_keys.get(m).copied().flatten();
         let keyed = key.is_some();
-        let i = match key.as_ref().and_then(|k| self.mesh_keys.get(k)) {
+        let i = match key.and_then(|k| self.mesh_keys.get(&k)) {
             Some(&i) => i,
             None => self.store_shared(key, prev.meshes[m].clone()),
         };
@@ -298,7 +306,7 @@ pub(super) fn build_with(
         wall_material,
         meshes: Vec::new(),
         keys: Vec::new(),
-        mesh_keys: BTreeMap::new(),
+        mesh_keys: HashMap::new(),
         reused: Vec::new(),
         probe: None,
         edges_at,
@@ -386,13 +394,15 @@ pub(super) fn build_with(
         let slot_key = ctx.slot_key(s, query_keys[&s.role]);
         // Reuse: same key, and the same components around the region its candidates were tested in.
         if let Some(rec) = prev.and_then(|p| p.records.get(&(s.kind, s.id)))
-            && rec.key == slot_key
-            && seen(&world, &fps, rec.probe) == rec.seen
+            && rec.recorded.key == slot_key
+            && seen(&world, &fps, rec.recorded.probe) == rec.recorded.seen
         {
             let p = prev.expect("a record comes from prev");
-            match &rec.outcome {
-                Ok(ci) => {
-                    let mut c = p.components[*ci].clone();
+            let r = &rec.recorded;
+            match (&r.outcome, rec.component) {
+                (&Ok(fp), Some(ci)) => {
+                    // Shares its θ, boxes and hosts; only the mesh indices are this build's.
+                    let mut c = p.components[ci].clone();
                     for inst in &mut c.instances {
                         inst.mesh = ctx.store_from(p, inst.mesh);
                     }
@@ -404,16 +414,18 @@ pub(super) fn build_with(
                     if s.kind == SlotKind::Face {
                         built_faces.insert(s.id);
                     }
-                    fps.push(fingerprint(&c));
+                    fps.push(fp);
                     b.components.push(c);
-                    b.records.insert((s.kind, s.id), SlotRecord { outcome: Ok(idx), ..rec.clone() });
+                    b.records.insert((s.kind, s.id), SlotRecord { recorded: r.clone(), component: Some(idx) });
                 }
-                Err(d) => {
-                    b.diagnostics.push(d.clone());
+                (outcome, _) => {
+                    if let Err(d) = outcome {
+                        b.diagnostics.push(d.clone());
+                    }
                     b.records.insert((s.kind, s.id), rec.clone());
                 }
             }
-            b.slots.push(rec.report.clone());
+            b.slots.push(r.report.clone());
             b.reused += 1;
             continue;
         }
@@ -467,21 +479,25 @@ pub(super) fn build_with(
                         score: Some(crate::geom::round6(sc.score)),
                         state,
                     };
+                    let fp = fingerprint(&c);
                     b.records.insert(
                         (s.kind, s.id),
                         SlotRecord {
-                            key: slot_key,
-                            probe: ctx.probe,
-                            seen: seen_now,
-                            report: report.clone(),
-                            outcome: Ok(idx),
+                            recorded: Arc::new(Recorded {
+                                key: slot_key,
+                                probe: ctx.probe,
+                                seen: seen_now,
+                                report: report.clone(),
+                                outcome: Ok(fp),
+                            }),
+                            component: Some(idx),
                         },
                     );
                     b.slots.push(report);
                     if s.kind == SlotKind::Face {
                         built_faces.insert(s.id);
                     }
-                    fps.push(fingerprint(&c));
+                    fps.push(fp);
                     b.components.push(c);
                     done = true;
                     break;
@@ -514,11 +530,14 @@ pub(super) fn build_with(
             b.records.insert(
                 (s.kind, s.id),
                 SlotRecord {
-                    key: slot_key,
-                    probe: ctx.probe,
-                    seen: seen(&world, &fps, ctx.probe),
-                    report: report.clone(),
-                    outcome: Err(d.clone()),
+                    recorded: Arc::new(Recorded {
+                        key: slot_key,
+                        probe: ctx.probe,
+                        seen: seen(&world, &fps, ctx.probe),
+                        report: report.clone(),
+                        outcome: Err(d.clone()),
+                    }),
+                    component: None,
                 },
             );
             b.diagnostics.push(d);
@@ -541,12 +560,12 @@ pub(super) fn build_with(
             prob: 0.0,
             asset: String::new(),
             scored: Scored { score: 0.0, phi_text: 0.0, phi_geom: 0.0, phi_param: 0.0 },
-            theta: BTreeMap::new(),
+            theta: Default::default(),
             fallback: false,
             instances: vec![Instance { mesh, rot: Quat::IDENTITY, t: Vec3::ZERO }],
             surround: None,
-            boxes: Vec::new(),
-            hosts: BTreeSet::new(),
+            boxes: Default::default(),
+            hosts: Default::default(),
         });
     }
     timings.insert("place".to_string(), t1.elapsed().as_secs_f64() * 1e3);
@@ -596,7 +615,7 @@ fn fingerprint(c: &Component) -> u64 {
     #[allow(deprecated)]
     let mut h = std::hash::SipHasher::new();
     c.name.hash(&mut h);
-    for b in &c.boxes {
+    for b in c.boxes.iter() {
         for x in b.centre.to_array().into_iter().chain(b.half.to_array()).chain(b.rot.to_array()) {
             x.to_bits().hash(&mut h);
         }
@@ -651,12 +670,12 @@ fn blank(kind: SlotKind, slot: usize, role: &str, theta: &BTreeMap<String, Param
         prob: 0.0,
         asset: String::new(),
         scored: Scored { score: 0.0, phi_text: 0.0, phi_geom: 0.0, phi_param: 0.0 },
-        theta: theta.clone(),
+        theta: Arc::new(theta.clone()),
         fallback: false,
         instances: Vec::new(),
         surround: None,
-        boxes: Vec::new(),
-        hosts: BTreeSet::new(),
+        boxes: Default::default(),
+        hosts: Default::default(),
     }
 }
 
@@ -720,8 +739,8 @@ pub(super) fn commit(
         let mesh = ctx.store(k, m);
         c.instances.push(Instance { mesh, rot, t });
     }
-    c.boxes = boxes;
-    c.hosts = hosts;
+    c.boxes = boxes.into();
+    c.hosts = Arc::new(hosts);
     Ok(c)
 }
 
