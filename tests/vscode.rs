@@ -88,7 +88,9 @@ fn vscode_shows_the_diagnostics_and_the_preview_and_a_click_finds_the_line() {
     // The workspace: the example and a settings file naming this build's language server.
     let work = tmp.path().join("work");
     std::fs::create_dir_all(work.join(".vscode")).unwrap();
-    std::fs::copy(root().join("examples/timber_house.obj"), work.join("timber_house.obj")).unwrap();
+    for f in ["timber_house.obj", "round_tower.obj", "round_tower.proxy"] {
+        std::fs::copy(root().join("examples").join(f), work.join(f)).unwrap();
+    }
     let fixed = std::fs::read_to_string(root().join("examples/timber_house.proxy")).unwrap();
     let recipe = work.join("timber_house.proxy");
     std::fs::write(&recipe, format!("{fixed}{BROKEN_LINES}")).unwrap();
@@ -138,6 +140,7 @@ fn vscode_shows_the_diagnostics_and_the_preview_and_a_click_finds_the_line() {
         .arg(&shots)
         .arg(&recipe)
         .arg(&fixed)
+        .arg("round_tower.proxy")
         .env("CHROMIUM", &chromium)
         .stdout(Stdio::piped())
         .stderr(Stdio::piped())
@@ -189,4 +192,7 @@ fn vscode_shows_the_diagnostics_and_the_preview_and_a_click_finds_the_line() {
         Some(last_line as u64),
         "the cursor is not on the new line: {r}"
     );
+    // Another recipe opened in the editor: the preview follows it and draws that building.
+    assert!(r["followed_title"].as_str().unwrap_or_default().ends_with("round_tower.proxy"), "{r}");
+    assert!(r["followed_coverage"].as_f64().unwrap_or(0.0) > 0.05, "{r}");
 }

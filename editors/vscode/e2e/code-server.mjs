@@ -1,17 +1,18 @@
 // The extension in a real VS Code: code-server (VS Code's workbench, from npm) in headless
 // Chromium, driven by playwright-core (from viewer/node_modules). Opens a broken recipe and reads
 // the status bar's error count, runs "proxybuild: Open Preview to the Side", waits for the
-// building in the webview, clicks a component and reads where the editor's cursor went. Prints
-// one JSON line; tests/vscode.rs asserts on it.
+// building in the webview, clicks a component and reads where the editor's cursor went, then opens
+// another recipe and waits for the preview to follow it. Prints one JSON line; tests/vscode.rs
+// asserts on it.
 //
-// node editors/vscode/e2e/code-server.mjs URL RECIPE_NAME OUT_DIR RECIPE_PATH FIXED_TEXT
+// node editors/vscode/e2e/code-server.mjs URL RECIPE_NAME OUT_DIR RECIPE_PATH FIXED_TEXT OTHER_RECIPE
 import { writeFileSync } from 'node:fs';
 import { createRequire } from 'node:module';
 import { join } from 'node:path';
 
 const require = createRequire(new URL('../../../viewer/package.json', import.meta.url));
 const { chromium } = require('playwright-core');
-const [url, recipeName, out, recipePath, fixedText] = process.argv.slice(2);
+const [url, recipeName, out, recipePath, fixedText, otherRecipe] = process.argv.slice(2);
 const browser = await chromium.launch({
   executablePath: process.env.CHROMIUM || '/usr/bin/chromium',
   args: ['--no-sandbox', '--use-angle=swiftshader', '--enable-unsafe-swiftshader', '--ignore-gpu-blocklist'],
@@ -21,16 +22,34 @@ let page = null;
 const step = (s) => { result.step = s; process.stderr.write(`step: ${s}\n`); };
 try {
   page = await browser.newPage({ viewport: { width: 1400, height: 900 } });
+  // The viewer frame that has drawn a building and whose title passes `want`.
+  const findViewer = async (want, ms) => {
+    const deadline = Date.now() + ms;
+    while (Date.now() < deadline) {
+      for (const f of page.frames()) {
+        try {
+          const title = await f.evaluate(() => (window.__proxybuild && window.__proxybuild.loads >= 1
+            ? document.getElementById('title').textContent : null));
+          if (title !== null && want(title)) return f;
+        } catch { /* a frame still loading or cross-origin-blocked */ }
+      }
+      await page.waitForTimeout(500);
+    }
+    return null;
+  };
+  const openFile = async (name) => {
+    await page.keyboard.press('Control+P');
+    await page.waitForTimeout(500);
+    await page.keyboard.type(name);
+    await page.waitForSelector(`.quick-input-list .monaco-list-row[aria-label*="${name}"]`, { timeout: 30000 });
+    await page.keyboard.press('Enter');
+  };
   step('workbench');
   await page.goto(url);
   await page.waitForSelector('.monaco-workbench', { timeout: 90000 });
   await page.waitForTimeout(3000);
   step('open recipe');
-  await page.keyboard.press('Control+P');
-  await page.waitForTimeout(500);
-  await page.keyboard.type(recipeName);
-  await page.waitForSelector(`.quick-input-list .monaco-list-row[aria-label*="${recipeName}"]`, { timeout: 30000 });
-  await page.keyboard.press('Enter');
+  await openFile(recipeName);
   step('diagnostics');
   const errors = page.locator('[aria-label^="Errors: "]').first();
   await page.waitForFunction(() => [...document.querySelectorAll('[aria-label]')]
@@ -47,16 +66,7 @@ try {
   await page.waitForSelector('.quick-input-list .monaco-list-row[aria-label*="Open Preview to the Side"]', { timeout: 30000 });
   await page.keyboard.press('Enter');
   step('webview');
-  let viewer = null;
-  const deadline = Date.now() + 60000;
-  while (!viewer && Date.now() < deadline) {
-    for (const f of page.frames()) {
-      try {
-        if (await f.evaluate(() => !!(window.__proxybuild && window.__proxybuild.loads >= 1))) viewer = f;
-      } catch { /* a frame still loading or cross-origin-blocked */ }
-    }
-    if (!viewer) await page.waitForTimeout(500);
-  }
+  const viewer = await findViewer(() => true, 60000);
   if (!viewer) throw new Error('the webview never drew the building');
   result.coverage = await viewer.evaluate(() => window.__proxybuild.coverage());
   await page.screenshot({ path: join(out, 'vscode-preview.png') });
@@ -92,6 +102,18 @@ try {
     });
     result.editor_text = await page.evaluate(() => document.querySelector('.view-lines')?.innerText ?? null);
     await page.screenshot({ path: join(out, 'vscode-after-insert.png') });
+  }
+  if (otherRecipe) {
+    // Another recipe in the editor: the one preview panel follows it.
+    step('follow');
+    // The focus back in the workbench (a click left it inside the viewer's frame).
+    await page.locator('.monaco-editor .view-lines').first().click();
+    await openFile(otherRecipe);
+    const other = await findViewer((t) => t.endsWith(otherRecipe), 60000);
+    if (!other) throw new Error(`the preview did not follow to ${otherRecipe}`);
+    result.followed_title = await other.evaluate(() => document.getElementById('title').textContent);
+    result.followed_coverage = await other.evaluate(() => window.__proxybuild.coverage());
+    await page.screenshot({ path: join(out, 'vscode-followed.png') });
   }
   step('done');
 } catch (e) {

@@ -4,7 +4,7 @@ import * as fs from "fs";
 import * as vscode from "vscode";
 import { LanguageClient, LanguageClientOptions, ServerOptions, TransportKind } from "vscode-languageclient/node";
 import { findServer, serverSettings } from "./server";
-import { actionFor, appendText, panelHtml, slotAtLine } from "./preview";
+import { actionFor, appendText, followTarget, panelHtml, slotAtLine } from "./preview";
 
 let client: LanguageClient | undefined;
 
@@ -44,16 +44,24 @@ export async function activate(context: vscode.ExtensionContext): Promise<void> 
   // The cursor on a `face N` / `edge N` line highlights that slot in the preview.
   context.subscriptions.push(
     vscode.window.onDidChangeTextEditorSelection((e) => {
-      const p = panels.get(e.textEditor.document.uri.toString());
-      if (!p) return;
+      if (!preview || e.textEditor.document.uri.toString() !== preview.uri) return;
       const slot = slotAtLine(e.textEditor.document.lineAt(e.selections[0].active.line).text);
-      void p.webview.postMessage({ type: "proxybuild.highlight", slot });
+      void preview.panel.webview.postMessage({ type: "proxybuild.highlight", slot });
+    }),
+  );
+  // The preview follows the active recipe.
+  context.subscriptions.push(
+    vscode.window.onDidChangeActiveTextEditor((ed) => {
+      if (!preview || !ed) return;
+      if (followTarget(preview.uri, { languageId: ed.document.languageId, uri: ed.document.uri.toString() })) {
+        void show(context, ed.document);
+      }
     }),
   );
 }
 
-/** The open preview panels, by recipe URI. */
-const panels = new Map<string, vscode.WebviewPanel>();
+/** The preview panel and the recipe it shows (one panel, following the active recipe). */
+let preview: { panel: vscode.WebviewPanel; uri: string } | undefined;
 
 function nonce(): string {
   let s = "";
@@ -68,13 +76,14 @@ async function openPreview(context: vscode.ExtensionContext): Promise<void> {
     void vscode.window.showWarningMessage("proxybuild: open a .proxy recipe first");
     return;
   }
-  const doc = editor.document;
+  await show(context, editor.document);
+  preview?.panel.reveal(vscode.ViewColumn.Beside, true);
+}
+
+/** Show recipe `doc` in the preview panel, making the panel if there is none. */
+async function show(context: vscode.ExtensionContext, doc: vscode.TextDocument): Promise<void> {
+  if (!client) return;
   const key = doc.uri.toString();
-  const open = panels.get(key);
-  if (open) {
-    open.reveal(vscode.ViewColumn.Beside, true);
-    return;
-  }
   const answer = (await client.sendRequest("workspace/executeCommand", {
     command: "proxybuild.preview",
     arguments: [key],
@@ -84,36 +93,49 @@ async function openPreview(context: vscode.ExtensionContext): Promise<void> {
     return;
   }
   const external = (await vscode.env.asExternalUri(vscode.Uri.parse(answer.url))).toString(true);
+  const title = `Preview ${doc.uri.path.split("/").pop()}`;
+  if (preview) {
+    preview.uri = key;
+    preview.panel.title = title;
+    void preview.panel.webview.postMessage({ type: "proxybuild.show", url: external });
+    return;
+  }
   const panel = vscode.window.createWebviewPanel(
     "proxybuild.preview",
-    `Preview ${doc.uri.path.split("/").pop()}`,
+    title,
     { viewColumn: vscode.ViewColumn.Beside, preserveFocus: true },
     { enableScripts: true, retainContextWhenHidden: true },
   );
   panel.webview.html = panelHtml(external, nonce(), panel.webview.cspSource);
-  panels.set(key, panel);
-  panel.onDidDispose(() => panels.delete(key), null, context.subscriptions);
-  panel.webview.onDidReceiveMessage(async (msg) => {
-    const action = actionFor(msg);
-    if (action.kind === "reveal") {
-      const ed = await vscode.window.showTextDocument(doc, { viewColumn: editor.viewColumn, preserveFocus: false });
-      const pos = new vscode.Position(action.line - 1, 0);
-      ed.selection = new vscode.Selection(pos, pos);
-      ed.revealRange(new vscode.Range(pos, pos), vscode.TextEditorRevealType.InCenterIfOutsideViewport);
-    } else if (action.kind === "offer-insert") {
-      const pick = await vscode.window.showQuickPick(action.choices, {
-        placeHolder: `${action.slot} (${action.role}): no line sets it; insert at the end of the recipe`,
-      });
-      if (!pick) return;
-      const edit = new vscode.WorkspaceEdit();
-      const end = doc.lineAt(doc.lineCount - 1).range.end;
-      edit.insert(doc.uri, end, appendText(doc.getText(), pick));
-      await vscode.workspace.applyEdit(edit);
-      const ed = await vscode.window.showTextDocument(doc, { viewColumn: editor.viewColumn });
-      const last = new vscode.Position(Math.max(doc.lineCount - 2, 0), pick.length);
-      ed.selection = new vscode.Selection(last, last);
-    }
-  });
+  preview = { panel, uri: key };
+  panel.onDidDispose(() => (preview = undefined), null, context.subscriptions);
+  panel.webview.onDidReceiveMessage((msg) => void answerViewer(msg), null, context.subscriptions);
+}
+
+/** What the viewer asked, for the recipe the panel shows now. */
+async function answerViewer(msg: unknown): Promise<void> {
+  const doc = preview && vscode.workspace.textDocuments.find((d) => d.uri.toString() === preview?.uri);
+  if (!doc) return;
+  const column = vscode.window.visibleTextEditors.find((e) => e.document === doc)?.viewColumn ?? vscode.ViewColumn.One;
+  const action = actionFor(msg);
+  if (action.kind === "reveal") {
+    const ed = await vscode.window.showTextDocument(doc, { viewColumn: column, preserveFocus: false });
+    const pos = new vscode.Position(action.line - 1, 0);
+    ed.selection = new vscode.Selection(pos, pos);
+    ed.revealRange(new vscode.Range(pos, pos), vscode.TextEditorRevealType.InCenterIfOutsideViewport);
+  } else if (action.kind === "offer-insert") {
+    const pick = await vscode.window.showQuickPick(action.choices, {
+      placeHolder: `${action.slot} (${action.role}): no line sets it; insert at the end of the recipe`,
+    });
+    if (!pick) return;
+    const edit = new vscode.WorkspaceEdit();
+    const end = doc.lineAt(doc.lineCount - 1).range.end;
+    edit.insert(doc.uri, end, appendText(doc.getText(), pick));
+    await vscode.workspace.applyEdit(edit);
+    const ed = await vscode.window.showTextDocument(doc, { viewColumn: column });
+    const last = new vscode.Position(Math.max(doc.lineCount - 2, 0), pick.length);
+    ed.selection = new vscode.Selection(last, last);
+  }
 }
 
 export async function deactivate(): Promise<void> {

@@ -54,15 +54,46 @@ export function slotAtLine(text: string): string | null {
   return m ? `${m[1]} ${Number(m[2])}` : null;
 }
 
+/**
+ * The recipe the preview should show when the active editor changes: the editor's document when
+ * it is a recipe other than the one shown (the preview follows the active recipe, as Markdown's
+ * does), else null (another kind of file, or no editor, leaves the preview where it is).
+ */
+export function followTarget(shown: string | undefined, doc: { languageId: string; uri: string } | undefined): string | null {
+  if (!doc || doc.languageId !== "proxy" || doc.uri === shown) return null;
+  return doc.uri;
+}
+
 /** The text to append so the file ends with `statement` on a line of its own. */
 export function appendText(fileText: string, statement: string): string {
   return (fileText.length === 0 || fileText.endsWith("\n") ? "" : "\n") + statement + "\n";
 }
 
+/** Where the webview's relay sends a message (see [`panelHtml`]). */
+export type Relay = { to: "extension"; data: unknown } | { to: "frame"; data: unknown } | { to: "src"; url: string } | null;
+
 /**
- * The webview's page: the preview server's page in a frame, and a relay between the two (the
- * frame's messages go to the extension, the extension's `proxybuild.highlight` to the frame).
+ * The webview's relay between the viewer's frame and the extension: the frame's messages (from the
+ * server's origin) go to the extension; the extension's `proxybuild.highlight` goes to the frame,
+ * and its `proxybuild.show` points the frame at another recipe's page of the same server (an
+ * address of another origin is ignored). Self-contained: `panelHtml` embeds its source.
  */
+export function relay(data: unknown, fromFrame: boolean, eventOrigin: string, origin: string): Relay {
+  if (fromFrame) return eventOrigin === origin ? { to: "extension", data } : null;
+  if (typeof data !== "object" || data === null) return null;
+  const m = data as { type?: unknown; url?: unknown };
+  if (m.type === "proxybuild.highlight") return { to: "frame", data };
+  if (m.type === "proxybuild.show" && typeof m.url === "string") {
+    try {
+      return new URL(m.url).origin === origin ? { to: "src", url: m.url } : null;
+    } catch {
+      return null;
+    }
+  }
+  return null;
+}
+
+/** The webview's page: the preview server's page in a frame, and [`relay`] between the two. */
 export function panelHtml(url: string, nonce: string, cspSource: string): string {
   const origin = new URL(url).origin;
   const csp = [
@@ -83,12 +114,13 @@ const vscode = acquireVsCodeApi();
 const frame = document.getElementById('viewer');
 frame.src = ${src};
 const origin = ${JSON.stringify(origin)};
+const relay = ${relay.toString()};
 window.addEventListener('message', (e) => {
-  if (e.source === frame.contentWindow) {
-    if (e.origin === origin) vscode.postMessage(e.data);
-  } else if (e.data && e.data.type === 'proxybuild.highlight') {
-    frame.contentWindow.postMessage(e.data, origin);
-  }
+  const r = relay(e.data, e.source === frame.contentWindow, e.origin, origin);
+  if (!r) return;
+  if (r.to === 'extension') vscode.postMessage(r.data);
+  else if (r.to === 'frame') frame.contentWindow.postMessage(r.data, origin);
+  else frame.src = r.url;
 });
 </script>
 </body></html>`;

@@ -1,7 +1,7 @@
 // The preview panel's message handling, without VS Code: node --test.
 import { test } from "node:test";
 import * as assert from "node:assert";
-import { actionFor, appendText, panelHtml, slotAtLine } from "../src/preview";
+import { actionFor, appendText, followTarget, panelHtml, relay, slotAtLine } from "../src/preview";
 
 test("a recipe line clicked in the viewer is revealed", () => {
   assert.deepStrictEqual(actionFor({ type: "proxybuild.reveal", line: 7 }), { kind: "reveal", line: 7 });
@@ -65,5 +65,32 @@ test("the panel frames only the preview's origin and relays messages", () => {
   assert.ok(html.includes("frame-src http://127.0.0.1:40123;"));
   assert.ok(html.includes("script-src 'nonce-abc'"));
   assert.ok(html.includes('frame.src = "http://127.0.0.1:40123/?recipe=0"'));
-  assert.ok(html.includes("vscode.postMessage(e.data)"));
+  assert.ok(html.includes("vscode.postMessage(r.data)"));
+});
+
+test("the preview follows the active editor to another recipe, and only to a recipe", () => {
+  const shown = "file:///w/a.proxy";
+  assert.strictEqual(followTarget(shown, { languageId: "proxy", uri: "file:///w/b.proxy" }), "file:///w/b.proxy");
+  assert.strictEqual(followTarget(shown, { languageId: "proxy", uri: shown }), null);
+  assert.strictEqual(followTarget(shown, { languageId: "plaintext", uri: "file:///w/notes.txt" }), null);
+  assert.strictEqual(followTarget(shown, undefined), null);
+});
+
+test("the panel's relay: the frame to the extension, highlights to the frame, other recipes of the same server only", () => {
+  const origin = "http://127.0.0.1:40123";
+  const msg = { type: "proxybuild.slot", slot: "face 1" };
+  assert.deepStrictEqual(relay(msg, true, origin, origin), { to: "extension", data: msg });
+  assert.strictEqual(relay(msg, true, "https://evil.example", origin), null);
+  const hl = { type: "proxybuild.highlight", slot: "edge 3" };
+  assert.deepStrictEqual(relay(hl, false, "vscode-webview://x", origin), { to: "frame", data: hl });
+  assert.deepStrictEqual(relay({ type: "proxybuild.show", url: `${origin}/?recipe=1` }, false, "", origin), {
+    to: "src",
+    url: `${origin}/?recipe=1`,
+  });
+  for (const url of ["https://evil.example/?recipe=1", "javascript:alert(1)", "not a url", 7]) {
+    assert.strictEqual(relay({ type: "proxybuild.show", url }, false, "", origin), null, String(url));
+  }
+  assert.strictEqual(relay("proxybuild.show", false, "", origin), null);
+  // The page embeds this very function.
+  assert.ok(panelHtml(`${origin}/?recipe=0`, "abc", "vscode-resource:").includes(`const relay = ${relay.toString()};`));
 });
