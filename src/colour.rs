@@ -27,6 +27,8 @@ struct RawLexicon {
     names: BTreeMap<String, String>,
     shades: BTreeMap<String, Shade>,
     parts: BTreeMap<String, Vec<String>>,
+    #[serde(default)]
+    infill: BTreeMap<String, Vec<String>>,
 }
 
 /// The colour words of the style text.
@@ -38,6 +40,9 @@ pub struct Lexicon {
     pub shades: BTreeMap<String, ([u8; 3], f64)>,
     /// Part phrase → the `ROLE.PARAM` colour parameters it names.
     pub parts: BTreeMap<String, Vec<String>>,
+    /// Part phrase (a frame with an infill) → the parameters the last of two or more colours
+    /// joined by "and" gives: "black and white timber framing" is black timbers, white infill.
+    pub infill: BTreeMap<String, Vec<String>>,
     /// The most words in a name or part phrase.
     longest: usize,
 }
@@ -69,8 +74,16 @@ impl Lexicon {
             }
             parts.insert(k.split_whitespace().collect::<Vec<_>>().join(" "), v);
         }
+        let mut infill = BTreeMap::new();
+        for (k, v) in raw.infill {
+            let k = k.split_whitespace().collect::<Vec<_>>().join(" ");
+            if !parts.contains_key(&k) || v.is_empty() || v.iter().any(|p| !p.contains('.')) {
+                return Err(LexiconError(format!("infill '{k}': a part phrase, and every entry is ROLE.PARAM")));
+            }
+            infill.insert(k, v);
+        }
         let longest = names.keys().chain(parts.keys()).map(|k| k.split(' ').count()).max().unwrap_or(1);
-        Ok(Lexicon { names, shades, parts, longest })
+        Ok(Lexicon { names, shades, parts, infill, longest })
     }
 
     /// The compiled-in lexicon (tested to parse; an error here is a build defect).
@@ -81,6 +94,7 @@ impl Lexicon {
                 names: BTreeMap::new(),
                 shades: BTreeMap::new(),
                 parts: BTreeMap::new(),
+                infill: BTreeMap::new(),
                 longest: 1,
             })
         })

@@ -103,6 +103,18 @@ def main():
         by_params.setdefault(", ".join(f"`{p}`" for p in v), []).append(k)
     for params, words in by_params.items():
         out.append(f"| {code(words)} | {params} |")
+    if lex.get("infill"):
+        out += [
+            "",
+            "A frame with an infill takes two colours: of two or more joined by \"and\" before it, the",
+            "last is the infill's (\"black and white timber framing\": black timbers, white walls",
+            "between them); one colour alone is the frame's.",
+            "",
+            "| frame words | the last colour's parameters |",
+            "|---|---|",
+        ]
+        for k, v in lex["infill"].items():
+            out.append(f"| {code([k])} | {', '.join(f'`{p}`' for p in v)} |")
     props = load("rules/proportions.toml")
     out += [
         "",

@@ -877,7 +877,7 @@ pub fn colour_phrases(w: &[String]) -> Vec<ColourHit> {
             if skipped.iter().any(|x| BREAKS.contains(&x.as_str()) || x == "or") {
                 return None;
             }
-            lex.part_at(w, k).map(|(p, m)| (p.to_vec(), k + m))
+            lex.part_at(w, k).map(|(p, m)| (p.to_vec(), k + m, lex.infill.get(&w[k..k + m].join(" "))))
         });
         let backward = || {
             (i.saturating_sub(5)..i).rev().find_map(|p| {
@@ -894,14 +894,19 @@ pub fn colour_phrases(w: &[String]) -> Vec<ColourHit> {
             phrase: w[start..end].join(" "),
             negated: negated_at(w, start),
         };
-        if let Some((params, end)) = forward {
+        if let Some((params, end, infill)) = forward {
+            // The last of joined colours goes to the part's infill where it has one.
+            let last = match infill.filter(|_| !pending.is_empty()) {
+                Some(inf) => inf.clone(),
+                None => params.clone(),
+            };
             for (s, e, pc) in pending.drain(..) {
                 out.push(ColourHit {
                     phrase: format!("{} {}", w[s..e].join(" "), w[after..end].join(" ")),
                     ..hit(s, end, params.clone(), pc)
                 });
             }
-            out.push(hit(i, end, params, c));
+            out.push(hit(i, end, last, c));
             i = end;
             continue;
         }
@@ -1176,6 +1181,27 @@ mod tests {
         let d = book.attributes("pale blue shutters", &params);
         let pale = crate::colour::parse_hex(&colour_of(&d, "window", "shutter_colour")).unwrap();
         assert!(pale.iter().zip([0x2f, 0x5d, 0x8a]).all(|(p, b)| *p > b), "{pale:?} is lighter than blue");
+    }
+
+    #[test]
+    fn a_two_coloured_frame_has_its_timbers_in_the_first_colour_and_its_infill_in_the_last() {
+        let params = ParamTable::shipped();
+        let book = RuleBook::shipped(&params).unwrap();
+        let a = book.attributes("a house with black and white timber framing", &params);
+        assert_eq!(a["beam"].style, "medieval half-timbered", "timber framing is half-timbering");
+        assert_eq!(colour_of(&a, "beam", "colour"), "#1c1c1c");
+        assert_eq!(colour_of(&a, "diagonal_brace", "colour"), "#1c1c1c");
+        assert_eq!(colour_of(&a, "empty_wall", "colour"), "#f4f3ee", "the infill is white");
+        // One colour is the frame's; joined colours before a part without an infill all go to it.
+        let b = book.attributes("dark oak timber framing", &params);
+        assert_ne!(colour_of(&b, "beam", "colour"), "none");
+        assert_eq!(colour_of(&b, "empty_wall", "colour"), "none");
+        let c = book.attributes("blue and white shutters", &params);
+        assert_eq!(colour_of(&c, "window", "shutter_colour"), "#f4f3ee");
+        assert_eq!(colour_of(&c, "empty_wall", "colour"), "none");
+        // The lexicon refuses an infill for a phrase that is not a part.
+        let bad = "[names]\nred = \"#ff0000\"\n[shades]\n[parts]\nwall = [\"empty_wall.colour\"]\n[infill]\nframe = [\"empty_wall.colour\"]\n";
+        assert!(crate::colour::Lexicon::from_toml(bad).is_err());
     }
 
     #[test]
