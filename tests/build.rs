@@ -364,7 +364,7 @@ fn has_colour(mats: &[(String, [f64; 3])], hex: &str) -> bool {
 }
 
 /// Colours the style text gives parts reach the GLB's materials: blue shutters, a red door,
-/// white walls; the glass stays clear; a thatched roof is drawn in thatch. Recipe pins take
+/// white walls; the glass stays clear, the door's stone surround stone; a thatched roof is drawn in thatch. Recipe pins take
 /// names and hex; a value that is no colour is an error on its line.
 #[test]
 fn colours_in_the_text_and_pins_reach_the_glb_materials() {
@@ -381,6 +381,14 @@ fn colours_in_the_text_and_pins_reach_the_glb_materials() {
     let m = role_materials(&glb_json(&out));
     assert!(has_colour(&m["window"], "#2f5d8a"), "blue shutters: {:?}", m["window"]);
     assert!(has_colour(&m["opening"], "#a8322c"), "red door: {:?}", m["opening"]);
+    // The door's stone surround and sill keep their stone beside the painted leaf.
+    let stone: Vec<_> =
+        m["opening"].iter().filter(|(n, _)| n.starts_with("limestone") || n.starts_with("stone")).collect();
+    assert!(
+        !stone.is_empty() && stone.iter().all(|(n, _)| !n.contains('~')),
+        "stone of the red door: {:?}",
+        m["opening"]
+    );
     assert!(has_colour(&m["empty_wall"], "#f4f3ee"), "white walls: {:?}", m["empty_wall"]);
     assert!(m["window"].iter().any(|(n, _)| n == "glass"), "the glass keeps its own colour: {:?}", m["window"]);
     assert!(m["sloped_roof"].iter().all(|(n, _)| n.starts_with("thatch")), "thatch: {:?}", m["sloped_roof"]);

@@ -82,6 +82,7 @@ impl Writer {
             alpha: 1.0,
             metallic: 0.0,
             roughness: 0.8,
+            masonry: false,
         });
         if let Some(t) = tint {
             m.color = crate::colour::linear(t);

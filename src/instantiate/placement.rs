@@ -731,11 +731,18 @@ pub(super) fn commit(
     }
     let mut c = blank(s.kind, s.id, &s.role, theta);
     let paint = colour(theta, "colour");
+    let lib = ctx.cx.lib;
+    let masonry = |name: &str| lib.materials.get(name).is_some_and(|x| x.masonry);
+    // Stone, brick and concrete keep their own colour beside parts that take paint (a red door's
+    // stone surround); a component all of masonry is painted as asked.
+    let all_masonry = parts.iter().flat_map(|(_, m, _)| m.tris.keys()).all(|n| masonry(n));
     for (k, mut m, t) in parts {
-        // The role's colour on every part but glass and the wall's own reveals (the key holds θ).
-        let lib = ctx.cx.lib;
+        // The role's colour on every part but glass, the wall's own reveals and masonry beside
+        // paintable parts (the key holds θ).
         let wall = ctx.wall_material.as_str();
-        m.tint(paint, |name| name == wall || lib.materials.get(name).is_some_and(|x| x.alpha < 1.0));
+        m.tint(paint, |name| {
+            name == wall || lib.materials.get(name).is_some_and(|x| x.alpha < 1.0) || (!all_masonry && masonry(name))
+        });
         let mesh = ctx.store(k, m);
         c.instances.push(Instance { mesh, rot, t });
     }

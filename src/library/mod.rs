@@ -128,6 +128,9 @@ pub struct Material {
     pub alpha: f64,
     pub metallic: f64,
     pub roughness: f64,
+    /// Stone, brick or concrete: a role's colour paints it only where the whole component is
+    /// such (a painted door keeps its stone surround; a wall of ashlar asked white is white).
+    pub masonry: bool,
 }
 
 #[derive(Debug, Clone)]
@@ -188,6 +191,8 @@ struct RawMaterial {
     metallic: f64,
     #[serde(default = "half")]
     roughness: f64,
+    #[serde(default)]
+    masonry: bool,
 }
 fn one() -> f64 {
     1.0
@@ -288,7 +293,16 @@ fn parse_materials(text: &str) -> Result<BTreeMap<String, Material>, LibraryErro
                 message: format!("material '{name}': values must lie in 0..1"),
             });
         }
-        out.insert(name, Material { color: m.color, alpha: m.alpha, metallic: m.metallic, roughness: m.roughness });
+        out.insert(
+            name,
+            Material {
+                color: m.color,
+                alpha: m.alpha,
+                metallic: m.metallic,
+                roughness: m.roughness,
+                masonry: m.masonry,
+            },
+        );
     }
     Ok(out)
 }
