@@ -360,13 +360,27 @@ fn small_word(x: &str) -> bool {
 /// Words after which a negation no longer reaches ("without balconies, with shutters").
 pub(super) const BREAKS: &[&str] = &["|", "with", "and", "but", "yet"];
 
-/// Every occurrence of `phrase` in `w` (word positions) with whether it is negated.
-fn occurrences(w: &[String], phrase: &str) -> Vec<(usize, bool)> {
+/// Every occurrence of `phrase` in `w`: its first word's position, the position after its last
+/// word, and whether it is negated. Colours may stand between the phrase's words ("a flat green
+/// roof" holds "flat roof"; the colour is the roof's).
+fn occurrences(w: &[String], phrase: &str) -> Vec<(usize, usize, bool)> {
     let p = words(phrase);
-    if p.is_empty() || p.len() > w.len() {
+    let lex = Lexicon::shipped();
+    let end_of = |i: usize| {
+        let mut j = i;
+        for (k, x) in p.iter().enumerate() {
+            while k > 0 && w.get(j) != Some(x) {
+                j += lex.colour_at(w, j)?.1;
+            }
+            (w.get(j) == Some(x)).then_some(())?;
+            j += 1;
+        }
+        Some(j)
+    };
+    if p.is_empty() {
         return vec![];
     }
-    (0..=w.len() - p.len()).filter(|&i| w[i..i + p.len()] == p[..]).map(|i| (i, negated_at(w, i))).collect()
+    (0..w.len()).filter_map(|i| end_of(i).map(|e| (i, e, negated_at(w, i)))).collect()
 }
 
 impl RuleBook {
@@ -468,7 +482,7 @@ impl RuleBook {
     pub fn read(&self, text: &str) -> Reading {
         let w = words(text);
         let taken = self.taken(&w);
-        let nearest = self.nearest_given(&w, &taken);
+        let nearest = self.nearest(&w, &taken);
         Reading { w, taken, nearest }
     }
 
@@ -497,7 +511,7 @@ impl RuleBook {
         let mut best: Option<(&StyleFile, Vec<String>)> = None;
         for s in &self.styles {
             let hits: Vec<String> =
-                s.phrases.iter().filter(|p| occurrences(w, p).iter().any(|(_, neg)| !neg)).cloned().collect();
+                s.phrases.iter().filter(|p| occurrences(w, p).iter().any(|(.., neg)| !neg)).cloned().collect();
             // More phrases win, a phrase that is also a part's modifier ("thatched", "flat roof")
             // or a kind of building ("church", "palace") counting only after the others ("a
             // victorian terrace with a thatched roof" is victorian, "a romanesque church"
@@ -537,10 +551,7 @@ impl RuleBook {
             .modifiers
             .iter()
             .flat_map(|m| &m.phrases)
-            .flat_map(|p| {
-                let n = words(p).len();
-                occurrences(w, p).into_iter().map(move |(at, _)| (at, at + n))
-            })
+            .flat_map(|p| occurrences(w, p).into_iter().map(|(at, end, _)| (at, end)))
             .collect();
         // The adjective inside a modifier's phrase: that phrase says it ("tall windows"); a
         // modifier on the part alone ("columns") does not.
@@ -574,9 +585,8 @@ impl RuleBook {
         let mut mark = |at: usize, len: usize| used[at..(at + len).min(w.len())].iter_mut().for_each(|u| *u = true);
         let phrases = self.styles.iter().flat_map(|s| &s.phrases).chain(self.modifiers.iter().flat_map(|m| &m.phrases));
         for p in phrases {
-            let n = words(p).len();
-            for (at, _) in occurrences(w, p) {
-                mark(at, n);
+            for (at, end, _) in occurrences(w, p) {
+                mark(at, end - at);
             }
         }
         for h in colour_phrases(w) {
@@ -588,14 +598,10 @@ impl RuleBook {
         used
     }
 
-    /// The semantic fallback's hits: the words no phrase took, other than small words and the
-    /// parts' own names ("walls"), nearest a style or modifier phrase (see [`super::semantic`]).
-    pub fn nearest(&self, w: &[String]) -> Vec<Nearest> {
-        self.nearest_given(w, &self.taken(w))
-    }
-
-    /// [`RuleBook::nearest`], with the words the phrases take already known.
-    fn nearest_given(&self, w: &[String], used: &[bool]) -> Vec<Nearest> {
+    /// The semantic fallback's hits: the words no phrase took (`used`), other than small words
+    /// and the parts' own names ("walls"), nearest a style or modifier phrase (see
+    /// [`super::semantic`]).
+    fn nearest(&self, w: &[String], used: &[bool]) -> Vec<Nearest> {
         let lex = Lexicon::shipped();
         let candidate: Vec<bool> = (0..w.len())
             .map(|i| !used[i] && !small_word(&w[i]) && lex.part_at(w, i).is_none_or(|(_, n)| n != 1))
@@ -640,7 +646,7 @@ impl RuleBook {
         let mut applied: Vec<(usize, &Modifier, String)> = Vec::new();
         for m in self.modifiers.iter().filter(|m| m.facade != Rhythm::default()) {
             for p in &m.phrases {
-                for (at, neg) in occurrences(w, p) {
+                for (at, _, neg) in occurrences(w, p) {
                     if !neg {
                         applied.push((at, m, format!("\"{p}\"")));
                     }
@@ -728,7 +734,7 @@ impl RuleBook {
         let mut applied: Vec<(usize, bool, &Modifier, String)> = Vec::new();
         for m in &self.modifiers {
             for p in &m.phrases {
-                for (at, neg) in occurrences(w, p) {
+                for (at, _, neg) in occurrences(w, p) {
                     applied.push((at, neg, m, format!("\"{p}\"")));
                 }
             }
@@ -1081,12 +1087,12 @@ mod tests {
         ];
         let (mut fired, mut wrong, mut held) = (0, Vec::new(), Vec::new());
         for (word, want) in cases {
-            let w = words(word);
-            if book.unmatched(word).len() + book.nearest(&w).len() != 1 {
+            let nearest = book.read(word).nearest;
+            if book.unmatched(word).len() + nearest.len() != 1 {
                 held.push(word);
                 continue;
             }
-            for n in book.nearest(&w) {
+            for n in nearest {
                 let label = match n.target {
                     Target::Style(i) => format!("style:{} {}", book.styles[i].name, n.phrase),
                     Target::Modifier(i) => {
@@ -1265,6 +1271,26 @@ mod tests {
         assert_eq!(book.unmatched("a cosy english cottage"), vec!["cosy".to_string()]);
         assert_eq!(book.unmatched("a victorian house with blue shutters and no balconies"), Vec::<String>::new());
         assert_eq!(book.unmatched("a wibbly house, teal, wibbly"), vec!["wibbly".to_string(), "teal".to_string()]);
+        // A colour inside a phrase leaves the phrase whole.
+        assert!(book.unmatched("a modern house with white rendered walls and a flat green roof").is_empty());
+    }
+
+    #[test]
+    fn a_colour_between_a_phrases_words_leaves_the_phrase_whole() {
+        let params = ParamTable::shipped();
+        let book = RuleBook::shipped(&params).unwrap();
+        let head = |t: &str| match &book.attributes(t, &params)["window"].procedural_params_theta_r["head_profile"] {
+            ParamValue::Text(s) => s.clone(),
+            v => panic!("{v:?}"),
+        };
+        assert_eq!(head("a baroque house"), "arched");
+        assert_eq!(head("a baroque house with square windows"), "flat");
+        assert_eq!(head("a baroque house with square white windows"), "flat");
+        assert_eq!(head("a baroque house with square dark green windows"), "flat");
+        // The colour is still the windows'; other words still break the phrase.
+        let a = book.attributes("a baroque house with square white windows", &params);
+        assert_eq!(colour_of(&a, "window", "colour"), "#f4f3ee");
+        assert_eq!(head("a baroque house with square and tall windows"), "arched");
     }
 
     #[test]
