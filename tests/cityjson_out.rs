@@ -145,7 +145,7 @@ fn a_3dbag_building_comes_back_as_lod3_cityjson_with_its_ids_attributes_and_crs(
         .filter(|s| s["type"] == "Window")
         .map(|s| s["proxybuild_slot"].as_str().unwrap())
         .collect();
-    assert_eq!(windows.len(), 24, "one Window surface per window slot: {windows:?}");
+    assert_eq!(windows.len(), 28, "one Window surface per window slot (the gables have theirs): {windows:?}");
     // In place: every vertex within the input's extent (a window frame may stand 0.3 m proud).
     let e: Vec<f64> =
         input["metadata"]["geographicalExtent"].as_array().unwrap().iter().map(|x| x.as_f64().unwrap()).collect();

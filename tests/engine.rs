@@ -319,12 +319,13 @@ fn a_member_beside_a_window_drops_its_shutters_incrementally_too() {
     assert!(dropped >= 1, "a pipe beside a shuttered window should take its shutters away");
 }
 
-/// A recipe on a raw 3D BAG building (coarse LoD2 walls, one polygon each) gets windows with no
+/// A recipe on a raw real LoD2 building (coarse walls, one polygon each) gets windows with no
 /// manual step: `partition auto` cuts the walls before the proxy is predicted. Every building of
-/// the polygonal 3D BAG files; windows on at least 90% of the wall faces at least 3 m wide and
-/// 2.5 m tall (26 of 28 today: on the other two the network calls the cut window cell a wall;
-/// issue 15's target is all of them), NCR ≥ 99.5%. (The multi-LoD file's LoD2.2 is triangulated:
-/// its walls are triangles, which take no window until triangles are merged back into polygons.)
+/// the polygonal 3D BAG, Den Haag and Zurich files (the multi-LoD file's triangulated LoD2.2 is
+/// merged back into polygons first); windows on at least 99% of the wall faces that are at
+/// least 3 m wide and 2.5 m tall and not slivers (480 of 482 today; issue 15's target is all),
+/// gables and walls clipped by a roof line included; NCR ≥ 99.5%. Sheds and poles, with no such
+/// wall, are left whole.
 #[test]
 fn raw_3dbag_buildings_get_windows_without_a_manual_step() {
     use proxybuild::dataset::partition::Partitioned;
@@ -332,7 +333,13 @@ fn raw_3dbag_buildings_get_windows_without_a_manual_step() {
     let data = shared_data().join("cityjson");
     let mut e = Engine::shipped(Settings { allow_outside_shells: true, ..Default::default() }).unwrap();
     let (mut buildings, mut walls, mut bare, mut components, mut colliding) = (0, 0, 0, 0, 0);
-    for file in ["3dbag_b2.city.json", "3dbag_v21_workshop_sample.city.json"] {
+    for file in [
+        "3dbag_b2.city.json",
+        "3dbag_v21_workshop_sample.city.json",
+        "3dbag_multi_lod_10buildings.city.json",
+        "denhaag_random_5.city.jsonl",
+        "zurich_subset_lod2.city.json",
+    ] {
         let path = data.join(file);
         for raw in proxybuild::shell::load(&path, &Default::default()).unwrap() {
             let object = raw.object.clone().unwrap();
@@ -342,6 +349,22 @@ fn raw_3dbag_buildings_get_windows_without_a_manual_step() {
             let (Some(b), Some(l)) = (&o.building, &o.loaded) else {
                 panic!("{object}: no building: {:?}", o.diagnostics)
             };
+            let g = proxybuild::graph::build(&raw);
+            // The wall faces that can hold a window: 3 × 2.5 m at least and not a sliver.
+            let big: Vec<(usize, &proxybuild::graph::FaceMetric)> = g
+                .faces
+                .iter()
+                .enumerate()
+                .filter(|(_, m)| {
+                    m.normal.z.abs() <= 0.17
+                        && m.width_u >= 3.0
+                        && m.height_v >= 2.5
+                        && m.area >= 0.4 * m.width_u * m.height_v
+                })
+                .collect();
+            if big.is_empty() {
+                continue; // a shed or a pole: nothing to cut
+            }
             assert!(matches!(l.partition, Partitioned::Cut(_)), "{object}: a coarse shell is cut: {:?}", l.partition);
             assert!(o.diagnostics.iter().any(|d| d.code == "partitioned"), "{object}: the cut is reported");
             buildings += 1;
@@ -354,13 +377,9 @@ fn raw_3dbag_buildings_get_windows_without_a_manual_step() {
                 .filter(|c| c.role == "window" && c.kind == proxybuild::recipe::SlotKind::Face)
                 .map(|c| &l.graph.faces[c.slot])
                 .collect();
-            let g = proxybuild::graph::build(&raw);
             // The cut shell is in the raw shell's place: compare in world coordinates.
             let shift = l.shell.origin - raw.origin;
-            for (fi, m) in g.faces.iter().enumerate() {
-                if m.normal.z.abs() > 0.17 || m.width_u < 3.0 || m.height_v < 2.5 {
-                    continue;
-                }
+            for (fi, m) in big {
                 walls += 1;
                 let on_it = windows.iter().any(|w| {
                     let p = w.centre + shift - m.origin;
@@ -370,17 +389,32 @@ fn raw_3dbag_buildings_get_windows_without_a_manual_step() {
                         && (0.0..=m.height_v).contains(&p.dot(m.v))
                 });
                 if !on_it {
-                    eprintln!("{object}: wall face {fi} ({:.1} × {:.1} m) has no window", m.width_u, m.height_v);
+                    eprintln!("{object}: wall face {} ({:.1} × {:.1} m) has no window", fi, m.width_u, m.height_v);
+                    // What the cut made of it: every piece in its plane, its role and size.
+                    for (ci, c) in l.graph.faces.iter().enumerate() {
+                        let p = c.centre + shift - m.origin;
+                        if c.normal.dot(m.normal) > 0.999 && p.dot(m.normal).abs() < 0.05 {
+                            let r = b.slots.iter().find(|r| r.kind == proxybuild::recipe::SlotKind::Face && r.id == ci);
+                            eprintln!(
+                                "  cut face {ci}: {:.2} × {:.2} m at v {:.2}: {:?} {:.2?}",
+                                c.width_u,
+                                c.height_v,
+                                p.dot(m.v),
+                                r.map(|r| (&r.role, &r.state)),
+                                l.pred.face[ci]
+                            );
+                        }
+                    }
                     bare += 1;
                 }
             }
         }
     }
     let ncr = 1.0 - colliding as f64 / components.max(1) as f64;
-    assert!(buildings >= 5 && walls >= 25, "{buildings} buildings, {walls} walls");
+    assert!(buildings >= 70 && walls >= 450, "{buildings} buildings, {walls} walls");
     eprintln!("{buildings} buildings, {walls} walls, {bare} without a window, NCR {ncr}");
     assert!(ncr >= 0.995, "NCR {ncr} over {components} components");
-    assert!(bare * 10 <= walls, "{bare} of {walls} walls have no window");
+    assert!(bare * 100 <= walls, "{bare} of {walls} walls have no window");
 }
 
 /// A shell without metric scale and with another up axis — the hand-made house written Y-up in

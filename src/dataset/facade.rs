@@ -107,6 +107,67 @@ pub fn partition_holed(
     us: Vec<f64>,
     vs: Vec<f64>,
     fill: &'static str,
+    insert: impl FnMut(usize, usize, [f64; 4]) -> Insert,
+) -> Partition {
+    partition_fitting(poly, holes, (us, vs), fill, Fit::Exact, insert)
+}
+
+/// How a window or hole that does not fit its cell as planned is treated.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Fit {
+    /// Left out: the cell stays the fill role (the generator's facades).
+    Exact,
+    /// Made lower, narrower and slid sideways until it fits, down to 0.5 × 0.6 m: a gable's or a
+    /// clipped top cell's window beside a sloping edge (real shells' walls, `partition`).
+    Shrink,
+}
+
+/// The window or hole rectangles tried in a cell `[u0, u1] × [v0, v1]` in place of the planned
+/// one `(a, b, c, d)` (its sill `c − v0`, its wished height `want`): the sill as planned, 0.3 m
+/// lower, and at 0.3 m; at each, the top as wished (under the cell's 0.25 m lintel), then 3/4 and
+/// 1/2 of it and 0.6 m, then narrower down to 0.5 m, each slid from the cell's middle out to its
+/// margins.
+fn shrunk(cell: [f64; 4], (a, b, c, _): (f64, f64, f64, f64), want: f64) -> Vec<(f64, f64, f64, f64)> {
+    let [u0, v0, u1, v1] = cell;
+    let w0 = b - a;
+    let mut out = Vec::new();
+    let sill = c - v0;
+    let mut sills = vec![sill, (sill - 0.3).max(0.3), 0.3_f64.min(sill)];
+    sills.dedup_by(|x, y| (*x - *y).abs() < 1e-9);
+    for s in sills {
+        let c = v0 + s;
+        let h0 = want.min(v1 - 0.25 - c);
+        if h0 < 0.6 {
+            continue;
+        }
+        for h in [h0, 0.75 * h0, 0.5 * h0, 0.6].into_iter().filter(|h| *h >= 0.6) {
+            for w in [w0, 0.75 * w0, 0.5 * w0, 0.5].into_iter().filter(|w| *w >= 0.5) {
+                let (lo, hi) = (u0 + 0.2, u1 - 0.2 - w);
+                if hi < lo {
+                    continue;
+                }
+                let mid = (lo + hi) / 2.0;
+                // The middle, then steps out to both sides in turn.
+                out.push((mid, mid + w, c, c + h));
+                for k in 1..=4 {
+                    for x in [mid - (mid - lo) * f64::from(k) / 4.0, mid + (hi - mid) * f64::from(k) / 4.0] {
+                        out.push((x, x + w, c, c + h));
+                    }
+                }
+            }
+        }
+    }
+    out
+}
+
+/// [`partition_holed`], with a choice of what a window that does not fit its cell becomes.
+/// `grid` holds the bay lines (u) and the storey lines (v).
+pub fn partition_fitting(
+    poly: &[DVec2],
+    holes: &[Vec<DVec2>],
+    (us, vs): (Vec<f64>, Vec<f64>),
+    fill: &'static str,
+    fit: Fit,
     mut insert: impl FnMut(usize, usize, [f64; 4]) -> Insert,
 ) -> Partition {
     let mut g = to_geo(poly);
@@ -167,12 +228,29 @@ pub fn partition_holed(
             };
             // An insert must fit: sizes, margins, and wholly inside the polygon with 0.2 m to spare
             // above (a clipped top cell under a sloping roof line can still take a window).
-            let fits = planned.filter(|&(a, b, c, d, _)| {
+            let fit_in = |&(a, b, c, d): &(f64, f64, f64, f64)| {
                 let margin = rect(a, c, b, d + 0.2);
-                b - a >= 0.3 && d - c >= 0.3 && a - u0 >= 0.2 && u1 - b >= 0.2 && {
+                b - a >= 0.3 && d - c >= 0.3 && a - u0 >= 0.2 && u1 - b >= 0.2 && d <= v1 - 0.25 + 1e-9 && {
                     let m = g.intersection(&to_geo(&margin)).unsigned_area();
                     (m - (b - a) * (d + 0.2 - c)).abs() <= 1e-7 * m.max(1.0)
                 }
+            };
+            let want = match what {
+                Insert::Window { height, .. } | Insert::Hole { height, .. } => height,
+                _ => 0.0,
+            };
+            let fits = planned.and_then(|(a, b, c, d, role)| {
+                let planned_fits = fit_in(&(a, b, c, d));
+                // Shrinking looks further where the planned window does not fit, or fits only
+                // squeezed under the cell's top to less than it asked (and less than 1.1 m).
+                let short = d - c < want.min(1.1) - 1e-9;
+                if fit == Fit::Exact || !matches!(role, "window" | "hole") || (planned_fits && !short) {
+                    return planned_fits.then_some((a, b, c, d, role));
+                }
+                let tried = shrunk([u0, v0, u1, v1], (a, b, c, d), want);
+                let tall = tried.iter().find(|r| r.3 - r.2 >= want.min(1.1) - 1e-9 && fit_in(r));
+                let any = || if planned_fits { Some((a, b, c, d)) } else { tried.iter().copied().find(fit_in) };
+                tall.copied().or_else(any).map(|(a, b, c, d)| (a, b, c, d, role))
             });
             let Some((a, b, c, d, role)) = fits else {
                 clip(cell, fill, j, i, &mut pieces);
@@ -201,6 +279,44 @@ mod tests {
             a += r[k].perp_dot(r[(k + 1) % r.len()]);
         }
         a / 2.0
+    }
+
+    /// The windows a partition cut, as (u0, v0, u1, v1).
+    fn windows(p: &Partition) -> Vec<[f64; 4]> {
+        p.inserts.iter().filter(|x| x.3 == "window").map(|x| x.2).collect()
+    }
+
+    #[test]
+    fn a_gable_split_at_its_apex_gets_shrunk_windows_beside_its_slopes() {
+        // A 4 × 2.5 m gable triangle, its two bays meeting under the apex.
+        let poly = vec![DVec2::new(0.0, 0.0), DVec2::new(4.0, 0.0), DVec2::new(2.0, 2.5)];
+        let win = |_: usize, _: usize, _: [f64; 4]| Insert::Window { width: 0.45, sill: 0.9, height: 1.5 };
+        let cut = |fit| partition_fitting(&poly, &[], (vec![0.0, 2.0, 4.0], vec![0.0, 2.5]), "empty_wall", fit, win);
+        assert!(windows(&cut(Fit::Exact)).is_empty(), "the planned windows cross the slopes");
+        let p = cut(Fit::Shrink);
+        let w = windows(&p);
+        assert_eq!(w.len(), 2, "one per bay: {w:?}");
+        let inside = |u: f64, v: f64| v >= 0.0 && v <= 2.5 * (1.0 - (u - 2.0).abs() / 2.0) + 1e-9;
+        for [a, c, b, d] in w {
+            assert!(b - a >= 0.5 - 1e-9 && d - c >= 0.6 - 1e-9, "at least 0.5 × 0.6 m: {a} {c} {b} {d}");
+            assert!(inside(a, d + 0.2) && inside(b, d + 0.2), "under the slope with 0.2 m to spare: {a} {b} {d}");
+        }
+        let total: f64 = p.pieces.iter().map(|x| area(&x.ring)).sum();
+        assert!((total - 5.0).abs() < 1e-6, "the pieces tile the gable: {total}");
+    }
+
+    #[test]
+    fn a_window_squeezed_under_a_low_band_is_lowered_rather_than_cut_short() {
+        // A 3 × 1.9 m band (a storey line through a top wall) and a 1.5 m window on a 0.9 m sill:
+        // as planned it would be 0.75 m tall under the 0.25 m lintel strip.
+        let poly = vec![DVec2::new(0.0, 0.0), DVec2::new(3.0, 0.0), DVec2::new(3.0, 1.9), DVec2::new(0.0, 1.9)];
+        let win = |_: usize, _: usize, _: [f64; 4]| Insert::Window { width: 0.45, sill: 0.9, height: 1.5 };
+        let cut =
+            |fit| windows(&partition_fitting(&poly, &[], (vec![0.0, 3.0], vec![0.0, 1.9]), "empty_wall", fit, win));
+        let exact = cut(Fit::Exact);
+        assert!((exact[0][3] - exact[0][1] - 0.75).abs() < 1e-9, "{exact:?}");
+        let [_, c, _, d] = cut(Fit::Shrink)[0];
+        assert!(d - c >= 1.1 - 1e-9 && c >= 0.3 - 1e-9 && d <= 1.65 + 1e-9, "sill {c}, top {d}");
     }
 
     #[test]

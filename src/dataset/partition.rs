@@ -5,7 +5,7 @@
 
 use glam::{DVec2, DVec3};
 
-use super::facade::{Insert, hole_lines, levels, partition_holed};
+use super::facade::{Fit, Insert, hole_lines, levels, partition_fitting};
 use super::labelled::{Builder, LabelledShell};
 use crate::geom;
 use crate::graph;
@@ -44,9 +44,13 @@ impl Default for PartitionOptions {
 
 impl PartitionOptions {
     /// The window height: as given (at most the storey less 0.8 m), else the storey less 1.5 m
-    /// (0.6–1.6 m).
+    /// (0.6–1.6 m). A window taller than 1.9 m keeps its height only where it leaves a sill of
+    /// 0.5 m at most (a shop front on its stallriser); else it is 1.9 m, the tallest window on a
+    /// sill the generator draws, so that the shipped network knows the cell (a 2 m cell over a
+    /// 0.9 m sill strip was read as wall over a door).
     pub fn window_height(&self) -> f64 {
         match self.window_height {
+            Some(h) if h > 1.9 && self.storey - 0.3 - h > 0.5 => 1.9f64.min(self.storey - 0.8).max(0.6),
             Some(h) => h.clamp(0.6, (self.storey - 0.8).max(0.6)),
             None => (self.storey - 1.5).clamp(0.6, 1.6),
         }
@@ -253,7 +257,7 @@ pub fn partition_shell(
         let on_ground = zmin < 0.3;
         let door_bay = (us.len() - 1) / 2;
         let is_door_wall = door_wall == Some(fi);
-        let part = partition_holed(outer, holes, us, vs, "empty_wall", |j, i, _| {
+        let part = partition_fitting(outer, holes, (us, vs), "empty_wall", Fit::Shrink, |j, i, _| {
             if j == 0 && on_ground && is_door_wall && i == door_bay {
                 Insert::Door { width: 1.1, height: 2.2 }
             } else {
@@ -320,6 +324,16 @@ mod tests {
     /// A 12 × 8 × 6 m box: four coarse walls, a roof, a ground.
     const BOX: &str = "v 0 0 0\nv 12 0 0\nv 12 8 0\nv 0 8 0\nv 0 0 6\nv 12 0 6\nv 12 8 6\nv 0 8 6\n\
         f 1 4 3 2\nf 5 6 7 8\nf 1 2 6 5\nf 2 3 7 6\nf 3 4 8 7\nf 4 1 5 8\n";
+
+    #[test]
+    fn tall_windows_stay_in_the_networks_range_but_shop_fronts_keep_their_height() {
+        let o = |storey: f64, h: f64| PartitionOptions { storey, window_height: Some(h), ..Default::default() };
+        // A tall canal-house window on a 0.9 m sill is drawn as the generator's tallest, 1.9 m.
+        assert_eq!((o(3.2, 2.0).window_height(), o(3.2, 2.0).sill()), (1.9, 0.9));
+        // A shop front asks for a low stallriser: it keeps its height, under the storey less 0.8 m.
+        assert!((o(3.2, 2.6).window_height() - 2.4).abs() < 1e-9 && o(3.2, 2.6).sill() <= 0.5);
+        assert_eq!(o(3.0, 1.4).window_height(), 1.4);
+    }
 
     #[test]
     fn a_coarse_box_is_cut_once_and_its_cut_is_left_alone() {
