@@ -333,6 +333,7 @@ fn raw_3dbag_buildings_get_windows_without_a_manual_step() {
     let data = shared_data().join("cityjson");
     let mut e = Engine::shipped(Settings { allow_outside_shells: true, ..Default::default() }).unwrap();
     let (mut buildings, mut walls, mut bare, mut components, mut colliding) = (0, 0, 0, 0, 0);
+    let (mut cells, mut taken) = (0, 0);
     for file in [
         "3dbag_b2.city.json",
         "3dbag_v21_workshop_sample.city.json",
@@ -365,7 +366,12 @@ fn raw_3dbag_buildings_get_windows_without_a_manual_step() {
             if big.is_empty() {
                 continue; // a shed or a pole: nothing to cut
             }
-            assert!(matches!(l.partition, Partitioned::Cut(_)), "{object}: a coarse shell is cut: {:?}", l.partition);
+            let Partitioned::Cut(cut) = l.partition else {
+                panic!("{object}: a coarse shell is cut: {:?}", l.partition)
+            };
+            cells += cut.windows;
+            taken +=
+                b.slots.iter().filter(|r| r.kind == proxybuild::recipe::SlotKind::Face && r.role == "window").count();
             assert!(o.diagnostics.iter().any(|d| d.code == "partitioned"), "{object}: the cut is reported");
             buildings += 1;
             components += b.components.iter().filter(|c| !c.boxes.is_empty()).count();
@@ -412,7 +418,9 @@ fn raw_3dbag_buildings_get_windows_without_a_manual_step() {
     }
     let ncr = 1.0 - colliding as f64 / components.max(1) as f64;
     assert!(buildings >= 70 && walls >= 450, "{buildings} buildings, {walls} walls");
-    eprintln!("{buildings} buildings, {walls} walls, {bare} without a window, NCR {ncr}");
+    eprintln!(
+        "{buildings} buildings, {walls} walls, {bare} without a window, NCR {ncr}; {taken} windows in {cells} cut window cells"
+    );
     assert!(ncr >= 0.995, "NCR {ncr} over {components} components");
     assert!(bare * 100 <= walls, "{bare} of {walls} walls have no window");
 }
@@ -567,7 +575,7 @@ fn the_style_line_says_which_words_matched_nothing() {
 
 #[test]
 fn a_large_partitioned_block_rebuilds_a_pin_incrementally_and_equal_to_fresh() {
-    // The 3,471-slot block of `bench --lsp` (examples/zurich_block.proxy), on the shared fixture.
+    // The 3,472-slot block of `bench --lsp` (examples/zurich_block.proxy), on the shared fixture.
     let dir = tempfile::tempdir().unwrap();
     std::fs::copy(shared_data().join("cityjson/zurich_subset_lod2.city.json"), dir.path().join("z.city.json")).unwrap();
     let example = std::fs::read_to_string(example("zurich_block.proxy")).unwrap();
@@ -584,7 +592,18 @@ fn a_large_partitioned_block_rebuilds_a_pin_incrementally_and_equal_to_fresh() {
     assert!(b0.slots.len() > 3000, "{} slots", b0.slots.len());
     let windows: Vec<usize> =
         b0.slots.iter().filter(|s| s.role == "window" && s.asset.is_some()).map(|s| s.id).collect();
-    assert!(windows.len() > 100, "{} windows", windows.len());
+    // Its ten storeys of small windows (2.6 m storeys, 1.6 m bays, "many small windows") are
+    // windows on every storey: each window cell the cut made is a placed window (235 of 684
+    // while the cells were smaller than any window the network was trained on).
+    let Some(proxybuild::dataset::partition::Partitioned::Cut(cut)) = first.loaded.as_ref().map(|l| l.partition) else {
+        panic!("the block is cut")
+    };
+    assert!(
+        windows.len() >= cut.windows && cut.windows > 600,
+        "{} windows in {} window cells",
+        windows.len(),
+        cut.windows
+    );
     let mut text = base.clone();
     for (k, w) in windows.iter().step_by(windows.len() / 3).take(3).enumerate() {
         text += &format!("face {w} window.recess_depth_m = {:.2}\n", 0.1 + 0.05 * k as f64);

@@ -32,7 +32,7 @@ pub struct BenchArgs {
     #[arg(long)]
     pub lsp: bool,
     /// Recipes for --lsp (default: examples/timber_house.proxy, examples/round_tower.proxy and,
-    /// with the shared fixtures beside the clone, the 3,471-slot examples/zurich_block.proxy).
+    /// with the shared fixtures beside the clone, the 3,472-slot examples/zurich_block.proxy).
     #[arg(long)]
     pub recipe: Vec<PathBuf>,
     /// One-pin saves per server (with --lsp).

@@ -43,15 +43,16 @@ impl Default for PartitionOptions {
 }
 
 impl PartitionOptions {
-    /// The window height: as given (at most the storey less 0.8 m), else the storey less 1.5 m
-    /// (0.6–1.6 m). A window taller than 1.9 m keeps its height only where it leaves a sill of
+    /// The window height: as given (at least 1.1 m, the shortest window on a sill the generator
+    /// draws, where the storey has room for it, and at most the storey less 0.8 m), else the
+    /// storey less 1.5 m (0.6–1.6 m). A window taller than 1.9 m keeps its height only where it leaves a sill of
     /// 0.5 m at most (a shop front on its stallriser); else it is 1.9 m, the tallest window on a
     /// sill the generator draws, so that the shipped network knows the cell (a 2 m cell over a
     /// 0.9 m sill strip was read as wall over a door).
     pub fn window_height(&self) -> f64 {
         match self.window_height {
             Some(h) if h > 1.9 && self.storey - 0.3 - h > 0.5 => 1.9f64.min(self.storey - 0.8).max(0.6),
-            Some(h) => h.clamp(0.6, (self.storey - 0.8).max(0.6)),
+            Some(h) => h.clamp(1.1f64.min(self.storey - 1.4).max(0.6), (self.storey - 0.8).max(0.6)),
             None => (self.storey - 1.5).clamp(0.6, 1.6),
         }
     }
@@ -257,11 +258,12 @@ pub fn partition_shell(
         let on_ground = zmin < 0.3;
         let door_bay = (us.len() - 1) / 2;
         let is_door_wall = door_wall == Some(fi);
-        let part = partition_fitting(outer, holes, (us, vs), "empty_wall", Fit::Shrink, |j, i, _| {
+        let part = partition_fitting(outer, holes, (us, vs), "empty_wall", Fit::Shrink, |j, i, cell| {
             if j == 0 && on_ground && is_door_wall && i == door_bay {
                 Insert::Door { width: 1.1, height: 2.2 }
             } else {
-                Insert::Window { width: opts.window_share, sill: opts.sill(), height: opts.window_height() }
+                let width = window_share(opts.window_share, cell[2] - cell[0]);
+                Insert::Window { width, sill: opts.sill(), height: opts.window_height() }
             }
         });
         // Back to 3D, snapping to the original boundary so neighbours keep matching exactly.
@@ -297,6 +299,13 @@ pub fn partition_shell(
     (out, rep)
 }
 
+/// The share of a bay `bay` metres wide that its window takes: `share`, but at least 0.84 m
+/// wide (the narrowest window the generator draws, 35% of a 2.4 m bay) where that leaves 0.25 m
+/// of wall at each side, so that the shipped network knows the cell.
+fn window_share(share: f64, bay: f64) -> f64 {
+    share.max((0.84 / bay).min(1.0 - 0.5 / bay))
+}
+
 /// A face kept as it is; one with holes is triangulated (the output has no holes).
 fn add_whole(b: &mut Builder, rings: &[Vec<DVec3>], n: DVec3, role: &'static str) {
     if rings.len() == 1 {
@@ -326,13 +335,21 @@ mod tests {
         f 1 4 3 2\nf 5 6 7 8\nf 1 2 6 5\nf 2 3 7 6\nf 3 4 8 7\nf 4 1 5 8\n";
 
     #[test]
-    fn tall_windows_stay_in_the_networks_range_but_shop_fronts_keep_their_height() {
+    fn windows_stay_in_the_networks_range_but_shop_fronts_keep_their_height() {
         let o = |storey: f64, h: f64| PartitionOptions { storey, window_height: Some(h), ..Default::default() };
         // A tall canal-house window on a 0.9 m sill is drawn as the generator's tallest, 1.9 m.
         assert_eq!((o(3.2, 2.0).window_height(), o(3.2, 2.0).sill()), (1.9, 0.9));
         // A shop front asks for a low stallriser: it keeps its height, under the storey less 0.8 m.
         assert!((o(3.2, 2.6).window_height() - 2.4).abs() < 1e-9 && o(3.2, 2.6).sill() <= 0.5);
         assert_eq!(o(3.0, 1.4).window_height(), 1.4);
+        // "many small windows" (1.0 m) are drawn 1.1 m tall where the storey has room for it.
+        assert_eq!(o(2.6, 1.0).window_height(), 1.1);
+        assert_eq!(o(2.2, 1.0).window_height(), 1.0);
+        assert!((o(2.2, 0.7).window_height() - 0.8).abs() < 1e-9);
+        // and at least 0.84 m wide, leaving 0.25 m of wall at each side.
+        assert_eq!(window_share(0.4, 3.0), 0.4);
+        assert!((window_share(0.4, 1.6) - 0.525).abs() < 1e-9);
+        assert!((window_share(0.4, 1.0) - 0.5).abs() < 1e-9);
     }
 
     #[test]
