@@ -322,8 +322,8 @@ fn a_member_beside_a_window_drops_its_shutters_incrementally_too() {
 /// A recipe on a raw real LoD2 building (coarse walls, one polygon each) gets windows with no
 /// manual step: `partition auto` cuts the walls before the proxy is predicted. Every building of
 /// the polygonal 3D BAG, Den Haag and Zurich files (the multi-LoD file's triangulated LoD2.2 is
-/// merged back into polygons first); windows on at least 99% of the wall faces that are at
-/// least 3 m wide and 2.5 m tall and not slivers (480 of 482 today; issue 15's target is all),
+/// merged back into polygons first); windows on all but one in 400 of the wall faces that are at
+/// least 3 m wide and 2.5 m tall and not slivers (481 of 482 today; issue 15's target is all),
 /// gables and walls clipped by a roof line included; NCR ≥ 99.5%. Sheds and poles, with no such
 /// wall, are left whole.
 #[test]
@@ -422,7 +422,7 @@ fn raw_3dbag_buildings_get_windows_without_a_manual_step() {
         "{buildings} buildings, {walls} walls, {bare} without a window, NCR {ncr}; {taken} windows in {cells} cut window cells"
     );
     assert!(ncr >= 0.995, "NCR {ncr} over {components} components");
-    assert!(bare * 100 <= walls, "{bare} of {walls} walls have no window");
+    assert!(bare * 400 <= walls, "{bare} of {walls} walls have no window");
 }
 
 /// A shell without metric scale and with another up axis — the hand-made house written Y-up in

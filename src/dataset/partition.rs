@@ -243,11 +243,14 @@ pub fn partition_shell(
         let avoid_v: Vec<f64> = m.polygon.iter().flatten().map(|p| p.y).collect();
         let n_bays = (m.width_u / opts.bay).round().max(1.0);
         let mut us = levels(0.0, m.width_u, 0.0, m.width_u / n_bays, 0.4, &avoid_u);
+        // A wall off the ground and lower than a storey (above a lower roof, a gable's top) is
+        // one band: a storey line through it would leave two bands too low for any window.
+        let one_band = zmin >= 0.3 && m.height_v < opts.storey;
         let mut vs: Vec<f64> = levels(
             zmin,
             zmin + m.height_v * vz,
             0.0,
-            opts.storey,
+            if one_band { 0.0 } else { opts.storey },
             0.4,
             &avoid_v.iter().map(|v| zmin + v * vz).collect::<Vec<_>>(),
         )
