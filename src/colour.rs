@@ -31,6 +31,11 @@ struct RawLexicon {
     infill: BTreeMap<String, Vec<String>>,
 }
 
+/// A phrase as the lexicon keys it: its words joined by single spaces.
+fn phrase_key(k: &str) -> String {
+    k.split_whitespace().collect::<Vec<_>>().join(" ")
+}
+
 /// The colour words of the style text.
 #[derive(Debug, Clone)]
 pub struct Lexicon {
@@ -57,7 +62,7 @@ impl Lexicon {
         let mut names = BTreeMap::new();
         for (k, v) in raw.names {
             let rgb = parse_hex(&v).ok_or_else(|| LexiconError(format!("{k}: '{v}' is not #rrggbb")))?;
-            names.insert(k.split_whitespace().collect::<Vec<_>>().join(" "), rgb);
+            names.insert(phrase_key(&k), rgb);
         }
         let mut shades = BTreeMap::new();
         for (k, s) in raw.shades {
@@ -67,17 +72,18 @@ impl Lexicon {
             }
             shades.insert(k, (rgb, s.amount));
         }
+        let params_ok = |v: &[String]| !v.is_empty() && v.iter().all(|p| p.contains('.'));
         let mut parts = BTreeMap::new();
         for (k, v) in raw.parts {
-            if v.is_empty() || v.iter().any(|p| !p.contains('.')) {
+            if !params_ok(&v) {
                 return Err(LexiconError(format!("part '{k}': every entry is ROLE.PARAM")));
             }
-            parts.insert(k.split_whitespace().collect::<Vec<_>>().join(" "), v);
+            parts.insert(phrase_key(&k), v);
         }
         let mut infill = BTreeMap::new();
         for (k, v) in raw.infill {
-            let k = k.split_whitespace().collect::<Vec<_>>().join(" ");
-            if !parts.contains_key(&k) || v.is_empty() || v.iter().any(|p| !p.contains('.')) {
+            let k = phrase_key(&k);
+            if !parts.contains_key(&k) || !params_ok(&v) {
                 return Err(LexiconError(format!("infill '{k}': a part phrase, and every entry is ROLE.PARAM")));
             }
             infill.insert(k, v);

@@ -327,7 +327,7 @@ fn a_member_beside_a_window_drops_its_shutters_incrementally_too() {
 /// gables and walls clipped by a roof line included; NCR ≥ 99.5%. Sheds and poles, with no such
 /// wall, are left whole.
 #[test]
-fn raw_3dbag_buildings_get_windows_without_a_manual_step() {
+fn raw_real_lod2_buildings_get_windows_without_a_manual_step() {
     use proxybuild::dataset::partition::Partitioned;
     let dir = tempfile::tempdir().unwrap();
     let data = shared_data().join("cityjson");

@@ -247,10 +247,19 @@ pub fn partition_fitting(
                 if fit == Fit::Exact || !matches!(role, "window" | "hole") || (planned_fits && !short) {
                     return planned_fits.then_some((a, b, c, d, role));
                 }
-                let tried = shrunk([u0, v0, u1, v1], (a, b, c, d), want);
-                let tall = tried.iter().find(|r| r.3 - r.2 >= want.min(1.1) - 1e-9 && fit_in(r));
-                let any = || if planned_fits { Some((a, b, c, d)) } else { tried.iter().copied().find(fit_in) };
-                tall.copied().or_else(any).map(|(a, b, c, d)| (a, b, c, d, role))
+                // The first candidate tall enough that fits, else the first that fits at all
+                // (the planned one where it does); each is checked at most once.
+                let mut best = planned_fits.then_some((a, b, c, d));
+                for r in shrunk([u0, v0, u1, v1], (a, b, c, d), want) {
+                    let tall = r.3 - r.2 >= want.min(1.1) - 1e-9;
+                    if (tall || best.is_none()) && fit_in(&r) {
+                        best = Some(r);
+                        if tall {
+                            break;
+                        }
+                    }
+                }
+                best.map(|(a, b, c, d)| (a, b, c, d, role))
             });
             let Some((a, b, c, d, role)) = fits else {
                 clip(cell, fill, j, i, &mut pieces);

@@ -45,10 +45,10 @@ impl Default for PartitionOptions {
 impl PartitionOptions {
     /// The window height: as given (at least 1.1 m, the shortest window on a sill the generator
     /// draws, where the storey has room for it, and at most the storey less 0.8 m), else the
-    /// storey less 1.5 m (0.6–1.6 m). A window taller than 1.9 m keeps its height only where it leaves a sill of
-    /// 0.5 m at most (a shop front on its stallriser); else it is 1.9 m, the tallest window on a
-    /// sill the generator draws, so that the shipped network knows the cell (a 2 m cell over a
-    /// 0.9 m sill strip was read as wall over a door).
+    /// storey less 1.5 m (0.6–1.6 m). A window taller than 1.9 m keeps its height only where it
+    /// leaves a sill of 0.5 m at most (a shop front on its stallriser); else it is 1.9 m, the
+    /// tallest window on a sill the generator draws, so that the shipped network knows the cell
+    /// (a 2 m cell over a 0.9 m sill strip was read as wall over a door).
     pub fn window_height(&self) -> f64 {
         match self.window_height {
             Some(h) if h > 1.9 && self.storey - 0.3 - h > 0.5 => 1.9f64.min(self.storey - 0.8).max(0.6),

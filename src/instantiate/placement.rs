@@ -741,7 +741,7 @@ pub(super) fn commit(
         // paintable parts (the key holds θ).
         let wall = ctx.wall_material.as_str();
         m.tint(paint, |name| {
-            name == wall || lib.materials.get(name).is_some_and(|x| x.alpha < 1.0) || (!all_masonry && masonry(name))
+            name == wall || lib.materials.get(name).is_some_and(|x| x.alpha < 1.0 || (!all_masonry && x.masonry))
         });
         let mesh = ctx.store(k, m);
         c.instances.push(Instance { mesh, rot, t });
