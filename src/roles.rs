@@ -32,7 +32,16 @@ pub struct Role {
     /// means any. Applied to the encoder's probabilities through [`RoleTable::admissible`].
     #[serde(default)]
     pub slope: Vec<[f64; 2]>,
+    /// Face roles only: also admitted at any slope on a reveal, a face at most
+    /// [`REVEAL_DEPTH_M`] deep that joins an opening (a face the encoder reads as a role of
+    /// operator `inset_attach`) to its wall: a recessed window's sill, soffit, or a round
+    /// window's splayed slivers.
+    #[serde(default)]
+    pub reveal: bool,
 }
+
+/// How deep a reveal may be, metres: a thick masonry wall's window recess.
+pub const REVEAL_DEPTH_M: f64 = 0.6;
 
 #[derive(Debug, Deserialize)]
 struct Costs {
@@ -103,6 +112,9 @@ impl RoleTable {
         if let Some(r) = file.edge.iter().find(|r| !r.slope.is_empty()) {
             return invalid(format!("edge role '{}': slope ranges are for face roles", r.name));
         }
+        if let Some(r) = file.edge.iter().find(|r| r.reveal) {
+            return invalid(format!("edge role '{}': reveal is for face roles", r.name));
+        }
         let c_fe = matrix(&file.costs.face_edge, &file.face, file.edge.len(), "costs.face_edge")?;
         let c_ff = matrix(&file.costs.face_face, &file.face, file.face.len(), "costs.face_face")?;
         for (i, row) in c_ff.iter().enumerate() {
@@ -141,6 +153,16 @@ impl RoleTable {
             .iter()
             .map(|r| r.slope.is_empty() || r.slope.iter().any(|[lo, hi]| (*lo..=*hi).contains(&slope)))
             .collect()
+    }
+
+    /// The face roles admitted on a reveal whatever its slope (`reveal = true`).
+    pub fn reveal_roles(&self) -> Vec<bool> {
+        self.face.iter().map(|r| r.reveal).collect()
+    }
+
+    /// The face roles whose operator insets an opening into a wall (window, door).
+    pub fn opening_roles(&self) -> Vec<bool> {
+        self.face.iter().map(|r| r.operator == Operator::InsetAttach).collect()
     }
 
     /// The edge role that carries nothing (operator `skip`), if the table has one.
@@ -249,7 +271,22 @@ mod tests {
             .replace("empty_wall  = [0.0, 0.0, 0.3, 0.0, 0.0, 0.0]", "empty_wall  = [0.0, 0.0, 0.3, 0.0, 0.0, 0.4]");
         let e = RoleTable::from_toml(&null_cost).unwrap_err().to_string();
         assert!(e.contains("'null' (operator skip) must be 0"), "{e}");
+        let edge_reveal =
+            DEFAULT_TOML.replace("operator = \"support_attach\"", "operator = \"support_attach\"\nreveal = true");
+        let e = RoleTable::from_toml(&edge_reveal).unwrap_err().to_string();
+        assert!(e.contains("edge role 'pillar': reveal is for face roles"), "{e}");
         assert!(RoleTable::from_toml("version = 2\nface=[]\nedge=[]\n[costs]\nface_edge={}\nface_face={}").is_err());
+    }
+
+    /// Wall lines an opening at any slope; the opening roles are the inset ones.
+    #[test]
+    fn wall_is_the_reveal_role_and_windows_and_doors_the_openings() {
+        let t = RoleTable::shipped();
+        let names = |m: Vec<bool>| -> Vec<String> {
+            t.face.iter().zip(m).filter(|(_, k)| *k).map(|(r, _)| r.name.clone()).collect()
+        };
+        assert_eq!(names(t.reveal_roles()), ["empty_wall"]);
+        assert_eq!(names(t.opening_roles()), ["opening", "window"]);
     }
 
     #[test]

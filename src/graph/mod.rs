@@ -108,6 +108,43 @@ pub struct Graph {
     pub adjacency: Vec<[u32; 2]>,
 }
 
+impl Graph {
+    /// The faces that may line an opening, a reveal: each shares an edge with a face `opening`
+    /// marks (other than itself) and lies within `depth` metres of that edge, every corner of its
+    /// outer ring. A recessed window's sill and soffit, its splayed sides, the slivers of a
+    /// round window; not a roof whose hole holds a roof window (it reaches metres from it).
+    pub fn reveals(&self, opening: &[bool], depth: f64) -> Vec<bool> {
+        let mut out = vec![false; self.faces.len()];
+        if !opening.iter().any(|o| *o) {
+            return out;
+        }
+        let mut on_edge: Vec<Vec<usize>> = vec![Vec::new(); self.edges.len()];
+        for &[f, e] in &self.incidence {
+            if let Some(v) = on_edge.get_mut(e as usize) {
+                v.push(f as usize);
+            }
+        }
+        for (e, faces) in on_edge.iter().enumerate() {
+            let m = &self.edges[e];
+            let dir = (m.b - m.a).normalize_or_zero();
+            for &f in faces {
+                let beside = faces.iter().any(|&g| g != f && opening.get(g).copied().unwrap_or(false));
+                if out[f] || !beside {
+                    continue;
+                }
+                let fm = &self.faces[f];
+                out[f] = fm.polygon.first().is_some_and(|ring| {
+                    ring.iter().all(|c| {
+                        let p = fm.origin + fm.u * c.x + fm.v * c.y;
+                        (p - m.a).cross(dir).length() <= depth
+                    })
+                });
+            }
+        }
+        out
+    }
+}
+
 pub fn build(shell: &Shell) -> Graph {
     let (lo, hi) = shell.bounds();
     let ext = hi - lo;
@@ -275,9 +312,46 @@ fn edge_metric(e: &crate::shell::Edge, faces: &[FaceMetric], vp: &dyn Fn(u32) ->
 }
 
 #[cfg(test)]
-mod tests {
+pub(crate) mod tests {
     use super::*;
     use crate::shell::{FaceSource, RawFace, RawShell, topology::build_shell};
+
+    /// A 4 × 3 m wall with a window recessed 0.2 m behind its hole (sill, soffit and sides
+    /// joining them) and a window on the ring of a second hole, in the wall's plane.
+    pub(crate) fn wall_with_two_windows() -> Shell {
+        let mut p = vec![[0.0, 0.0, 0.0], [4.0, 0.0, 0.0], [4.0, 0.0, 3.0], [0.0, 0.0, 3.0]];
+        for y in [0.0, 0.2] {
+            p.extend([[1.0, y, 1.0], [2.0, y, 1.0], [2.0, y, 2.0], [1.0, y, 2.0]]); // 4..8, 8..12
+        }
+        p.extend([[2.5, 0.0, 1.0], [3.5, 0.0, 1.0], [3.5, 0.0, 2.0], [2.5, 0.0, 2.0]]); // 12..16
+        let rings: Vec<Vec<Vec<u32>>> = vec![
+            vec![vec![0, 1, 2, 3], vec![7, 6, 5, 4], vec![15, 14, 13, 12]], // the wall
+            vec![vec![8, 9, 10, 11]],                                       // the recessed window
+            vec![vec![4, 5, 9, 8]],                                         // sill
+            vec![vec![7, 11, 10, 6]],                                       // soffit
+            vec![vec![4, 8, 11, 7]],                                        // left side
+            vec![vec![5, 6, 10, 9]],                                        // right side
+            vec![vec![12, 13, 14, 15]],                                     // the window in the plane
+        ];
+        let raw = RawShell {
+            positions: p.iter().map(|v| DVec3::from(*v)).collect(),
+            faces: rings.into_iter().map(|rings| RawFace { rings, source: FaceSource::default() }).collect(),
+            ..Default::default()
+        };
+        build_shell(raw, 1e-4).unwrap()
+    }
+
+    /// The faces joining a recessed window to its hole are its reveals; the wall whose hole a
+    /// window fills in its own plane is not (it reaches metres from it), nor the windows.
+    #[test]
+    fn reveals_line_an_opening_within_their_depth() {
+        let g = build(&wall_with_two_windows());
+        assert_eq!(g.faces.len(), 7);
+        let opening = [false, true, false, false, false, false, true];
+        assert_eq!(g.reveals(&opening, 0.6), [false, false, true, true, true, true, false]);
+        assert_eq!(g.reveals(&opening, 0.1), [false; 7], "a 0.2 m reveal is deeper than 0.1 m");
+        assert_eq!(g.reveals(&[false; 7], 0.6), [false; 7], "no opening, no reveal");
+    }
 
     /// A 10 × 6 × 3 box with a gable roof: 5-sided gable walls, two roof slopes.
     pub(crate) fn gable_house() -> Shell {

@@ -331,11 +331,28 @@ impl Model {
         out
     }
 
-    /// A raw prediction for `graph` with each face's roles limited by the slope ranges.
+    /// A raw prediction for `graph` with each face's roles limited by the slope ranges. A face
+    /// that lines a face read as an opening (a reveal, [`Graph::reveals`]) also admits the role
+    /// table's reveal roles whatever its slope: the network reads a round window's up-facing
+    /// slivers as wall, which wall's slope range alone would turn into roof.
     pub fn admit(&self, mut p: Prediction, graph: &Graph) -> Prediction {
-        for (i, (probs, m)) in p.face.iter_mut().zip(&graph.faces).enumerate() {
-            let logits = p.face_logits.get(i).map_or(&[][..], Vec::as_slice);
-            *probs = admit(probs, logits, &self.roles.admissible(m.normal));
+        let mut ok: Vec<Vec<bool>> = graph.faces.iter().map(|m| self.roles.admissible(m.normal)).collect();
+        let Prediction { face, face_logits, .. } = &mut p;
+        let logits = |i: usize| face_logits.get(i).map_or(&[][..], Vec::as_slice);
+        let raw = std::mem::take(face);
+        *face = raw.iter().enumerate().map(|(i, probs)| admit(probs, logits(i), &ok[i])).collect();
+        let reveal_roles = self.roles.reveal_roles();
+        if !reveal_roles.contains(&true) {
+            return p;
+        }
+        let opening_roles = self.roles.opening_roles();
+        let opening: Vec<bool> = face.iter().map(|q| opening_roles.get(argmax(q)).copied().unwrap_or(false)).collect();
+        for (i, reveal) in graph.reveals(&opening, crate::roles::REVEAL_DEPTH_M).into_iter().enumerate() {
+            // A face no role admits keeps them all, a reveal too.
+            if reveal && ok[i].contains(&true) && reveal_roles.iter().zip(&ok[i]).any(|(r, k)| *r && !*k) {
+                ok[i].iter_mut().zip(&reveal_roles).for_each(|(k, r)| *k |= *r);
+                face[i] = admit(&raw[i], logits(i), &ok[i]);
+            }
         }
         p
     }
@@ -383,6 +400,51 @@ mod tests {
         // Without logits (or with NaN ones) the admissible roles share it evenly.
         assert_eq!(admit(&p, &[], &[false, true, true, false]), [0.0, 0.5, 0.5, 0.0]);
         assert_eq!(admit(&p, &[f32::NAN; 4], &[false, true, true, false]), [0.0, 0.5, 0.5, 0.0]);
+    }
+
+    /// A recessed window's horizontal sill and soffit may be wall (the reveal roles), where
+    /// the network says so; the same faces beside a face it reads as wall keep their slope's roles.
+    #[test]
+    fn a_reveal_of_an_opening_admits_wall_at_any_slope() {
+        let roles = crate::roles::RoleTable::shipped();
+        let model = super::Model::shipped(&roles, super::Backend::Flex).unwrap();
+        let graph = crate::graph::build(&crate::graph::tests::wall_with_two_windows());
+        let r = |n: &str| roles.face_index(n).unwrap();
+        let one_hot = |n: &str| {
+            let mut p = vec![0.01; roles.face.len()];
+            p[r(n)] = 1.0 - 0.01 * (roles.face.len() - 1) as f32;
+            p
+        };
+        // The network: wall for the wall and the reveals, a flat roof second; window, window.
+        let leaning = |first: &str| {
+            let mut p = vec![0.0; roles.face.len()];
+            p[r(first)] = 0.6;
+            p[r("flat_roof")] = 0.3;
+            p[r("floor")] = 0.1;
+            p
+        };
+        let prediction = |recessed: &str| super::Prediction {
+            face: vec![
+                leaning("empty_wall"),
+                one_hot(recessed),
+                leaning("empty_wall"),
+                leaning("empty_wall"),
+                leaning("empty_wall"),
+                leaning("empty_wall"),
+                one_hot("window"),
+            ],
+            edge: vec![],
+            face_logits: vec![],
+        };
+        let name = |p: &super::Prediction| -> Vec<String> {
+            p.face_roles().into_iter().map(|k| roles.face[k].name.clone()).collect()
+        };
+        let got = name(&model.admit(prediction("window"), &graph));
+        assert_eq!(got, ["empty_wall", "window", "empty_wall", "empty_wall", "empty_wall", "empty_wall", "window"]);
+        // The recessed face read as wall: no opening there, so the sill and soffit keep their
+        // slope's roles (flat roof facing up, floor facing down).
+        let got = name(&model.admit(prediction("empty_wall"), &graph));
+        assert_eq!(got[2..4], ["flat_roof", "floor"], "{got:?}");
     }
 
     fn softmax(l: &[f32; 4]) -> [f32; 4] {
