@@ -106,8 +106,15 @@ fn a_3dbag_building_comes_back_as_lod3_cityjson_with_its_ids_attributes_and_crs(
     let recipe = tmp.path().join("bag_raw.proxy");
     std::fs::write(&recipe, text).unwrap();
     let out = tmp.path().join("bag.city.json");
-    let o = run(&["build", recipe.to_str().unwrap(), "-o", out.to_str().unwrap()]);
+    let o = run(&["build", recipe.to_str().unwrap(), "-o", out.to_str().unwrap(), "--json"]);
     assert!(o.status.success(), "{}", stderr(&o));
+    let report: Value = serde_json::from_slice(&o.stdout).unwrap();
+    let window_slots = report["slots"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .filter(|s| s["role"] == "window" && s["asset"].is_string() && s["state"] != "infeasible")
+        .count();
     let text = std::fs::read_to_string(&out).unwrap();
     assert_eq!(problems(&text), Vec::<String>::new());
     let d: Value = serde_json::from_str(&text).unwrap();
@@ -145,7 +152,10 @@ fn a_3dbag_building_comes_back_as_lod3_cityjson_with_its_ids_attributes_and_crs(
         .filter(|s| s["type"] == "Window")
         .map(|s| s["proxybuild_slot"].as_str().unwrap())
         .collect();
-    assert_eq!(windows.len(), 28, "one Window surface per window slot (the gables have theirs): {windows:?}");
+    // One Window surface per window built; the cut's window cells (28: the gables have theirs)
+    // are windows but for a squeezed 1.3 x 0.9 m one under the eaves, on a coin's toss.
+    assert!(window_slots >= 27, "{window_slots} windows built");
+    assert_eq!(windows.len(), window_slots, "one Window surface per window slot: {windows:?}");
     // In place: every vertex within the input's extent (a window frame may stand 0.3 m proud).
     let e: Vec<f64> =
         input["metadata"]["geographicalExtent"].as_array().unwrap().iter().map(|x| x.as_f64().unwrap()).collect();

@@ -218,8 +218,21 @@ fn assert_slope_ranges_hold(f: &Path) -> (usize, usize) {
     for ((sa, sb), shell) in va["shells"].as_array().unwrap().iter().zip(vb["shells"].as_array().unwrap()).zip(&shells)
     {
         let g = proxybuild::graph::build(shell);
-        for ((fa, fb), m) in sa["faces"].as_array().unwrap().iter().zip(sb["faces"].as_array().unwrap()).zip(&g.faces) {
-            let ok = roles.admissible(m.normal);
+        // A face lining one read as an opening also admits the reveal roles (rules/roles.toml).
+        let openings = roles.opening_roles();
+        let opening: Vec<bool> = sa["faces"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .map(|f| openings[roles.face_index(f["role"].as_str().unwrap()).unwrap()])
+            .collect();
+        let reveals = g.reveals(&opening, proxybuild::roles::REVEAL_DEPTH_M);
+        let faces = sa["faces"].as_array().unwrap().iter().zip(sb["faces"].as_array().unwrap()).zip(&g.faces);
+        for (((fa, fb), m), reveal) in faces.zip(reveals) {
+            let mut ok = roles.admissible(m.normal);
+            if reveal && ok.contains(&true) {
+                ok.iter_mut().zip(roles.reveal_roles()).for_each(|(k, r)| *k |= r);
+            }
             if !ok.contains(&true) {
                 assert_eq!(fa["probs"], fb["probs"], "a face no role admits keeps the network's distribution");
                 continue;
@@ -237,6 +250,27 @@ fn assert_slope_ranges_hold(f: &Path) -> (usize, usize) {
         }
     }
     (checked, raw_mass)
+}
+
+/// Issue 15: a real LoD3 house's reveals (FZK-Haus: sills, soffits, and its round gable
+/// window's slivers, filed under their wall at every slope) are not read as roofs; its walls,
+/// roofs, windows and doors are what they are; the slope ranges hold, reveals admitting wall.
+#[test]
+fn the_reveals_of_a_real_lod3_house_are_not_roofs() {
+    let f = shared_data().join("citygml/fzk_haus_lod3_citygml3.gml");
+    let o = run(&["eval", "--data", f.to_str().unwrap(), "--json"]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let r: Value = serde_json::from_slice(&o.stdout).unwrap();
+    let m = &r["model"];
+    assert_eq!(m["accuracy"], 1.0, "{m}");
+    for t in ["Window", "Door"] {
+        assert_eq!(m["openings"][t]["accuracy"], 1.0, "{t}: {}", m["openings"][t]);
+    }
+    let reveals = &m["reveals"];
+    assert!(reveals["faces"].as_u64().unwrap() >= 150, "{reveals}");
+    assert!(reveals["accuracy"].as_f64().unwrap() >= 0.95, "reveals not called a roof: {reveals}");
+    assert!(reveals["predicted"].get("window").is_none(), "no reveal is taken for a window: {reveals}");
+    assert_slope_ranges_hold(&f);
 }
 
 #[test]

@@ -26,7 +26,7 @@ pub const FOOTPRINTS: [&str; 10] =
 pub const ROOFS: [&str; 9] =
     ["flat", "flat_parapet", "flat_terrace", "shed", "gable", "hip", "mansard", "vault", "pyramid"];
 /// What `Traits::extras` can list.
-pub const EXTRAS: [&str; 17] = [
+pub const EXTRAS: [&str; 18] = [
     "balconies",
     "porch",
     "pipes",
@@ -44,6 +44,7 @@ pub const EXTRAS: [&str; 17] = [
     "canopies",
     "lod3_openings",
     "terrace",
+    "oculi",
 ];
 pub const FACADES: [&str; 6] = ["windows", "shop", "arcade", "half_timbered", "coarse", "strips"];
 
@@ -193,6 +194,12 @@ struct Lod3 {
     /// The share of windows with a round (semicircular) head, and its segment count.
     arched: f64,
     segments: usize,
+    /// The share of windows that are round (an oculus: a circle on the window's cell, its
+    /// lower half's reveals facing up), its segment count, and whether a side (not a corner)
+    /// lies at its foot.
+    oculus: f64,
+    oculus_segments: usize,
+    flat_foot: bool,
 }
 
 /// How a pitched roof stands out past its walls. The roof is lifted `lift` above the wall tops
@@ -533,7 +540,7 @@ impl Gen {
             let tol = 1e-4 * (8.0 * r * r + (storeys as f64 * storey_h + 12.0).powi(2)).sqrt();
             let (depth, gap) = match rng.random_range(0..100) {
                 0..35 => (0.0, None),
-                35..80 => (rng.random_range(0.05..0.35), None),
+                35..80 => (rng.random_range(0.05..0.5), None),
                 _ => (rng.random_range(0.0..0.1), Some(rng.random_range(0.01..0.05f64).max(8.0 * tol))),
             };
             Lod3 {
@@ -541,6 +548,9 @@ impl Gen {
                 gap,
                 arched: if rng.random_bool(0.3) { rng.random_range(0.3..1.0) } else { 0.0 },
                 segments: rng.random_range(4..17),
+                oculus: if rng.random_bool(0.25) { rng.random_range(0.1..0.6) } else { 0.0 },
+                oculus_segments: rng.random_range(8..41),
+                flat_foot: rng.random_bool(0.5),
             }
         });
         Gen {
@@ -1298,7 +1308,15 @@ impl Gen {
                 *v0
             };
             let mut o = vec![DVec2::new(*u0, v0), DVec2::new(*u1, v0)];
-            if *role == "window" && h > w / 2.0 + 0.3 && rng.random_bool(l3.arched) {
+            if *role == "window" && l3.oculus > 0.0 && rng.random_bool(l3.oculus) {
+                // A round window: a circle on the cell's centre, as wide as the cell's shorter side.
+                let (c, r) = (DVec2::new((u0 + u1) / 2.0, (v0 + v1) / 2.0), w.min(h) / 2.0);
+                let n = l3.oculus_segments;
+                let step = std::f64::consts::TAU / n as f64;
+                let start = -std::f64::consts::FRAC_PI_2 + if l3.flat_foot { step / 2.0 } else { 0.0 };
+                o = (0..n).map(|k| c + DVec2::from_angle(start + step * k as f64) * r).collect();
+                self.note("oculi");
+            } else if *role == "window" && h > w / 2.0 + 0.3 && rng.random_bool(l3.arched) {
                 // A round head: a semicircle on the window's width, its top the window's.
                 let (c, r) = (DVec2::new((u0 + u1) / 2.0, v1 - w / 2.0), w / 2.0);
                 let n = l3.segments;
@@ -1357,9 +1375,11 @@ impl Gen {
                                 quad.reverse();
                             }
                             let nz = n.normalize_or_zero().z.abs();
-                            // Sill and soffit are horizontal faces of the wall: `floor` is the role
-                            // their slope admits; the sides and a round head's slopes are wall.
-                            let reveal = if nz > 0.985 { "floor" } else { "empty_wall" };
+                            // A rectangle's sill and soffit are horizontal faces of the wall:
+                            // `floor` is the role their slope admits; its sides, and every reveal
+                            // of a round head or a round window, at whatever slope, are wall.
+                            let round = o.len() > 4;
+                            let reveal = if nz > 0.985 && !round { "floor" } else { "empty_wall" };
                             b.face(&quad, reveal);
                         }
                     }
@@ -1421,6 +1441,10 @@ mod tests {
         down_roofs: usize,
         /// Flat roofs whose every vertex is more than 1 m below the top.
         low_flat_roofs: usize,
+        /// Window faces of at least 8 corners (round windows), and wall faces facing up at
+        /// 10–80° (the reveals of their lower halves).
+        round_windows: usize,
+        up_wall_reveals: usize,
     }
 
     fn stats(s: &LabelledShell) -> Stats {
@@ -1438,6 +1462,8 @@ mod tests {
             wall_reach: 0.0,
             down_roofs: 0,
             low_flat_roofs: 0,
+            round_windows: 0,
+            up_wall_reveals: 0,
         };
         let (lo, hi) = crate::shell::bounds(s.points.iter().copied());
         let centre = ((lo + hi) / 2.0).truncate();
@@ -1466,6 +1492,10 @@ mod tests {
                     st.sloped_corners.push(corners);
                 }
                 "empty_wall" if n.z.abs() < 1e-2 => st.wall_vertex_counts.push(corners),
+                "empty_wall" if (80f64.to_radians().cos()..10f64.to_radians().cos()).contains(&n.z) => {
+                    st.up_wall_reveals += 1
+                }
+                "window" if corners >= 8 => st.round_windows += 1,
                 _ => {}
             }
             if role.ends_with("roof") {
@@ -1526,6 +1556,9 @@ mod tests {
                 // Windows in holes of their wall (a wall whose only openings are ground-floor
                 // doors has notches instead).
                 assert!(s.has_holes() || s.labels.faces.contains(&"opening"), "b{i}: LoD3 openings");
+            }
+            if t.extras.contains(&"oculi") && !t.extras.contains(&"triangulated") {
+                assert!(st.round_windows > 0, "b{i}: round windows");
             }
             if t.extras.contains(&"triangulated") {
                 assert!(st.triangles * 10 >= s.faces.len() * 9, "b{i}: triangulated shells are (almost) all triangles");
@@ -1663,6 +1696,18 @@ mod tests {
         for k in FOOTPRINTS.iter().chain(&ROOFS).chain(&FACADES).chain(&EXTRAS) {
             assert!(seen.contains_key(k), "{k} never drawn: {seen:?}");
         }
+    }
+
+    /// Round windows recessed in their wall have reveals all round: the lower half's face up
+    /// and are wall, as a real LoD3 file files them (FZK-Haus's round gable window).
+    #[test]
+    fn round_windows_have_upward_wall_reveals() {
+        let found = (0..4000).map(|i| generate(22, i)).find(|(s, t)| {
+            t.extras.contains(&"oculi") && !t.extras.contains(&"triangulated") && stats(s).up_wall_reveals >= 4
+        });
+        let (s, _) = found.expect("a recessed round window within 4000 buildings");
+        let st = stats(&s);
+        assert!(st.round_windows > 0 && st.down_roofs == 0, "{} round windows", st.round_windows);
     }
 
     /// Plan corners of the ground (turning points of its ring, seen from above) with whether
