@@ -152,9 +152,9 @@ fn a_3dbag_building_comes_back_as_lod3_cityjson_with_its_ids_attributes_and_crs(
         .filter(|s| s["type"] == "Window")
         .map(|s| s["proxybuild_slot"].as_str().unwrap())
         .collect();
-    // One Window surface per window built; the cut's window cells (28: the gables have theirs)
-    // are windows but for a squeezed 1.3 x 0.9 m one under the eaves, on a coin's toss.
-    assert!(window_slots >= 27, "{window_slots} windows built");
+    // One Window surface per window built, and every window cell of the cut is one (28: the
+    // gables have theirs, the short band under an eave a 1.1 m window on a low sill).
+    assert_eq!(window_slots, 28, "windows built");
     assert_eq!(windows.len(), window_slots, "one Window surface per window slot: {windows:?}");
     // In place: every vertex within the input's extent (a window frame may stand 0.3 m proud).
     let e: Vec<f64> =

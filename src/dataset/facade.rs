@@ -124,15 +124,18 @@ pub enum Fit {
 
 /// The window or hole rectangles tried in a cell `[u0, u1] × [v0, v1]` in place of the planned
 /// one `(a, b, c, d)` (its sill `c − v0`, its wished height `want`): the sill as planned, 0.3 m
-/// lower, and at 0.3 m; at each, the top as wished (under the cell's 0.25 m lintel), then 3/4 and
-/// 1/2 of it and 0.6 m, then narrower down to 0.5 m, each slid from the cell's middle out to its
-/// margins.
+/// lower, at 0.3 m, and low enough for a 1.1 m window (down to 0.2 m); at each, the top as wished
+/// (under the cell's 0.25 m lintel), then 3/4 and 1/2 of it and 0.6 m, then narrower down to
+/// 0.5 m, each slid from the cell's middle out to its margins.
 fn shrunk(cell: [f64; 4], (a, b, c, _): (f64, f64, f64, f64), want: f64) -> Vec<(f64, f64, f64, f64)> {
     let [u0, v0, u1, v1] = cell;
     let w0 = b - a;
     let mut out = Vec::new();
     let sill = c - v0;
-    let mut sills = vec![sill, (sill - 0.3).max(0.3), 0.3_f64.min(sill)];
+    // The planned sill, 0.3 m lower, 0.3 m, and the sill that leaves a 1.1 m window under the
+    // lintel of a band too low for the others (a short band under the eaves), at least 0.2 m.
+    let low = (v1 - v0 - 0.25 - 1.1).clamp(0.2_f64.min(sill), sill);
+    let mut sills = vec![sill, (sill - 0.3).max(0.3), 0.3_f64.min(sill), low];
     sills.dedup_by(|x, y| (*x - *y).abs() < 1e-9);
     for s in sills {
         let c = v0 + s;
@@ -247,12 +250,15 @@ pub fn partition_fitting(
                 if fit == Fit::Exact || !matches!(role, "window" | "hole") || (planned_fits && !short) {
                     return planned_fits.then_some((a, b, c, d, role));
                 }
-                // The first candidate tall enough that fits, else the first that fits at all
-                // (the planned one where it does); each is checked at most once.
+                // The first candidate tall enough that fits, else the tallest that fits (the
+                // planned one where none is taller: a window squeezed to a slit under a low
+                // band's top is not kept where a lower sill gives a real one); each candidate is
+                // checked at most once, and only where it is taller than the best so far.
                 let mut best = planned_fits.then_some((a, b, c, d));
                 for r in shrunk([u0, v0, u1, v1], (a, b, c, d), want) {
                     let tall = r.3 - r.2 >= want.min(1.1) - 1e-9;
-                    if (tall || best.is_none()) && fit_in(&r) {
+                    let taller = best.is_none_or(|q| r.3 - r.2 > q.3 - q.2 + 1e-9);
+                    if (tall || taller) && fit_in(&r) {
                         best = Some(r);
                         if tall {
                             break;
@@ -314,18 +320,31 @@ mod tests {
         assert!((total - 5.0).abs() < 1e-6, "the pieces tile the gable: {total}");
     }
 
+    /// The window a `w` × `h` band gets, cut exactly and shrunk, for a 1.5 m window planned on a
+    /// 0.9 m sill.
+    fn band_window(w: f64, h: f64) -> [[f64; 4]; 2] {
+        let poly = vec![DVec2::new(0.0, 0.0), DVec2::new(w, 0.0), DVec2::new(w, h), DVec2::new(0.0, h)];
+        let win = |_: usize, _: usize, _: [f64; 4]| Insert::Window { width: 0.45, sill: 0.9, height: 1.5 };
+        [Fit::Exact, Fit::Shrink]
+            .map(|fit| windows(&partition_fitting(&poly, &[], (vec![0.0, w], vec![0.0, h]), "empty_wall", fit, win))[0])
+    }
+
     #[test]
     fn a_window_squeezed_under_a_low_band_is_lowered_rather_than_cut_short() {
-        // A 3 × 1.9 m band (a storey line through a top wall) and a 1.5 m window on a 0.9 m sill:
-        // as planned it would be 0.75 m tall under the 0.25 m lintel strip.
-        let poly = vec![DVec2::new(0.0, 0.0), DVec2::new(3.0, 0.0), DVec2::new(3.0, 1.9), DVec2::new(0.0, 1.9)];
-        let win = |_: usize, _: usize, _: [f64; 4]| Insert::Window { width: 0.45, sill: 0.9, height: 1.5 };
-        let cut =
-            |fit| windows(&partition_fitting(&poly, &[], (vec![0.0, 3.0], vec![0.0, 1.9]), "empty_wall", fit, win));
-        let exact = cut(Fit::Exact);
-        assert!((exact[0][3] - exact[0][1] - 0.75).abs() < 1e-9, "{exact:?}");
-        let [_, c, _, d] = cut(Fit::Shrink)[0];
+        // A 3 × 1.9 m band (a storey line through a top wall): as planned the window would be
+        // 0.75 m tall under the 0.25 m lintel strip.
+        let [exact, [_, c, _, d]] = band_window(3.0, 1.9);
+        assert!((exact[3] - exact[1] - 0.75).abs() < 1e-9, "{exact:?}");
         assert!(d - c >= 1.1 - 1e-9 && c >= 0.3 - 1e-9 && d <= 1.65 + 1e-9, "sill {c}, top {d}");
+    }
+
+    /// A band too low for a 1.1 m window on a 0.3 m sill (1.56 m, under a 3D BAG eave): the
+    /// window goes down to the sill that leaves it 1.1 m, not squeezed to a 0.41 m slit as planned.
+    #[test]
+    fn a_window_in_a_band_under_the_eaves_sits_low_rather_than_a_slit() {
+        let [exact, [_, c, _, d]] = band_window(2.9, 1.56);
+        assert!((exact[3] - exact[1] - 0.41).abs() < 1e-9, "as planned, a slit: {exact:?}");
+        assert!((d - c - 1.1).abs() < 1e-9 && (c - 0.21).abs() < 1e-9, "sill {c}, top {d}");
     }
 
     #[test]
