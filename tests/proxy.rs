@@ -226,7 +226,7 @@ fn assert_slope_ranges_hold(f: &Path) -> (usize, usize) {
             .iter()
             .map(|f| openings[roles.face_index(f["role"].as_str().unwrap()).unwrap()])
             .collect();
-        let reveals = g.reveals(&opening, proxybuild::roles::REVEAL_DEPTH_M);
+        let reveals = g.reveals(&opening, &vec![true; g.faces.len()], proxybuild::roles::REVEAL_DEPTH_M);
         let faces = sa["faces"].as_array().unwrap().iter().zip(sb["faces"].as_array().unwrap()).zip(&g.faces);
         for (((fa, fb), m), reveal) in faces.zip(reveals) {
             let mut ok = roles.admissible(m.normal);

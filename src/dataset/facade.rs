@@ -135,8 +135,12 @@ fn shrunk(cell: [f64; 4], (a, b, c, _): (f64, f64, f64, f64), want: f64) -> Vec<
     // The planned sill, 0.3 m lower, 0.3 m, and the sill that leaves a 1.1 m window under the
     // lintel of a band too low for the others (a short band under the eaves), at least 0.2 m.
     let low = (v1 - v0 - 0.25 - 1.1).clamp(0.2_f64.min(sill), sill);
-    let mut sills = vec![sill, (sill - 0.3).max(0.3), 0.3_f64.min(sill), low];
-    sills.dedup_by(|x, y| (*x - *y).abs() < 1e-9);
+    let mut sills: Vec<f64> = Vec::with_capacity(4);
+    for s in [sill, (sill - 0.3).max(0.3), 0.3_f64.min(sill), low] {
+        if !sills.iter().any(|t| (t - s).abs() < 1e-9) {
+            sills.push(s);
+        }
+    }
     for s in sills {
         let c = v0 + s;
         let h0 = want.min(v1 - 0.25 - c);

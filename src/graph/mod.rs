@@ -109,37 +109,32 @@ pub struct Graph {
 }
 
 impl Graph {
-    /// The faces that may line an opening, a reveal: each shares an edge with a face `opening`
-    /// marks (other than itself) and lies within `depth` metres of that edge, every corner of its
-    /// outer ring. A recessed window's sill and soffit, its splayed sides, the slivers of a
-    /// round window; not a roof whose hole holds a roof window (it reaches metres from it).
-    pub fn reveals(&self, opening: &[bool], depth: f64) -> Vec<bool> {
+    /// The faces that may line an opening, a reveal, among the `candidate` ones: each shares an
+    /// edge with a face `opening` marks (other than itself) and lies within `depth` metres of that
+    /// edge, every corner of its outer ring. A recessed window's sill and soffit, its splayed
+    /// sides, the slivers of a round window; not a roof whose hole holds a roof window (it reaches
+    /// metres from it).
+    pub fn reveals(&self, opening: &[bool], candidate: &[bool], depth: f64) -> Vec<bool> {
         let mut out = vec![false; self.faces.len()];
-        if !opening.iter().any(|o| *o) {
-            return out;
-        }
-        let mut on_edge: Vec<Vec<usize>> = vec![Vec::new(); self.edges.len()];
+        let marked = |m: &[bool], f: usize| m.get(f).copied().unwrap_or(false);
+        // How many opening faces each edge bounds.
+        let mut openings_on = vec![0u32; self.edges.len()];
         for &[f, e] in &self.incidence {
-            if let Some(v) = on_edge.get_mut(e as usize) {
-                v.push(f as usize);
+            if let Some(n) = openings_on.get_mut(e as usize).filter(|_| marked(opening, f as usize)) {
+                *n += 1;
             }
         }
-        for (e, faces) in on_edge.iter().enumerate() {
-            let m = &self.edges[e];
-            let dir = (m.b - m.a).normalize_or_zero();
-            for &f in faces {
-                let beside = faces.iter().any(|&g| g != f && opening.get(g).copied().unwrap_or(false));
-                if out[f] || !beside {
-                    continue;
-                }
-                let fm = &self.faces[f];
-                out[f] = fm.polygon.first().is_some_and(|ring| {
-                    ring.iter().all(|c| {
-                        let p = fm.origin + fm.u * c.x + fm.v * c.y;
-                        (p - m.a).cross(dir).length() <= depth
-                    })
-                });
+        for &[f, e] in &self.incidence {
+            let (f, e) = (f as usize, e as usize);
+            let beside = openings_on.get(e).is_some_and(|&n| n > u32::from(marked(opening, f)));
+            if out[f] || !beside || !marked(candidate, f) {
+                continue;
             }
+            let (m, fm) = (&self.edges[e], &self.faces[f]);
+            let dir = (m.b - m.a).normalize_or_zero();
+            out[f] = fm.polygon.first().is_some_and(|ring| {
+                ring.iter().all(|c| (fm.origin + fm.u * c.x + fm.v * c.y - m.a).cross(dir).length() <= depth)
+            });
         }
         out
     }
@@ -348,9 +343,12 @@ pub(crate) mod tests {
         let g = build(&wall_with_two_windows());
         assert_eq!(g.faces.len(), 7);
         let opening = [false, true, false, false, false, false, true];
-        assert_eq!(g.reveals(&opening, 0.6), [false, false, true, true, true, true, false]);
-        assert_eq!(g.reveals(&opening, 0.1), [false; 7], "a 0.2 m reveal is deeper than 0.1 m");
-        assert_eq!(g.reveals(&[false; 7], 0.6), [false; 7], "no opening, no reveal");
+        let all = [true; 7];
+        assert_eq!(g.reveals(&opening, &all, 0.6), [false, false, true, true, true, true, false]);
+        assert_eq!(g.reveals(&opening, &all, 0.1), [false; 7], "a 0.2 m reveal is deeper than 0.1 m");
+        assert_eq!(g.reveals(&[false; 7], &all, 0.6), [false; 7], "no opening, no reveal");
+        let sill_only = [false, false, true, false, false, false, false];
+        assert_eq!(g.reveals(&opening, &sill_only, 0.6), sill_only, "only the candidates are looked at");
     }
 
     /// A 10 × 6 × 3 box with a gable roof: 5-sided gable walls, two roof slopes.

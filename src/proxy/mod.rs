@@ -345,11 +345,17 @@ impl Model {
         if !reveal_roles.contains(&true) {
             return p;
         }
+        // Only a face whose slope rules a reveal role out can change; one no role admits keeps
+        // them all, a reveal too.
+        let candidate: Vec<bool> =
+            ok.iter().map(|k| k.contains(&true) && reveal_roles.iter().zip(k).any(|(r, k)| *r && !*k)).collect();
+        if !candidate.contains(&true) {
+            return p;
+        }
         let opening_roles = self.roles.opening_roles();
         let opening: Vec<bool> = face.iter().map(|q| opening_roles.get(argmax(q)).copied().unwrap_or(false)).collect();
-        for (i, reveal) in graph.reveals(&opening, crate::roles::REVEAL_DEPTH_M).into_iter().enumerate() {
-            // A face no role admits keeps them all, a reveal too.
-            if reveal && ok[i].contains(&true) && reveal_roles.iter().zip(&ok[i]).any(|(r, k)| *r && !*k) {
+        for (i, reveal) in graph.reveals(&opening, &candidate, crate::roles::REVEAL_DEPTH_M).into_iter().enumerate() {
+            if reveal {
                 ok[i].iter_mut().zip(&reveal_roles).for_each(|(k, r)| *k |= *r);
                 face[i] = admit(&raw[i], logits(i), &ok[i]);
             }
