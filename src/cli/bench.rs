@@ -13,9 +13,15 @@ pub struct BenchArgs {
     /// Timed repetitions per figure.
     #[arg(long, default_value_t = 50)]
     pub reps: usize,
-    /// Faces of the single benchmark building (the generated building closest to this).
+    /// Faces of the single benchmark building: the generated building closest to this many faces
+    /// and `--edges` edges.
     #[arg(long, default_value_t = 150)]
     pub faces: usize,
+    /// Edges of the single benchmark building: about three a face, as a polygon mesh of flat
+    /// facades has (the generated buildings' median is 2.6). The densest generated building of
+    /// about `--faces` faces (round windows of up to 40 segments) is timed beside it.
+    #[arg(long, default_value_t = 460)]
+    pub edges: usize,
     /// Measure instantiation instead: NCR with and without the hard constraints over generated
     /// buildings, and a build of the building with about `--slots` active slots, end to end.
     #[arg(long)]
@@ -131,7 +137,7 @@ pub fn run(a: BenchArgs) -> Result<(), Failure> {
         }
         return print_out(&r.human());
     }
-    let report = proxybuild::proxy::bench::run(&model, &roles, a.faces, a.reps.max(3));
+    let report = proxybuild::proxy::bench::run(&model, &roles, [a.faces, a.edges], a.reps.max(3));
     if a.json {
         return print_out(&(serde_json::to_string_pretty(&report).unwrap_or_default() + "\n"));
     }

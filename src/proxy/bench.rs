@@ -16,7 +16,28 @@ use crate::shell::Shell;
 pub struct BenchReport {
     pub threads: usize,
     pub reps: usize,
-    /// The single building: its name in a seed-1 dataset, faces and edges.
+    /// The single building: the generated building closest to the asked faces and edges.
+    #[serde(flatten)]
+    pub single: Building,
+    /// The densest generated building of about the asked faces (the most edges within 15% of
+    /// them): its round windows' segments make most of its edges.
+    pub dense: Building,
+    /// A batch of 16 generated buildings in one forward pass.
+    pub batch_buildings: usize,
+    pub batch_faces: usize,
+    pub batch_ms: f64,
+    pub buildings_per_s: f64,
+    pub faces_per_s: f64,
+    /// This machine's peak of fused multiply-adds (GFLOP/s, 2 a multiply-add; AVX-512 where the
+    /// CPU has it) on one thread and on every thread at once.
+    pub fma_peak_one: Option<f64>,
+    pub fma_peak_all: Option<f64>,
+}
+
+/// The figures of one timed building.
+#[derive(Debug, Serialize)]
+pub struct Building {
+    /// Its name in a seed-1 dataset, faces and edges.
     pub building: String,
     pub faces: usize,
     pub edges: usize,
@@ -30,60 +51,56 @@ pub struct BenchReport {
     pub baseline_ms: f64,
     /// predict_ms / baseline_ms.
     pub predict_vs_baseline: f64,
-    /// A batch of 16 generated buildings in one forward pass.
-    pub batch_buildings: usize,
-    pub batch_faces: usize,
-    pub batch_ms: f64,
-    pub buildings_per_s: f64,
-    pub faces_per_s: f64,
-    /// The single building's forward in multiply-adds, and this machine's peak of fused
-    /// multiply-adds (GFLOP/s, 2 a multiply-add; AVX-512 where the CPU has it) on one thread and on every thread at once:
-    /// `floor_ms` is what the forward would take at that peak on every thread.
+    /// The forward in multiply-adds; `floor_ms` is what it would take at the FMA peak on every
+    /// thread.
     pub forward_macs: usize,
     /// The plain forward alone (no graph to batch, no softmax or role table) on one thread and
     /// on every thread: [median, fastest] ms of `reps` runs. The fastest run shows what the code
     /// can do where a shared machine's neighbours leave it alone.
     pub forward_one_ms: Option<[f64; 2]>,
     pub forward_all_ms: Option<[f64; 2]>,
-    pub fma_peak_one: Option<f64>,
-    pub fma_peak_all: Option<f64>,
     pub floor_ms: Option<f64>,
 }
 
-impl BenchReport {
-    pub fn human(&self) -> String {
+impl Building {
+    fn human(&self, threads: usize, peaks: (Option<f64>, Option<f64>)) -> String {
         format!(
-            "single building {} ({} faces, {} edges), median of {} runs on {} thread(s):\n  graph features {:.3} ms\n  predict        {:.3} ms   ({:.1}× the rule baseline, {:.3} ms; burn's forward {:.3} ms, {:.2}× slower)\nbatch of {} buildings ({} faces): {:.1} ms median → {:.0} buildings/s, {:.0} faces/s\n",
+            "{} ({} faces, {} edges):\n  graph features {:.3} ms\n  predict        {:.3} ms   ({:.1}× the rule baseline, {:.3} ms; burn's forward {:.3} ms, {:.2}× slower)\n",
             self.building,
             self.faces,
             self.edges,
-            self.reps,
-            self.threads,
             self.graph_ms,
             self.predict_ms,
             self.predict_vs_baseline,
             self.baseline_ms,
             self.predict_burn_ms,
             self.speedup_over_burn,
-            self.batch_buildings,
-            self.batch_faces,
-            self.batch_ms,
-            self.buildings_per_s,
-            self.faces_per_s
         ) + &match (self.forward_one_ms, self.forward_all_ms) {
             (Some([m1, f1]), Some([ma, fa])) => format!(
-                "the forward alone: {m1:.3} ms median ({f1:.3} fastest) on 1 thread, {ma:.3} ms ({fa:.3}) on {}\n",
-                self.threads
+                "  the forward alone: {m1:.3} ms median ({f1:.3} fastest) on 1 thread, {ma:.3} ms ({fa:.3}) on {threads}\n"
             ),
             _ => String::new(),
-        } + &match (self.fma_peak_one, self.fma_peak_all, self.floor_ms) {
-            (Some(one), Some(all), Some(floor)) => format!(
-                "the forward's {:.1} M multiply-adds at this machine's FMA peak ({one:.0} GFLOP/s on one thread, {all:.0} on {} together) take {floor:.2} ms at least\n",
+        } + &match (peaks, self.floor_ms) {
+            ((Some(one), Some(all)), Some(floor)) => format!(
+                "  its {:.1} M multiply-adds at this machine's FMA peak ({one:.0} GFLOP/s on one thread, {all:.0} on {threads} together) take {floor:.2} ms at least\n",
                 self.forward_macs as f64 / 1e6,
-                self.threads
             ),
-            _ => format!("the forward: {:.1} M multiply-adds\n", self.forward_macs as f64 / 1e6),
+            _ => format!("  the forward: {:.1} M multiply-adds\n", self.forward_macs as f64 / 1e6),
         }
+    }
+}
+
+impl BenchReport {
+    pub fn human(&self) -> String {
+        let peaks = (self.fma_peak_one, self.fma_peak_all);
+        format!("medians of {} runs on {} thread(s)\nsingle building ", self.reps, self.threads)
+            + &self.single.human(self.threads, peaks)
+            + "the densest building of about as many faces, "
+            + &self.dense.human(self.threads, peaks)
+            + &format!(
+                "batch of {} buildings ({} faces): {:.1} ms median → {:.0} buildings/s, {:.0} faces/s\n",
+                self.batch_buildings, self.batch_faces, self.batch_ms, self.buildings_per_s, self.faces_per_s
+            )
     }
 }
 
@@ -196,17 +213,11 @@ fn forward_ms(model: &Model, one: &super::batch::Batch, threads: usize, reps: us
     Some([median(t), fastest])
 }
 
-pub fn run(model: &Model, roles: &RoleTable, target_faces: usize, reps: usize) -> BenchReport {
-    // The first 200 generated buildings: the one closest to the target size, and 16 for a batch.
-    let shells: Vec<(usize, Shell)> = (0..200).filter_map(|i| generated_shell(i).map(|s| (i, s))).collect();
-    let (bi, single) = shells
-        .iter()
-        .min_by_key(|(_, s)| s.faces.len().abs_diff(target_faces))
-        .map(|(i, s)| (*i, s.clone()))
-        .unwrap_or_else(|| (0, shells[0].1.clone()));
-    let g = graph::build(&single);
+/// The figures of generated building `i`.
+fn time_building(model: &Model, roles: &RoleTable, (i, shell): (usize, &Shell), reps: usize) -> Building {
+    let g = graph::build(shell);
     let graph_ms = time_ms(reps, || {
-        std::hint::black_box(graph::build(&single));
+        std::hint::black_box(graph::build(shell));
     });
     let predict_ms = time_ms(reps, || {
         std::hint::black_box(model.predict(&g));
@@ -216,23 +227,12 @@ pub fn run(model: &Model, roles: &RoleTable, target_faces: usize, reps: usize) -
         std::hint::black_box(model.burn_logits(&one));
     });
     let baseline_ms = time_ms(reps, || {
-        std::hint::black_box(super::baseline::predict(&single, &g, roles));
+        std::hint::black_box(super::baseline::predict(shell, &g, roles));
     });
-    let batch: Vec<Graph> = shells.iter().take(16).map(|(_, s)| graph::build(s)).collect();
-    let refs: Vec<&Graph> = batch.iter().collect();
-    let batch_ms = time_ms(reps.div_ceil(5).max(3), || {
-        std::hint::black_box(model.predict_many(&refs));
-    });
-    let batch_faces: usize = batch.iter().map(|g| g.faces.len()).sum();
     let forward_macs = model.inference.as_ref().map_or(0, |inf| inf.macs(&one));
     let threads = rayon::current_num_threads();
-    let forward_one_ms = forward_ms(model, &one, 1, reps);
-    let forward_all_ms = forward_ms(model, &one, threads, reps);
-    let (fma_peak_one, fma_peak_all) = (fma_peak_gflops(1), fma_peak_gflops(threads));
-    BenchReport {
-        threads,
-        reps,
-        building: format!("b{bi:05}"),
+    Building {
+        building: format!("b{i:05}"),
         faces: g.faces.len(),
         edges: g.edges.len(),
         graph_ms,
@@ -241,16 +241,55 @@ pub fn run(model: &Model, roles: &RoleTable, target_faces: usize, reps: usize) -
         speedup_over_burn: predict_burn_ms / predict_ms.max(1e-9),
         baseline_ms,
         predict_vs_baseline: predict_ms / baseline_ms.max(1e-9),
+        forward_macs,
+        forward_one_ms: forward_ms(model, &one, 1, reps),
+        forward_all_ms: forward_ms(model, &one, threads, reps),
+        floor_ms: fma_peak_gflops(threads).map(|p| 2.0 * forward_macs as f64 / p / 1e6),
+    }
+}
+
+/// `target` is the single building's faces and edges.
+pub fn run(model: &Model, roles: &RoleTable, target: [usize; 2], reps: usize) -> BenchReport {
+    // The first 200 generated buildings: the one closest to the target size, the densest of
+    // about its faces, and 16 for a batch.
+    let shells: Vec<(usize, Shell, [usize; 2])> = (0..200)
+        .filter_map(|i| generated_shell(i).map(|s| (i, s)))
+        .map(|(i, s)| {
+            let size = [s.faces.len(), graph::build(&s).edges.len()];
+            (i, s, size)
+        })
+        .collect();
+    let off = |n: usize, t: usize| ((n.max(1) as f64) / (t.max(1) as f64)).ln().abs();
+    let closest = shells
+        .iter()
+        .min_by(|a, b| {
+            let d = |s: &[usize; 2]| off(s[0], target[0]) + off(s[1], target[1]);
+            d(&a.2).total_cmp(&d(&b.2))
+        })
+        .unwrap_or(&shells[0]);
+    let about = |s: &[usize; 2]| s[0].abs_diff(target[0]) * 100 <= target[0] * 15;
+    let densest =
+        shells.iter().filter(|s| about(&s.2)).max_by_key(|s| (s.2[1], std::cmp::Reverse(s.0))).unwrap_or(closest);
+    let single = time_building(model, roles, (closest.0, &closest.1), reps);
+    let dense = time_building(model, roles, (densest.0, &densest.1), reps);
+    let batch: Vec<Graph> = shells.iter().take(16).map(|(_, s, _)| graph::build(s)).collect();
+    let refs: Vec<&Graph> = batch.iter().collect();
+    let batch_ms = time_ms(reps.div_ceil(5).max(3), || {
+        std::hint::black_box(model.predict_many(&refs));
+    });
+    let batch_faces: usize = batch.iter().map(|g| g.faces.len()).sum();
+    let threads = rayon::current_num_threads();
+    BenchReport {
+        threads,
+        reps,
+        single,
+        dense,
         batch_buildings: batch.len(),
         batch_faces,
         batch_ms,
         buildings_per_s: batch.len() as f64 / (batch_ms / 1e3).max(1e-9),
         faces_per_s: batch_faces as f64 / (batch_ms / 1e3).max(1e-9),
-        forward_macs,
-        forward_one_ms,
-        forward_all_ms,
-        fma_peak_one,
-        fma_peak_all,
-        floor_ms: fma_peak_all.map(|p| 2.0 * forward_macs as f64 / p / 1e6),
+        fma_peak_one: fma_peak_gflops(1),
+        fma_peak_all: fma_peak_gflops(threads),
     }
 }

@@ -5,7 +5,7 @@
 //! Why not burn's forward: on a 150-face building the tensors are small (a few hundred rows of
 //! 96), and burn's forward spends most of its time outside the arithmetic, copying inputs into
 //! concatenations, cloning states, scattering through `select_assign` one tensor at a time. Here
-//! the products go straight to `gemm` (the same kernels burn uses) and the mean aggregations are
+//! the products go straight to a matrix kernel ([`super::matmul`]) and the mean aggregations are
 //! plain loops. Because a linear map commutes with a mean, a piece gathered from the faces to the
 //! (more numerous) edges is multiplied first, on the face rows, and gathered after; a per-building
 //! piece (the global state) is multiplied once per building and added to its rows; the rest of a
@@ -15,6 +15,7 @@
 use burn::nn::Linear;
 
 use super::batch::Batch;
+use super::matmul::matmul_acc;
 use super::model::{Encoder, Mlp};
 use crate::graph::{EDGE_DIM, FACE_DIM};
 
@@ -62,45 +63,14 @@ impl Dense {
     }
 }
 
-/// `dst (m × n) += a (m × k) · w (k × n)`, all row-major and contiguous, on the calling thread.
-fn matmul_acc(dst: &mut [f32], a: &[f32], w: &[f32], m: usize, k: usize, n: usize) {
-    assert!(dst.len() == m * n && a.len() == m * k && w.len() == k * n, "matmul shapes");
-    if m == 0 || n == 0 || k == 0 {
-        return;
-    }
-    // SAFETY: the three buffers hold exactly the m × n, m × k and k × n row-major matrices the
-    // strides describe (asserted above), and `dst` does not alias the inputs (it is `&mut`).
-    unsafe {
-        gemm::gemm(
-            m,
-            n,
-            k,
-            dst.as_mut_ptr(),
-            1,
-            n as isize,
-            true,
-            a.as_ptr(),
-            1,
-            k as isize,
-            w.as_ptr(),
-            1,
-            n as isize,
-            1.0,
-            1.0,
-            false,
-            false,
-            false,
-            gemm::Parallelism::None,
-        )
-    }
-}
-
 /// A stage (every row of one layer's output, or of one block's update) with at least this many
-/// multiply-adds is cut into blocks of rows, one per thread of the pool. On a 150-face building
-/// the edge and face updates of a round (7–23 M) are; a small building's stages run on the
-/// calling thread. Splitting every matrix product instead of every stage (one join per product,
-/// ~40 a building) did not pay (`bench`: 6.5–7.7 ms split against 4.2–6.4 ms on one thread).
-const PARALLEL_MIN: usize = 1 << 22;
+/// multiply-adds is cut into blocks of rows, one per thread of the pool. On a building of 460
+/// edges the round updates (8–18 M) run on the calling thread: on these shared 2-core machines a
+/// second thread's wake-up and the neighbours' steal cost more than half the stage saves
+/// (`bench`, the same run: 2.3–2.6 ms median on one thread against 2.7–2.9 ms split, though
+/// 1.3 ms at best split). A 2,700-edge building's edge updates (~100 M) are cut. Splitting every
+/// matrix product instead of every stage (one join per product, ~40 a building) did not pay.
+const PARALLEL_MIN: usize = 1 << 25;
 /// Row blocks are multiples of this (the kernels' row tile).
 const ROW_BLOCK: usize = 16;
 
@@ -595,9 +565,9 @@ mod tests {
     #[test]
     fn the_same_bits_on_one_thread_and_on_several() {
         let (_, inf) = shipped();
-        // A batch (its products cut into blocks) and one 153-face building (its round updates
-        // cut in two or three, with a ragged last block).
-        for b in [batch_of(&(0..16).collect::<Vec<_>>()), batch_of(&[89])] {
+        // A batch (its products cut into blocks) and one 152-face building of 2,694 edges (its
+        // edge updates cut in two or three, with a ragged last block).
+        for b in [batch_of(&(0..16).collect::<Vec<_>>()), batch_of(&[66])] {
             let on = |n| rayon::ThreadPoolBuilder::new().num_threads(n).build().unwrap().install(|| inf.forward(&b));
             let one = on(1);
             for n in [2, 3] {

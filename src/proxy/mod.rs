@@ -9,6 +9,7 @@ pub mod bench;
 pub mod data;
 pub mod eval;
 pub mod infer;
+mod matmul;
 pub mod model;
 pub mod report;
 pub mod segment;
