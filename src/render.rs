@@ -202,7 +202,12 @@ pub fn gltf_scene(doc: &gltf::Document, buffers: &[gltf::buffer::Data]) -> Optio
         let m = parent * DMat4::from_cols_array_2d(&node.transform().matrix().map(|c| c.map(f64::from)));
         if let Some(mesh) = node.mesh() {
             for p in mesh.primitives() {
-                let c = p.material().pbr_metallic_roughness().base_color_factor();
+                let pbr = p.material().pbr_metallic_roughness();
+                let mut c = pbr.base_color_factor();
+                // A base colour map (proxybuild's baked textures): drawn in its mean colour.
+                if let Some(mean) = pbr.base_color_texture().and_then(|t| mean_colour(&t.texture(), buffers)) {
+                    (0..3).for_each(|k| c[k] *= mean[k]);
+                }
                 let mix = |x: f32| -> u8 {
                     let a = c[3];
                     // Linear factors shown as sRGB-ish, transparent ones blended with white.
@@ -231,6 +236,25 @@ pub fn gltf_scene(doc: &gltf::Document, buffers: &[gltf::buffer::Data]) -> Optio
         stack.extend(node.children().map(|c| (c, m)));
     }
     Some(out)
+}
+
+/// The mean linear colour of a texture embedded in a buffer view (`None` for one by URI or one
+/// that does not decode).
+fn mean_colour(t: &gltf::Texture, buffers: &[gltf::buffer::Data]) -> Option<[f32; 3]> {
+    let gltf::image::Source::View { view, .. } = t.source().source() else { return None };
+    let data = buffers.get(view.buffer().index())?;
+    let bytes = data.0.get(view.offset()..view.offset() + view.length())?;
+    let img = image::load_from_memory(bytes).ok()?.to_rgb8();
+    let n = f64::from(img.width()) * f64::from(img.height());
+    let mut sum = [0f64; 3];
+    for p in img.pixels() {
+        for k in 0..3 {
+            // sRGB texels to linear, as a renderer samples them.
+            let s = f64::from(p[k]) / 255.0;
+            sum[k] += if s <= 0.04045 { s / 12.92 } else { ((s + 0.055) / 1.055).powf(2.4) };
+        }
+    }
+    (n > 0.0).then(|| sum.map(|v| (v / n) as f32))
 }
 
 #[cfg(test)]

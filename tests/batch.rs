@@ -88,10 +88,20 @@ fn a_city_and_a_stream_build_every_building_the_same_whatever_the_jobs() {
         shared_data().join("cityjson/3dbag_b2.city.json").display()
     );
     std::fs::write(&recipe, text).unwrap();
+    // Batch writes flat colours unless asked for textures; `build` bakes them unless told not to.
+    let o = run(&["build", recipe.to_str().unwrap(), "--no-textures"]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let built = std::fs::read(dir.join(format!("{id}.glb"))).unwrap();
+    assert!(built == runs[0].1[&format!("{id}.glb")], "batch builds a building as `build --no-textures` does");
+    let textured = tmp.path().join("textured");
+    let o =
+        run(&["batch", stream.to_str().unwrap(), "--out", textured.to_str().unwrap(), "--style", STYLE, "--textures"]);
+    assert!(o.status.success(), "{}", stderr(&o));
     let o = run(&["build", recipe.to_str().unwrap()]);
     assert!(o.status.success(), "{}", stderr(&o));
     let built = std::fs::read(dir.join(format!("{id}.glb"))).unwrap();
-    assert!(built == runs[0].1[&format!("{id}.glb")], "batch builds a building as `build` does");
+    assert!(built != runs[0].1[&format!("{id}.glb")], "build bakes textures");
+    assert!(built == outputs(&textured)[&format!("{id}.glb")], "batch --textures builds a building as `build` does");
 }
 
 #[test]

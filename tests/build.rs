@@ -332,7 +332,11 @@ fn role_materials(j: &Value) -> std::collections::BTreeMap<String, Vec<(String, 
         if let Some(m) = node["mesh"].as_u64() {
             for p in j["meshes"][m as usize]["primitives"].as_array().unwrap() {
                 let mat = &j["materials"][p["material"].as_u64().unwrap() as usize];
-                let c = &mat["pbrMetallicRoughness"]["baseColorFactor"];
+                // A textured material's colour is the one its base colour map was baked from.
+                let c = match &mat["extras"]["base_color"] {
+                    Value::Null => &mat["pbrMetallicRoughness"]["baseColorFactor"],
+                    baked => baked,
+                };
                 let rgb = [0, 1, 2].map(|i| c[i].as_f64().unwrap());
                 acc.push((mat["name"].as_str().unwrap().to_string(), rgb));
             }
@@ -411,4 +415,103 @@ fn colours_in_the_text_and_pins_reach_the_glb_materials() {
     assert_eq!(o.status.code(), Some(1));
     let e = stderr(&o);
     assert!(e.contains("r.proxy:3:") && e.contains("bad-value") && e.contains("not a colour"), "{e}");
+}
+
+/// The GLB's binary chunk.
+fn glb_bin(path: &Path) -> Vec<u8> {
+    let b = std::fs::read(path).unwrap();
+    let n = u32::from_le_bytes(b[12..16].try_into().unwrap()) as usize;
+    let at = 20 + n;
+    let len = u32::from_le_bytes(b[at..at + 4].try_into().unwrap()) as usize;
+    b[at + 8..at + 8 + len].to_vec()
+}
+
+/// The floats of accessor `a` (tightly packed, as proxybuild writes them), `k` to an element.
+fn floats(j: &Value, bin: &[u8], a: u64, k: usize) -> Vec<Vec<f32>> {
+    let acc = &j["accessors"][a as usize];
+    let view = &j["bufferViews"][acc["bufferView"].as_u64().unwrap() as usize];
+    let off = view["byteOffset"].as_u64().unwrap_or(0) as usize;
+    let count = acc["count"].as_u64().unwrap() as usize;
+    (0..count)
+        .map(|i| {
+            (0..k)
+                .map(|c| {
+                    let p = off + 4 * (i * k + c);
+                    f32::from_le_bytes(bin[p..p + 4].try_into().unwrap())
+                })
+                .collect()
+        })
+        .collect()
+}
+
+/// The timber house's GLB carries baked textures (base colour, normal, metallic-roughness) for
+/// its textured materials, with texture coordinates in metres: every triangle's area in texture
+/// space times its tile's size is its area on the building, so a brick or a tile is its real
+/// size on every wall and roof plane. `--no-textures` writes flat colours only.
+#[test]
+fn textures_are_baked_with_texture_coordinates_in_metres() {
+    let dir = tempfile::tempdir().unwrap();
+    let recipe = root().join("examples/timber_house.proxy");
+    let (out, flat) = (dir.path().join("t.glb"), dir.path().join("flat.glb"));
+    build_json(&[recipe.to_str().unwrap(), "-o", out.to_str().unwrap()]);
+    build_json(&[recipe.to_str().unwrap(), "-o", flat.to_str().unwrap(), "--no-textures"]);
+    let (j, bin) = (glb_json(&out), glb_bin(&out));
+    let textured: Vec<usize> = j["materials"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .enumerate()
+        .filter(|(_, m)| m["extras"]["tile_m"].is_array())
+        .map(|(i, _)| i)
+        .collect();
+    assert!(textured.len() >= 4, "plaster, timber, clay tiles, stone at least: {}", j["materials"]);
+    for &i in &textured {
+        let m = &j["materials"][i];
+        let pbr = &m["pbrMetallicRoughness"];
+        for t in [&pbr["baseColorTexture"], &pbr["metallicRoughnessTexture"], &m["normalTexture"]] {
+            let tex = &j["textures"][t["index"].as_u64().unwrap() as usize];
+            assert_eq!(j["images"][tex["source"].as_u64().unwrap() as usize]["mimeType"], "image/png", "{m}");
+        }
+    }
+    let mut checked = 0;
+    for mesh in j["meshes"].as_array().unwrap() {
+        for p in mesh["primitives"].as_array().unwrap() {
+            let mat = p["material"].as_u64().unwrap() as usize;
+            let at = &p["attributes"];
+            if !textured.contains(&mat) {
+                assert!(at["TEXCOORD_0"].is_null(), "a flat material has no texture coordinates");
+                continue;
+            }
+            let tile: Vec<f64> = j["materials"][mat]["extras"]["tile_m"]
+                .as_array()
+                .unwrap()
+                .iter()
+                .map(|v| v.as_f64().unwrap())
+                .collect();
+            let pos = floats(&j, &bin, at["POSITION"].as_u64().unwrap(), 3);
+            let uv = floats(&j, &bin, at["TEXCOORD_0"].as_u64().unwrap(), 2);
+            let tangents = floats(&j, &bin, at["TANGENT"].as_u64().unwrap(), 4);
+            assert_eq!((pos.len(), tangents.len()), (uv.len(), uv.len()));
+            for (t, (p, w)) in pos.chunks(3).zip(uv.chunks(3)).enumerate() {
+                let v = |a: &[f32]| glam::DVec3::new(a[0] as f64, a[1] as f64, a[2] as f64);
+                let area = (v(&p[1]) - v(&p[0])).cross(v(&p[2]) - v(&p[0])).length() / 2.0;
+                let d = |k: usize, c: usize| (w[k][c] - w[0][c]) as f64;
+                let uv_area = (d(1, 0) * d(2, 1) - d(1, 1) * d(2, 0)).abs() / 2.0;
+                if area > 1e-4 {
+                    let metres = uv_area * tile[0] * tile[1];
+                    assert!(
+                        (metres - area).abs() <= 2e-3 * area + 1e-6,
+                        "triangle {t}: {metres} m² in texture, {area} m²"
+                    );
+                    checked += 1;
+                }
+            }
+        }
+    }
+    assert!(checked > 1000, "{checked} textured triangles");
+    let v = validate(&[&out]);
+    assert_eq!((v[0]["errors"].as_u64(), v[0]["warnings"].as_u64()), (Some(0), Some(0)), "{}", v[0]);
+    let f = glb_json(&flat);
+    assert!(f["images"].is_null() && f["textures"].is_null(), "--no-textures embeds none");
+    assert!(std::fs::metadata(&flat).unwrap().len() < std::fs::metadata(&out).unwrap().len());
 }

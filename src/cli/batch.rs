@@ -64,6 +64,11 @@ pub struct BatchArgs {
     /// INPUT.city.json, or INPUT.city.jsonl for a CityJSONSeq stream), or both.
     #[arg(long, value_enum, value_delimiter = ',', default_value = "glb")]
     pub format: Vec<OutFormat>,
+    /// Bake the procedural textures into every GLB, as `build` does. Off by default: a city's
+    /// GLBs stay light (the maps are ~0.6 MB a building, 4× a 3D BAG building's GLB, and cost a
+    /// third of the throughput).
+    #[arg(long)]
+    pub textures: bool,
     #[command(flatten)]
     pub model: ModelArgs,
     /// The summary as JSON on stdout.
@@ -214,8 +219,12 @@ pub fn execute(a: &BatchArgs) -> Result<Outcome, Failure> {
     let inputs = expand(&a.inputs).map_err(usage)?;
     let jobs = a.jobs.unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get())).max(1);
     // The engines load before any building is read, so a bad model or asset folder stops here.
-    let settings =
-        proxybuild::engine::Settings { allow_outside_shells: true, workspace: Some(out.clone()), ..Default::default() };
+    let settings = proxybuild::engine::Settings {
+        allow_outside_shells: true,
+        workspace: Some(out.clone()),
+        textures: a.textures,
+        ..Default::default()
+    };
     let mut engines = Vec::with_capacity(jobs);
     for _ in 0..jobs {
         engines.push(super::engine(a.assets.as_deref(), a.styles.as_deref(), &a.model, settings.clone())?);

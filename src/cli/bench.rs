@@ -296,6 +296,7 @@ fn batch_bench(a: &BenchArgs, tiles: &[PathBuf]) -> Result<serde_json::Value, Fa
                 styles: None,
                 lod: None,
                 format: vec![OutFormat::Glb, OutFormat::Cityjson],
+                textures: false,
                 model: a.model.clone(),
                 json: false,
             };

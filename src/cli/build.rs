@@ -22,6 +22,9 @@ pub struct BuildArgs {
     /// Place the best candidate at full size with no containment, support or collision test (the paper's ablation).
     #[arg(long)]
     pub no_constraints: bool,
+    /// A GLB in flat colours, without the procedural textures (brick, tiles, timber, …).
+    #[arg(long)]
+    pub no_textures: bool,
     /// Top-K candidates per slot.
     #[arg(long, default_value_t = 5)]
     pub top_k: usize,
@@ -55,6 +58,7 @@ pub fn run(a: BuildArgs) -> Result<(), Failure> {
     let settings = proxybuild::engine::Settings {
         allow_outside_shells: true,
         build: build_options(a.no_constraints, a.top_k, a.weights),
+        textures: !a.no_textures,
         llm_host: a.llm_host.clone(),
         ..Default::default()
     };

@@ -42,6 +42,8 @@ pub struct Settings {
     /// The largest shell file accepted (bytes; the loaders have their own, larger, limits).
     pub max_shell_bytes: u64,
     pub build: instantiate::Options,
+    /// Bake procedural textures into the GLB (`--no-textures`: flat colours, lighter files).
+    pub textures: bool,
     /// The user's own Ollama host for the LLM attribute source: it replaces the host of any
     /// `proxybuild.toml` and may be another machine. A project file alone may name only loopback.
     pub llm_host: Option<String>,
@@ -55,6 +57,7 @@ impl Default for Settings {
             max_recipe_bytes: 1 << 20,
             max_shell_bytes: 256 << 20,
             build: instantiate::Options::default(),
+            textures: true,
             llm_host: None,
         }
     }
@@ -507,7 +510,7 @@ impl Engine {
         let Some(b) = o.building.as_ref().filter(|_| o.glb_pending) else { return };
         let t = Instant::now();
         let stem = o.path.file_stem().map(|s| s.to_string_lossy().to_string()).unwrap_or_else(|| "building".into());
-        o.glb = Some(instantiate::glb::write(b, &self.lib, &stem).into());
+        o.glb = Some(instantiate::glb::write(b, &self.lib, &stem, self.settings.textures).into());
         o.glb_pending = false;
         let glb_ms = ms(t);
         o.timings_ms.insert("glb".into(), glb_ms);

@@ -170,7 +170,7 @@ pub fn run(
         let t3 = Instant::now();
         let b = super::build(&shell, &g, &at, &Context { lib, roles, params, opts: Options::default() });
         let t4 = Instant::now();
-        let bytes = super::glb::write(&b, lib, "bench");
+        let bytes = super::glb::write(&b, lib, "bench", true);
         let t5 = Instant::now();
         std::hint::black_box(bytes);
         slots = at.slots.len();

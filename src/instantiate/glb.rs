@@ -19,7 +19,11 @@ use crate::library::Library;
 struct Writer {
     root: json::Root,
     bin: Vec<u8>,
-    materials: BTreeMap<String, Index<json::Material>>,
+    /// Each material once, with the metres a tile of its texture covers where it has one.
+    materials: BTreeMap<String, (Index<json::Material>, Option<[f64; 2]>)>,
+    /// Bake and embed procedural textures (`--no-textures`: flat colours only).
+    textures: bool,
+    sampler: Option<Index<json::texture::Sampler>>,
 }
 
 /// Extras as written, without a parse back (`RawValue::from_string` checks what we just wrote).
@@ -70,7 +74,87 @@ impl Writer {
         })
     }
 
-    fn material(&mut self, name: &str, lib: &Library) -> Index<json::Material> {
+    /// A float accessor of `N` components (VEC2 or VEC4) over `data`, without bounds.
+    fn float_accessor<const N: usize>(&mut self, data: impl Iterator<Item = [f32; N]>) -> Index<json::Accessor> {
+        let off = self.bin.len();
+        let mut count = 0usize;
+        for p in data {
+            for v in p {
+                self.bin.extend_from_slice(&v.to_le_bytes());
+            }
+            count += 1;
+        }
+        let view = self.view(off, Some(buffer::Target::ArrayBuffer));
+        self.root.push(json::Accessor {
+            buffer_view: Some(view),
+            byte_offset: None,
+            count: USize64::from(count),
+            component_type: Valid(accessor::GenericComponentType(accessor::ComponentType::F32)),
+            extensions: None,
+            extras: None,
+            type_: Valid(if N == 2 { accessor::Type::Vec2 } else { accessor::Type::Vec4 }),
+            min: None,
+            max: None,
+            name: None,
+            normalized: false,
+            sparse: None,
+        })
+    }
+
+    /// A buffer view over the binary chunk from `off` to its end (written 4-byte aligned).
+    fn view(&mut self, off: usize, target: Option<buffer::Target>) -> Index<buffer::View> {
+        self.root.push(buffer::View {
+            buffer: Index::new(0),
+            byte_length: USize64::from(self.bin.len() - off),
+            byte_offset: Some(USize64::from(off)),
+            byte_stride: None,
+            name: None,
+            target: target.map(Valid),
+            extensions: None,
+            extras: None,
+        })
+    }
+
+    /// A PNG embedded in the binary chunk, as a texture repeating over its surfaces.
+    fn texture(&mut self, png: &[u8], name: String) -> Index<json::Texture> {
+        while !self.bin.len().is_multiple_of(4) {
+            self.bin.push(0);
+        }
+        let off = self.bin.len();
+        self.bin.extend_from_slice(png);
+        let view = self.view(off, None);
+        let image = self.root.push(json::Image {
+            buffer_view: Some(view),
+            mime_type: Some(json::image::MimeType("image/png".into())),
+            name: Some(name.clone()),
+            uri: None,
+            extensions: None,
+            extras: None,
+        });
+        let sampler = *self.sampler.get_or_insert_with(|| {
+            self.root.push(json::texture::Sampler {
+                mag_filter: Some(Valid(json::texture::MagFilter::Linear)),
+                min_filter: Some(Valid(json::texture::MinFilter::LinearMipmapLinear)),
+                name: None,
+                wrap_s: Valid(json::texture::WrappingMode::Repeat),
+                wrap_t: Valid(json::texture::WrappingMode::Repeat),
+                extensions: None,
+                extras: None,
+            })
+        });
+        while !self.bin.len().is_multiple_of(4) {
+            self.bin.push(0);
+        }
+        self.root.push(json::Texture {
+            name: Some(name),
+            sampler: Some(sampler),
+            source: image,
+            extensions: None,
+            extras: None,
+        })
+    }
+
+    fn material(&mut self, name: &str, lib: &Library) -> (Index<json::Material>, Option<[f64; 2]>) {
         if let Some(i) = self.materials.get(name) {
             return *i;
         }
@@ -83,27 +167,67 @@ impl Writer {
             metallic: 0.0,
             roughness: 0.8,
             masonry: false,
+            pattern: None,
         });
         if let Some(t) = tint {
             m.color = crate::colour::linear(t);
         }
         let c = m.color.map(|x| x as f32);
         let blend = m.alpha < 1.0;
+        // A textured material: its colour, roughness and metalness are in the maps (factors 1).
+        let baked = m.pattern.filter(|_| self.textures && !blend).map(|p| super::texture::baked(name, &m, p));
+        let info = |index| json::texture::Info { index, tex_coord: 0, extensions: None, extras: None };
+        let (pbr, normal, tile) = match &baked {
+            Some(t) => {
+                let base = self.texture(&t.base_color, format!("{name}_base_color"));
+                let mr = self.texture(&t.metallic_roughness, format!("{name}_metallic_roughness"));
+                let normal = self.texture(&t.normal, format!("{name}_normal"));
+                (
+                    material::PbrMetallicRoughness {
+                        base_color_factor: material::PbrBaseColorFactor([1.0, 1.0, 1.0, m.alpha as f32]),
+                        base_color_texture: Some(info(base)),
+                        metallic_factor: material::StrengthFactor(1.0),
+                        roughness_factor: material::StrengthFactor(1.0),
+                        metallic_roughness_texture: Some(info(mr)),
+                        ..Default::default()
+                    },
+                    Some(material::NormalTexture {
+                        index: normal,
+                        scale: 1.0,
+                        tex_coord: 0,
+                        extensions: None,
+                        extras: None,
+                    }),
+                    Some(t.tile_m),
+                )
+            }
+            None => (
+                material::PbrMetallicRoughness {
+                    base_color_factor: material::PbrBaseColorFactor([c[0], c[1], c[2], m.alpha as f32]),
+                    metallic_factor: material::StrengthFactor(m.metallic as f32),
+                    roughness_factor: material::StrengthFactor(m.roughness as f32),
+                    ..Default::default()
+                },
+                None,
+                None,
+            ),
+        };
         let idx = self.root.push(json::Material {
             alpha_cutoff: None,
             alpha_mode: Valid(if blend { material::AlphaMode::Blend } else { material::AlphaMode::Opaque }),
             double_sided: blend,
             name: Some(name.to_string()),
-            pbr_metallic_roughness: material::PbrMetallicRoughness {
-                base_color_factor: material::PbrBaseColorFactor([c[0], c[1], c[2], m.alpha as f32]),
-                metallic_factor: material::StrengthFactor(m.metallic as f32),
-                roughness_factor: material::StrengthFactor(m.roughness as f32),
-                ..Default::default()
-            },
+            pbr_metallic_roughness: pbr,
+            normal_texture: normal,
+            // The pattern and the metres one repeat of its maps covers, for tools that re-texture.
+            // and the linear colour its base colour map was baked from (the factor is white).
+            extras: tile.and_then(|t| {
+                extras(&j!({"texture": m.pattern, "tile_m": t, "base_color": m.color.map(|c| (c * 1e4).round() / 1e4)}))
+            }),
             ..Default::default()
         });
-        self.materials.insert(name.to_string(), idx);
-        idx
+        self.materials.insert(name.to_string(), (idx, tile));
+        (idx, tile)
     }
 
     fn mesh(&mut self, m: &crate::library::mesh::Mesh, name: String, lib: &Library) -> Option<Index<json::Mesh>> {
@@ -118,12 +242,20 @@ impl Writer {
                 [n, n, n]
             });
             let na = self.vec3_accessor(normals, false);
-            let material = self.material(mat, lib);
+            let (material, tile) = self.material(mat, lib);
+            let mut attributes =
+                BTreeMap::from([(Valid(jmesh::Semantic::Positions), pa), (Valid(jmesh::Semantic::Normals), na)]);
+            if let Some(tile) = tile {
+                let frames: Vec<SurfaceFrame> = tris.iter().map(SurfaceFrame::of).collect();
+                let uv = tris.iter().zip(&frames).flat_map(|(t, f)| t.map(|p| f.uv(p, tile)));
+                let ta = self.float_accessor(uv);
+                let tangents = frames.iter().flat_map(|f| [f.tangent(); 3]);
+                let tg = self.float_accessor(tangents);
+                attributes.insert(Valid(jmesh::Semantic::TexCoords(0)), ta);
+                attributes.insert(Valid(jmesh::Semantic::Tangents), tg);
+            }
             prims.push(jmesh::Primitive {
-                attributes: BTreeMap::from([
-                    (Valid(jmesh::Semantic::Positions), pa),
-                    (Valid(jmesh::Semantic::Normals), na),
-                ]),
+                attributes,
                 extensions: None,
                 extras: None,
                 indices: None,
@@ -161,6 +293,33 @@ impl Writer {
             children: (!children.is_empty()).then_some(children),
             ..Default::default()
         })
+    }
+}
+
+/// A triangle's texture frame: `u` across the surface, level (to the right seen from outside),
+/// `v` up it (up a wall, up a roof's slope); on a level face `u` is +X and `v` +Y. Texture
+/// coordinates are metres along them over the tile's size, `v` turned down as glTF's runs, so a
+/// brick is a brick's size whatever the face and the images stand upright on walls.
+struct SurfaceFrame {
+    u: glam::Vec3,
+    v: glam::Vec3,
+}
+
+impl SurfaceFrame {
+    fn of(t: &[glam::Vec3; 3]) -> SurfaceFrame {
+        let n = (t[1] - t[0]).cross(t[2] - t[0]).normalize_or(glam::Vec3::Z);
+        let level = glam::Vec3::new(n.x, n.y, 0.0);
+        let u = if level.length() > 1e-3 { glam::Vec3::Z.cross(level).normalize() } else { glam::Vec3::X };
+        SurfaceFrame { u, v: n.cross(u).normalize_or(glam::Vec3::Y) }
+    }
+
+    fn uv(&self, p: glam::Vec3, [tw, th]: [f64; 2]) -> [f32; 2] {
+        [p.dot(self.u) / tw as f32, -p.dot(self.v) / th as f32]
+    }
+
+    /// glTF's TANGENT: `u`, and +1 where the bitangent (normal × tangent) is `v`, as built.
+    fn tangent(&self) -> [f32; 4] {
+        [self.u.x, self.u.y, self.u.z, 1.0]
     }
 }
 
@@ -208,11 +367,13 @@ fn trs(rot: glam::Quat, t: glam::Vec3) -> Pose {
 }
 
 /// The GLB bytes of a building.
-pub fn write(b: &Building, lib: &Library, name: &str) -> Vec<u8> {
+/// With `textures`, textured materials carry their baked maps and their meshes texture
+/// coordinates and tangents.
+pub fn write(b: &Building, lib: &Library, name: &str, textures: bool) -> Vec<u8> {
     // Positions and normals, 24 bytes a triangle corner each (one allocation, not a doubling).
     let corners: usize = b.meshes.iter().flat_map(|m| m.tris.values().map(|t| 3 * t.len())).sum();
     let bin = Vec::with_capacity(24 * corners + 8 * b.meshes.len());
-    let mut w = Writer { root: json::Root::default(), bin, materials: BTreeMap::new() };
+    let mut w = Writer { root: json::Root::default(), bin, materials: BTreeMap::new(), textures, sampler: None };
     w.root.asset.generator = Some(format!("proxybuild {}", env!("CARGO_PKG_VERSION")));
     let mut gl_mesh: BTreeMap<usize, Option<Index<json::Mesh>>> = BTreeMap::new();
     let mut groups: BTreeMap<String, Vec<Index<scene::Node>>> = BTreeMap::new();

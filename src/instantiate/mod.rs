@@ -18,6 +18,7 @@ mod retrieval;
 pub mod score;
 mod support_attach;
 mod surface_replace;
+pub mod texture;
 pub mod world;
 
 use std::collections::{BTreeMap, BTreeSet};

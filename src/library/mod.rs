@@ -9,7 +9,7 @@ pub mod text;
 
 use std::collections::BTreeMap;
 
-use serde::Deserialize;
+use serde::{Deserialize, Serialize};
 
 use crate::library::mesh::Mesh;
 use crate::params::{ParamKind, ParamTable, ParamValue};
@@ -131,6 +131,33 @@ pub struct Material {
     /// Stone, brick or concrete: a role's colour paints it only where the whole component is
     /// such (a painted door keeps its stone surround; a wall of ashlar asked white is white).
     pub masonry: bool,
+    /// The procedural texture its surfaces get (`texture = "brick"`; none: flat colour).
+    pub pattern: Option<Pattern>,
+}
+
+/// A procedural texture pattern (`instantiate::texture` bakes it).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Pattern {
+    /// Running-bond brick, 215 × 65 mm with 10 mm joints.
+    Brick,
+    /// Dressed stone blocks 0.6 × 0.3 m.
+    Ashlar,
+    /// Rendered plaster.
+    Plaster,
+    /// Boards 0.15 m high with grain along them.
+    Timber,
+    /// Board-marked concrete, formwork panels 1.2 × 0.6 m.
+    Concrete,
+    /// Curved clay pantiles in courses.
+    RoofTile,
+    Slate,
+    Shingle,
+    /// Standing seams every 0.5 m.
+    MetalSeam,
+    Thatch,
+    /// Gravel, planted roofs: fine speckle.
+    Speckle,
 }
 
 #[derive(Debug, Clone)]
@@ -193,6 +220,7 @@ struct RawMaterial {
     roughness: f64,
     #[serde(default)]
     masonry: bool,
+    texture: Option<Pattern>,
 }
 fn one() -> f64 {
     1.0
@@ -301,6 +329,7 @@ fn parse_materials(text: &str) -> Result<BTreeMap<String, Material>, LibraryErro
                 metallic: m.metallic,
                 roughness: m.roughness,
                 masonry: m.masonry,
+                pattern: m.texture,
             },
         );
     }
