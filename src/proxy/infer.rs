@@ -64,18 +64,21 @@ impl Dense {
 }
 
 /// A stage (every row of one layer's output, or of one block's update) with at least this many
-/// multiply-adds is cut into blocks of rows, one per thread of the pool. On a building of 460
-/// edges the round updates (8–18 M) run on the calling thread: on these shared 2-core machines a
-/// second thread's wake-up and the neighbours' steal cost more than half the stage saves
-/// (`bench`, the same run: 2.3–2.6 ms median on one thread against 2.7–2.9 ms split, though
-/// 1.3 ms at best split). A 2,700-edge building's edge updates (~100 M) are cut. Splitting every
-/// matrix product instead of every stage (one join per product, ~40 a building) did not pay.
-const PARALLEL_MIN: usize = 1 << 25;
+/// multiply-adds is cut into blocks of rows over the pool's threads. On a building of 460 edges
+/// the edge and face updates of a round (8–18 M) are; a shed's stages run on the calling thread.
+/// Splitting every matrix product instead of every stage (one join per product, ~40 a building)
+/// did not pay.
+const PARALLEL_MIN: usize = 1 << 22;
 /// Row blocks are multiples of this (the kernels' row tile).
 const ROW_BLOCK: usize = 16;
 
 /// Fills `out` (rows of `width` values) block by block: `f(r0, block)` computes rows `r0..` of
-/// the block. The blocks go to the pool's threads where the stage's work (`macs`) pays for it.
+/// the block. The blocks go to the pool's threads where the stage's work (`macs`) pays for it:
+/// four blocks a thread (at least 32 rows each), so that where a neighbour on a shared machine
+/// slows one thread the others take its blocks instead of waiting for it. `bench`, b00153, the
+/// forward on 2 threads against 1: 1.38–1.55 ms against 2.20–2.34 ms on a quiet machine (one block
+/// a thread: 1.50–1.62 ms), and even, 2.15–2.24 ms against 2.09–2.21 ms, with another process busy
+/// on one of the two cores (one block a thread: 2.21–2.37 ms).
 /// Every row is computed as it would be alone (the same kernels, the same order of additions),
 /// so the result does not depend on the threads. A batch's workers each run in a one-thread pool,
 /// so its buildings are not cut.
@@ -86,7 +89,7 @@ fn row_blocks(out: &mut [f32], width: usize, macs: usize, f: impl Fn(usize, &mut
         return f(0, out);
     }
     use rayon::prelude::*;
-    let rows = m.div_ceil(threads).div_ceil(ROW_BLOCK) * ROW_BLOCK;
+    let rows = m.div_ceil(4 * threads).div_ceil(ROW_BLOCK).max(2) * ROW_BLOCK;
     out.par_chunks_mut(rows * width).enumerate().for_each(|(i, block)| f(i * rows, block));
 }
 
@@ -565,9 +568,9 @@ mod tests {
     #[test]
     fn the_same_bits_on_one_thread_and_on_several() {
         let (_, inf) = shipped();
-        // A batch (its products cut into blocks) and one 152-face building of 2,694 edges (its
-        // edge updates cut in two or three, with a ragged last block).
-        for b in [batch_of(&(0..16).collect::<Vec<_>>()), batch_of(&[66])] {
+        // A batch (its products cut into blocks) and two buildings of about 150 faces, of 2,694
+        // and 463 edges (their round updates cut into blocks, with a ragged last one).
+        for b in [batch_of(&(0..16).collect::<Vec<_>>()), batch_of(&[66]), batch_of(&[153])] {
             let on = |n| rayon::ThreadPoolBuilder::new().num_threads(n).build().unwrap().install(|| inf.forward(&b));
             let one = on(1);
             for n in [2, 3] {
