@@ -32,59 +32,33 @@ fn extras<T: serde::Serialize>(v: &T) -> json::Extras {
 }
 
 impl Writer {
-    /// A VEC3 float accessor over `data`, written straight into the binary chunk.
-    fn vec3_accessor(&mut self, data: impl Iterator<Item = [f32; 3]>, bounds: bool) -> Index<json::Accessor> {
+    /// A float accessor of `N` components (VEC2, VEC3 or VEC4) over `data`, written straight into
+    /// the binary chunk; with `bounds`, its min and max (positions need them).
+    fn float_accessor<const N: usize>(
+        &mut self,
+        data: impl Iterator<Item = [f32; N]>,
+        bounds: bool,
+    ) -> Index<json::Accessor> {
         while !self.bin.len().is_multiple_of(4) {
             self.bin.push(0);
         }
         let off = self.bin.len();
-        let (mut lo, mut hi) = ([f32::MAX; 3], [f32::MIN; 3]);
+        let (mut lo, mut hi) = ([f32::MAX; N], [f32::MIN; N]);
         let mut count = 0usize;
         for p in data {
-            for k in 0..3 {
+            for k in 0..N {
                 lo[k] = lo[k].min(p[k]);
                 hi[k] = hi[k].max(p[k]);
                 self.bin.extend_from_slice(&p[k].to_le_bytes());
             }
             count += 1;
         }
-        let view = self.root.push(buffer::View {
-            buffer: Index::new(0),
-            byte_length: USize64::from(self.bin.len() - off),
-            byte_offset: Some(USize64::from(off)),
-            byte_stride: None,
-            name: None,
-            target: Some(Valid(buffer::Target::ArrayBuffer)),
-            extensions: None,
-            extras: None,
-        });
-        self.root.push(json::Accessor {
-            buffer_view: Some(view),
-            byte_offset: None,
-            count: USize64::from(count),
-            component_type: Valid(accessor::GenericComponentType(accessor::ComponentType::F32)),
-            extensions: None,
-            extras: None,
-            type_: Valid(accessor::Type::Vec3),
-            min: bounds.then(|| j!(lo)),
-            max: bounds.then(|| j!(hi)),
-            name: None,
-            normalized: false,
-            sparse: None,
-        })
-    }
-
-    /// A float accessor of `N` components (VEC2 or VEC4) over `data`, without bounds.
-    fn float_accessor<const N: usize>(&mut self, data: impl Iterator<Item = [f32; N]>) -> Index<json::Accessor> {
-        let off = self.bin.len();
-        let mut count = 0usize;
-        for p in data {
-            for v in p {
-                self.bin.extend_from_slice(&v.to_le_bytes());
-            }
-            count += 1;
-        }
         let view = self.view(off, Some(buffer::Target::ArrayBuffer));
+        let type_ = match N {
+            2 => accessor::Type::Vec2,
+            3 => accessor::Type::Vec3,
+            _ => accessor::Type::Vec4,
+        };
         self.root.push(json::Accessor {
             buffer_view: Some(view),
             byte_offset: None,
@@ -92,9 +66,9 @@ impl Writer {
             component_type: Valid(accessor::GenericComponentType(accessor::ComponentType::F32)),
             extensions: None,
             extras: None,
-            type_: Valid(if N == 2 { accessor::Type::Vec2 } else { accessor::Type::Vec4 }),
-            min: None,
-            max: None,
+            type_: Valid(type_),
+            min: bounds.then(|| j!(lo.to_vec())),
+            max: bounds.then(|| j!(hi.to_vec())),
             name: None,
             normalized: false,
             sparse: None,
@@ -236,21 +210,21 @@ impl Writer {
             if tris.is_empty() {
                 continue;
             }
-            let pa = self.vec3_accessor(tris.iter().flatten().map(|p| p.to_array()), true);
+            let pa = self.float_accessor(tris.iter().flatten().map(|p| p.to_array()), true);
             let normals = tris.iter().flat_map(|t| {
                 let n = (t[1] - t[0]).cross(t[2] - t[0]).normalize_or(glam::Vec3::Z).to_array();
                 [n, n, n]
             });
-            let na = self.vec3_accessor(normals, false);
+            let na = self.float_accessor(normals, false);
             let (material, tile) = self.material(mat, lib);
             let mut attributes =
                 BTreeMap::from([(Valid(jmesh::Semantic::Positions), pa), (Valid(jmesh::Semantic::Normals), na)]);
             if let Some(tile) = tile {
                 let frames: Vec<SurfaceFrame> = tris.iter().map(SurfaceFrame::of).collect();
                 let uv = tris.iter().zip(&frames).flat_map(|(t, f)| t.map(|p| f.uv(p, tile)));
-                let ta = self.float_accessor(uv);
+                let ta = self.float_accessor(uv, false);
                 let tangents = frames.iter().flat_map(|f| [f.tangent(); 3]);
-                let tg = self.float_accessor(tangents);
+                let tg = self.float_accessor(tangents, false);
                 attributes.insert(Valid(jmesh::Semantic::TexCoords(0)), ta);
                 attributes.insert(Valid(jmesh::Semantic::Tangents), tg);
             }
