@@ -198,6 +198,8 @@ pub fn gltf_scene(doc: &gltf::Document, buffers: &[gltf::buffer::Data]) -> Optio
     let mut out = Scene::default();
     let mut stack: Vec<(gltf::Node, DMat4)> = scene.nodes().map(|n| (n, to_z)).collect();
     let mut origin: Option<DVec3> = None;
+    // Each texture's mean colour, decoded once however many primitives use it.
+    let mut means: std::collections::BTreeMap<usize, Option<[f32; 3]>> = Default::default();
     while let Some((node, parent)) = stack.pop() {
         let m = parent * DMat4::from_cols_array_2d(&node.transform().matrix().map(|c| c.map(f64::from)));
         if let Some(mesh) = node.mesh() {
@@ -205,7 +207,11 @@ pub fn gltf_scene(doc: &gltf::Document, buffers: &[gltf::buffer::Data]) -> Optio
                 let pbr = p.material().pbr_metallic_roughness();
                 let mut c = pbr.base_color_factor();
                 // A base colour map (proxybuild's baked textures): drawn in its mean colour.
-                if let Some(mean) = pbr.base_color_texture().and_then(|t| mean_colour(&t.texture(), buffers)) {
+                let mean = pbr.base_color_texture().and_then(|t| {
+                    let tex = t.texture();
+                    *means.entry(tex.index()).or_insert_with(|| mean_colour(&tex, buffers))
+                });
+                if let Some(mean) = mean {
                     (0..3).for_each(|k| c[k] *= mean[k]);
                 }
                 let mix = |x: f32| -> u8 {

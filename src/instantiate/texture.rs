@@ -52,6 +52,11 @@ pub fn baked(name: &str, m: &Material, p: Pattern) -> Arc<Baked> {
     }
     let b = Arc::new(bake(m, p, seed_of(name)));
     if let Ok(mut c) = cache.lock() {
+        // A language server lives through many colour edits, each tint its own maps (~0.6 MB):
+        // past this many the cache starts again rather than grow without end.
+        if c.len() >= 64 {
+            c.clear();
+        }
         c.insert(key, b.clone());
     }
     b
