@@ -1,7 +1,8 @@
 //! The GLB writer (gltf-json + `gltf::binary::Glb`): building → one group per role → one named
 //! node per component (`face_042_window`) with `extras` saying what made it; repeated assets share
-//! one glTF mesh; one PBR material per material name; flat-shaded triangles with normals. The
-//! root node turns the building's Z-up local frame into glTF's Y-up and moves it back to where
+//! one glTF mesh; one PBR material per material name, a textured one with its baked maps
+//! embedded (`super::texture`); flat-shaded triangles with normals, and texture coordinates in
+//! metres and tangents where the material is textured. The root node turns the building's Z-up local frame into glTF's Y-up and moves it back to where
 //! the input shell was (its exact f64 origin is also in the root's extras). Pure: returns bytes.
 
 use std::collections::BTreeMap;
