@@ -186,6 +186,13 @@ pub fn linear(c: [u8; 3]) -> [f64; 3] {
     [l(c[0]), l(c[1]), l(c[2])]
 }
 
+/// A linear 0–1 value → its sRGB byte: [`linear`]'s inverse, for baked texture maps.
+pub fn srgb(v: f64) -> u8 {
+    let v = v.clamp(0.0, 1.0);
+    let s = if v <= 0.003_130_8 { 12.92 * v } else { 1.055 * v.powf(1.0 / 2.4) - 0.055 };
+    (s * 255.0).round() as u8
+}
+
 /// A material name with a tint (`brick_red~8b3a2e`); `colour` is a colour parameter's value, so
 /// `none` leaves the name as it is.
 pub fn tinted(material: &str, colour: &str) -> String {

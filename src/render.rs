@@ -254,11 +254,9 @@ fn mean_colour(t: &gltf::Texture, buffers: &[gltf::buffer::Data]) -> Option<[f32
     let n = f64::from(img.width()) * f64::from(img.height());
     let mut sum = [0f64; 3];
     for p in img.pixels() {
-        for k in 0..3 {
-            // sRGB texels to linear, as a renderer samples them.
-            let s = f64::from(p[k]) / 255.0;
-            sum[k] += if s <= 0.04045 { s / 12.92 } else { ((s + 0.055) / 1.055).powf(2.4) };
-        }
+        // sRGB texels to linear, as a renderer samples them.
+        let l = crate::colour::linear(p.0);
+        (0..3).for_each(|k| sum[k] += l[k]);
     }
     (n > 0.0).then(|| sum.map(|v| (v / n) as f32))
 }

@@ -150,10 +150,10 @@ impl Writer {
         let c = m.color.map(|x| x as f32);
         let blend = m.alpha < 1.0;
         // A textured material: its colour, roughness and metalness are in the maps (factors 1).
-        let baked = m.pattern.filter(|_| self.textures && !blend).map(|p| super::texture::baked(name, &m, p));
+        let baked = m.pattern.filter(|_| self.textures && !blend).map(|p| (super::texture::baked(name, &m, p), p));
         let info = |index| json::texture::Info { index, tex_coord: 0, extensions: None, extras: None };
         let (pbr, normal, tile) = match &baked {
-            Some(t) => {
+            Some((t, p)) => {
                 let base = self.texture(&t.base_color, format!("{name}_base_color"));
                 let mr = self.texture(&t.metallic_roughness, format!("{name}_metallic_roughness"));
                 let normal = self.texture(&t.normal, format!("{name}_normal"));
@@ -173,7 +173,7 @@ impl Writer {
                         extensions: None,
                         extras: None,
                     }),
-                    Some(t.tile_m),
+                    Some(super::texture::tile_m(*p)),
                 )
             }
             None => (

@@ -15,13 +15,12 @@ use crate::library::{Material, Pattern};
 /// Texels on a side of every map.
 pub const SIZE: usize = 256;
 
-/// The three maps of one material, PNG-encoded, and the metres one tile covers (u, v).
+/// The three maps of one material, PNG-encoded (one tile: [`tile_m`] of its pattern).
 #[derive(Debug)]
 pub struct Baked {
     pub base_color: Vec<u8>,
     pub normal: Vec<u8>,
     pub metallic_roughness: Vec<u8>,
-    pub tile_m: [f64; 2],
 }
 
 /// The metres one tile of `p` covers along the surface (u across, v up or up-slope).
@@ -231,13 +230,6 @@ fn texel(p: Pattern, x: f64, y: f64, seed: u32) -> Texel {
     }
 }
 
-/// Linear 0–1 → sRGB byte.
-fn srgb(v: f64) -> u8 {
-    let v = v.clamp(0.0, 1.0);
-    let s = if v <= 0.003_130_8 { 12.92 * v } else { 1.055 * v.powf(1.0 / 2.4) - 0.055 };
-    (s * 255.0).round() as u8
-}
-
 fn png(rgb: &[u8]) -> Vec<u8> {
     use image::ImageEncoder;
     let mut out = Vec::new();
@@ -266,7 +258,7 @@ fn bake(m: &Material, p: Pattern, seed: u32) -> Baked {
     let mut mr = Vec::with_capacity(n * n * 3);
     for t in &texels {
         for (c, j) in m.color.iter().zip(joint) {
-            base.push(srgb(c * t.shade * (1.0 - t.joint_mix) + j * t.joint_mix));
+            base.push(crate::colour::srgb(c * t.shade * (1.0 - t.joint_mix) + j * t.joint_mix));
         }
         mr.extend([
             0,
@@ -292,7 +284,7 @@ fn bake(m: &Material, p: Pattern, seed: u32) -> Baked {
     }
     let ((base_color, normal), metallic_roughness) =
         rayon::join(|| rayon::join(|| png(&base), || png(&normal)), || png(&mr));
-    Baked { base_color, normal, metallic_roughness, tile_m: tile_m(p) }
+    Baked { base_color, normal, metallic_roughness }
 }
 
 #[cfg(test)]

@@ -213,21 +213,27 @@ fn forward_ms(model: &Model, one: &super::batch::Batch, threads: usize, reps: us
     Some([median(t), fastest])
 }
 
-/// The figures of generated building `i`.
-fn time_building(model: &Model, roles: &RoleTable, (i, shell): (usize, &Shell), reps: usize) -> Building {
-    let g = graph::build(shell);
+/// The figures of generated building `i` (its shell and graph); `peak_all` is the FMA peak of
+/// every thread at once.
+fn time_building(
+    model: &Model,
+    roles: &RoleTable,
+    (i, shell, g): &(usize, Shell, Graph),
+    reps: usize,
+    peak_all: Option<f64>,
+) -> Building {
     let graph_ms = time_ms(reps, || {
         std::hint::black_box(graph::build(shell));
     });
     let predict_ms = time_ms(reps, || {
-        std::hint::black_box(model.predict(&g));
+        std::hint::black_box(model.predict(g));
     });
-    let one = super::batch::Batch::new(&[&g], None);
+    let one = super::batch::Batch::new(&[g], None);
     let predict_burn_ms = time_ms(reps, || {
         std::hint::black_box(model.burn_logits(&one));
     });
     let baseline_ms = time_ms(reps, || {
-        std::hint::black_box(super::baseline::predict(shell, &g, roles));
+        std::hint::black_box(super::baseline::predict(shell, g, roles));
     });
     let forward_macs = model.inference.as_ref().map_or(0, |inf| inf.macs(&one));
     let threads = rayon::current_num_threads();
@@ -244,7 +250,7 @@ fn time_building(model: &Model, roles: &RoleTable, (i, shell): (usize, &Shell), 
         forward_macs,
         forward_one_ms: forward_ms(model, &one, 1, reps),
         forward_all_ms: forward_ms(model, &one, threads, reps),
-        floor_ms: fma_peak_gflops(threads).map(|p| 2.0 * forward_macs as f64 / p / 1e6),
+        floor_ms: peak_all.map(|p| 2.0 * forward_macs as f64 / p / 1e6),
     }
 }
 
@@ -252,44 +258,47 @@ fn time_building(model: &Model, roles: &RoleTable, (i, shell): (usize, &Shell), 
 pub fn run(model: &Model, roles: &RoleTable, target: [usize; 2], reps: usize) -> BenchReport {
     // The first 200 generated buildings: the one closest to the target size, the densest of
     // about its faces, and 16 for a batch.
-    let shells: Vec<(usize, Shell, [usize; 2])> = (0..200)
+    let shells: Vec<(usize, Shell, Graph)> = (0..200)
         .filter_map(|i| generated_shell(i).map(|s| (i, s)))
         .map(|(i, s)| {
-            let size = [s.faces.len(), graph::build(&s).edges.len()];
-            (i, s, size)
+            let g = graph::build(&s);
+            (i, s, g)
         })
         .collect();
+    let size = |s: &(usize, Shell, Graph)| [s.1.faces.len(), s.2.edges.len()];
     let off = |n: usize, t: usize| ((n.max(1) as f64) / (t.max(1) as f64)).ln().abs();
     let closest = shells
         .iter()
         .min_by(|a, b| {
-            let d = |s: &[usize; 2]| off(s[0], target[0]) + off(s[1], target[1]);
-            d(&a.2).total_cmp(&d(&b.2))
+            let d = |s| {
+                let [f, e] = size(s);
+                off(f, target[0]) + off(e, target[1])
+            };
+            d(a).total_cmp(&d(b))
         })
         .unwrap_or(&shells[0]);
-    let about = |s: &[usize; 2]| s[0].abs_diff(target[0]) * 100 <= target[0] * 15;
-    let densest =
-        shells.iter().filter(|s| about(&s.2)).max_by_key(|s| (s.2[1], std::cmp::Reverse(s.0))).unwrap_or(closest);
-    let single = time_building(model, roles, (closest.0, &closest.1), reps);
-    let dense = time_building(model, roles, (densest.0, &densest.1), reps);
-    let batch: Vec<Graph> = shells.iter().take(16).map(|(_, s, _)| graph::build(s)).collect();
-    let refs: Vec<&Graph> = batch.iter().collect();
+    let about = |s: &&(usize, Shell, Graph)| size(s)[0].abs_diff(target[0]) * 100 <= target[0] * 15;
+    let densest = shells.iter().filter(about).max_by_key(|s| (size(s)[1], std::cmp::Reverse(s.0))).unwrap_or(closest);
+    let threads = rayon::current_num_threads();
+    let (fma_peak_one, fma_peak_all) = (fma_peak_gflops(1), fma_peak_gflops(threads));
+    let single = time_building(model, roles, closest, reps, fma_peak_all);
+    let dense = time_building(model, roles, densest, reps, fma_peak_all);
+    let refs: Vec<&Graph> = shells.iter().take(16).map(|(_, _, g)| g).collect();
     let batch_ms = time_ms(reps.div_ceil(5).max(3), || {
         std::hint::black_box(model.predict_many(&refs));
     });
-    let batch_faces: usize = batch.iter().map(|g| g.faces.len()).sum();
-    let threads = rayon::current_num_threads();
+    let batch_faces: usize = refs.iter().map(|g| g.faces.len()).sum();
     BenchReport {
         threads,
         reps,
         single,
         dense,
-        batch_buildings: batch.len(),
+        batch_buildings: refs.len(),
         batch_faces,
         batch_ms,
-        buildings_per_s: batch.len() as f64 / (batch_ms / 1e3).max(1e-9),
+        buildings_per_s: refs.len() as f64 / (batch_ms / 1e3).max(1e-9),
         faces_per_s: batch_faces as f64 / (batch_ms / 1e3).max(1e-9),
-        fma_peak_one: fma_peak_gflops(1),
-        fma_peak_all: fma_peak_gflops(threads),
+        fma_peak_one,
+        fma_peak_all,
     }
 }
