@@ -595,7 +595,8 @@ fn a_large_partitioned_block_rebuilds_a_pin_incrementally_and_equal_to_fresh() {
     // Its ten storeys of small windows (2.6 m storeys, 1.6 m bays, "many small windows") are
     // windows on every storey: each window cell the cut made is a placed window, but for at most
     // one in 400, as the raw-LoD2 test allows (235 of 684 while the cells were smaller than any
-    // window the network was trained on; 684 with the epoch-119 weights, 683 with epoch 139's).
+    // window the network was trained on; 684 with the epoch-119 weights, 683 with epoch 139's, 684 with
+    // epoch 143's, trained on knee walls: short top bands with small windows).
     let Some(proxybuild::dataset::partition::Partitioned::Cut(cut)) = first.loaded.as_ref().map(|l| l.partition) else {
         panic!("the block is cut")
     };

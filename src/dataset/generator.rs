@@ -17,6 +17,8 @@ pub struct Traits {
     pub roof: &'static str,
     pub storeys: usize,
     pub storey_height: f64,
+    /// The knee wall above the top storey (0 without): the short band under the eaves.
+    pub knee_wall_m: f64,
     pub facade: &'static str,
     pub extras: Vec<&'static str>,
 }
@@ -26,7 +28,7 @@ pub const FOOTPRINTS: [&str; 10] =
 pub const ROOFS: [&str; 9] =
     ["flat", "flat_parapet", "flat_terrace", "shed", "gable", "hip", "mansard", "vault", "pyramid"];
 /// What `Traits::extras` can list.
-pub const EXTRAS: [&str; 18] = [
+pub const EXTRAS: [&str; 19] = [
     "balconies",
     "porch",
     "pipes",
@@ -45,6 +47,7 @@ pub const EXTRAS: [&str; 18] = [
     "lod3_openings",
     "terrace",
     "oculi",
+    "knee_walls",
 ];
 pub const FACADES: [&str; 6] = ["windows", "shop", "arcade", "half_timbered", "coarse", "strips"];
 
@@ -106,7 +109,9 @@ fn draw(seed: u64, index: usize, attempt: u64) -> (LabelledShell, Traits) {
     let stream = seed.wrapping_mul(0x9E37_79B9_7F4A_7C15) ^ (index as u64).wrapping_mul(0xD1B5_4A32_D192_ED03);
     let mut rng = ChaCha8Rng::seed_from_u64(stream ^ attempt.wrapping_mul(0xA076_1D64_78BD_642F));
     let name = format!("b{index:05}");
-    let g = Gen::draw(&mut rng);
+    let mut g = Gen::draw(&mut rng);
+    // Drawn from a stream of its own, so the buildings without a knee wall stay as they were.
+    g.knee = g.draw_knee(&mut ChaCha8Rng::seed_from_u64(stream ^ attempt ^ 0x6B6E_6565_5F77_616C));
     let mut b = Builder::default();
     b.weld_margin = Some(1.5);
     g.build(&mut b, &mut rng);
@@ -153,6 +158,9 @@ struct Gen {
     facade: &'static str,
     storeys: usize,
     storey_h: f64,
+    /// A knee wall: a band this high above the top storey, and the sill and the gap above its
+    /// small windows (see [`Gen::draw_knee`]).
+    knee: Option<Knee>,
     bay_w: f64,
     pitch: f64,
     drain: DVec2,
@@ -181,6 +189,14 @@ struct Gen {
     terrace: bool,
     /// The extras actually built (a balcony needs a bay that takes its door, …).
     built: std::cell::RefCell<std::collections::BTreeSet<&'static str>>,
+}
+
+/// A knee wall: its height above the top storey, and the sill and top gap of its windows.
+#[derive(Debug, Clone, Copy)]
+struct Knee {
+    height: f64,
+    sill: f64,
+    gap: f64,
 }
 
 /// LoD3 openings, as CityGML 3.0 filling surfaces and CityJSON LoD3 windows are: the wall is one
@@ -561,6 +577,7 @@ impl Gen {
             facade,
             storeys,
             storey_h,
+            knee: None,
             bay_w: rng.random_range(2.4..4.5),
             pitch,
             drain,
@@ -590,6 +607,7 @@ impl Gen {
             roof: self.roof,
             storeys: self.storeys,
             storey_height: self.storey_h,
+            knee_wall_m: self.knee.map_or(0.0, |k| k.height),
             facade: self.facade,
             extras,
         }
@@ -625,7 +643,22 @@ impl Gen {
     }
 
     fn eave(&self) -> f64 {
-        self.storeys as f64 * self.storey_h
+        self.storeys as f64 * self.storey_h + self.knee.map_or(0.0, |k| k.height)
+    }
+
+    /// A knee wall on a quarter of the buildings (parts and terraces excepted): the walls rise
+    /// 0.8–1.8 m above the top storey, as under the eaves of a real house or above a lower roof,
+    /// and that short band holds small windows on a low sill (0.15–0.3 m, at least 0.25 m
+    /// below its top), so a cut real wall's short top band reads as windows too.
+    fn draw_knee(&self, rng: &mut ChaCha8Rng) -> Option<Knee> {
+        if self.footprint == "part" || self.terrace || self.setback.is_some() || !rng.random_bool(0.25) {
+            return None;
+        }
+        Some(Knee {
+            height: rng.random_range(0.8..1.8),
+            sill: rng.random_range(0.15..0.3),
+            gap: rng.random_range(0.25..0.4),
+        })
     }
 
     /// Height of the flat roof plane (with its drainage slope) above a plan point.
@@ -643,6 +676,9 @@ impl Gen {
         b.materials = self.triangulated && rng.random_bool(0.8);
         if self.terrace {
             self.note("terrace");
+        }
+        if self.knee.is_some() {
+            self.note("knee_walls");
         }
         if self.triangulated {
             self.note("triangulated");
@@ -1165,6 +1201,7 @@ impl Gen {
         let balcony_wall = self.balcony && front;
         let h = self.storey_h;
         let facade = self.facade;
+        let knee = self.knee;
         let part = partition(&poly, us, vs, "empty_wall", |j, i, cell| {
             let cw = cell[2] - cell[0];
             if blank {
@@ -1183,6 +1220,11 @@ impl Gen {
                 }
             } else if j > 0 && balcony_wall && i % 2 == 1 {
                 return Insert::Door { width: 0.9, height: 2.2 };
+            }
+            // The knee wall's short band under the eaves: a small window on a low sill.
+            if let Some(k) = knee.filter(|_| j > 0 && cell[3] - cell[1] < 0.7 * h) {
+                let height = cell[3] - cell[1] - k.sill - k.gap;
+                return if height >= 0.35 { Insert::Window { width: wf, sill: k.sill, height } } else { Insert::Blank };
             }
             Insert::Window { width: wf, sill, height: wh }
         });
@@ -1533,7 +1575,7 @@ mod tests {
             }
             assert_eq!(st.down_roofs, 0, "b{i}: every roof faces up");
             let (lo, hi) = crate::shell::bounds(s.points.iter().copied());
-            let rise = hi.z - lo.z - t.storeys as f64 * t.storey_height;
+            let rise = hi.z - lo.z - t.storeys as f64 * t.storey_height - t.knee_wall_m;
             assert!(t.roof.starts_with("flat") || rise <= 12.6, "b{i}: a {} roof rising {rise} m", t.roof);
             let no_ground = t.extras.contains(&"no_ground");
             assert_eq!(no_ground, st.ground.is_empty(), "b{i}: a ground unless drawn without");
@@ -1708,6 +1750,32 @@ mod tests {
         let (s, _) = found.expect("a recessed round window within 4000 buildings");
         let st = stats(&s);
         assert!(st.round_windows > 0 && st.down_roofs == 0, "{} round windows", st.round_windows);
+    }
+
+    /// A knee wall's short band under the eaves holds small windows on a low sill: some window
+    /// stands 0.1–0.35 m above the top storey line, shorter than the storeys' windows.
+    #[test]
+    fn knee_walls_have_small_windows_in_their_short_band() {
+        let mut checked = 0;
+        for i in 0..600 {
+            let (s, t) = generate(23, i);
+            // Pitched roofs have level eaves; a shed's walls, or a flat roof's as it drains, rise
+            // with the roof, so their top band may be a storey's height.
+            let level_eaves = matches!(t.roof, "gable" | "hip" | "mansard" | "pyramid");
+            if t.knee_wall_m == 0.0 || t.facade != "windows" || !level_eaves || t.extras.contains(&"lod3_openings") {
+                continue;
+            }
+            let (lo, _) = crate::shell::bounds(s.points.iter().copied());
+            let top_storey = lo.z + t.storeys as f64 * t.storey_height;
+            let in_band = s.faces.iter().zip(&s.labels.faces).filter(|(r, role)| {
+                let zs: Vec<f64> = r.iter().map(|&k| s.points[k as usize].z).collect();
+                let (z0, z1) = zs.iter().fold((f64::MAX, f64::MIN), |(a, b), z| (a.min(*z), b.max(*z)));
+                **role == "window" && (top_storey + 0.1..top_storey + 0.35).contains(&z0) && z1 - z0 < 0.7 * t.storey_height
+            });
+            assert!(in_band.count() > 0, "b{i}: a {} m knee wall without a window in it: {t:?}", t.knee_wall_m);
+            checked += 1;
+        }
+        assert!(checked >= 10, "only {checked} knee walls with windows in 600 buildings");
     }
 
     /// Plan corners of the ground (turning points of its ring, seen from above) with whether
