@@ -515,3 +515,68 @@ fn textures_are_baked_with_texture_coordinates_in_metres() {
     assert!(f["images"].is_null() && f["textures"].is_null(), "--no-textures embeds none");
     assert!(std::fs::metadata(&flat).unwrap().len() < std::fs::metadata(&out).unwrap().len());
 }
+
+/// `detail low | medium | high`: the same slots placed at every level (details are placed under
+/// the same constraints, NCR 100%), more triangles at each level, the budget reported by
+/// `build --json` (triangles drawn and stored, textures), a validator-clean GLB at high; the
+/// recipe's `detail` statement builds what `--detail` does, and the flag wins over it.
+#[test]
+fn detail_levels_grow_the_triangles_and_keep_every_slot() {
+    let dir = tempfile::tempdir().unwrap();
+    let states = |r: &Value| -> Vec<(u64, String, String, String)> {
+        r["slots"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .map(|s| {
+                let t = |k: &str| s[k].as_str().unwrap_or("").to_string();
+                (s["id"].as_u64().unwrap(), t("kind"), t("role"), t("state"))
+            })
+            .collect()
+    };
+    for name in ["timber_house", "arcade_hall"] {
+        let recipe = root().join(format!("examples/{name}.proxy"));
+        let mut reports: Vec<(PathBuf, Value)> = Vec::new();
+        for d in ["low", "medium", "high"] {
+            let out = dir.path().join(format!("{name}_{d}.glb"));
+            let r = build_json(&[recipe.to_str().unwrap(), "-o", out.to_str().unwrap(), "--detail", d]);
+            assert_eq!(r["detail"], d);
+            assert_eq!(r["ncr"].as_f64(), Some(1.0), "{name} at {d}: {}", r["colliding"]);
+            let b = &r["budget"];
+            assert_eq!(b["triangles_drawn"], r["triangles"], "{b}");
+            assert!(b["triangles_stored"].as_u64() < b["triangles_drawn"].as_u64(), "repeated components share: {b}");
+            assert!(b["textures"].as_u64() >= Some(4) && b["texture_bytes"].as_u64() > Some(10_000), "{b}");
+            assert_eq!(b["bytes"].as_u64(), Some(std::fs::metadata(&out).unwrap().len()));
+            if let Some((_, prev)) = reports.last() {
+                assert_eq!(states(prev), states(&r), "{name} at {d}: the slots end as at the level below");
+                assert!(
+                    r["triangles"].as_u64() > prev["triangles"].as_u64(),
+                    "{name} at {d}: {} triangles, {} below",
+                    r["triangles"],
+                    prev["triangles"]
+                );
+            }
+            reports.push((out, r));
+        }
+        let (high, r) = &reports[2];
+        assert!(r["triangles"].as_u64() > reports[1].1["triangles"].as_u64().map(|t| t * 2), "{name}: high is rich");
+        let v = validate(&[high]);
+        assert_eq!((v[0]["errors"].as_u64(), v[0]["warnings"].as_u64()), (Some(0), Some(0)), "{}", v[0]);
+    }
+    // The statement in the recipe (a copy beside the example's shell, same name, same bytes).
+    let ws = dir.path().join("ws");
+    std::fs::create_dir_all(&ws).unwrap();
+    let text = std::fs::read_to_string(root().join("examples/timber_house.proxy")).unwrap().replace(
+        "shell \"timber_house.obj\"",
+        &format!("shell \"{}\"\ndetail high", root().join("examples/timber_house.obj").display()),
+    );
+    let copy = ws.join("timber_house.proxy");
+    std::fs::write(&copy, text).unwrap();
+    let (a, b) = (dir.path().join("a.glb"), dir.path().join("b.glb"));
+    assert_eq!(build_json(&[copy.to_str().unwrap(), "-o", a.to_str().unwrap()])["detail"], "high");
+    assert_eq!(std::fs::read(&a).unwrap(), std::fs::read(dir.path().join("timber_house_high.glb")).unwrap());
+    build_json(&[copy.to_str().unwrap(), "-o", b.to_str().unwrap(), "--detail", "low"]);
+    assert_eq!(std::fs::read(&b).unwrap(), std::fs::read(dir.path().join("timber_house_low.glb")).unwrap());
+    let bad = run(&["build", copy.to_str().unwrap(), "--detail", "ultra"]);
+    assert!(!bad.status.success() && stderr(&bad).contains("low, medium or high"), "{}", stderr(&bad));
+}

@@ -69,6 +69,10 @@ pub struct BatchArgs {
     /// third of the throughput).
     #[arg(long)]
     pub textures: bool,
+    /// The level of detail of every building: low (frames, panes and shafts: a light city
+    /// tile), medium (as `build`) or high.
+    #[arg(long, default_value = "medium", value_parser = super::build::parse_detail)]
+    pub detail: proxybuild::instantiate::Detail,
     #[command(flatten)]
     pub model: ModelArgs,
     /// The summary as JSON on stdout.
@@ -107,6 +111,8 @@ pub struct ReportLine {
     pub fallback: usize,
     pub infeasible: usize,
     pub ncr: f64,
+    /// Triangles drawn (every instance) at the run's `--detail`.
+    pub triangles: usize,
     pub ms: f64,
     #[serde(skip_serializing_if = "Option::is_none")]
     pub error: Option<String>,
@@ -223,6 +229,7 @@ pub fn execute(a: &BatchArgs) -> Result<Outcome, Failure> {
         allow_outside_shells: true,
         workspace: Some(out.clone()),
         textures: a.textures,
+        detail: Some(a.detail),
         ..Default::default()
     };
     let mut engines = Vec::with_capacity(jobs);
@@ -593,6 +600,7 @@ fn build_one(
     line.placed = counts.get("placed").copied().unwrap_or(0);
     line.fallback = counts.get("fallback").copied().unwrap_or(0);
     line.infeasible = counts.get("infeasible").copied().unwrap_or(0);
+    line.triangles = b.triangle_count();
     line.ncr = proxybuild::geom::round6(b.ncr);
     line.ms = ms(t);
     line

@@ -132,10 +132,33 @@ pub fn run(a: BenchArgs) -> Result<(), Failure> {
                 reps: a.reps.max(3),
             },
         );
+        let recipe = std::path::Path::new("examples/timber_house.proxy");
+        let example = match recipe.is_file() {
+            true => Some(example_levels(recipe, &a.model, a.reps.clamp(3, 20))?),
+            false => None,
+        };
         if a.json {
-            return print_out(&(serde_json::to_string_pretty(&r).unwrap_or_default() + "\n"));
+            let j = serde_json::json!({ "generated": r, "timber_house": example });
+            return print_out(&(serde_json::to_string_pretty(&j).unwrap_or_default() + "\n"));
         }
-        return print_out(&r.human());
+        let mut text = r.human();
+        if let Some(levels) = example {
+            text += &format!(
+                "{} through the engine (shell read, proxy, build, GLB with textures; a fresh engine each run, the\n  process's first run bakes the texture maps):\n",
+                recipe.display()
+            );
+            for l in levels {
+                text += &format!(
+                    "  {:<6} {:>7} triangles  {:>5.2} MB  first run {:>8.3} ms, then median {:>8.3} ms\n",
+                    l.detail.name(),
+                    l.triangles,
+                    l.bytes as f64 / 1e6,
+                    l.first_ms,
+                    l.median_ms
+                );
+            }
+        }
+        return print_out(&text);
     }
     let report = proxybuild::proxy::bench::run(&model, &roles, [a.faces, a.edges], a.reps.max(3));
     if a.json {
@@ -297,6 +320,7 @@ fn batch_bench(a: &BenchArgs, tiles: &[PathBuf]) -> Result<serde_json::Value, Fa
                 lod: None,
                 format: vec![OutFormat::Glb, OutFormat::Cityjson],
                 textures: false,
+                detail: Default::default(),
                 model: a.model.clone(),
                 json: false,
             };
@@ -364,4 +388,60 @@ fn batch_human(r: &serde_json::Value) -> String {
     }
     out += &format!("  speedup over one thread: {:.2}×\n", r["speedup"].as_f64().unwrap_or(0.0));
     out
+}
+
+/// One level of detail of a recipe, built end to end by a fresh engine each run.
+#[derive(serde::Serialize)]
+struct ExampleLevel {
+    detail: proxybuild::instantiate::Detail,
+    triangles: usize,
+    bytes: usize,
+    /// The first run of the process, which bakes the texture maps.
+    first_ms: f64,
+    /// The median of the later runs (maps cached, as in the language server and `watch`).
+    median_ms: f64,
+}
+
+/// `recipe` at each level, `reps` runs each after the first, levels alternating: compute (shell
+/// read, proxy, attributes, build) and the GLB's assembly, on a fresh engine every time so
+/// nothing of an earlier build is reused.
+fn example_levels(
+    recipe: &std::path::Path,
+    model: &super::ModelArgs,
+    reps: usize,
+) -> Result<Vec<ExampleLevel>, Failure> {
+    use proxybuild::instantiate::Detail;
+    let text = std::fs::read_to_string(recipe)
+        .map_err(|e| Failure { code: 2, error: anyhow::anyhow!("{}: {e}", recipe.display()) })?;
+    let mut out: Vec<ExampleLevel> = Vec::new();
+    let mut times: Vec<Vec<f64>> = vec![Vec::new(); 3];
+    for rep in 0..=reps {
+        for (k, detail) in Detail::ALL.into_iter().enumerate() {
+            let settings = proxybuild::engine::Settings { detail: Some(detail), ..Default::default() };
+            let mut engine = super::engine(None, None, model, settings)?;
+            let t = std::time::Instant::now();
+            let mut o = engine.compute(recipe, &text);
+            engine.assemble(&mut o);
+            let ms = t.elapsed().as_secs_f64() * 1e3;
+            let Some(b) = o.building.as_ref() else {
+                return Err(Failure { code: 1, error: anyhow::anyhow!("{}: nothing was built", recipe.display()) });
+            };
+            if rep == 0 {
+                out.push(ExampleLevel {
+                    detail,
+                    triangles: b.triangle_count(),
+                    bytes: o.glb.as_ref().map_or(0, |g| g.len()),
+                    first_ms: ms,
+                    median_ms: 0.0,
+                });
+            } else {
+                times[k].push(ms);
+            }
+        }
+    }
+    for (l, mut t) in out.iter_mut().zip(times) {
+        t.sort_by(f64::total_cmp);
+        l.median_ms = t.get(t.len() / 2).copied().unwrap_or(0.0);
+    }
+    Ok(out)
 }

@@ -25,6 +25,9 @@ pub struct BuildArgs {
     /// A GLB in flat colours, without the procedural textures (brick, tiles, timber, …).
     #[arg(long)]
     pub no_textures: bool,
+    /// The level of detail: low, medium or high (over the recipe's `detail`; default medium).
+    #[arg(long, value_parser = parse_detail)]
+    pub detail: Option<proxybuild::instantiate::Detail>,
     /// Top-K candidates per slot.
     #[arg(long, default_value_t = 5)]
     pub top_k: usize,
@@ -39,6 +42,10 @@ pub struct BuildArgs {
     /// The report as JSON: slots, diagnostics, NCR, stage times.
     #[arg(long)]
     pub json: bool,
+}
+
+pub fn parse_detail(s: &str) -> Result<proxybuild::instantiate::Detail, String> {
+    proxybuild::instantiate::Detail::parse(s).ok_or_else(|| format!("'{s}': low, medium or high"))
 }
 
 pub fn parse_weights(s: &str) -> Result<[f64; 3], String> {
@@ -59,6 +66,7 @@ pub fn run(a: BuildArgs) -> Result<(), Failure> {
         allow_outside_shells: true,
         build: build_options(a.no_constraints, a.top_k, a.weights),
         textures: !a.no_textures,
+        detail: a.detail,
         llm_host: a.llm_host.clone(),
         ..Default::default()
     };
@@ -107,6 +115,8 @@ pub fn run(a: BuildArgs) -> Result<(), Failure> {
             "components": b.components.len(),
             "triangles": b.triangle_count(),
             "bytes": bytes,
+            "detail": b.detail,
+            "budget": o.budget,
             "timings_ms": timings,
         });
         return print_out(&(serde_json::to_string_pretty(&report).unwrap_or_default() + "\n"));
@@ -118,7 +128,7 @@ pub fn run(a: BuildArgs) -> Result<(), Failure> {
         text.push('\n');
     }
     text += &format!(
-        "{}: {} slots ({} placed, {} fallback, {} infeasible), {} components, {} triangles, NCR {:.1}%, {:.0} ms\n",
+        "{}: {} slots ({} placed, {} fallback, {} infeasible), {} components, {} triangles at {} detail, {} textures, NCR {:.1}%, {:.0} ms\n",
         out.display(),
         b.slots.len(),
         counts.get("placed").unwrap_or(&0),
@@ -126,6 +136,8 @@ pub fn run(a: BuildArgs) -> Result<(), Failure> {
         counts.get("infeasible").unwrap_or(&0),
         b.components.len(),
         b.triangle_count(),
+        b.detail,
+        o.budget.map_or(0, |g| g.textures),
         b.ncr * 100.0,
         start.elapsed().as_secs_f64() * 1e3
     );
@@ -137,5 +149,6 @@ fn build_options(no_constraints: bool, top_k: usize, [w1, w2, w3]: [f64; 3]) -> 
         constraints: !no_constraints,
         top_k: top_k.max(1),
         weights: proxybuild::instantiate::score::Weights { text: w1, geom: w2, param: w3, ..Default::default() },
+        detail: Default::default(),
     }
 }

@@ -70,6 +70,10 @@ pub const KEYWORDS: &[(&str, &str)] = &[
     ("scale", "scale S: the shell's units in metres (0.01 for centimetres); the shell is scaled before anything else"),
     ("height", "height H: the shell scaled to H metres tall (for shells normalised to a unit box)"),
     (
+        "detail",
+        "detail low | medium | high: how much of each component is drawn (low: frames, panes and shafts for city tiles; medium, the default; high: lintels, voussoirs, tracery, panelled doors, louvred shutters, capitals by order)",
+    ),
+    (
         "partition",
         "partition auto | off | storey M bay M: cut coarse walls into storeys and bays with window and door faces (auto: only a shell without openings of its own); face and edge ids refer to the cut shell",
     ),
@@ -350,6 +354,7 @@ pub fn hover(e: &Engine, o: &Outcome, line: usize, col: usize) -> Option<(Span, 
         Stmt::Up(a) => Some((a.span, keyword_doc("up")?)),
         Stmt::Scale(x) => Some((x.span, keyword_doc("scale")?)),
         Stmt::Height(x) => Some((x.span, keyword_doc("height")?)),
+        Stmt::Detail(d) => Some((d.span, keyword_doc("detail")?)),
         Stmt::Role { selector, role } => {
             if within(&role.span, line, col) {
                 return Some((role.span, role_doc(e, &role.node)?));
@@ -623,6 +628,7 @@ pub fn symbols(o: &Outcome) -> Vec<Symbol> {
                 Stmt::Seed(_) => SymbolKind::Number,
                 Stmt::Partition(_) | Stmt::Up(_) => SymbolKind::Override,
                 Stmt::Scale(_) | Stmt::Height(_) => SymbolKind::Number,
+                Stmt::Detail(_) => SymbolKind::Override,
                 Stmt::Role { .. } => SymbolKind::Override,
                 Stmt::Asset { .. } => SymbolKind::Asset,
                 Stmt::Pin { .. } => SymbolKind::Pin,

@@ -1770,7 +1770,9 @@ mod tests {
             let in_band = s.faces.iter().zip(&s.labels.faces).filter(|(r, role)| {
                 let zs: Vec<f64> = r.iter().map(|&k| s.points[k as usize].z).collect();
                 let (z0, z1) = zs.iter().fold((f64::MAX, f64::MIN), |(a, b), z| (a.min(*z), b.max(*z)));
-                **role == "window" && (top_storey + 0.1..top_storey + 0.35).contains(&z0) && z1 - z0 < 0.7 * t.storey_height
+                **role == "window"
+                    && (top_storey + 0.1..top_storey + 0.35).contains(&z0)
+                    && z1 - z0 < 0.7 * t.storey_height
             });
             assert!(in_band.count() > 0, "b{i}: a {} m knee wall without a window in it: {t:?}", t.knee_wall_m);
             checked += 1;

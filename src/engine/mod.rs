@@ -44,6 +44,8 @@ pub struct Settings {
     pub build: instantiate::Options,
     /// Bake procedural textures into the GLB (`--no-textures`: flat colours, lighter files).
     pub textures: bool,
+    /// The level of detail for every recipe (`--detail`), over the recipe's own `detail`.
+    pub detail: Option<instantiate::Detail>,
     /// The user's own Ollama host for the LLM attribute source: it replaces the host of any
     /// `proxybuild.toml` and may be another machine. A project file alone may name only loopback.
     pub llm_host: Option<String>,
@@ -58,6 +60,7 @@ impl Default for Settings {
             max_shell_bytes: 256 << 20,
             build: instantiate::Options::default(),
             textures: true,
+            detail: None,
             llm_host: None,
         }
     }
@@ -151,6 +154,8 @@ pub struct Outcome {
     pub encoder_ran: bool,
     /// The files its `include` statements read.
     pub included: Vec<PathBuf>,
+    /// What its GLB costs (with `glb`).
+    pub budget: Option<instantiate::glb::Budget>,
     pub timings_ms: BTreeMap<String, f64>,
 }
 
@@ -171,6 +176,7 @@ impl Outcome {
             glb_pending: false,
             encoder_ran: false,
             included: Vec::new(),
+            budget: None,
             timings_ms: BTreeMap::new(),
         }
     }
@@ -484,7 +490,10 @@ impl Engine {
                     lib: &self.lib,
                     roles: &self.roles,
                     params: &self.params,
-                    opts: self.settings.build,
+                    opts: instantiate::Options {
+                        detail: self.settings.detail.or(out.header.detail.as_ref().map(|d| d.node)).unwrap_or_default(),
+                        ..self.settings.build
+                    },
                 },
                 prev.as_deref(),
             );
@@ -510,7 +519,9 @@ impl Engine {
         let Some(b) = o.building.as_ref().filter(|_| o.glb_pending) else { return };
         let t = Instant::now();
         let stem = o.path.file_stem().map(|s| s.to_string_lossy().to_string()).unwrap_or_else(|| "building".into());
-        o.glb = Some(instantiate::glb::write(b, &self.lib, &stem, self.settings.textures).into());
+        let (bytes, budget) = instantiate::glb::write_counted(b, &self.lib, &stem, self.settings.textures);
+        o.glb = Some(bytes.into());
+        o.budget = Some(budget);
         o.glb_pending = false;
         let glb_ms = ms(t);
         o.timings_ms.insert("glb".into(), glb_ms);

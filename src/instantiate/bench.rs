@@ -9,7 +9,7 @@ use std::time::Instant;
 
 use serde::Serialize;
 
-use super::{Context, Options, State};
+use super::{Context, Detail, Options, State};
 use crate::attrs::{self, AttributeSource};
 use crate::library::Library;
 use crate::params::ParamTable;
@@ -48,8 +48,27 @@ pub struct BuildBench {
     pub single_faces: usize,
     pub single_slots: usize,
     pub reps: usize,
-    /// Median milliseconds per stage and end to end.
+    /// Median milliseconds per stage and end to end (at medium detail).
     pub stages_ms: BTreeMap<String, f64>,
+    /// Each level of detail: its budget over the generated buildings and the timed building.
+    pub levels: Vec<Level>,
+}
+
+/// One level of detail measured: over the generated buildings (hard constraints on), the NCR,
+/// the triangles drawn and stored and the GLB bytes, with textures; and the timed building's
+/// triangles and median end-to-end milliseconds (graph to GLB bytes, textures baked).
+#[derive(Debug, Serialize)]
+pub struct Level {
+    pub detail: Detail,
+    pub ncr: f64,
+    pub placed: usize,
+    pub triangles_drawn: usize,
+    pub triangles_stored: usize,
+    pub glb_bytes: usize,
+    pub textures: usize,
+    pub texture_bytes: usize,
+    pub single_triangles: usize,
+    pub single_total_ms: f64,
 }
 
 fn median(mut v: Vec<f64>) -> f64 {
@@ -84,6 +103,24 @@ impl BuildBench {
         for (k, v) in &self.stages_ms {
             s += &format!("  {k:<11} {v:>8.3} ms\n");
         }
+        s += &format!(
+            "levels of detail over the {} buildings (textures baked), and the timed building:\n",
+            self.buildings
+        );
+        for l in &self.levels {
+            s += &format!(
+                "  {:<6} NCR {:.2}%  {:>9} triangles drawn, {:>8} stored  {:>7.1} MB GLB  {:>4} textures {:>6.1} MB  | {:>7} triangles {:>8.3} ms\n",
+                l.detail.name(),
+                l.ncr * 100.0,
+                l.triangles_drawn,
+                l.triangles_stored,
+                l.glb_bytes as f64 / 1e6,
+                l.textures,
+                l.texture_bytes as f64 / 1e6,
+                l.single_triangles,
+                l.single_total_ms
+            );
+        }
         s
     }
 }
@@ -109,6 +146,22 @@ pub fn run(
     let mut on = Ncr::default();
     let mut off = Ncr::default();
     let mut best: Option<(usize, usize)> = None;
+    let mut levels: Vec<Level> = Detail::ALL
+        .iter()
+        .map(|&detail| Level {
+            detail,
+            ncr: 1.0,
+            placed: 0,
+            triangles_drawn: 0,
+            triangles_stored: 0,
+            glb_bytes: 0,
+            textures: 0,
+            texture_bytes: 0,
+            single_triangles: 0,
+            single_total_ms: 0.0,
+        })
+        .collect();
+    let mut level_colliding = [0usize; 3];
     for i in 0..buildings {
         let Some(shell) = generated_shell(i) else { continue };
         let g = crate::graph::build(&shell);
@@ -124,6 +177,18 @@ pub fn run(
         );
         if best.is_none_or(|(_, n)| at.slots.len().abs_diff(target_slots) < n.abs_diff(target_slots)) {
             best = Some((i, at.slots.len()));
+        }
+        for (k, level) in levels.iter_mut().enumerate() {
+            let opts = Options { detail: level.detail, ..Default::default() };
+            let b = super::build(&shell, &g, &at, &Context { lib, roles, params, opts });
+            let (_, budget) = super::glb::write_counted(&b, lib, "bench", true);
+            level.placed += b.components.iter().filter(|c| !c.boxes.is_empty()).count();
+            level_colliding[k] += b.colliding.len();
+            level.triangles_drawn += budget.triangles_drawn;
+            level.triangles_stored += budget.triangles_stored;
+            level.glb_bytes += budget.bytes;
+            level.textures += budget.textures;
+            level.texture_bytes += budget.texture_bytes;
         }
         for (acc, constraints) in [(&mut on, true), (&mut off, false)] {
             let b = super::build(
@@ -148,12 +213,17 @@ pub fn run(
     for n in [&mut on, &mut off] {
         n.ncr = if n.components == 0 { 1.0 } else { 1.0 - n.colliding as f64 / n.components as f64 };
     }
+    for (l, c) in levels.iter_mut().zip(level_colliding) {
+        l.ncr = if l.placed == 0 { 1.0 } else { 1.0 - c as f64 / l.placed as f64 };
+    }
     let (bi, _) = best.unwrap_or((0, 0));
     let shell = generated_shell(bi).unwrap_or_else(|| generated_shell(0).expect("a generated building"));
     let style = STYLES[bi % STYLES.len()];
     let mut stages: BTreeMap<String, Vec<f64>> = BTreeMap::new();
     let mut slots = 0;
-    for rep in 0..=reps {
+    let mut totals: BTreeMap<Detail, Vec<f64>> = BTreeMap::new();
+    // Rounds alternate the levels, so a slow spell of the machine falls on all three alike.
+    for (rep, detail) in (0..=reps).flat_map(|r| Detail::ALL.map(|d| (r, d))) {
         let t0 = Instant::now();
         let g = crate::graph::build(&shell);
         let t1 = Instant::now();
@@ -168,7 +238,8 @@ pub fn run(
             style,
         );
         let t3 = Instant::now();
-        let b = super::build(&shell, &g, &at, &Context { lib, roles, params, opts: Options::default() });
+        let opts = Options { detail, ..Default::default() };
+        let b = super::build(&shell, &g, &at, &Context { lib, roles, params, opts });
         let t4 = Instant::now();
         let bytes = super::glb::write(&b, lib, "bench", true);
         let t5 = Instant::now();
@@ -178,6 +249,13 @@ pub fn run(
             continue; // warm-up
         }
         let ms = |a: Instant, b: Instant| (b - a).as_secs_f64() * 1e3;
+        totals.entry(detail).or_default().push(ms(t0, t5));
+        if let Some(l) = levels.iter_mut().find(|l| l.detail == detail) {
+            l.single_triangles = b.triangle_count();
+        }
+        if detail != Detail::Medium {
+            continue;
+        }
         for (k, v) in [
             ("1 graph", ms(t0, t1)),
             ("2 predict", ms(t1, t2)),
@@ -201,5 +279,12 @@ pub fn run(
         single_slots: slots,
         reps,
         stages_ms: stages.into_iter().map(|(k, v)| (k, crate::geom::round6(median(v)))).collect(),
+        levels: levels
+            .into_iter()
+            .map(|l| Level {
+                single_total_ms: crate::geom::round6(median(totals.get(&l.detail).cloned().unwrap_or_default())),
+                ..l
+            })
+            .collect(),
     }
 }

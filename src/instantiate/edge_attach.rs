@@ -108,6 +108,7 @@ pub(super) fn edge_attach(
                     back: back as f32,
                 },
                 l as f32,
+                ctx.cx.opts.detail,
             ),
         };
         let k = key(asset, theta, &[l as f32, width as f32, depth as f32, back as f32]) + &section + &generator;

@@ -25,6 +25,20 @@ struct Writer {
     /// Bake and embed procedural textures (`--no-textures`: flat colours only).
     textures: bool,
     sampler: Option<Index<json::texture::Sampler>>,
+    budget: Budget,
+}
+
+/// What a GLB costs a viewer: the triangles it stores (each shared mesh once) and draws (every
+/// instance), its meshes and nodes, and its textures (baked maps, their PNG bytes).
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, serde::Serialize)]
+pub struct Budget {
+    pub triangles_drawn: usize,
+    pub triangles_stored: usize,
+    pub meshes: usize,
+    pub nodes: usize,
+    pub textures: usize,
+    pub texture_bytes: usize,
+    pub bytes: usize,
 }
 
 /// Extras as written, without a parse back (`RawValue::from_string` checks what we just wrote).
@@ -97,6 +111,8 @@ impl Writer {
         }
         let off = self.bin.len();
         self.bin.extend_from_slice(png);
+        self.budget.textures += 1;
+        self.budget.texture_bytes += png.len();
         let view = self.view(off, None);
         let image = self.root.push(json::Image {
             buffer_view: Some(view),
@@ -242,6 +258,8 @@ impl Writer {
         if prims.is_empty() {
             return None;
         }
+        self.budget.meshes += 1;
+        self.budget.triangles_stored += m.triangle_count();
         Some(self.root.push(json::Mesh {
             extensions: None,
             extras: None,
@@ -345,10 +363,22 @@ fn trs(rot: glam::Quat, t: glam::Vec3) -> Pose {
 /// With `textures`, textured materials carry their baked maps and their meshes texture
 /// coordinates and tangents.
 pub fn write(b: &Building, lib: &Library, name: &str, textures: bool) -> Vec<u8> {
+    write_counted(b, lib, name, textures).0
+}
+
+/// [`write`], with what the file costs.
+pub fn write_counted(b: &Building, lib: &Library, name: &str, textures: bool) -> (Vec<u8>, Budget) {
     // Positions and normals, 24 bytes a triangle corner each (one allocation, not a doubling).
     let corners: usize = b.meshes.iter().flat_map(|m| m.tris.values().map(|t| 3 * t.len())).sum();
     let bin = Vec::with_capacity(24 * corners + 8 * b.meshes.len());
-    let mut w = Writer { root: json::Root::default(), bin, materials: BTreeMap::new(), textures, sampler: None };
+    let mut w = Writer {
+        root: json::Root::default(),
+        bin,
+        materials: BTreeMap::new(),
+        textures,
+        sampler: None,
+        budget: Budget { triangles_drawn: b.triangle_count(), ..Default::default() },
+    };
     w.root.asset.generator = Some(format!("proxybuild {}", env!("CARGO_PKG_VERSION")));
     let mut gl_mesh: BTreeMap<usize, Option<Index<json::Mesh>>> = BTreeMap::new();
     let mut groups: BTreeMap<String, Vec<Index<scene::Node>>> = BTreeMap::new();
@@ -441,11 +471,13 @@ pub fn write(b: &Building, lib: &Library, name: &str, textures: bool) -> Vec<u8>
         js.push(b' ');
     }
     let bin = std::mem::take(&mut w.bin);
-    gltf::binary::Glb {
+    let bytes = gltf::binary::Glb {
         header: gltf::binary::Header { magic: *b"glTF", version: 2, length: 0 },
         json: js.into(),
         bin: Some(bin.into()),
     }
     .to_vec()
-    .unwrap_or_default()
+    .unwrap_or_default();
+    let budget = Budget { nodes: w.root.nodes.len(), bytes: bytes.len(), ..w.budget };
+    (bytes, budget)
 }

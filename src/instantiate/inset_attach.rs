@@ -83,7 +83,7 @@ pub(super) fn inset_attach(
         }
         let local = match &asset.geometry {
             Geometry::Mesh(m) => mesh::fitted(m, Vec3::new(w as f32, h as f32, asset.size[2] as f32), true),
-            _ => mesh::opening(asset, theta, w as f32, h as f32, &wall, is_door),
+            _ => mesh::opening(asset, theta, w as f32, h as f32, &wall, is_door, ctx.cx.opts.detail),
         };
         let rot = frame(f.u, f.v, f.normal);
         let t = v3(f.origin + f.u * cx + f.v * y0);
@@ -101,11 +101,21 @@ pub(super) fn inset_attach(
             (true, true) if shutters_fit(ctx, s.id, cx, y0, w, f64::from(hj)) => &[true, false],
             (true, true) => &[false],
         };
+        // A high level's trim on the wall round the opening (lintel or voussoirs, the sill's
+        // nose): tried first, left off where it would collide.
+        // The shell's members (beams, braces) come first: a trim that would cross one is left off.
+        let trim = (ctx.cx.opts.detail == mesh::Detail::High && matches!(asset.geometry, Geometry::Procedural { .. }))
+            .then(|| mesh::trim(asset, theta, w as f32, h as f32, is_door))
+            .filter(|m| !ctx.cx.opts.constraints || clear_of_members(ctx, s.id, &footprints(m, cx, y0)));
+        let trims: &[bool] = if trim.is_some() { &[true, false] } else { &[false] };
         let mut placed = None;
-        for &with in tries {
+        for (with_trim, &with) in trims.iter().flat_map(|&a| tries.iter().map(move |b| (a, b))) {
             let mut parts = vec![(Some(k.clone()), local.clone(), t)];
+            if let Some(m) = trim.as_ref().filter(|_| with_trim) {
+                parts.push((Some(key(asset, theta, &[w as f32, h as f32]) + "|trim"), m.clone(), t));
+            }
             if with {
-                let mut m = mesh::shutters(asset, w as f32, hj);
+                let mut m = mesh::shutters(asset, w as f32, hj, ctx.cx.opts.detail);
                 m.tint(colour(theta, "shutter_colour"), |_| false);
                 parts.push((Some(key(asset, theta, &[w as f32, hj]) + "|shutters"), m, t));
             }
@@ -136,7 +146,7 @@ pub(super) fn inset_attach(
 /// `y0` in the slot's frame) lie on the wall: inside the slot polygon joined with the coplanar
 /// faces around it, and clear of every active linear member on that plane.
 fn shutters_fit(ctx: &Ctx, slot: usize, cx: f64, y0: f64, w: f64, hj: f64) -> bool {
-    use geo::{BooleanOps, Intersects};
+    use geo::BooleanOps;
     let f = &ctx.g.faces[slot];
     let to2 = |p: DVec3| crate::geom::to_2d(p, f.origin, f.u, f.v);
     let on_plane = |p: DVec3| (p - f.origin).dot(f.normal).abs() < 0.01;
@@ -161,32 +171,56 @@ fn shutters_fit(ctx: &Ctx, slot: usize, cx: f64, y0: f64, w: f64, hj: f64) -> bo
         let Some((outer, holes)) = rings.split_first() else { continue };
         wall = wall.union(&Polygon::new(outer.clone(), holes.to_vec()));
     }
-    let rect = |x0: f64, x1: f64, grow: f64| {
-        Polygon::new(
-            LineString::from(vec![
-                (x0 - grow, y0 - grow),
-                (x1 + grow, y0 - grow),
-                (x1 + grow, y0 + hj + grow),
-                (x0 - grow, y0 + hj + grow),
-            ]),
-            vec![],
-        )
+    let rect = |x0: f64, x1: f64| {
+        Polygon::new(LineString::from(vec![(x0, y0), (x1, y0), (x1, y0 + hj), (x0, y0 + hj)]), vec![])
     };
-    for (a, b) in mesh::shutter_spans(w as f32) {
-        let (x0, x1) = (cx + f64::from(a), cx + f64::from(b));
-        if !wall.contains(&rect(x0, x1, 0.0)) {
-            return false;
-        }
-        for e in ctx.plane_members(slot) {
+    let spans = mesh::shutter_spans(w as f32).map(|(a, b)| [cx + f64::from(a), y0, cx + f64::from(b), y0 + hj]);
+    spans.iter().all(|&[x0, _, x1, _]| wall.contains(&rect(x0, x1))) && clear_of_members(ctx, slot, &spans)
+}
+
+/// The rectangles (`[x0, y0, x1, y1]` in the slot's frame) a component's part boxes cover on the
+/// wall, its frame's origin at (`cx`, `y0`).
+fn footprints(m: &mesh::Mesh, cx: f64, y0: f64) -> Vec<[f64; 4]> {
+    m.boxes
+        .iter()
+        .map(|b| {
+            let (lo, hi) = b
+                .corners()
+                .iter()
+                .fold((Vec3::splat(f32::MAX), Vec3::splat(f32::MIN)), |(lo, hi), c| (lo.min(*c), hi.max(*c)));
+            [cx + f64::from(lo.x), y0 + f64::from(lo.y), cx + f64::from(hi.x), y0 + f64::from(hi.y)]
+        })
+        .collect()
+}
+
+/// Whether the rectangles (`[x0, y0, x1, y1]` in the slot's frame) keep clear, by each one's half
+/// width and 1 cm, of every active linear member on the slot's plane.
+fn clear_of_members(ctx: &Ctx, slot: usize, rects: &[[f64; 4]]) -> bool {
+    use geo::Intersects;
+    let f = &ctx.g.faces[slot];
+    let to2 = |p: DVec3| crate::geom::to_2d(p, f.origin, f.u, f.v);
+    let members: Vec<(geo::Line<f64>, f64)> = ctx
+        .plane_members(slot)
+        .into_iter()
+        .map(|e| {
             let edge = &ctx.shell.edges[e];
-            let (p, q) = (ctx.shell.vertices[edge.v[0] as usize], ctx.shell.vertices[edge.v[1] as usize]);
+            let (p2, q2) = (to2(ctx.shell.vertices[edge.v[0] as usize]), to2(ctx.shell.vertices[edge.v[1] as usize]));
             let half = ctx.member_half.get(&e).map_or(0.06, |h| f64::from(*h));
-            let (p2, q2) = (to2(p), to2(q));
-            let line = geo::Line::new(Coord { x: p2.x, y: p2.y }, Coord { x: q2.x, y: q2.y });
-            if rect(x0, x1, half + 0.01).intersects(&line) {
-                return false;
-            }
-        }
-    }
-    true
+            (geo::Line::new(Coord { x: p2.x, y: p2.y }, Coord { x: q2.x, y: q2.y }), half + 0.01)
+        })
+        .collect();
+    rects.iter().all(|&[x0, y0, x1, y1]| {
+        members.iter().all(|(line, grow)| {
+            let r = Polygon::new(
+                LineString::from(vec![
+                    (x0 - grow, y0 - grow),
+                    (x1 + grow, y0 - grow),
+                    (x1 + grow, y1 + grow),
+                    (x0 - grow, y1 + grow),
+                ]),
+                vec![],
+            );
+            !r.intersects(line)
+        })
+    })
 }

@@ -30,6 +30,7 @@ use serde::Serialize;
 use crate::attrs::Attributes;
 use crate::graph::Graph;
 use crate::library::Library;
+pub use crate::library::mesh::Detail;
 use crate::library::mesh::{Mesh, Obb};
 use crate::params::{ParamTable, ParamValue};
 use crate::recipe::SlotKind;
@@ -50,11 +51,13 @@ pub struct Options {
     pub constraints: bool,
     pub top_k: usize,
     pub weights: Weights,
+    /// How much of each component the generators draw (`detail` in a recipe).
+    pub detail: Detail,
 }
 
 impl Default for Options {
     fn default() -> Self {
-        Options { constraints: true, top_k: 5, weights: Weights::default() }
+        Options { constraints: true, top_k: 5, weights: Weights::default(), detail: Detail::Medium }
     }
 }
 
@@ -131,6 +134,8 @@ pub struct Building {
     pub colliding: Vec<String>,
     pub timings_ms: BTreeMap<String, f64>,
     pub origin: DVec3,
+    /// The level of detail it was built at (a build at another level reuses nothing of it).
+    pub detail: Detail,
     /// Each mesh's sharing key, a 128-bit hash of its operator's text key (a mesh with a key is
     /// fully determined by it).
     pub mesh_keys: Vec<Option<u128>>,

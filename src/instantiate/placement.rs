@@ -240,6 +240,8 @@ pub(super) fn build_with(
     prev: Option<&Building>,
 ) -> Building {
     let Context { lib, roles, opts, .. } = *cx;
+    // Its records hold meshes of its own level of detail.
+    let prev = prev.filter(|p| p.detail == opts.detail);
     let t0 = Instant::now();
     let mut timings = BTreeMap::new();
     let mut vertex_faces = vec![Vec::new(); shell.vertices.len()];
@@ -360,6 +362,7 @@ pub(super) fn build_with(
         colliding: Vec::new(),
         timings_ms: BTreeMap::new(),
         origin: shell.origin,
+        detail: opts.detail,
         mesh_keys: Vec::new(),
         records: BTreeMap::new(),
         shell_world: Some(world.shell_part()),

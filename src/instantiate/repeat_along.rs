@@ -124,7 +124,7 @@ pub(super) fn repeat_along(
         let m = match &asset.geometry {
             Geometry::Mesh(gm) => mesh::fitted(gm, Vec3::new(l as f32, height, 0.06), false)
                 .transformed(glam::Quat::IDENTITY, Vec3::new(l as f32 / 2.0, 0.0, 0.0)),
-            _ => mesh::railing_unit(asset, &infill, l as f32, height, post),
+            _ => mesh::railing_unit(asset, &infill, l as f32, height, post, ctx.cx.opts.detail),
         };
         locals.push((Some(key(asset, theta, &[l as f32, height, f32::from(u8::from(post))])), m, v3(start + dir * x0)));
     }

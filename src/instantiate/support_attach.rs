@@ -94,7 +94,7 @@ pub(super) fn support_attach(
             let sz = number(theta, "radius_or_width_m", 0.15) as f32 * 2.0;
             mesh::fitted(m, Vec3::new(sz, h as f32, sz), false)
         }
-        _ => mesh::pillar(asset, theta, &base, h as f32),
+        _ => mesh::pillar(asset, theta, &base, h as f32, ctx.cx.opts.detail),
     };
     // Translated so that the asset's support anchor lands on the foot, on the support.
     let t = v3(foot) - rot * Vec3::from(asset.anchor.map(|x| x as f32));

@@ -14,6 +14,53 @@ use glam::{Quat, Vec2, Vec3};
 use crate::library::Asset;
 use crate::params::ParamValue;
 
+/// How much of a component the generators draw (`detail low | medium | high` in a recipe,
+/// `--detail` for `build` and `batch`). `medium` is what every level builds on: frames, panes,
+/// mullions, sills, bases and capitals. `low` keeps the silhouette and the materials (frame and
+/// pane, shaft, rail and infill panel) for city tiles; `high` adds what a close view shows:
+/// stop beads, lintels or voussoirs with a keystone, sill horns, tracery in pointed heads,
+/// panelled door leaves, louvred shutters, moulded bases and capitals by order, turned
+/// balusters, pegged beam joints, rounder pipes and shafts.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, PartialOrd, Ord, Hash, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Detail {
+    Low,
+    #[default]
+    Medium,
+    High,
+}
+
+impl Detail {
+    pub const ALL: [Detail; 3] = [Detail::Low, Detail::Medium, Detail::High];
+
+    pub fn name(self) -> &'static str {
+        match self {
+            Detail::Low => "low",
+            Detail::Medium => "medium",
+            Detail::High => "high",
+        }
+    }
+
+    pub fn parse(s: &str) -> Option<Detail> {
+        Detail::ALL.into_iter().find(|d| d.name() == s)
+    }
+
+    /// Sides of a round section (a column's shaft, a pipe) of the medium level's `n`.
+    fn sides(self, n: usize) -> usize {
+        match self {
+            Detail::Low => (n / 2).max(6),
+            Detail::Medium => n,
+            Detail::High => n * 3 / 2,
+        }
+    }
+}
+
+impl std::fmt::Display for Detail {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(self.name())
+    }
+}
+
 /// An oriented box: centre, half extents, rotation.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Obb {
@@ -255,8 +302,18 @@ fn reveal(m: &mut Mesh, mat: &str, out: &[Vec2], depth: f32) {
 }
 
 /// A window or door `w × h` (its footprint on the face), recessed by θ's `recess_depth_m`.
-/// `wall` is the host wall's material for the reveal.
-pub fn opening(asset: &Asset, theta: &BTreeMap<String, ParamValue>, w: f32, h: f32, wall: &str, is_door: bool) -> Mesh {
+/// `wall` is the host wall's material for the reveal. Everything lies inside the footprint; what
+/// a high level adds on the wall around it is [`trim`].
+#[allow(clippy::too_many_arguments)]
+pub fn opening(
+    asset: &Asset,
+    theta: &BTreeMap<String, ParamValue>,
+    w: f32,
+    h: f32,
+    wall: &str,
+    is_door: bool,
+    detail: Detail,
+) -> Mesh {
     let mut m = Mesh::default();
     let head = text(theta, "head_profile", "flat");
     let recess = number(theta, "recess_depth_m", 0.1) as f32;
@@ -268,9 +325,11 @@ pub fn opening(asset: &Asset, theta: &BTreeMap<String, ParamValue>, w: f32, h: f
     let (z1, z0) = (-recess, -recess - frame_d);
     m.prism(&asset.material("frame"), &out, std::slice::from_ref(&rev(&inner)), z0, z1);
     let (lo, hi) = bounds2(&inner);
+    let high = detail == Detail::High;
     if is_door {
         let leaf = text(theta, "leaf", "single");
         let lm = asset.material("leaf");
+        let mut leaves = Vec::new();
         match leaf {
             "none" => {}
             "double" => {
@@ -279,9 +338,33 @@ pub fn opening(asset: &Asset, theta: &BTreeMap<String, ParamValue>, w: f32, h: f
                 for (x0, x1) in [(lo.x, lo.x + half_w), (hi.x - half_w, hi.x)] {
                     let piece: Vec<Vec2> = clip_x(&inner, x0, x1);
                     m.prism(&lm, &piece, &[], z0 + 0.01, z0 + 0.05);
+                    leaves.push((x0, x1));
                 }
             }
-            _ => m.prism(&lm, &inner, &[], z0 + 0.01, z0 + 0.05),
+            _ => {
+                m.prism(&lm, &inner, &[], z0 + 0.01, z0 + 0.05);
+                leaves.push((lo.x, hi.x));
+            }
+        }
+        if detail == Detail::Low {
+            return m;
+        }
+        if high {
+            // Raised panels, two across and three up each leaf, below where the head springs.
+            let top = jamb_height(&inner, hi.x - lo.x).max(lo.y + 0.6);
+            for (x0, x1) in leaves {
+                let (mx, my) = (0.08f32, 0.1f32);
+                let (pw, ph) = ((x1 - x0 - 3.0 * mx) / 2.0, (top - lo.y - 4.0 * my) / 3.0);
+                if pw < 0.08 || ph < 0.1 {
+                    continue;
+                }
+                for c in 0..2 {
+                    for r in 0..3 {
+                        let (px, py) = (x0 + mx + c as f32 * (pw + mx), lo.y + my + r as f32 * (ph + my));
+                        m.aabox(&lm, Vec3::new(px, py, z0 + 0.05), Vec3::new(px + pw, py + ph, z0 + 0.062));
+                    }
+                }
+            }
         }
         // Threshold.
         m.aabox(&asset.material("sill"), Vec3::new(-w / 2.0, 0.0, -recess), Vec3::new(w / 2.0, 0.03, 0.02));
@@ -289,6 +372,9 @@ pub fn opening(asset: &Asset, theta: &BTreeMap<String, ParamValue>, w: f32, h: f
     }
     // Glazing, mullions and transoms, sill.
     m.prism(&asset.material("glass"), &inner, &[], z0 + frame_d * 0.45, z0 + frame_d * 0.55);
+    if detail == Detail::Low {
+        return m;
+    }
     let (cols, rows) = match theta.get("mullion_grid") {
         Some(ParamValue::IntList(g)) if g.len() == 2 => (g[0].clamp(1, 8) as usize, g[1].clamp(1, 8) as usize),
         _ => (1, 1),
@@ -311,9 +397,12 @@ pub fn opening(asset: &Asset, theta: &BTreeMap<String, ParamValue>, w: f32, h: f
             .map(|p| p.y)
             .fold(lo.y, f32::max)
     };
+    // Tracery: a pointed head with mullions gets a ring in its head, the mullions stopping where
+    // the head springs.
+    let tracery = high && head == "pointed" && cols >= 2 && hi.y - flat_top > 0.3;
     for k in 1..cols {
         let x = lo.x + iw * k as f32 / cols as f32;
-        let top = top_at(&inner, x).min(hi.y) - 0.002;
+        let top = if tracery { flat_top } else { top_at(&inner, x).min(hi.y) - 0.002 };
         m.aabox(&fm, Vec3::new(x - bar / 2.0, lo.y, z0 + 0.005), Vec3::new(x + bar / 2.0, top, z1 - 0.005));
     }
     for k in 1..rows {
@@ -322,11 +411,72 @@ pub fn opening(asset: &Asset, theta: &BTreeMap<String, ParamValue>, w: f32, h: f
             m.aabox(&fm, Vec3::new(lo.x, y - bar / 2.0, z0 + 0.005), Vec3::new(hi.x, y + bar / 2.0, z1 - 0.005));
         }
     }
+    if tracery {
+        m.aabox(&fm, Vec3::new(lo.x, flat_top - bar / 2.0, z0 + 0.005), Vec3::new(hi.x, flat_top, z1 - 0.005));
+        let rise = hi.y - flat_top;
+        let r = (iw * 0.22).min(rise * 0.3);
+        let c = Vec2::new(0.0, flat_top + rise * 0.4);
+        let ring = |rad: f32| -> Vec<Vec2> {
+            (0..16).map(|k| c + Vec2::from_angle(std::f32::consts::TAU * k as f32 / 16.0) * rad).collect()
+        };
+        if r > bar {
+            m.prism(&fm, &ring(r), &[rev(&ring(r - bar * 0.7))], z0 + 0.005, z1 - 0.005);
+        }
+    }
     if asset.kind() == "sash" && rows < 2 {
         let y = lo.y + ih * 0.5;
         m.aabox(&fm, Vec3::new(lo.x, y - bar, z0 + 0.005), Vec3::new(hi.x, y + bar, z1 - 0.005));
+        if high {
+            // Sash horns: the upper sash's stiles run on below its meeting rail.
+            for x in [lo.x + bar * 0.5, hi.x - bar * 1.5] {
+                m.aabox(&fm, Vec3::new(x, y - bar * 3.0, z0 + 0.005), Vec3::new(x + bar, y - bar, z0 + frame_d * 0.45));
+            }
+        }
+    }
+    if high {
+        // A stop bead: a thin ring stepping the frame's profile in front of the glass.
+        let b = (f * 0.3).min(0.02);
+        let bead = outline(iw - 2.0 * b, ih - 2.0 * b, lo.y + b, head);
+        m.prism(&fm, &inner, &[rev(&bead)], z1 - 0.004, (z1 + 0.012).min(-0.001));
     }
     m.aabox(&asset.material("sill"), Vec3::new(-w / 2.0, 0.0, -recess), Vec3::new(w / 2.0, (0.5 * f).max(0.03), 0.05));
+    m
+}
+
+/// What a high level adds on the wall around an opening `w × h`: a lintel over a flat head, or
+/// voussoirs with a keystone round an arched or pointed one, and under a window the sill's nose
+/// and horns. It lies outside the footprint, so it is placed as its own part (and left off where
+/// it would collide).
+pub fn trim(asset: &Asset, theta: &BTreeMap<String, ParamValue>, w: f32, h: f32, is_door: bool) -> Mesh {
+    let mut m = Mesh::default();
+    let head = text(theta, "head_profile", "flat");
+    let mat = asset.material("sill");
+    let out = outline(w, h, 0.0, head);
+    let spring = jamb_height(&out, w);
+    if head == "flat" || h - spring < 0.05 {
+        m.aabox(&mat, Vec3::new(-w / 2.0 - 0.1, h, 0.0), Vec3::new(w / 2.0 + 0.1, h + 0.16, 0.02));
+    } else {
+        // The head's arc: the outline's points above the jambs, right to left.
+        let arc: Vec<Vec2> = out.iter().copied().filter(|p| p.y >= spring - 1e-4).collect();
+        let apex = arc.iter().copied().fold(Vec2::new(0.0, f32::MIN), |a, p| if p.y > a.y { p } else { a });
+        for pair in arc.windows(2) {
+            let (a, b) = (pair[0], pair[1]);
+            let d = b - a;
+            let len = d.length();
+            if len < 0.02 {
+                continue;
+            }
+            // Counter-clockwise: the outward normal is on the right of a → b.
+            let n = Vec2::new(d.y, -d.x) / len;
+            let c = (a + b) * 0.5 + n * 0.09;
+            let rot = Quat::from_rotation_z(d.y.atan2(d.x));
+            m.cuboid(&mat, c.extend(0.0125), Vec3::new(len / 2.0 - 0.004, 0.09, 0.0125), rot);
+        }
+        m.aabox(&mat, Vec3::new(apex.x - 0.07, apex.y - 0.02, 0.0), Vec3::new(apex.x + 0.07, apex.y + 0.22, 0.035));
+    }
+    if !is_door {
+        m.aabox(&mat, Vec3::new(-w / 2.0 - 0.06, -0.06, 0.0), Vec3::new(w / 2.0 + 0.06, 0.0, 0.07));
+    }
     m
 }
 
@@ -337,11 +487,27 @@ pub fn jamb_height(out: &[Vec2], w: f32) -> f32 {
 
 /// A pair of shutters standing open on the wall either side of a window `w` wide with jambs
 /// `hj` high: leaves of half the width, 3 cm thick, 5 mm proud of the wall (z = 0).
-pub fn shutters(asset: &Asset, w: f32, hj: f32) -> Mesh {
+/// At a high level each leaf is a frame of stiles and rails holding tilted louvres.
+pub fn shutters(asset: &Asset, w: f32, hj: f32, detail: Detail) -> Mesh {
     let mut m = Mesh::default();
     let mat = if asset.materials.contains_key("shutter") { asset.material("shutter") } else { asset.material("frame") };
     for (x0, x1) in shutter_spans(w) {
-        m.aabox(&mat, Vec3::new(x0, 0.0, 0.005), Vec3::new(x1, hj, 0.035));
+        let s = 0.05f32.min((x1 - x0) * 0.2);
+        if detail != Detail::High || hj < 0.4 {
+            m.aabox(&mat, Vec3::new(x0, 0.0, 0.005), Vec3::new(x1, hj, 0.035));
+            continue;
+        }
+        m.aabox(&mat, Vec3::new(x0, 0.0, 0.005), Vec3::new(x0 + s, hj, 0.035));
+        m.aabox(&mat, Vec3::new(x1 - s, 0.0, 0.005), Vec3::new(x1, hj, 0.035));
+        m.aabox(&mat, Vec3::new(x0 + s, 0.0, 0.005), Vec3::new(x1 - s, s, 0.035));
+        m.aabox(&mat, Vec3::new(x0 + s, hj - s, 0.005), Vec3::new(x1 - s, hj, 0.035));
+        let n = ((hj - 2.0 * s) / 0.06).floor().max(1.0) as usize;
+        let pitch = (hj - 2.0 * s) / n as f32;
+        for k in 0..n {
+            let y = s + (k as f32 + 0.5) * pitch;
+            let half = Vec3::new((x1 - x0) / 2.0 - s, pitch * 0.45, 0.004);
+            m.cuboid(&mat, Vec3::new((x0 + x1) / 2.0, y, 0.02), half, Quat::from_rotation_x(-0.6));
+        }
     }
     m
 }
@@ -376,38 +542,71 @@ fn clip_x(poly: &[Vec2], x0: f32, x1: f32) -> Vec<Vec2> {
     clip(p, &|p| x1 - p.x)
 }
 
-/// A pillar of height `h` standing on the origin: shaft, optional base and capital.
-pub fn pillar(asset: &Asset, theta: &BTreeMap<String, ParamValue>, base: &str, h: f32) -> Mesh {
+/// A pillar of height `h` standing on the origin: shaft, optional base and capital. Low: the
+/// shaft alone; high: a round shaft's base is a plinth under a torus, its capital an echinus
+/// under an abacus, an ornate one with volutes.
+pub fn pillar(asset: &Asset, theta: &BTreeMap<String, ParamValue>, base: &str, h: f32, detail: Detail) -> Mesh {
     let mut m = Mesh::default();
     let section = text(theta, "cross_section", "square");
     let size = number(theta, "radius_or_width_m", 0.15) as f32;
     // Radius of a circular column, side of a square one.
     let half = if section == "circular" { size } else { size / 2.0 };
     let capital = text(theta, "capital", "none");
+    let low = detail == Detail::Low;
     let (base_h, cap_h) = (
-        (if base.is_empty() { 0.0 } else { 0.15f32 }).min(h * 0.1),
-        (if capital == "none" { 0.0 } else { 0.15f32 }).min(h * 0.1),
+        (if base.is_empty() || low { 0.0 } else { 0.15f32 }).min(h * 0.1),
+        (if capital == "none" || low { 0.0 } else { 0.15f32 }).min(h * 0.1),
     );
     let shaft = asset.material("shaft");
+    let n = detail.sides(16);
+    let round = section == "circular";
     match section {
-        "circular" => m.cylinder(&shaft, Vec3::new(0.0, base_h, 0.0), Vec3::new(0.0, h - cap_h, 0.0), half, 16),
+        "circular" => m.cylinder(&shaft, Vec3::new(0.0, base_h, 0.0), Vec3::new(0.0, h - cap_h, 0.0), half, n),
         _ => m.aabox(&shaft, Vec3::new(-half, base_h, -half), Vec3::new(half, h - cap_h, half)),
     }
+    let high = detail == Detail::High;
     if base_h > 0.0 {
         let b = half * 1.3;
+        let bm = asset.material("base");
         match base {
-            "torus" => m.cylinder(&asset.material("base"), Vec3::ZERO, Vec3::new(0.0, base_h, 0.0), b, 16),
-            _ => m.aabox(&asset.material("base"), Vec3::new(-b, 0.0, -b), Vec3::new(b, base_h, b)),
+            "torus" if high && round => {
+                m.aabox(&bm, Vec3::new(-b, 0.0, -b), Vec3::new(b, base_h * 0.4, b));
+                m.cylinder(&bm, Vec3::new(0.0, base_h * 0.4, 0.0), Vec3::new(0.0, base_h * 0.8, 0.0), half * 1.2, n);
+                m.cylinder(&bm, Vec3::new(0.0, base_h * 0.8, 0.0), Vec3::new(0.0, base_h, 0.0), half * 1.08, n);
+            }
+            "torus" => m.cylinder(&bm, Vec3::ZERO, Vec3::new(0.0, base_h, 0.0), b, n),
+            _ => m.aabox(&bm, Vec3::new(-b, 0.0, -b), Vec3::new(b, base_h, b)),
         }
     }
     if cap_h > 0.0 {
         let cm = asset.material("capital");
         let c = half * 1.35;
-        if capital == "ornate" {
-            m.cylinder(&cm, Vec3::new(0.0, h - cap_h, 0.0), Vec3::new(0.0, h - cap_h * 0.45, 0.0), half * 1.15, 16);
+        let y0 = h - cap_h;
+        if high && round {
+            // Necking, echinus, abacus.
+            m.cylinder(&cm, Vec3::new(0.0, y0, 0.0), Vec3::new(0.0, y0 + cap_h * 0.2, 0.0), half * 1.05, n);
+            m.cylinder(
+                &cm,
+                Vec3::new(0.0, y0 + cap_h * 0.2, 0.0),
+                Vec3::new(0.0, y0 + cap_h * 0.6, 0.0),
+                half * 1.2,
+                n,
+            );
+            let a = if capital == "ornate" { c * 1.1 } else { c };
+            m.aabox(&cm, Vec3::new(-a, y0 + cap_h * 0.6, -a), Vec3::new(a, h, a));
+            if capital == "ornate" {
+                // Volutes: a scroll each side, rolled about the wall's normal.
+                for x in [-a * 0.85, a * 0.85] {
+                    let r = cap_h * 0.28;
+                    let y = y0 + cap_h * 0.35;
+                    m.cylinder(&cm, Vec3::new(x, y, -a * 0.95), Vec3::new(x, y, a * 0.95), r, 12);
+                }
+            }
+        } else if capital == "ornate" {
+            m.cylinder(&cm, Vec3::new(0.0, y0, 0.0), Vec3::new(0.0, h - cap_h * 0.45, 0.0), half * 1.15, n);
             m.aabox(&cm, Vec3::new(-c * 1.1, h - cap_h * 0.45, -c * 1.1), Vec3::new(c * 1.1, h, c * 1.1));
         } else {
-            m.aabox(&cm, Vec3::new(-c, h - cap_h, -c), Vec3::new(c, h, c));
+            m.aabox(&cm, Vec3::new(-c, y0, -c), Vec3::new(c, h, c));
         }
     }
     m
@@ -426,15 +625,17 @@ pub struct Section<'a> {
 
 /// A member swept along +x from 0 to `len` with the given section. Beams may be rectangular,
 /// I-shaped or round; pipes are round with wall brackets.
-pub fn sweep(asset: &Asset, sec: &Section, len: f32) -> Mesh {
+/// Low: no pipe brackets; high: rounder pipes, and a rectangular beam's joints pegged near
+/// both ends.
+pub fn sweep(asset: &Asset, sec: &Section, len: f32, detail: Detail) -> Mesh {
     let Section { generator, shape: section, width, depth, back } = *sec;
     let mut m = Mesh::default();
     let mat = asset.material("shaft");
     let (hw, zc) = (width / 2.0, back + depth / 2.0);
     if generator == "pipe" || section == "circular" {
         let r = width.min(depth) / 2.0;
-        m.cylinder(&mat, Vec3::new(0.0, 0.0, back + r), Vec3::new(len, 0.0, back + r), r, 10);
-        if generator == "pipe" && back > 0.0 {
+        m.cylinder(&mat, Vec3::new(0.0, 0.0, back + r), Vec3::new(len, 0.0, back + r), r, detail.sides(10));
+        if generator == "pipe" && back > 0.0 && detail != Detail::Low {
             // Brackets every 2 m, between the wall and the pipe.
             let n = (len / 2.0).floor() as usize;
             for k in 0..=n {
@@ -452,12 +653,21 @@ pub fn sweep(asset: &Asset, sec: &Section, len: f32) -> Mesh {
         return m;
     }
     m.cuboid(&mat, Vec3::new(len / 2.0, 0.0, zc), Vec3::new(len / 2.0, hw, depth / 2.0), Quat::IDENTITY);
+    if detail == Detail::High && len > 0.4 {
+        let r = (width.min(depth) * 0.12).clamp(0.008, 0.02);
+        let front = back + depth;
+        for x in [0.1f32.min(len * 0.2), len - 0.1f32.min(len * 0.2)] {
+            m.cylinder(&mat, Vec3::new(x, 0.0, front - 0.001), Vec3::new(x, 0.0, front + 0.008), r, 8);
+        }
+    }
     m
 }
 
 /// One railing unit of length `len` along +x, standing on y = 0, with its start post (the run's
 /// last post is added by the operator). `infill`: bars, balusters, glass, mesh or solid.
-pub fn railing_unit(asset: &Asset, infill: &str, len: f32, height: f32, with_post: bool) -> Mesh {
+/// Low: bars and balusters become one infill panel; high: balusters are turned (a foot, a
+/// bulb, a neck and a cap).
+pub fn railing_unit(asset: &Asset, infill: &str, len: f32, height: f32, with_post: bool, detail: Detail) -> Mesh {
     let mut m = Mesh::default();
     let (pm, rm, im) = (asset.material("post"), asset.material("rail"), asset.material("infill"));
     let p = 0.03f32;
@@ -471,6 +681,7 @@ pub fn railing_unit(asset: &Asset, infill: &str, len: f32, height: f32, with_pos
     if len - x0 <= 0.02 {
         return m;
     }
+    let infill = if detail == Detail::Low && !matches!(infill, "glass" | "solid") { "mesh" } else { infill };
     match infill {
         "glass" | "mesh" | "solid" => {
             let t = if infill == "solid" { p * 1.6 } else { 0.008 };
@@ -480,9 +691,18 @@ pub fn railing_unit(asset: &Asset, infill: &str, len: f32, height: f32, with_pos
             m.aabox(&rm, Vec3::new(x0, lo - 0.04, -p * 0.8), Vec3::new(len, lo, p * 0.8));
             let (gap, s) = if infill == "balusters" { (0.16f32, 0.025f32) } else { (0.12, 0.009) };
             let n = ((len - x0) / gap).floor().max(1.0) as usize;
+            let turned = detail == Detail::High && infill == "balusters" && hi - lo > 0.3;
             for k in 0..n {
                 let x = x0 + (k as f32 + 0.5) * (len - x0) / n as f32;
-                m.aabox(&im, Vec3::new(x - s, lo, -s), Vec3::new(x + s, hi, s));
+                if turned {
+                    let y = |t: f32| lo + (hi - lo) * t;
+                    m.aabox(&im, Vec3::new(x - s, lo, -s), Vec3::new(x + s, y(0.12), s));
+                    m.cylinder(&im, Vec3::new(x, y(0.12), 0.0), Vec3::new(x, y(0.5), 0.0), s * 1.1, 10);
+                    m.cylinder(&im, Vec3::new(x, y(0.5), 0.0), Vec3::new(x, y(0.88), 0.0), s * 0.6, 10);
+                    m.aabox(&im, Vec3::new(x - s, y(0.88), -s), Vec3::new(x + s, hi, s));
+                } else {
+                    m.aabox(&im, Vec3::new(x - s, lo, -s), Vec3::new(x + s, hi, s));
+                }
             }
         }
     }
@@ -546,5 +766,75 @@ mod tests {
         // Signed volume by the divergence theorem: 1 when every face points out.
         let vol: f32 = tris.iter().map(|t| t[0].dot(t[1].cross(t[2])) / 6.0).sum();
         assert!((vol - 1.0).abs() < 1e-5, "{vol}");
+    }
+
+    fn theta(pairs: &[(&str, ParamValue)]) -> BTreeMap<String, ParamValue> {
+        pairs.iter().map(|(k, v)| (k.to_string(), v.clone())).collect()
+    }
+
+    fn bounds3(m: &Mesh) -> (Vec3, Vec3) {
+        m.tris
+            .values()
+            .flatten()
+            .flatten()
+            .fold((Vec3::splat(f32::MAX), Vec3::splat(f32::MIN)), |(a, b), p| (a.min(*p), b.max(*p)))
+    }
+
+    /// Every generator draws more at each level, and the levels keep what the placement tested:
+    /// an opening stays inside its footprint and behind the wall at every level, and the trim a
+    /// high level adds lies on the wall in front of it, round the footprint.
+    #[test]
+    fn each_level_of_detail_draws_more_and_openings_keep_their_footprint() {
+        let roles = crate::roles::RoleTable::shipped();
+        let params = crate::params::ParamTable::shipped();
+        let lib = crate::library::Library::shipped(&roles, &params).expect("the shipped library");
+        let asset = |id: &str| lib.assets.iter().find(|a| a.id == id).unwrap_or_else(|| panic!("{id}"));
+        let (w, h) = (1.0f32, 2.4f32);
+        let lancet = theta(&[
+            ("head_profile", ParamValue::Text("pointed".into())),
+            ("mullion_grid", ParamValue::IntList(vec![2, 3])),
+            ("recess_depth_m", ParamValue::Number(0.15)),
+        ]);
+        let sash = theta(&[("mullion_grid", ParamValue::IntList(vec![2, 1]))]);
+        let door = theta(&[("leaf", ParamValue::Text("double".into()))]);
+        let column = theta(&[
+            ("cross_section", ParamValue::Text("circular".into())),
+            ("capital", ParamValue::Text("ornate".into())),
+        ]);
+        let mut counts: BTreeMap<&str, Vec<usize>> = BTreeMap::new();
+        for d in Detail::ALL {
+            let mut push = |k: &'static str, m: &Mesh| counts.entry(k).or_default().push(m.triangle_count());
+            for (k, a, t, is_door) in [
+                ("lancet", "win_lancet_gothic", &lancet, false),
+                ("sash", "win_sash_georgian", &sash, false),
+                ("door", "door_panel_classical", &door, true),
+            ] {
+                let m = opening(asset(a), t, w, h, "wall", is_door, d);
+                let (lo, hi) = bounds3(&m);
+                assert!(
+                    lo.x >= -w / 2.0 - 1e-4 && hi.x <= w / 2.0 + 1e-4 && lo.y >= -1e-4 && hi.y <= h + 1e-4,
+                    "{k} at {d}: {lo} {hi} outside its {w} × {h} footprint"
+                );
+                assert!(hi.z <= 0.05 + 1e-4, "{k} at {d}: only the sill stands proud, {}", hi.z);
+                push(k, &m);
+            }
+            push("shutters", &shutters(asset("win_sash_georgian"), w, 1.6, d));
+            push("column", &pillar(asset("col_corinthian"), &column, "torus", 3.0, d));
+            push("balusters", &railing_unit(asset("rail_balusters_stone"), "balusters", 1.6, 1.0, true, d));
+            let pipe = Section { generator: "pipe", shape: "circular", width: 0.1, depth: 0.1, back: 0.05 };
+            push("pipe", &sweep(asset("pipe_zinc"), &pipe, 6.0, d));
+        }
+        for (k, n) in &counts {
+            match *k {
+                // A shutter's leaves and a pipe have nothing to leave off at low.
+                "shutters" => assert!(n[0] == n[1] && n[1] < n[2], "{k}: {n:?}"),
+                _ => assert!(n[0] < n[1] && n[1] < n[2], "{k}: triangles by level {n:?}"),
+            }
+        }
+        let t = trim(asset("win_lancet_gothic"), &lancet, w, h, false);
+        let (lo, hi) = bounds3(&t);
+        assert!(lo.z >= -1e-4 && hi.z <= 0.08, "on the wall: {lo} {hi}");
+        assert!(hi.y > h + 0.1 && lo.y < 0.0 && lo.x < -w / 2.0, "round the footprint: {lo} {hi}");
+        assert!(t.boxes.len() >= 10, "voussoirs, keystone, sill: {}", t.boxes.len());
     }
 }

@@ -94,6 +94,7 @@ pub struct Header {
     pub up: Option<Spanned<UpAxis>>,
     pub scale: Option<Spanned<f64>>,
     pub height: Option<Spanned<f64>>,
+    pub detail: Option<Spanned<crate::library::mesh::Detail>>,
 }
 
 /// A header statement given again: a warning on the new one, which wins.
@@ -204,6 +205,12 @@ pub fn check_recipe(
             }
             // Expanded before checking (`recipe::include`); one left here could not be read.
             Stmt::Include(_) => {}
+            Stmt::Detail(d) => {
+                if let Some(prev) = &h.detail {
+                    out.push(already_set("detail", d.span, prev.span));
+                }
+                h.detail = Some(d.clone());
+            }
             Stmt::Up(a) => {
                 if let Some(prev) = h.up.as_ref().filter(|p| p.node != a.node) {
                     out.push(already_set("the up axis", a.span, prev.span));

@@ -53,6 +53,7 @@ fn respan(mut st: Statement, span: Span) -> Statement {
         Stmt::Seed(n) => n.span = span,
         Stmt::Up(a) => a.span = span,
         Stmt::Scale(x) | Stmt::Height(x) => x.span = span,
+        Stmt::Detail(d) => d.span = span,
         Stmt::Partition(p) => {
             p.span = span;
             if let Partition::Sizes { storey, bay } = &mut p.node {

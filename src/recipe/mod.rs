@@ -95,6 +95,8 @@ pub enum Stmt {
     Scale(Spanned<f64>),
     /// `height 18`: the shell scaled to this height (metres).
     Height(Spanned<f64>),
+    /// `detail high`: how much of each component is drawn.
+    Detail(Spanned<crate::library::mesh::Detail>),
     /// `face 42 = window`
     Role {
         selector: Spanned<Selector>,
@@ -231,7 +233,7 @@ impl LineCtx<'_> {
                 };
                 if at == 0 || self.text[..at].trim().is_empty() {
                     format!(
-                        "unknown statement {found}: expected shell, object, style, output, seed, include, partition, up, scale, height, face/faces/edge/edges, or ROLE.PARAM = VALUE"
+                        "unknown statement {found}: expected shell, object, style, output, seed, include, partition, up, scale, height, detail, face/faces/edge/edges, or ROLE.PARAM = VALUE"
                     )
                 } else if want.is_empty() {
                     format!("unexpected {found}")
@@ -379,6 +381,12 @@ impl LineCtx<'_> {
                 };
                 Stmt::Up(self.spanned(&a, axis))
             }
+            Rule::detail => {
+                let _kw = next()?;
+                let d = next()?;
+                let level = crate::library::mesh::Detail::parse(d.as_str()).unwrap_or_default();
+                Stmt::Detail(self.spanned(&d, level))
+            }
             Rule::scale | Rule::height => {
                 let _kw = next()?;
                 let n = next()?;
@@ -474,6 +482,7 @@ fn describe(r: Rule) -> Option<&'static str> {
         Rule::partition_mode => "'auto' or 'off'",
         Rule::axis => "'y' or 'z'",
         Rule::up => "'up y' or 'up z'",
+        Rule::detail_level => "'low', 'medium' or 'high'",
         Rule::partition_size => "'storey M' or 'bay M'",
         Rule::EOI => "the end of the line",
         _ => return None,
@@ -597,6 +606,22 @@ faces where z_min > 10 and area >= 2.5 = flat_roof
         let (r, e) = parse("up x\nscale\nshell \"x.obj\" up\n");
         assert!(r.statements.is_empty() && e.len() == 3, "{r:?} {e:?}");
         assert!(e[0].message.contains("'y' or 'z'"), "{}", e[0].message);
+    }
+
+    #[test]
+    fn detail_levels() {
+        let (r, e) = parse("detail high\ndetail low # for the tile\n");
+        assert!(e.is_empty(), "{e:?}");
+        use crate::library::mesh::Detail;
+        let d: Vec<Detail> = r
+            .statements
+            .iter()
+            .filter_map(|s| if let Stmt::Detail(d) = &s.stmt { Some(d.node) } else { None })
+            .collect();
+        assert_eq!(d, [Detail::High, Detail::Low]);
+        let (r, e) = parse("detail ultra\ndetail\n");
+        assert!(r.statements.is_empty() && e.len() == 2, "{r:?} {e:?}");
+        assert!(e[0].message.contains("'low', 'medium' or 'high'"), "{}", e[0].message);
     }
 
     #[test]
