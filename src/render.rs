@@ -42,19 +42,26 @@ impl Scene {
 }
 
 /// The direction (radians from +X) of the scene's main horizontal axis, by principal components
-/// of its vertices in plan; views are placed relative to it so a building is seen corner-on.
+/// in plan of its triangles' centroids weighted by their areas (so many small details do not
+/// turn it); views are placed relative to it so a building is seen corner-on.
 pub fn main_axis(scene: &Scene) -> f64 {
-    let pts: Vec<DVec3> = scene.triangles.iter().flat_map(|t| t.0).collect();
-    if pts.is_empty() {
+    let pts: Vec<(DVec3, f64)> = scene
+        .triangles
+        .iter()
+        .map(|(t, _)| ((t[0] + t[1] + t[2]) / 3.0, (t[1] - t[0]).cross(t[2] - t[0]).length() / 2.0))
+        .filter(|(_, a)| *a > 0.0)
+        .collect();
+    let total: f64 = pts.iter().map(|(_, a)| a).sum();
+    if total <= 0.0 {
         return 0.0;
     }
-    let m = pts.iter().copied().sum::<DVec3>() / pts.len() as f64;
+    let m = pts.iter().map(|(p, a)| *p * *a).sum::<DVec3>() / total;
     let (mut sxx, mut syy, mut sxy) = (0.0, 0.0, 0.0);
-    for p in &pts {
+    for (p, a) in &pts {
         let d = *p - m;
-        sxx += d.x * d.x;
-        syy += d.y * d.y;
-        sxy += d.x * d.y;
+        sxx += a * d.x * d.x;
+        syy += a * d.y * d.y;
+        sxy += a * d.x * d.y;
     }
     0.5 * (2.0 * sxy).atan2(sxx - syy)
 }
@@ -62,6 +69,12 @@ pub fn main_axis(scene: &Scene) -> f64 {
 /// Render the scene from `views` (azimuth relative to the main axis, elevation; degrees), each
 /// `w × h`, side by side.
 pub fn render(scene: &Scene, w: u32, h: u32, views: &[(f64, f64)]) -> RgbImage {
+    render_zoomed(scene, w, h, views, 1.0)
+}
+
+/// [`render`] with the camera `zoom` times closer to the scene's centre along each view (a
+/// close-up of the facade in the middle of the view at 3–4).
+pub fn render_zoomed(scene: &Scene, w: u32, h: u32, views: &[(f64, f64)], zoom: f64) -> RgbImage {
     let mut img = RgbImage::from_pixel(w * views.len() as u32, h, Rgb([250, 250, 252]));
     let (lo, hi) = scene.bounds();
     let centre = (lo + hi) * 0.5;
@@ -71,7 +84,7 @@ pub fn render(scene: &Scene, w: u32, h: u32, views: &[(f64, f64)]) -> RgbImage {
         let (az, el) = (az.to_radians() + axis, el.to_radians());
         let dir = DVec3::new(el.cos() * az.cos(), el.cos() * az.sin(), el.sin());
         let fov = 35f64.to_radians();
-        let dist = radius / (fov / 2.0).sin() * 0.92;
+        let dist = radius / (fov / 2.0).sin() * 0.92 / zoom.max(1e-3);
         let eye = centre + dir * dist;
         let view = glam::dcamera::rh::view::look_at_mat4(eye, centre, DVec3::Z);
         let proj = glam::dcamera::rh::proj::directx::perspective(fov, w as f64 / h as f64, dist * 0.05, dist * 3.0);

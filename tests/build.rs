@@ -269,6 +269,28 @@ fn render_draws_the_built_building_in_its_materials() {
     let tile = img.pixels().filter(|p| p.0[0] > 150 && p.0[1] < 130 && p.0[2] < 110).count();
     let oak = img.pixels().filter(|p| p.0[0] < 90 && p.0[1] < 70 && p.0[2] < 60).count();
     assert!(tile > 500 && oak > 100, "tile {tile} oak {oak}");
+    // One view, close up: the facade fills it, so little background is left and no roof edge
+    // against the sky; a zoom outside 1–16 is refused.
+    let close = dir.path().join("c.png");
+    let o = run(&[
+        "render",
+        glb.to_str().unwrap(),
+        "-o",
+        close.to_str().unwrap(),
+        "--size",
+        "200x160",
+        "--view",
+        "1",
+        "--zoom",
+        "4",
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let img = image::open(&close).unwrap().to_rgb8();
+    assert_eq!(img.dimensions(), (200, 160), "one view");
+    let background = img.pixels().filter(|p| p.0 == [250, 250, 252]).count();
+    assert!(background * 20 < 200 * 160, "{background} background pixels close up");
+    let o = run(&["render", glb.to_str().unwrap(), "-o", close.to_str().unwrap(), "--zoom", "0"]);
+    assert!(!o.status.success() && stderr(&o).contains("a zoom from 1 to 16"), "{}", stderr(&o));
 }
 
 /// A recipe pointing at a raw 3D BAG building (no hand-made OBJ): its coarse walls are cut

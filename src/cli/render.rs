@@ -25,6 +25,19 @@ pub struct RenderArgs {
     /// Size of each of the two views in pixels, WIDTHxHEIGHT.
     #[arg(long, default_value = "640x480", value_parser = parse_size)]
     pub size: (u32, u32),
+    /// A built GLB: the camera this many times closer (1–16; 3–4 shows a facade's middle close up).
+    #[arg(long, default_value_t = 1.0, value_parser = parse_zoom)]
+    pub zoom: f64,
+    /// A built GLB: only this one of its three views (1–3).
+    #[arg(long, value_parser = clap::value_parser!(u8).range(1..=3))]
+    pub view: Option<u8>,
+}
+
+fn parse_zoom(s: &str) -> Result<f64, String> {
+    match s.parse::<f64>() {
+        Ok(z) if (1.0..=16.0).contains(&z) => Ok(z),
+        _ => Err(format!("'{s}': a zoom from 1 to 16")),
+    }
 }
 
 pub fn parse_size(s: &str) -> Result<(u32, u32), String> {
@@ -41,8 +54,12 @@ pub fn run(a: RenderArgs) -> Result<(), Failure> {
         let (doc, buffers, _) = gltf::import(&a.shell.shell)
             .map_err(|e| bad(format!("{}: cannot read glTF: {e}", a.shell.shell.display())))?;
         if let Some(scene) = proxybuild::render::gltf_scene(&doc, &buffers) {
-            let img =
-                proxybuild::render::render(&scene, a.size.0, a.size.1, &[(-60.0, 25.0), (120.0, 25.0), (20.0, 55.0)]);
+            let views = [(-60.0, 25.0), (120.0, 25.0), (20.0, 55.0)];
+            let views = match a.view {
+                Some(k) => &views[k as usize - 1..k as usize],
+                None => &views[..],
+            };
+            let img = proxybuild::render::render_zoomed(&scene, a.size.0, a.size.1, views, a.zoom);
             return write_png(&img, &a.out);
         }
     }
