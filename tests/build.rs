@@ -582,6 +582,21 @@ fn detail_levels_grow_the_triangles_and_keep_every_slot() {
         }
         let (high, r) = &reports[2];
         assert!(r["triangles"].as_u64() > reports[1].1["triangles"].as_u64().map(|t| t * 2), "{name}: high is rich");
+        // The surfaces' trim at high only: ridge caps and gutters on the roofs, plinths on walls.
+        let trims = |glb: &Path, role: &str| {
+            let j = glb_json(glb);
+            let suffix = format!("_{role}_trim");
+            j["nodes"]
+                .as_array()
+                .unwrap()
+                .iter()
+                .filter(|n| n["name"].as_str().is_some_and(|s| s.ends_with(&suffix)))
+                .count()
+        };
+        for role in ["sloped_roof", "empty_wall"] {
+            assert!(trims(high, role) > 0, "{name}: {role} trim at high");
+            assert_eq!(trims(&reports[1].0, role), 0, "{name}: no {role} trim at medium");
+        }
         let v = validate(&[high]);
         assert_eq!((v[0]["errors"].as_u64(), v[0]["warnings"].as_u64()), (Some(0), Some(0)), "{}", v[0]);
     }

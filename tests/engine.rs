@@ -67,6 +67,8 @@ fn edit(
             ][rng.random_range(0..3)]
         ),
         8 => "fase 3 = window".to_string(), // a typo: no build (taken out again by the caller)
+        // Another level of detail (the last statement wins): nothing of the last build is reused.
+        10 if rng.random_bool(0.3) => format!("detail {}", ["low", "medium", "high"][rng.random_range(0..3)]),
         9 if rng.random_bool(0.5) => format!(
             "{} = {}",
             ["window.colour", "opening.colour", "empty_wall.colour", "window.shutter_colour"][rng.random_range(0..4)],
@@ -89,13 +91,20 @@ fn edit(
 #[test]
 fn incremental_rebuilds_equal_fresh_builds_over_random_edits() {
     // The half-timbered house (members everywhere) and the round tower (windows with shutters).
-    random_edits("timber_house.proxy", 0..3);
-    random_edits("round_tower.proxy", 3..5);
+    random_edits("timber_house.proxy", 0..3, "");
+    random_edits("round_tower.proxy", 3..5, "");
 }
 
-fn random_edits(name: &str, seeds: std::ops::Range<u64>) {
+/// At `detail high` the surfaces' trim (ridge caps, gutters, plinths) is placed after every slot,
+/// against everything placed: an incremental build must still equal a fresh one.
+#[test]
+fn incremental_rebuilds_equal_fresh_builds_at_high_detail() {
+    random_edits("timber_house.proxy", 5..7, "detail high\n");
+}
+
+fn random_edits(name: &str, seeds: std::ops::Range<u64>, header: &str) {
     let path = example(name);
-    let base = std::fs::read_to_string(&path).unwrap();
+    let base = header.to_string() + &std::fs::read_to_string(&path).unwrap();
     let mut inc = engine();
     let mut full = engine();
     let first = inc.compute(&path, &base);

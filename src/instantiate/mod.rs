@@ -18,6 +18,7 @@ mod retrieval;
 pub mod score;
 mod support_attach;
 mod surface_replace;
+mod surface_trim;
 pub mod texture;
 pub mod world;
 

@@ -571,6 +571,10 @@ pub(super) fn build_with(
             hosts: Default::default(),
         });
     }
+    // At a high level of detail, the surfaces' trim: ridge caps, gutters, plinths.
+    if opts.detail == super::Detail::High {
+        super::surface_trim::add(&mut ctx, &mut world, &mut b);
+    }
     timings.insert("place".to_string(), t1.elapsed().as_secs_f64() * 1e3);
 
     // The collision report: every placed component against the shell and every other one. Under

@@ -1,0 +1,200 @@
+//! The surfaces' trim at `detail high`, after every slot is placed: ridge and hip caps along the
+//! convex edges where two sloped roofs meet, gutters along a sloped roof's eaves, and a plinth
+//! along the foot of every wall that stands on the ground. Each is cut into pieces of at most
+//! 1.5 m, and each piece is placed under the same hard constraints as a component (tested against
+//! the shell but its own faces and against every component placed, then occupying the world), so
+//! a gutter stops short of a downpipe and a plinth of a door rather than collide. They belong to
+//! no slot: one component per surface (`face_012_sloped_roof_trim`), rebuilt with every build.
+
+use std::collections::{BTreeMap, BTreeSet};
+
+use glam::{DVec3, Quat, Vec3};
+
+use super::placement::Ctx;
+use super::world::World;
+use super::{Building, Component, Instance};
+use crate::library::mesh::Mesh;
+use crate::recipe::SlotKind;
+
+/// The longest piece of a ridge, gutter or plinth (m).
+const PIECE_M: f64 = 1.5;
+
+/// One run of trim: a straight edge, and what to draw along it.
+struct Run {
+    face: usize,
+    a: DVec3,
+    b: DVec3,
+    hosts: BTreeSet<usize>,
+    kind: Kind,
+}
+
+#[derive(Clone, Copy)]
+enum Kind {
+    /// A cap on a ridge or hip, rolled to bisect the two roof planes (`up`).
+    Cap { up: DVec3 },
+    /// A half-round gutter hanging off an eave, `out` the roof's downslope direction in plan.
+    Gutter { out: DVec3 },
+    /// A plinth on a wall's foot, `out` the wall's normal.
+    Plinth { out: DVec3 },
+}
+
+/// Adds the trim of every built sloped roof and wall to `b`, testing each piece against `world`.
+pub(super) fn add(ctx: &mut Ctx, world: &mut World, b: &mut Building) {
+    let role_of: BTreeMap<usize, (String, String)> = b
+        .components
+        .iter()
+        .filter(|c| c.kind == SlotKind::Face && c.boxes.is_empty() && !c.instances.is_empty())
+        .map(|c| {
+            let material = ctx.meshes[c.instances[0].mesh].tris.keys().next().cloned().unwrap_or_default();
+            (c.slot, (c.role.clone(), material))
+        })
+        .collect();
+    let shell = ctx.shell;
+    let ground = shell.vertices.iter().map(|v| v.z).fold(f64::INFINITY, f64::min);
+    let mut runs: Vec<Run> = Vec::new();
+    for (&f, (role, _)) in &role_of {
+        let n = ctx.g.faces[f].normal;
+        let zs: Vec<f64> =
+            shell.faces[f].rings.first().into_iter().flatten().map(|&v| shell.vertices[v as usize].z).collect();
+        let zmin = zs.iter().copied().fold(f64::INFINITY, f64::min);
+        let zmax = zs.iter().copied().fold(f64::NEG_INFINITY, f64::max);
+        for &e in &shell.faces[f].edges {
+            let edge = &shell.edges[e as usize];
+            let (a, bb) = (shell.vertices[edge.v[0] as usize], shell.vertices[edge.v[1] as usize]);
+            let len = (bb - a).length();
+            if len < 0.3 {
+                continue;
+            }
+            // Level within 3° (real eaves lean a little, and the wall's foot follows the terrain).
+            let level = (bb.z - a.z).abs() < 0.05 * len;
+            let others: Vec<usize> = edge.faces.iter().map(|&g| g as usize).filter(|&g| g != f).collect();
+            let hosts = ctx.edge_hosts(e as usize);
+            match role.as_str() {
+                "sloped_roof" => {
+                    // A ridge or hip: another sloped roof on the edge, both falling away from it;
+                    // drawn once, by the face with the smaller id.
+                    if let [g] = others[..]
+                        && g > f
+                        && role_of.get(&g).is_some_and(|(r, _)| r == "sloped_roof")
+                    {
+                        let m = (a + bb) * 0.5;
+                        let below = |h: usize| {
+                            ctx.g.faces[h].centre.z < m.z - 0.05 && (ctx.g.faces[h].centre - m).dot(n) < 0.05
+                        };
+                        let up = (n + ctx.g.faces[g].normal).normalize_or_zero();
+                        if below(f) && below(g) && up.z > 0.3 {
+                            runs.push(Run { face: f, a, b: bb, hosts, kind: Kind::Cap { up } });
+                        }
+                        continue;
+                    }
+                    // An eave: a level edge along the roof's foot (in the lowest tenth of its
+                    // rise), with a wall (or nothing) under it.
+                    let plan = DVec3::new(n.x, n.y, 0.0);
+                    let eave = level
+                        && (a.z + bb.z) * 0.5 - zmin <= 0.1 * (zmax - zmin) + 0.02
+                        && plan.length() > 0.2
+                        && others.iter().all(|g| role_of.get(g).is_none_or(|(r, _)| r != "sloped_roof"));
+                    if eave {
+                        runs.push(Run { face: f, a, b: bb, hosts, kind: Kind::Gutter { out: plan.normalize() } });
+                    }
+                }
+                // A wall's foot: its lowest edge, near the ground, with the ground (or nothing)
+                // under it rather than another wall piece.
+                "empty_wall"
+                    if level
+                        && n.z.abs() < 0.2
+                        && (a.z + bb.z) * 0.5 - zmin < 0.05
+                        && (a.z + bb.z) * 0.5 - ground < 1.0
+                        && others.iter().all(|g| role_of.get(g).is_none_or(|(r, _)| r == "floor")) =>
+                {
+                    let out = DVec3::new(n.x, n.y, 0.0).normalize_or_zero();
+                    runs.push(Run { face: f, a, b: bb, hosts, kind: Kind::Plinth { out } });
+                }
+                _ => {}
+            }
+        }
+    }
+    let mut by_face: BTreeMap<usize, Vec<Run>> = BTreeMap::new();
+    for run in runs {
+        by_face.entry(run.face).or_default().push(run);
+    }
+    for (f, runs) in by_face {
+        let (role, surface) = role_of.get(&f).cloned().unwrap_or_default();
+        // The pieces occupy the world under the index the component will have.
+        let idx = b.components.len();
+        let (mut instances, mut boxes, mut hosts) = (Vec::new(), Vec::new(), BTreeSet::from([f]));
+        for run in runs {
+            let material = match run.kind {
+                Kind::Cap { .. } => surface.as_str(),
+                Kind::Gutter { .. } => "zinc",
+                Kind::Plinth { .. } => "stone_ashlar",
+            };
+            let len = (run.b - run.a).length();
+            let pieces = (len / PIECE_M).ceil().max(1.0) as usize;
+            let mut run_hosts = run.hosts;
+            run_hosts.insert(f);
+            for k in 0..pieces {
+                let p = run.a + (run.b - run.a) * (k as f64 / pieces as f64);
+                let q = run.a + (run.b - run.a) * ((k + 1) as f64 / pieces as f64);
+                let m = piece(material, p, q, run.kind);
+                if m.boxes.is_empty() || (ctx.cx.opts.constraints && !world.hits(&m.boxes, &run_hosts, None).is_empty())
+                {
+                    continue;
+                }
+                if ctx.cx.opts.constraints {
+                    world.occupy(&m.boxes, idx);
+                }
+                boxes.extend(m.boxes.iter().copied());
+                instances.push(Instance { mesh: ctx.store(None, m), rot: Quat::IDENTITY, t: Vec3::ZERO });
+            }
+            hosts.extend(run_hosts);
+        }
+        if instances.is_empty() {
+            continue;
+        }
+        b.components.push(Component {
+            name: format!("face_{f:03}_{role}_trim"),
+            kind: SlotKind::Face,
+            slot: f,
+            role,
+            prob: 0.0,
+            asset: String::new(),
+            scored: super::score::Scored { score: 0.0, phi_text: 0.0, phi_geom: 0.0, phi_param: 0.0 },
+            theta: Default::default(),
+            fallback: false,
+            instances,
+            surround: None,
+            boxes: boxes.into(),
+            hosts: std::sync::Arc::new(hosts),
+        });
+    }
+}
+
+/// The mesh of one piece from `p` to `q` (building frame).
+fn piece(material: &str, p: DVec3, q: DVec3, kind: Kind) -> Mesh {
+    let mut m = Mesh::default();
+    let d = (q - p).normalize_or_zero();
+    let len = (q - p).length() as f32;
+    let (c, up) = match kind {
+        Kind::Cap { up } => ((p + q) * 0.5 + up * 0.03, up),
+        Kind::Gutter { out } => ((p + q) * 0.5 + out * 0.1 - DVec3::Z * 0.07, DVec3::Z),
+        Kind::Plinth { out } => ((p + q) * 0.5 + out * 0.025 + DVec3::Z * 0.25, DVec3::Z),
+    };
+    // A right-handed frame: x along the run, y up (as asked, made square to the run), z aside.
+    let side = d.cross(up).normalize_or_zero();
+    let up = side.cross(d);
+    let rot = Quat::from_mat3(&glam::Mat3::from_cols(d.as_vec3(), up.as_vec3(), side.as_vec3())).normalize();
+    let half = match kind {
+        Kind::Cap { .. } => Vec3::new(len / 2.0, 0.05, 0.1),
+        Kind::Gutter { .. } => Vec3::new(len / 2.0, 0.045, 0.06),
+        Kind::Plinth { .. } => Vec3::new(len / 2.0, 0.25, 0.025),
+    };
+    match kind {
+        Kind::Gutter { .. } => {
+            let axis = d.as_vec3() * (len / 2.0);
+            m.cylinder(material, c.as_vec3() - axis, c.as_vec3() + axis, 0.06, 10);
+        }
+        _ => m.cuboid(material, c.as_vec3(), half, rot),
+    }
+    m
+}
