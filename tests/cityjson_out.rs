@@ -152,9 +152,10 @@ fn a_3dbag_building_comes_back_as_lod3_cityjson_with_its_ids_attributes_and_crs(
         .filter(|s| s["type"] == "Window")
         .map(|s| s["proxybuild_slot"].as_str().unwrap())
         .collect();
-    // One Window surface per window built, and every window cell of the cut is one (28: the
-    // gables have theirs, the short band under an eave a 1.1 m window on a low sill).
-    assert_eq!(window_slots, 28, "windows built");
+    // One Window surface per window built, and every window cell of the cut is one (29: the
+    // gables have theirs, the short band under an eave a 1.1 m window on a low sill, and a band
+    // at the top of its cell one hung from the cell's lintel).
+    assert_eq!(window_slots, 29, "windows built");
     assert_eq!(windows.len(), window_slots, "one Window surface per window slot: {windows:?}");
     // In place: every vertex within the input's extent (a window frame may stand 0.3 m proud).
     let e: Vec<f64> =

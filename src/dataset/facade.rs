@@ -126,7 +126,9 @@ pub enum Fit {
 /// one `(a, b, c, d)` (its sill `c − v0`, its wished height `want`): the sill as planned, 0.3 m
 /// lower, at 0.3 m, and low enough for a 1.1 m window (down to 0.2 m); at each, the top as wished
 /// (under the cell's 0.25 m lintel), then 3/4 and 1/2 of it and 0.6 m, then narrower down to
-/// 0.5 m, each slid from the cell's middle out to its margins.
+/// 0.5 m, each slid from the cell's middle out to its margins. Last, windows of 1.1 and 0.9 m
+/// hung from the cell's lintel: where the wall is only a short band at the top of its cell (an L
+/// wall whose upper arm is a knee wall above a lower roof), the only place a window fits.
 fn shrunk(cell: [f64; 4], (a, b, c, _): (f64, f64, f64, f64), want: f64) -> Vec<(f64, f64, f64, f64)> {
     let [u0, v0, u1, v1] = cell;
     let w0 = b - a;
@@ -136,7 +138,11 @@ fn shrunk(cell: [f64; 4], (a, b, c, _): (f64, f64, f64, f64), want: f64) -> Vec<
     // lintel of a band too low for the others (a short band under the eaves), at least 0.2 m.
     let low = (v1 - v0 - 0.25 - 1.1).clamp(0.2_f64.min(sill), sill);
     let mut sills: Vec<f64> = Vec::with_capacity(4);
-    for s in [sill, (sill - 0.3).max(0.3), 0.3_f64.min(sill), low] {
+    let hung = |h: f64| v1 - v0 - 0.25 - h;
+    for s in [sill, (sill - 0.3).max(0.3), 0.3_f64.min(sill), low, hung(1.1), hung(0.9)] {
+        if s < 0.2_f64.min(sill) {
+            continue;
+        }
         if !sills.iter().any(|t| (t - s).abs() < 1e-9) {
             sills.push(s);
         }
