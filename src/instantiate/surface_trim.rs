@@ -1,6 +1,7 @@
 //! The surfaces' trim at `detail high`, after every slot is placed: ridge and hip caps along the
-//! convex edges where two sloped roofs meet, gutters along a sloped roof's eaves, and a plinth
-//! along the foot of every wall that stands on the ground. Each is cut into pieces of at most
+//! convex edges where two sloped roofs meet, gutters along a sloped roof's eaves, a plinth
+//! along the foot of every wall that stands on the ground, and a cornice under the crown of a
+//! wall that meets a flat roof or stands free (a parapet). Each is cut into pieces of at most
 //! 1.5 m, and each piece is placed under the same hard constraints as a component (tested against
 //! the shell but its own faces and against every component placed, then occupying the world), so
 //! a gutter stops short of a downpipe and a plinth of a door rather than collide. They belong to
@@ -36,6 +37,8 @@ enum Kind {
     Gutter { out: DVec3 },
     /// A plinth on a wall's foot, `out` the wall's normal.
     Plinth { out: DVec3 },
+    /// A cornice (a coping on a parapet) under a wall's crown, `out` the wall's normal.
+    Cornice { out: DVec3 },
 }
 
 /// Adds the trim of every built sloped roof and wall to `b`, testing each piece against `world`.
@@ -110,6 +113,18 @@ pub(super) fn add(ctx: &mut Ctx, world: &mut World, b: &mut Building) {
                     let out = DVec3::new(n.x, n.y, 0.0).normalize_or_zero();
                     runs.push(Run { face: f, a, b: bb, hosts, kind: Kind::Plinth { out } });
                 }
+                // A wall's crown: its highest edge, under a flat roof or free (a parapet), not
+                // under another wall piece or a sloped roof's eave (that has its gutter).
+                "empty_wall"
+                    if level
+                        && n.z.abs() < 0.2
+                        && zmax - (a.z + bb.z) * 0.5 < 0.05
+                        && zmax - zmin > 1.0
+                        && others.iter().all(|g| role_of.get(g).is_none_or(|(r, _)| r == "flat_roof")) =>
+                {
+                    let out = DVec3::new(n.x, n.y, 0.0).normalize_or_zero();
+                    runs.push(Run { face: f, a, b: bb, hosts, kind: Kind::Cornice { out } });
+                }
                 _ => {}
             }
         }
@@ -127,7 +142,7 @@ pub(super) fn add(ctx: &mut Ctx, world: &mut World, b: &mut Building) {
             let material = match run.kind {
                 Kind::Cap { .. } => surface.as_str(),
                 Kind::Gutter { .. } => "zinc",
-                Kind::Plinth { .. } => "stone_ashlar",
+                Kind::Plinth { .. } | Kind::Cornice { .. } => "stone_ashlar",
             };
             let len = (run.b - run.a).length();
             let pieces = (len / PIECE_M).ceil().max(1.0) as usize;
@@ -179,6 +194,7 @@ fn piece(material: &str, p: DVec3, q: DVec3, kind: Kind) -> Mesh {
         Kind::Cap { up } => ((p + q) * 0.5 + up * 0.03, up),
         Kind::Gutter { out } => ((p + q) * 0.5 + out * 0.1 - DVec3::Z * 0.07, DVec3::Z),
         Kind::Plinth { out } => ((p + q) * 0.5 + out * 0.025 + DVec3::Z * 0.25, DVec3::Z),
+        Kind::Cornice { out } => ((p + q) * 0.5 + out * 0.04 - DVec3::Z * 0.045, DVec3::Z),
     };
     // A right-handed frame: x along the run, y up (as asked, made square to the run), z aside.
     let side = d.cross(up).normalize_or_zero();
@@ -188,6 +204,7 @@ fn piece(material: &str, p: DVec3, q: DVec3, kind: Kind) -> Mesh {
         Kind::Cap { .. } => Vec3::new(len / 2.0, 0.05, 0.1),
         Kind::Gutter { .. } => Vec3::new(len / 2.0, 0.045, 0.06),
         Kind::Plinth { .. } => Vec3::new(len / 2.0, 0.25, 0.025),
+        Kind::Cornice { .. } => Vec3::new(len / 2.0, 0.04, 0.04),
     };
     match kind {
         Kind::Gutter { .. } => {
