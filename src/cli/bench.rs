@@ -439,9 +439,8 @@ fn example_levels(
             }
         }
     }
-    for (l, mut t) in out.iter_mut().zip(times) {
-        t.sort_by(f64::total_cmp);
-        l.median_ms = t.get(t.len() / 2).copied().unwrap_or(0.0);
+    for (l, t) in out.iter_mut().zip(times) {
+        l.median_ms = proxybuild::proxy::bench::median(t);
     }
     Ok(out)
 }

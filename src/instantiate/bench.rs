@@ -14,7 +14,7 @@ use crate::attrs::{self, AttributeSource};
 use crate::library::Library;
 use crate::params::ParamTable;
 use crate::proxy::Model;
-use crate::proxy::bench::generated_shell;
+use crate::proxy::bench::{generated_shell, median};
 use crate::roles::RoleTable;
 
 pub const STYLES: [&str; 8] = [
@@ -69,11 +69,6 @@ pub struct Level {
     pub texture_bytes: usize,
     pub single_triangles: usize,
     pub single_total_ms: f64,
-}
-
-fn median(mut v: Vec<f64>) -> f64 {
-    v.sort_by(f64::total_cmp);
-    v.get(v.len() / 2).copied().unwrap_or(0.0)
 }
 
 impl BuildBench {

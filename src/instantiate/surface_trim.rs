@@ -25,7 +25,8 @@ struct Run {
     face: usize,
     a: DVec3,
     b: DVec3,
-    hosts: BTreeSet<usize>,
+    /// The shell edge it runs along: its faces and those at its ends are its hosts.
+    edge: usize,
     kind: Kind,
 }
 
@@ -71,7 +72,7 @@ pub(super) fn add(ctx: &mut Ctx, world: &mut World, b: &mut Building) {
             // Level within 3° (real eaves lean a little, and the wall's foot follows the terrain).
             let level = (bb.z - a.z).abs() < 0.05 * len;
             let others: Vec<usize> = edge.faces.iter().map(|&g| g as usize).filter(|&g| g != f).collect();
-            let hosts = ctx.edge_hosts(e as usize);
+            let edge_id = e as usize;
             match role.as_str() {
                 "sloped_roof" => {
                     // A ridge or hip: another sloped roof on the edge, both falling away from it;
@@ -86,7 +87,7 @@ pub(super) fn add(ctx: &mut Ctx, world: &mut World, b: &mut Building) {
                         };
                         let up = (n + ctx.g.faces[g].normal).normalize_or_zero();
                         if below(f) && below(g) && up.z > 0.3 {
-                            runs.push(Run { face: f, a, b: bb, hosts, kind: Kind::Cap { up } });
+                            runs.push(Run { face: f, a, b: bb, edge: edge_id, kind: Kind::Cap { up } });
                         }
                         continue;
                     }
@@ -98,7 +99,13 @@ pub(super) fn add(ctx: &mut Ctx, world: &mut World, b: &mut Building) {
                         && plan.length() > 0.2
                         && others.iter().all(|g| role_of.get(g).is_none_or(|(r, _)| r != "sloped_roof"));
                     if eave {
-                        runs.push(Run { face: f, a, b: bb, hosts, kind: Kind::Gutter { out: plan.normalize() } });
+                        runs.push(Run {
+                            face: f,
+                            a,
+                            b: bb,
+                            edge: edge_id,
+                            kind: Kind::Gutter { out: plan.normalize() },
+                        });
                     }
                 }
                 // A wall's foot: its lowest edge, near the ground, with the ground (or nothing)
@@ -111,7 +118,7 @@ pub(super) fn add(ctx: &mut Ctx, world: &mut World, b: &mut Building) {
                         && others.iter().all(|g| role_of.get(g).is_none_or(|(r, _)| r == "floor")) =>
                 {
                     let out = DVec3::new(n.x, n.y, 0.0).normalize_or_zero();
-                    runs.push(Run { face: f, a, b: bb, hosts, kind: Kind::Plinth { out } });
+                    runs.push(Run { face: f, a, b: bb, edge: edge_id, kind: Kind::Plinth { out } });
                 }
                 // A wall's crown: its highest edge, under a flat roof or free (a parapet), not
                 // under another wall piece or a sloped roof's eave (that has its gutter).
@@ -123,7 +130,7 @@ pub(super) fn add(ctx: &mut Ctx, world: &mut World, b: &mut Building) {
                         && others.iter().all(|g| role_of.get(g).is_none_or(|(r, _)| r == "flat_roof")) =>
                 {
                     let out = DVec3::new(n.x, n.y, 0.0).normalize_or_zero();
-                    runs.push(Run { face: f, a, b: bb, hosts, kind: Kind::Cornice { out } });
+                    runs.push(Run { face: f, a, b: bb, edge: edge_id, kind: Kind::Cornice { out } });
                 }
                 _ => {}
             }
@@ -146,7 +153,7 @@ pub(super) fn add(ctx: &mut Ctx, world: &mut World, b: &mut Building) {
             };
             let len = (run.b - run.a).length();
             let pieces = (len / PIECE_M).ceil().max(1.0) as usize;
-            let mut run_hosts = run.hosts;
+            let mut run_hosts = ctx.edge_hosts(run.edge);
             run_hosts.insert(f);
             for k in 0..pieces {
                 let p = run.a + (run.b - run.a) * (k as f64 / pieces as f64);
