@@ -71,6 +71,9 @@ pub struct Param {
     pub description: String,
     /// For an enum, the material each value means (`thatch` → "reed thatch").
     pub materials: BTreeMap<String, String>,
+    /// Something proxybuild adds to whatever asset is chosen (a roof's chimneys): every asset
+    /// provides it, so it plays no part in retrieval.
+    pub added: bool,
 }
 
 /// Parameters per role, in name order.
@@ -109,6 +112,8 @@ struct RawParam {
     description: String,
     #[serde(default)]
     materials: BTreeMap<String, String>,
+    #[serde(default)]
+    added: bool,
 }
 
 fn fmt_num(x: f64) -> String {
@@ -170,6 +175,7 @@ impl ParamTable {
                     default: ParamValue::Bool(false),
                     description: p.description,
                     materials: p.materials,
+                    added: p.added,
                 };
                 let default = param.check(&default).map_err(|e| {
                     bad(format!(

@@ -617,3 +617,113 @@ fn detail_levels_grow_the_triangles_and_keep_every_slot() {
     let bad = run(&["build", copy.to_str().unwrap(), "--detail", "ultra"]);
     assert!(!bad.status.success() && stderr(&bad).contains("low, medium or high"), "{}", stderr(&bad));
 }
+
+/// The highest point (the building's z: meshes are in its Z-up frame, the turn to Y-up is on the
+/// root node) of every mesh of the nodes whose name passes `pick`, and the number of such nodes.
+fn top_of(j: &Value, pick: impl Fn(&str) -> bool) -> (f64, usize) {
+    let mut top = f64::MIN;
+    let mut n = 0;
+    for node in j["nodes"].as_array().unwrap() {
+        let (Some(name), Some(m)) = (node["name"].as_str(), node["mesh"].as_u64()) else { continue };
+        if !pick(name) {
+            continue;
+        }
+        n += 1;
+        for p in j["meshes"][m as usize]["primitives"].as_array().unwrap() {
+            let a = &j["accessors"][p["attributes"]["POSITION"].as_u64().unwrap() as usize];
+            top = top.max(a["max"][2].as_f64().unwrap());
+        }
+    }
+    (top, n)
+}
+
+/// Chimneys: as many stacks as the style (or the text, or a pin) asks for, on the roof planes,
+/// rising above the ridge, under the hard constraints (NCR 100%), validator-clean, a
+/// `BuildingInstallation` of their own in CityJSON; none where the style has none or the text
+/// says "without chimneys"; and where a roof plane cannot hold one, a `chimney-not-placed`
+/// warning on its slot instead of a stack.
+#[test]
+fn chimneys_stand_where_the_style_asks_and_say_so_where_they_cannot() {
+    let dir = tempfile::tempdir().unwrap();
+    let shell = root().join("examples/timber_house.obj");
+    let build = |name: &str, style: &str, extra: &str| -> (Value, Value, PathBuf) {
+        let recipe = dir.path().join(format!("{name}.proxy"));
+        std::fs::write(&recipe, format!("shell \"{}\"\nstyle \"{style}\"\n{extra}", shell.display())).unwrap();
+        let out = dir.path().join(format!("{name}.glb"));
+        let r = build_json(&[recipe.to_str().unwrap(), "-o", out.to_str().unwrap()]);
+        (r, glb_json(&out), out)
+    };
+    let chimney = |s: &str| s.contains("_chimney_");
+    let roof = |s: &str| s.ends_with("_sloped_roof");
+    for (name, style, extra, want) in [
+        ("victorian", "a victorian terrace house in red brick", "", 2),
+        ("cottage", "a medieval house with a chimney", "", 1),
+        ("counted", "a modern house with three chimneys", "", 3),
+        ("pinned", "a victorian terrace house", "sloped_roof.chimneys = 4", 4),
+        ("modern", "a modern house", "", 0),
+        ("without", "a victorian terrace house without chimneys", "", 0),
+    ] {
+        let (r, j, out) = build(name, style, extra);
+        assert_eq!(r["ncr"].as_f64(), Some(1.0), "{name}: {}", r["colliding"]);
+        let (top, n) = top_of(&j, chimney);
+        assert_eq!(n, want, "{name}: stacks");
+        let not_placed: Vec<&Value> =
+            r["diagnostics"].as_array().unwrap().iter().filter(|d| d["code"] == "chimney-not-placed").collect();
+        assert!(not_placed.is_empty(), "{name}: {not_placed:?}");
+        if want > 0 {
+            let (ridge, roofs) = top_of(&j, roof);
+            assert!(roofs >= 2, "{name}: the roofs are there");
+            assert!(top > ridge + 0.5, "{name}: the stacks rise {:.2} m over the ridge", top - ridge);
+            let group = j["nodes"].as_array().unwrap().iter().find(|n| n["name"] == "chimney").unwrap();
+            assert_eq!(group["extras"]["count"].as_u64(), Some(want as u64), "{name}: one group of stacks");
+            let v = validate(&[&out]);
+            assert_eq!((v[0]["errors"].as_u64(), v[0]["warnings"].as_u64()), (Some(0), Some(0)), "{}", v[0]);
+        }
+    }
+    // CityJSON: each stack a BuildingInstallation with its function.
+    let recipe = dir.path().join("victorian.proxy");
+    let cj = dir.path().join("victorian.city.json");
+    let o = run(&["build", recipe.to_str().unwrap(), "-o", cj.to_str().unwrap()]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let d: Value = serde_json::from_str(&std::fs::read_to_string(&cj).unwrap()).unwrap();
+    let stacks = d["CityObjects"]
+        .as_object()
+        .unwrap()
+        .values()
+        .filter(|o| o["type"] == "BuildingInstallation" && o["attributes"]["function"] == "chimney")
+        .count();
+    assert_eq!(stacks, 2);
+    // A hut whose roof planes are 0.9 m along the ridge: no stack fits, and the build says so.
+    let hut = dir.path().join("hut.obj");
+    let (w, dpt) = (0.9, 3.0);
+    let v = [
+        [0.0, 0.0, 0.0],
+        [w, 0.0, 0.0],
+        [w, dpt, 0.0],
+        [0.0, dpt, 0.0],
+        [0.0, 0.0, 2.2],
+        [w, 0.0, 2.2],
+        [w, dpt, 2.2],
+        [0.0, dpt, 2.2],
+        [0.0, dpt / 2.0, 3.6],
+        [w, dpt / 2.0, 3.6],
+    ];
+    let faces = ["1 4 3 2", "1 2 6 5", "3 4 8 7", "2 3 7 10 6", "4 1 5 9 8", "5 6 10 9", "7 8 9 10"];
+    let mut obj: String = v.iter().map(|p| format!("v {} {} {}\n", p[0], p[1], p[2])).collect();
+    obj.extend(faces.iter().map(|f| format!("f {f}\n")));
+    std::fs::write(&hut, obj).unwrap();
+    let recipe = dir.path().join("hut.proxy");
+    std::fs::write(&recipe, "shell \"hut.obj\"\nup z\nstyle \"a victorian hut\"\n").unwrap();
+    let r = build_json(&[recipe.to_str().unwrap(), "-o", dir.path().join("hut.glb").to_str().unwrap()]);
+    let roofs = r["slots"].as_array().unwrap().iter().filter(|s| s["role"] == "sloped_roof").count();
+    assert_eq!(roofs, 2, "{}", r["slots"]);
+    let not_placed: Vec<&Value> =
+        r["diagnostics"].as_array().unwrap().iter().filter(|d| d["code"] == "chimney-not-placed").collect();
+    assert_eq!(not_placed.len(), 2, "{}", r["diagnostics"]);
+    for d in not_placed {
+        assert_eq!(d["severity"], "warning");
+        assert!(d["slot"].as_str().is_some_and(|s| s.starts_with("face ")), "{d}");
+        assert!(d["message"].as_str().unwrap().contains("clear of its edges"), "{d}");
+    }
+    assert_eq!(top_of(&glb_json(&dir.path().join("hut.glb")), chimney).1, 0);
+}

@@ -191,7 +191,12 @@ fn edge_components_are_building_installations_of_their_building() {
     let (root, building) = objects.iter().find(|(_, o)| o["type"] == "Building").unwrap();
     let installations: Vec<(&String, &Value)> =
         objects.iter().filter(|(_, o)| o["type"] == "BuildingInstallation").collect();
-    // One installation per placed edge slot.
+    // One installation per placed edge slot, and one per chimney (the medieval style has one).
+    let (chimneys, installations): (Vec<_>, Vec<_>) =
+        installations.into_iter().partition(|(_, o)| o["attributes"]["function"] == "chimney");
+    assert_eq!(chimneys.len(), 1);
+    assert!(chimneys[0].1["attributes"]["proxybuild_slot"].as_str().unwrap().starts_with("face_"));
+    assert_eq!(chimneys[0].1["parents"], serde_json::json!([root]));
     let placed_edges = report["slots"]
         .as_array()
         .unwrap()

@@ -48,6 +48,8 @@ pub enum CountTarget {
     Storeys,
     /// Entry `index` of an int-list parameter (`window.mullion_grid.0`).
     ListEntry { role: String, param: String, index: usize },
+    /// An int parameter (`sloped_roof.chimneys`).
+    Int { role: String, param: String },
 }
 
 #[derive(Debug, Clone, Deserialize)]
@@ -182,9 +184,15 @@ impl Proportions {
                         (Some(r), Some(p), Some(i)) if matches!(params.get(r, p).map(|p| &p.kind), Some(ParamKind::IntList { len, .. }) if i < *len) => {
                             CountTarget::ListEntry { role: r.to_string(), param: p.to_string(), index: i }
                         }
+                        (Some(r), Some(p), None)
+                            if it.next().is_none()
+                                && matches!(params.get(r, p).map(|p| &p.kind), Some(ParamKind::Int { .. })) =>
+                        {
+                            CountTarget::Int { role: r.to_string(), param: p.to_string() }
+                        }
                         _ => {
                             return Err(format!(
-                                "rules/proportions.toml: count sets '{sets}', not facade.storeys or ROLE.PARAM.INDEX of an int list"
+                                "rules/proportions.toml: count sets '{sets}', not facade.storeys, ROLE.PARAM of an int or ROLE.PARAM.INDEX of an int list"
                             ));
                         }
                     }

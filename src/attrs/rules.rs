@@ -562,6 +562,20 @@ impl RuleBook {
             .collect()
     }
 
+    /// Every modifier phrase in `w`: its start, whether it is negated, the modifier and the
+    /// phrase quoted. A phrase inside a longer one that also matched is left out: "pointed
+    /// arched windows" is the pointed modifier's, not also the arched one's "arched windows".
+    fn modifier_hits(&self, w: &[String]) -> Vec<(usize, bool, &Modifier, String)> {
+        let mut hits: Vec<(usize, usize, bool, &Modifier, &str)> = Vec::new();
+        for m in &self.modifiers {
+            for p in &m.phrases {
+                hits.extend(occurrences(w, p).into_iter().map(|(at, end, neg)| (at, end, neg, m, p.as_str())));
+            }
+        }
+        let inside = |a: usize, e: usize| hits.iter().any(|h| h.0 <= a && e <= h.1 && h.1 - h.0 > e - a);
+        hits.iter().filter(|h| !inside(h.0, h.1)).map(|&(at, _, neg, m, p)| (at, neg, m, format!("\"{p}\""))).collect()
+    }
+
     /// The words of the text that no style, modifier or colour phrase took (and that are not
     /// small words or the building's own name, such as "a", "with", "house"), in text order,
     /// each once: what the rules did not understand ("cosy").
@@ -643,16 +657,12 @@ impl RuleBook {
             evidence.push(format!("style '{}'", style.name));
         }
         let w = &reading.w;
-        let mut applied: Vec<(usize, &Modifier, String)> = Vec::new();
-        for m in self.modifiers.iter().filter(|m| m.facade != Rhythm::default()) {
-            for p in &m.phrases {
-                for (at, _, neg) in occurrences(w, p) {
-                    if !neg {
-                        applied.push((at, m, format!("\"{p}\"")));
-                    }
-                }
-            }
-        }
+        let mut applied: Vec<(usize, &Modifier, String)> = self
+            .modifier_hits(w)
+            .into_iter()
+            .filter(|(_, neg, m, _)| !neg && m.facade != Rhythm::default())
+            .map(|(at, _, m, phrase)| (at, m, phrase))
+            .collect();
         applied.extend(
             self.nearest_modifiers(&reading)
                 .filter(|(n, m)| m.facade != Rhythm::default() && !negated_at(w, n.start))
@@ -731,14 +741,7 @@ impl RuleBook {
             out.iter().map(|(r, a)| (r.clone(), a.procedural_params_theta_r.clone())).collect();
         // Modifiers, in the order their phrases appear in the text (later wins).
         let w = &reading.w;
-        let mut applied: Vec<(usize, bool, &Modifier, String)> = Vec::new();
-        for m in &self.modifiers {
-            for p in &m.phrases {
-                for (at, _, neg) in occurrences(w, p) {
-                    applied.push((at, neg, m, format!("\"{p}\"")));
-                }
-            }
-        }
+        let mut applied = self.modifier_hits(w);
         applied
             .extend(self.nearest_modifiers(&reading).map(|(n, m)| (n.start, negated_at(w, n.start), m, n.evidence())));
         applied.sort_by_key(|(at, ..)| *at);
@@ -776,6 +779,7 @@ impl RuleBook {
                     CountTarget::ListEntry { role, param, index } => {
                         vec![(format!("{role}.{param}"), Change::Entry(*index, *value))]
                     }
+                    CountTarget::Int { role, param } => vec![(format!("{role}.{param}"), Change::Set(*value))],
                     CountTarget::Storeys => vec![],
                 },
             };
@@ -802,6 +806,9 @@ impl RuleBook {
                         }
                         Some(ParamValue::IntList(xs))
                     }
+                    (Change::Set(n), crate::params::ParamKind::Int { min, max }, _) => {
+                        Some(ParamValue::Int(n.clamp(*min, *max)))
+                    }
                     _ => None,
                 };
                 if let Some(v) = new {
@@ -809,6 +816,7 @@ impl RuleBook {
                     let how = match change {
                         Change::Times(f) => format!("×{f}"),
                         Change::Entry(i, n) => format!("[{i}] = {n}"),
+                        Change::Set(n) => format!("= {n}"),
                     };
                     ra.evidence.push(format!("{k} {how} from \"{}\"", h.phrase));
                 }
@@ -836,6 +844,7 @@ impl RuleBook {
 enum Change {
     Times(f64),
     Entry(usize, i64),
+    Set(i64),
 }
 
 /// A colour the text gives a part: where it is (word positions `start..end`, colour and part),
@@ -1262,6 +1271,22 @@ mod tests {
         // A phrase a modifier already says is the modifier's alone (not scaled again).
         let (t, _) = book.facade("a house with tall windows");
         assert_eq!(t.window_height_m, Some(2.2));
+    }
+
+    /// A phrase inside a longer phrase of another modifier is the longer one's: "pointed arched
+    /// windows" are pointed (the arched modifier's "arched windows" sits inside it), while
+    /// "arched windows" alone stay arched.
+    #[test]
+    fn a_longer_phrase_wins_over_the_phrase_inside_it() {
+        let params = ParamTable::shipped();
+        let book = RuleBook::shipped(&params).unwrap();
+        let head =
+            |text: &str| book.attributes(text, &params)["window"].procedural_params_theta_r["head_profile"].clone();
+        assert_eq!(head("a gothic hall in limestone with pointed arched windows"), ParamValue::Text("pointed".into()));
+        assert_eq!(head("a victorian house with pointed arched windows"), ParamValue::Text("pointed".into()));
+        assert_eq!(head("a victorian house with arched windows"), ParamValue::Text("arched".into()));
+        // Two phrases side by side both apply, the later winning.
+        assert_eq!(head("lancet windows, then arched windows"), ParamValue::Text("arched".into()));
     }
 
     #[test]

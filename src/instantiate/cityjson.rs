@@ -325,8 +325,10 @@ fn made_by(c: &Component) -> Map<String, Value> {
     m
 }
 
+/// Whether a component is written as a `BuildingInstallation` of its own: the edge components
+/// and the chimneys.
 fn is_edge_role(c: &Component) -> bool {
-    c.kind == SlotKind::Edge
+    c.kind == SlotKind::Edge || c.role == "chimney"
 }
 
 /// The building as one feature: the input's object (with `object` as its id where the

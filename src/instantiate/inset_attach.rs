@@ -195,7 +195,7 @@ fn footprints(m: &mesh::Mesh, cx: f64, y0: f64) -> Vec<[f64; 4]> {
 
 /// Whether the rectangles (`[x0, y0, x1, y1]` in the slot's frame) keep clear, by each one's half
 /// width and 1 cm, of every active linear member on the slot's plane.
-fn clear_of_members(ctx: &Ctx, slot: usize, rects: &[[f64; 4]]) -> bool {
+pub(super) fn clear_of_members(ctx: &Ctx, slot: usize, rects: &[[f64; 4]]) -> bool {
     use geo::Intersects;
     let f = &ctx.g.faces[slot];
     let to2 = |p: DVec3| crate::geom::to_2d(p, f.origin, f.u, f.v);

@@ -8,6 +8,7 @@
 //! the role's default asset (also at a reduced size), else the slot is reported infeasible. Pure.
 
 pub mod bench;
+mod chimney;
 pub mod cityjson;
 mod edge_attach;
 pub mod glb;

@@ -571,7 +571,9 @@ pub(super) fn build_with(
             hosts: Default::default(),
         });
     }
-    // At a high level of detail, the surfaces' trim: ridge caps, gutters, plinths.
+    // The chimneys the roofs' θ asks for, then (at a high level of detail) the surfaces' trim:
+    // ridge caps, gutters, plinths, cornices, which yield to the chimneys.
+    super::chimney::add(&mut ctx, &mut world, &mut b);
     if opts.detail == super::Detail::High {
         super::surface_trim::add(&mut ctx, &mut world, &mut b);
     }
@@ -638,7 +640,7 @@ fn seen(world: &World, fps: &[u64], probe: Option<(Vec3, Vec3)>) -> Vec<u64> {
     out
 }
 
-fn describe_hits(h: &BTreeSet<Hit>, comps: &[Component]) -> String {
+pub(super) fn describe_hits(h: &BTreeSet<Hit>, comps: &[Component]) -> String {
     // Faces by id, then components by name (not by index, which depends on what was placed before).
     let mut comp_names: Vec<String> = h
         .iter()

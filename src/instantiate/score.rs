@@ -71,7 +71,8 @@ pub fn provided(
 fn provided_value(asset: &Asset, name: &str, p: &Param, theta_i: &BTreeMap<String, ParamValue>) -> ParamValue {
     let want = theta_i.get(name).unwrap_or(&p.default);
     // A colour is paint on whatever the asset is made of: every asset provides it.
-    if p.kind == ParamKind::Colour {
+    // So is what proxybuild adds to whatever asset is chosen (a roof's chimneys).
+    if p.kind == ParamKind::Colour || p.added {
         return want.clone();
     }
     match asset.params.get(name) {
