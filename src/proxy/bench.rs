@@ -60,6 +60,17 @@ pub struct Building {
     pub forward_one_ms: Option<[f64; 2]>,
     pub forward_all_ms: Option<[f64; 2]>,
     pub floor_ms: Option<f64>,
+    /// Predict's stages one at a time (median ms): the graph into a batch, the forward, the
+    /// softmax into per-slot rows, the slope ranges (`admit`, with a copy of its input).
+    pub stages_ms: Stages,
+}
+
+#[derive(Debug, Serialize)]
+pub struct Stages {
+    pub batch: f64,
+    pub forward: f64,
+    pub split: f64,
+    pub admit: f64,
 }
 
 impl Building {
@@ -86,7 +97,10 @@ impl Building {
                 self.forward_macs as f64 / 1e6,
             ),
             _ => format!("  the forward: {:.1} M multiply-adds\n", self.forward_macs as f64 / 1e6),
-        }
+        } + &format!(
+            "  predict's stages one at a time: batch {:.3} ms, forward {:.3}, softmax into rows {:.3}, slope ranges {:.3}\n",
+            self.stages_ms.batch, self.stages_ms.forward, self.stages_ms.split, self.stages_ms.admit
+        )
     }
 }
 
@@ -236,6 +250,29 @@ fn time_building(
         std::hint::black_box(super::baseline::predict(shell, g, roles));
     });
     let forward_macs = model.inference.as_ref().map_or(0, |inf| inf.macs(&one));
+    let stages_ms = {
+        let batch = time_ms(reps, || {
+            std::hint::black_box(super::batch::Batch::new(&[g], None));
+        });
+        let (lf, le) = match &model.inference {
+            Some(inf) => {
+                let l = inf.forward(&one);
+                (l.face, l.edge)
+            }
+            None => model.burn_logits(&one),
+        };
+        let forward = time_ms(reps, || {
+            std::hint::black_box(model.inference.as_ref().map(|inf| inf.forward(&one)));
+        });
+        let split = time_ms(reps, || {
+            std::hint::black_box(model.split(&[g], lf.clone(), le.clone()));
+        });
+        let raw = model.split(&[g], lf.clone(), le.clone()).pop();
+        let admit = time_ms(reps, || {
+            std::hint::black_box(raw.clone().map(|p| model.admit(p, g)));
+        });
+        Stages { batch, forward, split, admit }
+    };
     let threads = rayon::current_num_threads();
     Building {
         building: format!("b{i:05}"),
@@ -251,6 +288,7 @@ fn time_building(
         forward_one_ms: forward_ms(model, &one, 1, reps),
         forward_all_ms: forward_ms(model, &one, threads, reps),
         floor_ms: peak_all.map(|p| 2.0 * forward_macs as f64 / p / 1e6),
+        stages_ms,
     }
 }
 

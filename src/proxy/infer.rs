@@ -9,8 +9,12 @@
 //! plain loops. Because a linear map commutes with a mean, a piece gathered from the faces to the
 //! (more numerous) edges is multiplied first, on the face rows, and gathered after; a per-building
 //! piece (the global state) is multiplied once per building and added to its rows; the rest of a
-//! block's input is laid side by side, a row block at a time, and multiplied at once. The results differ from burn's only by the order of float
-//! additions (tested to 1e-5 in the probabilities).
+//! block's input is laid side by side, a row block at a time, and multiplied at once. The faces' piece that the next reader of the faces
+//! takes (the next round's edge update, or the edge head) is multiplied with each block of new
+//! face rows, inside the face update, so it is no stage of its own; the embeddings of faces and
+//! edges, and the two heads, run side by side (`rayon::join`). The results differ from burn's only
+//! by the order of float additions (tested to 1e-5 in the probabilities), and not at all with
+//! the thread count.
 
 use burn::nn::Linear;
 
@@ -91,6 +95,32 @@ fn row_blocks(out: &mut [f32], width: usize, macs: usize, f: impl Fn(usize, &mut
     use rayon::prelude::*;
     let rows = m.div_ceil(4 * threads).div_ceil(ROW_BLOCK).max(2) * ROW_BLOCK;
     out.par_chunks_mut(rows * width).enumerate().for_each(|(i, block)| f(i * rows, block));
+}
+
+/// [`row_blocks`] over two outputs cut at the same rows: `f(r0, block, side)` computes rows
+/// `r0..` of both (`side` holds `side_width` values a row; with 0 it is empty).
+fn row_blocks_pair(
+    out: &mut [f32],
+    width: usize,
+    side: &mut [f32],
+    side_width: usize,
+    macs: usize,
+    f: impl Fn(usize, &mut [f32], &mut [f32]) + Sync,
+) {
+    if side_width == 0 {
+        return row_blocks(out, width, macs, |r0, block| f(r0, block, &mut []));
+    }
+    let m = out.len() / width.max(1);
+    let threads = rayon::current_num_threads();
+    if threads < 2 || macs < PARALLEL_MIN || m < 2 * ROW_BLOCK {
+        return f(0, out, side);
+    }
+    use rayon::prelude::*;
+    let rows = m.div_ceil(4 * threads).div_ceil(ROW_BLOCK).max(2) * ROW_BLOCK;
+    out.par_chunks_mut(rows * width)
+        .zip(side.par_chunks_mut(rows * side_width))
+        .enumerate()
+        .for_each(|(i, (block, s))| f(i * rows, block, s));
 }
 
 fn relu(x: &mut [f32]) {
@@ -382,6 +412,14 @@ impl Inference {
         shapes_fit.then_some(inf)
     }
 
+    /// The perceptron that reads the faces' mean (its first layer's columns `h..2h`) once the
+    /// faces of stage `r` are known: stage 0 is the embedding, stage `r` the update of round
+    /// `r - 1`. Round `r`'s edge update where there is an edge stream, the edge head after the
+    /// last round. Its piece (the face rows times those columns) is computed with the faces.
+    fn reader_of_faces(&self, r: usize) -> Option<&Perceptron> {
+        if r < self.rounds.len() { self.edge_stream.then(|| &self.rounds[r].edge) } else { Some(&self.head_e) }
+    }
+
     /// The multiply-adds of [`Inference::forward`] on `b`: its matrix products, the floor of its
     /// time at the machine's peak (`bench` prints both).
     pub fn macs(&self, b: &Batch) -> usize {
@@ -402,6 +440,18 @@ impl Inference {
     /// Face and edge role logits for every face and edge of `b` (the forward of
     /// [`Encoder::forward`]).
     pub fn forward(&self, b: &Batch) -> Logits {
+        // Called from outside the thread pool (a save in the editor, `build`), each of the
+        // forward's dozen parallel stages would be sent to the pool and waited for on its own, a
+        // wake-up each: `bench`, b00153 on 2 threads, predict took 0.6–1.1 ms more than the same
+        // forward run from inside the pool. So the whole forward goes to the pool once.
+        if rayon::current_thread_index().is_none() && rayon::current_num_threads() > 1 {
+            return rayon::scope(|_| self.forward_in_pool(b));
+        }
+        self.forward_in_pool(b)
+    }
+
+    /// [`Inference::forward`] on the calling thread, its parallel stages on the current pool.
+    fn forward_in_pool(&self, b: &Batch) -> Logits {
         let h = self.hidden;
         let (nf, ne, ng) = (b.n_faces, b.n_edges, b.n_graphs);
         let (fd, ed) = (FACE_DIM, EDGE_DIM);
@@ -413,8 +463,17 @@ impl Inference {
         let edges_to_faces = Gather::new(&b.inc_e, &b.inc_f, nf);
         let faces_to_faces = Gather::new(&b.adj_b, &b.adj_a, nf);
 
-        let mut hf = self.phi_f.forward(&b.x_f, nf);
-        let mut he = self.phi_e.forward(&b.x_e, ne);
+        // The faces' and edges' embeddings side by side (neither reads the other), the faces with
+        // the piece of them the first reader takes.
+        let ((mut hf, mut from_faces), mut he) = rayon::join(
+            || {
+                let hf = self.phi_f.forward(&b.x_f, nf);
+                let piece = self.reader_of_faces(0).map(|p| p.piece_alone(&hf, nf, h, h)).unwrap_or_default();
+                (hf, piece)
+            },
+            || self.phi_e.forward(&b.x_e, ne),
+        );
+        let mut next_piece = vec![0f32; nf * h];
         let mut g = {
             let (mf, me) = (pool_f.mean(&hf, h), pool_e.mean(&he, h));
             let mut input = Vec::with_capacity(ng * (2 * h + 3));
@@ -426,13 +485,14 @@ impl Inference {
             self.phi_g.forward(&input, ng)
         };
         let mut next_f = vec![0f32; nf * h];
-        for r in &self.rounds {
+        for (ri, r) in self.rounds.iter().enumerate() {
             if self.edge_stream {
-                // he += edge(he ‖ mean of its faces ‖ x_e ‖ g): the faces' piece multiplied on
-                // the face rows and gathered, the per-building piece once per building, both
-                // added to the bias; then one product for the edge's own columns (he ‖ x_e).
+                // he += edge(he ‖ mean of its faces ‖ x_e ‖ g): the faces' piece (multiplied on
+                // the face rows with the faces) gathered, the per-building piece once per
+                // building, both added to the bias; then one product for the edge's own columns
+                // (he ‖ x_e).
                 let p = &r.edge;
-                let from_faces = p.piece_alone(&hf, nf, h, h);
+                let from_faces = &from_faces;
                 let per_building = p.piece_alone(&g, ng, 2 * h + ed, h);
                 let k = h + ed;
                 row_blocks(&mut he, h, ne * (p.l1.d_in + h) * h, |e0, block| {
@@ -443,7 +503,7 @@ impl Inference {
                         x.extend_from_slice(&b.x_e[(e0 + i) * ed..(e0 + i + 1) * ed]);
                     }
                     let mut acc = p.l1.bias_rows(rows);
-                    faces_to_edges.add_mean(&mut acc, &from_faces, h, e0);
+                    faces_to_edges.add_mean(&mut acc, from_faces, h, e0);
                     add_per_building(&mut acc, &per_building, &edge_graph[e0..e0 + rows], h);
                     matmul_acc(&mut acc, &x, &r.edge_own, rows, k, h);
                     p.finish_add(block, &mut acc, rows);
@@ -451,12 +511,21 @@ impl Inference {
             }
             // hf += face(hf ‖ mean of its edges ‖ mean of its neighbours ‖ x_f ‖ g), into a
             // second buffer: every face reads its neighbours' rows of this round. The first four
-            // pieces are laid side by side and multiplied at once (the layer's first rows).
+            // pieces are laid side by side and multiplied at once (the layer's first rows). Each
+            // block of new rows is multiplied by the next reader's face columns at once (the
+            // same product on the same rows as alone: the same bits), so no stage of its own
+            // waits for it.
             let p = &r.face;
             let per_building = p.piece_alone(&g, ng, 3 * h + fd, h);
             let (hf_now, he_now) = (&hf, &he);
             let k = 3 * h + fd;
-            row_blocks(&mut next_f, h, nf * (p.l1.d_in + h) * h, |f0, block| {
+            let reader = self.reader_of_faces(ri + 1);
+            let (side, side_width) = match reader {
+                Some(_) => (&mut next_piece[..], h),
+                None => (&mut next_piece[..0], 0),
+            };
+            let macs = nf * (p.l1.d_in + h + side_width) * h;
+            row_blocks_pair(&mut next_f, h, side, side_width, macs, |f0, block, piece| {
                 let rows = block.len() / h.max(1);
                 let own = &hf_now[f0 * h..(f0 + rows) * h];
                 let mut x = vec![0f32; rows * k];
@@ -473,8 +542,15 @@ impl Inference {
                 p.piece(&mut acc, &x, rows, 0, k);
                 block.copy_from_slice(own);
                 p.finish_add(block, &mut acc, rows);
+                if let Some(q) = reader {
+                    piece.fill(0.0);
+                    q.piece(piece, block, rows, h, h);
+                }
             });
             std::mem::swap(&mut hf, &mut next_f);
+            if reader.is_some() {
+                std::mem::swap(&mut from_faces, &mut next_piece);
+            }
             // g += global(g ‖ mean face ‖ mean edge)
             let (pf, pe) = (pool_f.mean(&hf, h), pool_e.mean(&he, h));
             let mut input = Vec::with_capacity(ng * 3 * h);
@@ -487,18 +563,23 @@ impl Inference {
                 *x += d;
             }
         }
-        let face = self.head_f.forward(&hf, nf);
-        let p = &self.head_e;
-        let from_faces = p.piece_alone(&hf, nf, h, h);
-        let n_out = p.l2.d_out;
-        let mut edge = vec![0f32; ne * n_out];
-        row_blocks(&mut edge, n_out, ne * (p.l1.d_in + n_out) * h, |e0, block| {
-            let rows = block.len() / n_out.max(1);
-            let mut acc = p.l1.bias_rows(rows);
-            p.piece(&mut acc, &he[e0 * h..(e0 + rows) * h], rows, 0, h);
-            faces_to_edges.add_mean(&mut acc, &from_faces, h, e0);
-            block.copy_from_slice(&p.finish(acc, rows));
-        });
+        // The two heads side by side; the edge head's face piece came with the last faces.
+        let (face, edge) = rayon::join(
+            || self.head_f.forward(&hf, nf),
+            || {
+                let p = &self.head_e;
+                let n_out = p.l2.d_out;
+                let mut edge = vec![0f32; ne * n_out];
+                row_blocks(&mut edge, n_out, ne * (p.l1.d_in + n_out) * h, |e0, block| {
+                    let rows = block.len() / n_out.max(1);
+                    let mut acc = p.l1.bias_rows(rows);
+                    p.piece(&mut acc, &he[e0 * h..(e0 + rows) * h], rows, 0, h);
+                    faces_to_edges.add_mean(&mut acc, &from_faces, h, e0);
+                    block.copy_from_slice(&p.finish(acc, rows));
+                });
+                edge
+            },
+        );
         Logits { face, edge }
     }
 }

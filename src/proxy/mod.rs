@@ -313,7 +313,7 @@ impl Model {
     }
 
     /// Per-graph probabilities (and face logits) from the batch's logits.
-    fn split(&self, graphs: &[&Graph], logits: Vec<f32>, le: Vec<f32>) -> Vec<Prediction> {
+    pub(crate) fn split(&self, graphs: &[&Graph], logits: Vec<f32>, le: Vec<f32>) -> Vec<Prediction> {
         let (nf, ne) = (self.meta.arch.face_roles, self.meta.arch.edge_roles);
         let pf = infer::softmax_rows(&logits, nf);
         let pe = infer::softmax_rows(&le, ne);
