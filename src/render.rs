@@ -1,15 +1,101 @@
-//! A small CPU rasteriser for looking at shells without a 3D viewer: faces coloured by role (or by
-//! orientation without labels), Lambert-shaded, z-buffered, with role edges drawn as lines; two
-//! views side by side. Pure: returns an RGB image; the binary writes the PNG.
+//! A small CPU rasteriser for looking at shells and built buildings without a 3D viewer: faces
+//! coloured by role (or by orientation without labels) or by their material, textured where the
+//! material has a base colour map (perspective-correct, trilinear over a mip chain, repeating),
+//! Lambert-shaded, z-buffered, with role edges drawn as lines; views side by side. Pure: returns an
+//! RGB image; the binary writes the PNG. Our own because it is a hundred lines and the pictures
+//! must come out the same on every machine (no GPU, no driver).
 
-use glam::{DVec3, DVec4};
+use glam::{DVec2, DVec3, DVec4};
 use image::{Rgb, RgbImage};
 
-/// A triangle with its colour, and a line with its colour and width in pixels.
+/// A triangle with its colour, and a line with its colour and width in pixels; the triangles
+/// whose material has a base colour map have their texture in `textured` (by index; a shorter
+/// list leaves the rest flat).
 #[derive(Default)]
 pub struct Scene {
     pub triangles: Vec<([DVec3; 3], [u8; 3])>,
     pub lines: Vec<(DVec3, DVec3, [u8; 3], u32)>,
+    pub textured: Vec<Option<Textured>>,
+    pub textures: Vec<Mips>,
+}
+
+/// A triangle's texture: which of the scene's, the texture coordinates at its corners, and the
+/// material's base colour factor (linear RGBA) it multiplies.
+#[derive(Debug, Clone, Copy)]
+pub struct Textured {
+    pub texture: usize,
+    pub uv: [DVec2; 3],
+    pub factor: [f32; 4],
+}
+
+/// A texture as a chain of levels, each half the size of the one before (a 2 × 2 box filter),
+/// down to one texel; linear RGB.
+#[derive(Debug, Clone)]
+pub struct Mips {
+    levels: Vec<(u32, u32, Vec<[f32; 3]>)>,
+}
+
+impl Mips {
+    /// From an sRGB image (decoded to linear, as a renderer samples it).
+    pub fn of(img: &image::RgbImage) -> Mips {
+        let (w, h) = img.dimensions();
+        let base: Vec<[f32; 3]> = img.pixels().map(|p| crate::colour::linear(p.0).map(|x| x as f32)).collect();
+        let mut levels = vec![(w.max(1), h.max(1), base)];
+        while let Some((w, h, px)) = levels.last().filter(|(w, h, _)| *w > 1 || *h > 1) {
+            let (nw, nh) = ((w / 2).max(1), (h / 2).max(1));
+            let at = |x: u32, y: u32| px[(y.min(h - 1) * w + x.min(w - 1)) as usize];
+            let mut next = Vec::with_capacity((nw * nh) as usize);
+            for y in 0..nh {
+                for x in 0..nw {
+                    let q = [at(2 * x, 2 * y), at(2 * x + 1, 2 * y), at(2 * x, 2 * y + 1), at(2 * x + 1, 2 * y + 1)];
+                    next.push([0, 1, 2].map(|k| q.iter().map(|c| c[k]).sum::<f32>() / 4.0));
+                }
+            }
+            levels.push((nw, nh, next));
+        }
+        Mips { levels }
+    }
+
+    fn size(&self) -> (f64, f64) {
+        (f64::from(self.levels[0].0), f64::from(self.levels[0].1))
+    }
+
+    /// Bilinear in level `l`, repeating.
+    fn bilinear(&self, l: usize, uv: DVec2) -> [f32; 3] {
+        let (w, h, px) = &self.levels[l.min(self.levels.len() - 1)];
+        let (x, y) = (uv.x * f64::from(*w) - 0.5, uv.y * f64::from(*h) - 0.5);
+        let (x0, y0) = (x.floor(), y.floor());
+        let (fx, fy) = ((x - x0) as f32, (y - y0) as f32);
+        let wrap = |v: f64, n: u32| (v.rem_euclid(f64::from(n))) as u32 % n;
+        let (xa, xb, ya, yb) = (wrap(x0, *w), wrap(x0 + 1.0, *w), wrap(y0, *h), wrap(y0 + 1.0, *h));
+        let at = |x: u32, y: u32| px[(y * w + x) as usize];
+        let (a, b, c, d) = (at(xa, ya), at(xb, ya), at(xa, yb), at(xb, yb));
+        [0, 1, 2].map(|k| {
+            let top = a[k] + (b[k] - a[k]) * fx;
+            let bottom = c[k] + (d[k] - c[k]) * fx;
+            top + (bottom - top) * fy
+        })
+    }
+
+    /// Trilinear at level of detail `lod` (0 the full size; log2 of texels per pixel).
+    fn sample(&self, uv: DVec2, lod: f64) -> [f32; 3] {
+        let top = (self.levels.len() - 1) as f64;
+        let lod = lod.clamp(0.0, top);
+        let (l0, f) = (lod.floor() as usize, (lod - lod.floor()) as f32);
+        let a = self.bilinear(l0, uv);
+        if f <= 0.0 || l0 + 1 >= self.levels.len() {
+            return a;
+        }
+        let b = self.bilinear(l0 + 1, uv);
+        [0, 1, 2].map(|k| a[k] + (b[k] - a[k]) * f)
+    }
+}
+
+/// A linear colour (with its alpha) as the picture shows it: sRGB-ish, a transparent one blended
+/// with white.
+fn display(c: [f32; 4]) -> [u8; 3] {
+    let mix = |x: f32| ((x.max(0.0).powf(1.0 / 2.2) * c[3] + (1.0 - c[3]) * 0.92) * 255.0).clamp(0.0, 255.0) as u8;
+    [mix(c[0]), mix(c[1]), mix(c[2])]
 }
 
 pub fn face_colour(role: &str) -> [u8; 3] {
@@ -94,10 +180,11 @@ pub fn render_zoomed(scene: &Scene, w: u32, h: u32, views: &[(f64, f64)], zoom: 
             let n = c.truncate() / c.w;
             DVec3::new((n.x + 1.0) * 0.5 * w as f64, (1.0 - n.y) * 0.5 * h as f64, n.z)
         };
+        let clip_w = |p: DVec3| (m * p.extend(1.0)).w;
         let light = (dir + DVec3::new(0.3, -0.2, 0.6)).normalize();
         let mut zbuf = vec![f64::INFINITY; (w * h) as usize];
         let x0 = k as u32 * w;
-        for (tri, colour) in &scene.triangles {
+        for (ti, (tri, colour)) in scene.triangles.iter().enumerate() {
             let n = (tri[1] - tri[0]).cross(tri[2] - tri[0]);
             if n.length() == 0.0 {
                 continue;
@@ -117,6 +204,20 @@ pub fn render_zoomed(scene: &Scene, w: u32, h: u32, views: &[(f64, f64)], zoom: 
             if area.abs() < 1e-12 {
                 continue;
             }
+            // A textured triangle: texture coordinates over w and 1/w interpolate linearly on the
+            // screen (perspective-correct); the level of detail from how far a pixel step moves
+            // them, in texels.
+            let tex = scene.textured.get(ti).copied().flatten().and_then(|t| Some((t, scene.textures.get(t.texture)?)));
+            let inv_w = tri.map(|p| 1.0 / clip_w(p).max(1e-9));
+            let bary = |px: f64, py: f64| {
+                let w0 = ((s[1].x - px) * (s[2].y - py) - (s[2].x - px) * (s[1].y - py)) / area;
+                let w1 = ((s[2].x - px) * (s[0].y - py) - (s[0].x - px) * (s[2].y - py)) / area;
+                [w0, w1, 1.0 - w0 - w1]
+            };
+            let uv_at = |t: &Textured, b: [f64; 3]| {
+                let q: f64 = (0..3).map(|k| b[k] * inv_w[k]).sum();
+                (0..3).map(|k| t.uv[k] * (b[k] * inv_w[k])).sum::<DVec2>() / q.max(1e-300)
+            };
             for y in (miny.floor().max(0.0) as u32)..=(maxy.ceil().min(h as f64 - 1.0).max(0.0) as u32) {
                 for x in (minx.floor().max(0.0) as u32)..=(maxx.ceil().min(w as f64 - 1.0).max(0.0) as u32) {
                     let (px, py) = (x as f64 + 0.5, y as f64 + 0.5);
@@ -130,6 +231,20 @@ pub fn render_zoomed(scene: &Scene, w: u32, h: u32, views: &[(f64, f64)], zoom: 
                     let i = (y * w + x) as usize;
                     if z < zbuf[i] {
                         zbuf[i] = z;
+                        let c = match tex {
+                            Some((t, mips)) => {
+                                let uv = uv_at(&t, [w0, w1, w2]);
+                                let (du, dv) = (uv_at(&t, bary(px + 1.0, py)) - uv, uv_at(&t, bary(px, py + 1.0)) - uv);
+                                let (tw, th) = mips.size();
+                                let step = |d: DVec2| (d.x * tw).hypot(d.y * th);
+                                let lod = step(du).max(step(dv)).max(1e-12).log2();
+                                let texel = mips.sample(uv, lod);
+                                let f = t.factor;
+                                let lit = display([f[0] * texel[0], f[1] * texel[1], f[2] * texel[2], f[3]]);
+                                lit.map(|x| (f64::from(x) * shade).min(255.0) as u8)
+                            }
+                            None => c,
+                        };
                         img.put_pixel(x0 + x, y, Rgb(c));
                     }
                 }
@@ -211,29 +326,42 @@ pub fn gltf_scene(doc: &gltf::Document, buffers: &[gltf::buffer::Data]) -> Optio
     let mut out = Scene::default();
     let mut stack: Vec<(gltf::Node, DMat4)> = scene.nodes().map(|n| (n, to_z)).collect();
     let mut origin: Option<DVec3> = None;
-    // Each texture's mean colour, decoded once however many primitives use it.
-    let mut means: std::collections::BTreeMap<usize, Option<[f32; 3]>> = Default::default();
+    // Each texture decoded once (its mip chain, and its mean colour for the flat fallback),
+    // however many primitives use it.
+    let mut decoded: std::collections::BTreeMap<usize, Option<(usize, [f32; 3])>> = Default::default();
     while let Some((node, parent)) = stack.pop() {
         let m = parent * DMat4::from_cols_array_2d(&node.transform().matrix().map(|c| c.map(f64::from)));
         if let Some(mesh) = node.mesh() {
             for p in mesh.primitives() {
                 let pbr = p.material().pbr_metallic_roughness();
-                let mut c = pbr.base_color_factor();
-                // A base colour map (proxybuild's baked textures): drawn in its mean colour.
-                let mean = pbr.base_color_texture().and_then(|t| {
+                let factor = pbr.base_color_factor();
+                let mut c = factor;
+                // A base colour map (proxybuild's baked textures): sampled where the primitive
+                // has texture coordinates, else drawn in its mean colour.
+                let info = pbr.base_color_texture();
+                let map = info.as_ref().and_then(|t| {
                     let tex = t.texture();
-                    *means.entry(tex.index()).or_insert_with(|| mean_colour(&tex, buffers))
+                    *decoded.entry(tex.index()).or_insert_with(|| {
+                        let img = decode(&tex, buffers)?;
+                        let mean = mean_colour(&img);
+                        out.textures.push(Mips::of(&img));
+                        Some((out.textures.len() - 1, mean))
+                    })
                 });
-                if let Some(mean) = mean {
+                if let Some((_, mean)) = map {
                     (0..3).for_each(|k| c[k] *= mean[k]);
                 }
-                let mix = |x: f32| -> u8 {
-                    let a = c[3];
-                    // Linear factors shown as sRGB-ish, transparent ones blended with white.
-                    ((x.powf(1.0 / 2.2) * a + (1.0 - a) * 0.92) * 255.0).clamp(0.0, 255.0) as u8
-                };
-                let colour = [mix(c[0]), mix(c[1]), mix(c[2])];
+                let colour = display(c);
                 let reader = p.reader(|b| buffers.get(b.index()).map(|d| &d.0[..]));
+                let uvs: Option<Vec<DVec2>> = info.as_ref().zip(map).and_then(|(t, _)| {
+                    Some(
+                        reader
+                            .read_tex_coords(t.tex_coord())?
+                            .into_f32()
+                            .map(|q| DVec2::new(q[0].into(), q[1].into()))
+                            .collect(),
+                    )
+                });
                 let Some(pos) = reader.read_positions() else { continue };
                 let pos: Vec<DVec3> =
                     pos.map(|q| m.transform_point3(DVec3::new(q[0] as f64, q[1] as f64, q[2] as f64))).collect();
@@ -249,6 +377,13 @@ pub fn gltf_scene(doc: &gltf::Document, buffers: &[gltf::buffer::Data]) -> Optio
                         continue;
                     };
                     out.triangles.push(([*a - o, *b - o, *cc - o], colour));
+                    let uv = uvs
+                        .as_ref()
+                        .and_then(|u| Some([*u.get(t[0] as usize)?, *u.get(t[1] as usize)?, *u.get(t[2] as usize)?]));
+                    if let (Some(uv), Some((texture, _))) = (uv, map) {
+                        out.textured.resize(out.triangles.len() - 1, None);
+                        out.textured.push(Some(Textured { texture, uv, factor }));
+                    }
                 }
             }
         }
@@ -257,13 +392,17 @@ pub fn gltf_scene(doc: &gltf::Document, buffers: &[gltf::buffer::Data]) -> Optio
     Some(out)
 }
 
-/// The mean linear colour of a texture embedded in a buffer view (`None` for one by URI or one
-/// that does not decode).
-fn mean_colour(t: &gltf::Texture, buffers: &[gltf::buffer::Data]) -> Option<[f32; 3]> {
+/// A texture embedded in a buffer view, decoded (`None` for one by URI or one that does not
+/// decode).
+fn decode(t: &gltf::Texture, buffers: &[gltf::buffer::Data]) -> Option<image::RgbImage> {
     let gltf::image::Source::View { view, .. } = t.source().source() else { return None };
     let data = buffers.get(view.buffer().index())?;
     let bytes = data.0.get(view.offset()..view.offset() + view.length())?;
-    let img = image::load_from_memory(bytes).ok()?.to_rgb8();
+    Some(image::load_from_memory(bytes).ok()?.to_rgb8())
+}
+
+/// The mean linear colour of a texture.
+fn mean_colour(img: &image::RgbImage) -> [f32; 3] {
     let n = f64::from(img.width()) * f64::from(img.height());
     let mut sum = [0f64; 3];
     for p in img.pixels() {
@@ -271,7 +410,7 @@ fn mean_colour(t: &gltf::Texture, buffers: &[gltf::buffer::Data]) -> Option<[f32
         let l = crate::colour::linear(p.0);
         (0..3).for_each(|k| sum[k] += l[k]);
     }
-    (n > 0.0).then(|| sum.map(|v| (v / n) as f32))
+    sum.map(|v| (v / n.max(1.0)) as f32)
 }
 
 #[cfg(test)]
@@ -286,5 +425,37 @@ mod tests {
         let reddish = img.pixels().filter(|p| p.0[0] > 100 && p.0[1] < 50).count();
         assert!(reddish > 500, "{reddish}");
         assert_eq!(*img.get_pixel(0, 0), Rgb([250, 250, 252]));
+    }
+
+    /// A square seen from above, textured with a black and white checker: its texels show when
+    /// they are large on the screen, and blend to grey (the mip chain) when the square repeats the
+    /// texture hundreds of times, rather than aliasing into noise.
+    #[test]
+    fn textures_are_sampled_sharp_near_and_filtered_far() {
+        let checker =
+            image::RgbImage::from_fn(8, 8, |x, y| if (x / 4 + y / 4) % 2 == 0 { Rgb([0; 3]) } else { Rgb([255; 3]) });
+        let square = |repeats: f64| {
+            let mut s = Scene::default();
+            s.textures.push(Mips::of(&checker));
+            let (a, b, c, d) = (DVec3::ZERO, DVec3::X * 10.0, DVec3::new(10.0, 10.0, 0.0), DVec3::Y * 10.0);
+            let uv = |p: DVec3| DVec2::new(p.x, p.y) / 10.0 * repeats;
+            for t in [[a, b, c], [a, c, d]] {
+                s.triangles.push((t, [128, 128, 128]));
+                s.textured.push(Some(Textured { texture: 0, uv: t.map(uv), factor: [1.0; 4] }));
+            }
+            let img = render(&s, 120, 120, &[(0.0, 90.0 - 1e-3)]);
+            let inner: Vec<f64> = (40..80)
+                .flat_map(|y| (40..80).map(move |x| (x, y)))
+                .map(|(x, y)| f64::from(img.get_pixel(x, y).0[0]))
+                .collect();
+            let mean = inner.iter().sum::<f64>() / inner.len() as f64;
+            let var = inner.iter().map(|v| (v - mean).powi(2)).sum::<f64>() / inner.len() as f64;
+            (mean, var.sqrt())
+        };
+        let (_, near) = square(1.0);
+        assert!(near > 60.0, "the checker shows: spread {near}");
+        let (grey, far) = square(400.0);
+        assert!(far < 12.0, "filtered: spread {far}");
+        assert!((60.0..200.0).contains(&grey), "to grey: {grey}");
     }
 }
