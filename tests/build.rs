@@ -727,3 +727,50 @@ fn chimneys_stand_where_the_style_asks_and_say_so_where_they_cannot() {
     }
     assert_eq!(top_of(&glb_json(&dir.path().join("hut.glb")), chimney).1, 0);
 }
+
+/// Quoins and string courses at `detail high`, where the style has them (georgian) or the text
+/// asks: each adds stone to the walls' trim, and "without quoins", "without string courses"
+/// take it away again, under the hard constraints (NCR 100%). On the raw 3D BAG building, whose
+/// cut walls have storey lines free of members and outer corners.
+#[test]
+fn quoins_and_string_courses_follow_the_style_at_high_detail() {
+    let dir = tempfile::tempdir().unwrap();
+    let example = std::fs::read_to_string(root().join("examples/bag_raw.proxy")).unwrap();
+    let shell = shared_data().join("cityjson/3dbag_b2.city.json");
+    let wall_trim = |name: &str, style: &str| -> usize {
+        let text = example
+            .replace("../../shared/data/cityjson/3dbag_b2.city.json", shell.to_str().unwrap())
+            .replace("a dutch brick house, classical, with slate roof", style);
+        let recipe = dir.path().join(format!("{name}.proxy"));
+        std::fs::write(&recipe, text + "detail high\n").unwrap();
+        let out = dir.path().join(format!("{name}.glb"));
+        let r = build_json(&[recipe.to_str().unwrap(), "-o", out.to_str().unwrap()]);
+        assert_eq!(r["ncr"].as_f64(), Some(1.0), "{name}: {}", r["colliding"]);
+        let j = glb_json(&out);
+        let nodes = j["nodes"].as_array().unwrap();
+        // A trim node's pieces are its own mesh or its children's.
+        let mut stack: Vec<&Value> =
+            nodes.iter().filter(|n| n["name"].as_str().is_some_and(|s| s.ends_with("_empty_wall_trim"))).collect();
+        let mut vertices = 0;
+        while let Some(n) = stack.pop() {
+            if let Some(m) = n["mesh"].as_u64() {
+                for p in j["meshes"][m as usize]["primitives"].as_array().unwrap() {
+                    let a = &j["accessors"][p["attributes"]["POSITION"].as_u64().unwrap() as usize];
+                    vertices += a["count"].as_u64().unwrap() as usize;
+                }
+            }
+            stack.extend(n["children"].as_array().into_iter().flatten().map(|c| &nodes[c.as_u64().unwrap() as usize]));
+        }
+        vertices
+    };
+    let both = wall_trim("both", "a georgian brick house");
+    let courses = wall_trim("courses", "a georgian brick house without quoins");
+    let quoins = wall_trim("quoins", "a georgian brick house without string courses");
+    let neither = wall_trim("neither", "a georgian brick house without quoins, without string courses");
+    assert!(neither > 0, "the plinths stay");
+    assert!(courses > neither && quoins > neither, "{courses} {quoins} against {neither}");
+    assert!(both > courses && both > quoins, "{both}: {courses} {quoins}");
+    // A style without them gets them from the text.
+    let plain = wall_trim("plain", "a dutch brick house");
+    assert!(wall_trim("asked", "a dutch brick house with quoins and string courses") > plain);
+}

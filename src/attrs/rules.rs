@@ -563,8 +563,10 @@ impl RuleBook {
     }
 
     /// Every modifier phrase in `w`: its start, whether it is negated, the modifier and the
-    /// phrase quoted. A phrase inside a longer one that also matched is left out: "pointed
-    /// arched windows" is the pointed modifier's, not also the arched one's "arched windows".
+    /// phrase quoted. A phrase inside a longer one that also matched and sets some of the same
+    /// things is left out: "pointed arched windows" is the pointed modifier's, not also the
+    /// arched one's "arched windows"; "many small windows" (a facade rhythm) still gets the small
+    /// panes of "small windows".
     fn modifier_hits(&self, w: &[String]) -> Vec<(usize, bool, &Modifier, String)> {
         let mut hits: Vec<(usize, usize, bool, &Modifier, &str)> = Vec::new();
         for m in &self.modifiers {
@@ -572,8 +574,14 @@ impl RuleBook {
                 hits.extend(occurrences(w, p).into_iter().map(|(at, end, neg)| (at, end, neg, m, p.as_str())));
             }
         }
-        let inside = |a: usize, e: usize| hits.iter().any(|h| h.0 <= a && e <= h.1 && h.1 - h.0 > e - a);
-        hits.iter().filter(|h| !inside(h.0, h.1)).map(|&(at, _, neg, m, p)| (at, neg, m, format!("\"{p}\""))).collect()
+        let sets = |m: &Modifier| -> std::collections::BTreeSet<String> {
+            let facade = (m.facade != Rhythm::default()).then(|| "facade".to_string());
+            m.set.keys().chain(m.negated.keys()).cloned().chain(facade).collect()
+        };
+        let inside = |x: &(usize, usize, bool, &Modifier, &str)| {
+            hits.iter().any(|h| h.0 <= x.0 && x.1 <= h.1 && h.1 - h.0 > x.1 - x.0 && !sets(h.3).is_disjoint(&sets(x.3)))
+        };
+        hits.iter().filter(|h| !inside(h)).map(|&(at, _, neg, m, p)| (at, neg, m, format!("\"{p}\""))).collect()
     }
 
     /// The words of the text that no style, modifier or colour phrase took (and that are not
@@ -1287,6 +1295,10 @@ mod tests {
         assert_eq!(head("a victorian house with arched windows"), ParamValue::Text("arched".into()));
         // Two phrases side by side both apply, the later winning.
         assert_eq!(head("lancet windows, then arched windows"), ParamValue::Text("arched".into()));
+        // A longer phrase that sets other things leaves the inner one be: "many small windows"
+        // (a facade rhythm) has the small panes of "small windows".
+        let a = book.attributes("a modern block with many small windows", &params);
+        assert_eq!(a["window"].procedural_params_theta_r["mullion_grid"], ParamValue::IntList(vec![3, 3]));
     }
 
     #[test]

@@ -1,7 +1,8 @@
 //! The surfaces' trim at `detail high`, after every slot is placed: ridge and hip caps along the
 //! convex edges where two sloped roofs meet, gutters along a sloped roof's eaves, a plinth
-//! along the foot of every wall that stands on the ground, and a cornice under the crown of a
-//! wall that meets a flat roof or stands free (a parapet). Each is cut into pieces of at most
+//! along the foot of every wall that stands on the ground, a cornice under the crown of a
+//! wall that meets a flat roof or stands free (a parapet), and where the wall's θ asks, a string
+//! course along its storey lines and quoins up its outer corners. Each is cut into pieces of at most
 //! 1.5 m, and each piece is placed under the same hard constraints as a component (tested against
 //! the shell but its own faces and against every component placed, then occupying the world), so
 //! a gutter stops short of a downpipe and a plinth of a door rather than collide. They belong to
@@ -15,6 +16,7 @@ use super::placement::Ctx;
 use super::world::World;
 use super::{Building, Component, Instance};
 use crate::library::mesh::Mesh;
+use crate::params::ParamValue;
 use crate::recipe::SlotKind;
 
 /// The longest piece of a ridge, gutter or plinth (m).
@@ -40,6 +42,23 @@ enum Kind {
     Plinth { out: DVec3 },
     /// A cornice (a coping on a parapet) under a wall's crown, `out` the wall's normal.
     Cornice { out: DVec3 },
+    /// A string course along a storey line between two wall pieces, `out` the wall's normal.
+    Course { out: DVec3 },
+    /// Quoins up an outer corner between walls `f` (the run's face) and `g`: `out_f` and
+    /// `out_g` their normals, `in_f` and `in_g` the directions into each wall from the corner.
+    Quoin { out_f: DVec3, out_g: DVec3, in_f: DVec3, in_g: DVec3 },
+}
+
+/// A quoin's height and the course it repeats on (m), its long and short lengths, how far it
+/// stands proud.
+const QUOIN_M: f64 = 0.26;
+const QUOIN_COURSE_M: f64 = 0.3;
+const QUOIN_LONG_M: f64 = 0.45;
+const QUOIN_SHORT_M: f64 = 0.25;
+const QUOIN_PROUD_M: f64 = 0.03;
+
+fn flag(theta: &BTreeMap<String, ParamValue>, name: &str) -> bool {
+    matches!(theta.get(name), Some(ParamValue::Bool(true)))
 }
 
 /// Adds the trim of every built sloped roof and wall to `b`, testing each piece against `world`.
@@ -53,6 +72,15 @@ pub(super) fn add(ctx: &mut Ctx, world: &mut World, b: &mut Building) {
             (c.slot, (c.role.clone(), material))
         })
         .collect();
+    // The walls whose θ asks for quoins and string courses.
+    let asks = |name: &str| -> BTreeSet<usize> {
+        b.components
+            .iter()
+            .filter(|c| c.kind == SlotKind::Face && c.role == "empty_wall" && flag(&c.theta, name))
+            .map(|c| c.slot)
+            .collect()
+    };
+    let (quoins, courses) = (asks("quoins"), asks("string_courses"));
     let shell = ctx.shell;
     let ground = shell.vertices.iter().map(|v| v.z).fold(f64::INFINITY, f64::min);
     let mut runs: Vec<Run> = Vec::new();
@@ -132,6 +160,46 @@ pub(super) fn add(ctx: &mut Ctx, world: &mut World, b: &mut Building) {
                     let out = DVec3::new(n.x, n.y, 0.0).normalize_or_zero();
                     runs.push(Run { face: f, a, b: bb, edge: edge_id, kind: Kind::Cornice { out } });
                 }
+                // A storey line: the wall piece's top edge, a coplanar wall piece over it, well
+                // above the ground; drawn by the piece below.
+                "empty_wall"
+                    if courses.contains(&f)
+                        && level
+                        && n.z.abs() < 0.2
+                        && zmax - (a.z + bb.z) * 0.5 < 0.05
+                        && (a.z + bb.z) * 0.5 - ground > 1.5
+                        && matches!(others[..], [g] if role_of.get(&g).is_some_and(|(r, _)| r == "empty_wall")
+                            && ctx.g.faces[g].normal.dot(n) > 0.99
+                            && ctx.g.faces[g].centre.z > (a.z + bb.z) * 0.5) =>
+                {
+                    let out = DVec3::new(n.x, n.y, 0.0).normalize_or_zero();
+                    runs.push(Run { face: f, a, b: bb, edge: edge_id, kind: Kind::Course { out } });
+                }
+                // An outer corner between two walls (convex, at least 60° between them), upright:
+                // quoins, drawn by the wall with the smaller id.
+                "empty_wall"
+                    if quoins.contains(&f)
+                        && (bb.z - a.z).abs() > 0.9 * len
+                        && ctx.g.edges[edge_id].convex == Some(true)
+                        && matches!(others[..], [g] if g > f && role_of.get(&g).is_some_and(|(r, _)| r == "empty_wall")
+                            && ctx.g.faces[g].normal.dot(n) < 0.5) =>
+                {
+                    let g = others[0];
+                    let ng = ctx.g.faces[g].normal;
+                    let into = |c: DVec3, out: DVec3| {
+                        let d = (bb - a).normalize_or_zero();
+                        let v = c - a;
+                        (v - d * v.dot(d) - out * v.dot(out)).normalize_or_zero()
+                    };
+                    let kind = Kind::Quoin {
+                        out_f: n,
+                        out_g: ng,
+                        in_f: into(ctx.g.faces[f].centre, n),
+                        in_g: into(ctx.g.faces[g].centre, ng),
+                    };
+                    let (lo, hi) = if a.z <= bb.z { (a, bb) } else { (bb, a) };
+                    runs.push(Run { face: f, a: lo, b: hi, edge: edge_id, kind });
+                }
                 _ => {}
             }
         }
@@ -149,16 +217,37 @@ pub(super) fn add(ctx: &mut Ctx, world: &mut World, b: &mut Building) {
             let material = match run.kind {
                 Kind::Cap { .. } => surface.as_str(),
                 Kind::Gutter { .. } => "zinc",
-                Kind::Plinth { .. } | Kind::Cornice { .. } => "stone_ashlar",
+                Kind::Plinth { .. } | Kind::Cornice { .. } | Kind::Course { .. } | Kind::Quoin { .. } => "stone_ashlar",
             };
             let len = (run.b - run.a).length();
-            let pieces = (len / PIECE_M).ceil().max(1.0) as usize;
             let mut run_hosts = ctx.edge_hosts(run.edge);
             run_hosts.insert(f);
-            for k in 0..pieces {
-                let p = run.a + (run.b - run.a) * (k as f64 / pieces as f64);
-                let q = run.a + (run.b - run.a) * ((k + 1) as f64 / pieces as f64);
-                let m = piece(material, p, q, run.kind);
+            // Pieces along the run; quoins on their courses counted from the ground, so the
+            // long and short blocks alternate the same way on every piece of a corner.
+            let meshes: Vec<Mesh> = match run.kind {
+                Kind::Quoin { .. } => {
+                    let first = ((run.a.z - ground) / QUOIN_COURSE_M).ceil().max(0.0) as i64;
+                    (first..)
+                        .map(|k| (k, ground + k as f64 * QUOIN_COURSE_M))
+                        .take_while(|(_, z)| z + QUOIN_M <= run.b.z + 1e-6)
+                        .map(|(k, z)| {
+                            let at = run.a + (run.b - run.a) * ((z - run.a.z) / (run.b.z - run.a.z).max(1e-9));
+                            quoin(material, at, k % 2 == 0, run.kind)
+                        })
+                        .collect()
+                }
+                _ => {
+                    let pieces = (len / PIECE_M).ceil().max(1.0) as usize;
+                    (0..pieces)
+                        .map(|k| {
+                            let p = run.a + (run.b - run.a) * (k as f64 / pieces as f64);
+                            let q = run.a + (run.b - run.a) * ((k + 1) as f64 / pieces as f64);
+                            piece(material, p, q, run.kind)
+                        })
+                        .collect()
+                }
+            };
+            for m in meshes {
                 if m.boxes.is_empty() || (ctx.cx.opts.constraints && !world.hits(&m.boxes, &run_hosts, None).is_empty())
                 {
                     continue;
@@ -202,6 +291,8 @@ fn piece(material: &str, p: DVec3, q: DVec3, kind: Kind) -> Mesh {
         Kind::Gutter { out } => ((p + q) * 0.5 + out * 0.1 - DVec3::Z * 0.07, DVec3::Z),
         Kind::Plinth { out } => ((p + q) * 0.5 + out * 0.025 + DVec3::Z * 0.25, DVec3::Z),
         Kind::Cornice { out } => ((p + q) * 0.5 + out * 0.04 - DVec3::Z * 0.045, DVec3::Z),
+        Kind::Course { out } => ((p + q) * 0.5 + out * 0.03, DVec3::Z),
+        Kind::Quoin { .. } => return m,
     };
     // A right-handed frame: x along the run, y up (as asked, made square to the run), z aside.
     let side = d.cross(up).normalize_or_zero();
@@ -212,6 +303,8 @@ fn piece(material: &str, p: DVec3, q: DVec3, kind: Kind) -> Mesh {
         Kind::Gutter { .. } => Vec3::new(len / 2.0, 0.045, 0.06),
         Kind::Plinth { .. } => Vec3::new(len / 2.0, 0.25, 0.025),
         Kind::Cornice { .. } => Vec3::new(len / 2.0, 0.04, 0.04),
+        Kind::Course { .. } => Vec3::new(len / 2.0, 0.075, 0.03),
+        Kind::Quoin { .. } => Vec3::ZERO,
     };
     match kind {
         Kind::Gutter { .. } => {
@@ -219,6 +312,27 @@ fn piece(material: &str, p: DVec3, q: DVec3, kind: Kind) -> Mesh {
             m.cylinder(material, c.as_vec3() - axis, c.as_vec3() + axis, 0.06, 10);
         }
         _ => m.cuboid(material, c.as_vec3(), half, rot),
+    }
+    m
+}
+
+/// One quoin at the corner point `at` (its foot): a block on each wall, the long one on the run's
+/// wall when `long_on_f`, each reaching past the corner by the other's proud so they close it.
+fn quoin(material: &str, at: DVec3, long_on_f: bool, kind: Kind) -> Mesh {
+    let mut m = Mesh::default();
+    let Kind::Quoin { out_f, out_g, in_f, in_g } = kind else { return m };
+    let (lf, lg) = if long_on_f { (QUOIN_LONG_M, QUOIN_SHORT_M) } else { (QUOIN_SHORT_M, QUOIN_LONG_M) };
+    for (out, inward, l) in [(out_f, in_f, lf), (out_g, in_g, lg)] {
+        if inward == DVec3::ZERO || out == DVec3::ZERO {
+            continue;
+        }
+        // From the corner (less the other block's proud) to `l` into the wall, proud of it.
+        let from = -QUOIN_PROUD_M;
+        let c = at + inward * ((from + l) / 2.0) + out * (QUOIN_PROUD_M / 2.0) + DVec3::Z * (QUOIN_M / 2.0);
+        let side = out.cross(inward).normalize_or_zero();
+        let rot = Quat::from_mat3(&glam::Mat3::from_cols(inward.as_vec3(), side.as_vec3(), out.as_vec3())).normalize();
+        let half = Vec3::new(((l - from) / 2.0) as f32, (QUOIN_M / 2.0) as f32, (QUOIN_PROUD_M / 2.0) as f32);
+        m.cuboid(material, c.as_vec3(), half, rot);
     }
     m
 }
