@@ -60,6 +60,9 @@ enum Command {
 fn main() -> ExitCode {
     let cli = Cli::parse();
     init_logging(cli.verbose);
+    if let Some(dir) = maps_cache() {
+        proxybuild::instantiate::texture::keep_on_disk(dir);
+    }
     match run(cli.command) {
         Ok(()) => ExitCode::SUCCESS,
         Err(f) => {
@@ -67,6 +70,19 @@ fn main() -> ExitCode {
             ExitCode::from(f.code)
         }
     }
+}
+
+/// Where baked texture maps are kept between runs: `PROXYBUILD_CACHE_DIR`, else
+/// `$XDG_CACHE_HOME/proxybuild`, else `~/.cache/proxybuild`, under `maps/`. `PROXYBUILD_CACHE_DIR=off`
+/// keeps them in memory only.
+fn maps_cache() -> Option<std::path::PathBuf> {
+    let var = |k: &str| std::env::var_os(k).filter(|v| !v.is_empty()).map(std::path::PathBuf::from);
+    let root = match var("PROXYBUILD_CACHE_DIR") {
+        Some(d) if d.as_os_str() == "off" => return None,
+        Some(d) => d,
+        None => var("XDG_CACHE_HOME").or_else(|| var("HOME").map(|h| h.join(".cache")))?.join("proxybuild"),
+    };
+    Some(root.join("maps"))
 }
 
 fn init_logging(verbose: u8) {

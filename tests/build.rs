@@ -774,3 +774,34 @@ fn quoins_and_string_courses_follow_the_style_at_high_detail() {
     let plain = wall_trim("plain", "a dutch brick house");
     assert!(wall_trim("asked", "a dutch brick house with quoins and string courses") > plain);
 }
+
+/// The baked texture maps are kept between runs (`PROXYBUILD_CACHE_DIR`, by default under the
+/// user's cache folder): a second `build` reads them instead of baking, and the GLB is the same
+/// bytes as one built with the cache off; a kept file that was cut short is baked again and
+/// replaced, the GLB still the same.
+#[test]
+fn baked_maps_are_kept_between_runs_and_change_nothing() {
+    let dir = tempfile::tempdir().unwrap();
+    let cache = dir.path().join("cache");
+    let recipe = root().join("examples/timber_house.proxy");
+    let build = |out: &str, cache: &str| -> Vec<u8> {
+        let out = dir.path().join(out);
+        let o = Command::new(env!("CARGO_BIN_EXE_proxybuild"))
+            .args(["build", recipe.to_str().unwrap(), "-o", out.to_str().unwrap()])
+            .env("PROXYBUILD_CACHE_DIR", cache)
+            .output()
+            .unwrap();
+        assert!(o.status.success(), "{}", stderr(&o));
+        std::fs::read(out).unwrap()
+    };
+    let off = build("off.glb", "off");
+    let first = build("first.glb", cache.to_str().unwrap());
+    let kept: Vec<PathBuf> = std::fs::read_dir(cache.join("maps")).unwrap().map(|e| e.unwrap().path()).collect();
+    assert!(kept.len() >= 4, "one file per textured material: {kept:?}");
+    let second = build("second.glb", cache.to_str().unwrap());
+    assert!(off == first && first == second, "the cache changes no byte");
+    let len = std::fs::metadata(&kept[0]).unwrap().len();
+    std::fs::write(&kept[0], &std::fs::read(&kept[0]).unwrap()[..(len / 2) as usize]).unwrap();
+    assert_eq!(build("third.glb", cache.to_str().unwrap()), off);
+    assert_eq!(std::fs::metadata(&kept[0]).unwrap().len(), len, "the cut file was baked again");
+}

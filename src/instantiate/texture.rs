@@ -5,9 +5,11 @@
 //! (glTF's G and B channels). One tile covers `tile_m` metres, so texture coordinates in metres
 //! divided by it draw a brick a brick's size on every wall. Pure and deterministic: the noise is
 //! a hash of the texel and the pattern, no random state; the same name bakes the same bytes.
-//! Baked maps are cached per material name for the life of the process.
+//! Baked maps are cached per material for the life of the process and, where the binary asks
+//! ([`keep_on_disk`]), in files between processes, so a one-off `build` does not bake them again.
 
 use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
 use std::sync::{Arc, Mutex, OnceLock};
 
 use crate::library::{Material, Pattern};
@@ -40,7 +42,90 @@ pub fn tile_m(p: Pattern) -> [f64; 2] {
     }
 }
 
-/// The maps of material `name` (`m` already tinted), baked once per process.
+/// The folder baked maps are kept in between processes, once the binary sets it.
+static DISK: OnceLock<PathBuf> = OnceLock::new();
+
+/// Keep baked maps in `dir` between processes (the binary calls this once, at its start; the
+/// library alone keeps them in memory only). A file is named by a hash of what is baked and of
+/// this source file, so a change to the patterns bakes anew; one that does not read back whole
+/// (a kill mid-write, another version's) is baked again and replaced.
+pub fn keep_on_disk(dir: PathBuf) {
+    let _ = DISK.set(dir);
+}
+
+/// This file's text, hashed when compiled: part of every disk cache key.
+const SOURCE: &str = include_str!("texture.rs");
+
+const fn fnv64(bytes: &[u8]) -> u64 {
+    let mut h = 0xcbf2_9ce4_8422_2325u64;
+    let mut i = 0;
+    while i < bytes.len() {
+        h = (h ^ bytes[i] as u64).wrapping_mul(0x0000_0100_0000_01b3);
+        i += 1;
+    }
+    h
+}
+
+const SOURCE_HASH: u64 = fnv64(SOURCE.as_bytes());
+const MAGIC: &[u8; 8] = b"PBMAPS1\n";
+
+fn disk_path(dir: &Path, key: &str) -> PathBuf {
+    let h = fnv64(format!("{SOURCE_HASH:016x}|{SIZE}|{key}").as_bytes());
+    dir.join(format!("{h:016x}.maps"))
+}
+
+/// The file's three maps: the magic, three lengths, a hash of the payload, then the PNGs.
+fn kept_bytes(b: &Baked) -> Vec<u8> {
+    let payload: Vec<u8> =
+        [&b.base_color, &b.normal, &b.metallic_roughness].iter().flat_map(|v| v.iter().copied()).collect();
+    let mut out = MAGIC.to_vec();
+    for v in [&b.base_color, &b.normal, &b.metallic_roughness] {
+        out.extend((v.len() as u32).to_le_bytes());
+    }
+    out.extend(fnv64(&payload).to_le_bytes());
+    out.extend(payload);
+    out
+}
+
+/// [`kept_bytes`] read back; `None` unless it is whole.
+fn read_kept(bytes: &[u8]) -> Option<Baked> {
+    let rest = bytes.strip_prefix(MAGIC.as_slice())?;
+    let n = |i: usize| Some(u32::from_le_bytes(rest.get(4 * i..4 * i + 4)?.try_into().ok()?) as usize);
+    let (a, b, c) = (n(0)?, n(1)?, n(2)?);
+    let hash = u64::from_le_bytes(rest.get(12..20)?.try_into().ok()?);
+    let payload = rest.get(20..)?;
+    if payload.len() != a + b + c || fnv64(payload) != hash {
+        return None;
+    }
+    Some(Baked {
+        base_color: payload[..a].to_vec(),
+        normal: payload[a..a + b].to_vec(),
+        metallic_roughness: payload[a + b..].to_vec(),
+    })
+}
+
+/// The maps of `key` baked by `bake_it`, from the disk where they were kept, else baked and
+/// kept there (a failure to write is only logged: the maps are still right).
+fn through_disk(key: &str, bake_it: impl FnOnce() -> Baked) -> Baked {
+    let Some(dir) = DISK.get() else { return bake_it() };
+    let path = disk_path(dir, key);
+    if let Some(b) = std::fs::read(&path).ok().and_then(|bytes| read_kept(&bytes)) {
+        return b;
+    }
+    let b = bake_it();
+    // One writer at a time in this process (the temporary file's name is the process's).
+    static WRITE: Mutex<()> = Mutex::new(());
+    let _guard = WRITE.lock();
+    let written = std::fs::create_dir_all(dir)
+        .and_then(|_| crate::io::write_renamed(&path, &kept_bytes(&b), crate::io::Durability::Deferred));
+    if let Err(e) = written {
+        tracing::debug!("{}: cannot keep the baked maps: {e}", path.display());
+    }
+    b
+}
+
+/// The maps of material `name` (`m` already tinted), baked once per process (and once for all
+/// processes with [`keep_on_disk`]).
 pub fn baked(name: &str, m: &Material, p: Pattern) -> Arc<Baked> {
     static CACHE: OnceLock<Mutex<BTreeMap<String, Arc<Baked>>>> = OnceLock::new();
     let cache = CACHE.get_or_init(Default::default);
@@ -49,7 +134,7 @@ pub fn baked(name: &str, m: &Material, p: Pattern) -> Arc<Baked> {
     if let Some(b) = cache.lock().ok().and_then(|c| c.get(&key).cloned()) {
         return b;
     }
-    let b = Arc::new(bake(m, p, seed_of(name)));
+    let b = Arc::new(through_disk(&key, || bake(m, p, seed_of(name))));
     if let Ok(mut c) = cache.lock() {
         // A language server lives through many colour edits, each tint its own maps (~0.6 MB):
         // past this many the cache starts again rather than grow without end.
@@ -290,6 +375,28 @@ fn bake(m: &Material, p: Pattern, seed: u32) -> Baked {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// The disk cache's file reads back as the maps it was written from, and a file cut short or
+    /// changed anywhere reads back as nothing (to be baked again).
+    #[test]
+    fn kept_maps_read_back_whole_or_not_at_all() {
+        let b = bake(&brick(), Pattern::Brick, seed_of("brick_red"));
+        let bytes = kept_bytes(&b);
+        let back = read_kept(&bytes).unwrap();
+        assert_eq!(
+            (back.base_color, back.normal, back.metallic_roughness),
+            (b.base_color, b.normal, b.metallic_roughness)
+        );
+        assert!(read_kept(&bytes[..bytes.len() - 1]).is_none());
+        let mut changed = bytes.clone();
+        let at = changed.len() / 2;
+        changed[at] ^= 1;
+        assert!(read_kept(&changed).is_none());
+        assert!(read_kept(b"PBMAPS0\n").is_none());
+        // Keys differ by what is baked.
+        let dir = Path::new("/x");
+        assert_ne!(disk_path(dir, "brick_red|a"), disk_path(dir, "brick_red|b"));
+    }
 
     fn brick() -> Material {
         Material { color: [0.62, 0.26, 0.18], alpha: 1.0, metallic: 0.0, roughness: 0.9, masonry: true, pattern: None }
