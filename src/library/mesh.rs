@@ -329,6 +329,43 @@ pub fn opening(
     if is_door {
         let leaf = text(theta, "leaf", "single");
         let lm = asset.material("leaf");
+        // A fanlight above the leaves (medium and high): the head above where it springs, or
+        // the top 0.4 m of a flat-headed door over 2.4 m tall, glazed over a transom bar.
+        let spring = jamb_height(&inner, hi.x - lo.x);
+        let fan_from = match head {
+            _ if detail == Detail::Low || leaf == "none" => None,
+            "flat" if hi.y - lo.y > 2.4 => Some(hi.y - 0.4),
+            "flat" => None,
+            _ if hi.y - spring > 0.15 && spring - lo.y > 1.8 => Some(spring),
+            _ => None,
+        };
+        let leaf_outline = match fan_from {
+            Some(y) => clip_y(&inner, lo.y, y),
+            None => inner.clone(),
+        };
+        if let Some(y) = fan_from {
+            let bar = 0.05f32;
+            let fm = asset.material("frame");
+            m.aabox(&fm, Vec3::new(lo.x, y, z0 + 0.005), Vec3::new(hi.x, y + bar, z0 + 0.055));
+            let light = clip_y(&inner, y + bar, hi.y);
+            // A door's asset names no glass of its own: the library's.
+            let glass = if asset.materials.contains_key("glass") { asset.material("glass") } else { "glass".into() };
+            m.prism(&glass, &light, &[], z0 + 0.025, z0 + 0.035);
+            if high && head != "flat" {
+                // Radiating glazing bars, a sunburst of five.
+                let c = Vec2::new((lo.x + hi.x) / 2.0, y + bar);
+                let r = hi.y - c.y;
+                for k in 1..6 {
+                    let t = std::f32::consts::PI * k as f32 / 6.0;
+                    let d = Vec2::new(t.cos(), t.sin());
+                    let (a, b) = (c + d * 0.02, c + d * (r - 0.02).max(0.03));
+                    let mid = (a + b) / 2.0;
+                    let half = Vec3::new((b - a).length() / 2.0, 0.012, 0.015);
+                    let rot = Quat::from_rotation_z(t);
+                    m.cuboid(&fm, mid.extend(z0 + 0.03), half, rot);
+                }
+            }
+        }
         let mut leaves = Vec::new();
         match leaf {
             "none" => {}
@@ -336,13 +373,13 @@ pub fn opening(
                 let gap = 0.01;
                 let half_w = (hi.x - lo.x - gap) / 2.0;
                 for (x0, x1) in [(lo.x, lo.x + half_w), (hi.x - half_w, hi.x)] {
-                    let piece: Vec<Vec2> = clip_x(&inner, x0, x1);
+                    let piece: Vec<Vec2> = clip_x(&leaf_outline, x0, x1);
                     m.prism(&lm, &piece, &[], z0 + 0.01, z0 + 0.05);
                     leaves.push((x0, x1));
                 }
             }
             _ => {
-                m.prism(&lm, &inner, &[], z0 + 0.01, z0 + 0.05);
+                m.prism(&lm, &leaf_outline, &[], z0 + 0.01, z0 + 0.05);
                 leaves.push((lo.x, hi.x));
             }
         }
@@ -350,8 +387,9 @@ pub fn opening(
             return m;
         }
         if high {
-            // Raised panels, two across and three up each leaf, below where the head springs.
-            let top = jamb_height(&inner, hi.x - lo.x).max(lo.y + 0.6);
+            // Raised panels, two across and three up each leaf, below where the head springs
+            // (or the fanlight's transom).
+            let top = fan_from.unwrap_or(spring).min(spring.max(lo.y + 0.6)).max(lo.y + 0.6);
             for (x0, x1) in leaves {
                 let (mx, my) = (0.08f32, 0.1f32);
                 let (pw, ph) = ((x1 - x0 - 3.0 * mx) / 2.0, (top - lo.y - 4.0 * my) / 3.0);
@@ -520,6 +558,13 @@ pub fn shutter_spans(w: f32) -> [(f32, f32); 2] {
 
 fn rev(r: &[Vec2]) -> Vec<Vec2> {
     r.iter().rev().copied().collect()
+}
+
+/// The part of a convex-ish outline between heights y0 and y1 (a door's leaf below its fanlight,
+/// the fanlight above): [`clip_x`] with the axes swapped.
+fn clip_y(poly: &[Vec2], y0: f32, y1: f32) -> Vec<Vec2> {
+    let swap = |v: Vec2| Vec2::new(v.y, v.x);
+    clip_x(&poly.iter().copied().map(swap).collect::<Vec<_>>(), y0, y1).into_iter().map(swap).collect()
 }
 
 /// The part of a convex-ish outline between x0 and x1 (for the leaves of a double door).
@@ -783,6 +828,33 @@ mod tests {
     /// Every generator draws more at each level, and the levels keep what the placement tested:
     /// an opening stays inside its footprint and behind the wall at every level, and the trim a
     /// high level adds lies on the wall in front of it, round the footprint.
+    /// A door with an arched or pointed head springing above 1.8 m, or a flat one over 2.4 m
+    /// tall, gets a glazed fanlight above its leaves at medium and high (none at low), inside its
+    /// footprint; a plain door of 2.1 m, or a pointed one whose leaves need its head, has none.
+    #[test]
+    fn doors_get_fanlights_in_their_heads() {
+        let roles = crate::roles::RoleTable::shipped();
+        let params = crate::params::ParamTable::shipped();
+        let lib = crate::library::Library::shipped(&roles, &params).expect("the shipped library");
+        let a = lib.assets.iter().find(|a| a.id == "door_panel_classical").unwrap();
+        assert!(!a.materials.contains_key("glass"), "the door names no glass: the library's is used");
+        let glazed = |head: &str, h: f32, d: Detail| {
+            let m = opening(a, &theta(&[("head_profile", ParamValue::Text(head.into()))]), 1.1, h, "wall", true, d);
+            let (lo, hi) = bounds3(&m);
+            assert!(lo.y >= -1e-4 && hi.y <= h + 1e-4, "{head} {h} at {d}: inside the footprint");
+            m.tris.get("glass").map_or(0, Vec::len)
+        };
+        for d in [Detail::Medium, Detail::High] {
+            assert!(glazed("arched", 2.6, d) > 0, "arched at {d}");
+            assert!(glazed("pointed", 3.0, d) > 0, "pointed at {d}");
+            assert_eq!(glazed("pointed", 2.4, d), 0, "a pointed door too low to give its head to glass at {d}");
+            assert!(glazed("flat", 2.8, d) > 0, "a tall flat door at {d}");
+            assert_eq!(glazed("flat", 2.1, d), 0, "a plain door at {d}");
+        }
+        assert_eq!(glazed("arched", 2.6, Detail::Low), 0);
+        assert!(glazed("arched", 2.6, Detail::High) >= glazed("arched", 2.6, Detail::Medium));
+    }
+
     #[test]
     fn each_level_of_detail_draws_more_and_openings_keep_their_footprint() {
         let roles = crate::roles::RoleTable::shipped();
