@@ -574,14 +574,27 @@ impl RuleBook {
                 hits.extend(occurrences(w, p).into_iter().map(|(at, end, neg)| (at, end, neg, m, p.as_str())));
             }
         }
-        let sets = |m: &Modifier| -> std::collections::BTreeSet<String> {
-            let facade = (m.facade != Rhythm::default()).then(|| "facade".to_string());
-            m.set.keys().chain(m.negated.keys()).cloned().chain(facade).collect()
+        // What each hit's modifier sets, once per hit.
+        let sets: Vec<std::collections::BTreeSet<&str>> = hits
+            .iter()
+            .map(|h| {
+                let facade = (h.3.facade != Rhythm::default()).then_some("facade");
+                h.3.set.keys().chain(h.3.negated.keys()).map(String::as_str).chain(facade).collect()
+            })
+            .collect();
+        let inside = |i: usize| {
+            let x = &hits[i];
+            hits.iter()
+                .zip(&sets)
+                .any(|(h, s)| h.0 <= x.0 && x.1 <= h.1 && h.1 - h.0 > x.1 - x.0 && !s.is_disjoint(&sets[i]))
         };
-        let inside = |x: &(usize, usize, bool, &Modifier, &str)| {
-            hits.iter().any(|h| h.0 <= x.0 && x.1 <= h.1 && h.1 - h.0 > x.1 - x.0 && !sets(h.3).is_disjoint(&sets(x.3)))
-        };
-        hits.iter().filter(|h| !inside(h)).map(|&(at, _, neg, m, p)| (at, neg, m, format!("\"{p}\""))).collect()
+        (0..hits.len())
+            .filter(|&i| !inside(i))
+            .map(|i| {
+                let (at, _, neg, m, p) = hits[i];
+                (at, neg, m, format!("\"{p}\""))
+            })
+            .collect()
     }
 
     /// The words of the text that no style, modifier or colour phrase took (and that are not

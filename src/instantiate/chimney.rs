@@ -108,8 +108,8 @@ struct Plane {
     wants: usize,
 }
 
-/// The roof planes of `b`'s built sloped roofs: faces joined where they share an edge and are
-/// coplanar (within 2.5° and 2 cm).
+/// The roof planes of `b`'s built sloped roofs that ask for stacks: faces joined where they share
+/// an edge and are coplanar (within 2.5° and 2 cm).
 fn planes(ctx: &Ctx, b: &Building) -> Vec<Plane> {
     let roofs: BTreeMap<usize, usize> = b
         .components
@@ -147,7 +147,9 @@ fn planes(ctx: &Ctx, b: &Building) -> Vec<Plane> {
         groups.entry(r).or_default().insert(f);
     }
     let mut out = Vec::new();
-    for faces in groups.into_values() {
+    // Only the planes that ask for a stack are drawn in the plane (most styles ask for none, and
+    // every build comes here).
+    for faces in groups.into_values().filter(|faces| faces.iter().any(|f| roofs[f] > 0)) {
         let Some(main) =
             faces.iter().copied().max_by(|a, c| g.faces[*a].area.total_cmp(&g.faces[*c].area).then(c.cmp(a)))
         else {
@@ -195,7 +197,7 @@ fn planes(ctx: &Ctx, b: &Building) -> Vec<Plane> {
 /// some, largest first (a gable's two planes get one each, at opposite ends); a stack that fits
 /// nowhere on its plane adds a `chimney-not-placed` diagnostic on the plane's largest face.
 pub(super) fn add(ctx: &mut Ctx, world: &mut World, b: &mut Building) {
-    let mut planes: Vec<Plane> = planes(ctx, b).into_iter().filter(|p| p.wants > 0).collect();
+    let mut planes = planes(ctx, b);
     let Some(n) = planes.iter().map(|p| p.wants).max() else { return };
     planes.sort_by(|a, c| c.area.total_cmp(&a.area).then(a.main.cmp(&c.main)));
     let material = stack_material(&ctx.wall_material);
