@@ -805,3 +805,52 @@ fn baked_maps_are_kept_between_runs_and_change_nothing() {
     assert_eq!(build("third.glb", cache.to_str().unwrap()), off);
     assert_eq!(std::fs::metadata(&kept[0]).unwrap().len(), len, "the cut file was baked again");
 }
+
+/// Members are made of what their style names, and a member that meets its neighbours at the
+/// style's section is tried slimmer in the same asset before another asset is tried: a
+/// neoclassical timber-house frame is stone (its long members a stepped entablature), a
+/// Japanese one hinoki, not steel; the arcade hall's engaged columns stand as doric columns
+/// (slimmer, θ says so) instead of colliding, and an industrial hall's are rolled steel H
+/// columns.
+#[test]
+fn members_are_made_of_what_their_style_names_and_slim_down_before_changing_asset() {
+    let dir = tempfile::tempdir().unwrap();
+    let build = |name: &str, shell: &str, style: &str| -> (Value, Value) {
+        let shell = root().join(format!("examples/{shell}.obj"));
+        let r = recipe(dir.path(), &shell, &format!("style \"{style}\"\ndetail medium\n"));
+        let out = dir.path().join(format!("{name}.glb"));
+        let j = build_json(&[r.to_str().unwrap(), "-o", out.to_str().unwrap()]);
+        assert_eq!(j["ncr"].as_f64(), Some(1.0), "{name}: {}", j["colliding"]);
+        (j, glb_json(&out))
+    };
+    let assets = |j: &Value, role: &str| -> std::collections::BTreeMap<String, usize> {
+        let mut m = std::collections::BTreeMap::new();
+        for s in j["slots"].as_array().unwrap().iter().filter(|s| s["role"] == role) {
+            *m.entry(s["asset"].as_str().unwrap_or("(not placed)").to_string()).or_default() += 1;
+        }
+        m
+    };
+    let (neo, _) = build("neo", "timber_house", "a neoclassical bank in limestone with columns and a pediment");
+    let beams = assets(&neo, "beam");
+    assert!(beams.keys().all(|a| a == "beam_entablature" || a == "beam_stone_lintel"), "{beams:?}");
+    assert!(beams.get("beam_entablature").is_some_and(|&n| n > 20), "{beams:?}");
+    let (jp, _) = build("jp", "timber_house", "a japanese machiya with dark timber lattice and sliding doors");
+    let beams = assets(&jp, "beam");
+    assert_eq!(beams.keys().collect::<Vec<_>>(), ["beam_hinoki"], "{beams:?}");
+
+    let (hall, glb) = build("hall", "arcade_hall", "a neoclassical bank in limestone with columns and a pediment");
+    let pillars = assets(&hall, "pillar");
+    assert_eq!(pillars.keys().collect::<Vec<_>>(), ["col_doric"], "{pillars:?}");
+    // Slimmer than the style's 0.4 m radius, and the node's θ says how slim.
+    let radii: Vec<f64> = glb["nodes"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .filter(|n| n["extras"]["role"] == "pillar" && n["extras"]["theta_i"].is_object())
+        .map(|n| n["extras"]["theta_i"]["radius_or_width_m"].as_f64().unwrap())
+        .collect();
+    assert!(!radii.is_empty() && radii.iter().all(|&r| (0.15..0.4).contains(&r)), "{radii:?}");
+    let (steel, _) = build("steel", "arcade_hall", "an industrial warehouse in brick with steel windows");
+    let pillars = assets(&steel, "pillar");
+    assert_eq!(pillars.keys().collect::<Vec<_>>(), ["col_steel_h"], "{pillars:?}");
+}

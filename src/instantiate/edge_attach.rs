@@ -9,7 +9,7 @@ use std::collections::BTreeMap;
 use glam::{DVec3, Quat, Vec3};
 
 use super::Component;
-use super::placement::{Candidate, Ctx, Failure, commit, frame, key, v3};
+use super::placement::{Candidate, Ctx, Failure, commit, frame, key, slimmer_thetas, v3};
 use super::world::World;
 use crate::attrs::SlotAttributes;
 use crate::library::mesh::{self, number};
@@ -49,11 +49,7 @@ pub(super) fn edge_attach(
     }
     let dir = (b - a) / len;
     let n = outward(ctx, s.id, dir);
-    let (mut width, mut depth) = match s.role.as_str() {
-        "beam" => (number(theta, "width_m", 0.15), number(theta, "depth_m", 0.2)),
-        "pipe" => (2.0 * number(theta, "radius_m", 0.05), 2.0 * number(theta, "radius_m", 0.05)),
-        _ => (number(theta, "width_m", 0.15), number(theta, "width_m", 0.15)),
-    };
+    let (width, depth) = section(&s.role, theta);
     let generator = asset.generator().to_string();
     let section = match theta.get("cross_section") {
         Some(ParamValue::Text(x)) => x.clone(),
@@ -65,11 +61,14 @@ pub(super) fn edge_attach(
         _ => 2,
     };
     let my = prio(&s.role);
-    let attempts: &[f64] = if fallback && ctx.cx.opts.constraints { &[1.0, 0.6] } else { &[1.0] };
+    // The section asked for, then (under constraints) slimmer ones (`slimmer_thetas`).
+    let mut sections = vec![(width, depth, theta.clone())];
+    if ctx.cx.opts.constraints {
+        sections.extend(slimmer(asset, &s.role, theta, fallback));
+    }
     let mut last = Failure::DoesNotFit("no section fits".into());
-    for &k in attempts {
-        width *= k;
-        depth *= k;
+    for (width, depth, theta) in sections {
+        let theta = &theta;
         let half = (width.max(depth) / 2.0) as f32;
         // Trim at each end against earlier members there.
         let mut trim = [0.0f64; 2];
@@ -90,6 +89,11 @@ pub(super) fn edge_attach(
         };
         let y = n.cross(dir).normalize();
         let rot = frame(dir, y, n);
+        // The world's up in the member's frame, as far as a section needs it (so equal members
+        // still share one mesh): which end of an upright pipe is its head, which side of a
+        // level beam its top.
+        let sign = |x: f64, at: f64| if x.abs() > at { x.signum() as f32 } else { 0.0 };
+        let up = Vec3::new(sign(dir.z, 0.9), sign(y.z, 0.7), 0.0);
         let t = v3(a + dir * trim[0]);
         let local = match &asset.geometry {
             Geometry::Mesh(m) => {
@@ -106,12 +110,14 @@ pub(super) fn edge_attach(
                     width: width as f32,
                     depth: depth as f32,
                     back: back as f32,
+                    up,
                 },
                 l as f32,
                 ctx.cx.opts.detail,
             ),
         };
-        let k = key(asset, theta, &[l as f32, width as f32, depth as f32, back as f32]) + &section + &generator;
+        let k =
+            key(asset, theta, &[l as f32, width as f32, depth as f32, back as f32, up.x, up.y]) + &section + &generator;
         match commit(
             ctx,
             world,
@@ -124,6 +130,36 @@ pub(super) fn edge_attach(
         }
     }
     Err(last)
+}
+
+/// [`slimmer_thetas`] for a swept member, each with the section it gives.
+fn slimmer(
+    asset: &Asset,
+    role: &str,
+    theta: &BTreeMap<String, ParamValue>,
+    fallback: bool,
+) -> Vec<(f64, f64, BTreeMap<String, ParamValue>)> {
+    let names: &[&str] = match role {
+        "beam" => &["width_m", "depth_m"],
+        "pipe" => &["radius_m"],
+        _ => &["width_m"],
+    };
+    slimmer_thetas(asset, names, theta, fallback)
+        .into_iter()
+        .map(|t| {
+            let (w, d) = section(role, &t);
+            (w, d, t)
+        })
+        .collect()
+}
+
+/// A swept member's section (width × depth) from θ.
+fn section(role: &str, t: &BTreeMap<String, ParamValue>) -> (f64, f64) {
+    match role {
+        "beam" => (number(t, "width_m", 0.15), number(t, "depth_m", 0.2)),
+        "pipe" => (2.0 * number(t, "radius_m", 0.05), 2.0 * number(t, "radius_m", 0.05)),
+        _ => (number(t, "width_m", 0.15), number(t, "width_m", 0.15)),
+    }
 }
 
 /// How far a member leaving vertex `v` along `out_dir` with half width `half` must start to

@@ -702,6 +702,37 @@ pub(super) fn key(asset: &Asset, theta: &BTreeMap<String, ParamValue>, dims: &[f
     format!("{}|{}|{}", asset.id, d.join(","), serde_json::to_string(theta).unwrap_or_default())
 }
 
+/// θ with the sizes `names` slimmer, for further tries where the first collides: 60% of each,
+/// then 36%, for an asset other than the role's fallback no slimmer than the least its catalog
+/// range offers (fixed values are kept), so a stone member is tried slimmer in stone before
+/// another asset is tried at all. Without the sizes θ already had.
+pub(super) fn slimmer_thetas(
+    asset: &Asset,
+    names: &[&str],
+    theta: &BTreeMap<String, ParamValue>,
+    fallback: bool,
+) -> Vec<BTreeMap<String, ParamValue>> {
+    let mut out: Vec<BTreeMap<String, ParamValue>> = Vec::new();
+    for k in [0.6, 0.36] {
+        let mut t = theta.clone();
+        for &name in names {
+            let Some(ParamValue::Number(x)) = theta.get(name) else { continue };
+            let least = match asset.params.get(name) {
+                _ if fallback => 0.0,
+                Some(crate::library::Support::Range(lo, _)) => *lo,
+                Some(_) => *x,
+                None if asset.is_procedural() => 0.0,
+                None => *x,
+            };
+            t.insert(name.into(), ParamValue::Number(crate::geom::round6((x * k).max(least).min(*x))));
+        }
+        if t != *theta && out.last() != Some(&t) {
+            out.push(t);
+        }
+    }
+    out
+}
+
 /// The frame rotation taking local x, y, z to the given world axes (orthonormal, right-handed).
 pub(super) fn frame(x: DVec3, y: DVec3, z: DVec3) -> Quat {
     Quat::from_mat3(&Mat3::from_cols(v3(x), v3(y), v3(z))).normalize()
@@ -771,7 +802,7 @@ fn place(
     match (s.kind, s.role.as_str()) {
         (SlotKind::Face, "window" | "opening") => inset_attach(ctx, world, s, asset, theta, fallback),
         (SlotKind::Face, _) => surface_replace(ctx, world, s, asset, theta),
-        (SlotKind::Edge, "pillar") => support_attach(ctx, world, s, asset, theta),
+        (SlotKind::Edge, "pillar") => support_attach(ctx, world, s, asset, theta, fallback),
         (SlotKind::Edge, "railing") => repeat_along(ctx, world, s, asset, theta),
         (SlotKind::Edge, _) => edge_attach(ctx, world, s, asset, theta, fallback),
     }

@@ -8,7 +8,7 @@ use std::collections::BTreeMap;
 use geo::Polygon;
 use glam::{DVec3, Vec3};
 
-use super::placement::{Candidate, Ctx, Failure, commit, frame, key, to_geo, v3};
+use super::placement::{Candidate, Ctx, Failure, commit, frame, key, slimmer_thetas, to_geo, v3};
 use super::world::World;
 use super::{Component, EPS_SUPPORT, SUPPORT_REACH};
 use crate::attrs::SlotAttributes;
@@ -24,6 +24,7 @@ pub(super) fn support_attach(
     s: &SlotAttributes,
     asset: &Asset,
     theta: &BTreeMap<String, ParamValue>,
+    fallback: bool,
 ) -> Result<Component, Failure> {
     let e = &ctx.shell.edges[s.id];
     let (mut p0, mut p1) = (ctx.shell.vertices[e.v[0] as usize], ctx.shell.vertices[e.v[1] as usize]);
@@ -81,28 +82,42 @@ pub(super) fn support_attach(
         return Err(Failure::DoesNotFit("the edge is too short for a pillar".into()));
     }
     let y = axis / h;
-    // Any x across the shaft: in the vertical plane of a leaning pillar, world X for an upright one.
-    let x = y.cross(DVec3::Z).cross(y).try_normalize().unwrap_or(DVec3::X);
+    // x across the shaft: in the vertical plane of a leaning pillar; for an upright one along the
+    // wall it stands in (a square or H column square to its wall), else world X.
+    let along_wall = e
+        .faces
+        .iter()
+        .map(|&f| ctx.g.faces[f as usize].normal)
+        .find(|n| n.z.abs() < 0.5)
+        .and_then(|n| n.cross(y).try_normalize());
+    let x = y.cross(DVec3::Z).cross(y).try_normalize().or(along_wall).unwrap_or(DVec3::X);
     let z = x.cross(y).normalize();
     let rot = frame(x, y, z);
     let base = match &asset.geometry {
         Geometry::Procedural { base, .. } => base.clone().unwrap_or_default(),
         _ => String::new(),
     };
-    let local = match &asset.geometry {
-        Geometry::Mesh(m) => {
-            let sz = number(theta, "radius_or_width_m", 0.15) as f32 * 2.0;
-            mesh::fitted(m, Vec3::new(sz, h as f32, sz), false)
+    // The section asked for, then (under constraints) a slimmer one.
+    let mut thetas = vec![theta.clone()];
+    if ctx.cx.opts.constraints {
+        thetas.extend(slimmer_thetas(asset, &["radius_or_width_m"], theta, fallback));
+    }
+    let mut last = Failure::DoesNotFit("no section fits".into());
+    for theta in &thetas {
+        let local = match &asset.geometry {
+            Geometry::Mesh(m) => {
+                let sz = number(theta, "radius_or_width_m", 0.15) as f32 * 2.0;
+                mesh::fitted(m, Vec3::new(sz, h as f32, sz), false)
+            }
+            _ => mesh::pillar(asset, theta, &base, h as f32, ctx.cx.opts.detail),
+        };
+        // Translated so that the asset's support anchor lands on the foot, on the support.
+        let t = v3(foot) - rot * Vec3::from(asset.anchor.map(|x| x as f32));
+        let parts = vec![(Some(key(asset, theta, &[h as f32])), local, t)];
+        match commit(ctx, world, s, theta, Candidate { parts, rot, hosts: hosts.clone() }) {
+            Ok(c) => return Ok(c),
+            Err(e) => last = e,
         }
-        _ => mesh::pillar(asset, theta, &base, h as f32, ctx.cx.opts.detail),
-    };
-    // Translated so that the asset's support anchor lands on the foot, on the support.
-    let t = v3(foot) - rot * Vec3::from(asset.anchor.map(|x| x as f32));
-    commit(
-        ctx,
-        world,
-        s,
-        theta,
-        Candidate { parts: vec![(Some(key(asset, theta, &[h as f32])), local, t)], rot, hosts },
-    )
+    }
+    Err(last)
 }

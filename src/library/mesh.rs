@@ -605,6 +605,9 @@ pub fn pillar(asset: &Asset, theta: &BTreeMap<String, ParamValue>, base: &str, h
     let shaft = asset.material("shaft");
     let n = detail.sides(16);
     let round = section == "circular";
+    if section == "h_section" {
+        return steel_column(asset, size / 2.0, base, h, detail);
+    }
     match section {
         "circular" => m.cylinder(&shaft, Vec3::new(0.0, base_h, 0.0), Vec3::new(0.0, h - cap_h, 0.0), half, n),
         _ => m.aabox(&shaft, Vec3::new(-half, base_h, -half), Vec3::new(half, h - cap_h, half)),
@@ -657,23 +660,59 @@ pub fn pillar(asset: &Asset, theta: &BTreeMap<String, ParamValue>, base: &str, h
     m
 }
 
+/// A rolled steel H column of half width `half`, standing on the origin, its flanges square to
+/// z: low, the section alone; medium, on a base plate where the asset has one (`base = "plate"`);
+/// high, the plate's four bolts and a cap plate on top.
+fn steel_column(asset: &Asset, half: f32, base: &str, h: f32, detail: Detail) -> Mesh {
+    let mut m = Mesh::default();
+    let shaft = asset.material("shaft");
+    let plate = if base == "plate" && detail != Detail::Low { 0.025f32.min(h * 0.05) } else { 0.0 };
+    let cap = if detail == Detail::High { 0.02f32.min(h * 0.05) } else { 0.0 };
+    let (tf, tw) = ((half * 0.2).max(0.008), (half * 0.12).max(0.006));
+    let (y0, y1) = (plate, h - cap);
+    for z in [-half, half - tf] {
+        m.aabox(&shaft, Vec3::new(-half, y0, z), Vec3::new(half, y1, z + tf));
+    }
+    m.aabox(&shaft, Vec3::new(-tw / 2.0, y0, -half + tf), Vec3::new(tw / 2.0, y1, half - tf));
+    if plate > 0.0 {
+        let b = half * 1.6;
+        let bm = asset.material("base");
+        m.aabox(&bm, Vec3::new(-b, 0.0, -b), Vec3::new(b, plate, b));
+        if detail == Detail::High {
+            let r = (half * 0.08).clamp(0.006, 0.015);
+            for (x, z) in [(-1.0f32, -1.0f32), (-1.0, 1.0), (1.0, -1.0), (1.0, 1.0)] {
+                let c = Vec3::new(x * b * 0.78, plate, z * b * 0.78);
+                m.cylinder(&bm, c, c + Vec3::Y * (r * 1.5), r, 6);
+            }
+        }
+    }
+    if cap > 0.0 {
+        let c = half * 1.1;
+        m.aabox(&asset.material("capital"), Vec3::new(-c, h - cap, -c), Vec3::new(c, h, c));
+    }
+    m
+}
+
 /// The cross-section of a swept member: its generator (`pipe` or a beam's), its shape
 /// (`rectangular`, `circular`; an `i` asset is I-shaped), `width` (y) × `depth` (z), its back on
-/// z = `back`.
+/// z = `back`; `up` the world's up in the member's frame (x along it, z out of the wall).
 pub struct Section<'a> {
     pub generator: &'a str,
     pub shape: &'a str,
     pub width: f32,
     pub depth: f32,
     pub back: f32,
+    pub up: Vec3,
 }
 
 /// A member swept along +x from 0 to `len` with the given section. Beams may be rectangular,
-/// I-shaped or round; pipes are round with wall brackets.
-/// Low: no pipe brackets; high: rounder pipes, and a rectangular beam's joints pegged near
-/// both ends.
+/// I-shaped, round, or a classical entablature; pipes are round with wall brackets.
+/// Low: no pipe brackets, an entablature one block; medium: a rainwater hopper on an upright
+/// pipe's head, a level entablature in its three bands (architrave, frieze, cornice); high:
+/// rounder pipes, the architrave's two fasciae and the cornice's bed moulding, and a rectangular
+/// beam's joints pegged near both ends.
 pub fn sweep(asset: &Asset, sec: &Section, len: f32, detail: Detail) -> Mesh {
-    let Section { generator, shape: section, width, depth, back } = *sec;
+    let Section { generator, shape: section, width, depth, back, up } = *sec;
     let mut m = Mesh::default();
     let mat = asset.material("shaft");
     let (hw, zc) = (width / 2.0, back + depth / 2.0);
@@ -687,6 +726,35 @@ pub fn sweep(asset: &Asset, sec: &Section, len: f32, detail: Detail) -> Mesh {
                 let x = ((k as f32 + 0.5) * len / (n as f32 + 1.0)).clamp(0.05, len - 0.05);
                 m.aabox(&mat, Vec3::new(x - 0.02, -r * 0.6, 0.0), Vec3::new(x + 0.02, r * 0.6, back - 0.001));
             }
+            // A hopper head where an upright pipe takes the gutter's water: a box flaring over
+            // a short neck, at whichever end is higher.
+            if up.x.abs() > 0.9 && len > 1.0 {
+                let (hl, nl) = (0.16f32, 0.06f32);
+                let at = |t: f32| if up.x > 0.0 { len - t } else { t };
+                let (hy, hz) = (r * 2.2 + 0.03, back + r * 2.0 + 0.05);
+                let (x0, x1) = (at(hl + nl), at(nl));
+                m.aabox(
+                    &mat,
+                    Vec3::new(x0.min(x1), -r * 1.3, back * 0.5),
+                    Vec3::new(x0.max(x1), r * 1.3, back + r * 2.3),
+                );
+                let (x0, x1) = (at(nl), at(0.0));
+                m.aabox(&mat, Vec3::new(x0.min(x1), -hy, back * 0.5), Vec3::new(x0.max(x1), hy, hz));
+            }
+        }
+        return m;
+    }
+    if asset.kind() == "entablature" && detail != Detail::Low && up.y.abs() > 0.7 {
+        // Bands from the foot (t = 0) to the top (t = 1), each as proud as its share of the depth.
+        let s = up.y.signum();
+        let bands: &[(f32, f32, f32)] = if detail == Detail::High {
+            &[(0.0, 0.2, 0.74), (0.2, 0.4, 0.82), (0.4, 0.72, 0.7), (0.72, 0.8, 0.86), (0.8, 1.0, 1.0)]
+        } else {
+            &[(0.0, 0.4, 0.8), (0.4, 0.72, 0.7), (0.72, 1.0, 1.0)]
+        };
+        for &(t0, t1, proud) in bands {
+            let (y0, y1) = (s * (t0 * width - hw), s * (t1 * width - hw));
+            m.aabox(&mat, Vec3::new(0.0, y0.min(y1), back), Vec3::new(len, y0.max(y1), back + depth * proud));
         }
         return m;
     }
@@ -856,6 +924,51 @@ mod tests {
     }
 
     #[test]
+    fn an_upright_pipe_has_its_hopper_at_its_head_and_an_entablature_steps_out_upwards() {
+        let roles = crate::roles::RoleTable::shipped();
+        let params = crate::params::ParamTable::shipped();
+        let lib = crate::library::Library::shipped(&roles, &params).expect("the shipped library");
+        let asset = |id: &str| lib.assets.iter().find(|a| a.id == id).unwrap_or_else(|| panic!("{id}"));
+        // The widest point across the pipe (|y|) near each end of a 4 m pipe.
+        let ends = |up: Vec3| {
+            let sec = Section { generator: "pipe", shape: "circular", width: 0.1, depth: 0.1, back: 0.03, up };
+            let m = sweep(asset("pipe_zinc"), &sec, 4.0, Detail::Medium);
+            let wide = |near: f32| {
+                m.tris
+                    .values()
+                    .flatten()
+                    .flatten()
+                    .filter(|p| (p.x - near).abs() < 0.3)
+                    .map(|p| p.y.abs())
+                    .fold(0.0, f32::max)
+            };
+            (wide(0.0), wide(4.0))
+        };
+        let (foot, head) = ends(Vec3::X);
+        assert!(head > 2.0 * foot, "the hopper at x = len when +x is up: {foot} {head}");
+        let (head, foot) = ends(-Vec3::X);
+        assert!(head > 2.0 * foot, "at x = 0 when it points down: {head} {foot}");
+        let (a, b) = ends(Vec3::ZERO);
+        assert!((a - b).abs() < 1e-4, "a level pipe has none: {a} {b}");
+        // The cornice (the top band) stands proudest, whichever way the member's y points.
+        for s in [1.0f32, -1.0] {
+            let sec =
+                Section { generator: "beam", shape: "rectangular", width: 0.6, depth: 0.3, back: 0.0, up: Vec3::Y * s };
+            let m = sweep(asset("beam_entablature"), &sec, 2.0, Detail::High);
+            let proud = |top: bool| {
+                m.tris
+                    .values()
+                    .flatten()
+                    .flatten()
+                    .filter(|p| if top { p.y * s > 0.25 } else { p.y * s < 0.0 })
+                    .map(|p| p.z)
+                    .fold(0.0, f32::max)
+            };
+            assert!(proud(true) > proud(false) + 0.02, "up {s}: {} {}", proud(true), proud(false));
+        }
+    }
+
+    #[test]
     fn each_level_of_detail_draws_more_and_openings_keep_their_footprint() {
         let roles = crate::roles::RoleTable::shipped();
         let params = crate::params::ParamTable::shipped();
@@ -893,8 +1006,14 @@ mod tests {
             push("shutters", &shutters(asset("win_sash_georgian"), w, 1.6, d));
             push("column", &pillar(asset("col_corinthian"), &column, "torus", 3.0, d));
             push("balusters", &railing_unit(asset("rail_balusters_stone"), "balusters", 1.6, 1.0, true, d));
-            let pipe = Section { generator: "pipe", shape: "circular", width: 0.1, depth: 0.1, back: 0.05 };
+            let pipe =
+                Section { generator: "pipe", shape: "circular", width: 0.1, depth: 0.1, back: 0.05, up: Vec3::X };
             push("pipe", &sweep(asset("pipe_zinc"), &pipe, 6.0, d));
+            let steel = theta(&[("cross_section", ParamValue::Text("h_section".into()))]);
+            push("steel column", &pillar(asset("col_steel_h"), &steel, "plate", 3.0, d));
+            let band =
+                Section { generator: "beam", shape: "rectangular", width: 0.6, depth: 0.3, back: -0.12, up: Vec3::Y };
+            push("entablature", &sweep(asset("beam_entablature"), &band, 3.0, d));
         }
         for (k, n) in &counts {
             match *k {
