@@ -854,3 +854,88 @@ fn members_are_made_of_what_their_style_names_and_slim_down_before_changing_asse
     let pillars = assets(&steel, "pillar");
     assert_eq!(pillars.keys().collect::<Vec<_>>(), ["col_steel_h"], "{pillars:?}");
 }
+
+/// A house whose ground floor is raised half a metre: a box 8 × 6 × 6 m, its front wall cut
+/// round a door whose sill is 0.5 m up (OBJ, Z up).
+const RAISED_DOOR_HOUSE: &str = "\
+v 0 0 0\nv 8 0 0\nv 8 0 0.5\nv 4 0 0.5\nv 3 0 0.5\nv 0 0 0.5\nv 0 0 6\nv 3 0 6\nv 4 0 6\nv 8 0 6\nv 3 0 2.7\nv 4 0 2.7
+v 0 6 0\nv 8 6 0\nv 8 6 6\nv 0 6 6
+f 1 2 3 4 5 6\nf 6 5 11 8 7\nf 4 3 10 9 12\nf 11 12 9 8\nf 5 4 12 11
+f 14 13 16 15\nf 1 6 7 16 13\nf 2 14 15 10 3\nf 1 13 14 2\nf 7 8 9 10 15 16
+";
+
+/// Steps rise to a door whose sill is above the ground, at medium and high and not at low, in
+/// front of the wall, from the ground to the sill; the house still has no collision.
+#[test]
+fn a_raised_door_gets_steps_from_the_ground() {
+    let dir = tempfile::tempdir().unwrap();
+    let shell = dir.path().join("raised.obj");
+    std::fs::write(&shell, RAISED_DOOR_HOUSE).unwrap();
+    // The door is the fifth face; pinned, whatever the model would say of a bare box.
+    let steps = |detail: &str| -> Option<(f64, f64, usize)> {
+        let r = recipe(
+            dir.path(),
+            &shell,
+            &format!("style \"a georgian brick house\"\nface 4 = opening\ndetail {detail}\n"),
+        );
+        let out = dir.path().join(format!("{detail}.glb"));
+        let j = build_json(&[r.to_str().unwrap(), "-o", out.to_str().unwrap()]);
+        assert_eq!(j["ncr"].as_f64(), Some(1.0), "{detail}: {}", j["colliding"]);
+        let door = j["slots"].as_array().unwrap().iter().find(|s| s["kind"] == "face" && s["id"] == 4).cloned();
+        assert_eq!(door.as_ref().map(|d| d["state"].clone()), Some(Value::from("placed")), "{door:?}");
+        let g = glb_json(&out);
+        let bin = glb_bin(&out);
+        let node = g["nodes"].as_array().unwrap().iter().find(|n| n["name"] == "face_004_opening_steps")?.clone();
+        // Its triangles in the building's frame (the root node turns it Y-up): z is height.
+        let mesh = &g["meshes"][node["mesh"].as_u64().unwrap() as usize];
+        let mut pts = Vec::new();
+        for p in mesh["primitives"].as_array().unwrap() {
+            pts.extend(floats(&g, &bin, p["attributes"]["POSITION"].as_u64().unwrap(), 3));
+        }
+        let top = pts.iter().map(|p| f64::from(p[2])).fold(f64::MIN, f64::max);
+        let foot = pts.iter().map(|p| f64::from(p[2])).fold(f64::MAX, f64::min);
+        Some((foot, top, pts.len()))
+    };
+    assert_eq!(steps("low"), None, "no steps at low");
+    for d in ["medium", "high"] {
+        let (foot, top, n) = steps(d).unwrap_or_else(|| panic!("steps at {d}"));
+        assert!(foot.abs() < 1e-3 && (top - 0.5).abs() < 1e-3, "{d}: from the ground to the sill, {foot}..{top}");
+        assert_eq!(n, 3 * 36, "{d}: three steps of 0.5/3 m");
+    }
+}
+
+/// Verge boards run under the roof's sloping edges where the style has them (a victorian
+/// house's are painted white), and the text can take them away.
+#[test]
+fn verge_boards_follow_the_style_at_high_detail() {
+    let dir = tempfile::tempdir().unwrap();
+    let shell = root().join("examples/timber_house.obj");
+    let painted = |name: &str, style: &str| -> usize {
+        let r = recipe(dir.path(), &shell, &format!("style \"{style}\"\ndetail high\n"));
+        let out = dir.path().join(format!("{name}.glb"));
+        let j = build_json(&[r.to_str().unwrap(), "-o", out.to_str().unwrap()]);
+        assert_eq!(j["ncr"].as_f64(), Some(1.0), "{name}: {}", j["colliding"]);
+        let g = glb_json(&out);
+        let white = g["materials"].as_array().unwrap().iter().position(|m| m["name"] == "timber_painted_white");
+        let nodes = g["nodes"].as_array().unwrap();
+        let mut stack: Vec<&Value> =
+            nodes.iter().filter(|n| n["name"].as_str().is_some_and(|s| s.ends_with("_sloped_roof_trim"))).collect();
+        let mut n = 0;
+        while let Some(node) = stack.pop() {
+            if let Some(m) = node["mesh"].as_u64() {
+                for p in g["meshes"][m as usize]["primitives"].as_array().unwrap() {
+                    if white.is_some() && p["material"].as_u64().map(|x| x as usize) == white {
+                        n += 1;
+                    }
+                }
+            }
+            stack.extend(
+                node["children"].as_array().into_iter().flatten().map(|c| &nodes[c.as_u64().unwrap() as usize]),
+            );
+        }
+        n
+    };
+    assert!(painted("victorian", "a victorian house in red brick") > 0);
+    assert_eq!(painted("without", "a victorian house in red brick without bargeboards"), 0);
+    assert_eq!(painted("bauhaus", "a bauhaus block in white render"), 0);
+}

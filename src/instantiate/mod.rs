@@ -10,6 +10,7 @@
 pub mod bench;
 mod chimney;
 pub mod cityjson;
+mod door_steps;
 mod edge_attach;
 pub mod glb;
 mod inset_attach;

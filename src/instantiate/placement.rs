@@ -571,9 +571,13 @@ pub(super) fn build_with(
             hosts: Default::default(),
         });
     }
-    // The chimneys the roofs' θ asks for, then (at a high level of detail) the surfaces' trim:
-    // ridge caps, gutters, plinths, cornices, which yield to the chimneys.
+    // The chimneys the roofs' θ asks for, steps up to raised doors (above low), then (at a high
+    // level of detail) the surfaces' trim: ridge caps, gutters, verge boards, plinths, cornices,
+    // which yield to both.
     super::chimney::add(&mut ctx, &mut world, &mut b);
+    if opts.detail != super::Detail::Low {
+        super::door_steps::add(&mut ctx, &mut world, &mut b);
+    }
     if opts.detail == super::Detail::High {
         super::surface_trim::add(&mut ctx, &mut world, &mut b);
     }

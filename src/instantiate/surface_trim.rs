@@ -1,5 +1,6 @@
 //! The surfaces' trim at `detail high`, after every slot is placed: ridge and hip caps along the
-//! convex edges where two sloped roofs meet, gutters along a sloped roof's eaves, a plinth
+//! convex edges where two sloped roofs meet, gutters along a sloped roof's eaves, verge boards
+//! under its sloping edges over a gable where the roof's θ asks, a plinth
 //! along the foot of every wall that stands on the ground, a cornice under the crown of a
 //! wall that meets a flat roof or stands free (a parapet), and where the wall's θ asks, a string
 //! course along its storey lines and quoins up its outer corners. Each is cut into pieces of at most
@@ -38,6 +39,9 @@ enum Kind {
     Cap { up: DVec3 },
     /// A half-round gutter hanging off an eave, `out` the roof's downslope direction in plan.
     Gutter { out: DVec3 },
+    /// A verge (barge) board under a roof's sloping edge, in front of the gable wall (`out` its
+    /// normal), in `material`.
+    Verge { out: DVec3, material: &'static str },
     /// A plinth on a wall's foot, `out` the wall's normal.
     Plinth { out: DVec3 },
     /// A cornice (a coping on a parapet) under a wall's crown, `out` the wall's normal.
@@ -81,6 +85,17 @@ pub(super) fn add(ctx: &mut Ctx, world: &mut World, b: &mut Building) {
             .collect()
     };
     let (quoins, courses) = (asks("quoins"), asks("string_courses"));
+    // The roofs whose θ asks for verge boards, in what.
+    let verges: BTreeMap<usize, &'static str> = b
+        .components
+        .iter()
+        .filter(|c| c.kind == SlotKind::Face && c.role == "sloped_roof")
+        .filter_map(|c| match c.theta.get("verge_boards") {
+            Some(ParamValue::Text(t)) if t == "painted" => Some((c.slot, "timber_painted_white")),
+            Some(ParamValue::Text(t)) if t == "timber" => Some((c.slot, "timber_dark")),
+            _ => None,
+        })
+        .collect();
     let shell = ctx.shell;
     let ground = shell.vertices.iter().map(|v| v.z).fold(f64::INFINITY, f64::min);
     let mut runs: Vec<Run> = Vec::new();
@@ -134,6 +149,21 @@ pub(super) fn add(ctx: &mut Ctx, world: &mut World, b: &mut Building) {
                             edge: edge_id,
                             kind: Kind::Gutter { out: plan.normalize() },
                         });
+                        continue;
+                    }
+                    // A verge: a sloping edge (between 10° and 70°) over an upright wall, the
+                    // gable under the roof's side.
+                    let rise = (bb.z - a.z).abs() / len;
+                    if let Some(&material) = verges.get(&f)
+                        && (0.17..0.94).contains(&rise)
+                        && let Some(&g) = others.iter().find(|&&g| {
+                            role_of.get(&g).is_some_and(|(r, _)| r == "empty_wall")
+                                && ctx.g.faces[g].normal.z.abs() < 0.2
+                        })
+                    {
+                        let ng = ctx.g.faces[g].normal;
+                        let out = DVec3::new(ng.x, ng.y, 0.0).normalize_or_zero();
+                        runs.push(Run { face: f, a, b: bb, edge: edge_id, kind: Kind::Verge { out, material } });
                     }
                 }
                 // A wall's foot: its lowest edge, near the ground, with the ground (or nothing)
@@ -217,6 +247,7 @@ pub(super) fn add(ctx: &mut Ctx, world: &mut World, b: &mut Building) {
             let material = match run.kind {
                 Kind::Cap { .. } => surface.as_str(),
                 Kind::Gutter { .. } => "zinc",
+                Kind::Verge { material, .. } => material,
                 Kind::Plinth { .. } | Kind::Cornice { .. } | Kind::Course { .. } | Kind::Quoin { .. } => "stone_ashlar",
             };
             let len = (run.b - run.a).length();
@@ -288,6 +319,11 @@ fn piece(material: &str, p: DVec3, q: DVec3, kind: Kind) -> Mesh {
     let len = (q - p).length() as f32;
     let (c, up) = match kind {
         Kind::Cap { up } => ((p + q) * 0.5 + up * 0.03, up),
+        Kind::Verge { out, .. } => {
+            // Hanging under the edge, square to its slope, in the wall's plane just proud of it.
+            let square = (DVec3::Z - d * d.z).normalize_or_zero();
+            ((p + q) * 0.5 + out * 0.022 - square * 0.11, DVec3::Z)
+        }
         Kind::Gutter { out } => ((p + q) * 0.5 + out * 0.1 - DVec3::Z * 0.07, DVec3::Z),
         Kind::Plinth { out } => ((p + q) * 0.5 + out * 0.025 + DVec3::Z * 0.25, DVec3::Z),
         Kind::Cornice { out } => ((p + q) * 0.5 + out * 0.04 - DVec3::Z * 0.045, DVec3::Z),
@@ -301,6 +337,7 @@ fn piece(material: &str, p: DVec3, q: DVec3, kind: Kind) -> Mesh {
     let half = match kind {
         Kind::Cap { .. } => Vec3::new(len / 2.0, 0.05, 0.1),
         Kind::Gutter { .. } => Vec3::new(len / 2.0, 0.045, 0.06),
+        Kind::Verge { .. } => Vec3::new(len / 2.0, 0.11, 0.018),
         Kind::Plinth { .. } => Vec3::new(len / 2.0, 0.25, 0.025),
         Kind::Cornice { .. } => Vec3::new(len / 2.0, 0.04, 0.04),
         Kind::Course { .. } => Vec3::new(len / 2.0, 0.075, 0.03),
