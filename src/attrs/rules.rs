@@ -998,6 +998,13 @@ mod tests {
         assert_eq!(m, ["metal cladding"]);
         assert_eq!(book.unmatched("a shed clad in corrugated metal"), ["shed"]);
         assert_ne!(finish("a house clad in slate").0, ParamValue::Text("metal".into()));
+        // A material said of the windows or doors is theirs, not the walls'.
+        for text in ["a brick house with steel windows", "an industrial warehouse in brick with steel doors"] {
+            assert_eq!(finish(text).0, ParamValue::Text("brick".into()), "{text}");
+        }
+        let a = book.attributes("a brick house with steel windows", &params);
+        assert_eq!(a["window"].procedural_params_theta_r["colour"], ParamValue::Text("#2e2e2e".into()));
+        assert_eq!(a["window"].procedural_params_theta_r["frame_thickness_m"], ParamValue::Number(0.04));
     }
 
     /// 107 words no rule holds, with what would be right for each ("" = nothing: the fallback must
