@@ -303,21 +303,9 @@ fn place(
             }
             let boxes: std::sync::Arc<[crate::library::mesh::Obb]> = mesh.boxes.clone().into();
             let stored = ctx.store(None, mesh);
-            return Ok(Component {
-                name: format!("face_{:03}_chimney_{}", p.main, k + 1),
-                kind: SlotKind::Face,
-                slot: p.main,
-                role: "chimney".into(),
-                prob: 0.0,
-                asset: String::new(),
-                scored: super::score::Scored { score: 0.0, phi_text: 0.0, phi_geom: 0.0, phi_param: 0.0 },
-                theta: Default::default(),
-                fallback: false,
-                instances: vec![Instance { mesh: stored, rot: Quat::IDENTITY, t: Vec3::ZERO }],
-                surround: None,
-                boxes,
-                hosts: std::sync::Arc::new(hosts),
-            });
+            let instances = vec![Instance { mesh: stored, rot: Quat::IDENTITY, t: Vec3::ZERO }];
+            let name = format!("face_{:03}_chimney_{}", p.main, k + 1);
+            return Ok(Component::unslotted(name, p.main, "chimney", instances, boxes, hosts));
         }
     }
     Err(why)

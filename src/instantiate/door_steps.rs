@@ -98,22 +98,16 @@ pub(super) fn add(ctx: &mut Ctx, world: &mut World, b: &mut Building) {
         if ctx.cx.opts.constraints {
             world.occupy(&m.boxes, idx);
         }
-        let boxes = m.boxes.clone();
-        b.components.push(Component {
-            name: format!("face_{f:03}_opening_steps"),
-            kind: SlotKind::Face,
-            slot: f,
-            role: "opening".into(),
-            prob: 0.0,
-            asset: String::new(),
-            scored: super::score::Scored { score: 0.0, phi_text: 0.0, phi_geom: 0.0, phi_param: 0.0 },
-            theta: Default::default(),
-            fallback: false,
-            instances: vec![Instance { mesh: ctx.store(None, m), rot: Quat::IDENTITY, t: Vec3::ZERO }],
-            surround: None,
-            boxes: boxes.into(),
-            hosts: std::sync::Arc::new(hosts),
-        });
+        let boxes = m.boxes.clone().into();
+        let instances = vec![Instance { mesh: ctx.store(None, m), rot: Quat::IDENTITY, t: Vec3::ZERO }];
+        b.components.push(Component::unslotted(
+            format!("face_{f:03}_opening_steps"),
+            f,
+            "opening",
+            instances,
+            boxes,
+            hosts,
+        ));
     }
 }
 

@@ -105,6 +105,35 @@ pub struct Component {
     pub hosts: Arc<BTreeSet<usize>>,
 }
 
+impl Component {
+    /// A component on face `slot` that no slot's asset made (the shell left as it is, trim,
+    /// steps, a chimney): no asset, score or θ, its geometry in the building frame.
+    pub(crate) fn unslotted(
+        name: String,
+        slot: usize,
+        role: &str,
+        instances: Vec<Instance>,
+        boxes: Arc<[Obb]>,
+        hosts: BTreeSet<usize>,
+    ) -> Component {
+        Component {
+            name,
+            kind: SlotKind::Face,
+            slot,
+            role: role.to_string(),
+            prob: 0.0,
+            asset: String::new(),
+            scored: score::Scored { score: 0.0, phi_text: 0.0, phi_geom: 0.0, phi_param: 0.0 },
+            theta: Default::default(),
+            fallback: false,
+            instances,
+            surround: None,
+            boxes,
+            hosts: Arc::new(hosts),
+        }
+    }
+}
+
 #[derive(Debug, Clone, Serialize)]
 pub struct SlotReport {
     pub id: usize,

@@ -555,21 +555,15 @@ pub(super) fn build_with(
         }
         let m = ctx.surface_mesh(f, &ctx.wall_material.clone());
         let mesh = ctx.store(None, m);
-        b.components.push(Component {
-            name: format!("face_{f:03}_shell"),
-            kind: SlotKind::Face,
-            slot: f,
-            role: "shell".into(),
-            prob: 0.0,
-            asset: String::new(),
-            scored: Scored { score: 0.0, phi_text: 0.0, phi_geom: 0.0, phi_param: 0.0 },
-            theta: Default::default(),
-            fallback: false,
-            instances: vec![Instance { mesh, rot: Quat::IDENTITY, t: Vec3::ZERO }],
-            surround: None,
-            boxes: Default::default(),
-            hosts: Default::default(),
-        });
+        let instances = vec![Instance { mesh, rot: Quat::IDENTITY, t: Vec3::ZERO }];
+        b.components.push(Component::unslotted(
+            format!("face_{f:03}_shell"),
+            f,
+            "shell",
+            instances,
+            Default::default(),
+            BTreeSet::new(),
+        ));
     }
     // The chimneys the roofs' θ asks for, steps up to raised doors (above low), then (at a high
     // level of detail) the surfaces' trim: ridge caps, gutters, verge boards, plinths, cornices,

@@ -294,21 +294,14 @@ pub(super) fn add(ctx: &mut Ctx, world: &mut World, b: &mut Building) {
         if instances.is_empty() {
             continue;
         }
-        b.components.push(Component {
-            name: format!("face_{f:03}_{role}_trim"),
-            kind: SlotKind::Face,
-            slot: f,
-            role,
-            prob: 0.0,
-            asset: String::new(),
-            scored: super::score::Scored { score: 0.0, phi_text: 0.0, phi_geom: 0.0, phi_param: 0.0 },
-            theta: Default::default(),
-            fallback: false,
+        b.components.push(Component::unslotted(
+            format!("face_{f:03}_{role}_trim"),
+            f,
+            &role,
             instances,
-            surround: None,
-            boxes: boxes.into(),
-            hosts: std::sync::Arc::new(hosts),
-        });
+            boxes.into(),
+            hosts,
+        ));
     }
 }
 
