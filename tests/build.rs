@@ -732,6 +732,22 @@ fn chimneys_stand_where_the_style_asks_and_say_so_where_they_cannot() {
 /// asks: each adds stone to the walls' trim, and "without quoins", "without string courses"
 /// take it away again, under the hard constraints (NCR 100%). On the raw 3D BAG building, whose
 /// cut walls have storey lines free of members and outer corners.
+/// The primitives of every trim node whose name ends in `suffix`: a trim node's pieces are its
+/// own mesh or its children's.
+fn trim_primitives<'a>(j: &'a Value, suffix: &str) -> Vec<&'a Value> {
+    let nodes = j["nodes"].as_array().unwrap();
+    let mut stack: Vec<&Value> =
+        nodes.iter().filter(|n| n["name"].as_str().is_some_and(|s| s.ends_with(suffix))).collect();
+    let mut out = Vec::new();
+    while let Some(n) = stack.pop() {
+        if let Some(m) = n["mesh"].as_u64() {
+            out.extend(j["meshes"][m as usize]["primitives"].as_array().unwrap());
+        }
+        stack.extend(n["children"].as_array().into_iter().flatten().map(|c| &nodes[c.as_u64().unwrap() as usize]));
+    }
+    out
+}
+
 #[test]
 fn quoins_and_string_courses_follow_the_style_at_high_detail() {
     let dir = tempfile::tempdir().unwrap();
@@ -747,21 +763,13 @@ fn quoins_and_string_courses_follow_the_style_at_high_detail() {
         let r = build_json(&[recipe.to_str().unwrap(), "-o", out.to_str().unwrap()]);
         assert_eq!(r["ncr"].as_f64(), Some(1.0), "{name}: {}", r["colliding"]);
         let j = glb_json(&out);
-        let nodes = j["nodes"].as_array().unwrap();
-        // A trim node's pieces are its own mesh or its children's.
-        let mut stack: Vec<&Value> =
-            nodes.iter().filter(|n| n["name"].as_str().is_some_and(|s| s.ends_with("_empty_wall_trim"))).collect();
-        let mut vertices = 0;
-        while let Some(n) = stack.pop() {
-            if let Some(m) = n["mesh"].as_u64() {
-                for p in j["meshes"][m as usize]["primitives"].as_array().unwrap() {
-                    let a = &j["accessors"][p["attributes"]["POSITION"].as_u64().unwrap() as usize];
-                    vertices += a["count"].as_u64().unwrap() as usize;
-                }
-            }
-            stack.extend(n["children"].as_array().into_iter().flatten().map(|c| &nodes[c.as_u64().unwrap() as usize]));
-        }
-        vertices
+        trim_primitives(&j, "_empty_wall_trim")
+            .iter()
+            .map(|p| {
+                j["accessors"][p["attributes"]["POSITION"].as_u64().unwrap() as usize]["count"].as_u64().unwrap()
+                    as usize
+            })
+            .sum::<usize>()
     };
     let both = wall_trim("both", "a georgian brick house");
     let courses = wall_trim("courses", "a georgian brick house without quoins");
@@ -917,23 +925,11 @@ fn verge_boards_follow_the_style_at_high_detail() {
         assert_eq!(j["ncr"].as_f64(), Some(1.0), "{name}: {}", j["colliding"]);
         let g = glb_json(&out);
         let white = g["materials"].as_array().unwrap().iter().position(|m| m["name"] == "timber_painted_white");
-        let nodes = g["nodes"].as_array().unwrap();
-        let mut stack: Vec<&Value> =
-            nodes.iter().filter(|n| n["name"].as_str().is_some_and(|s| s.ends_with("_sloped_roof_trim"))).collect();
-        let mut n = 0;
-        while let Some(node) = stack.pop() {
-            if let Some(m) = node["mesh"].as_u64() {
-                for p in g["meshes"][m as usize]["primitives"].as_array().unwrap() {
-                    if white.is_some() && p["material"].as_u64().map(|x| x as usize) == white {
-                        n += 1;
-                    }
-                }
-            }
-            stack.extend(
-                node["children"].as_array().into_iter().flatten().map(|c| &nodes[c.as_u64().unwrap() as usize]),
-            );
-        }
-        n
+        let white = white.map(|w| w as u64);
+        trim_primitives(&g, "_sloped_roof_trim")
+            .iter()
+            .filter(|p| white.is_some() && p["material"].as_u64() == white)
+            .count()
     };
     assert!(painted("victorian", "a victorian house in red brick") > 0);
     assert_eq!(painted("without", "a victorian house in red brick without bargeboards"), 0);
