@@ -901,9 +901,7 @@ mod tests {
     /// footprint; a plain door of 2.1 m, or a pointed one whose leaves need its head, has none.
     #[test]
     fn doors_get_fanlights_in_their_heads() {
-        let roles = crate::roles::RoleTable::shipped();
-        let params = crate::params::ParamTable::shipped();
-        let lib = crate::library::Library::shipped(&roles, &params).expect("the shipped library");
+        let lib = shipped();
         let a = lib.assets.iter().find(|a| a.id == "door_panel_classical").unwrap();
         assert!(!a.materials.contains_key("glass"), "the door names no glass: the library's is used");
         let glazed = |head: &str, h: f32, d: Detail| {
@@ -923,25 +921,26 @@ mod tests {
         assert!(glazed("arched", 2.6, Detail::High) >= glazed("arched", 2.6, Detail::Medium));
     }
 
-    #[test]
-    fn an_upright_pipe_has_its_hopper_at_its_head_and_an_entablature_steps_out_upwards() {
+    /// The most `of` gives over the mesh's vertices that `keep` keeps (0 when none).
+    fn most(m: &Mesh, keep: impl Fn(&Vec3) -> bool, of: impl Fn(&Vec3) -> f32) -> f32 {
+        m.tris.values().flatten().flatten().filter(|p| keep(p)).map(of).fold(0.0, f32::max)
+    }
+
+    fn shipped() -> crate::library::Library {
         let roles = crate::roles::RoleTable::shipped();
         let params = crate::params::ParamTable::shipped();
-        let lib = crate::library::Library::shipped(&roles, &params).expect("the shipped library");
+        crate::library::Library::shipped(&roles, &params).expect("the shipped library")
+    }
+
+    #[test]
+    fn an_upright_pipe_has_its_hopper_at_its_head_and_an_entablature_steps_out_upwards() {
+        let lib = shipped();
         let asset = |id: &str| lib.assets.iter().find(|a| a.id == id).unwrap_or_else(|| panic!("{id}"));
         // The widest point across the pipe (|y|) near each end of a 4 m pipe.
         let ends = |up: Vec3| {
             let sec = Section { generator: "pipe", shape: "circular", width: 0.1, depth: 0.1, back: 0.03, up };
             let m = sweep(asset("pipe_zinc"), &sec, 4.0, Detail::Medium);
-            let wide = |near: f32| {
-                m.tris
-                    .values()
-                    .flatten()
-                    .flatten()
-                    .filter(|p| (p.x - near).abs() < 0.3)
-                    .map(|p| p.y.abs())
-                    .fold(0.0, f32::max)
-            };
+            let wide = |near: f32| most(&m, |p| (p.x - near).abs() < 0.3, |p| p.y.abs());
             (wide(0.0), wide(4.0))
         };
         let (foot, head) = ends(Vec3::X);
@@ -955,24 +954,14 @@ mod tests {
             let sec =
                 Section { generator: "beam", shape: "rectangular", width: 0.6, depth: 0.3, back: 0.0, up: Vec3::Y * s };
             let m = sweep(asset("beam_entablature"), &sec, 2.0, Detail::High);
-            let proud = |top: bool| {
-                m.tris
-                    .values()
-                    .flatten()
-                    .flatten()
-                    .filter(|p| if top { p.y * s > 0.25 } else { p.y * s < 0.0 })
-                    .map(|p| p.z)
-                    .fold(0.0, f32::max)
-            };
+            let proud = |top: bool| most(&m, |p| if top { p.y * s > 0.25 } else { p.y * s < 0.0 }, |p| p.z);
             assert!(proud(true) > proud(false) + 0.02, "up {s}: {} {}", proud(true), proud(false));
         }
     }
 
     #[test]
     fn each_level_of_detail_draws_more_and_openings_keep_their_footprint() {
-        let roles = crate::roles::RoleTable::shipped();
-        let params = crate::params::ParamTable::shipped();
-        let lib = crate::library::Library::shipped(&roles, &params).expect("the shipped library");
+        let lib = shipped();
         let asset = |id: &str| lib.assets.iter().find(|a| a.id == id).unwrap_or_else(|| panic!("{id}"));
         let (w, h) = (1.0f32, 2.4f32);
         let lancet = theta(&[
