@@ -863,15 +863,6 @@ fn members_are_made_of_what_their_style_names_and_slim_down_before_changing_asse
     assert_eq!(pillars.keys().collect::<Vec<_>>(), ["col_steel_h"], "{pillars:?}");
 }
 
-/// A house whose ground floor is raised half a metre: a box 8 × 6 × 6 m, its front wall cut
-/// round a door whose sill is 0.5 m up (OBJ, Z up).
-const RAISED_DOOR_HOUSE: &str = "\
-v 0 0 0\nv 8 0 0\nv 8 0 0.5\nv 4 0 0.5\nv 3 0 0.5\nv 0 0 0.5\nv 0 0 6\nv 3 0 6\nv 4 0 6\nv 8 0 6\nv 3 0 2.7\nv 4 0 2.7
-v 0 6 0\nv 8 6 0\nv 8 6 6\nv 0 6 6
-f 1 2 3 4 5 6\nf 6 5 11 8 7\nf 4 3 10 9 12\nf 11 12 9 8\nf 5 4 12 11
-f 14 13 16 15\nf 1 6 7 16 13\nf 2 14 15 10 3\nf 1 13 14 2\nf 7 8 9 10 15 16
-";
-
 /// Steps rise to a door whose sill is above the ground, at medium and high and not at low, in
 /// front of the wall, from the ground to the sill; the house still has no collision.
 #[test]
@@ -893,7 +884,7 @@ fn a_raised_door_gets_steps_from_the_ground() {
         assert_eq!(door.as_ref().map(|d| d["state"].clone()), Some(Value::from("placed")), "{door:?}");
         let g = glb_json(&out);
         let bin = glb_bin(&out);
-        let node = g["nodes"].as_array().unwrap().iter().find(|n| n["name"] == "face_004_opening_steps")?.clone();
+        let node = g["nodes"].as_array().unwrap().iter().find(|n| n["name"] == "face_004_steps")?.clone();
         // Its triangles in the building's frame (the root node turns it Y-up): z is height.
         let mesh = &g["meshes"][node["mesh"].as_u64().unwrap() as usize];
         let mut pts = Vec::new();

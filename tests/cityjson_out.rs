@@ -378,3 +378,28 @@ fn every_fixture_comes_out_cjval_clean_with_its_lower_lods() {
         lod2[0]["semantics"]["surfaces"].as_array().unwrap().iter().map(|s| s["type"].as_str().unwrap()).collect();
     assert!(types.is_superset(&BTreeSet::from(["WallSurface", "RoofSurface", "GroundSurface"])), "{types:?}");
 }
+
+/// The steps up to a raised door are a `BuildingInstallation` of function `stairs` in the LoD 3
+/// output, a child of the building, and the file passes cjval.
+#[test]
+fn the_steps_up_to_a_raised_door_are_an_installation() {
+    let tmp = tempfile::tempdir().unwrap();
+    let shell = tmp.path().join("raised.obj");
+    std::fs::write(&shell, RAISED_DOOR_HOUSE).unwrap();
+    let recipe = tmp.path().join("r.proxy");
+    std::fs::write(&recipe, "shell \"raised.obj\"\nstyle \"a georgian brick house\"\nface 4 = opening\n").unwrap();
+    let out = tmp.path().join("raised.city.json");
+    let o = run(&["build", recipe.to_str().unwrap(), "-o", out.to_str().unwrap()]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let text = std::fs::read_to_string(&out).unwrap();
+    assert_eq!(problems(&text), Vec::<String>::new());
+    let cj: Value = serde_json::from_str(&text).unwrap();
+    let stairs: Vec<&Value> = cj["CityObjects"]
+        .as_object()
+        .unwrap()
+        .values()
+        .filter(|o| o["type"] == "BuildingInstallation" && o["attributes"]["function"] == "stairs")
+        .collect();
+    assert_eq!(stairs.len(), 1, "one flight: {}", cj["CityObjects"]);
+    assert_eq!(stairs[0]["attributes"]["proxybuild_slot"], "face_004");
+}

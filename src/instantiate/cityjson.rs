@@ -325,10 +325,10 @@ fn made_by(c: &Component) -> Map<String, Value> {
     m
 }
 
-/// Whether a component is written as a `BuildingInstallation` of its own: the edge components
-/// and the chimneys.
+/// Whether a component is written as a `BuildingInstallation` of its own: the edge components,
+/// the chimneys and the steps up to a door.
 fn is_edge_role(c: &Component) -> bool {
-    c.kind == SlotKind::Edge || c.role == "chimney"
+    c.kind == SlotKind::Edge || c.role == "chimney" || c.role == "steps"
 }
 
 /// The building as one feature: the input's object (with `object` as its id where the
@@ -355,7 +355,8 @@ pub fn feature(b: &Building, provenance: &Provenance, object: &str, frame: Frame
                 continue;
             }
             let mut attributes = made_by(c);
-            attributes.insert("function".into(), c.role.clone().into());
+            let function = if c.role == "steps" { "stairs" } else { c.role.as_str() };
+            attributes.insert("function".into(), function.into());
             let o = CityObject {
                 kind: "BuildingInstallation".into(),
                 attributes,

@@ -4,8 +4,9 @@
 //! (at most `RISER_M`) on treads of `TREAD_M`. The flight is placed under the same hard
 //! constraints as a component — tested against the shell but the door and the faces around it,
 //! and against every component placed — and is left out whole where it would collide. It
-//! belongs to no slot: one component per door (`face_012_opening_steps`), rebuilt with every
-//! build, before the surfaces' trim (a plinth stops short of it).
+//! belongs to no slot: one component per door (`face_012_steps`, role `steps`; in CityJSON a
+//! `BuildingInstallation` of function `stairs`), rebuilt with every build, before the surfaces'
+//! trim (a plinth stops short of it).
 
 use std::collections::BTreeSet;
 
@@ -100,14 +101,7 @@ pub(super) fn add(ctx: &mut Ctx, world: &mut World, b: &mut Building) {
         }
         let boxes = m.boxes.clone().into();
         let instances = vec![Instance { mesh: ctx.store(None, m), rot: Quat::IDENTITY, t: Vec3::ZERO }];
-        b.components.push(Component::unslotted(
-            format!("face_{f:03}_opening_steps"),
-            f,
-            "opening",
-            instances,
-            boxes,
-            hosts,
-        ));
+        b.components.push(Component::unslotted(format!("face_{f:03}_steps"), f, "steps", instances, boxes, hosts));
     }
 }
 

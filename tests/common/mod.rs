@@ -356,3 +356,12 @@ pub fn combine_cityjson(src: &Path, dst: &Path, lod: &str) {
         "boundaries": surfaces, "semantics": {"surfaces": sem, "values": values}}]}});
     std::fs::write(dst, serde_json::to_vec(&cj).unwrap()).unwrap();
 }
+
+/// A house whose ground floor is raised half a metre: a box 8 × 6 × 6 m, its front wall cut
+/// round a door whose sill is 0.5 m up (OBJ, Z up).
+pub const RAISED_DOOR_HOUSE: &str = "\
+v 0 0 0\nv 8 0 0\nv 8 0 0.5\nv 4 0 0.5\nv 3 0 0.5\nv 0 0 0.5\nv 0 0 6\nv 3 0 6\nv 4 0 6\nv 8 0 6\nv 3 0 2.7\nv 4 0 2.7
+v 0 6 0\nv 8 6 0\nv 8 6 6\nv 0 6 6
+f 1 2 3 4 5 6\nf 6 5 11 8 7\nf 4 3 10 9 12\nf 11 12 9 8\nf 5 4 12 11
+f 14 13 16 15\nf 1 6 7 16 13\nf 2 14 15 10 3\nf 1 13 14 2\nf 7 8 9 10 15 16
+";
