@@ -11,7 +11,7 @@ import { GLTFLoader } from 'three/examples/jsm/loaders/GLTFLoader.js';
 export const ROLE_COLOURS = {
   empty_wall: 0xd9cfc1, floor: 0x8d8d8d, flat_roof: 0x5a7d9a, sloped_roof: 0xb5523b,
   opening: 0x7a4e2d, window: 0x5fb3e6, pillar: 0xe0b040, beam: 0x6b3f1f, railing: 0x444444,
-  diagonal_brace: 0x9b59b6, pipe: 0x2e8b57, shell: 0xbbbbbb,
+  diagonal_brace: 0x9b59b6, pipe: 0x2e8b57, shell: 0xbbbbbb, chimney: 0xc0392b, steps: 0x9e9e9e,
 };
 const DIAG_COLOURS = { collision: 0xff0000, infeasible: 0xff8800, fallback: 0xffdd00 };
 const SKY = 0xcfdde8;
