@@ -896,6 +896,12 @@ fn a_raised_door_gets_steps_from_the_ground() {
         Some((foot, top, pts.len()))
     };
     assert_eq!(steps("low"), None, "no steps at low");
+    // On a site falling 1 m to the back, the flight still starts at the foot of the front wall.
+    std::fs::write(&shell, RAISED_DOOR_HOUSE.replace("v 0 6 0\nv 8 6 0", "v 0 6 -1\nv 8 6 -1")).unwrap();
+    let (foot, top, _) = steps("medium").expect("steps on the sloping site");
+    // The building's frame stands on its lowest point, the back's foot: the front's is 1 m up.
+    assert!((foot - 1.0).abs() < 1e-3 && (top - 1.5).abs() < 1e-3, "from the front wall's foot: {foot}..{top}");
+    std::fs::write(&shell, RAISED_DOOR_HOUSE).unwrap();
     for d in ["medium", "high"] {
         let (foot, top, n) = steps(d).unwrap_or_else(|| panic!("steps at {d}"));
         assert!(foot.abs() < 1e-3 && (top - 0.5).abs() < 1e-3, "{d}: from the ground to the sill, {foot}..{top}");

@@ -1,6 +1,7 @@
 //! Steps up to a door whose sill stands above the ground (a raised ground floor), at `detail
 //! medium` and `high`, after every slot is placed: a flight of solid steps in front of the door,
-//! as wide as it and a little more, rising from the building's ground to the sill in equal risers
+//! as wide as it and a little more, rising from the ground at the door (the foot of the wall
+//! under it, else the building's lowest point) to the sill in equal risers
 //! (at most `RISER_M`) on treads of `TREAD_M`. The flight is placed under the same hard
 //! constraints as a component — tested against the shell but the door and the faces around it,
 //! and against every component placed — and is left out whole where it would collide. It
@@ -82,6 +83,23 @@ pub(super) fn add(ctx: &mut Ctx, world: &mut World, b: &mut Building) {
             .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), x| (a.min(x), b.max(x)));
         let bottom = fm.centre + along * ((lo + hi) / 2.0) + DVec3::Z * (zmin - fm.centre.z);
         let bottom = bottom - out * (bottom - fm.centre).dot(out);
+        // The ground in front of the door: the lowest foot of the upright faces at its sill (on a
+        // sloping site the wall under a door reaches the terrain there), else the building's.
+        let sill: Vec<usize> = shell.faces[f]
+            .rings
+            .first()
+            .into_iter()
+            .flatten()
+            .map(|&v| v as usize)
+            .filter(|&v| shell.vertices[v].z < zmin + 0.01)
+            .collect();
+        let here = sill
+            .iter()
+            .flat_map(|&v| ctx.vertex_faces[v].iter().copied())
+            .filter(|&g| g != f && ctx.g.faces[g].normal.z.abs() < 0.2)
+            .flat_map(|g| shell.faces[g].rings.first().into_iter().flatten().map(|&v| shell.vertices[v as usize].z))
+            .fold(f64::INFINITY, f64::min);
+        let ground = if here.is_finite() { here.max(ground) } else { ground };
         let m = flight("stone_ashlar", bottom, out, along, (hi - lo) / 2.0, ground);
         if m.boxes.is_empty() {
             continue;
