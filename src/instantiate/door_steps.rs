@@ -56,7 +56,7 @@ pub(super) fn flight(material: &str, bottom: DVec3, out: DVec3, along: DVec3, ha
 /// against `world`.
 pub(super) fn add(ctx: &mut Ctx, world: &mut World, b: &mut Building) {
     let shell = ctx.shell;
-    let ground = shell.vertices.iter().map(|v| v.z).fold(f64::INFINITY, f64::min);
+    let ground = ctx.g.bbox_min.z;
     let doors: Vec<usize> = b
         .components
         .iter()

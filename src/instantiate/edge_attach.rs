@@ -49,7 +49,7 @@ pub(super) fn edge_attach(
     }
     let dir = (b - a) / len;
     let n = outward(ctx, s.id, dir);
-    let (width, depth) = section(&s.role, theta);
+    let (width, depth) = section_of(&s.role, theta);
     let generator = asset.generator().to_string();
     let section = match theta.get("cross_section") {
         Some(ParamValue::Text(x)) => x.clone(),
@@ -147,14 +147,14 @@ fn slimmer(
     slimmer_thetas(asset, names, theta, fallback)
         .into_iter()
         .map(|t| {
-            let (w, d) = section(role, &t);
+            let (w, d) = section_of(role, &t);
             (w, d, t)
         })
         .collect()
 }
 
 /// A swept member's section (width × depth) from θ.
-fn section(role: &str, t: &BTreeMap<String, ParamValue>) -> (f64, f64) {
+fn section_of(role: &str, t: &BTreeMap<String, ParamValue>) -> (f64, f64) {
     match role {
         "beam" => (number(t, "width_m", 0.15), number(t, "depth_m", 0.2)),
         "pipe" => (2.0 * number(t, "radius_m", 0.05), 2.0 * number(t, "radius_m", 0.05)),

@@ -701,9 +701,9 @@ pub(super) fn key(asset: &Asset, theta: &BTreeMap<String, ParamValue>, dims: &[f
 }
 
 /// θ with the sizes `names` slimmer, for further tries where the first collides: 60% of each,
-/// then 36%, for an asset other than the role's fallback no slimmer than the least its catalog
-/// range offers (fixed values are kept), so a stone member is tried slimmer in stone before
-/// another asset is tried at all. Without the sizes θ already had.
+/// then 36%, for an asset other than the role's fallback the closest to that its catalog offers
+/// (`Support::closest`: a range's least at most), so a stone member is tried slimmer in stone
+/// before another asset is tried at all. Never larger than θ, and without the sizes θ already had.
 pub(super) fn slimmer_thetas(
     asset: &Asset,
     names: &[&str],
@@ -715,14 +715,14 @@ pub(super) fn slimmer_thetas(
         let mut t = theta.clone();
         for &name in names {
             let Some(ParamValue::Number(x)) = theta.get(name) else { continue };
-            let least = match asset.params.get(name) {
-                _ if fallback => 0.0,
-                Some(crate::library::Support::Range(lo, _)) => *lo,
-                Some(_) => *x,
-                None if asset.is_procedural() => 0.0,
+            let want = ParamValue::Number(x * k);
+            let offered = match asset.params.get(name) {
+                _ if fallback => x * k,
+                Some(support) => crate::params::num(Some(&support.closest(&want))).unwrap_or(*x),
+                None if asset.is_procedural() => x * k,
                 None => *x,
             };
-            t.insert(name.into(), ParamValue::Number(crate::geom::round6((x * k).max(least).min(*x))));
+            t.insert(name.into(), ParamValue::Number(crate::geom::round6(offered.min(*x))));
         }
         if t != *theta && out.last() != Some(&t) {
             out.push(t);

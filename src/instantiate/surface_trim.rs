@@ -97,7 +97,7 @@ pub(super) fn add(ctx: &mut Ctx, world: &mut World, b: &mut Building) {
         })
         .collect();
     let shell = ctx.shell;
-    let ground = shell.vertices.iter().map(|v| v.z).fold(f64::INFINITY, f64::min);
+    let ground = ctx.g.bbox_min.z;
     let mut runs: Vec<Run> = Vec::new();
     for (&f, (role, _)) in &role_of {
         let n = ctx.g.faces[f].normal;

@@ -12,6 +12,8 @@ use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 use std::sync::{Arc, Mutex, OnceLock};
 
+use xxhash_rust::xxh3::xxh3_64;
+
 use crate::library::{Material, Pattern};
 
 /// Texels on a side of every map.
@@ -53,24 +55,12 @@ pub fn keep_on_disk(dir: PathBuf) {
     let _ = DISK.set(dir);
 }
 
-/// This file's text, hashed when compiled: part of every disk cache key.
+/// This file's text: part of every disk cache key.
 const SOURCE: &str = include_str!("texture.rs");
-
-const fn fnv64(bytes: &[u8]) -> u64 {
-    let mut h = 0xcbf2_9ce4_8422_2325u64;
-    let mut i = 0;
-    while i < bytes.len() {
-        h = (h ^ bytes[i] as u64).wrapping_mul(0x0000_0100_0000_01b3);
-        i += 1;
-    }
-    h
-}
-
-const SOURCE_HASH: u64 = fnv64(SOURCE.as_bytes());
-const MAGIC: &[u8; 8] = b"PBMAPS1\n";
+const MAGIC: &[u8; 8] = b"PBMAPS2\n";
 
 fn disk_path(dir: &Path, key: &str) -> PathBuf {
-    let h = fnv64(format!("{SOURCE_HASH:016x}|{SIZE}|{key}").as_bytes());
+    let h = xxh3_64(format!("{:016x}|{SIZE}|{key}", xxh3_64(SOURCE.as_bytes())).as_bytes());
     dir.join(format!("{h:016x}.maps"))
 }
 
@@ -82,7 +72,7 @@ fn kept_bytes(b: &Baked) -> Vec<u8> {
     for v in [&b.base_color, &b.normal, &b.metallic_roughness] {
         out.extend((v.len() as u32).to_le_bytes());
     }
-    out.extend(fnv64(&payload).to_le_bytes());
+    out.extend(xxh3_64(&payload).to_le_bytes());
     out.extend(payload);
     out
 }
@@ -94,7 +84,7 @@ fn read_kept(bytes: &[u8]) -> Option<Baked> {
     let (a, b, c) = (n(0)?, n(1)?, n(2)?);
     let hash = u64::from_le_bytes(rest.get(12..20)?.try_into().ok()?);
     let payload = rest.get(20..)?;
-    if payload.len() != a + b + c || fnv64(payload) != hash {
+    if payload.len() != a + b + c || xxh3_64(payload) != hash {
         return None;
     }
     Some(Baked {
@@ -392,7 +382,7 @@ mod tests {
         let at = changed.len() / 2;
         changed[at] ^= 1;
         assert!(read_kept(&changed).is_none());
-        assert!(read_kept(b"PBMAPS0\n").is_none());
+        assert!(read_kept(b"PBMAPS1\n").is_none());
         // Keys differ by what is baked.
         let dir = Path::new("/x");
         assert_ne!(disk_path(dir, "brick_red|a"), disk_path(dir, "brick_red|b"));
