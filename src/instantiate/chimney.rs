@@ -19,6 +19,7 @@ use glam::{DVec2, DVec3, Quat, Vec3};
 use super::placement::{Ctx, describe_hits};
 use super::world::World;
 use super::{Building, Component, Diagnostic, Instance};
+use crate::library::Library;
 use crate::library::mesh::{Detail, Mesh};
 use crate::params::ParamValue;
 use crate::recipe::SlotKind;
@@ -51,14 +52,12 @@ fn preferred(k: usize, n: usize) -> f64 {
     if n == 1 { 0.25 } else { (k as f64 + 0.5) / n as f64 }
 }
 
-/// The stack's material: the walls' where they are masonry, else red brick.
-fn stack_material(wall: &str) -> String {
+/// The stack's material: the walls' where the library says they are masonry (brick, stone,
+/// concrete: a concrete block gets a concrete stack), else red brick (a rendered, timber or clad
+/// house has a brick stack).
+fn stack_material(wall: &str, lib: &Library) -> String {
     let base = wall.split('~').next().unwrap_or(wall);
-    if base.starts_with("brick") || ["stone_ashlar", "limestone", "granite"].contains(&base) {
-        wall.to_string()
-    } else {
-        "brick_red".to_string()
-    }
+    if lib.materials.get(base).is_some_and(|m| m.masonry) { wall.to_string() } else { "brick_red".to_string() }
 }
 
 /// One stack in the building frame: `c` the centre of its plan footprint, `along` and `down` the
@@ -200,7 +199,7 @@ pub(super) fn add(ctx: &mut Ctx, world: &mut World, b: &mut Building) {
     let mut planes = planes(ctx, b);
     let Some(n) = planes.iter().map(|p| p.wants).max() else { return };
     planes.sort_by(|a, c| c.area.total_cmp(&a.area).then(a.main.cmp(&c.main)));
-    let material = stack_material(&ctx.wall_material);
+    let material = stack_material(&ctx.wall_material, ctx.cx.lib);
     let mut on = vec![0usize; planes.len()];
     for i in 0..n {
         on[i % planes.len()] += 1;
@@ -314,14 +313,20 @@ fn place(
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::params::ParamTable;
+    use crate::roles::RoleTable;
 
     #[test]
     fn stacks_are_spread_and_built_of_masonry() {
         assert_eq!(preferred(0, 1), 0.25);
         assert_eq!([preferred(0, 2), preferred(1, 2)], [0.25, 0.75]);
-        assert_eq!(stack_material("brick_yellow~aabbcc"), "brick_yellow~aabbcc");
-        assert_eq!(stack_material("plaster_lime"), "brick_red");
-        assert_eq!(stack_material("oak"), "brick_red");
+        let lib = Library::shipped(&RoleTable::shipped(), &ParamTable::shipped()).expect("the shipped library");
+        assert_eq!(stack_material("brick_yellow~aabbcc", &lib), "brick_yellow~aabbcc");
+        assert_eq!(stack_material("granite", &lib), "granite");
+        assert_eq!(stack_material("concrete", &lib), "concrete");
+        assert_eq!(stack_material("plaster_lime", &lib), "brick_red");
+        assert_eq!(stack_material("oak", &lib), "brick_red");
+        assert_eq!(stack_material("no_such_material", &lib), "brick_red");
     }
 
     #[test]
