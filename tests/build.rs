@@ -932,3 +932,51 @@ fn verge_boards_follow_the_style_at_high_detail() {
     assert_eq!(painted("without", "a victorian house in red brick without bargeboards"), 0);
     assert_eq!(painted("bauhaus", "a bauhaus block in white render"), 0);
 }
+
+/// A box under a gable roof that oversails its walls by 0.6 m (as real LoD2 roofs do): the wall
+/// tops lie in the roof planes, not on their edges.
+const OVERSAILING_ROOF_HOUSE: &str = "\
+v 0 0 0\nv 8 0 0\nv 8 6 0\nv 0 6 0\nv 0 0 5\nv 8 0 5\nv 8 6 5\nv 0 6 5\nv 0 3 8\nv 8 3 8
+v -0.5 -0.6 4.4\nv 8.5 -0.6 4.4\nv 8.5 3 8\nv -0.5 3 8\nv -0.5 6.6 4.4\nv 8.5 6.6 4.4
+f 1 4 3 2\nf 1 2 6 5\nf 3 4 8 7\nf 4 1 5 9 8\nf 2 3 7 10 6\nf 11 12 13 14\nf 16 15 14 13
+";
+
+/// A downpipe up a wall's corner meets the roof that oversails it: it is built stopping short
+/// under the eave, from the ground, its θ saying the length built, rather than left out.
+#[test]
+fn a_downpipe_stops_under_an_oversailing_roof() {
+    let dir = tempfile::tempdir().unwrap();
+    let shell = dir.path().join("eaves.obj");
+    std::fs::write(&shell, OVERSAILING_ROOF_HOUSE).unwrap();
+    let body = "style \"a victorian brick house\"\npartition off\n\
+                edges where slope > 80 and z_min < 0.1 = pipe\nfaces where slope > 30 and slope < 80 = sloped_roof\n";
+    let r = recipe(dir.path(), &shell, body);
+    let out = dir.path().join("eaves.glb");
+    let j = build_json(&[r.to_str().unwrap(), "-o", out.to_str().unwrap()]);
+    assert_eq!(j["ncr"].as_f64(), Some(1.0), "{}", j["colliding"]);
+    let pipes: Vec<&Value> = j["slots"].as_array().unwrap().iter().filter(|s| s["role"] == "pipe").collect();
+    assert_eq!(pipes.len(), 4, "the four corners are pinned: {pipes:?}");
+    assert!(pipes.iter().all(|s| s["state"] == "placed"), "{pipes:?}");
+    let g = glb_json(&out);
+    let nodes: Vec<&Value> = g["nodes"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .filter(|n| n["name"].as_str().is_some_and(|x| x.ends_with("_pipe")))
+        .collect();
+    assert_eq!(nodes.len(), 4);
+    for n in nodes {
+        let length = n["extras"]["theta_i"]["length_m"].as_f64().unwrap();
+        assert!((2.5..4.8).contains(&length), "{}: stopped short of the 5 m corner: {length}", n["name"]);
+        // Drawn along its local x from its foot, which stands on the ground.
+        let mesh = &g["meshes"][n["mesh"].as_u64().unwrap() as usize];
+        let top = mesh["primitives"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .map(|p| g["accessors"][p["attributes"]["POSITION"].as_u64().unwrap() as usize]["max"][0].as_f64().unwrap())
+            .fold(f64::MIN, f64::max);
+        assert!((top - length).abs() < 1e-3, "{}: drawn {top} m long, θ says {length}", n["name"]);
+        assert!(n["translation"][2].as_f64().unwrap().abs() < 1e-3, "{}: from the ground", n["name"]);
+    }
+}

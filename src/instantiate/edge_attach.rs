@@ -66,9 +66,17 @@ pub(super) fn edge_attach(
     if ctx.cx.opts.constraints {
         sections.extend(slimmer(asset, &s.role, theta, fallback));
     }
+    // An upright downpipe that collides at every section (most often with a roof that
+    // oversails the wall, on a real shell) is then tried stopping short of its head, as a real
+    // one stops under the eave: by `SHORTER_PIPE_M` in turn, keeping at least half its length.
+    let upright_pipe = s.role == "pipe" && dir.z.abs() > 0.9 && ctx.cx.opts.constraints;
+    let shorter: &[f64] = if upright_pipe { &SHORTER_PIPE_M } else { &[] };
+    let tries = std::iter::once(0.0)
+        .chain(shorter.iter().copied().filter(|&c| c <= len / 2.0))
+        .flat_map(|cut| sections.iter().map(move |sec| (cut, sec)));
     let mut last = Failure::DoesNotFit("no section fits".into());
-    for (width, depth, theta) in sections {
-        let theta = &theta;
+    for (cut, (width, depth, theta)) in tries {
+        let (width, depth) = (*width, *depth);
         let half = (width.max(depth) / 2.0) as f32;
         // Trim at each end against earlier members there.
         let mut trim = [0.0f64; 2];
@@ -77,6 +85,8 @@ pub(super) fn edge_attach(
             trim[0] = joint_trim(ctx, s.id, e.v[0], dir, f64::from(half), &before);
             trim[1] = joint_trim(ctx, s.id, e.v[1], -dir, f64::from(half), &before);
         }
+        // The head is the higher end.
+        trim[usize::from(dir.z > 0.0)] += cut;
         let l = len - trim[0] - trim[1];
         if l < 0.05 {
             last = Failure::DoesNotFit(format!("trimmed at its joints it would be {:.2} m long", l));
@@ -118,11 +128,17 @@ pub(super) fn edge_attach(
         };
         let k =
             key(asset, theta, &[l as f32, width as f32, depth as f32, back as f32, up.x, up.y]) + &section + &generator;
+        // A pipe stopped short says so: its θ gives the length built.
+        let shortened = (cut > 0.0).then(|| {
+            let mut t = theta.clone();
+            t.insert("length_m".into(), ParamValue::Number(crate::geom::round6(len - cut)));
+            t
+        });
         match commit(
             ctx,
             world,
             s,
-            theta,
+            shortened.as_ref().unwrap_or(theta),
             Candidate { parts: vec![(Some(k), local, t)], rot, hosts: ctx.edge_hosts(s.id) },
         ) {
             Ok(c) => return Ok(c),
@@ -131,6 +147,9 @@ pub(super) fn edge_attach(
     }
     Err(last)
 }
+
+/// How much shorter at its head an upright pipe that collides is tried, in turn (m).
+const SHORTER_PIPE_M: [f64; 3] = [0.3, 0.6, 1.2];
 
 /// [`slimmer_thetas`] for a swept member, each with the section it gives.
 fn slimmer(
