@@ -979,4 +979,52 @@ fn a_downpipe_stops_under_an_oversailing_roof() {
         assert!((top - length).abs() < 1e-3, "{}: drawn {top} m long, θ says {length}", n["name"]);
         assert!(n["translation"][2].as_f64().unwrap().abs() < 1e-3, "{}: from the ground", n["name"]);
     }
+
+    // A corner split at 2.5 m (as a cut shell's storey line splits it) is one downpipe in two
+    // edges: the lower goes on into the upper, so only the upper has a hopper at its head.
+    let split = OVERSAILING_ROOF_HOUSE
+        .replace("v 8.5 6.6 4.4\n", "v 8.5 6.6 4.4\nv 0 0 2.5\n")
+        .replace("f 1 2 6 5\n", "f 1 2 6 5 17\n")
+        .replace("f 4 1 5 9 8\n", "f 4 1 17 5 9 8\n");
+    std::fs::write(&shell, split).unwrap();
+    let r = recipe(dir.path(), &shell, &body.replace("slope > 80 and z_min < 0.1", "slope > 80"));
+    let j = build_json(&[r.to_str().unwrap(), "-o", out.to_str().unwrap()]);
+    assert_eq!(j["ncr"].as_f64(), Some(1.0), "{}", j["colliding"]);
+    let placed = j["slots"].as_array().unwrap().iter().filter(|s| s["role"] == "pipe" && s["state"] == "placed");
+    assert_eq!(placed.count(), 5, "{}", j["slots"]);
+    let g = glb_json(&out);
+    // (foot, length, has a hopper: the head's box is wider than the pipe and its brackets)
+    let mut runs: Vec<(f64, f64, bool)> = g["nodes"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .filter(|n| n["name"].as_str().is_some_and(|x| x.ends_with("_pipe")))
+        .map(|n| {
+            let mesh = &g["meshes"][n["mesh"].as_u64().unwrap() as usize];
+            let max = |i: usize| {
+                mesh["primitives"]
+                    .as_array()
+                    .unwrap()
+                    .iter()
+                    .map(|p| {
+                        g["accessors"][p["attributes"]["POSITION"].as_u64().unwrap() as usize]["max"][i]
+                            .as_f64()
+                            .unwrap()
+                    })
+                    .fold(f64::MIN, f64::max)
+            };
+            (n["translation"][2].as_f64().unwrap(), max(0), max(1) > 0.1)
+        })
+        .collect();
+    runs.sort_by(|a, b| a.partial_cmp(b).unwrap());
+    let lower: Vec<_> = runs.iter().filter(|r| (r.1 - 2.5).abs() < 1e-3 && r.0.abs() < 1e-3).collect();
+    assert_eq!(lower.len(), 1, "the split corner's lower edge, whole: {runs:?}");
+    assert!(!lower[0].2, "no hopper where the pipe goes on up: {runs:?}");
+    // Drawn from the edge's first vertex, which may be its head: it spans 2.5 m up to under the eave.
+    let upper: Vec<_> = runs.iter().filter(|r| (r.0 - 2.5).abs() < 1e-3 || (r.0 - r.1 - 2.5).abs() < 1e-3).collect();
+    assert!(
+        upper.len() == 1 && upper[0].2 && upper[0].1 < 2.5,
+        "the upper edge stops short, with the hopper: {runs:?}"
+    );
+    assert_eq!(runs.iter().filter(|r| r.2).count(), 4, "one hopper a downpipe: {runs:?}");
 }

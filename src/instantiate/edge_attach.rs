@@ -69,8 +69,18 @@ pub(super) fn edge_attach(
     // An upright downpipe that collides at every section (most often with a roof that
     // oversails the wall, on a real shell) is then tried stopping short of its head, as a real
     // one stops under the eave: by `SHORTER_PIPE_M` in turn, keeping at least half its length.
-    let upright_pipe = s.role == "pipe" && dir.z.abs() > 0.9 && ctx.cx.opts.constraints;
-    let shorter: &[f64] = if upright_pipe { &SHORTER_PIPE_M } else { &[] };
+    let upright_pipe = s.role == "pipe" && dir.z.abs() > 0.9;
+    // A downpipe that goes on up into another pipe edge (a corner the cut shell split at a storey
+    // line) has no hopper at its head, only the run's top one has, and is never stopped short.
+    let head = if dir.z > 0.0 { e.v[1] } else { e.v[0] };
+    let goes_on = upright_pipe
+        && ctx.edges_at.get(&head).into_iter().flatten().any(|&o| {
+            let oe = &ctx.shell.edges[o];
+            let far = if oe.v[0] == head { oe.v[1] } else { oe.v[0] };
+            let up = (ctx.shell.vertices[far as usize] - ctx.shell.vertices[head as usize]).normalize_or_zero();
+            o != s.id && ctx.edge_role.get(&o).is_some_and(|r| r == "pipe") && up.z > 0.9
+        });
+    let shorter: &[f64] = if upright_pipe && !goes_on && ctx.cx.opts.constraints { &SHORTER_PIPE_M } else { &[] };
     let tries = std::iter::once(0.0)
         .chain(shorter.iter().copied().filter(|&c| c <= len / 2.0))
         .flat_map(|cut| sections.iter().map(move |sec| (cut, sec)));
@@ -103,7 +113,7 @@ pub(super) fn edge_attach(
         // still share one mesh): which end of an upright pipe is its head, which side of a
         // level beam its top.
         let sign = |x: f64, at: f64| if x.abs() > at { x.signum() as f32 } else { 0.0 };
-        let up = Vec3::new(sign(dir.z, 0.9), sign(y.z, 0.7), 0.0);
+        let up = Vec3::new(if goes_on { 0.0 } else { sign(dir.z, 0.9) }, sign(y.z, 0.7), 0.0);
         let t = v3(a + dir * trim[0]);
         let local = match &asset.geometry {
             Geometry::Mesh(m) => {
