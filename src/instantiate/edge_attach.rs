@@ -72,11 +72,11 @@ pub(super) fn edge_attach(
     let upright_pipe = s.role == "pipe" && dir.z.abs() > 0.9;
     // A downpipe that goes on up into another pipe edge (a corner the cut shell split at a storey
     // line) has no hopper at its head, only the run's top one has, and is never stopped short.
-    let head = if dir.z > 0.0 { e.v[1] } else { e.v[0] };
+    let head_end = usize::from(dir.z > 0.0);
+    let head = e.v[head_end];
     let goes_on = upright_pipe
         && ctx.edges_at.get(&head).into_iter().flatten().any(|&o| {
-            let oe = &ctx.shell.edges[o];
-            let far = if oe.v[0] == head { oe.v[1] } else { oe.v[0] };
+            let far = ctx.shell.edges[o].other_end(head);
             let up = (ctx.shell.vertices[far as usize] - ctx.shell.vertices[head as usize]).normalize_or_zero();
             o != s.id && ctx.edge_role.get(&o).is_some_and(|r| r == "pipe") && up.z > 0.9
         });
@@ -95,8 +95,7 @@ pub(super) fn edge_attach(
             trim[0] = joint_trim(ctx, s.id, e.v[0], dir, f64::from(half), &before);
             trim[1] = joint_trim(ctx, s.id, e.v[1], -dir, f64::from(half), &before);
         }
-        // The head is the higher end.
-        trim[usize::from(dir.z > 0.0)] += cut;
+        trim[head_end] += cut;
         let l = len - trim[0] - trim[1];
         if l < 0.05 {
             last = Failure::DoesNotFit(format!("trimmed at its joints it would be {:.2} m long", l));
@@ -201,8 +200,7 @@ fn joint_trim(ctx: &Ctx, me: usize, v: u32, out_dir: DVec3, half: f64, before: &
             continue;
         }
         let oh = ctx.member_half[&other];
-        let oe = &ctx.shell.edges[other];
-        let far = if oe.v[0] == v { oe.v[1] } else { oe.v[0] };
+        let far = ctx.shell.edges[other].other_end(v);
         let od = (ctx.shell.vertices[far as usize] - here).normalize_or_zero();
         let cos = out_dir.dot(od).clamp(-1.0, 1.0);
         if cos < -0.98 {

@@ -70,8 +70,7 @@ pub(super) fn repeat_along(
     for (k, v) in e.v.iter().enumerate() {
         if let Some(other) = corner(*v) {
             // Meet the other railing's set-back line.
-            let oe = &ctx.shell.edges[other];
-            let far = if oe.v[0] == *v { oe.v[1] } else { oe.v[0] };
+            let far = ctx.shell.edges[other].other_end(*v);
             let here = ctx.shell.vertices[*v as usize];
             let od = (ctx.shell.vertices[far as usize] - here).normalize_or_zero();
             let my_dir = if k == 0 { dir } else { -dir };

@@ -60,7 +60,10 @@ const SOURCE: &str = include_str!("texture.rs");
 const MAGIC: &[u8; 8] = b"PBMAPS2\n";
 
 fn disk_path(dir: &Path, key: &str) -> PathBuf {
-    let h = xxh3_64(format!("{:016x}|{SIZE}|{key}", xxh3_64(SOURCE.as_bytes())).as_bytes());
+    // The source's hash once a process, not once a map.
+    static SOURCE_HASH: OnceLock<u64> = OnceLock::new();
+    let source = *SOURCE_HASH.get_or_init(|| xxh3_64(SOURCE.as_bytes()));
+    let h = xxh3_64(format!("{source:016x}|{SIZE}|{key}").as_bytes());
     dir.join(format!("{h:016x}.maps"))
 }
 

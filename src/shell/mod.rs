@@ -173,6 +173,10 @@ pub struct Edge {
 }
 
 impl Edge {
+    /// The edge's vertex other than `v` (one of its two).
+    pub fn other_end(&self, v: u32) -> u32 {
+        if self.v[0] == v { self.v[1] } else { self.v[0] }
+    }
     /// A free-standing edge (OBJ `l` line) on no face.
     pub fn is_wire(&self) -> bool {
         self.faces.is_empty()
