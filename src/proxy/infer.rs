@@ -19,7 +19,7 @@
 use burn::nn::Linear;
 
 use super::batch::Batch;
-use super::matmul::matmul_acc;
+use super::matmul::{Kernel, matmul_acc_with};
 use super::model::{Encoder, Mlp};
 use crate::graph::{EDGE_DIM, FACE_DIM};
 
@@ -30,6 +30,8 @@ struct Dense {
     bias: Vec<f32>,
     d_in: usize,
     d_out: usize,
+    /// The matrix kernel its products run on (every kernel gives the same bits).
+    kernel: Kernel,
 }
 
 impl Dense {
@@ -42,7 +44,13 @@ impl Dense {
             Some(b) => b.val().into_data().try_to_vec::<f32>().ok()?,
             None => vec![0.0; d_out],
         };
-        (weight.len() == d_in * d_out && bias.len() == d_out).then_some(Dense { weight, bias, d_in, d_out })
+        (weight.len() == d_in * d_out && bias.len() == d_out).then_some(Dense {
+            weight,
+            bias,
+            d_in,
+            d_out,
+            kernel: Kernel::selected(),
+        })
     }
 
     /// Rows `r0..r0 + k` of the weight: the part of the layer that reads input columns `r0..r0 + k`.
@@ -62,7 +70,7 @@ impl Dense {
     /// `x · W + b` for `m` rows of `x`.
     fn forward(&self, x: &[f32], m: usize) -> Vec<f32> {
         let mut out = self.bias_rows(m);
-        matmul_acc(&mut out, x, self.rows(0, self.d_in), m, self.d_in, self.d_out);
+        matmul_acc_with(self.kernel, &mut out, x, self.rows(0, self.d_in), (m, self.d_in, self.d_out));
         out
     }
 }
@@ -156,7 +164,7 @@ impl Perceptron {
     /// Adds input piece `x` (`m × k`, the columns `c0..c0 + k` of the concatenated input) to the
     /// first layer's accumulator `acc`.
     fn piece(&self, acc: &mut [f32], x: &[f32], m: usize, c0: usize, k: usize) {
-        matmul_acc(acc, x, self.l1.rows(c0, k), m, k, self.l1.d_out);
+        matmul_acc_with(self.l1.kernel, acc, x, self.l1.rows(c0, k), (m, k, self.l1.d_out));
     }
 
     /// The columns `c0..c0 + k` of the first layer applied to the `m` rows of `x` alone (no bias).
@@ -179,7 +187,7 @@ impl Perceptron {
                 *v += b;
             }
         }
-        matmul_acc(out, acc, self.l2.rows(0, self.l2.d_in), m, self.l2.d_in, self.l2.d_out);
+        matmul_acc_with(self.l2.kernel, out, acc, self.l2.rows(0, self.l2.d_in), (m, self.l2.d_in, self.l2.d_out));
     }
 
     /// The rest of the perceptron once its first layer's accumulator is complete.
@@ -412,6 +420,26 @@ impl Inference {
         shapes_fit.then_some(inf)
     }
 
+    /// The same forward on another matrix kernel (the same bits: [`super::matmul`]), to check
+    /// the code paths this CPU has against each other.
+    pub fn with_kernel(mut self, kernel: Kernel) -> Inference {
+        let mut all: Vec<&mut Perceptron> = vec![&mut self.phi_f, &mut self.phi_e, &mut self.phi_g];
+        for r in &mut self.rounds {
+            all.extend([&mut r.edge, &mut r.face, &mut r.global]);
+        }
+        all.extend([&mut self.head_f, &mut self.head_e]);
+        for p in all {
+            p.l1.kernel = kernel;
+            p.l2.kernel = kernel;
+        }
+        self
+    }
+
+    /// The matrix kernel its products run on.
+    pub fn kernel(&self) -> Kernel {
+        self.phi_f.l1.kernel
+    }
+
     /// The perceptron that reads the faces' mean (its first layer's columns `h..2h`) once the
     /// faces of stage `r` are known: stage 0 is the embedding, stage `r` the update of round
     /// `r - 1`. Round `r`'s edge update where there is an edge stream, the edge head after the
@@ -505,7 +533,7 @@ impl Inference {
                     let mut acc = p.l1.bias_rows(rows);
                     faces_to_edges.add_mean(&mut acc, from_faces, h, e0);
                     add_per_building(&mut acc, &per_building, &edge_graph[e0..e0 + rows], h);
-                    matmul_acc(&mut acc, &x, &r.edge_own, rows, k, h);
+                    matmul_acc_with(p.l1.kernel, &mut acc, &x, &r.edge_own, (rows, k, h));
                     p.finish_add(block, &mut acc, rows);
                 });
             }
@@ -585,12 +613,14 @@ impl Inference {
 }
 
 /// Row-wise softmax of `rows × n` logits, as burn computes it (shifted by the row's maximum).
+/// The exponential is the `libm` crate's, plain Rust: the platform's `expf` picks an FMA variant
+/// at run time on some CPUs, whose last bit may differ.
 pub fn softmax_rows(logits: &[f32], n: usize) -> Vec<f32> {
     let mut out = Vec::with_capacity(logits.len());
     for row in logits.chunks_exact(n.max(1)) {
         let max = row.iter().copied().fold(f32::NEG_INFINITY, f32::max);
         let start = out.len();
-        out.extend(row.iter().map(|&x| (x - max).exp()));
+        out.extend(row.iter().map(|&x| libm::expf(x - max)));
         let sum: f32 = out[start..].iter().sum();
         for v in &mut out[start..] {
             *v /= sum;
@@ -660,6 +690,20 @@ mod tests {
                 assert_eq!(many.edge, one.edge, "{n} threads, {} faces", b.n_faces);
             }
         }
+    }
+
+    #[test]
+    fn the_same_bits_on_every_kernel_this_cpu_has() {
+        // The portable kernel is what a CPU without AVX2 runs; AVX2 what one without AVX-512 runs.
+        let (_, inf) = shipped();
+        let b = batch_of(&[0, 66, 153]);
+        let want = inf.clone().with_kernel(Kernel::Portable).forward(&b);
+        for k in [Kernel::Avx2, Kernel::Avx512].into_iter().filter(|k| k.available()) {
+            let got = inf.clone().with_kernel(k).forward(&b);
+            assert!(got.face.iter().zip(&want.face).all(|(x, y)| x.to_bits() == y.to_bits()), "{k:?} faces");
+            assert!(got.edge.iter().zip(&want.edge).all(|(x, y)| x.to_bits() == y.to_bits()), "{k:?} edges");
+        }
+        assert_eq!(inf.kernel(), Kernel::selected());
     }
 
     #[test]

@@ -146,7 +146,7 @@ pub fn admit(p: &[f32], logits: &[f32], ok: &[bool]) -> Vec<f32> {
         logits.iter().enumerate().filter(|(i, _)| admissible(*i)).map(|(_, l)| *l).fold(f32::NEG_INFINITY, f32::max);
     let exps: Vec<f32> = (0..ok.len())
         .map(|i| match logits.get(i) {
-            Some(l) if admissible(i) && top.is_finite() && l.is_finite() => (l - top).exp(),
+            Some(l) if admissible(i) && top.is_finite() && l.is_finite() => libm::expf(l - top),
             _ => 0.0,
         })
         .collect();
