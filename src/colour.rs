@@ -8,6 +8,7 @@
 use std::collections::BTreeMap;
 use std::sync::OnceLock;
 
+use crate::num::Clamp;
 use serde::Deserialize;
 
 /// The value of a colour parameter that leaves the material's own colour.
@@ -173,7 +174,7 @@ pub fn to_hex(c: [u8; 3]) -> String {
 
 /// `c` moved `t` of the way towards `towards`, in sRGB.
 pub fn mix(c: [u8; 3], towards: [u8; 3], t: f64) -> [u8; 3] {
-    let m = |a: u8, b: u8| (f64::from(a) + (f64::from(b) - f64::from(a)) * t).round().clamp(0.0, 255.0) as u8;
+    let m = |a: u8, b: u8| (f64::from(a) + (f64::from(b) - f64::from(a)) * t).round().clamped(0.0, 255.0) as u8;
     [m(c[0], towards[0]), m(c[1], towards[1]), m(c[2], towards[2])]
 }
 
@@ -188,7 +189,7 @@ pub fn linear(c: [u8; 3]) -> [f64; 3] {
 
 /// A linear 0–1 value → its sRGB byte: [`linear`]'s inverse, for baked texture maps.
 pub fn srgb(v: f64) -> u8 {
-    let v = v.clamp(0.0, 1.0);
+    let v = v.clamped(0.0, 1.0);
     let s = if v <= 0.003_130_8 { 12.92 * v } else { 1.055 * v.powf(1.0 / 2.4) - 0.055 };
     (s * 255.0).round() as u8
 }

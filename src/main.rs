@@ -63,10 +63,19 @@ fn main() -> ExitCode {
     if let Some(dir) = maps_cache() {
         proxybuild::instantiate::texture::keep_on_disk(dir);
     }
-    match run(cli.command) {
+    // A panic anywhere in a command is our bug: one line that says so, exit 1 (a backtrace only
+    // with RUST_BACKTRACE); the engine already turns its own into `internal-error` outcomes.
+    let result = proxybuild::fault::catch_mut(|| run(cli.command))
+        .unwrap_or_else(|fault| Err(Failure { code: 1, error: fault.into() }));
+    match result {
         Ok(()) => ExitCode::SUCCESS,
         Err(f) => {
-            eprintln!("error: {:#}", f.error);
+            match f.error.downcast_ref::<proxybuild::fault::Fault>() {
+                Some(fault) => {
+                    eprintln!("error[internal-error]: {} ({})", fault.detail(), proxybuild::fault::REPORT_IT)
+                }
+                None => eprintln!("error: {:#}", f.error),
+            }
             ExitCode::from(f.code)
         }
     }

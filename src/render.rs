@@ -5,6 +5,7 @@
 //! RGB image; the binary writes the PNG. Our own because it is a hundred lines and the pictures
 //! must come out the same on every machine (no GPU, no driver).
 
+use crate::num::Clamp;
 use glam::{DVec2, DVec3, DVec4};
 use image::{Rgb, RgbImage};
 
@@ -80,7 +81,7 @@ impl Mips {
     /// Trilinear at level of detail `lod` (0 the full size; log2 of texels per pixel).
     fn sample(&self, uv: DVec2, lod: f64) -> [f32; 3] {
         let top = (self.levels.len() - 1) as f64;
-        let lod = lod.clamp(0.0, top);
+        let lod = lod.clamped(0.0, top);
         let (l0, f) = (lod.floor() as usize, (lod - lod.floor()) as f32);
         let a = self.bilinear(l0, uv);
         if f <= 0.0 || l0 + 1 >= self.levels.len() {
@@ -94,7 +95,7 @@ impl Mips {
 /// A linear colour (with its alpha) as the picture shows it: sRGB-ish, a transparent one blended
 /// with white.
 fn display(c: [f32; 4]) -> [u8; 3] {
-    let mix = |x: f32| ((x.max(0.0).powf(1.0 / 2.2) * c[3] + (1.0 - c[3]) * 0.92) * 255.0).clamp(0.0, 255.0) as u8;
+    let mix = |x: f32| ((x.max(0.0).powf(1.0 / 2.2) * c[3] + (1.0 - c[3]) * 0.92) * 255.0).clamped(0.0, 255.0) as u8;
     [mix(c[0]), mix(c[1]), mix(c[2])]
 }
 
@@ -252,7 +253,7 @@ pub fn render_zoomed(scene: &Scene, w: u32, h: u32, views: &[(f64, f64)], zoom: 
         }
         for (a, b, colour, width) in &scene.lines {
             let (sa, sb) = (to_screen(*a), to_screen(*b));
-            let steps = ((sb.x - sa.x).abs().max((sb.y - sa.y).abs()).ceil() as usize).clamp(1, 8 * w as usize);
+            let steps = ((sb.x - sa.x).abs().max((sb.y - sa.y).abs()).ceil() as usize).clamped(1, 8 * w as usize);
             for t in 0..=steps {
                 let f = t as f64 / steps as f64;
                 let p = sa + (sb - sa) * f;

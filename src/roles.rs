@@ -2,6 +2,7 @@
 //! the construction operator of each, and the structural cost matrices C_fe and C_ff. The
 //! shipped table is compiled in; [`RoleTable::from_toml`] reads another. Pure.
 
+use crate::num::Clamp;
 use serde::Deserialize;
 
 /// The shipped table, `rules/roles.toml`.
@@ -148,7 +149,7 @@ impl RoleTable {
 
     /// Which face roles a face with this normal can take, by the roles' slope ranges.
     pub fn admissible(&self, normal: glam::DVec3) -> Vec<bool> {
-        let slope = normal.z.clamp(-1.0, 1.0).acos().to_degrees();
+        let slope = normal.z.clamped(-1.0, 1.0).acos().to_degrees();
         self.face
             .iter()
             .map(|r| r.slope.is_empty() || r.slope.iter().any(|[lo, hi]| (*lo..=*hi).contains(&slope)))

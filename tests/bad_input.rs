@@ -133,8 +133,8 @@ fn shells_over_the_limits() {
 fn coordinates_beyond_any_building() {
     expect_error(
         "far.obj",
-        b"v 0 0 0\nv 1 0 0\nv 0 1e9 0\nf 1 2 3\n",
-        &["far.obj", "coordinates out of range", "1.000e9 from the origin"],
+        b"v 0 0 0\nv 1 0 0\nv 0 1e10 0\nf 1 2 3\n",
+        &["far.obj", "coordinates out of range", "1.000e10 from the origin"],
     );
     // A CityJSON transform scaled 1e6 too far: a 1,000 km house.
     let cj = r#"{"type":"CityJSON","version":"2.0","transform":{"scale":[1000,1000,1000],"translate":[0,0,0]},

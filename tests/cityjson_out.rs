@@ -309,7 +309,7 @@ fn batch_writes_one_cityjson_per_input_the_same_whatever_the_jobs_and_resumes() 
         "--resume",
     ]);
     assert!(o.status.success(), "{}", stderr(&o));
-    assert!(stdout(&o).contains("2 ok, 0 failed, 3 skipped"), "{}", stdout(&o));
+    assert!(stdout(&o).contains("2 ok, 0 failed, 0 timed out, 3 skipped"), "{}", stdout(&o));
     assert_eq!(&std::fs::read(out.join("3dbag_b2.city.jsonl")).unwrap(), seq);
     assert_eq!(&std::fs::read(out.join("3dbag_v21_workshop_sample.city.json")).unwrap(), doc);
 }

@@ -451,6 +451,26 @@ async fn hostile_documents_do_not_stop_the_server() {
     assert!(md.contains("43 faces") && md.contains("cut by `partition`; 8 faces in the file"), "{h}");
 }
 
+/// Issue 40: a build that panics (the test-only trigger, for shells named `boom.obj` only) is an
+/// `internal-error` diagnostic on the document; the server goes on serving it and the others.
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn an_internal_error_is_a_diagnostic_and_the_server_goes_on() {
+    let (_d, ws) = workspace();
+    std::fs::copy(ws.join("house.obj"), ws.join("boom.obj")).unwrap();
+    proxybuild::fault::set_test_fault(Some("panic:boom.obj"));
+    let mut l = Lsp::start(&ws, json!({})).await;
+    let doc = ws.join("boom.proxy");
+    let p = l.open(&doc, "shell \"boom.obj\"\nstyle \"a modern house\"\n").await;
+    assert_eq!(codes(&p), vec![("internal-error".to_string(), 0)], "{p}");
+    let message = p["diagnostics"][0]["message"].as_str().unwrap();
+    assert!(message.contains("test fault") && message.contains("please report it"), "{message}");
+    let ok = ws.join("ok.proxy");
+    assert_eq!(codes(&l.open(&ok, "shell \"house.obj\"\n").await), vec![("partitioned".to_string(), 0)]);
+    // The same document again, still served.
+    l.change(&doc, 2, "shell \"boom.obj\"\nstyle \"a gothic house\"\n").await;
+    assert_eq!(codes(&l.publish(&uri(&doc)).await), vec![("internal-error".to_string(), 0)]);
+}
+
 /// A real editor: Neovim headless opens a recipe with errors and reads the diagnostics it got.
 #[test]
 fn neovim_receives_the_diagnostics() {

@@ -21,6 +21,7 @@ use serde_json::{Value as Json, json};
 use super::RoleAttributes;
 #[cfg(test)]
 use super::SemanticAttributes;
+use crate::num::Clamp;
 use crate::params::{ParamKind, ParamTable, ParamValue, ValueError};
 
 /// The `[llm]` table of `proxybuild.toml`.
@@ -365,13 +366,13 @@ fn json_to_value(v: &Json) -> Option<crate::recipe::Value> {
 /// Clamps a value of the right kind into its range.
 fn clamp(kind: &ParamKind, v: &Json) -> Option<ParamValue> {
     match (kind, v) {
-        (ParamKind::Number { min, max }, Json::Number(n)) => Some(ParamValue::Number(n.as_f64()?.clamp(*min, *max))),
+        (ParamKind::Number { min, max }, Json::Number(n)) => Some(ParamValue::Number(n.as_f64()?.clamped(*min, *max))),
         (ParamKind::Int { min, max }, Json::Number(n)) => {
-            Some(ParamValue::Int((n.as_f64()?.round() as i64).clamp(*min, *max)))
+            Some(ParamValue::Int((n.as_f64()?.round() as i64).clamped(*min, *max)))
         }
         (ParamKind::IntList { len, min, max }, Json::Array(a)) if a.len() == *len => a
             .iter()
-            .map(|x| x.as_f64().map(|f| (f.round() as i64).clamp(*min, *max)))
+            .map(|x| x.as_f64().map(|f| (f.round() as i64).clamped(*min, *max)))
             .collect::<Option<Vec<_>>>()
             .map(ParamValue::IntList),
         _ => None,

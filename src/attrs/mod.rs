@@ -13,6 +13,7 @@ use std::collections::BTreeMap;
 use serde::Serialize;
 
 use crate::graph::Graph;
+use crate::num::Clamp;
 use crate::params::num;
 use crate::params::{ParamTable, ParamValue};
 use crate::proxy::Prediction;
@@ -116,7 +117,7 @@ pub fn metric(shell: &Shell, g: &Graph, kind: SlotKind, id: usize, name: &str) -
                 "area" => f.area,
                 "width" => f.width_u,
                 "height" => f.height_v,
-                "slope" => f.normal.z.abs().clamp(0.0, 1.0).acos().to_degrees(),
+                "slope" => f.normal.z.abs().clamped(0.0, 1.0).acos().to_degrees(),
                 _ => return None,
             })
         }
@@ -127,7 +128,7 @@ pub fn metric(shell: &Shell, g: &Graph, kind: SlotKind, id: usize, name: &str) -
                 "z_min" => e.a.z.min(e.b.z) - ground,
                 "z_max" => e.a.z.max(e.b.z) - ground,
                 "length" => e.length,
-                "slope" => e.direction.z.abs().clamp(0.0, 1.0).asin().to_degrees(),
+                "slope" => e.direction.z.abs().clamped(0.0, 1.0).asin().to_degrees(),
                 _ => return None,
             })
         }
@@ -311,8 +312,8 @@ fn derive(
                 if let Some(ParamValue::IntList(grid)) = t.get("mullion_grid").cloned()
                     && let [c, r] = grid[..]
                 {
-                    let cols = (w / (1.2 / c as f64)).round().clamp(1.0, 8.0) as i64;
-                    let rows = (h / (1.5 / r as f64)).round().clamp(1.0, 8.0) as i64;
+                    let cols = (w / (1.2 / c as f64)).round().clamped(1.0, 8.0) as i64;
+                    let rows = (h / (1.5 / r as f64)).round().clamped(1.0, 8.0) as i64;
                     t.insert("mullion_grid".into(), ParamValue::IntList(vec![cols, rows]));
                 }
             }

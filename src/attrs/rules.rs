@@ -12,6 +12,7 @@ use super::proportions::{Ask, CountTarget};
 use super::semantic::{Anchors, Nearest, Target};
 use super::{RoleAttributes, SemanticAttributes};
 use crate::colour::{Lexicon, to_hex};
+use crate::num::Clamp;
 use crate::params::{ParamTable, ParamValue, toml_to_value};
 
 #[derive(Debug, Clone, Deserialize)]
@@ -71,7 +72,7 @@ impl Rhythm {
         let storey = self.storey_m.unwrap_or(d.storey);
         let default_window = crate::dataset::partition::PartitionOptions { storey, ..d }.window_height();
         let by = |v: Option<f64>, base: f64, f: Option<f64>, (lo, hi): (f64, f64)| match f {
-            Some(f) => Some(crate::geom::round6((v.unwrap_or(base) * f).clamp(lo, hi))),
+            Some(f) => Some(crate::geom::round6((v.unwrap_or(base) * f).clamped(lo, hi))),
             None => v,
         };
         Rhythm {
@@ -705,7 +706,7 @@ impl RuleBook {
                     }
                 }
                 Ask::Count { count, value } if self.proportions.counts[count].target == CountTarget::Storeys => {
-                    r.storeys = Some(value.clamp(1, 60) as u32);
+                    r.storeys = Some(value.clamped(1, 60) as u32);
                     evidence.push(format!("\"{}\"", h.phrase));
                 }
                 Ask::Count { .. } => {}
@@ -814,7 +815,7 @@ impl RuleBook {
                         // tenth of the range.
                         let x = crate::params::num(Some(v))
                             .map(|x| if x <= *min && f > 1.0 { min + (max - min) / 10.0 } else { x });
-                        x.map(|x| ParamValue::Number(crate::geom::round6((x * f).clamp(*min, *max))))
+                        x.map(|x| ParamValue::Number(crate::geom::round6((x * f).clamped(*min, *max))))
                     }
                     (
                         Change::Entry(i, n),
@@ -823,12 +824,12 @@ impl RuleBook {
                     ) => {
                         let mut xs = xs.clone();
                         if let Some(x) = xs.get_mut(i) {
-                            *x = n.clamp(*min, *max);
+                            *x = n.clamped(*min, *max);
                         }
                         Some(ParamValue::IntList(xs))
                     }
                     (Change::Set(n), crate::params::ParamKind::Int { min, max }, _) => {
-                        Some(ParamValue::Int(n.clamp(*min, *max)))
+                        Some(ParamValue::Int(n.clamped(*min, *max)))
                     }
                     _ => None,
                 };

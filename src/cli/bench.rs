@@ -5,6 +5,7 @@ use std::path::PathBuf;
 use clap::Args;
 
 use super::{Failure, ModelArgs, print_out};
+use proxybuild::num::Clamp;
 
 #[derive(Args)]
 pub struct BenchArgs {
@@ -53,14 +54,85 @@ pub struct BenchArgs {
     /// `--jobs` threads, against one thread in the same run; stage times per building.
     #[arg(long, value_name = "TILE", num_args = 0..)]
     pub batch: Option<Vec<PathBuf>>,
-    /// Worker threads for --batch (default: the cores).
+    /// Worker threads for --batch, --sweep and --fuzz (default: the cores).
     #[arg(long)]
     pub jobs: Option<usize>,
+    /// Sweep instead: every building of these files or folders (default: the shared fixtures,
+    /// `PROXYBUILD_SHARED_DATA` or `../shared/data`) through `batch` in `--sweep-styles` styles
+    /// at each of `--levels`: panics, timeouts, refusals, infeasible slots and NCR per style and
+    /// level. Exit 1 on a panic or a timeout.
+    #[arg(long, value_name = "PATH", num_args = 0..)]
+    pub sweep: Option<Vec<PathBuf>>,
+    /// Styles of a sweep (the first N of its list of 14).
+    #[arg(long, default_value_t = 10)]
+    pub sweep_styles: usize,
+    /// A sweep's levels of detail.
+    #[arg(long, value_delimiter = ',', default_value = "low,medium,high", value_parser = super::build::parse_detail)]
+    pub levels: Vec<proxybuild::instantiate::Detail>,
+    /// At medium and high, a sweep builds only every N-th of its styles (all at low).
+    #[arg(long, default_value_t = 1)]
+    pub sweep_sample: usize,
+    /// Soak the whole build path instead: this many cases drawn from `--seed` (generated
+    /// buildings deformed as real files are, any style, pins in and out of range, every level).
+    /// Exit 1 on a finding.
+    #[arg(long, value_name = "CASES")]
+    pub fuzz: Option<usize>,
+    /// The seed of `--fuzz`.
+    #[arg(long, default_value_t = 1)]
+    pub seed: u64,
+    /// Where `--fuzz` writes each finding's recipe and shell.
+    #[arg(long)]
+    pub out: Option<PathBuf>,
+    /// Seconds a building of `--sweep`, or a case of `--fuzz`, may take before it counts as
+    /// timed out.
+    #[arg(long, default_value_t = 120.0)]
+    pub timeout: f64,
     #[arg(long)]
     pub json: bool,
 }
 
 pub fn run(a: BenchArgs) -> Result<(), Failure> {
+    let print = |r: &serde_json::Value, human: fn(&serde_json::Value) -> String| match a.json {
+        true => print_out(&(serde_json::to_string_pretty(r).unwrap_or_default() + "\n")),
+        false => print_out(&human(r)),
+    };
+    if let Some(paths) = &a.sweep {
+        let inputs = if paths.is_empty() { super::sweep::default_inputs() } else { paths.clone() };
+        let sweep = super::sweep::Sweep {
+            inputs,
+            styles: a.sweep_styles,
+            levels: a.levels.clone(),
+            sample: a.sweep_sample,
+            jobs: a.jobs,
+            timeout_s: a.timeout,
+            model: a.model.clone(),
+        };
+        let r = super::sweep::run(&sweep)?;
+        print(&r, super::sweep::human)?;
+        let bad = r["panics"].as_u64().unwrap_or(0) + r["timed_out"].as_u64().unwrap_or(0);
+        return match bad {
+            0 => Ok(()),
+            n => Err(Failure { code: 1, error: anyhow::anyhow!("{n} buildings panicked or timed out") }),
+        };
+    }
+    if let Some(builds) = a.fuzz {
+        let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
+        let soak = super::soak::Soak {
+            builds,
+            seed: a.seed,
+            jobs: a.jobs.unwrap_or(cores),
+            timeout_s: a.timeout,
+            out: a.out.clone(),
+            model: a.model.clone(),
+        };
+        let r = super::soak::run(&soak)?;
+        print(&r, super::soak::human)?;
+        let findings = r["findings"].as_array().map_or(0, |f| f.len());
+        return match findings {
+            0 => Ok(()),
+            n => Err(Failure { code: 1, error: anyhow::anyhow!("{n} findings") }),
+        };
+    }
     if let Some(mb) = a.citygml {
         let r = citygml_bench(mb).map_err(|e| Failure { code: 1, error: e })?;
         if a.json {
@@ -98,7 +170,7 @@ pub fn run(a: BenchArgs) -> Result<(), Failure> {
         } else {
             a.recipe.clone()
         };
-        let r = proxybuild::lsp::bench::run(&exe, &recipes, a.reps.clamp(1, 50), a.pins.max(1))
+        let r = proxybuild::lsp::bench::run(&exe, &recipes, a.reps.clamped(1, 50), a.pins.max(1))
             .map_err(|e| Failure { code: 1, error: anyhow::anyhow!(e) })?;
         if a.json {
             return print_out(&(serde_json::to_string_pretty(&r).unwrap_or_default() + "\n"));
@@ -134,7 +206,7 @@ pub fn run(a: BenchArgs) -> Result<(), Failure> {
         );
         let recipe = std::path::Path::new("examples/timber_house.proxy");
         let example = match recipe.is_file() {
-            true => Some(example_levels(recipe, &a.model, a.reps.clamp(3, 20))?),
+            true => Some(example_levels(recipe, &a.model, a.reps.clamped(3, 20))?),
             false => None,
         };
         if a.json {
@@ -294,7 +366,7 @@ fn batch_bench(a: &BenchArgs, tiles: &[PathBuf]) -> Result<serde_json::Value, Fa
     };
     let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
     let jobs = a.jobs.unwrap_or(cores).max(1);
-    let reps = a.reps.clamp(1, 3);
+    let reps = a.reps.clamped(1, 3);
     let out = dir.0.join("out");
     let mut runs = serde_json::Map::new();
     let mut configs = vec![jobs];
@@ -315,6 +387,8 @@ fn batch_bench(a: &BenchArgs, tiles: &[PathBuf]) -> Result<serde_json::Value, Fa
                 style_by: None,
                 jobs: Some(j),
                 resume: false,
+                retry_failed: false,
+                building_timeout: 120.0,
                 assets: None,
                 styles: None,
                 lod: None,

@@ -74,6 +74,9 @@ pub fn run(a: BuildArgs) -> Result<(), Failure> {
     let text = std::fs::read_to_string(&a.recipe)
         .map_err(|e| Failure { code: 2, error: anyhow::anyhow!("{name}: cannot read recipe: {e}") })?;
     let mut o = engine.compute(&a.recipe, &text);
+    if let Some(fault) = o.fault.take() {
+        return Err(Failure { code: 1, error: fault.into() });
+    }
     if let Some(out) = &a.out {
         o.output = Some(out.clone());
     }

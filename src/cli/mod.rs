@@ -15,6 +15,8 @@ pub mod lsp;
 pub mod partition;
 pub mod predict;
 pub mod render;
+pub mod soak;
+pub mod sweep;
 pub mod train;
 pub mod watch;
 

@@ -5,6 +5,7 @@
 use std::fmt::Write;
 
 use crate::engine::{Diag, Engine, Outcome, parse_slot};
+use crate::num::Clamp;
 use crate::params::{ParamKind, ParamValue};
 use crate::recipe::{IdItem, SlotKind, Span, Spanned, Stmt, Value, Which};
 
@@ -594,14 +595,14 @@ pub fn fixes(e: &Engine, o: &Outcome, d: &Diag) -> Vec<Fix> {
 fn clamp(kind: &ParamKind, v: &Value) -> Option<String> {
     let num = |x: f64| crate::geom::round6(x).to_string();
     match (kind, v) {
-        (ParamKind::Number { min, max }, Value::Number(x)) => Some(num(x.clamp(*min, *max))),
-        (ParamKind::Int { min, max }, Value::Number(x)) => Some(((x.round() as i64).clamp(*min, *max)).to_string()),
+        (ParamKind::Number { min, max }, Value::Number(x)) => Some(num(x.clamped(*min, *max))),
+        (ParamKind::Int { min, max }, Value::Number(x)) => Some(((x.round() as i64).clamped(*min, *max)).to_string()),
         (ParamKind::IntList { min, max, .. }, Value::List(items)) => {
             let xs: Option<Vec<String>> = items
                 .iter()
                 .map(|i| {
                     if let Value::Number(x) = i.node {
-                        Some(((x.round() as i64).clamp(*min, *max)).to_string())
+                        Some(((x.round() as i64).clamped(*min, *max)).to_string())
                     } else {
                         None
                     }

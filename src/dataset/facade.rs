@@ -4,6 +4,7 @@
 //! without holes; neighbours meet at shared vertices once the shell is assembled (the assembler
 //! splits T-junctions). Used by the generator for walls and roof slopes. Pure.
 
+use crate::num::Clamp;
 use geo::{Area, BooleanOps, Coord, LineString, Polygon};
 use glam::DVec2;
 
@@ -136,7 +137,7 @@ fn shrunk(cell: [f64; 4], (a, b, c, _): (f64, f64, f64, f64), want: f64) -> Vec<
     let sill = c - v0;
     // The planned sill, 0.3 m lower, 0.3 m, and the sill that leaves a 1.1 m window under the
     // lintel of a band too low for the others (a short band under the eaves), at least 0.2 m.
-    let low = (v1 - v0 - 0.25 - 1.1).clamp(0.2_f64.min(sill), sill);
+    let low = (v1 - v0 - 0.25 - 1.1).clamped(0.2_f64.min(sill), sill);
     let mut sills: Vec<f64> = Vec::with_capacity(4);
     let hung = |h: f64| v1 - v0 - 0.25 - h;
     for s in [sill, (sill - 0.3).max(0.3), 0.3_f64.min(sill), low, hung(1.1), hung(0.9)] {
@@ -222,12 +223,12 @@ pub fn partition_fitting(
             let planned = match what {
                 Insert::Blank => None,
                 Insert::Window { width, sill, height } => {
-                    let ww = (w * width).clamp(0.4, w - 0.5);
+                    let ww = (w * width).clamped(0.4, w - 0.5);
                     let a = u0 + (w - ww) / 2.0;
                     Some((a, a + ww, v0 + sill, (v0 + sill + height).min(v1 - 0.25), "window"))
                 }
                 Insert::Hole { width, sill, height } => {
-                    let ww = (w * width).clamp(0.4, w - 0.5);
+                    let ww = (w * width).clamped(0.4, w - 0.5);
                     let a = u0 + (w - ww) / 2.0;
                     Some((a, a + ww, v0 + sill, (v0 + sill + height).min(v1 - 0.25), "hole"))
                 }

@@ -9,6 +9,7 @@ use serde::Serialize;
 
 use super::facade::{Insert, levels, partition};
 use super::labelled::{Builder, LabelledShell};
+use crate::num::Clamp;
 
 /// What was drawn for one building (for the card and for tests).
 #[derive(Debug, Clone, Serialize, PartialEq)]
@@ -248,7 +249,7 @@ struct Setback {
 fn ledges(ring: &[DVec2], rng: &mut ChaCha8Rng) -> Setback {
     let (w, d) = (ring[1].x - ring[0].x, ring[3].y - ring[0].y);
     // Side k steps back across the plan's depth (k even) or width (k odd), by at most a quarter of it.
-    let most = |k: usize| (if k.is_multiple_of(2) { d } else { w } / 4.0).clamp(0.5, 2.2);
+    let most = |k: usize| (if k.is_multiple_of(2) { d } else { w } / 4.0).clamped(0.5, 2.2);
     let mut inset: Vec<f64> =
         (0..4).map(|k| if rng.random_bool(0.5) { rng.random_range(0.4..most(k)) } else { 0.0 }).collect();
     if inset.iter().all(|&x| x == 0.0) {
@@ -353,7 +354,7 @@ impl Gen {
             (rng.random_range(60.0..250.0), rng.random_range(9.0..16.0))
         } else {
             let w: f64 = rng.random_range(8.0..40.0);
-            (w, rng.random_range(6.0f64..w.clamp(6.5, 25.0)))
+            (w, rng.random_range(6.0f64..w.clamped(6.5, 25.0)))
         };
         let mut court = None;
         let ring = match footprint {
@@ -429,7 +430,7 @@ impl Gen {
             "round" => {
                 // 16–40 segments, about 2.5 m each where the radius allows.
                 let r = (w / 2.0).min(15.0);
-                let n = ((std::f64::consts::TAU * r / rng.random_range(2.0..3.0)).round() as usize).clamp(16, 40);
+                let n = ((std::f64::consts::TAU * r / rng.random_range(2.0..3.0)).round() as usize).clamped(16, 40);
                 (0..n).map(|k| DVec2::from_angle(k as f64 * std::f64::consts::TAU / n as f64) * r).collect()
             }
             _ => {
@@ -916,7 +917,7 @@ impl Gen {
             "mansard" => {
                 // Steep lower slopes (60–80°) up to a flat top.
                 let steep = self.pitch.max(60f64.to_radians()).min(80f64.to_radians());
-                let rise = (self.storey_h * 0.9).clamp(2.4, 3.4);
+                let rise = (self.storey_h * 0.9).clamped(2.4, 3.4);
                 let inset = (rise / steep.tan()).min(lx.min(ly) / 2.0 - 1.0).max(0.3);
                 let centre = (c[0] + c[2]) / 2.0;
                 let inner: Vec<DVec2> = c.iter().map(|p| *p + (centre - *p).signum() * inset).collect();
@@ -939,7 +940,7 @@ impl Gen {
                 let (c, lx, ly) = if lx >= ly { (c.clone(), lx, ly) } else { (vec![c[1], c[2], c[3], c[0]], ly, lx) };
                 let ey = (c[3] - c[0]) / ly;
                 let n = rng.random_range(6..15);
-                let alpha = (40.0 + (self.pitch.to_degrees() - 8.0) / 67.0 * 45.0).clamp(40.0, 85.0).to_radians();
+                let alpha = (40.0 + (self.pitch.to_degrees() - 8.0) / 67.0 * 45.0).clamped(40.0, 85.0).to_radians();
                 let rad = ly / 2.0 / alpha.sin();
                 let arc: Vec<DVec2> = (0..=n)
                     .map(|k| {
@@ -1171,7 +1172,7 @@ impl Gen {
             // A canopy on a coarse wall: free in front of it (its inner edge inside the wall face,
             // touching nothing, as Zürich's are), or on a line the wall is cut at.
             let canopy = (self.canopies && len >= 2.2 && low_top - 0.6 > z0 + 2.4 && rng.random_bool(0.3)).then(|| {
-                let w = rng.random_range(1.5..(len - 0.6).clamp(1.6, 9.5));
+                let w = rng.random_range(1.5..(len - 0.6).clamped(1.6, 9.5));
                 let u0 = rng.random_range(0.3..(len - w - 0.3).max(0.31));
                 (u0, (u0 + w).min(len - 0.3), rng.random_range(z0 + 2.4..low_top - 0.6), rng.random_bool(0.5))
             });

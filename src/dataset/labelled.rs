@@ -11,6 +11,7 @@ use std::path::Path;
 use glam::DVec3;
 use serde::Serialize;
 
+use crate::num::Clamp;
 use crate::shell::topology::split_tjunctions;
 
 /// A face being built: outer ring, hole rings, role.
@@ -408,7 +409,7 @@ fn on_segment(p: DVec3, s: DVec3, t: DVec3, tol: f64) -> bool {
     if l2 == 0.0 {
         return p.distance(s) <= tol;
     }
-    let u = ((p - s).dot(d) / l2).clamp(0.0, 1.0);
+    let u = ((p - s).dot(d) / l2).clamped(0.0, 1.0);
     (s + d * u).distance(p) <= tol && (p - s).dot(d) >= -tol * d.length() && (p - t).dot(d) <= tol * d.length()
 }
 

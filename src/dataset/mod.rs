@@ -6,6 +6,7 @@ pub mod generator;
 
 pub mod labelled;
 pub mod partition;
+pub mod perturb;
 pub mod tile;
 
 use std::collections::BTreeMap;

@@ -9,6 +9,7 @@ use super::facade::{Fit, Insert, hole_lines, levels, partition_fitting};
 use super::labelled::{Builder, LabelledShell};
 use crate::geom;
 use crate::graph;
+use crate::num::Clamp;
 use crate::shell::Shell;
 use serde::Serialize;
 
@@ -52,8 +53,8 @@ impl PartitionOptions {
     pub fn window_height(&self) -> f64 {
         match self.window_height {
             Some(h) if h > 1.9 && self.storey - 0.3 - h > 0.5 => 1.9f64.min(self.storey - 0.8).max(0.6),
-            Some(h) => h.clamp(1.1f64.min(self.storey - 1.4).max(0.6), (self.storey - 0.8).max(0.6)),
-            None => (self.storey - 1.5).clamp(0.6, 1.6),
+            Some(h) => h.clamped(1.1f64.min(self.storey - 1.4).max(0.6), (self.storey - 0.8).max(0.6)),
+            None => (self.storey - 1.5).clamped(0.6, 1.6),
         }
     }
 
@@ -149,7 +150,7 @@ pub fn subdivide(shell: Shell, opts: Option<PartitionOptions>) -> (Shell, Partit
     let Some(mut opts) = opts else { return (shell, Partitioned::Off) };
     let g = graph::build(&shell);
     if let Some(n) = opts.storeys.filter(|n| *n > 0) {
-        opts.storey = (eaves_height(&shell, &g) / f64::from(n)).clamp(2.0, 10.0);
+        opts.storey = (eaves_height(&shell, &g) / f64::from(n)).clamped(2.0, 10.0);
     }
     if !is_coarse(&shell, &g, opts) {
         return (shell, Partitioned::Detailed);
@@ -165,10 +166,12 @@ pub fn subdivide(shell: Shell, opts: Option<PartitionOptions>) -> (Shell, Partit
     }
     let name = shell.object.clone().unwrap_or_else(|| "shell".into());
     // Untrusted geometry: a defect in the cut must not take the engine down.
-    let cut = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
+    let cut = crate::fault::catch_mut(|| {
         let (out, report) = partition_shell(&shell, &g, &name, opts, shell.origin);
         out.read_back().map(|s| (s, report))
-    }));
+    });
+    // A cancellation is not a failed cut: it goes on up to the watchdog.
+    crate::fault::checkpoint();
     match cut {
         Ok(Some((mut s, report))) if !s.faces.is_empty() => {
             s.object = shell.object.clone();
@@ -224,6 +227,7 @@ pub fn partition_shell(
         .max_by(|a, b| g.faces[a.0].width_u.total_cmp(&g.faces[b.0].width_u))
         .map(|(i, _)| i);
     for (fi, f) in shell.faces.iter().enumerate() {
+        crate::fault::checkpoint();
         let m = &g.faces[fi];
         let rings3: Vec<Vec<DVec3>> = f.rings.iter().map(|r| r.iter().map(|&v| vp(v) + shift).collect()).collect();
         if !is_wall(m.normal) || m.width_u < opts.min_wall || m.height_v < opts.min_wall {

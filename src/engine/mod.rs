@@ -157,6 +157,9 @@ pub struct Outcome {
     /// What its GLB costs (with `glb`).
     pub budget: Option<instantiate::glb::Budget>,
     pub timings_ms: BTreeMap<String, f64>,
+    /// The internal error it ended in (a panic in proxybuild, or a cancellation), also reported
+    /// as an `internal-error` diagnostic on the first line.
+    pub fault: Option<crate::fault::Fault>,
 }
 
 impl Outcome {
@@ -178,7 +181,25 @@ impl Outcome {
             included: Vec::new(),
             budget: None,
             timings_ms: BTreeMap::new(),
+            fault: None,
         }
+    }
+
+    /// A computation that ended in an internal error: nothing built, one `internal-error`
+    /// diagnostic on the first line.
+    pub fn of_fault(path: &Path, text: &str, fault: crate::fault::Fault) -> Outcome {
+        let mut o = Outcome::empty(path, text);
+        let end_col = text.lines().next().map_or(1, |l| l.chars().count() + 1);
+        o.diagnostics.push(Diag {
+            code: "internal-error",
+            severity: Severity::Error,
+            span: Span { line: 1, col: 1, end_col, start: 0, end: text.lines().next().map_or(0, str::len) },
+            message: format!("{fault}; {}", crate::fault::REPORT_IT),
+            slots: Vec::new(),
+            related: Vec::new(),
+        });
+        o.fault = Some(fault);
+        o
     }
 
     pub fn errors(&self) -> usize {
@@ -289,8 +310,36 @@ impl Engine {
     }
 
     /// [`Engine::compute`] up to the built building and every diagnostic, without the GLB: the
-    /// language server publishes the diagnostics first, then calls [`Engine::assemble`].
+    /// language server publishes the diagnostics first, then calls [`Engine::assemble`]. A panic
+    /// inside (a defect of ours) becomes an outcome with an `internal-error` diagnostic and the
+    /// [`Outcome::fault`]; what was kept for the recipe is dropped, so the next computation
+    /// starts clean.
     pub fn compute_staged(&mut self, path: &Path, text: &str) -> Outcome {
+        match crate::fault::catch_mut(|| self.stage(path, text)) {
+            Ok(o) => o,
+            Err(fault) => {
+                self.forget(path);
+                self.provided.clear();
+                tracing::info!("{}: {fault}", path.display());
+                let mut o = Outcome::of_fault(path, text, fault);
+                // The recipe's own statements still say what it depends on (`watch` keeps
+                // watching its shell), where they can be read without the part that failed.
+                let (dir, workspace) = (dir_of(path).to_path_buf(), self.workspace_of(path));
+                let (roles, params) = (&self.roles, &self.params);
+                if let Ok((recipe, header)) = crate::fault::catch_mut(|| {
+                    let (recipe, errors) = recipe::parse(text);
+                    let (header, _) = check::check_recipe(&recipe, &errors, roles, params, &dir, &workspace);
+                    (recipe, header)
+                }) {
+                    (o.recipe, o.header) = (recipe, header);
+                }
+                o
+            }
+        }
+    }
+
+    /// [`Engine::compute_staged`] without the guard.
+    fn stage(&mut self, path: &Path, text: &str) -> Outcome {
         let start = Instant::now();
         let mut timings = BTreeMap::new();
         let mut out = Outcome::empty(path, text);
@@ -479,6 +528,9 @@ impl Engine {
                 }
                 timings.insert("embed".into(), ms(t));
             }
+            let shell_name =
+                out.header.shell.as_ref().and_then(|s| Path::new(&s.node).file_name()).and_then(|n| n.to_str());
+            crate::fault::test_trigger(out.header.object.as_ref().map(|o| o.node.as_str()), shell_name);
             let t = Instant::now();
             // The previous build of this recipe counts only if it was built on this very shell.
             let prev = self.last.get(path).filter(|(l, _)| Arc::ptr_eq(l, &loaded)).map(|(_, b)| b.clone());
@@ -514,12 +566,26 @@ impl Engine {
         out
     }
 
-    /// The GLB of a staged outcome's building (nothing for one that did not build).
+    /// The GLB of a staged outcome's building (nothing for one that did not build). A panic in
+    /// the writer leaves the outcome without a building or GLB, with an `internal-error`.
     pub fn assemble(&self, o: &mut Outcome) {
         let Some(b) = o.building.as_ref().filter(|_| o.glb_pending) else { return };
         let t = Instant::now();
         let stem = o.path.file_stem().map(|s| s.to_string_lossy().to_string()).unwrap_or_else(|| "building".into());
-        let (bytes, budget) = instantiate::glb::write_counted(b, &self.lib, &stem, self.settings.textures);
+        let written =
+            crate::fault::catch_mut(|| instantiate::glb::write_counted(b, &self.lib, &stem, self.settings.textures));
+        let (bytes, budget) = match written {
+            Ok(w) => w,
+            Err(fault) => {
+                tracing::info!("{}: {fault}", o.path.display());
+                let f = Outcome::of_fault(&o.path, &o.text, fault);
+                o.building = None;
+                o.glb_pending = false;
+                o.diagnostics.extend(f.diagnostics);
+                o.fault = f.fault;
+                return;
+            }
+        };
         o.glb = Some(bytes.into());
         o.budget = Some(budget);
         o.glb_pending = false;

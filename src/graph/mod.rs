@@ -11,6 +11,7 @@ use glam::{DVec2, DVec3};
 use serde::Serialize;
 
 use crate::geom;
+use crate::num::Clamp;
 use crate::shell::Shell;
 
 /// Names of the face features, in order.
@@ -294,7 +295,7 @@ fn edge_metric(e: &crate::shell::Edge, faces: &[FaceMetric], vp: &dyn Fn(u32) ->
     let mut dihedral: Option<f64> = None;
     for i in 0..normals.len() {
         for j in i + 1..normals.len() {
-            let ang = normals[i].dot(normals[j]).clamp(-1.0, 1.0).acos();
+            let ang = normals[i].dot(normals[j]).clamped(-1.0, 1.0).acos();
             dihedral = Some(dihedral.map_or(ang, |x: f64| x.max(ang)));
         }
     }

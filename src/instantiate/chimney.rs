@@ -21,6 +21,7 @@ use super::world::World;
 use super::{Building, Component, Diagnostic, Instance};
 use crate::library::Library;
 use crate::library::mesh::{Detail, Mesh};
+use crate::num::Clamp;
 use crate::params::ParamValue;
 use crate::recipe::SlotKind;
 
@@ -40,7 +41,7 @@ const CAP_M: f32 = 0.15;
 /// The chimney count `theta` asks for (0 when it says none).
 fn count(theta: &BTreeMap<String, ParamValue>) -> usize {
     match theta.get("chimneys") {
-        Some(ParamValue::Int(n)) => (*n).clamp(0, 8) as usize,
+        Some(ParamValue::Int(n)) => (*n).clamped(0, 8) as usize,
         _ => 0,
     }
 }
@@ -238,7 +239,7 @@ fn place(
     if fm.normal.z < 0.2 || cos < 0.25 {
         return Err(format!(
             "the plane is too steep ({:.0}°) to carry a stack",
-            fm.normal.z.clamp(-1.0, 1.0).acos().to_degrees()
+            fm.normal.z.clamped(-1.0, 1.0).acos().to_degrees()
         ));
     }
     let down = -plan / cos;

@@ -14,6 +14,7 @@ use super::world::World;
 use crate::attrs::SlotAttributes;
 use crate::library::mesh::{self, number};
 use crate::library::{Asset, Geometry};
+use crate::num::Clamp;
 use crate::params::ParamValue;
 
 /// The outward direction of an edge: the mean normal of its wall-like faces (of all its faces
@@ -202,7 +203,7 @@ fn joint_trim(ctx: &Ctx, me: usize, v: u32, out_dir: DVec3, half: f64, before: &
         let oh = ctx.member_half[&other];
         let far = ctx.shell.edges[other].other_end(v);
         let od = (ctx.shell.vertices[far as usize] - here).normalize_or_zero();
-        let cos = out_dir.dot(od).clamp(-1.0, 1.0);
+        let cos = out_dir.dot(od).clamped(-1.0, 1.0);
         if cos < -0.98 {
             continue; // a continuation of this member, pointing away
         }

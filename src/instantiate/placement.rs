@@ -390,6 +390,8 @@ pub(super) fn build_with(
     // Per placed component, a fingerprint of its name and boxes (for `seen`).
     let mut fps: Vec<u64> = Vec::new();
     for i in order {
+        // A batch's watchdog stops a building that runs past its time here.
+        crate::fault::checkpoint();
         let s = &attrs.slots[i];
         if rank(s) == 5 {
             continue;

@@ -15,7 +15,12 @@ use super::world::World;
 use crate::attrs::SlotAttributes;
 use crate::library::mesh::{self, Mesh, number};
 use crate::library::{Asset, Geometry};
+use crate::num::Clamp;
 use crate::params::ParamValue;
+
+/// The most units one run is made of (a 10 km railing of 1 m units is 10,000): a size from a
+/// runaway shell cannot make a loop without end.
+const MAX_UNITS: usize = 50_000;
 
 /// RepeatAlong: units of the asset's length along the edge, set back onto the slab it guards; the
 /// last unit truncated; at a corner shared with another railing one post serves both (the edge
@@ -77,7 +82,7 @@ pub(super) fn repeat_along(
             let sin = my_dir.cross(od).z.abs();
             if sin > 0.2 && setback > 0.0 {
                 // Both lines are shifted by `setback` into the slab: the corner moves along each by setback·cot(θ/2).
-                let cos = my_dir.dot(od).clamp(-1.0, 1.0);
+                let cos = my_dir.dot(od).clamped(-1.0, 1.0);
                 let half = (cos.acos() / 2.0).tan().max(1e-3);
                 let shift = setback / half;
                 if k == 0 { start += dir * shift } else { end -= dir * shift }
@@ -110,7 +115,7 @@ pub(super) fn repeat_along(
     let z = -inward.normalize_or(dir.cross(DVec3::Z).normalize_or(DVec3::X));
     let y = z.cross(dir).normalize();
     let rot = frame(dir, y, z);
-    let n_full = (run / unit).floor() as usize;
+    let n_full = crate::num::count((run / unit).floor(), MAX_UNITS);
     let rest = run - n_full as f64 * unit;
     let mut pieces: Vec<(f64, f64, bool)> = (0..n_full).map(|i| (i as f64 * unit, unit, i > 0 || own[0])).collect();
     if rest > 0.05 {

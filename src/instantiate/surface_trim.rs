@@ -22,6 +22,9 @@ use crate::recipe::SlotKind;
 
 /// The longest piece of a ridge, gutter or plinth (m).
 const PIECE_M: f64 = 1.5;
+/// The most pieces one run of trim is cut into (a 10 km block's cornice is 6,700): a size from a
+/// runaway shell cannot make a loop without end.
+const MAX_PIECES: usize = 20_000;
 
 /// One run of trim: a straight edge, and what to draw along it.
 struct Run {
@@ -268,7 +271,7 @@ pub(super) fn add(ctx: &mut Ctx, world: &mut World, b: &mut Building) {
                         .collect()
                 }
                 _ => {
-                    let pieces = (len / PIECE_M).ceil().max(1.0) as usize;
+                    let pieces = crate::num::count((len / PIECE_M).ceil(), MAX_PIECES).max(1);
                     (0..pieces)
                         .map(|k| {
                             let p = run.a + (run.b - run.a) * (k as f64 / pieces as f64);

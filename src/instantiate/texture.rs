@@ -15,6 +15,7 @@ use std::sync::{Arc, Mutex, OnceLock};
 use xxhash_rust::xxh3::xxh3_64;
 
 use crate::library::{Material, Pattern};
+use crate::num::Clamp;
 
 /// Texels on a side of every map.
 pub const SIZE: usize = 256;
@@ -219,7 +220,7 @@ fn texel(p: Pattern, x: f64, y: f64, seed: u32) -> Texel {
             let (w, h, joint) = if p == Pattern::Brick { (0.225, 0.075, 0.005) } else { (0.6, 0.3, 0.004) };
             let (c, r, d) = bond(x, y, tile, w, h, 0.5);
             let unit = hash(c, r, seed);
-            let j = (1.0 - (d - joint) / 0.003).clamp(0.0, 1.0);
+            let j = (1.0 - (d - joint) / 0.003).clamped(0.0, 1.0);
             let spread = if p == Pattern::Brick { 0.3 } else { 0.14 };
             Texel {
                 shade: 1.0 - spread / 2.0 + spread * unit + 0.12 * (grain - 0.5),
@@ -240,7 +241,7 @@ fn texel(p: Pattern, x: f64, y: f64, seed: u32) -> Texel {
             let fy = my.rem_euclid(0.15);
             let streak = noise(x * 3.0, y * 64.0, 3, 64, seed.wrapping_add(board as u32));
             let ring = (streak * 14.0).sin() * 0.5 + 0.5;
-            let gap = (1.0 - fy.min(0.15 - fy) / 0.004).clamp(0.0, 1.0);
+            let gap = (1.0 - fy.min(0.15 - fy) / 0.004).clamped(0.0, 1.0);
             Texel {
                 shade: (0.78 + 0.3 * ring + 0.12 * (hash(0, board as i64, seed) - 0.5)) * (1.0 - 0.45 * gap),
                 joint_mix: 0.0,
@@ -251,7 +252,7 @@ fn texel(p: Pattern, x: f64, y: f64, seed: u32) -> Texel {
         Pattern::Concrete => {
             // Formwork panels 1.2 × 0.6 m with tie holes, pores.
             let (c, r, d) = bond(x, y, tile, 1.2, 0.6, 0.0);
-            let seam = (1.0 - d / 0.003).clamp(0.0, 1.0);
+            let seam = (1.0 - d / 0.003).clamped(0.0, 1.0);
             let pore = texel_hash(x, y, seed) > 0.985;
             Texel {
                 shade: 0.93 + 0.1 * grain + 0.04 * (hash(c, r, seed) - 0.5)
@@ -276,7 +277,7 @@ fn texel(p: Pattern, x: f64, y: f64, seed: u32) -> Texel {
             let fx = ((x * tile[0] + if p == Pattern::RoofTile || r % 2 == 0 { 0.0 } else { w / 2.0 }) / w).fract();
             let curve = if p == Pattern::RoofTile { (std::f64::consts::PI * fx).sin() } else { 1.0 };
             let shadow = fy.powf(6.0);
-            let edge = (1.0 - d / 0.004).clamp(0.0, 1.0);
+            let edge = (1.0 - d / 0.004).clamped(0.0, 1.0);
             let streaks =
                 if p == Pattern::Shingle { 0.15 * (noise(x * 8.0, y * 48.0, 8, 48, seed) - 0.5) } else { 0.0 };
             Texel {
@@ -292,7 +293,7 @@ fn texel(p: Pattern, x: f64, y: f64, seed: u32) -> Texel {
             // Standing seams every 0.5 m along u.
             let mx = x * tile[0];
             let d = (mx - (mx / 0.5).round() * 0.5).abs();
-            let seam = (1.0 - d / 0.02).clamp(0.0, 1.0);
+            let seam = (1.0 - d / 0.02).clamped(0.0, 1.0);
             Texel { shade: 0.95 + 0.06 * grain + 0.1 * seam, joint_mix: 0.0, height: seam, rough: -0.1 * seam }
         }
         Pattern::Thatch => {
@@ -340,7 +341,7 @@ fn bake(m: &Material, p: Pattern, seed: u32) -> Baked {
         }
         mr.extend([
             0,
-            ((m.roughness + t.rough).clamp(0.02, 1.0) * 255.0).round() as u8,
+            ((m.roughness + t.rough).clamped(0.02, 1.0) * 255.0).round() as u8,
             (m.metallic * 255.0).round() as u8,
         ]);
     }

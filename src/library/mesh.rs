@@ -12,7 +12,12 @@ use std::collections::BTreeMap;
 use glam::{Quat, Vec2, Vec3};
 
 use crate::library::Asset;
+use crate::num::Clamp;
 use crate::params::ParamValue;
+
+/// The most repeated parts (brackets, balusters, louvres) one generator draws along a member:
+/// a size from a runaway shell cannot make a loop without end.
+const MAX_REPEATS: usize = 20_000;
 
 /// How much of a component the generators draw (`detail low | medium | high` in a recipe,
 /// `--detail` for `build` and `batch`). `medium` is what every level builds on: frames, panes,
@@ -317,7 +322,7 @@ pub fn opening(
     let mut m = Mesh::default();
     let head = text(theta, "head_profile", "flat");
     let recess = number(theta, "recess_depth_m", 0.1) as f32;
-    let f = (number(theta, "frame_thickness_m", 0.06) as f32).clamp(0.01, 0.25 * w.min(h));
+    let f = (number(theta, "frame_thickness_m", 0.06) as f32).clamped(0.01, 0.25 * w.min(h));
     let frame_d = 0.07f32.min(asset.size[2] as f32).max(0.03);
     let out = outline(w, h, 0.0, head);
     reveal(&mut m, wall, &out, recess);
@@ -414,7 +419,7 @@ pub fn opening(
         return m;
     }
     let (cols, rows) = match theta.get("mullion_grid") {
-        Some(ParamValue::IntList(g)) if g.len() == 2 => (g[0].clamp(1, 8) as usize, g[1].clamp(1, 8) as usize),
+        Some(ParamValue::IntList(g)) if g.len() == 2 => (g[0].clamped(1, 8) as usize, g[1].clamped(1, 8) as usize),
         _ => (1, 1),
     };
     let bar: f32 = match asset.kind() {
@@ -539,7 +544,7 @@ pub fn shutters(asset: &Asset, w: f32, hj: f32, detail: Detail) -> Mesh {
         m.aabox(&mat, Vec3::new(x1 - s, 0.0, 0.005), Vec3::new(x1, hj, 0.035));
         m.aabox(&mat, Vec3::new(x0 + s, 0.0, 0.005), Vec3::new(x1 - s, s, 0.035));
         m.aabox(&mat, Vec3::new(x0 + s, hj - s, 0.005), Vec3::new(x1 - s, hj, 0.035));
-        let n = ((hj - 2.0 * s) / 0.06).floor().max(1.0) as usize;
+        let n = crate::num::count(f64::from((hj - 2.0 * s) / 0.06).floor(), MAX_REPEATS).max(1);
         let pitch = (hj - 2.0 * s) / n as f32;
         for k in 0..n {
             let y = s + (k as f32 + 0.5) * pitch;
@@ -679,7 +684,7 @@ fn steel_column(asset: &Asset, half: f32, base: &str, h: f32, detail: Detail) ->
         let bm = asset.material("base");
         m.aabox(&bm, Vec3::new(-b, 0.0, -b), Vec3::new(b, plate, b));
         if detail == Detail::High {
-            let r = (half * 0.08).clamp(0.006, 0.015);
+            let r = (half * 0.08).clamped(0.006, 0.015);
             for (x, z) in [(-1.0f32, -1.0f32), (-1.0, 1.0), (1.0, -1.0), (1.0, 1.0)] {
                 let c = Vec3::new(x * b * 0.78, plate, z * b * 0.78);
                 m.cylinder(&bm, c, c + Vec3::Y * (r * 1.5), r, 6);
@@ -721,9 +726,9 @@ pub fn sweep(asset: &Asset, sec: &Section, len: f32, detail: Detail) -> Mesh {
         m.cylinder(&mat, Vec3::new(0.0, 0.0, back + r), Vec3::new(len, 0.0, back + r), r, detail.sides(10));
         if generator == "pipe" && back > 0.0 && detail != Detail::Low {
             // Brackets every 2 m, between the wall and the pipe.
-            let n = (len / 2.0).floor() as usize;
+            let n = crate::num::count(f64::from(len / 2.0).floor(), MAX_REPEATS);
             for k in 0..=n {
-                let x = ((k as f32 + 0.5) * len / (n as f32 + 1.0)).clamp(0.05, len - 0.05);
+                let x = ((k as f32 + 0.5) * len / (n as f32 + 1.0)).clamped(0.05, len - 0.05);
                 m.aabox(&mat, Vec3::new(x - 0.02, -r * 0.6, 0.0), Vec3::new(x + 0.02, r * 0.6, back - 0.001));
             }
             // A hopper head where an upright pipe takes the gutter's water: a box flaring over
@@ -767,7 +772,7 @@ pub fn sweep(asset: &Asset, sec: &Section, len: f32, detail: Detail) -> Mesh {
     }
     m.cuboid(&mat, Vec3::new(len / 2.0, 0.0, zc), Vec3::new(len / 2.0, hw, depth / 2.0), Quat::IDENTITY);
     if detail == Detail::High && len > 0.4 {
-        let r = (width.min(depth) * 0.12).clamp(0.008, 0.02);
+        let r = (width.min(depth) * 0.12).clamped(0.008, 0.02);
         let front = back + depth;
         for x in [0.1f32.min(len * 0.2), len - 0.1f32.min(len * 0.2)] {
             m.cylinder(&mat, Vec3::new(x, 0.0, front - 0.001), Vec3::new(x, 0.0, front + 0.008), r, 8);
@@ -803,7 +808,7 @@ pub fn railing_unit(asset: &Asset, infill: &str, len: f32, height: f32, with_pos
         _ => {
             m.aabox(&rm, Vec3::new(x0, lo - 0.04, -p * 0.8), Vec3::new(len, lo, p * 0.8));
             let (gap, s) = if infill == "balusters" { (0.16f32, 0.025f32) } else { (0.12, 0.009) };
-            let n = ((len - x0) / gap).floor().max(1.0) as usize;
+            let n = crate::num::count(f64::from((len - x0) / gap).floor(), MAX_REPEATS).max(1);
             let turned = detail == Detail::High && infill == "balusters" && hi - lo > 0.3;
             for k in 0..n {
                 let x = x0 + (k as f32 + 0.5) * (len - x0) / n as f32;
@@ -1016,5 +1021,39 @@ mod tests {
         assert!(lo.z >= -1e-4 && hi.z <= 0.08, "on the wall: {lo} {hi}");
         assert!(hi.y > h + 0.1 && lo.y < 0.0 && lo.x < -w / 2.0, "round the footprint: {lo} {hi}");
         assert!(t.boxes.len() >= 10, "voussoirs, keystone, sill: {}", t.boxes.len());
+    }
+
+    /// Issue 40: a downpipe the stop-short tries left 0.066 m long gave its brackets the range
+    /// `0.05..=0.016` and panicked (`clamp`), in about 3% of one city's buildings. Every swept
+    /// section, at every level, on lengths from nothing to tiny to long, builds a mesh whose
+    /// vertices are finite and lie along the member.
+    #[test]
+    fn a_member_shorter_than_its_brackets_or_of_no_length_still_builds() {
+        let lib = shipped();
+        let asset = |id: &str| lib.assets.iter().find(|a| a.id == id).unwrap_or_else(|| panic!("{id}"));
+        let sections = [
+            (
+                "pipe_zinc",
+                Section { generator: "pipe", shape: "circular", width: 0.1, depth: 0.1, back: 0.05, up: Vec3::X },
+            ),
+            (
+                "pipe_zinc",
+                Section { generator: "pipe", shape: "circular", width: 0.1, depth: 0.1, back: 0.05, up: -Vec3::X },
+            ),
+            (
+                "beam_entablature",
+                Section { generator: "beam", shape: "rectangular", width: 0.6, depth: 0.3, back: 0.0, up: Vec3::Y },
+            ),
+        ];
+        for (id, sec) in &sections {
+            for len in [0.0f32, 1e-4, 0.016, 0.066, 0.099, 0.1, 0.41, 1.05, 300.0] {
+                for d in Detail::ALL {
+                    let m = sweep(asset(id), sec, len, d);
+                    let (lo, hi) = bounds3(&m);
+                    assert!(lo.is_finite() && hi.is_finite(), "{id} {len} m at {d}: {lo} {hi}");
+                    assert!(lo.x >= -0.3 && hi.x <= len + 0.3, "{id} {len} m at {d}: along the member, {lo} {hi}");
+                }
+            }
+        }
     }
 }

@@ -12,6 +12,7 @@ use std::collections::BTreeMap;
 use serde::{Deserialize, Serialize};
 
 use crate::library::mesh::Mesh;
+use crate::num::Clamp;
 use crate::params::{ParamKind, ParamTable, ParamValue};
 use crate::roles::RoleTable;
 
@@ -30,12 +31,12 @@ impl Support {
     /// θ_{i,a}: the value closest to `want` that the asset can provide.
     pub fn closest(&self, want: &ParamValue) -> ParamValue {
         match (self, want) {
-            (Support::Range(lo, hi), ParamValue::Number(x)) => ParamValue::Number(x.clamp(*lo, *hi)),
-            (Support::Range(lo, hi), ParamValue::Int(x)) => ParamValue::Number((*x as f64).clamp(*lo, *hi)),
+            (Support::Range(lo, hi), ParamValue::Number(x)) => ParamValue::Number(x.clamped(*lo, *hi)),
+            (Support::Range(lo, hi), ParamValue::Int(x)) => ParamValue::Number((*x as f64).clamped(*lo, *hi)),
             (Support::ListRange(lo, hi), ParamValue::IntList(xs)) => ParamValue::IntList(
                 xs.iter()
                     .enumerate()
-                    .map(|(i, x)| (*x).clamp(*lo.get(i).unwrap_or(x), *hi.get(i).unwrap_or(x)))
+                    .map(|(i, x)| (*x).clamped(*lo.get(i).unwrap_or(x), *hi.get(i).unwrap_or(x)))
                     .collect(),
             ),
             (Support::Values(vs), w) => {

@@ -7,6 +7,7 @@
 use std::collections::BTreeMap;
 
 use super::Asset;
+use crate::num::Clamp;
 
 const SYNONYMS: &str = include_str!("../../rules/synonyms.toml");
 const STOP: &[&str] = &[
@@ -158,7 +159,7 @@ impl TextModel {
             Query::Dense(v) => {
                 let Some(a) = self.dense.as_ref().and_then(|d| d.assets.get(asset)) else { return 0.5 };
                 let dot: f64 = v.iter().zip(a).map(|(x, y)| x * y).sum();
-                return (1.0 + dot.clamp(-1.0, 1.0)) / 2.0;
+                return (1.0 + dot.clamped(-1.0, 1.0)) / 2.0;
             }
         };
         let Some(a) = self.assets.get(asset) else { return 0.5 };

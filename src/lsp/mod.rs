@@ -549,24 +549,14 @@ impl Worker {
         let (path, text) = self.docs.get(uri).map(|d| (d.path.clone(), d.text.clone()))?;
         let engine = self.engine()?;
         let t = Instant::now();
-        let result = std::panic::catch_unwind(AssertUnwindSafe(|| engine.compute_staged(&path, &text)));
-        let outcome = match result {
+        // The engine turns a panic of its own into an `internal-error` outcome; this guard is for
+        // anything around it, reported the same way.
+        let outcome = match crate::fault::catch_mut(|| engine.compute_staged(&path, &text)) {
             Ok(o) => o,
-            Err(panic) => {
-                // A defect, not the file's fault: report it on the document and keep serving.
+            Err(fault) => {
                 engine.forget(&path);
-                let what = panic
-                    .downcast_ref::<String>()
-                    .cloned()
-                    .or_else(|| panic.downcast_ref::<&str>().map(|s| s.to_string()))
-                    .unwrap_or_default();
-                tracing::error!("internal error on {}: {what}", path.display());
-                let mut o = Outcome::empty(&path, &text);
-                o.diagnostics = vec![first_line_error(
-                    "internal-error",
-                    format!("proxybuild failed on this recipe: {what}; please report it"),
-                )];
-                o
+                tracing::error!("internal error on {}: {fault}", path.display());
+                Outcome::of_fault(&path, &text, fault)
             }
         };
         tracing::info!("{}: computed in {:.1} ms", path.display(), t.elapsed().as_secs_f64() * 1e3);

@@ -9,6 +9,7 @@ use serde::Serialize;
 
 use super::Prediction;
 use crate::graph::Graph;
+use crate::num::Clamp;
 use crate::roles::RoleTable;
 use crate::shell::Shell;
 
@@ -109,7 +110,7 @@ pub fn allowed(label: &str, normal_z: f64, roles: &RoleTable) -> Option<Vec<usiz
     match label {
         "WallSurface" => Some(ids(&["empty_wall", "window", "opening"])),
         "RoofSurface" => {
-            let slope = normal_z.clamp(-1.0, 1.0).acos().to_degrees();
+            let slope = normal_z.clamped(-1.0, 1.0).acos().to_degrees();
             Some(if slope < 5.0 {
                 ids(&["flat_roof"])
             } else if slope > 10.0 {
@@ -147,7 +148,7 @@ pub struct Grouped {
 /// Whether a `WallSurface` face of this normal is a reveal: its slope outside every range of the
 /// role table's `empty_wall`.
 pub fn is_reveal(normal_z: f64, roles: &RoleTable) -> bool {
-    let slope = normal_z.clamp(-1.0, 1.0).acos().to_degrees();
+    let slope = normal_z.clamped(-1.0, 1.0).acos().to_degrees();
     roles
         .face_index("empty_wall")
         .and_then(|k| roles.face.get(k))

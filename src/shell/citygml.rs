@@ -31,6 +31,7 @@ use quick_xml::events::{BytesStart, Event};
 
 use super::{FaceSource, LoadOptions, RawFace, RawShell, limits};
 use crate::error::{LoadError, LoadErrorKind, Location};
+use crate::num::Clamp;
 
 fn malformed(message: impl Into<String>) -> LoadErrorKind {
     LoadErrorKind::Malformed { format: "CityGML", message: message.into() }
@@ -548,7 +549,7 @@ fn read_coords(c: &Coords, ring: &mut Vec<DVec3>) -> Result<(), LoadErrorKind> {
         return Ok(());
     }
     let v = text.split_whitespace().map(num).collect::<Result<Vec<_>, _>>()?;
-    let dim = dim.clamp(2, 3);
+    let dim = dim.clamped(2, 3);
     if v.len() % dim != 0 {
         return Err(malformed(format!("a {kind} of {} numbers is not a list of {dim}-D points", v.len())));
     }

@@ -33,6 +33,7 @@ use glam::DVec3;
 
 use super::FaceSource;
 use crate::geom;
+use crate::num::Clamp;
 
 /// Largest angle between the normals of two triangles merged into one polygon, degrees.
 pub const MERGE_ANGLE_DEG: f64 = 1.0;
@@ -82,7 +83,7 @@ pub(crate) fn merge_triangles(faces: Vec<Rings>, points: &[DVec3], tol: f64, pla
             let longest = (0..pts.len()).map(|k| pts[k].distance(pts[(k + 1) % pts.len()])).fold(0.0, f64::max);
             let thin = n.length() <= plane_tol * longest;
             let height = n.length() / longest.max(f64::MIN_POSITIVE);
-            let angle = (plane_tol / height).atan().to_degrees().clamp(MERGE_ANGLE_DEG, MERGE_ANGLE_MAX_DEG);
+            let angle = (plane_tol / height).atan().to_degrees().clamped(MERGE_ANGLE_DEG, MERGE_ANGLE_MAX_DEG);
             (n.length() > 0.0).then(|| Triangle {
                 normal: n.normalize(),
                 thin,
@@ -216,7 +217,7 @@ fn corners(ring: &[u32], points: &[DVec3], tol: f64) -> usize {
             if len2 == 0.0 {
                 return true;
             }
-            let t = ((b - a).dot(ac) / len2).clamp(0.0, 1.0);
+            let t = ((b - a).dot(ac) / len2).clamped(0.0, 1.0);
             (a + ac * t).distance(b) > 2.0 * tol
         })
         .count()

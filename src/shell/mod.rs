@@ -32,8 +32,12 @@ pub mod limits {
     pub const MAX_RING_VERTICES: usize = 100_000;
     /// Most vertex positions in one file.
     pub const MAX_VERTICES: usize = 20_000_000;
-    /// Largest distance of a coordinate from the file's origin (after CityJSON's transform).
-    pub const MAX_COORDINATE: f64 = 1e7;
+    /// Largest distance of a coordinate from the file's origin (after CityJSON's transform). Room
+    /// for every projected CRS on Earth, those whose eastings carry a zone number too (EPSG:3879,
+    /// Finland's GK25, at 25.5 × 10⁶ m; EPSG:4647, UTM 32 with its zone, at 32.5 × 10⁶ m) and
+    /// geocentric ones (6.4 × 10⁶ m); a wrong unit or transform shows in the extent limit below.
+    /// f64 keeps 0.1 µm at 10⁹ m.
+    pub const MAX_COORDINATE: f64 = 1e9;
     /// Widest shell in a georeferenced format (CityJSON, CityGML: metres), in metres.
     pub const MAX_EXTENT_M: f64 = 10_000.0;
     /// Most triangles in one glTF file (a city of buildings; each shell is held to `MAX_FACES`).

@@ -9,13 +9,14 @@
 //! kill never leaves a half file. The GLBs are flushed to disk once, at the end, not one `fsync`
 //! each; `--resume` trusts a GLB whose header gives its length (a power cut can leave one short).
 
-use std::collections::{BTreeMap, HashSet};
-use std::io::{BufRead, IsTerminal, Write};
+mod input;
+mod pool;
+mod report;
+
 use std::path::{Path, PathBuf};
 use std::sync::mpsc;
-use std::time::Instant;
-
-use std::sync::Arc;
+use std::sync::{Arc, Mutex};
+use std::time::{Duration, Instant};
 
 use clap::Args;
 use serde::Serialize;
@@ -23,7 +24,9 @@ use serde::Serialize;
 use super::{Failure, ModelArgs, print_out};
 use proxybuild::attrs::style_by::StyleRules;
 use proxybuild::instantiate::cityjson::{self, Feature, Frame};
-use proxybuild::shell::{self, LoadOptions, Shell};
+use proxybuild::shell::{LoadOptions, Shell};
+
+use report::Previous;
 
 #[derive(Args)]
 pub struct BatchArgs {
@@ -48,9 +51,18 @@ pub struct BatchArgs {
     /// Worker threads (default: the machine's cores).
     #[arg(long)]
     pub jobs: Option<usize>,
-    /// Skip buildings whose output exists (outputs are renamed into place when complete).
+    /// Skip buildings whose output exists (outputs are renamed into place when complete); the
+    /// buildings that failed or timed out in the last run keep their report lines, unless
+    /// `--retry-failed`.
     #[arg(long)]
     pub resume: bool,
+    /// With `--resume`: build the buildings that failed or timed out in the last run again.
+    #[arg(long, requires = "resume")]
+    pub retry_failed: bool,
+    /// A building still building after this many seconds is reported `timed_out` and the batch
+    /// goes on without it (0: no limit).
+    #[arg(long, default_value_t = 120.0, value_parser = parse_timeout)]
+    pub building_timeout: f64,
     /// A folder of extra catalog files.
     #[arg(long)]
     pub assets: Option<PathBuf>,
@@ -93,7 +105,8 @@ pub struct ReportLine {
     /// that could not be read.
     pub id: String,
     pub input: String,
-    /// `ok`, `failed` or `skipped` (`--resume`, the output exists).
+    /// `ok`, `failed` (with its `error`), `timed_out` (past `--building-timeout`) or `skipped`
+    /// (`--resume`, the output exists).
     pub state: &'static str,
     /// With `--style-by`: the style text the rules gave (empty: none matched, no default) and
     /// the rules (1-based) that matched.
@@ -125,6 +138,30 @@ pub struct ReportLine {
     pub feature: Option<Feature>,
     #[serde(skip)]
     pub sink: Option<Arc<CityJsonOut>>,
+    /// With `--resume`: the last run's line of a building that failed there, written as it was.
+    #[serde(skip)]
+    pub carried: Option<String>,
+}
+
+impl ReportLine {
+    /// The line of a building that failed before its engine could say more.
+    fn failed(id: String, input: String, error: String, ms: f64) -> ReportLine {
+        ReportLine {
+            id,
+            input,
+            state: "failed",
+            error: Some(error),
+            ms: (ms * 10.0).round() / 10.0,
+            ..Default::default()
+        }
+    }
+}
+
+fn parse_timeout(s: &str) -> Result<f64, String> {
+    match s.trim().parse::<f64>() {
+        Ok(x) if x.is_finite() && x >= 0.0 => Ok(x),
+        _ => Err(format!("'{s}': a number of seconds, 0 for no limit")),
+    }
 }
 
 /// Where an input's buildings go as CityJSON, in one frame.
@@ -163,11 +200,12 @@ pub struct Outcome {
 pub fn run(a: BatchArgs) -> Result<(), Failure> {
     let Outcome { out, report: report_path, summary, seconds: secs } = execute(&a)?;
     let text = format!(
-        "{}: {} buildings: {} ok, {} failed, {} skipped in {:.1} s ({:.1} buildings/s); report {}\n",
+        "{}: {} buildings: {} ok, {} failed, {} timed out, {} skipped in {:.1} s ({:.1} buildings/s); report {}\n",
         out.display(),
         summary.total,
         summary.ok,
         summary.failed,
+        summary.timed_out,
         summary.skipped,
         secs,
         summary.total as f64 / secs.max(1e-9),
@@ -176,19 +214,20 @@ pub fn run(a: BatchArgs) -> Result<(), Failure> {
     if a.json {
         let v = serde_json::json!({
             "out": out.display().to_string(), "report": report_path.display().to_string(),
-            "buildings": summary.total, "ok": summary.ok, "failed": summary.failed, "skipped": summary.skipped,
+            "buildings": summary.total, "ok": summary.ok, "failed": summary.failed,
+            "timed_out": summary.timed_out, "skipped": summary.skipped,
             "seconds": (secs * 1000.0).round() / 1000.0,
         });
         print_out(&(serde_json::to_string_pretty(&v).unwrap_or_default() + "\n"))?;
     } else {
         print_out(&text)?;
     }
-    if summary.failed > 0 {
+    let bad = summary.failed + summary.timed_out;
+    if bad > 0 {
         return Err(Failure {
             code: 1,
             error: anyhow::anyhow!(
-                "{} of {} buildings failed (see {})",
-                summary.failed,
+                "{bad} of {} buildings failed or timed out (see {})",
                 summary.total,
                 report_path.display()
             ),
@@ -222,7 +261,7 @@ pub fn execute(a: &BatchArgs) -> Result<Outcome, Failure> {
     };
     std::fs::create_dir_all(&a.out).map_err(|e| usage(format!("{}: {e}", a.out.display())))?;
     let out = a.out.canonicalize().map_err(|e| usage(format!("{}: {e}", a.out.display())))?;
-    let inputs = expand(&a.inputs).map_err(usage)?;
+    let inputs = input::expand(&a.inputs).map_err(usage)?;
     let jobs = a.jobs.unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get())).max(1);
     // The engines load before any building is read, so a bad model or asset folder stops here.
     let settings = proxybuild::engine::Settings {
@@ -232,42 +271,37 @@ pub fn execute(a: &BatchArgs) -> Result<Outcome, Failure> {
         detail: Some(a.detail),
         ..Default::default()
     };
-    let mut engines = Vec::with_capacity(jobs);
-    for _ in 0..jobs {
-        engines.push(super::engine(a.assets.as_deref(), a.styles.as_deref(), &a.model, settings.clone())?);
-    }
+    let make_engine = || super::engine(a.assets.as_deref(), a.styles.as_deref(), &a.model, settings.clone());
+    let engines = (0..jobs).map(|_| make_engine()).collect::<Result<Vec<_>, _>>()?;
     let start = Instant::now();
     let opts = LoadOptions { lod: a.lod.clone(), ..Default::default() };
-    let (work_tx, work_rx) = mpsc::sync_channel::<Work>(2 * jobs);
-    let work_rx = std::sync::Mutex::new(work_rx);
-    let (done_tx, done_rx) = mpsc::channel::<(usize, ReportLine)>();
     let report_path = out.join("report.jsonl");
-    let summary = std::thread::scope(|scope| -> Result<Summary, Failure> {
-        for mut engine in engines {
-            let (rx, tx, template, out, rules) = (&work_rx, done_tx.clone(), &template, &out, rules.as_ref());
-            let (resume, glb) = (a.resume, a.format.contains(&OutFormat::Glb));
-            scope.spawn(move || {
-                let mut work = move || loop {
-                    let next = rx.lock().ok().and_then(|r| r.recv().ok());
-                    let Some(w) = next else { break };
-                    let seq = w.seq;
-                    let line = build_one(&mut engine, w, template, rules, out, Outputs { glb, resume });
-                    if tx.send((seq, line)).is_err() {
-                        break;
-                    }
-                };
-                // The workers already keep the cores busy: each building's prediction runs on
-                // its worker alone (a one-thread pool) rather than cut across the shared pool.
-                match rayon::ThreadPoolBuilder::new().num_threads(1).build() {
-                    Ok(pool) => pool.install(work),
-                    Err(_) => work(),
-                }
-            });
-        }
-        drop(done_tx);
-        let writer = scope.spawn(|| write_report(&report_path, done_rx));
-        read_inputs(&inputs, &opts, work_tx, a.format.contains(&OutFormat::Cityjson).then_some(out.as_path()));
-        writer.join().map_err(|_| Failure { code: 1, error: anyhow::anyhow!("the report writer stopped") })?
+    let previous = if a.resume && !a.retry_failed { Previous::read(&report_path) } else { Previous::default() };
+    let (work_tx, work_rx) = mpsc::sync_channel::<Work>(2 * jobs);
+    let shared = Arc::new(pool::Shared {
+        work: Mutex::new(work_rx),
+        setup: BuildSetup {
+            template,
+            rules,
+            out: out.clone(),
+            outputs: Outputs { glb: a.format.contains(&OutFormat::Glb), resume: a.resume },
+        },
+        previous: Mutex::new(previous),
+    });
+    let timeout = (a.building_timeout > 0.0).then(|| Duration::from_secs_f64(a.building_timeout));
+    let pool = pool::Pool::start(engines, shared, &make_engine, timeout)?;
+    let report = report::ReportWriter::create(&report_path)?;
+    let events = pool.events();
+    let cityjson = a.format.contains(&OutFormat::Cityjson).then_some(out.as_path());
+    let summary = std::thread::scope(|scope| {
+        scope.spawn(|| {
+            let total = input::read_inputs(&inputs, &opts, work_tx.clone(), cityjson);
+            // Said before the channel closes, so no worker ends before the pool knows the work
+            // is over.
+            let _ = events.send(pool::Event::Read { total });
+            drop(work_tx);
+        });
+        pool.supervise(report)
     })?;
     Ok(Outcome { out, report: report_path, summary, seconds: start.elapsed().as_secs_f64() })
 }
@@ -278,6 +312,8 @@ pub struct Summary {
     pub total: usize,
     pub ok: usize,
     pub failed: usize,
+    /// Past `--building-timeout`.
+    pub timed_out: usize,
     pub skipped: usize,
     /// Per stage: milliseconds summed over the buildings built, in first-seen order.
     pub stage_ms: Vec<(String, f64)>,
@@ -321,182 +357,21 @@ fn escape(s: &str) -> String {
     s.replace('\\', "\\\\").replace('"', "\\\"").replace('\n', "\\n").replace('\t', "\\t")
 }
 
-/// Folders expanded into their shell files, in name order; `-` kept (stdin).
-fn expand(inputs: &[PathBuf]) -> Result<Vec<PathBuf>, String> {
-    let mut out = Vec::new();
-    for p in inputs {
-        if p.as_os_str() == "-" || !p.is_dir() {
-            out.push(p.clone());
-            continue;
-        }
-        let mut inner: Vec<PathBuf> = std::fs::read_dir(p)
-            .map_err(|e| format!("{}: {e}", p.display()))?
-            .filter_map(|e| e.ok().map(|e| e.path()))
-            .filter(|f| f.is_file() && is_shell_name(f))
-            .collect();
-        inner.sort();
-        out.extend(inner);
-    }
-    Ok(out)
-}
-
-fn is_shell_name(f: &Path) -> bool {
-    shell::Format::from_name(f).is_some()
-}
-
-fn is_stream(f: &Path) -> bool {
-    f.as_os_str() == "-" || shell::Format::from_name(f) == Some(shell::Format::CityJsonSeq)
-}
-
-/// A building as read: its id, its shell (or why not), its attributes.
-type Built = (String, Result<Shell, String>, serde_json::Map<String, serde_json::Value>);
-
-/// The reading thread's state: what it has sent, and the CityJSON output of the input it reads.
-struct Reader<'a> {
-    tx: mpsc::SyncSender<Work>,
-    seq: usize,
-    names: HashSet<String>,
-    /// `--format cityjson`: the output folder, the output names used, the current input's.
-    cityjson: Option<&'a Path>,
-    stems: HashSet<String>,
-    sink: Option<Arc<CityJsonOut>>,
-}
-
-impl Reader<'_> {
-    fn start(&mut self) {
-        self.sink = None;
-    }
-
-    /// Hands a building to the workers; false when they are gone. The first building read from
-    /// an input sets its CityJSON output's frame: the file's own `translate`, else its origin.
-    fn send(&mut self, input: &Path, (id, shell, attributes): Built, read_ms: f64) -> bool {
-        if let (Some(out), None, Ok(s)) = (self.cityjson, &self.sink, &shell) {
-            let stream = is_stream(input);
-            let stem = if input.as_os_str() == "-" { "stdin".to_string() } else { input_stem(input) };
-            let ext = if stream { "city.jsonl" } else { "city.json" };
-            let name = unique_name(&format!("{stem}.{ext}"), &mut self.stems);
-            self.sink = Some(Arc::new(CityJsonOut {
-                path: out.join(name),
-                stream,
-                frame: Frame::of(&s.provenance, s.origin),
-                crs: s.provenance.crs.clone(),
-            }));
-        }
-        let name = unique_name(&id, &mut self.names);
-        let sink = self.sink.clone();
-        let w = Work { seq: self.seq, input: input.to_path_buf(), id, name, shell, attributes, sink, read_ms };
-        self.seq += 1;
-        self.tx.send(w).is_ok()
-    }
-}
-
-/// An input's name without its folder and its shell extension (`tile.city.json` → `tile`).
-fn input_stem(input: &Path) -> String {
-    let name = input.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_default();
-    let lower = name.to_lowercase();
-    for ext in [".city.jsonl", ".city.json", ".cityjson", ".cjseq", ".jsonl", ".json", ".citygml", ".gml", ".xml"] {
-        if lower.ends_with(ext) && lower.len() > ext.len() {
-            return name[..name.len() - ext.len()].to_string();
-        }
-    }
-    input.file_stem().map(|n| n.to_string_lossy().into_owned()).unwrap_or(name)
-}
-
-/// Reads every input in order and hands its buildings to the workers; a file or feature that
-/// cannot be read becomes a failed building.
-fn read_inputs(inputs: &[PathBuf], opts: &LoadOptions, tx: mpsc::SyncSender<Work>, cityjson: Option<&Path>) {
-    let mut r = Reader { tx, seq: 0, names: HashSet::new(), cityjson, stems: HashSet::new(), sink: None };
-    let build = |mut raw: shell::RawShell, input: &Path| -> Built {
-        let id = raw.object.clone().unwrap_or_else(|| "building".into());
-        let attributes = std::mem::take(&mut raw.attributes);
-        let s = shell::topology::build_shell(raw, opts.weld_relative).map_err(|k| {
-            proxybuild::LoadError::new(input, Some(proxybuild::error::Location::Object(id.clone())), k).to_string()
-        });
-        (id, s, attributes)
-    };
-    let unread = |id: String, e: String| -> Built { (id, Err(e), Default::default()) };
-    // Each building's read time: its share of the parse, and its own shell.
-    let send_all = |r: &mut Reader<'_>, input: &Path, raws: Vec<shell::RawShell>, parse_ms: f64| {
-        let share = parse_ms / raws.len().max(1) as f64;
-        raws.into_iter().all(|raw| {
-            let t = Instant::now();
-            let built = build(raw, input);
-            r.send(input, built, share + proxybuild::engine::ms(t))
-        })
-    };
-    for input in inputs {
-        r.start();
-        if is_stream(input) {
-            let reader: Box<dyn BufRead> = if input.as_os_str() == "-" {
-                Box::new(std::io::BufReader::new(std::io::stdin()))
-            } else {
-                match std::fs::File::open(input) {
-                    Ok(f) => Box::new(std::io::BufReader::with_capacity(1 << 16, f)),
-                    Err(e) => {
-                        r.send(input, unread(input.display().to_string(), format!("{}: {e}", input.display())), 0.0);
-                        continue;
-                    }
-                }
-            };
-            let mut seq = match shell::cityjson::SeqReader::new(input, reader, opts) {
-                Ok(s) => s,
-                Err(e) => {
-                    r.send(input, unread(input.display().to_string(), e.to_string()), 0.0);
-                    continue;
-                }
-            };
-            let mut t = Instant::now();
-            while let Some((line, feature)) = seq.next_feature() {
-                let parse_ms = proxybuild::engine::ms(t);
-                let sent = match feature {
-                    Ok(raws) => send_all(&mut r, input, raws, parse_ms),
-                    Err(e) => r.send(input, unread(format!("{}:{line}", input.display()), e.to_string()), parse_ms),
-                };
-                if !sent {
-                    return;
-                }
-                t = Instant::now();
-            }
-            continue;
-        }
-        let t = Instant::now();
-        let sent = match shell::read_raw(input, opts) {
-            Ok(raws) => send_all(&mut r, input, raws, proxybuild::engine::ms(t)),
-            Err(e) => r.send(input, unread(input.display().to_string(), e.to_string()), proxybuild::engine::ms(t)),
-        };
-        if !sent {
-            return;
-        }
-    }
-}
-
-/// A file name for a building's output: its id with every character but letters, digits, `.`,
-/// `_` and `-` replaced by `_`, and a number added when another building of this run has it.
-fn unique_name(id: &str, used: &mut HashSet<String>) -> String {
-    let mut base: String =
-        id.chars().map(|c| if c.is_ascii_alphanumeric() || "._-".contains(c) { c } else { '_' }).collect();
-    if base.is_empty() || base.starts_with('.') {
-        base.insert(0, '_');
-    }
-    // A number goes before a CityJSON extension (`tile-2.city.json`).
-    let (stem, ext) = match [".city.jsonl", ".city.json"].iter().find(|e| base.len() > e.len() && base.ends_with(*e)) {
-        Some(e) => (&base[..base.len() - e.len()], *e),
-        None => (base.as_str(), ""),
-    };
-    let mut name = base.clone();
-    let mut k = 2;
-    while !used.insert(name.clone()) {
-        name = format!("{stem}-{k}{ext}");
-        k += 1;
-    }
-    name
-}
-
 /// What a worker writes.
 #[derive(Clone, Copy)]
 struct Outputs {
     glb: bool,
     resume: bool,
+}
+
+/// What every building of a run is built with.
+struct BuildSetup {
+    /// The template recipe's body (a building's `shell`, `object` and `output` are appended).
+    template: String,
+    rules: Option<StyleRules>,
+    /// The output folder.
+    out: PathBuf,
+    outputs: Outputs,
 }
 
 /// One building through the engine: the recipe is the template with the building's shell,
@@ -507,11 +382,11 @@ struct Outputs {
 fn build_one(
     engine: &mut proxybuild::engine::Engine,
     w: Work,
-    template: &str,
-    rules: Option<&StyleRules>,
-    out: &Path,
-    outputs: Outputs,
+    setup: &BuildSetup,
+    previous: &Mutex<Previous>,
 ) -> ReportLine {
+    let BuildSetup { template, rules, out, outputs } = setup;
+    let (rules, outputs) = (rules.as_ref(), *outputs);
     let t = Instant::now();
     let glb = out.join(format!("{}.glb", w.name));
     let mut line = ReportLine {
@@ -532,6 +407,17 @@ fn build_one(
     };
     if outputs.resume && (!outputs.glb || glb_complete(&glb)) && w.sink.as_ref().is_none_or(|s| s.path.is_file()) {
         line.state = "skipped";
+        return line;
+    }
+    // Failed or timed out in the last run (and not `--retry-failed`): its line as it was.
+    let carried = match outputs.resume {
+        true => previous.lock().unwrap_or_else(std::sync::PoisonError::into_inner).take(&line.input, &line.id),
+        false => None,
+    };
+    if let Some(c) = carried {
+        let mut line = failed(line, c.error.unwrap_or_default());
+        line.state = c.state;
+        line.carried = Some(c.raw);
         return line;
     }
     let shell = match w.shell {
@@ -570,6 +456,13 @@ fn build_one(
         if let Some(v) = o.timings_ms.get(stage) {
             line.stages.push((stage.into(), *v));
         }
+    }
+    if let Some(fault) = &o.fault {
+        let mut line = failed(line, fault.to_string());
+        if *fault == proxybuild::fault::Fault::Cancelled {
+            line.state = "timed_out";
+        }
+        return line;
     }
     let errors: Vec<String> = o
         .diagnostics
@@ -624,170 +517,11 @@ fn ms(t: Instant) -> f64 {
     (proxybuild::engine::ms(t) * 10.0).round() / 10.0
 }
 
-/// Writes the report lines in input order as they come (a later building's line waits for the
-/// earlier ones), with a progress bar on a terminal and a log line every 100 buildings otherwise.
-fn write_report(path: &Path, rx: mpsc::Receiver<(usize, ReportLine)>) -> Result<Summary, Failure> {
-    let fail = |e: std::io::Error| Failure { code: 1, error: anyhow::anyhow!("{}: {e}", path.display()) };
-    let tmp = path.with_extension("jsonl.tmp");
-    let mut f = std::io::BufWriter::new(std::fs::File::create(&tmp).map_err(fail)?);
-    let bar = std::io::stderr().is_terminal().then(|| {
-        let b = indicatif::ProgressBar::new_spinner();
-        b.set_style(
-            indicatif::ProgressStyle::with_template("{spinner} {pos} buildings ({per_sec}) {msg} [{elapsed}]")
-                .unwrap_or_else(|_| indicatif::ProgressStyle::default_spinner()),
-        );
-        b
-    });
-    let mut pending: BTreeMap<usize, ReportLine> = BTreeMap::new();
-    let mut next = 0usize;
-    let mut s = Summary::default();
-    let start = Instant::now();
-    let mut city: Option<OpenCityJson> = None;
-    for (seq, line) in rx {
-        pending.insert(seq, line);
-        while let Some(mut line) = pending.remove(&next) {
-            next += 1;
-            s.total += 1;
-            if let Some(sink) = line.sink.take() {
-                if city.as_ref().is_some_and(|c| !Arc::ptr_eq(&c.sink, &sink)) {
-                    city.take().map(OpenCityJson::finish).transpose()?;
-                }
-                let c = city.get_or_insert_with(|| OpenCityJson::new(sink));
-                c.skipped |= line.state == "skipped";
-                if let Some(f) = line.feature.take() {
-                    c.add(f)?;
-                }
-            }
-            s.add_stages(&line.stages);
-            match line.state {
-                "ok" => s.ok += 1,
-                "skipped" => s.skipped += 1,
-                _ => {
-                    s.failed += 1;
-                    let e = line.error.as_deref().unwrap_or("failed");
-                    match e.contains(&line.id) {
-                        true => tracing::warn!("{e}"),
-                        false => tracing::warn!("{}: {e}", line.id),
-                    }
-                }
-            }
-            serde_json::to_writer(&mut f, &line).map_err(|e| fail(e.into()))?;
-            f.write_all(b"\n").map_err(fail)?;
-            match &bar {
-                Some(b) => {
-                    b.set_position(s.total as u64);
-                    b.set_message(format!("{} failed", s.failed));
-                }
-                None if s.total % 100 == 0 => eprintln!(
-                    "batch: {} buildings ({} failed), {:.1}/s",
-                    s.total,
-                    s.failed,
-                    s.total as f64 / start.elapsed().as_secs_f64().max(1e-9)
-                ),
-                None => {}
-            }
-        }
-    }
-    if let Some(c) = city {
-        c.finish()?;
-    }
-    if let Some(b) = bar {
-        b.finish_and_clear();
-    }
-    f.flush().map_err(fail)?;
-    drop(f);
-    // The GLBs were left to the kernel (`Durability::Deferred`): one flush for all of them,
-    // before the report that lists them is renamed into place.
-    proxybuild::io::sync_filesystem(path.parent().unwrap_or(Path::new("."))).map_err(fail)?;
-    std::fs::rename(&tmp, path).map_err(fail)?;
-    Ok(s)
-}
-
-/// An input's CityJSON output being written, in input order: a stream's features go to its
-/// temporary file as they come (the parts of one building joined into one feature), a file's are
-/// gathered into one document; either is renamed into place when the input is done. An input
-/// some of whose buildings were skipped (`--resume`) keeps the file it has.
-struct OpenCityJson {
-    sink: Arc<CityJsonOut>,
-    skipped: bool,
-    doc: cityjson::Document,
-    stream: Option<std::io::BufWriter<std::fs::File>>,
-    pending: Option<Feature>,
-    features: usize,
-}
-
-impl OpenCityJson {
-    fn new(sink: Arc<CityJsonOut>) -> OpenCityJson {
-        let doc = cityjson::Document::new(sink.frame, sink.crs.clone());
-        OpenCityJson { sink, skipped: false, doc, stream: None, pending: None, features: 0 }
-    }
-
-    fn tmp(&self) -> PathBuf {
-        let mut name = self.sink.path.file_name().unwrap_or_default().to_os_string();
-        name.push(".tmp");
-        self.sink.path.with_file_name(name)
-    }
-
-    fn fail(&self, e: std::io::Error) -> Failure {
-        Failure { code: 1, error: anyhow::anyhow!("{}: {e}", self.sink.path.display()) }
-    }
-
-    fn add(&mut self, f: Feature) -> Result<(), Failure> {
-        self.features += 1;
-        if !self.sink.stream {
-            self.doc.add(f);
-            return Ok(());
-        }
-        match &mut self.pending {
-            Some(p) if p.id == f.id => cityjson::join(p, f),
-            _ => {
-                if let Some(p) = self.pending.replace(f) {
-                    self.write_line(&p)?;
-                }
-            }
-        }
-        Ok(())
-    }
-
-    fn write_line(&mut self, f: &Feature) -> Result<(), Failure> {
-        if self.stream.is_none() {
-            let file = std::fs::File::create(self.tmp()).map_err(|e| self.fail(e))?;
-            let mut w = std::io::BufWriter::new(file);
-            w.write_all(&self.doc.seq_header()).map_err(|e| self.fail(e))?;
-            self.stream = Some(w);
-        }
-        let line = cityjson::feature_line(f);
-        match &mut self.stream {
-            Some(w) => w.write_all(&line).map_err(|e| Failure { code: 1, error: anyhow::anyhow!("{e}") }),
-            None => Ok(()),
-        }
-    }
-
-    fn finish(mut self) -> Result<(), Failure> {
-        if self.skipped || self.features == 0 {
-            if self.stream.take().is_some() {
-                let _ = std::fs::remove_file(self.tmp());
-            }
-            return Ok(());
-        }
-        if !self.sink.stream {
-            let bytes = self.doc.to_bytes();
-            return proxybuild::io::write_atomic(&self.sink.path, &bytes).map_err(|e| self.fail(e));
-        }
-        if let Some(p) = self.pending.take() {
-            self.write_line(&p)?;
-        }
-        if let Some(mut w) = self.stream.take() {
-            w.flush().map_err(|e| self.fail(e))?;
-            w.into_inner().map_err(|e| self.fail(e.into_error()))?.sync_all().map_err(|e| self.fail(e))?;
-        }
-        std::fs::rename(self.tmp(), &self.sink.path).map_err(|e| self.fail(e))
-    }
-}
-
 #[cfg(test)]
 mod tests {
+    use super::input::unique_name;
     use super::*;
+    use std::collections::HashSet;
 
     #[test]
     fn output_names_are_safe_and_unique() {
