@@ -186,50 +186,68 @@ mod x86 {
         }
     }
 
-    /// AVX2 with FMA: panels of up to 24 columns (three registers), four rows at a time, then the
-    /// last columns (fewer than 8) one fused multiply-add at a time.
+    /// AVX2 with FMA: panels of 24 columns (three registers), then the rest (up to 23 columns)
+    /// through copies padded with zeros to whole registers ([`tail256`]); each real output's
+    /// chain is the one a full register computes.
     ///
     /// # Safety
     /// The CPU has AVX2 and FMA; `p` as for [`super::portable`].
     #[target_feature(enable = "avx2,fma")]
     pub unsafe fn avx2(p: Operands, c0: usize) {
         let mut c = c0;
-        while p.n - c >= 8 {
-            let v = ((p.n - c) / 8).min(3);
-            // SAFETY: columns c..c + 8v lie inside the n columns.
-            unsafe {
-                match v {
-                    1 => panel256::<1>(p, c),
-                    2 => panel256::<2>(p, c),
-                    _ => panel256::<3>(p, c),
-                }
-            }
-            c += 8 * v;
+        while p.n - c >= 24 {
+            // SAFETY: columns c..c + 24 lie inside the n columns.
+            unsafe { panel256::<3>(p, c) };
+            c += 24;
         }
-        if c < p.n {
-            // SAFETY: the CPU has FMA; the columns c..n lie inside the matrix.
-            unsafe { scalar_fma(p, c) };
+        // SAFETY: the rest lies inside the matrix; `tail256` reads and writes only its columns.
+        unsafe {
+            match (p.n - c).div_ceil(8) {
+                0 => {}
+                1 => tail256::<1>(p, c),
+                2 => tail256::<2>(p, c),
+                _ => tail256::<3>(p, c),
+            }
         }
     }
 
-    /// Columns `c0..n`, one fused multiply-add at a time.
+    /// Columns `c..n` (at most `8V`): the weights' columns copied once into rows of `8V` padded
+    /// with zeros, each block of rows into a padded copy, computed as a whole panel, and the real
+    /// columns copied back. (Masked loads and stores would do the same, but are slow on some CPUs
+    /// in the inner loop.)
     ///
     /// # Safety
-    /// The CPU has FMA; `p` as for [`super::portable`].
-    #[target_feature(enable = "fma")]
-    unsafe fn scalar_fma(p: Operands, c0: usize) {
+    /// The CPU has AVX2 and FMA; `n - c <= 8V`; `p` as for [`super::portable`].
+    #[target_feature(enable = "avx2,fma")]
+    unsafe fn tail256<const V: usize>(p: Operands, c: usize) {
         let Operands { d, a, w, m, k, n } = p;
-        for r in 0..m {
-            for c in c0..n {
-                // SAFETY: row r < m, column c < n, kk < k.
-                unsafe {
-                    let mut acc = _mm_set_ss(*d.add(r * n + c));
-                    for kk in 0..k {
-                        acc = _mm_fmadd_ss(_mm_set_ss(*a.add(r * k + kk)), _mm_set_ss(*w.add(kk * n + c)), acc);
-                    }
-                    *d.add(r * n + c) = _mm_cvtss_f32(acc);
-                }
+        let (width, ld) = (n - c, 8 * V);
+        let mut wpad = vec![0f32; k * ld];
+        for (kk, row) in wpad.chunks_exact_mut(ld).enumerate() {
+            // SAFETY: row kk < k, columns c..n of w.
+            row[..width].copy_from_slice(unsafe { std::slice::from_raw_parts(w.add(kk * n + c), width) });
+        }
+        let rows = 12 / V;
+        let mut dpad = [0f32; 96];
+        let mut r = 0;
+        while r < m {
+            let here = (m - r).min(rows);
+            dpad.fill(0.0);
+            for i in 0..here {
+                // SAFETY: row r + i < m, columns c..n of d.
+                let src = unsafe { std::slice::from_raw_parts(d.add((r + i) * n + c), width) };
+                dpad[i * ld..i * ld + width].copy_from_slice(src);
             }
+            // The block as its own product: `here` rows of `a`, the padded weights and outputs.
+            // SAFETY: `dpad` holds `here` rows of `ld` (here × ld <= 96), `wpad` k rows of `ld`.
+            let q = Operands { d: dpad.as_mut_ptr(), a: unsafe { a.add(r * k) }, w: wpad.as_ptr(), m: here, k, n: ld };
+            unsafe { panel256::<V>(q, 0) };
+            for i in 0..here {
+                // SAFETY: as above.
+                let dst = unsafe { std::slice::from_raw_parts_mut(d.add((r + i) * n + c), width) };
+                dst.copy_from_slice(&dpad[i * ld..i * ld + width]);
+            }
+            r += here;
         }
     }
 
@@ -289,26 +307,45 @@ mod x86 {
         }
     }
 
-    /// Columns `c..c + 8V` of every row: blocks of four rows, then single rows.
+    /// Columns `c..c + 8V` of every row: blocks of `12 / V` rows (twelve accumulators, chains
+    /// enough to cover the FMA latency however narrow the panel), then single rows.
     ///
     /// # Safety
     /// The CPU has AVX2 and FMA; the columns lie inside the matrices `p` describes.
     #[target_feature(enable = "avx2,fma")]
     unsafe fn panel256<const V: usize>(p: Operands, c: usize) {
         let mut r = 0;
-        // SAFETY (both loops): rows r..r + R exist (r + R <= m).
-        while r + 4 <= p.m {
-            unsafe { rows256::<V, 4>(p, r, c) };
-            r += 4;
-        }
-        while r < p.m {
-            unsafe { rows256::<V, 1>(p, r, c) };
-            r += 1;
+        // SAFETY (every loop): rows r..r + R exist (r + R <= m).
+        unsafe {
+            match V {
+                1 => {
+                    while r + 12 <= p.m {
+                        rows256::<V, 12>(p, r, c);
+                        r += 12;
+                    }
+                }
+                2 => {
+                    while r + 6 <= p.m {
+                        rows256::<V, 6>(p, r, c);
+                        r += 6;
+                    }
+                }
+                _ => {
+                    while r + 4 <= p.m {
+                        rows256::<V, 4>(p, r, c);
+                        r += 4;
+                    }
+                }
+            }
+            while r < p.m {
+                rows256::<V, 1>(p, r, c);
+                r += 1;
+            }
         }
     }
 
-    /// Rows `r0..r0 + R`, columns `c..c + 8V` (at most 12 accumulators, three weight registers
-    /// and a broadcast: the 16 registers AVX2 has).
+    /// Rows `r0..r0 + R`, columns `c..c + 8V` (R × V at most 12 accumulators, V weight
+    /// registers and a broadcast: within the 16 registers AVX2 has).
     ///
     /// # Safety
     /// The CPU has AVX2 and FMA; those rows and columns lie inside the matrices.
@@ -381,7 +418,7 @@ mod tests {
 
     /// Widths of every panel mix (16..112 for AVX-512, 8-wide panels and scalar columns for AVX2,
     /// the heads' role counts), row counts with and without a remainder of four, an inner size of one.
-    const SHAPES: [(usize, usize, usize); 11] = [
+    const SHAPES: [(usize, usize, usize); 13] = [
         (7, 13, 96),
         (8, 112, 96),
         (1, 1, 16),
@@ -393,6 +430,8 @@ mod tests {
         (4, 96, 7),
         (13, 9, 120),
         (2, 33, 1),
+        (29, 17, 12),
+        (31, 5, 44),
     ];
 
     #[test]
