@@ -41,7 +41,10 @@ pub(super) fn inset_attach(
             clear = clear.max(f64::from(*h) + 0.01);
         }
     }
-    let poly = Polygon::new(to_geo(&f.polygon[0]), f.polygon[1..].iter().map(|r| to_geo(r)).collect());
+    // A slot polygon without area (a sliver a real shell has) holds nothing.
+    let Some(poly) = super::placement::solid_polygon(&f.polygon) else {
+        return Err(Failure::DoesNotFit("the slot polygon has no area".into()));
+    };
     let (cx, cy) = (f.width_u / 2.0, f.height_v / 2.0);
     let (w0, h0) = if ctx.cx.opts.constraints {
         (f.width_u - 2.0 * clear, f.height_v - 2.0 * clear)
@@ -150,10 +153,11 @@ fn shutters_fit(ctx: &Ctx, slot: usize, cx: f64, y0: f64, w: f64, hj: f64) -> bo
     let f = &ctx.g.faces[slot];
     let to2 = |p: DVec3| crate::geom::to_2d(p, f.origin, f.u, f.v);
     let on_plane = |p: DVec3| (p - f.origin).dot(f.normal).abs() < 0.01;
-    let mut wall = geo::MultiPolygon::new(vec![Polygon::new(
-        to_geo(&f.polygon[0]),
-        f.polygon[1..].iter().map(|r| to_geo(r)).collect(),
-    )]);
+    if hj <= 1e-6 || w <= 1e-6 {
+        return false;
+    }
+    let Some(slot_poly) = super::placement::solid_polygon(&f.polygon) else { return false };
+    let mut wall = geo::MultiPolygon::new(vec![slot_poly]);
     let mut near: BTreeSet<usize> = BTreeSet::new();
     for &e in &ctx.shell.faces[slot].edges {
         near.extend(ctx.shell.edges[e as usize].faces.iter().map(|&x| x as usize));
@@ -163,13 +167,13 @@ fn shutters_fit(ctx: &Ctx, slot: usize, cx: f64, y0: f64, w: f64, hj: f64) -> bo
         if g.normal.dot(f.normal) < 0.999 || !on_plane(g.centre) {
             continue;
         }
-        let rings: Vec<LineString<f64>> = ctx.shell.faces[n]
+        let rings: Vec<Vec<DVec2>> = ctx.shell.faces[n]
             .rings
             .iter()
-            .map(|r| to_geo(&r.iter().map(|&v| to2(ctx.shell.vertices[v as usize])).collect::<Vec<_>>()))
+            .map(|r| r.iter().map(|&v| to2(ctx.shell.vertices[v as usize])).collect())
             .collect();
-        let Some((outer, holes)) = rings.split_first() else { continue };
-        wall = wall.union(&Polygon::new(outer.clone(), holes.to_vec()));
+        let Some(p) = super::placement::solid_polygon(&rings) else { continue };
+        wall = wall.union(&p);
     }
     let rect = |x0: f64, x1: f64| {
         Polygon::new(LineString::from(vec![(x0, y0), (x1, y0), (x1, y0 + hj), (x0, y0 + hj)]), vec![])

@@ -812,6 +812,19 @@ pub(super) fn to_geo(ring: &[DVec2]) -> LineString<f64> {
     LineString::from(ring.iter().map(|p| Coord { x: p.x, y: p.y }).collect::<Vec<_>>())
 }
 
+/// A polygon for geo's predicates (`contains` runs its relate): the rings as line strings, the
+/// holes without area left out (they take nothing away); `None` when the outer ring has no area.
+/// On such rings relate says its results are undefined, and a real shell has them (a sliver
+/// face, a collapsed hole): a slot without area holds nothing.
+pub(super) fn solid_polygon(rings: &[Vec<DVec2>]) -> Option<geo::Polygon<f64>> {
+    use geo::Winding;
+    let (outer, holes) = rings.split_first()?;
+    let outer = to_geo(outer);
+    outer.winding_order()?;
+    let holes = holes.iter().map(|r| to_geo(r)).filter(|h| h.winding_order().is_some()).collect();
+    Some(geo::Polygon::new(outer, holes))
+}
+
 pub(super) fn v3(p: DVec3) -> Vec3 {
     p.as_vec3()
 }
