@@ -59,6 +59,10 @@ thread_local! {
     static CANCEL: RefCell<Option<Arc<AtomicBool>>> = const { RefCell::new(None) };
 }
 
+/// The last panic on any thread: a rayon task's panic is recorded on its own thread and carried
+/// to the caller's, where [`catch`] finds its place here.
+static LAST_ANYWHERE: std::sync::Mutex<Option<(String, String, u32)>> = std::sync::Mutex::new(None);
+
 /// Whether the user asked for backtraces (`RUST_BACKTRACE` set and not `0`).
 fn backtraces_asked() -> bool {
     static ASKED: OnceLock<bool> = OnceLock::new();
@@ -78,6 +82,9 @@ fn install_hook() {
             }
             let message = payload_text(info.payload());
             let (file, line) = info.location().map(|l| (l.file().to_string(), l.line())).unwrap_or_default();
+            if let Ok(mut g) = LAST_ANYWHERE.lock() {
+                *g = Some((message.clone(), file.clone(), line));
+            }
             LAST.with(|l| *l.borrow_mut() = Some((message, file, line)));
             if CATCHING.with(Cell::get) == 0 || backtraces_asked() {
                 previous(info);
@@ -105,13 +112,14 @@ pub fn catch<T>(f: impl FnOnce() -> T + UnwindSafe) -> Result<T, Fault> {
         if payload.is::<Cancelled>() {
             return Fault::Cancelled;
         }
-        // The hook saw this panic on this thread, unless it happened on another thread (a rayon
-        // task) and was carried here: then the payload's own message, without a place.
-        let seen = LAST.with(|l| l.borrow_mut().take());
+        // The hook saw this panic on this thread, or on another (a rayon task) whence it was
+        // carried here: its place from whichever has the same message, else none.
         let message = payload_text(payload.as_ref());
-        match seen {
-            Some((m, file, line)) if m == message => Fault::Panic { message, file, line },
-            _ => Fault::Panic { message, file: String::new(), line: 0 },
+        let here = LAST.with(|l| l.borrow_mut().take()).filter(|(m, ..)| *m == message);
+        let anywhere = || LAST_ANYWHERE.lock().ok().and_then(|g| g.clone()).filter(|(m, ..)| *m == message);
+        match here.or_else(anywhere) {
+            Some((_, file, line)) => Fault::Panic { message, file, line },
+            None => Fault::Panic { message, file: String::new(), line: 0 },
         }
     })
 }
@@ -216,7 +224,10 @@ mod tests {
                 rayon::join(|| (), || panic!("in a task"));
             })
         });
-        assert!(matches!(&r, Err(Fault::Panic { message, .. }) if message == "in a task"), "{r:?}");
+        assert!(
+            matches!(&r, Err(Fault::Panic { message, file, .. }) if message == "in a task" && file.ends_with("fault.rs")),
+            "{r:?}"
+        );
     }
 
     #[test]

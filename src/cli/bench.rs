@@ -80,6 +80,9 @@ pub struct BenchArgs {
     /// The seed of `--fuzz`.
     #[arg(long, default_value_t = 1)]
     pub seed: u64,
+    /// The index of `--fuzz`'s first case (`--fuzz 1 --fuzz-start K` replays case K).
+    #[arg(long, default_value_t = 0)]
+    pub fuzz_start: usize,
     /// Where `--fuzz` writes each finding's recipe and shell.
     #[arg(long)]
     pub out: Option<PathBuf>,
@@ -119,6 +122,7 @@ pub fn run(a: BenchArgs) -> Result<(), Failure> {
         let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
         let soak = super::soak::Soak {
             builds,
+            start: a.fuzz_start,
             seed: a.seed,
             jobs: a.jobs.unwrap_or(cores),
             timeout_s: a.timeout,

@@ -1,7 +1,8 @@
 //! `proxybuild bench --fuzz N`: the soak of the whole build path ([`proxybuild::soak`]) on N
 //! cases drawn from `--seed`, on `--jobs` threads, each case under a time limit. Prints the
-//! verdicts, the throughput and every finding with the seed and index that replay it; with
-//! `--out DIR`, each finding's recipe and shell (OBJ) are written there too. Exit 1 on findings.
+//! verdicts, the throughput, the slowest cases and every finding with the seed and index that
+//! replay it (`--fuzz 1 --fuzz-start INDEX`); with `--out DIR`, each finding's recipe and shell
+//! (OBJ), and the slowest case's, are written there too. Exit 1 on findings.
 
 use std::path::PathBuf;
 use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
@@ -14,6 +15,8 @@ use super::Failure;
 
 pub struct Soak {
     pub builds: usize,
+    /// The first case's index (`--fuzz 1 --fuzz-start K` replays case K).
+    pub start: usize,
     pub seed: u64,
     pub jobs: usize,
     pub timeout_s: f64,
@@ -66,8 +69,8 @@ pub fn run(s: &Soak) -> Result<serde_json::Value, Failure> {
                 scope.spawn(move || {
                     let pool = rayon::ThreadPoolBuilder::new().num_threads(1).build().ok();
                     let mut work = || loop {
-                        let i = next.fetch_add(1, Ordering::Relaxed);
-                        if i >= s.builds {
+                        let i = next.fetch_add(1, Ordering::Relaxed) + s.start;
+                        if i >= s.start + s.builds {
                             break;
                         }
                         let case = Case::draw(s.seed, i as u64, book, params);
@@ -131,8 +134,19 @@ pub fn run(s: &Soak) -> Result<serde_json::Value, Failure> {
             examples.entry(code.to_string()).or_insert_with(|| format!("case {}: {reason}", r.0));
         }
     }
+    let mut slow: Vec<&(u64, Verdict, f64)> = results.iter().collect();
+    slow.sort_by(|a, b| b.2.total_cmp(&a.2));
+    let slowest: Vec<serde_json::Value> =
+        slow.iter().take(5).map(|r| serde_json::json!({"index": r.0, "ms": (r.2 * 10.0).round() / 10.0})).collect();
+    // The slowest case in full, to look at.
+    let slowest_case = slow.first().map(|r| Case::draw(s.seed, r.0, &book, &params));
+    if let Some(c) = &slowest_case {
+        save(s.out.as_deref(), c);
+    }
     Ok(serde_json::json!({
         "seed": s.seed,
+        "slowest": slowest,
+        "slowest_case": slowest_case,
         "refused_by": refused_by,
         "refusal_examples": examples,
         "cases": results.len(),
@@ -180,7 +194,7 @@ fn obj_text(raw: &proxybuild::shell::RawShell) -> String {
 
 pub fn human(r: &serde_json::Value) -> String {
     let mut out = format!(
-        "soak of the build path, seed {}: {} cases on {} thread(s) in {:.1} s ({:.1} cases/s)\n  built {}, refused {} (input or recipe errors a user can act on: {}), faults {}, bad outputs {}\n  ms per case: median {:.1}, p99 {:.1}, max {:.1}\n",
+        "soak of the build path, seed {}: {} cases on {} thread(s) in {:.1} s ({:.1} cases/s)\n  built {}, refused {} (input or recipe errors a user can act on: {}), faults {}, bad outputs {}\n  ms per case: median {:.1}, p99 {:.1}, max {:.1}; slowest cases {}\n",
         r["seed"],
         r["cases"],
         r["jobs"],
@@ -194,6 +208,7 @@ pub fn human(r: &serde_json::Value) -> String {
         r["ms"]["median"].as_f64().unwrap_or(0.0),
         r["ms"]["p99"].as_f64().unwrap_or(0.0),
         r["ms"]["max"].as_f64().unwrap_or(0.0),
+        r["slowest"],
     );
     for f in r["findings"].as_array().into_iter().flatten() {
         out += &format!("  finding: case {}: {}\n", f["index"], f["verdict"]);
