@@ -195,18 +195,17 @@ mod x86 {
     #[target_feature(enable = "avx2,fma")]
     pub unsafe fn avx2(p: Operands, c0: usize) {
         let mut c = c0;
-        while p.n - c >= 24 {
-            // SAFETY: columns c..c + 24 lie inside the n columns.
-            unsafe { panel256::<3>(p, c) };
-            c += 24;
+        while p.n - c >= 16 {
+            // SAFETY: columns c..c + 16 lie inside the n columns.
+            unsafe { panel256::<2>(p, c) };
+            c += 16;
         }
         // SAFETY: the rest lies inside the matrix; `tail256` reads and writes only its columns.
         unsafe {
             match (p.n - c).div_ceil(8) {
                 0 => {}
                 1 => tail256::<1>(p, c),
-                2 => tail256::<2>(p, c),
-                _ => tail256::<3>(p, c),
+                _ => tail256::<2>(p, c),
             }
         }
     }
