@@ -88,6 +88,97 @@ fn to_geo(ring: &[DVec2]) -> Polygon<f64> {
     Polygon::new(LineString::from(ring.iter().map(|p| Coord { x: p.x, y: p.y }).collect::<Vec<_>>()), vec![])
 }
 
+/// How far outside a convex wall a rectangle's corner may lie and still count as inside (m):
+/// the tolerance the area comparison of the general test allows a 1 m² cell.
+const INSIDE_EPS: f64 = 1e-7;
+
+/// The polygon being cut, with a fast test for the rectangles the cut asks about where it is
+/// convex and has no holes (most walls: rectangles, gables, a hipped roof's trapezoids). There a
+/// rectangle lies inside when its four corners do, and outside when one edge's line has all four
+/// beyond it; every other case goes to `geo`'s intersection, as all of them did before (a cell
+/// took about seven polygon intersections, most of a facade cut's time).
+struct Wall {
+    g: Polygon<f64>,
+    /// The convex ring, counter-clockwise, where it is convex without holes.
+    convex: Option<Vec<DVec2>>,
+}
+
+/// Where a rectangle lies against the wall.
+#[derive(PartialEq)]
+enum Lies {
+    Inside,
+    Outside,
+    /// Across the boundary, or the wall is not convex: ask `geo`.
+    Unknown,
+}
+
+impl Wall {
+    fn new(poly: &[DVec2], g: Polygon<f64>, holes: bool) -> Wall {
+        let convex = (!holes).then(|| convex_ccw(poly)).flatten();
+        Wall { g, convex }
+    }
+
+    fn lies(&self, r: &[DVec2]) -> Lies {
+        let Some(ring) = &self.convex else { return Lies::Unknown };
+        let n = ring.len();
+        let mut all_in = true;
+        for k in 0..n {
+            let (a, b) = (ring[k], ring[(k + 1) % n]);
+            let e = b - a;
+            let len = e.length();
+            // Signed distances of the corners from this edge's line, positive inside.
+            let side = |p: &DVec2| e.perp_dot(*p - a) / len;
+            if r.iter().all(|p| side(p) < -INSIDE_EPS) {
+                return Lies::Outside;
+            }
+            all_in &= r.iter().all(|p| side(p) >= -INSIDE_EPS);
+        }
+        if all_in { Lies::Inside } else { Lies::Unknown }
+    }
+
+    /// The area of rectangle `r` inside the wall.
+    fn covered(&self, r: &[DVec2]) -> f64 {
+        match self.lies(r) {
+            Lies::Inside => (r[2].x - r[0].x) * (r[2].y - r[0].y),
+            Lies::Outside => 0.0,
+            Lies::Unknown => self.g.intersection(&to_geo(r)).unsigned_area(),
+        }
+    }
+}
+
+/// `poly` counter-clockwise without repeated or collinear corners, if it is convex.
+fn convex_ccw(poly: &[DVec2]) -> Option<Vec<DVec2>> {
+    let mut ring: Vec<DVec2> = Vec::with_capacity(poly.len());
+    for &p in poly {
+        if ring.last().is_none_or(|q: &DVec2| q.distance(p) > 1e-9) {
+            ring.push(p);
+        }
+    }
+    while ring.len() > 1 && ring[0].distance(ring[ring.len() - 1]) <= 1e-9 {
+        ring.pop();
+    }
+    let area: f64 = (0..ring.len()).map(|k| ring[k].perp_dot(ring[(k + 1) % ring.len()])).sum();
+    if ring.len() < 3 || area.abs() <= 1e-12 {
+        return None;
+    }
+    if area < 0.0 {
+        ring.reverse();
+    }
+    let n = ring.len();
+    let turns: Vec<f64> = (0..n)
+        .map(|k| {
+            let (a, b, c) = (ring[(k + n - 1) % n], ring[k], ring[(k + 1) % n]);
+            (b - a).normalize_or_zero().perp_dot((c - b).normalize_or_zero())
+        })
+        .collect();
+    if turns.iter().any(|&t| t < -1e-9) {
+        return None;
+    }
+    // Collinear corners (a turn of zero) carry no edge of their own.
+    let kept: Vec<DVec2> = ring.iter().zip(&turns).filter(|(_, t)| **t > 1e-9).map(|(p, _)| *p).collect();
+    (kept.len() >= 3).then_some(kept)
+}
+
 /// Cut `poly` (counter-clockwise, in u/v) by bay lines `us` and storey lines `vs`, filling each
 /// full cell by `insert(storey, bay, cell)`.
 pub fn partition(
@@ -189,6 +280,7 @@ pub fn partition_fitting(
         g.interiors_push(LineString::from(h.iter().map(|p| Coord { x: p.x, y: p.y }).collect::<Vec<_>>()));
     }
     let total = g.unsigned_area();
+    let wall = Wall::new(poly, g, !holes.is_empty());
     let mut pieces = Vec::new();
     let mut inserts = Vec::new();
     // Pieces of `ring ∩ poly` with the fill role (or `role`), skipping empty slivers.
@@ -197,7 +289,12 @@ pub fn partition_fitting(
         if area <= 1e-9 {
             return;
         }
-        let inter = g.intersection(&to_geo(&ring));
+        match wall.lies(&ring) {
+            Lies::Inside => return out.push(Piece { ring, role, storey: j, bay: i }),
+            Lies::Outside => return,
+            Lies::Unknown => {}
+        }
+        let inter = wall.g.intersection(&to_geo(&ring));
         if (inter.unsigned_area() - area).abs() <= 1e-7 * area.max(1.0) {
             out.push(Piece { ring, role, storey: j, bay: i });
             return;
@@ -214,7 +311,7 @@ pub fn partition_fitting(
         for i in 0..us.len() - 1 {
             let (u0, u1, v0, v1) = (us[i], us[i + 1], vs[j], vs[j + 1]);
             let cell = rect(u0, v0, u1, v1);
-            let got = g.intersection(&to_geo(&cell)).unsigned_area();
+            let got = wall.covered(&cell);
             if got < 1e-9 * total.max(1.0) {
                 continue;
             }
@@ -245,7 +342,7 @@ pub fn partition_fitting(
             let fit_in = |&(a, b, c, d): &(f64, f64, f64, f64)| {
                 let margin = rect(a, c, b, d + 0.2);
                 b - a >= 0.3 && d - c >= 0.3 && a - u0 >= 0.2 && u1 - b >= 0.2 && d <= v1 - 0.25 + 1e-9 && {
-                    let m = g.intersection(&to_geo(&margin)).unsigned_area();
+                    let m = wall.covered(&margin);
                     (m - (b - a) * (d + 0.2 - c)).abs() <= 1e-7 * m.max(1.0)
                 }
             };
