@@ -818,10 +818,17 @@ pub(super) fn to_geo(ring: &[DVec2]) -> LineString<f64> {
 /// face, a collapsed hole): a slot without area holds nothing.
 pub(super) fn solid_polygon(rings: &[Vec<DVec2>]) -> Option<geo::Polygon<f64>> {
     use geo::Winding;
+    // geo's winding order is `None` on an open ring as well as on one without area, so each ring
+    // is closed first (as `Polygon::new` would close it).
+    let closed = |r: &[DVec2]| {
+        let mut l = to_geo(r);
+        l.close();
+        l
+    };
     let (outer, holes) = rings.split_first()?;
-    let outer = to_geo(outer);
+    let outer = closed(outer);
     outer.winding_order()?;
-    let holes = holes.iter().map(|r| to_geo(r)).filter(|h| h.winding_order().is_some()).collect();
+    let holes = holes.iter().map(|r| closed(r)).filter(|h| h.winding_order().is_some()).collect();
     Some(geo::Polygon::new(outer, holes))
 }
 
@@ -865,5 +872,22 @@ impl KeyHash {
 
     pub(super) fn finish(&self) -> u128 {
         xxhash_rust::xxh3::xxh3_128(&self.0)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_slot_polygon_has_area_unless_its_outer_ring_is_flat() {
+        // Shell rings come open (the last point is not the first again).
+        let rect = vec![DVec2::new(0.0, 0.0), DVec2::new(2.0, 0.0), DVec2::new(2.0, 1.0), DVec2::new(0.0, 1.0)];
+        let flat_hole = vec![DVec2::new(0.5, 0.5), DVec2::new(1.0, 0.5), DVec2::new(1.5, 0.5)];
+        let hole = vec![DVec2::new(0.5, 0.25), DVec2::new(1.0, 0.25), DVec2::new(1.0, 0.75)];
+        let p = solid_polygon(&[rect.clone(), flat_hole, hole]).expect("a rectangle has area");
+        assert_eq!(p.interiors().len(), 1, "the hole without area is left out, the other kept");
+        let sliver = vec![DVec2::new(0.0, 0.0), DVec2::new(1.0, 0.0), DVec2::new(2.0, 0.0)];
+        assert!(solid_polygon(&[sliver]).is_none());
     }
 }
