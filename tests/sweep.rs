@@ -30,6 +30,10 @@ fn every_fixture_building_builds_in_ten_styles_at_every_level() {
         assert_eq!(c["timed_out"], 0, "{c}");
         assert_eq!(c["ok"], buildings, "every building builds: {c}");
         assert!(c["ncr"].as_f64().unwrap() > 0.99, "{c}");
+        // Nearly every slot holds its asset: the few left out are real conflicts (a downpipe
+        // every candidate of which meets a window), not a whole role lost.
+        let (slots, infeasible) = (c["slots"].as_u64().unwrap(), c["infeasible"].as_u64().unwrap());
+        assert!(infeasible * 100 <= slots, "more than 1% of the slots infeasible: {c}");
     }
     for level in ["low", "medium", "high"] {
         assert!(cells.iter().any(|c| c["detail"] == level), "{level}");
