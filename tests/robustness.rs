@@ -103,6 +103,26 @@ fn batch_reports_a_panicking_building_and_builds_the_others() {
     assert!(Path::new(line["output"].as_str().unwrap()).is_file());
 }
 
+/// A supervisor that lags behind its workers (a loaded machine) hears a finished worker's last
+/// line before it looks at whether the worker ended: every building is `ok`, none "stopped".
+#[test]
+fn a_lagging_supervisor_reports_every_finished_building_as_built() {
+    let tmp = tempfile::tempdir().unwrap();
+    let (city, ids) = ten_buildings();
+    let out = tmp.path().join("out");
+    let o = Command::new(env!("CARGO_BIN_EXE_proxybuild"))
+        .args(["batch", city.to_str().unwrap(), "--out", out.to_str().unwrap(), "--style", "a dutch house"])
+        .args(["--jobs", "2", "--detail", "low"])
+        .env("PROXYBUILD_TEST_SUPERVISOR_LAG_MS", "250")
+        .env_remove("RUST_BACKTRACE")
+        .output()
+        .unwrap();
+    let r = report(&out);
+    assert!(o.status.success(), "{}\n{r:?}", stderr(&o));
+    assert_eq!(r.len(), ids.len());
+    assert!(r.iter().all(|l| l["state"] == "ok"), "{r:?}");
+}
+
 /// A building that never ends is reported `timed_out` after `--building-timeout`, whether it
 /// passes its checkpoints (stopped there) or not (left behind; a fresh worker takes its place),
 /// and the batch finishes with every line.

@@ -126,6 +126,9 @@ pub(super) struct Pool<'a> {
     overdue: HashSet<usize>,
     /// Ticks in a row with nothing heard and nothing in flight (see [`Pool::settle`]).
     quiet: usize,
+    /// Tests only (`PROXYBUILD_TEST_SUPERVISOR_LAG_MS`): the supervisor sleeps this long after
+    /// each event it hears, as on a loaded machine, so the workers run ahead of it.
+    lag: Option<Duration>,
 }
 
 impl<'a> Pool<'a> {
@@ -148,6 +151,10 @@ impl<'a> Pool<'a> {
             started: 0,
             overdue: HashSet::new(),
             quiet: 0,
+            lag: std::env::var("PROXYBUILD_TEST_SUPERVISOR_LAG_MS")
+                .ok()
+                .and_then(|v| v.parse().ok())
+                .map(Duration::from_millis),
         };
         for engine in engines {
             pool.add(engine)?;
@@ -175,27 +182,15 @@ impl<'a> Pool<'a> {
     /// reader is done and every building it read has its line.
     pub(super) fn supervise(mut self, mut report: ReportWriter) -> Result<Summary, Failure> {
         while self.total.is_none_or(|t| report.written() < t) {
+            // Nothing for a tick is `Err` (the pool holds a sender itself, so never disconnected).
             let heard = match self.events.recv_timeout(TICK) {
-                Ok(Event::Started { worker, seq, id, input }) => {
-                    self.started += 1;
-                    self.workers[worker].in_flight = Some(InFlight { seq, since: Instant::now(), id, input });
-                    true
-                }
-                Ok(Event::Done { worker, seq, line }) => {
-                    let w = &mut self.workers[worker];
-                    if w.in_flight.as_ref().is_some_and(|f| f.seq == seq) {
-                        w.in_flight = None;
-                    }
-                    if !self.overdue.remove(&seq) {
-                        report.accept(seq, *line)?;
+                Ok(event) => {
+                    self.hear(event, &mut report)?;
+                    if let Some(lag) = self.lag {
+                        std::thread::sleep(lag);
                     }
                     true
                 }
-                Ok(Event::Read { total }) => {
-                    self.total = Some(total);
-                    true
-                }
-                // Nothing for a tick (the pool holds a sender itself, so never disconnected).
                 Err(_) => false,
             };
             self.watch(&mut report)?;
@@ -204,10 +199,39 @@ impl<'a> Pool<'a> {
         report.finish()
     }
 
+    fn hear(&mut self, event: Event, report: &mut ReportWriter) -> Result<(), Failure> {
+        match event {
+            Event::Started { worker, seq, id, input } => {
+                self.started += 1;
+                self.workers[worker].in_flight = Some(InFlight { seq, since: Instant::now(), id, input });
+            }
+            Event::Done { worker, seq, line } => {
+                let w = &mut self.workers[worker];
+                if w.in_flight.as_ref().is_some_and(|f| f.seq == seq) {
+                    w.in_flight = None;
+                }
+                if !self.overdue.remove(&seq) {
+                    report.accept(seq, *line)?;
+                }
+            }
+            Event::Read { total } => self.total = Some(total),
+        }
+        Ok(())
+    }
+
     /// The watchdog's round: a building past its time is reported `timed_out` and its worker let
     /// go; a worker whose thread ended holding a building has it reported `failed`; each is
     /// replaced while work remains, and one is started wherever none is left.
     fn watch(&mut self, report: &mut ReportWriter) -> Result<(), Failure> {
+        // A worker that ended sent everything it had to say before it ended, but the supervisor
+        // may not have heard it yet (its last building's line, the normal end of the batch): hear
+        // it all first, so that only a worker that really ended holding a building counts as
+        // stopped. (Without this a loaded machine reported finished buildings as failed.)
+        if self.workers.iter().any(|w| !w.gone && w.handle.is_finished()) {
+            while let Ok(event) = self.events.try_recv() {
+                self.hear(event, report)?;
+            }
+        }
         let now = Instant::now();
         let mut lost = 0;
         for w in self.workers.iter_mut().filter(|w| !w.gone) {
