@@ -359,3 +359,109 @@ fn real_tjunctions_are_split() {
     }
     assert!(sh["counts"]["adjacencies"].as_u64().unwrap() > 0);
 }
+
+/// Issue 41: a city glTF of terraced buildings (a node each, touching their neighbours) reads
+/// as one shell per building, never two merged into one; a building whose roofs are a node of
+/// their own gets them back, named by the building.
+#[test]
+fn a_gltf_city_keeps_every_building_where_they_touch_and_parts_join_their_own() {
+    let dir = tempfile::tempdir().unwrap();
+    let src = shared_data().join("cityjson/zurich_subset_lod2.city.json");
+    let nodes = cityjson_glb_nodes(&src, "2", GlbSplit::Buildings, false);
+    assert!(nodes.len() >= 40, "{}", nodes.len());
+    let glb = |name: &str, nodes: &[(String, Vec<[[f32; 3]; 3]>)]| {
+        let f = dir.path().join(name);
+        let n: Vec<GlbNode> = nodes.iter().map(|(id, t)| (id.as_str(), [0.0; 3], t.clone())).collect();
+        write_glb(&f, &n);
+        f
+    };
+    let city = glb("city.glb", &nodes);
+    let o = run(&["-v", "inspect", city.to_str().unwrap(), "--json"]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let r: Value = serde_json::from_slice(&o.stdout).unwrap();
+    let shells = r["shells"].as_array().unwrap();
+    let names: Vec<&str> = shells.iter().map(|s| s["object"].as_str().unwrap()).collect();
+    let wanted: Vec<&str> = nodes.iter().map(|(id, _)| id.as_str()).collect();
+    assert_eq!(names, wanted, "a shell a building, in the file's order");
+    // Upright: glTF's Y stays up (no building of the old town is over 60 m tall).
+    for s in shells {
+        let h = s["bbox"][1][2].as_f64().unwrap() - s["bbox"][0][2].as_f64().unwrap();
+        assert!(h > 2.0 && h < 60.0, "{}: {h} m tall", s["object"]);
+    }
+    // The same city with each building's roofs in a node of their own: the roofs join their
+    // building (the one they overlap most), never a neighbour, and the log says so.
+    let apart = cityjson_glb_nodes(&src, "2", GlbSplit::RoofsApart, false);
+    assert!(apart.len() > nodes.len() + 30, "most buildings have roofs: {}", apart.len());
+    let parts = glb("parts.glb", &apart);
+    let o = run(&["-v", "inspect", parts.to_str().unwrap(), "--json"]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let r2: Value = serde_json::from_slice(&o.stdout).unwrap();
+    let shells2 = r2["shells"].as_array().unwrap();
+    let names2: Vec<&str> = shells2.iter().map(|s| s["object"].as_str().unwrap()).collect();
+    assert_eq!(names2, wanted, "the roofs joined their buildings");
+    for (a, b) in shells.iter().zip(shells2) {
+        assert_eq!(a["counts"]["faces"], b["counts"]["faces"], "{}: its own roofs, no one else's", a["object"]);
+    }
+    let log = stderr(&o);
+    assert!(
+        log.contains(&format!("{} of {} nodes are parts of a building", apart.len() - nodes.len(), apart.len())),
+        "{log}"
+    );
+    assert!(log.contains(&format!("'{} roof' → '{}'", wanted[0], wanted[0])), "{log}");
+    // A row whose buildings are far from a house's proportions, each touching the next: a tower
+    // (its roof 4% of its area), a low hall (its walls 7%), a house. Each stays itself.
+    let row = dir.path().join("row.glb");
+    write_glb(
+        &row,
+        &[
+            ("tower", [0.0, 0.0, 0.0], box_triangles([6.0, 40.0, 6.0])),
+            ("hall", [6.0, 0.0, 0.0], box_triangles([100.0, 4.0, 100.0])),
+            ("house", [106.0, 0.0, 0.0], box_triangles([8.0, 9.0, 10.0])),
+        ],
+    );
+    let r = inspect_json(&row, &[]);
+    let names: Vec<&str> = r["shells"].as_array().unwrap().iter().map(|s| s["object"].as_str().unwrap()).collect();
+    assert_eq!(names, ["tower", "hall", "house"]);
+}
+
+/// Issue 41: a glTF whose content is drawn Z up (against glTF's Y-up rule, as GIS exports do)
+/// reads upright: `up auto` finds it from the shape, and `--up z` / `up z` say it; a glTF drawn
+/// Y up as the rule says stays as it is.
+#[test]
+fn a_gltf_drawn_z_up_reads_upright_by_detection_and_by_up_z() {
+    let dir = tempfile::tempdir().unwrap();
+    let src = shared_data().join("cityjson/3dbag_b2.city.json");
+    let height = |f: &std::path::Path, extra: &[&str]| -> f64 {
+        let r = inspect_json(f, extra);
+        let s = &r["shells"][0];
+        s["bbox"][1][2].as_f64().unwrap() - s["bbox"][0][2].as_f64().unwrap()
+    };
+    let write = |name: &str, z_up: bool| {
+        let nodes = cityjson_glb_nodes(&src, "2.2", GlbSplit::Buildings, z_up);
+        let n: Vec<GlbNode> = nodes.iter().take(1).map(|(id, t)| (id.as_str(), [0.0; 3], t.clone())).collect();
+        let f = dir.path().join(name);
+        write_glb(&f, &n);
+        f
+    };
+    let (y, z) = (write("y_up.glb", false), write("z_up.glb", true));
+    let upright = height(&y, &[]);
+    assert!(upright > 4.0 && upright < 20.0, "{upright}");
+    assert!((height(&y, &["--up", "y"]) - upright).abs() < 1e-3);
+    assert!((height(&z, &[]) - upright).abs() < 1e-3, "detected Z up");
+    assert!((height(&z, &["--up", "z"]) - upright).abs() < 1e-3, "--up z");
+    assert!((height(&z, &["--up", "y"]) - upright).abs() > 1.0, "--up y turns it as glTF says: on its side");
+    // In a recipe: an info diagnostic says it was read as drawn; `up z` says it and is silent.
+    for (up, said) in [("", true), ("up z\n", false)] {
+        let recipe = dir.path().join("z.proxy");
+        std::fs::write(&recipe, format!("shell \"z_up.glb\"\n{up}style \"a dutch brick house\"\noutput \"z.glb\"\n"))
+            .unwrap();
+        let o = run(&["build", recipe.to_str().unwrap()]);
+        assert!(o.status.success(), "{}", stderr(&o));
+        assert_eq!(
+            stderr(&o).contains("info[up-axis]: the file says Y is up (glTF), but its shape says Z"),
+            said,
+            "{}",
+            stderr(&o)
+        );
+    }
+}

@@ -77,7 +77,7 @@ pub struct ShellArgs {
     /// Weld vertices closer than this fraction of the shell's bounding-box diagonal.
     #[arg(long, default_value_t = 1e-4, value_parser = parse_tolerance)]
     pub weld: f64,
-    /// Up axis of OBJ files: auto detects Y or Z from the shape where it tells, else Z.
+    /// Up axis of OBJ and glTF files: auto detects Y or Z from the shape where it tells, else Z for OBJ and Y for glTF.
     #[arg(long, value_enum, default_value_t = UpAxis::Auto)]
     pub up: UpAxis,
 }

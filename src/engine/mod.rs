@@ -748,18 +748,28 @@ impl Engine {
     }
 }
 
-/// What `up auto` decided for a file that does not say (OBJ), on the `shell` line: always when
+/// What `up auto` decided, on the `shell` line. For a file that does not say (OBJ): always when
 /// it turned the shell Y up; when it kept Z, only where the shape leaned towards Y without
-/// deciding it (a clear Z, or a box that could stand either way, needs no word).
+/// deciding it (a clear Z, or a box that could stand either way, needs no word). For a glTF
+/// (which says Y): when its shape said Z and it was read so, or leaned that way undecided.
 fn up_diag(header: &Header, up: Option<&shell::up::UpDetection>) -> Option<Diag> {
     let at = header.up.as_ref().map(|u| u.span).or(header.shell.as_ref().map(|s| s.span))?;
     let d = up?;
-    let message = match d.axis {
-        UpAxis::Y => format!(
+    let message = match (d.declared, d.axis) {
+        (Some(UpAxis::Y), UpAxis::Z) => format!(
+            "the file says Y is up (glTF), but its shape says Z (footprint at the bottom, roof slopes on top: score {:.2} against {:.2} for Y), so it was read as drawn, Z up (`up y` turns it as glTF says)",
+            d.score_z, d.score_y
+        ),
+        (Some(_), _) if d.score_z >= shell::up::LEANS && !d.detected => format!(
+            "the file says Y is up (glTF) and its shape does not decide it (Z scores {:.2}, Y {:.2}): Y up was kept (`up z` if it was drawn Z up)",
+            d.score_z, d.score_y
+        ),
+        (Some(_), _) => return None,
+        (None, UpAxis::Y) => format!(
             "the file does not say which axis is up; its shape says Y (footprint at the bottom, roof slopes on top: score {:.2} against {:.2} for Z), so it was turned Z up (`up z` keeps it as it is)",
             d.score_y, d.score_z
         ),
-        _ if d.score_y >= shell::up::LEANS => format!(
+        (None, _) if d.score_y >= shell::up::LEANS => format!(
             "the file does not say which axis is up and its shape does not decide it (Y scores {:.2}, Z {:.2}): Z up was assumed (`up y` if it was exported Y up)",
             d.score_y, d.score_z
         ),

@@ -89,7 +89,7 @@ pub enum Stmt {
     Seed(Spanned<u64>),
     Include(Spanned<String>),
     Partition(Spanned<Partition>),
-    /// `up y` / `up z` (also `shell "x.obj" up y`): the shell's up axis (OBJ files).
+    /// `up y` / `up z` (also `shell "x.obj" up y`): the shell's up axis (OBJ and glTF files).
     Up(Spanned<UpAxis>),
     /// `scale 0.01`: the shell's units in metres.
     Scale(Spanned<f64>),

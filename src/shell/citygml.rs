@@ -83,6 +83,8 @@ struct Poly {
     object: usize,
     lod: u8,
     label: Option<&'static str>,
+    /// The outermost open `Window` or `Door` element's id (or its line), if any.
+    opening: Option<String>,
     reversed: bool,
     line: usize,
     rings: Vec<Vec<DVec3>>,
@@ -234,6 +236,8 @@ struct State {
     srs: Option<String>,
     object_stack: Vec<usize>,
     surfaces: Vec<&'static str>,
+    /// Per open surface: the id of an opening (`Window`, `Door`), `None` for other surfaces.
+    openings: Vec<Option<String>>,
     lods: Vec<u8>,
     orientation: Vec<bool>,
     skipping: usize,
@@ -347,7 +351,10 @@ impl State {
             }
             _ if !self.in_object() => Open::Other,
             n if surface_label(n).is_some() => {
-                self.surfaces.push(surface_label(n).unwrap_or("WallSurface"));
+                let label = surface_label(n).unwrap_or("WallSurface");
+                self.surfaces.push(label);
+                let opening = matches!(label, "Window" | "Door");
+                self.openings.push(opening.then(|| attr(e, b"id").unwrap_or_else(|| format!("line {line}"))));
                 Open::Surface
             }
             n if lod_of(n).is_some() => {
@@ -378,6 +385,7 @@ impl State {
                     object,
                     lod: *self.lods.last().unwrap_or(&0),
                     label: self.surfaces.last().copied(),
+                    opening: self.openings.iter().flatten().next().cloned(),
                     reversed: self.orientation.iter().filter(|o| **o).count() % 2 == 1,
                     line,
                     rings: Vec::new(),
@@ -414,6 +422,7 @@ impl State {
             }
             Open::Surface => {
                 self.surfaces.pop();
+                self.openings.pop();
             }
             Open::Lod => {
                 self.lods.pop();
@@ -698,6 +707,7 @@ pub fn parse_reader(path: &Path, input: impl BufRead, opts: &LoadOptions) -> Res
                     label: p.label.map(str::to_string),
                     line: Some(p.line),
                     material: None,
+                    opening: p.opening.clone(),
                 },
             });
         }

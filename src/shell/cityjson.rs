@@ -483,6 +483,7 @@ fn object_shell(
                     label,
                     line: None,
                     material: None,
+                    opening: None,
                 },
             });
             surface += 1;

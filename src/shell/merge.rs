@@ -15,7 +15,10 @@
 //!   file's precision blur its normal by about the plane distance over its height, up to
 //!   [`MERGE_ANGLE_MAX_DEG`] — facing the same way (a back-to-back copy of a double-sided mesh
 //!   grows its own region), and whose corners lie within the plane distance of the seed's plane —
-//!   fixed, so a curved surface does not drift into one face.
+//!   fixed, so a curved surface does not drift into one face. A triangle facing the other way
+//!   joins too when it runs the shared edge the other way round and is no copy of a member: a
+//!   fan over a concave polygon (as simple exporters triangulate) has such inverted triangles,
+//!   and the signed sum of the fan is the polygon, so its boundary is the polygon's ring.
 //!   A sliver (lower than the plane distance: collinear corners of a real triangulation) has no
 //!   normal to trust, so for it the plane distance alone decides, and it never seeds a region;
 //! - triangles of another object, semantic surface or material are not merged (a triangulated
@@ -137,6 +140,8 @@ pub(crate) fn merge_triangles(faces: Vec<Rings>, points: &[DVec3], tol: f64, pla
         let mut sets = std::collections::HashSet::from([corners_of(seed)]);
         let mut members = vec![seed as u32];
         let mut stack = vec![seed as u32];
+        // The region's signed area vector: its side (an inverted seed faces against it).
+        let mut net = tri[seed].as_ref().map_or(DVec3::ZERO, |t| t.normal * t.area2);
         while let Some(k) = stack.pop() {
             let r = &faces[k as usize].0[0];
             for j in 0..r.len() {
@@ -145,8 +150,9 @@ pub(crate) fn merge_triangles(faces: Vec<Rings>, points: &[DVec3], tol: f64, pla
                 for &o in nb {
                     let o = o as usize;
                     let Some(t) = &tri[o] else { continue };
+                    // Facing the seed's way, or against it (an inverted triangle of a fan).
                     if region_of[o] != u32::MAX
-                        || (!t.thin && t.normal.dot(sn) < t.cos_tol)
+                        || (!t.thin && t.normal.dot(sn).abs() < t.cos_tol)
                         || !same_source(&faces[o].2, src)
                     {
                         continue;
@@ -162,6 +168,7 @@ pub(crate) fn merge_triangles(faces: Vec<Rings>, points: &[DVec3], tol: f64, pla
                     region_of[o] = seed as u32;
                     members.push(o as u32);
                     stack.push(o as u32);
+                    net += t.normal * t.area2;
                 }
             }
         }
@@ -169,7 +176,11 @@ pub(crate) fn merge_triangles(faces: Vec<Rings>, points: &[DVec3], tol: f64, pla
             continue;
         }
         members.sort_unstable();
-        match boundary(&members, &faces, sn, points) {
+        if net.dot(sn).abs() < f64::EPSILON * net.length().max(f64::MIN_POSITIVE) {
+            members.iter().for_each(|&m| region_of[m as usize] = m);
+            continue;
+        }
+        match boundary(&members, &faces, net.normalize(), points) {
             Some(rings) => {
                 // The merged face takes its first triangle's place.
                 let first = members[0];
@@ -391,6 +402,32 @@ mod tests {
         let mut off = pts.clone();
         off[4].z = 3.0 * plane_tol;
         assert_eq!(merge_triangles(faces, &off, 1e-6, plane_tol).len(), 2);
+    }
+
+    /// Issue 41: an L-shaped polygon fanned from each of its corners, as simple exporters
+    /// triangulate: fans from some corners have triangles that face the other way (the fan
+    /// reaches outside the polygon and back), yet every fan merges back into the L.
+    #[test]
+    fn a_fan_over_a_concave_polygon_merges_back_into_it() {
+        let l = [[0.0, 0.0], [2.0, 0.0], [2.0, 1.0], [1.0, 1.0], [1.0, 2.0], [0.0, 2.0]];
+        let pts: Vec<DVec3> = l.iter().map(|q| DVec3::new(q[0], q[1], 0.0)).collect();
+        let mut inverted_fans = 0;
+        for apex in 0..6u32 {
+            let ring: Vec<u32> = (0..6).map(|k| (apex + k) % 6).collect();
+            let fan: Vec<[u32; 3]> = (1..5).map(|k| [ring[0], ring[k], ring[k + 1]]).collect();
+            let down = fan.iter().any(|t| {
+                let p = t.map(|i| pts[i as usize]);
+                (p[1] - p[0]).cross(p[2] - p[0]).z < 0.0
+            });
+            inverted_fans += usize::from(down);
+            let out = merge_triangles(tris(&fan), &pts, 1e-6, 1e-5);
+            assert_eq!(out.len(), 1, "fan from {apex}: {out:?}");
+            let r = &out[0].0;
+            assert_eq!((r.len(), r[0].len()), (1, 6), "fan from {apex}: the L's six corners: {r:?}");
+            let area = geom::ring_area_vector2(&r[0].iter().map(|&i| pts[i as usize]).collect::<Vec<_>>());
+            assert!((area.z - 6.0).abs() < 1e-9, "fan from {apex}: the L faces up, area 3: {area}");
+        }
+        assert!(inverted_fans >= 1, "some fans have inverted triangles");
     }
 
     /// A fan whose side carries a T-junction vertex (four vertices, three corners) still merges.

@@ -60,6 +60,11 @@ pub struct FaceSource {
     /// merged into one polygon.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub material: Option<String>,
+    /// The opening a face is a part of, where the file draws one in several polygons (a CityGML
+    /// `Window` or `Door` element: frame, sashes, glass): its id. Evaluation only (recall per
+    /// opening).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub opening: Option<String>,
 }
 
 /// One polygon as read: rings of indices into [`RawShell::positions`], the first the outer ring.
@@ -105,7 +110,7 @@ pub struct RawShell {
     pub faces: Vec<RawFace>,
     /// Free-standing polylines (OBJ `l`): each consecutive pair is a wire edge.
     pub wires: Vec<Vec<u32>>,
-    /// How the up axis was decided, when the reader detected it (OBJ with `up auto`).
+    /// How the up axis was decided, when the reader detected it (OBJ or glTF with `up auto`).
     pub up: Option<up::UpDetection>,
     /// The file's coordinate quantum, where it has one (CityJSON's `transform.scale`): the weld
     /// tolerance is never below it, since coordinates rounded to it differ by that much.
@@ -116,11 +121,11 @@ pub struct RawShell {
     pub provenance: Provenance,
 }
 
-/// Which axis is up in a file whose format does not say (OBJ).
+/// Which axis is up in a mesh file: OBJ does not say, and a glTF says Y but is often drawn Z up.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord, Default, clap::ValueEnum, Serialize)]
 pub enum UpAxis {
-    /// Z or Y, decided from the shape where it tells (`shell::up`), else Z: the default for OBJ.
-    /// Formats that say which axis is up keep theirs (CityJSON Z, glTF Y).
+    /// Z or Y, decided from the shape where it tells (`shell::up`), else Z for OBJ and Y for
+    /// glTF. CityJSON and CityGML are Z up by their specifications and georeferenced.
     #[default]
     Auto,
     /// Z up, as in GIS data and proxybuild's own shells.
@@ -138,7 +143,7 @@ pub struct LoadOptions {
     pub lod: Option<String>,
     /// Welding tolerance relative to the shell's size (bounding-box diagonal).
     pub weld_relative: f64,
-    /// Up axis of OBJ files.
+    /// Up axis of OBJ and glTF files.
     pub up: UpAxis,
     /// The folder a shell's own files (glTF buffers and images) must lie in: the recipe's
     /// workspace; `None`, the shell's folder.
@@ -226,7 +231,7 @@ pub struct Shell {
     pub weld_tolerance: f64,
     /// Vertices inserted into face rings to split T-junctions.
     pub tjunction_splits: usize,
-    /// How the up axis was decided, when it was detected (OBJ with `up auto`).
+    /// How the up axis was decided, when it was detected (OBJ or glTF with `up auto`).
     pub up: Option<up::UpDetection>,
     pub provenance: Provenance,
 }

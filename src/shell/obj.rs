@@ -101,6 +101,7 @@ pub fn parse(path: &Path, bytes: &[u8], opts: &LoadOptions) -> Result<Vec<RawShe
                                 label: None,
                                 line: Some(line_no),
                                 material: material.clone(),
+                                opening: None,
                             },
                         });
                     }

@@ -37,13 +37,30 @@ pub const LEANS: f64 = 0.6;
 /// What the detection found.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize)]
 pub struct UpDetection {
-    /// The axis used: the detected one, else Z.
+    /// The axis used: the detected one, else the format's (`declared`), else Z.
     pub axis: UpAxis,
-    /// Whether the shape decided it (else Z was assumed).
+    /// Whether the shape decided it (else the format's axis, or Z, was assumed).
     pub detected: bool,
     /// Score of Z up and of Y up (file axes), rounded.
     pub score_z: f64,
     pub score_y: f64,
+    /// The axis the format says is up (glTF: Y), where it says one; `None` for OBJ.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub declared: Option<UpAxis>,
+}
+
+/// As [`detect`], for a format that says which axis is up (glTF: Y) but whose files do not all
+/// keep to it: the other axis is used only where the shape decides it (a score of at least
+/// [`CONFIDENT`] and a lead of [`MARGIN`]), else the declared one.
+pub fn detect_declared(positions: &[DVec3], faces: &[Vec<Vec<u32>>], declared: UpAxis) -> UpDetection {
+    let d = detect(positions, faces);
+    let (other, s_other, s_declared) = match declared {
+        UpAxis::Y => (UpAxis::Z, d.score_z, d.score_y),
+        _ => (UpAxis::Y, d.score_y, d.score_z),
+    };
+    let turned = s_other >= CONFIDENT && s_other - s_declared >= MARGIN;
+    let kept = s_declared >= CONFIDENT && s_declared - s_other >= MARGIN;
+    UpDetection { axis: if turned { other } else { declared }, detected: turned || kept, declared: Some(declared), ..d }
 }
 
 /// Decide the up axis of faces given in the file's axes (see the module docs).
@@ -64,7 +81,7 @@ pub fn detect(positions: &[DVec3], faces: &[Vec<Vec<u32>>]) -> UpDetection {
     } else {
         (UpAxis::Z, score_z >= CONFIDENT && score_z - score_y >= MARGIN)
     };
-    UpDetection { axis, detected, score_z: geom::round6(score_z), score_y: geom::round6(score_y) }
+    UpDetection { axis, detected, score_z: geom::round6(score_z), score_y: geom::round6(score_y), declared: None }
 }
 
 /// The score of `a` as the up axis against `b` (the other candidate).

@@ -365,3 +365,103 @@ v 0 6 0\nv 8 6 0\nv 8 6 6\nv 0 6 6
 f 1 2 3 4 5 6\nf 6 5 11 8 7\nf 4 3 10 9 12\nf 11 12 9 8\nf 5 4 12 11
 f 14 13 16 15\nf 1 6 7 16 13\nf 2 14 15 10 3\nf 1 13 14 2\nf 7 8 9 10 15 16
 ";
+
+/// How [`cityjson_glb_nodes`] cuts a city into glTF nodes.
+#[derive(Clone, Copy, PartialEq)]
+pub enum GlbSplit {
+    /// One node a building (its parts' surfaces together), as city exporters write a city.
+    Buildings,
+    /// Two nodes a building, its roofs alone and the rest: a building exported in parts.
+    RoofsApart,
+}
+
+/// The buildings of a CityJSON file's `lod` geometry as glTF nodes (earcut triangles, in metres
+/// about the file's lowest corner): named by building id (`ID roof` for a roof node), Y up as
+/// glTF says, or left Z up (`z_up`) as many GIS exports wrongly write them.
+pub fn cityjson_glb_nodes(src: &Path, lod: &str, split: GlbSplit, z_up: bool) -> Vec<(String, Vec<[[f32; 3]; 3]>)> {
+    use glam::DVec3;
+    use serde_json::Value;
+    let cj: Value = serde_json::from_slice(&std::fs::read(src).unwrap()).unwrap();
+    let t = &cj["transform"];
+    let verts: Vec<DVec3> = cj["vertices"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|v| {
+            DVec3::from([0, 1, 2].map(|k| {
+                v[k].as_f64().unwrap() * t["scale"][k].as_f64().unwrap_or(1.0)
+                    + t["translate"][k].as_f64().unwrap_or(0.0)
+            }))
+        })
+        .collect();
+    let lo = verts.iter().fold(DVec3::splat(f64::INFINITY), |a, b| a.min(*b));
+    let to_file = |p: DVec3| {
+        let q = p - lo;
+        if z_up { [q.x as f32, q.y as f32, q.z as f32] } else { [q.x as f32, q.z as f32, -q.y as f32] }
+    };
+    let objects = cj["CityObjects"].as_object().unwrap();
+    let mut nodes = Vec::new();
+    for (id, o) in objects {
+        if o.get("parents").is_some_and(|p| p.as_array().is_some_and(|a| !a.is_empty())) {
+            continue;
+        }
+        let mut members = vec![o];
+        for c in o.get("children").and_then(Value::as_array).into_iter().flatten() {
+            members.extend(c.as_str().and_then(|c| objects.get(c)));
+        }
+        let (mut rest, mut roofs) = (Vec::new(), Vec::new());
+        for m in members {
+            for g in m.get("geometry").and_then(Value::as_array).into_iter().flatten() {
+                let glod = match &g["lod"] {
+                    Value::String(s) => s.clone(),
+                    v => v.to_string(),
+                };
+                if glod != lod {
+                    continue;
+                }
+                let solid = g["type"] == "Solid";
+                let shells: Vec<Value> =
+                    if solid { g["boundaries"].as_array().unwrap().clone() } else { vec![g["boundaries"].clone()] };
+                let vals: Vec<Value> = match g.get("semantics") {
+                    Some(s) if solid => s["values"].as_array().unwrap().clone(),
+                    Some(s) => vec![s["values"].clone()],
+                    None => vec![Value::Null; shells.len()],
+                };
+                for (sh, vs) in shells.iter().zip(&vals) {
+                    for (fi, rings) in sh.as_array().unwrap().iter().enumerate() {
+                        let kind = vs
+                            .get(fi)
+                            .and_then(Value::as_u64)
+                            .and_then(|v| g["semantics"]["surfaces"][v as usize]["type"].as_str())
+                            .unwrap_or("");
+                        let pts: Vec<Vec<DVec3>> = rings
+                            .as_array()
+                            .unwrap()
+                            .iter()
+                            .map(|r| {
+                                r.as_array().unwrap().iter().map(|i| verts[i.as_u64().unwrap() as usize]).collect()
+                            })
+                            .collect();
+                        let n = proxybuild::geom::ring_area_vector2(&pts[0]).normalize_or_zero();
+                        let all: Vec<DVec3> = pts.iter().flatten().copied().collect();
+                        let into =
+                            if split == GlbSplit::RoofsApart && kind == "RoofSurface" { &mut roofs } else { &mut rest };
+                        for tri in proxybuild::geom::triangulate(&pts, n) {
+                            let tn = (all[tri[1]] - all[tri[0]]).cross(all[tri[2]] - all[tri[0]]);
+                            let tri = if tn.dot(n) < 0.0 { [tri[0], tri[2], tri[1]] } else { tri };
+                            // Mirroring Z up into Y up keeps the winding (a rotation).
+                            into.push(tri.map(|i| to_file(all[i])));
+                        }
+                    }
+                }
+            }
+        }
+        if !rest.is_empty() {
+            nodes.push((id.clone(), rest));
+        }
+        if !roofs.is_empty() {
+            nodes.push((format!("{id} roof"), roofs));
+        }
+    }
+    nodes
+}

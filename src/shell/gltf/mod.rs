@@ -1,14 +1,16 @@
 //! glTF 2.0 (`.gltf` with its buffers, or `.glb`) through the `gltf` crate. Node transforms are
-//! applied and Y-up is turned Z-up. Every triangle is one raw face with its node's name and its
-//! material; `topology::build_shell` merges coplanar triangles back into polygons
-//! (`shell::merge`), as for every format.
+//! applied and the file turned Z up: glTF says Y is up, but city and GIS exports often draw
+//! their content Z up regardless, so `up auto` asks the shape as for OBJ, and `up y|z` says
+//! (`units::orient`). Every triangle is one raw face with its node's name and its material;
+//! `topology::build_shell` merges coplanar triangles back into polygons (`shell::merge`), as for
+//! every format.
 //!
 //! Objects: the scene's top-level nodes (below single wrapper nodes) are its objects, each with
 //! its descendants. A city exported as one glTF (a node per building) reads as one shell per
-//! node, as CityJSON objects do; a building exported as parts (a walls node, a roof node, a
-//! windows node) is one shell: a node that is not a whole building by itself (no walls and roofs
-//! of its own) joins the nodes its bounding box touches. `--object` keeps the triangles of the
-//! nodes of one name.
+//! node, as CityJSON objects do, even where terraced houses touch; a building exported as parts
+//! (a walls node, a roof node, a windows node) is one shell: a node that is not a whole building
+//! by itself joins the one it touches (`units::group_units`), and the reader logs which joined
+//! which. `--object` keeps the triangles of the nodes of one name.
 //!
 //! Buffers are read here, not by the crate, so their URIs can be confined: `data:` URIs, and
 //! relative paths that stay inside the allowed folder (the recipe's workspace, or the shell's
@@ -18,14 +20,18 @@ use std::path::{Path, PathBuf};
 
 use glam::{DMat4, DVec3};
 
+mod units;
+
 use super::{FaceSource, LoadOptions, RawFace, RawShell, check_finite, limits};
 use crate::error::{LoadError, LoadErrorKind, Location};
+use units::{group_units, log_joined, orient};
 
 fn malformed(message: impl Into<String>) -> LoadErrorKind {
     LoadErrorKind::Malformed { format: "glTF", message: message.into() }
 }
 
-/// Triangles in world coordinates (Z up), each with the name of the node it came from.
+/// Triangles in world coordinates (the file's axes, then Z up), each with the name of the node
+/// it came from.
 struct Soup {
     positions: Vec<DVec3>,
     triangles: Vec<[u32; 3]>,
@@ -57,11 +63,9 @@ pub fn parse(path: &Path, bytes: &[u8], opts: &LoadOptions) -> Result<Vec<RawShe
     };
     let scene = doc.document.default_scene().or_else(|| doc.document.scenes().next());
     let Some(scene) = scene else { return Err(err(LoadErrorKind::NoFaces(": the file has no scene".into()))) };
-    // glTF is Y-up; proxybuild is Z-up: (x, y, z) → (x, −z, y).
-    let y_to_z =
-        DMat4::from_cols_array(&[1.0, 0.0, 0.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, -1.0, 0.0, 0.0, 0.0, 0.0, 0.0, 1.0]);
-    // The objects: the top-level nodes, below wrappers (a single root without a mesh).
-    let mut units: Vec<(gltf::Node, DMat4)> = scene.nodes().map(|n| (n, y_to_z)).collect();
+    // The objects: the top-level nodes, below wrappers (a single root without a mesh). Positions
+    // are gathered in the file's axes, then turned Z up (`orient`).
+    let mut units: Vec<(gltf::Node, DMat4)> = scene.nodes().map(|n| (n, DMat4::IDENTITY)).collect();
     while let [(only, m)] = units.as_slice()
         && only.mesh().is_none()
         && only.children().len() > 0
@@ -85,15 +89,24 @@ pub fn parse(path: &Path, bytes: &[u8], opts: &LoadOptions) -> Result<Vec<RawShe
     if soup.triangles.is_empty() {
         return Err(err(LoadErrorKind::NoFaces(": the scene has no triangles".into())));
     }
-    let groups = if opts.object.is_some() { vec![0; soup.unit_names.len()] } else { group_units(&soup) };
+    let up = orient(&mut soup, opts.up);
+    let (groups, leaders) = if opts.object.is_some() {
+        (vec![0; soup.unit_names.len()], vec![0])
+    } else {
+        let g = group_units(&soup);
+        log_joined(path, &soup, &g);
+        (g.group, g.leader)
+    };
     let count = groups.iter().copied().max().map_or(1, |g| g + 1);
     let stem = path.file_stem().map(|s| s.to_string_lossy().into_owned());
     let mut shells: Vec<RawShell> = (0..count)
         .map(|g| {
-            let first = groups.iter().position(|x| *x == g).unwrap_or(0);
-            let name =
-                if count == 1 { opts.object.clone().or(stem.clone()) } else { Some(soup.unit_names[first].clone()) };
-            RawShell { object: name, ..Default::default() }
+            let name = if count == 1 {
+                opts.object.clone().or(stem.clone())
+            } else {
+                leaders.get(g).map(|&u| soup.unit_names[u].clone())
+            };
+            RawShell { object: name, up, ..Default::default() }
         })
         .collect();
     // Each group's vertices renumbered in first-use order.
@@ -119,6 +132,7 @@ pub fn parse(path: &Path, bytes: &[u8], opts: &LoadOptions) -> Result<Vec<RawShe
                 label: None,
                 line: None,
                 material: soup.material_of[k].map(|m| soup.material_names[m as usize].clone()),
+                opening: None,
             },
         });
     }
@@ -141,73 +155,6 @@ pub fn parse(path: &Path, bytes: &[u8], opts: &LoadOptions) -> Result<Vec<RawShe
 
 fn node_name(node: &gltf::Node) -> String {
     node.name().map(str::to_string).unwrap_or_else(|| format!("node{}", node.index()))
-}
-
-/// Which shell each top-level object goes to. An object with walls and roofs of its own (at
-/// least a tenth of its area near vertical, a tenth facing up) is a whole building and keeps its
-/// shell; one that is not (a roof, a walls node, the windows) joins every object whose bounding
-/// box touches its own. Groups are numbered in order of their first object.
-fn group_units(soup: &Soup) -> Vec<usize> {
-    let n = soup.unit_names.len();
-    let mut lo = vec![DVec3::splat(f64::INFINITY); n];
-    let mut hi = vec![DVec3::splat(f64::NEG_INFINITY); n];
-    let mut area = vec![[0.0f64; 3]; n]; // total, near vertical, facing up
-    for (k, t) in soup.triangles.iter().enumerate() {
-        let u = soup.unit_of[k] as usize;
-        let p = t.map(|i| soup.positions[i as usize]);
-        for q in p {
-            lo[u] = lo[u].min(q);
-            hi[u] = hi[u].max(q);
-        }
-        let a = (p[1] - p[0]).cross(p[2] - p[0]) * 0.5;
-        let (len, nz) = (a.length(), a.normalize_or_zero().z);
-        area[u][0] += len;
-        if nz.abs() < 0.2 {
-            area[u][1] += len;
-        }
-        if nz > 0.3 {
-            area[u][2] += len;
-        }
-    }
-    let whole: Vec<bool> = area.iter().map(|a| a[0] > 0.0 && a[1] >= 0.1 * a[0] && a[2] >= 0.1 * a[0]).collect();
-    let size = (0..n).filter(|&u| lo[u].x.is_finite()).map(|u| (hi[u] - lo[u]).length()).fold(0.0, f64::max);
-    let tol = 1e-4 * size;
-    let mut parent: Vec<usize> = (0..n).collect();
-    fn find(parent: &mut [usize], mut x: usize) -> usize {
-        while parent[x] != x {
-            parent[x] = parent[parent[x]];
-            x = parent[x];
-        }
-        x
-    }
-    // A sweep along x: only objects whose x ranges overlap are compared.
-    let mut order: Vec<usize> = (0..n).filter(|&u| lo[u].x.is_finite()).collect();
-    order.sort_by(|&a, &b| lo[a].x.total_cmp(&lo[b].x));
-    let mut active: Vec<usize> = Vec::new();
-    for &u in &order {
-        active.retain(|&v| hi[v].x + tol >= lo[u].x);
-        for &v in &active {
-            let touch =
-                (lo[u] - DVec3::splat(tol)).cmple(hi[v]).all() && (lo[v] - DVec3::splat(tol)).cmple(hi[u]).all();
-            if touch && !(whole[u] && whole[v]) {
-                let (a, b) = (find(&mut parent, u), find(&mut parent, v));
-                parent[a.max(b)] = a.min(b);
-            }
-        }
-        active.push(u);
-    }
-    let mut id = vec![usize::MAX; n];
-    let mut next = 0;
-    (0..n)
-        .map(|u| {
-            let r = find(&mut parent, u);
-            if id[r] == usize::MAX {
-                id[r] = next;
-                next += 1;
-            }
-            id[r]
-        })
-        .collect()
 }
 
 /// The file's buffers: the GLB's binary chunk, `data:` URIs, and files by relative URIs that stay
