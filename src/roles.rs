@@ -39,6 +39,10 @@ pub struct Role {
     /// window's splayed slivers.
     #[serde(default)]
     pub reveal: bool,
+    /// Face roles only: never taken by a reveal, whatever its slope: a window's sill or soffit
+    /// is neither a walkable slab (`floor`) nor a roof, though it lies flat.
+    #[serde(default)]
+    pub not_on_reveal: bool,
 }
 
 /// How deep a reveal may be, metres: a thick masonry wall's window recess.
@@ -113,7 +117,10 @@ impl RoleTable {
         if let Some(r) = file.edge.iter().find(|r| !r.slope.is_empty()) {
             return invalid(format!("edge role '{}': slope ranges are for face roles", r.name));
         }
-        if let Some(r) = file.edge.iter().find(|r| r.reveal) {
+        if let Some(r) = file.face.iter().find(|r| r.reveal && r.not_on_reveal) {
+            return invalid(format!("face role '{}': reveal and not_on_reveal contradict each other", r.name));
+        }
+        if let Some(r) = file.edge.iter().find(|r| r.reveal || r.not_on_reveal) {
             return invalid(format!("edge role '{}': reveal is for face roles", r.name));
         }
         let c_fe = matrix(&file.costs.face_edge, &file.face, file.edge.len(), "costs.face_edge")?;
@@ -159,6 +166,11 @@ impl RoleTable {
     /// The face roles admitted on a reveal whatever its slope (`reveal = true`).
     pub fn reveal_roles(&self) -> Vec<bool> {
         self.face.iter().map(|r| r.reveal).collect()
+    }
+
+    /// The face roles a reveal never takes (`not_on_reveal = true`).
+    pub fn not_on_reveal_roles(&self) -> Vec<bool> {
+        self.face.iter().map(|r| r.not_on_reveal).collect()
     }
 
     /// The face roles whose operator insets an opening into a wall (window, door).
@@ -287,6 +299,7 @@ mod tests {
             t.face.iter().zip(m).filter(|(_, k)| *k).map(|(r, _)| r.name.clone()).collect()
         };
         assert_eq!(names(t.reveal_roles()), ["empty_wall"]);
+        assert_eq!(names(t.not_on_reveal_roles()), ["floor", "flat_roof"], "a sill is no slab and no roof");
         assert_eq!(names(t.opening_roles()), ["opening", "window"]);
     }
 

@@ -77,11 +77,14 @@ fn generated_shells_load_back_with_their_labels() {
 /// LoD3 openings (`Lod3` in the generator): the wall is one polygon with a hole per window, the
 /// window its own polygon, in the hole (sharing its ring), recessed behind it with reveals, or
 /// floating inside it; written as CityJSON, since OBJ has no holes, and read back with its holes.
+/// A window in parts (issue 41) is a frame with a hole per pane, each filled by its pane, all of
+/// the window's role.
 #[test]
 fn lod3_openings_are_polygons_in_holes_of_their_wall() {
     let dir = tempfile::tempdir().unwrap();
     generate(dir.path(), 80, 3);
     let (mut shells, mut holes, mut welded, mut recessed, mut floating) = (0, 0, 0, 0, 0);
+    let mut panes = 0;
     for split in ["train", "val", "test"] {
         for entry in std::fs::read_dir(dir.path().join(split)).unwrap() {
             let path = entry.unwrap().path();
@@ -96,22 +99,34 @@ fn lod3_openings_are_polygons_in_holes_of_their_wall() {
             shells += 1;
             let role = |f: &proxybuild::shell::Face| labels["faces"][f.input_index].as_str().unwrap().to_string();
             let pos = |v: u32| s.vertices[v as usize];
-            for wall in s.faces.iter().filter(|f| f.rings.len() > 1) {
-                assert_eq!(role(wall), "empty_wall", "{name}: only walls have holes");
+            let ring_set = |r: &[u32]| -> BTreeSet<u32> { r.iter().copied().collect() };
+            for frame in s.faces.iter().filter(|f| f.rings.len() > 1 && role(f) != "empty_wall") {
+                let r = role(frame);
+                assert!(matches!(r.as_str(), "window" | "opening"), "{name}: only walls and frames have holes: {r}");
+                for hole in &frame.rings[1..] {
+                    let pane = s.faces.iter().find(|f| f.rings.len() == 1 && ring_set(&f.rings[0]) == ring_set(hole));
+                    let pane = pane.unwrap_or_else(|| panic!("{name}: a frame's hole with no pane in it"));
+                    assert_eq!(role(pane), r, "{name}: a pane takes its frame's role");
+                    panes += 1;
+                }
+            }
+            for wall in s.faces.iter().filter(|f| f.rings.len() > 1 && role(f) == "empty_wall") {
                 for hole in &wall.rings[1..] {
                     holes += 1;
                     let hv: BTreeSet<u32> = hole.iter().copied().collect();
                     let centre = hole.iter().map(|&v| pos(v)).sum::<glam::DVec3>() / hole.len() as f64;
-                    // The opening in this hole: the window or door face nearest its centre.
-                    let opening = s
-                        .faces
-                        .iter()
-                        .filter(|f| matches!(role(f).as_str(), "window" | "opening"))
-                        .min_by(|a, b| {
-                            let c = |f: &proxybuild::shell::Face| {
-                                f.rings[0].iter().map(|&v| pos(v)).sum::<glam::DVec3>() / f.rings[0].len() as f64
-                            };
-                            c(a).distance(centre).total_cmp(&c(b).distance(centre))
+                    // The opening in this hole: the window or door face on its ring (a frame or a
+                    // window of one polygon, welded), else the one nearest its centre.
+                    let is_opening = |f: &&proxybuild::shell::Face| matches!(role(f).as_str(), "window" | "opening");
+                    let on_ring = s.faces.iter().filter(is_opening).find(|f| ring_set(&f.rings[0]) == hv);
+                    let opening = on_ring
+                        .or_else(|| {
+                            s.faces.iter().filter(is_opening).min_by(|a, b| {
+                                let c = |f: &proxybuild::shell::Face| {
+                                    f.rings[0].iter().map(|&v| pos(v)).sum::<glam::DVec3>() / f.rings[0].len() as f64
+                                };
+                                c(a).distance(centre).total_cmp(&c(b).distance(centre))
+                            })
                         })
                         .unwrap_or_else(|| panic!("{name}: a hole with no opening"));
                     let ov: BTreeSet<u32> = opening.rings[0].iter().copied().collect();
@@ -132,6 +147,7 @@ fn lod3_openings_are_polygons_in_holes_of_their_wall() {
     }
     assert!(shells >= 5, "{shells} LoD3 shells in 80");
     assert!(holes >= 50 && welded > 0 && recessed > 0 && floating > 0, "{holes} {welded} {recessed} {floating}");
+    assert!(panes > 0, "windows in parts: frames with panes");
 }
 
 #[test]

@@ -230,8 +230,9 @@ fn assert_slope_ranges_hold(f: &Path) -> (usize, usize) {
         let faces = sa["faces"].as_array().unwrap().iter().zip(sb["faces"].as_array().unwrap()).zip(&g.faces);
         for (((fa, fb), m), reveal) in faces.zip(reveals) {
             let mut ok = roles.admissible(m.normal);
-            if reveal && ok.contains(&true) {
+            if reveal && ok.contains(&true) && ok.iter().zip(roles.reveal_roles()).any(|(k, r)| r && !*k) {
                 ok.iter_mut().zip(roles.reveal_roles()).for_each(|(k, r)| *k |= r);
+                ok.iter_mut().zip(roles.not_on_reveal_roles()).for_each(|(k, n)| *k &= !n);
             }
             if !ok.contains(&true) {
                 assert_eq!(fa["probs"], fb["probs"], "a face no role admits keeps the network's distribution");
@@ -252,11 +253,12 @@ fn assert_slope_ranges_hold(f: &Path) -> (usize, usize) {
     (checked, raw_mass)
 }
 
-/// Issue 15: a real LoD3 house's reveals (FZK-Haus: sills, soffits, and its round gable
-/// window's slivers, filed under their wall at every slope) are not read as roofs; its walls,
-/// roofs, windows and doors are what they are; the slope ranges hold, reveals admitting wall.
+/// Issues 15 and 41: a real LoD3 house's reveals (FZK-Haus: sills, soffits, and its round gable
+/// window's slivers, filed under their wall at every slope) are wall, never a roof or a floor;
+/// its walls, roofs, windows and doors are what they are; the slope ranges hold, reveals
+/// admitting wall and ruling floor and flat roof out.
 #[test]
-fn the_reveals_of_a_real_lod3_house_are_not_roofs() {
+fn the_reveals_of_a_real_lod3_house_are_wall() {
     let f = shared_data().join("citygml/fzk_haus_lod3_citygml3.gml");
     let o = run(&["eval", "--data", f.to_str().unwrap(), "--json"]);
     assert!(o.status.success(), "{}", stderr(&o));
@@ -268,8 +270,10 @@ fn the_reveals_of_a_real_lod3_house_are_not_roofs() {
     }
     let reveals = &m["reveals"];
     assert!(reveals["faces"].as_u64().unwrap() >= 150, "{reveals}");
-    assert!(reveals["accuracy"].as_f64().unwrap() >= 0.95, "reveals not called a roof: {reveals}");
-    assert!(reveals["predicted"].get("window").is_none(), "no reveal is taken for a window: {reveals}");
+    assert!(reveals["accuracy"].as_f64().unwrap() >= 0.97, "reveals called wall: {reveals}");
+    for r in ["window", "floor", "flat_roof"] {
+        assert!(reveals["predicted"].get(r).is_none(), "no reveal is taken for a {r}: {reveals}");
+    }
     assert_slope_ranges_hold(&f);
 }
 
@@ -400,6 +404,39 @@ fn eval_reports_the_recall_of_real_openings() {
     let text = stdout(&run(&["eval", "--data", f.to_str().unwrap()]));
     assert!(text.contains("Window") && text.contains("recall: model"), "{text}");
 }
+
+/// Issue 41: real LoD3 models from another modeller (Ingolstadt, CityGML 2.0) draw an opening
+/// in several polygons (a frame ring and the glass in its hole; frames, sashes and glass as
+/// solids): `eval` counts each `Window` and `Door` element once, found when its largest polygon
+/// is called its role, as well as per polygon.
+#[test]
+fn eval_counts_real_openings_drawn_in_parts_once_each() {
+    let files: Vec<String> = (std::fs::read_dir(shared_data().join("citygml")).unwrap())
+        .map(|e| e.unwrap().path())
+        .filter(|p| p.file_name().unwrap().to_string_lossy().starts_with("ingolstadt_lod3_"))
+        .map(|p| p.to_str().unwrap().to_string())
+        .collect();
+    assert_eq!(files.len(), 8);
+    let mut args = vec!["eval", "--json"];
+    for f in &files {
+        args.extend(["--data", f.as_str()]);
+    }
+    let o = run(&args);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let r: Value = serde_json::from_slice(&o.stdout).unwrap();
+    let m = &r["model"];
+    // 127 Window elements and 3 Door elements in the eight files (counted in the XML); one
+    // window's polygons have no area and are dropped on reading.
+    assert_eq!(m["per_opening"]["Window"]["faces"], 126, "{}", m["per_opening"]);
+    assert_eq!(m["per_opening"]["Door"]["faces"], 3, "{}", m["per_opening"]);
+    assert!(m["openings"]["Window"]["faces"].as_u64().unwrap() > 400, "more polygons than windows");
+    let found = m["per_opening"]["Window"]["accuracy"].as_f64().unwrap();
+    assert!(found >= MIN_INGOLSTADT_WINDOWS, "windows found per opening: {found}: {}", m["per_opening"]);
+}
+
+/// The share of the Ingolstadt fixtures' windows found per opening by the shipped model
+/// (`proxybuild eval --data …/ingolstadt_lod3_*.gml`, docs/proxy.md), less a margin.
+const MIN_INGOLSTADT_WINDOWS: f64 = 0.65;
 
 /// Issue 15: real LoD2 buildings triangulated as modelling tools and engines write them (earcut,
 /// with T-junctions, double-sided) score within a point of the same buildings as polygons: the

@@ -167,11 +167,18 @@ pub fn run(a: EvalArgs) -> Result<(), Failure> {
             g.faces, g.accuracy, b, g.predicted
         );
     }
+    for (t, g) in &net.per_opening {
+        let b = rules.per_opening.get(t).map_or(0.0, |b| b.accuracy);
+        text += &format!(
+            "  {t:<14} {:>6} openings  recall: model {:.4}  baseline {:.4}  (by each one's largest polygon) predicted {:?}\n",
+            g.faces, g.accuracy, b, g.predicted
+        );
+    }
     if net.reveals.faces > 0 {
         let b = rules.reveals.accuracy;
         let g = &net.reveals;
         text += &format!(
-            "  reveals        {:>6} surfaces  (WallSurface at a slope no wall role admits: not in the grouped accuracy)\n                                  not a roof: model {:.4}  baseline {:.4}  predicted {:?}\n",
+            "  reveals        {:>6} surfaces  (WallSurface at a slope outside wall's range: sills, soffits, splays; in WallSurface above)\n                                  wall: model {:.4}  baseline {:.4}  predicted {:?}\n",
             g.faces, g.accuracy, b, g.predicted
         );
     }

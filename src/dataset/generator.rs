@@ -217,6 +217,8 @@ struct Lod3 {
     oculus: f64,
     oculus_segments: usize,
     flat_foot: bool,
+    /// Openings drawn in parts, as many real LoD3 models draw them: a frame ring around panes.
+    parts: Option<super::window_parts::Parts>,
 }
 
 /// How a pitched roof stands out past its walls. The roof is lifted `lift` above the wall tops
@@ -568,6 +570,7 @@ impl Gen {
                 oculus: if rng.random_bool(0.25) { rng.random_range(0.1..0.6) } else { 0.0 },
                 oculus_segments: rng.random_range(8..41),
                 flat_foot: rng.random_bool(0.5),
+                parts: rng.random_bool(0.5).then(|| super::window_parts::Parts::draw(rng)),
             }
         });
         Gen {
@@ -1388,25 +1391,27 @@ impl Gen {
             outlines.iter().filter(|o| !o.2).map(|o| o.0.iter().rev().map(|c| at(*c)).collect()).collect();
         b.face_with_holes(&ring.iter().map(|c| at(*c)).collect::<Vec<_>>(), &holes, "empty_wall");
         self.note("lod3_openings");
+        if l3.parts.is_some() {
+            self.note("window_parts");
+        }
         let back = -normal;
+        let place = |c: DVec2, depth: f64| at(c) + back * depth;
         for (o, role, _) in &outlines {
             let centre = o.iter().copied().sum::<DVec2>() / o.len() as f64;
             match l3.gap {
                 Some(gap) => {
                     // Floating: the outline shrunk by the gap towards its centre, no reveals.
-                    let shrunk: Vec<DVec3> = o
+                    let shrunk: Vec<DVec2> = o
                         .iter()
                         .map(|c| {
                             let d = centre - *c;
-                            let step = DVec2::new(gap * d.x.signum(), gap * d.y.signum());
-                            at(*c + step) + back * l3.depth
+                            *c + DVec2::new(gap * d.x.signum(), gap * d.y.signum())
                         })
                         .collect();
-                    b.face(&shrunk, role);
+                    super::window_parts::draw(b, rng, &shrunk, &place, l3.depth, role, l3.parts);
                 }
                 None => {
-                    let inner: Vec<DVec3> = o.iter().map(|c| at(*c) + back * l3.depth).collect();
-                    b.face(&inner, role);
+                    super::window_parts::draw(b, rng, o, &place, l3.depth, role, l3.parts);
                     if l3.depth > 0.0 {
                         let c3 = at(centre) + back * (l3.depth / 2.0);
                         for k in 0..o.len() {
@@ -1417,13 +1422,10 @@ impl Gen {
                             if n.dot(c3 - (p + q) / 2.0) < 0.0 {
                                 quad.reverse();
                             }
-                            let nz = n.normalize_or_zero().z.abs();
-                            // A rectangle's sill and soffit are horizontal faces of the wall:
-                            // `floor` is the role their slope admits; its sides, and every reveal
-                            // of a round head or a round window, at whatever slope, are wall.
-                            let round = o.len() > 4;
-                            let reveal = if nz > 0.985 && !round { "floor" } else { "empty_wall" };
-                            b.face(&quad, reveal);
+                            // Every reveal is wall, its sides, sill and soffit, and the slivers
+                            // of a round head or a round window, at whatever slope: CityGML and
+                            // CityJSON file them as WallSurface, and a sill is no walkable slab.
+                            b.face(&quad, "empty_wall");
                         }
                     }
                 }

@@ -8,6 +8,7 @@ pub mod labelled;
 pub mod partition;
 pub mod perturb;
 pub mod tile;
+pub mod window_parts;
 
 use std::collections::BTreeMap;
 use std::path::Path;

@@ -334,8 +334,9 @@ impl Model {
 
     /// A raw prediction for `graph` with each face's roles limited by the slope ranges. A face
     /// that lines a face read as an opening (a reveal, [`Graph::reveals`]) also admits the role
-    /// table's reveal roles whatever its slope: the network reads a round window's up-facing
-    /// slivers as wall, which wall's slope range alone would turn into roof.
+    /// table's reveal roles whatever its slope, and never its `not_on_reveal` ones: a recessed
+    /// window's sill and soffit and a round window's up-facing slivers are wall, which wall's
+    /// slope range alone would turn into floor or roof.
     pub fn admit(&self, mut p: Prediction, graph: &Graph) -> Prediction {
         let mut ok: Vec<Vec<bool>> = graph.faces.iter().map(|m| self.roles.admissible(m.normal)).collect();
         let Prediction { face, face_logits, .. } = &mut p;
@@ -343,6 +344,7 @@ impl Model {
         let raw = std::mem::take(face);
         *face = raw.iter().enumerate().map(|(i, probs)| admit(probs, logits(i), &ok[i])).collect();
         let reveal_roles = self.roles.reveal_roles();
+        let never_roles = self.roles.not_on_reveal_roles();
         if !reveal_roles.contains(&true) {
             return p;
         }
@@ -358,6 +360,7 @@ impl Model {
         for (i, reveal) in graph.reveals(&opening, &candidate, crate::roles::REVEAL_DEPTH_M).into_iter().enumerate() {
             if reveal {
                 ok[i].iter_mut().zip(&reveal_roles).for_each(|(k, r)| *k |= *r);
+                ok[i].iter_mut().zip(&never_roles).for_each(|(k, n)| *k &= !*n);
                 face[i] = admit(&raw[i], logits(i), &ok[i]);
             }
         }

@@ -138,10 +138,14 @@ pub struct Grouped {
     /// (`accuracy` is the recall: a window face called `window`, a door face `opening`). Kept out
     /// of the grouped accuracy, which scores the LoD2 groups only.
     pub openings: BTreeMap<String, GroupScore>,
-    /// Reveals: `WallSurface` faces at a slope no wall role admits (an LoD3 opening's sill,
-    /// soffit or splayed side, which CityGML files under the wall). No wall role can be right, so
-    /// they are kept out of the grouped accuracy; `correct` counts those not called a roof (a
-    /// roof covering on a window sill is the mistake a user sees).
+    /// Real openings counted per opening, not per polygon, where the file draws one in several
+    /// polygons and says which (CityGML `Window` / `Door` elements): an opening is found when its
+    /// largest polygon is called its role; `predicted` counts the roles of the largest polygons.
+    pub per_opening: BTreeMap<String, GroupScore>,
+    /// Reveals: `WallSurface` faces at a slope outside wall's own range (an LoD3 opening's
+    /// sill, soffit or splayed side, which CityGML and CityJSON file under the wall). They are
+    /// wall: `correct` counts those called a reveal role (`empty_wall`), and they count in the
+    /// `WallSurface` group and the grouped accuracy as well ("walls with their reveals").
     pub reveals: GroupScore,
 }
 
@@ -177,6 +181,8 @@ impl Grouped {
     /// from triangles (`shell::merge`, which merges only triangles of one semantic type) counts
     /// once per triangle, so a triangulated file is scored on the same surfaces as it has.
     pub fn add(&mut self, shell: &Shell, g: &Graph, face_roles: &[usize], roles: &RoleTable) {
+        // Per opening (label, id): the area and the role of its largest polygon so far.
+        let mut largest: BTreeMap<(String, String), (f64, String)> = BTreeMap::new();
         for ((f, m), &r) in shell.faces.iter().zip(&g.faces).zip(face_roles) {
             let w = 1 + f.merged.len();
             let Some(label) = f.source.label.as_deref() else {
@@ -185,20 +191,32 @@ impl Grouped {
             };
             let name = roles.face.get(r).map(|x| x.name.clone()).unwrap_or_default();
             if let Some(want) = opening_role(label) {
+                if let Some(id) = &f.source.opening {
+                    let e =
+                        largest.entry((label.to_string(), id.clone())).or_insert((f64::NEG_INFINITY, String::new()));
+                    if m.area > e.0 {
+                        *e = (m.area, name.clone());
+                    }
+                }
                 let o = self.openings.entry(label.to_string()).or_default();
                 o.faces += w;
                 o.correct += w * usize::from(name == want);
                 *o.predicted.entry(name).or_default() += w;
                 continue;
             }
-            if label == "WallSurface" && is_reveal(m.normal.z, roles) {
-                let roof = name.ends_with("_roof");
+            let reveal = label == "WallSurface" && is_reveal(m.normal.z, roles);
+            if reveal {
+                let wall = roles.reveal_roles().get(r).copied().unwrap_or(false);
                 self.reveals.faces += w;
-                self.reveals.correct += w * usize::from(!roof);
-                *self.reveals.predicted.entry(name).or_default() += w;
-                continue;
+                self.reveals.correct += w * usize::from(wall);
+                *self.reveals.predicted.entry(name.clone()).or_default() += w;
             }
-            let Some(ok) = allowed(label, m.normal.z, roles) else {
+            let ok = if reveal {
+                Some(roles.reveal_roles().iter().enumerate().filter(|(_, k)| **k).map(|(i, _)| i).collect())
+            } else {
+                allowed(label, m.normal.z, roles)
+            };
+            let Some(ok) = ok else {
                 self.unscored += w;
                 continue;
             };
@@ -210,9 +228,16 @@ impl Grouped {
             self.faces += w;
             self.correct += w * usize::from(hit);
         }
+        for ((label, _), (_, name)) in largest {
+            let want = opening_role(&label).unwrap_or("");
+            let o = self.per_opening.entry(label).or_default();
+            o.faces += 1;
+            o.correct += usize::from(name == want);
+            *o.predicted.entry(name).or_default() += 1;
+        }
         self.accuracy = ratio(self.correct, self.faces);
         self.reveals.accuracy = ratio(self.reveals.correct, self.reveals.faces);
-        for t in self.per_type.values_mut().chain(self.openings.values_mut()) {
+        for t in self.per_type.values_mut().chain(self.openings.values_mut()).chain(self.per_opening.values_mut()) {
             t.accuracy = ratio(t.correct, t.faces);
         }
     }
