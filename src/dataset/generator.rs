@@ -1395,7 +1395,7 @@ impl Gen {
             self.note("window_parts");
         }
         let back = -normal;
-        let place = |c: DVec2, depth: f64| at(c) + back * depth;
+        let place = |c: DVec2| at(c) + back * l3.depth;
         for (o, role, _) in &outlines {
             let centre = o.iter().copied().sum::<DVec2>() / o.len() as f64;
             match l3.gap {
@@ -1408,10 +1408,10 @@ impl Gen {
                             *c + DVec2::new(gap * d.x.signum(), gap * d.y.signum())
                         })
                         .collect();
-                    super::window_parts::draw(b, rng, &shrunk, &place, l3.depth, role, l3.parts);
+                    super::window_parts::draw(b, rng, &shrunk, &place, role, l3.parts);
                 }
                 None => {
-                    super::window_parts::draw(b, rng, o, &place, l3.depth, role, l3.parts);
+                    super::window_parts::draw(b, rng, o, &place, role, l3.parts);
                     if l3.depth > 0.0 {
                         let c3 = at(centre) + back * (l3.depth / 2.0);
                         for k in 0..o.len() {

@@ -33,23 +33,22 @@ impl Parts {
     }
 }
 
-/// Draws one opening: its outline `o` (counter-clockwise in the wall's (u, v)) placed by
-/// `place(uv, depth behind the wall)`, `depth` behind the wall; in parts when `parts` says so,
-/// else as one polygon.
+/// Draws one opening: its outline `o` (counter-clockwise in the wall's (u, v)) placed in 3D by
+/// `place` (in the opening's plane: the wall's, or recessed behind it); in parts when `parts`
+/// says so, else as one polygon.
 pub fn draw(
     b: &mut Builder,
     rng: &mut ChaCha8Rng,
     o: &[DVec2],
-    place: &dyn Fn(DVec2, f64) -> DVec3,
-    depth: f64,
+    place: &dyn Fn(DVec2) -> DVec3,
     role: &'static str,
     parts: Option<Parts>,
 ) {
-    let at = |ring: &[DVec2], d: f64| -> Vec<DVec3> { ring.iter().map(|c| place(*c, d)).collect() };
+    let at = |ring: &[DVec2]| -> Vec<DVec3> { ring.iter().map(|c| place(*c)).collect() };
     let (lo, hi) = bounds(o);
     let size = hi - lo;
     let Some(p) = parts.filter(|p| size.min_element() > 4.0 * p.frame + 0.1) else {
-        b.face(&at(o, depth), role);
+        b.face(&at(o), role);
         return;
     };
     let panes: Vec<Vec<DVec2>> = if o.len() == 4 {
@@ -60,10 +59,10 @@ pub fn draw(
         vec![o.iter().map(|c| *c + (centre - *c).normalize_or_zero() * p.frame).collect()]
     };
     // The frame: the outline with a hole (wound the other way) per pane.
-    let holes: Vec<Vec<DVec3>> = panes.iter().map(|q| q.iter().rev().map(|c| place(*c, depth)).collect()).collect();
-    b.face_with_holes(&at(o, depth), &holes, role);
+    let holes: Vec<Vec<DVec3>> = panes.iter().map(|q| q.iter().rev().map(|c| place(*c)).collect()).collect();
+    b.face_with_holes(&at(o), &holes, role);
     for q in &panes {
-        b.face(&at(q, depth), role);
+        b.face(&at(q), role);
     }
 }
 
