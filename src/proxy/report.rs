@@ -181,6 +181,7 @@ impl Grouped {
     /// from triangles (`shell::merge`, which merges only triangles of one semantic type) counts
     /// once per triangle, so a triangulated file is scored on the same surfaces as it has.
     pub fn add(&mut self, shell: &Shell, g: &Graph, face_roles: &[usize], roles: &RoleTable) {
+        let reveal_roles = roles.reveal_roles();
         // Per opening (label, id): the area and the role of its largest polygon so far.
         let mut largest: BTreeMap<(String, String), (f64, String)> = BTreeMap::new();
         for ((f, m), &r) in shell.faces.iter().zip(&g.faces).zip(face_roles) {
@@ -206,13 +207,13 @@ impl Grouped {
             }
             let reveal = label == "WallSurface" && is_reveal(m.normal.z, roles);
             if reveal {
-                let wall = roles.reveal_roles().get(r).copied().unwrap_or(false);
+                let wall = reveal_roles.get(r).copied().unwrap_or(false);
                 self.reveals.faces += w;
                 self.reveals.correct += w * usize::from(wall);
                 *self.reveals.predicted.entry(name.clone()).or_default() += w;
             }
             let ok = if reveal {
-                Some(roles.reveal_roles().iter().enumerate().filter(|(_, k)| **k).map(|(i, _)| i).collect())
+                Some(reveal_roles.iter().enumerate().filter(|(_, k)| **k).map(|(i, _)| i).collect())
             } else {
                 allowed(label, m.normal.z, roles)
             };

@@ -32,6 +32,7 @@ fn malformed(message: impl Into<String>) -> LoadErrorKind {
 
 /// Triangles in world coordinates (the file's axes, then Z up), each with the name of the node
 /// it came from.
+#[derive(Default)]
 struct Soup {
     positions: Vec<DVec3>,
     triangles: Vec<[u32; 3]>,
@@ -51,16 +52,7 @@ pub fn parse(path: &Path, bytes: &[u8], opts: &LoadOptions) -> Result<Vec<RawShe
     let base = path.parent().map(Path::to_path_buf).unwrap_or_default();
     let root = opts.root.clone().unwrap_or_else(|| base.clone());
     let buffers = load_buffers(&doc, path, &base, &root)?;
-    let mut soup = Soup {
-        positions: Vec::new(),
-        triangles: Vec::new(),
-        node_of: Vec::new(),
-        node_names: Vec::new(),
-        material_of: Vec::new(),
-        material_names: Vec::new(),
-        unit_of: Vec::new(),
-        unit_names: Vec::new(),
-    };
+    let mut soup = Soup::default();
     let scene = doc.document.default_scene().or_else(|| doc.document.scenes().next());
     let Some(scene) = scene else { return Err(err(LoadErrorKind::NoFaces(": the file has no scene".into()))) };
     // The objects: the top-level nodes, below wrappers (a single root without a mesh). Positions

@@ -293,16 +293,7 @@ mod tests {
     }
 
     fn soup(units: &[(&str, Vec<[DVec3; 3]>)]) -> Soup {
-        let mut s = Soup {
-            positions: Vec::new(),
-            triangles: Vec::new(),
-            node_of: Vec::new(),
-            node_names: Vec::new(),
-            material_of: Vec::new(),
-            material_names: Vec::new(),
-            unit_of: Vec::new(),
-            unit_names: Vec::new(),
-        };
+        let mut s = Soup::default();
         for (u, (name, tris)) in units.iter().enumerate() {
             s.unit_names.push(name.to_string());
             s.node_names.push(name.to_string());
