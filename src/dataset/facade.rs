@@ -136,14 +136,49 @@ impl Wall {
         if all_in { Lies::Inside } else { Lies::Unknown }
     }
 
-    /// The area of rectangle `r` inside the wall.
+    /// The area of rectangle `r` (as [`rect`] makes it) inside the wall. Across a convex wall's
+    /// boundary, the wall clipped to the rectangle's four sides (a convex polygon clipped by a
+    /// box is one convex polygon: Sutherland–Hodgman is exact there), a tenth of `geo`'s general
+    /// intersection, which every other wall still takes.
     fn covered(&self, r: &[DVec2]) -> f64 {
-        match self.lies(r) {
-            Lies::Inside => (r[2].x - r[0].x) * (r[2].y - r[0].y),
-            Lies::Outside => 0.0,
-            Lies::Unknown => self.g.intersection(&to_geo(r)).unsigned_area(),
+        match (self.lies(r), &self.convex) {
+            (Lies::Inside, _) => (r[2].x - r[0].x) * (r[2].y - r[0].y),
+            (Lies::Outside, _) => 0.0,
+            (Lies::Unknown, Some(ring)) => clipped_area(ring, r[0], r[2]),
+            (Lies::Unknown, None) => self.g.intersection(&to_geo(r)).unsigned_area(),
         }
     }
+}
+
+/// The area of convex counter-clockwise `ring` inside the box from `lo` to `hi`.
+fn clipped_area(ring: &[DVec2], lo: DVec2, hi: DVec2) -> f64 {
+    let mut poly = ring.to_vec();
+    let mut next = Vec::with_capacity(ring.len() + 4);
+    // Each side of the box: the signed distance inside it, and the coordinate where an edge
+    // crosses it.
+    let sides: [(usize, f64, f64); 4] = [(0, lo.x, 1.0), (0, hi.x, -1.0), (1, lo.y, 1.0), (1, hi.y, -1.0)];
+    for (axis, at, sign) in sides {
+        let inside = |p: DVec2| sign * (p[axis] - at) >= 0.0;
+        next.clear();
+        for k in 0..poly.len() {
+            let (a, b) = (poly[k], poly[(k + 1) % poly.len()]);
+            if inside(a) {
+                next.push(a);
+            }
+            if inside(a) != inside(b) {
+                let t = (at - a[axis]) / (b[axis] - a[axis]);
+                let mut x = a + (b - a) * t;
+                x[axis] = at;
+                next.push(x);
+            }
+        }
+        std::mem::swap(&mut poly, &mut next);
+        if poly.len() < 3 {
+            return 0.0;
+        }
+    }
+    let twice: f64 = (0..poly.len()).map(|k| poly[k].perp_dot(poly[(k + 1) % poly.len()])).sum();
+    (twice / 2.0).max(0.0)
 }
 
 /// `poly` counter-clockwise without repeated or collinear corners, if it is convex.
@@ -395,6 +430,46 @@ pub fn partition_fitting(
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn a_convex_walls_clipped_area_is_geos() {
+        // A gable (pentagon), a hipped roof's trapezoid and a triangle, against boxes across,
+        // inside, outside and around them.
+        let walls = [
+            vec![
+                DVec2::new(0.0, 0.0),
+                DVec2::new(8.0, 0.0),
+                DVec2::new(8.0, 5.0),
+                DVec2::new(4.0, 8.3),
+                DVec2::new(0.0, 5.0),
+            ],
+            vec![DVec2::new(0.0, 0.0), DVec2::new(12.0, 0.0), DVec2::new(9.5, 3.0), DVec2::new(2.5, 3.0)],
+            vec![DVec2::new(0.0, 0.0), DVec2::new(6.0, 0.0), DVec2::new(3.0, 4.0)],
+        ];
+        for poly in &walls {
+            let wall = Wall::new(poly, to_geo(poly), false);
+            let ring = wall.convex.clone().expect("convex");
+            for (u0, v0, u1, v1) in [
+                (1.0, 1.0, 2.0, 2.0),
+                (3.0, 4.0, 5.5, 9.0),
+                (-1.0, -1.0, 20.0, 20.0),
+                (7.5, 2.0, 9.0, 6.0),
+                (20.0, 0.0, 21.0, 1.0),
+                (2.0, 2.5, 4.0, 3.5),
+            ] {
+                let r = rect(u0, v0, u1, v1);
+                let geo_area = wall.g.intersection(&to_geo(&r)).unsigned_area();
+                let clipped = clipped_area(&ring, r[0], r[2]);
+                // geo's overlay snaps to an integer grid (about 1e-9 m² off here); the cut's
+                // comparisons allow 1e-7 of a cell.
+                assert!(
+                    (clipped - geo_area).abs() <= 1e-8 * geo_area.max(1.0),
+                    "{poly:?} ∩ {r:?}: {clipped} vs {geo_area}"
+                );
+                assert!((wall.covered(&r) - geo_area).abs() <= 1e-8 * geo_area.max(1.0));
+            }
+        }
+    }
 
     fn area(r: &[DVec2]) -> f64 {
         let mut a = 0.0;

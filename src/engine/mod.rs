@@ -18,7 +18,7 @@ use std::sync::{Arc, Mutex};
 use std::time::{Instant, SystemTime};
 
 use crate::attrs::rules::RuleBook;
-use crate::attrs::{self, AttributeSource, Attributes};
+use crate::attrs::{self, Attributes};
 use crate::dataset::partition::{self, Partitioned};
 use crate::graph::Graph;
 use crate::instantiate::{self, Building};
@@ -29,6 +29,9 @@ use crate::recipe::check::{self, Header, Severity};
 use crate::recipe::{self, IdItem, Recipe, SlotKind, Span, Stmt, Which};
 use crate::roles::RoleTable;
 use crate::shell::{self, LoadOptions, Shell, UpAxis};
+
+mod style_memo;
+use style_memo::StyleMemo;
 
 /// Limits and policies a recipe cannot change (a recipe in a repository is not trusted).
 #[derive(Debug, Clone)]
@@ -212,7 +215,9 @@ pub struct Engine {
     pub roles: RoleTable,
     pub params: ParamTable,
     pub lib: Library,
-    pub book: RuleBook,
+    book: RuleBook,
+    /// The style texts read lately (the book's reading of a text, kept: see [`style_memo`]).
+    styles: StyleMemo,
     model: Model,
     pub settings: Settings,
     shells: BTreeMap<ShellKey, Arc<Loaded>>,
@@ -247,6 +252,7 @@ impl Engine {
             params,
             lib,
             book,
+            styles: StyleMemo::default(),
             model,
             settings,
             shells: BTreeMap::new(),
@@ -275,6 +281,7 @@ impl Engine {
     }
     pub fn set_book(&mut self, book: RuleBook) {
         self.book = book;
+        self.styles.clear();
         self.last.clear();
     }
 
@@ -415,12 +422,14 @@ impl Engine {
         if (errors || out.loaded.is_none())
             && let Some(st) = out.header.style.as_ref()
         {
-            diags.extend(check::style_unmatched(st, &self.book.unmatched(&st.node)).map(Diag::from_check));
+            let reading = self.styles.reading(&st.node, &self.book, &self.params);
+            diags.extend(check::style_unmatched(st, &reading.unmatched).map(Diag::from_check));
         }
         if let (Some(loaded), false) = (out.loaded.clone(), errors) {
             let t = Instant::now();
             let style = out.header.style.as_ref().map(|s| s.node.clone()).unwrap_or_default();
-            let mut theta_r = self.book.role_attributes(&style, &self.params);
+            let reading = self.styles.reading(&style, &self.book, &self.params);
+            let mut theta_r = reading.theta_r.clone();
             let mut at = attrs::resolve(
                 &out.recipe,
                 attrs::Proxied { shell: &loaded.shell, graph: &loaded.graph, pred: &loaded.pred },
@@ -484,7 +493,7 @@ impl Engine {
             }
             // What the rules did not understand, on the style line (a model reads every word).
             if !by_model && let Some(st) = out.header.style.as_ref() {
-                at.unmatched = self.book.unmatched(&style);
+                at.unmatched = reading.unmatched.clone();
                 diags.extend(check::style_unmatched(st, &at.unmatched).map(Diag::from_check));
             }
             timings.insert("attributes".into(), ms(t));
@@ -632,7 +641,9 @@ impl Engine {
                 ),
             ));
         }
-        let (rhythm, evidence) = self.book.facade(header.style.as_ref().map_or("", |s| s.node.as_str()));
+        let reading =
+            self.styles.reading(header.style.as_ref().map_or("", |s| s.node.as_str()), &self.book, &self.params);
+        let (rhythm, evidence) = (reading.rhythm, &reading.evidence);
         let base = rhythm.apply(partition::PartitionOptions::default());
         let popts = header.partition_options(base);
         let sizes = popts.map(|o| {

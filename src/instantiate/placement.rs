@@ -16,8 +16,8 @@ use glam::{DVec2, DVec3, Mat3, Quat, Vec3};
 use super::edge_attach::edge_attach;
 use super::inset_attach::inset_attach;
 use super::repeat_along::repeat_along;
-use super::retrieval::{Ranked, candidates, joint_score, role_query, slot_dims};
-use super::score::{self, Scored};
+use super::retrieval::{Ranked, Ranker, joint_score, role_query, slot_dims};
+use super::score::Scored;
 use super::support_attach::support_attach;
 use super::surface_replace::surface_replace;
 use super::world::{self, Hit, World};
@@ -386,7 +386,7 @@ pub(super) fn build_with(
     let mut order: Vec<usize> = (0..attrs.slots.len()).collect();
     order.sort_by_key(|&i| (rank(&attrs.slots[i]), attrs.slots[i].kind, attrs.slots[i].id));
     let mut built_faces = BTreeSet::new();
-    let mut ranked: HashMap<String, Vec<Ranked>> = HashMap::new();
+    let mut ranker = Ranker::default();
     // Per placed component, a fingerprint of its name and boxes (for `seen`).
     let mut fps: Vec<u64> = Vec::new();
     for i in order {
@@ -437,32 +437,21 @@ pub(super) fn build_with(
         b.recomputed += 1;
         ctx.probe = None;
         let tr = Instant::now();
-        // Slots of one role with the same θ_i and dimensions (a facade's equal windows) rank the
-        // catalog alike: ranked once per build.
         let d_i = slot_dims(&ctx, s);
-        let rank_key = format!("{}\u{1f}{:?}\u{1f}{:?}\u{1f}{:?}", s.role, s.asset, s.theta_i, d_i);
-        let cands = match ranked.get(&rank_key) {
-            Some(c) => c.clone(),
-            None => {
-                let c = candidates(&ctx.cx, s, &d_i, &queries[&s.role]);
-                ranked.insert(rank_key, c.clone());
-                c
-            }
-        };
+        let cands = ranker.candidates(&ctx.cx, s, &d_i, &queries[&s.role]);
         t_retrieve += tr.elapsed().as_secs_f64() * 1e3;
-        let mut tried: Vec<(usize, Scored, BTreeMap<String, ParamValue>, bool)> =
-            cands.into_iter().map(|(a, sc, t)| (a, sc, t, false)).collect();
+        // Each candidate with whether it is the role's fallback.
+        let mut tried: Vec<(Ranked, bool)> = cands.into_iter().map(|c| (c, false)).collect();
         if opts.constraints {
             if let Some(d) = lib.default_for(&s.role) {
-                let sc = joint_score(cx, &s.role, &s.theta_i, &d_i, &queries[&s.role], d);
-                tried.push((d, sc, score::provided(&lib.assets[d], &s.role, &s.theta_i, cx.params), true));
+                tried.push((ranker.scored(&ctx.cx, s, &d_i, &queries[&s.role], d), true));
             }
         } else {
             tried.truncate(1);
         }
         let mut last_fail = Failure::Empty;
         let mut done = false;
-        for (ai, sc, theta_ia, is_fallback) in tried {
+        for ((ai, sc, theta_ia), is_fallback) in tried {
             let asset = &lib.assets[ai];
             match place(&mut ctx, &world, s, asset, &theta_ia, is_fallback) {
                 Ok(mut c) => {
