@@ -94,13 +94,52 @@ pub fn phi_param(
 
 /// [`phi_param`] between θ_i and [`provided`]`(asset, …)`, without making the map: the same sum
 /// in the same order, for ranking every asset of a role when only the Top-K keep their θ_{i,a}.
+/// The role's table, θ_i and the asset's parameters are all in name order, so they are read side
+/// by side rather than looked up, and the values are borrowed where [`provided_value`] would
+/// clone them (this ran for every asset of every slot's role: string compares and clones were
+/// most of a build's retrieval time).
 pub fn phi_param_provided(
     asset: &Asset,
     role: &str,
     theta_i: &BTreeMap<String, ParamValue>,
     params: &ParamTable,
 ) -> f64 {
-    phi_param_of(role, theta_i, params, |name, p| Some(Cow::Owned(provided_value(asset, name, p, theta_i))))
+    let Some(table) = params.roles.get(role) else { return 1.0 };
+    let procedural = asset.is_procedural();
+    let (mut wanted, mut offered) = (theta_i.iter().peekable(), asset.params.iter().peekable());
+    let mut sum = 0.0;
+    for (name, p) in table {
+        let Some(a) = seek(&mut wanted, name) else { continue };
+        let b = if p.kind == ParamKind::Colour || p.added {
+            Cow::Borrowed(a)
+        } else {
+            match seek(&mut offered, name) {
+                Some(s) => s.closest_borrowed(a),
+                None if procedural => Cow::Borrowed(a),
+                None => Cow::Borrowed(&p.default),
+            }
+        };
+        sum += param_distance(p, a, &b);
+    }
+    (-sum).exp()
+}
+
+/// The value of `name` in a name-ordered map read in order, `it` left past it: the names asked
+/// for come in increasing order.
+fn seek<'a, V>(
+    it: &mut std::iter::Peekable<std::collections::btree_map::Iter<'a, String, V>>,
+    name: &str,
+) -> Option<&'a V> {
+    while let Some((k, _)) = it.peek() {
+        match k.as_str().cmp(name) {
+            std::cmp::Ordering::Less => {
+                it.next();
+            }
+            std::cmp::Ordering::Equal => return it.next().map(|(_, v)| v),
+            std::cmp::Ordering::Greater => return None,
+        }
+    }
+    None
 }
 
 /// Φ_param over the role's parameters, θ_{i,a}'s value of each from `theta_ia`.
@@ -156,6 +195,34 @@ mod tests {
         assert!((phi_geom(&[1.5, 1.0], &[1.0, 1.0], &w) - 1.0).abs() < 1e-12);
         // Ratio 3: exp(−(ln 3 − ln 1.5)/0.5) = exp(−2 ln 2) = 1/4.
         assert!((phi_geom(&[3.0, 1.0], &[1.0, 1.0], &w) - 0.25).abs() < 1e-12);
+    }
+
+    #[test]
+    fn the_side_by_side_sum_is_phi_param_of_the_provided_map() {
+        let params = ParamTable::shipped();
+        let roles = crate::roles::RoleTable::shipped();
+        let lib = crate::library::Library::shipped(&roles, &params).unwrap();
+        let mut checked = 0;
+        for role in params.roles.keys() {
+            let mut want = params.defaults(role);
+            // Off the defaults: numbers past their ranges, another enum value.
+            for (k, v) in want.iter_mut() {
+                match v {
+                    ParamValue::Number(x) => *x = *x * 3.7 + 0.9,
+                    ParamValue::Int(x) => *x += 5,
+                    ParamValue::Text(t) if k.contains("profile") => *t = "pointed".into(),
+                    _ => {}
+                }
+            }
+            want.remove(want.keys().next().cloned().unwrap_or_default().as_str());
+            for (_, a) in lib.for_role(role) {
+                let fast = phi_param_provided(a, role, &want, &params);
+                let slow = phi_param(role, &want, &provided(a, role, &want, &params), &params);
+                assert_eq!(fast.to_bits(), slow.to_bits(), "{role} {}", a.id);
+                checked += 1;
+            }
+        }
+        assert!(checked > 50, "{checked} assets checked");
     }
 
     #[test]

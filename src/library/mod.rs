@@ -30,33 +30,43 @@ pub enum Support {
 impl Support {
     /// θ_{i,a}: the value closest to `want` that the asset can provide.
     pub fn closest(&self, want: &ParamValue) -> ParamValue {
+        self.closest_borrowed(want).into_owned()
+    }
+
+    /// [`Support::closest`], borrowing `want` or the asset's value where it is one of them
+    /// (ranking a catalog asks this of every asset for every parameter).
+    pub fn closest_borrowed<'a>(&'a self, want: &'a ParamValue) -> std::borrow::Cow<'a, ParamValue> {
+        use std::borrow::Cow;
         match (self, want) {
-            (Support::Range(lo, hi), ParamValue::Number(x)) => ParamValue::Number(x.clamped(*lo, *hi)),
-            (Support::Range(lo, hi), ParamValue::Int(x)) => ParamValue::Number((*x as f64).clamped(*lo, *hi)),
-            (Support::ListRange(lo, hi), ParamValue::IntList(xs)) => ParamValue::IntList(
+            (Support::Range(lo, hi), ParamValue::Number(x)) => Cow::Owned(ParamValue::Number(x.clamped(*lo, *hi))),
+            (Support::Range(lo, hi), ParamValue::Int(x)) => {
+                Cow::Owned(ParamValue::Number((*x as f64).clamped(*lo, *hi)))
+            }
+            (Support::ListRange(lo, hi), ParamValue::IntList(xs)) => Cow::Owned(ParamValue::IntList(
                 xs.iter()
                     .enumerate()
                     .map(|(i, x)| (*x).clamped(*lo.get(i).unwrap_or(x), *hi.get(i).unwrap_or(x)))
                     .collect(),
-            ),
+            )),
             (Support::Values(vs), w) => {
                 if vs.contains(w) {
-                    return w.clone();
+                    return Cow::Borrowed(w);
                 }
                 // The nearest number among fixed values; otherwise the first one.
                 let x = num(w);
-                vs.iter()
-                    .min_by(|a, b| {
-                        let (da, db) = (
-                            x.zip(num(a)).map_or(f64::MAX, |(x, a)| (x - a).abs()),
-                            x.zip(num(b)).map_or(f64::MAX, |(x, b)| (x - b).abs()),
-                        );
-                        da.total_cmp(&db)
-                    })
-                    .cloned()
-                    .unwrap_or_else(|| w.clone())
+                Cow::Borrowed(
+                    vs.iter()
+                        .min_by(|a, b| {
+                            let (da, db) = (
+                                x.zip(num(a)).map_or(f64::MAX, |(x, a)| (x - a).abs()),
+                                x.zip(num(b)).map_or(f64::MAX, |(x, b)| (x - b).abs()),
+                            );
+                            da.total_cmp(&db)
+                        })
+                        .unwrap_or(w),
+                )
             }
-            (_, w) => w.clone(),
+            (_, w) => Cow::Borrowed(w),
         }
     }
 }
