@@ -458,6 +458,8 @@ fn triangulated_real_buildings_score_as_their_polygons() {
             ("earcut", Triangulation::default()),
             ("T-junctions", Triangulation { tjunctions: true, ..Default::default() }),
             ("double-sided", Triangulation { double_sided: true, ..Default::default() }),
+            // Issue 41: fans (one corner to every other), as glTF cities come.
+            ("fan", Triangulation { fan: true, ..Default::default() }),
         ];
         for (tag, how) in ways {
             let dst = tmp.path().join(format!("{name}.{}.city.json", tag.replace(' ', "_")));

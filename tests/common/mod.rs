@@ -187,6 +187,9 @@ pub struct Triangulation {
     pub tjunctions: bool,
     /// Write every triangle twice, back to back.
     pub double_sided: bool,
+    /// A convex surface without holes as a fan from its first corner, as glTF exporters and
+    /// game engines write polygons (long slivers from one corner); the others earcut.
+    pub fan: bool,
 }
 
 /// Copy a CityJSON file with every surface of every MultiSurface / CompositeSurface / Solid
@@ -231,6 +234,19 @@ pub fn triangulate_cityjson(src: &Path, dst: &Path, how: Triangulation) {
         }
         let pts: Vec<Vec<DVec3>> = rings.iter().map(|r| r.iter().map(|&i| verts[i as usize]).collect()).collect();
         let n = proxybuild::geom::ring_area_vector2(&pts[0]).normalize_or_zero();
+        let convex = |p: &[DVec3]| {
+            (0..p.len()).all(|k| {
+                let (a, b, c) = (p[k], p[(k + 1) % p.len()], p[(k + 2) % p.len()]);
+                (b - a).cross(c - b).dot(n) >= -1e-12
+            })
+        };
+        if how.fan && rings.len() == 1 && convex(&pts[0]) {
+            let r = &rings[0];
+            return (1..r.len().saturating_sub(1))
+                .filter(|&k| (pts[0][k] - pts[0][0]).cross(pts[0][k + 1] - pts[0][0]).length() > 0.0)
+                .map(|k| [r[0], r[k], r[k + 1]])
+                .collect();
+        }
         let flat: Vec<u32> = rings.iter().flatten().copied().collect();
         let all: Vec<DVec3> = pts.iter().flatten().copied().collect();
         proxybuild::geom::triangulate(&pts, n)
