@@ -429,13 +429,12 @@ impl Engine {
             let t = Instant::now();
             let style = out.header.style.as_ref().map(|s| s.node.clone()).unwrap_or_default();
             let reading = self.styles.reading(&style, &self.book, &self.params);
-            let mut theta_r = reading.theta_r.clone();
             let mut at = attrs::resolve(
                 &out.recipe,
                 attrs::Proxied { shell: &loaded.shell, graph: &loaded.graph, pred: &loaded.pred },
                 &self.roles,
                 &self.params,
-                theta_r.clone(),
+                reading.theta_r.clone(),
                 &style,
             );
             let style_span =
@@ -472,19 +471,25 @@ impl Engine {
                         let (llm_theta, notes) = match attrs::llm::Ollama::new(&cfg.host, cfg.timeout_s) {
                             Ok(client) => {
                                 let model_client = Memo { inner: &client, host: &cfg.host, memo: &self.llm_memo };
-                                attrs::llm::attributes(&model_client, cfg, &style, &contexts, &theta_r, &self.params)
+                                attrs::llm::attributes(
+                                    &model_client,
+                                    cfg,
+                                    &style,
+                                    &contexts,
+                                    &reading.theta_r,
+                                    &self.params,
+                                )
                             }
-                            Err(e) => (theta_r.clone(), vec![format!("{e}; the rules' attributes are used")]),
+                            Err(e) => (reading.theta_r.clone(), vec![format!("{e}; the rules' attributes are used")]),
                         };
                         diags.extend(notes.into_iter().map(|n| warn("llm-fallback", n)));
-                        theta_r = llm_theta;
                         by_model = true;
                         at = attrs::resolve(
                             &out.recipe,
                             attrs::Proxied { shell: &loaded.shell, graph: &loaded.graph, pred: &loaded.pred },
                             &self.roles,
                             &self.params,
-                            theta_r.clone(),
+                            llm_theta,
                             &style,
                         );
                         timings.insert("llm".into(), ms(t));

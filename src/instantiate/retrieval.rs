@@ -95,8 +95,14 @@ impl Ranker {
         query: &Query,
         i: usize,
     ) -> Ranked {
-        let sc = joint_score(cx, &slot.role, &slot.theta_i, d_i, query, i);
         let kept = self.kept_for(cx, slot, query);
+        let sc = match kept.scores.iter().find(|(a, ..)| *a == i) {
+            Some(&(_, pt, pp)) => {
+                let w = &cx.opts.weights;
+                score::combine(pt, score::phi_geom(d_i, &asset_dims(&cx.lib.assets[i], &slot.role), w), pp, w)
+            }
+            None => joint_score(cx, &slot.role, &slot.theta_i, d_i, query, i),
+        };
         (i, sc, kept.provided(cx, slot, i))
     }
 

@@ -15,7 +15,7 @@ use std::collections::BTreeMap;
 
 use serde::Serialize;
 
-use crate::library::Asset;
+use crate::library::{Asset, Support};
 use crate::params::{Param, ParamKind, ParamTable, ParamValue};
 
 #[derive(Debug, Clone, Copy)]
@@ -70,15 +70,26 @@ pub fn provided(
 /// The value of parameter `name` (of spec `p`) the asset provides closest to θ_i's.
 fn provided_value(asset: &Asset, name: &str, p: &Param, theta_i: &BTreeMap<String, ParamValue>) -> ParamValue {
     let want = theta_i.get(name).unwrap_or(&p.default);
+    offered_value(asset.params.get(name), asset.is_procedural(), p, want).into_owned()
+}
+
+/// What an asset offers for a parameter of spec `p` asked as `want`, given its support for it
+/// (`None`: it names none), borrowed where it is `want`, the default or one of the asset's values.
+fn offered_value<'a>(
+    support: Option<&'a Support>,
+    procedural: bool,
+    p: &'a Param,
+    want: &'a ParamValue,
+) -> Cow<'a, ParamValue> {
     // A colour is paint on whatever the asset is made of: every asset provides it.
     // So is what proxybuild adds to whatever asset is chosen (a roof's chimneys).
     if p.kind == ParamKind::Colour || p.added {
-        return want.clone();
+        return Cow::Borrowed(want);
     }
-    match asset.params.get(name) {
-        Some(s) => s.closest(want),
-        None if asset.is_procedural() => want.clone(),
-        None => p.default.clone(),
+    match support {
+        Some(s) => s.closest_borrowed(want),
+        None if procedural => Cow::Borrowed(want),
+        None => Cow::Borrowed(&p.default),
     }
 }
 
@@ -89,7 +100,13 @@ pub fn phi_param(
     theta_ia: &BTreeMap<String, ParamValue>,
     params: &ParamTable,
 ) -> f64 {
-    phi_param_of(role, theta_i, params, |name, _| theta_ia.get(name).map(Cow::Borrowed))
+    let Some(table) = params.roles.get(role) else { return 1.0 };
+    let mut sum = 0.0;
+    for (name, p) in table {
+        let (Some(a), Some(b)) = (theta_i.get(name), theta_ia.get(name)) else { continue };
+        sum += param_distance(p, a, b);
+    }
+    (-sum).exp()
 }
 
 /// [`phi_param`] between θ_i and [`provided`]`(asset, …)`, without making the map: the same sum
@@ -110,16 +127,10 @@ pub fn phi_param_provided(
     let mut sum = 0.0;
     for (name, p) in table {
         let Some(a) = seek(&mut wanted, name) else { continue };
-        let b = if p.kind == ParamKind::Colour || p.added {
-            Cow::Borrowed(a)
-        } else {
-            match seek(&mut offered, name) {
-                Some(s) => s.closest_borrowed(a),
-                None if procedural => Cow::Borrowed(a),
-                None => Cow::Borrowed(&p.default),
-            }
-        };
-        sum += param_distance(p, a, &b);
+        // Colours and added parameters never read the asset's: its reader stays where it is
+        // (the next name asked for is greater), as `provided_value` never looks them up.
+        let support = if p.kind == ParamKind::Colour || p.added { None } else { seek(&mut offered, name) };
+        sum += param_distance(p, a, &offered_value(support, procedural, p, a));
     }
     (-sum).exp()
 }
@@ -140,23 +151,6 @@ fn seek<'a, V>(
         }
     }
     None
-}
-
-/// Φ_param over the role's parameters, θ_{i,a}'s value of each from `theta_ia`.
-fn phi_param_of<'a>(
-    role: &str,
-    theta_i: &BTreeMap<String, ParamValue>,
-    params: &ParamTable,
-    theta_ia: impl Fn(&str, &Param) -> Option<Cow<'a, ParamValue>>,
-) -> f64 {
-    let Some(table) = params.roles.get(role) else { return 1.0 };
-    let mut sum = 0.0;
-    for (name, p) in table {
-        let Some(a) = theta_i.get(name) else { continue };
-        let Some(b) = theta_ia(name, p) else { continue };
-        sum += param_distance(p, a, &b);
-    }
-    (-sum).exp()
 }
 
 /// One parameter's term of Φ_param's exponent.
